@@ -1,0 +1,70 @@
+"""The ``bcast`` console command: one entry point, one subcommand per job.
+
+Each package contributes its subcommands through a ``register(subparsers)``
+function in its ``cli`` module; ``main`` only dispatches and turns
+:class:`bcast.errors.InputError` into one line on stderr and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+
+from bcast.errors import EXIT_BAD_INPUT, InputError
+
+# (module, purpose); each module defines register(subparsers).
+SUBCOMMAND_MODULES = (
+    "theory.cli",
+    "sim.cli",
+    "proofs_checks.cli",
+    "paper_repro.cli",
+)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse that reports bad usage as one line and exit code 2."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise InputError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(
+        prog="bcast",
+        description="Broadcast control of multi-robot systems: check Theorem 1's "
+        "conditions, simulate, check the proof, reproduce the paper.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    sub.required = True
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:  # a package not built yet
+            if exc.name and name.startswith(exc.name):
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        with warnings.catch_warnings():
+            # Divergence is a result: numeric warnings never reach the user.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            code = args.func(args)
+    except InputError as exc:
+        print(f"bcast: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("bcast: interrupted", file=sys.stderr)
+        return 130
+    return int(code or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

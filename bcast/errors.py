@@ -1,0 +1,44 @@
+"""The one error type for bad user input.
+
+Anything the user typed that we refuse (a malformed expression, a negative
+gain, e <= 0, NaN, mismatched sizes) raises :class:`InputError`.  The CLI turns
+it into a single line ``bcast: error: <message>`` on stderr and exit code 2.
+"""
+
+
+class InputError(ValueError):
+    """Bad user input; the message must be one line and name the offending part."""
+
+    def __init__(self, message: str):
+        super().__init__(" ".join(str(message).split()))
+
+
+EXIT_BAD_INPUT = 2
+
+
+def require_finite(name: str, value: float) -> float:
+    """Return float(value) or raise InputError when it is NaN or infinite."""
+    import math
+
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def require_positive(name: str, value: float) -> float:
+    """Return float(value) or raise InputError unless it is finite and > 0."""
+    v = require_finite(name, value)
+    if v <= 0:
+        raise InputError(f"{name} must be > 0, got {value!r}")
+    return v
+
+
+def require_nonnegative(name: str, value: float) -> float:
+    v = require_finite(name, value)
+    if v < 0:
+        raise InputError(f"{name} must be >= 0, got {value!r}")
+    return v
