@@ -12,8 +12,405 @@ from hypothesis import strategies as st
 
 # ---------------------------------------------------------------- parser / expressions
 
+import sympy  # noqa: E402
+
+#: Functions the smooth expressions use; each wrapper keeps its argument in the domain.
+_SMOOTH_CALLS = (
+    ("sin({})", sympy.sin),
+    ("cos({})", sympy.cos),
+    ("atan({})", sympy.atan),
+    ("tanh({})", sympy.tanh),
+    ("exp(sin({}))", lambda e: sympy.exp(sympy.sin(e))),
+    ("sqrt(1 + ({})**2)", lambda e: sympy.sqrt(1 + e**2)),
+    ("log(2 + ({})**2)", lambda e: sympy.log(2 + e**2)),
+)
+#: The non-smooth or pole-prone functions, wrapped so no value is undefined.
+_OTHER_CALLS = (
+    ("Abs({})", sympy.Abs),
+    ("floor({})", sympy.floor),
+    ("tan(atan({})/2)", lambda e: sympy.tan(sympy.atan(e) / 2)),
+)
+# Precedence levels of the printed text (Python's): sum, product, unary, power, atom.
+_SUM, _PRODUCT, _UNARY, _POWER, _ATOM = range(1, 6)
+
+
+def _wrap(item, level):
+    text, expr, own = item
+    return (text if own >= level else f"({text})"), expr
+
+
+def _number_literals():
+    """(text, exact value) of integer, decimal and exponent-notation literals."""
+    integers = st.integers(0, 99).map(lambda k: (str(k), sympy.Integer(k)))
+    decimals = st.tuples(st.integers(0, 99), st.integers(0, 99)).map(
+        lambda t: (f"{t[0]}.{t[1]:02d}", sympy.Rational(100 * t[0] + t[1], 100))
+    )
+    scientific = st.tuples(st.integers(1, 9), st.integers(-3, 3)).map(
+        lambda t: (f"{t[0]}e{t[1]}", sympy.Rational(t[0]) * sympy.Rational(10) ** t[1])
+    )
+    return st.one_of(integers, decimals, scientific)
+
+
+def grammar_expressions(names, *, smooth=False, max_depth=3):
+    """(text, expected sympy expression) pairs inside the parser's grammar, by construction.
+
+    Text is printed with minimal parentheses under Python precedence (so it exercises
+    ``-x**2``, right-associative ``**``, ``a-b-c``, ``a/b/c``), the expected value is
+    built by sympy's own operators.  Divisors and negative-power bases are ``2 + (e)**2``
+    and function arguments are wrapped into their domains, so no value folds to an
+    undefined constant.  ``smooth=True`` keeps to smooth functions and exponents <= 3, for
+    finite-difference tests on [-2, 2]; depth <= 3 keeps exact numbers far below the
+    parser's limits.  Symbols are ``sympy.Symbol(name, real=True)``.
+    """
+    symbols = [sympy.Symbol(name, real=True) for name in names]
+    variables = st.sampled_from([(s.name, s) for s in symbols]) if symbols else st.nothing()
+    literals = [_number_literals()]
+    if not smooth:
+        literals.append(st.sampled_from([("pi", sympy.pi), ("E", sympy.E)]))
+    # Variables first and at 3:1, so the expressions (and their shrinks) keep variables.
+    leaf = st.integers(0, 3).flatmap(lambda k: st.one_of(*literals) if k == 3 else variables)
+    if not symbols:
+        leaf = st.one_of(*literals)
+    leaf = leaf.map(lambda t: (t[0], t[1], _ATOM))
+    calls = _SMOOTH_CALLS if smooth else _SMOOTH_CALLS + _OTHER_CALLS
+
+    def extend(child):
+        def binary(op, a, b):
+            if op == "+":
+                (ta, ea), (tb, eb) = _wrap(a, _SUM), _wrap(b, _SUM)
+                return f"{ta} + {tb}", ea + eb, _SUM
+            if op == "-":
+                (ta, ea), (tb, eb) = _wrap(a, _SUM), _wrap(b, _PRODUCT)
+                return f"{ta} - {tb}", ea - eb, _SUM
+            if op == "*":
+                (ta, ea), (tb, eb) = _wrap(a, _PRODUCT), _wrap(b, _UNARY)
+                return f"{ta}*{tb}", ea * eb, _PRODUCT
+            (ta, ea), (tb, eb) = _wrap(a, _PRODUCT), _wrap(b, _ATOM)
+            return f"{ta}/(2 + {tb}**2)", ea / (2 + eb**2), _PRODUCT
+
+        def negate(a):
+            ta, ea = _wrap(a, _UNARY)
+            return f"-{ta}", -ea, _UNARY
+
+        def power(a, k):
+            if k < 0:  # a safe base for a negative exponent
+                ta, ea = _wrap(a, _ATOM)
+                return f"(2 + {ta}**2)**{k}", (2 + ea**2) ** k, _POWER
+            ta, ea = _wrap(a, _ATOM)
+            return f"{ta}**{k}", ea**k, _POWER
+
+        def call(spec, a):
+            template, function = spec
+            return template.format(a[0]), function(a[1]), _ATOM
+
+        exponents = st.sampled_from([2, 3, -1] if smooth else [0, 1, 2, 3, -1, -2])
+        return st.one_of(
+            st.builds(binary, st.sampled_from("+-*/"), child, child),
+            st.builds(negate, child),
+            st.builds(power, child, exponents),
+            st.builds(call, st.sampled_from(calls), child),
+        )
+
+    def at_depth(depth):
+        if depth == 0:
+            return leaf
+        compound = extend(at_depth(depth - 1))
+        return st.one_of(compound, compound, leaf)  # mostly compound; listed first, so shrinking keeps it
+
+    top = extend(at_depth(max_depth - 1)) if max_depth > 0 else leaf  # at least one operation
+    return top.map(lambda t: (t[0], t[1]))
+
+
+#: Characters outside the grammar's alphabet: inserting one anywhere gives invalid text.
+FORBIDDEN_CHARACTERS = "[]{}\"'^@=;:`!&|~$#?\\<>%"
+#: Inputs that must be refused, each for a different reason.
+HOSTILE_INPUTS = (
+    "",
+    "   ",
+    "__import__('os').system('echo hacked')",
+    '__import__("os")',
+    "x_1_1.real",
+    "x_1_1.__class__",
+    "lambda: 1",
+    "lambda",
+    "[1]",
+    '"s"',
+    "2**99999",
+    "2**64**64",
+    "((9**64)**64)**64",
+    "9" * 5000,
+    "9" * 100,
+    "1e99999",
+    "(" * 500 + "1" + ")" * 500,
+    "-" * 200 + "1",
+    "(1",
+    "1)",
+    "1 +",
+    "1,2",
+    "sqrt(1, 2)",
+    "f(1)",
+    "os",
+    "eval(1)",
+    "exec",
+    "sqrt",
+    "x_1_1 x_1_1",
+    "1.2.3",
+    "1/0",
+    "log(0)",
+    "x_9_1",
+    "x^2",
+    "x_1_1 if 1 else 0",
+    "{}",
+    "()",
+)
+
+
+def hostile_text(names):
+    """Valid expression text with a forbidden character or an unknown name token inserted."""
+    fragments = st.one_of(
+        st.sampled_from(FORBIDDEN_CHARACTERS),
+        st.sampled_from([" os ", " lambda ", " __import__ ", " eval ", " globals ", " self "]),
+    )
+
+    def insert(text, fragment, where):
+        k = where % (len(text) + 1)
+        return text[:k] + fragment + text[k:]
+
+    return st.builds(insert, grammar_expressions(names).map(lambda t: t[0]), fragments, st.integers(0, 10**6))
+
+
+def separated_points(N, n, count, *, avoid=None, cell=10.0, jitter=3.0):
+    """Arrays (count * N, n), to split into ``count`` groups of N, of well separated points.
+
+    Each point lies in its own cell of a grid of side ``cell`` over [0, 100]^n, jittered
+    by at most ``jitter`` per coordinate, so any two are at least ``cell - 2*jitter``
+    apart (away from the singular points of eq. (6)).  Cells whose points could come
+    within ``cell - 2*jitter`` of a point of ``avoid`` (an (m, n) array, e.g. fixed
+    targets) are never used.  Needs enough free cells: ``(100 / cell) ** n`` in all.
+    """
+    per_axis = int(100 / cell)
+    total = count * N
+    centres = (np.indices((per_axis,) * n).reshape(n, -1).T + 0.5) * cell
+    allowed = np.arange(len(centres))
+    if avoid is not None and len(avoid):
+        gap = np.linalg.norm(centres[:, None, :] - np.asarray(avoid, float)[None], axis=-1).min(axis=1)
+        allowed = allowed[gap > jitter * np.sqrt(n) + (cell - 2 * jitter)]
+    if len(allowed) < total:
+        raise ValueError(f"only {len(allowed)} free cells for {total} points")
+    cells = st.lists(st.sampled_from(allowed.tolist()), min_size=total, max_size=total, unique=True)
+    offsets = st.lists(
+        st.floats(-jitter, jitter, allow_nan=False), min_size=total * n, max_size=total * n
+    )
+
+    def place(indices, shifts):
+        return centres[indices] + np.array(shifts).reshape(total, n)
+
+    return st.builds(place, cells, offsets)
+
+
 # ---------------------------------------------------------------- gains / perturbations
+from fractions import Fraction  # noqa: E402
+
+
+def decimal_fractions(low: Fraction, high: Fraction, step: Fraction = Fraction(1, 20)):
+    """Exact multiples of ``step`` in [low, high]: hits boundaries like 0, 1/2, 1 exactly."""
+    return st.integers(int(low / step), int(high / step)).map(lambda n: n * step)
+
+
+#: Exponents of a power law on a 0.05 grid, negative through well above 1 (boundaries 0, 1 included).
+gain_exponents = decimal_fractions(Fraction(-1), Fraction(3))
+#: Shifts v >= 0 of the base k//2 + 1 + v (hundredths, up to 500).
+gain_shifts = decimal_fractions(Fraction(0), Fraction(500), Fraction(1, 100))
+#: Gain scales, positive (hundredths in (0, 20]).
+positive_scales = decimal_fractions(Fraction(1, 100), Fraction(20), Fraction(1, 100))
+#: Gain scales of any sign, zero included (the class accepts them; C4 must reject them).
+any_scales = decimal_fractions(Fraction(-5), Fraction(5), Fraction(1, 4))
+
+
+@st.composite
+def power_law_params(draw, scales=any_scales):
+    """(scale, shift, exponent) as exact Fractions, valid for PairedPowerLaw (shift > -1)."""
+    return draw(scales), draw(gain_shifts), draw(gain_exponents)
+
+
+@st.composite
+def paper_gain_dicts(draw):
+    """Valid parse_gains input as a dict of Fractions: a0, c0 > 0; av, ap, cp >= 0."""
+    nonnegative_exponents = decimal_fractions(Fraction(0), Fraction(3))
+    return {
+        "a0": draw(positive_scales),
+        "av": draw(gain_shifts),
+        "ap": draw(nonnegative_exponents),
+        "c0": draw(positive_scales),
+        "cp": draw(nonnegative_exponents),
+    }
+
+
+def fraction_text(value: Fraction) -> str:
+    """A terminating Fraction as the decimal a user would type (exact)."""
+    from decimal import Decimal
+
+    return format(Decimal(value.numerator) / Decimal(value.denominator), "f")
+
+
+@st.composite
+def perturbation_specs(draw):
+    """(name, params) accepted by make_perturbation; segmented-uniform gets 0 < a < b."""
+    name = draw(st.sampled_from(("bernoulli", "segmented-uniform", "uniform", "normal")))
+    if name != "segmented-uniform" or draw(st.booleans()):
+        return name, {}
+    a = draw(st.floats(0.01, 10.0))
+    b = a + draw(st.floats(0.01, 10.0))
+    return name, {"a": a, "b": b}
+
+
+#: Shapes of one simulation step's draw, e.g. (N, n) or (runs, N, n).
+step_shapes = st.lists(st.integers(0, 5), min_size=0, max_size=3).map(tuple)
+
+# ---------------------------------------------------------------- conditions C1-C3
+
+
+@st.composite
+def diagonal_quadratics(draw, max_vars=4):
+    """(text, N, n, weights, centres) of J = sum_k w_k (x_k - c_k)^2 with integer w_k >= 1.
+
+    Positive definite by construction: the Hessian is diag(2 w_k), the unique critical
+    point is x = c, so C1 holds with omega_0 = 2 max w_k and C3 holds with eigenvalues 2 w_k.
+    """
+    N = draw(st.integers(1, 2))
+    n = draw(st.integers(1, max_vars // N))
+    weights = draw(st.lists(st.integers(1, 9), min_size=N * n, max_size=N * n))
+    centres = draw(st.lists(st.integers(-20, 20), min_size=N * n, max_size=N * n))
+    names = [f"x_{i}_{d}" for i in range(1, N + 1) for d in range(1, n + 1)]
+    text = " + ".join(f"{w}*({x} - ({c}))**2" for w, x, c in zip(weights, names, centres))
+    return text, N, n, weights, centres
+
 
 # ---------------------------------------------------------------- simulation
 
+
+@st.composite
+def sim_tasks(draw):
+    """A small task: consensus, role-assignment with a small lam (default layout,
+    robots and targets apart), or a user diagonal quadratic with its own x0."""
+    from theory.tasks import make_task, task_from_expression
+
+    kind = draw(st.sampled_from(("consensus", "role-assignment", "expression")))
+    n = draw(st.integers(1, 3))
+    if kind == "consensus":
+        return make_task("consensus", N=draw(st.integers(1, 4)), n=n)
+    if kind == "role-assignment":
+        lam = draw(st.sampled_from((1e-3, 1.0, 1e3)))
+        return make_task("role-assignment", N=draw(st.integers(2, 4)), n=n, lam=lam)
+    N = draw(st.integers(1, 3))
+    weights = draw(st.lists(st.integers(1, 9), min_size=N * n, max_size=N * n))
+    centres = draw(st.lists(st.integers(-20, 20), min_size=N * n, max_size=N * n))
+    names = [f"x_{i}_{d}" for i in range(1, N + 1) for d in range(1, n + 1)]
+    text = " + ".join(f"{w}*({x} - ({c}))**2" for w, x, c in zip(weights, names, centres))
+    x0 = draw(st.lists(st.integers(-30, 30), min_size=N * n, max_size=N * n))
+    return task_from_expression(text, N=N, n=n, x0=np.array(x0, dtype=float).reshape(N, n))
+
+
+@st.composite
+def sim_gains(draw):
+    """Paired power-law gains meeting C4: 1/2 < ap <= 1 (sum a = inf) and
+    ap - cp > 1/2 (sum a^2/c^2 < inf), a0, c0 > 0, av >= 0."""
+    from theory.gains import paper_gains
+
+    ap = draw(st.sampled_from((0.6, 0.7, 0.8, 0.9, 0.95, 1.0)))
+    cp = draw(st.sampled_from([c for c in (0.0, 0.02, 0.05, 0.1, 0.16, 0.25, 0.4) if ap - c > 0.5 + 1e-9]))
+    a0 = draw(st.sampled_from((0.1, 0.5, 1.0, 2.2, 3.0)))
+    av = draw(st.sampled_from((0, 1, 10, 150, 450)))
+    c0 = draw(st.sampled_from((0.1, 0.26, 1.0, 3.0)))
+    return paper_gains(a0, av, ap, c0, cp)
+
+
+@st.composite
+def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, limit=None):
+    """(task, simulate keywords): every controller (modified with both limits),
+    perturbation and feedback, valid by construction (e, c_bar, q, sigma > 0).
+    ``controller`` / ``limit`` fix those choices."""
+    task = draw(sim_tasks())
+    if controller is None:
+        controller = draw(st.sampled_from(("standard", "modified", "cdrm")))
+    kwargs = {
+        "controller": controller,
+        "gains": draw(sim_gains()),
+        "perturbation": draw(st.sampled_from(("bernoulli", "segmented-uniform", "uniform", "normal"))),
+        "runs": draw(st.integers(1, max_runs)),
+        "iters": draw(st.integers(0, max_iters)),
+        "seed": draw(st.integers(0, 2**32 - 1)),
+        "threshold": draw(st.sampled_from((None, 1.0, 100.0))),
+    }
+    if controller == "modified":
+        kwargs["e"] = draw(st.sampled_from((0.05, 0.5, 1.0, 3.0)))
+        kwargs["limit"] = limit if limit is not None else draw(st.sampled_from(("elementwise", "euclidean")))
+    if controller == "cdrm" and draw(st.booleans()):
+        kwargs["c_bar"] = draw(st.sampled_from((0.1, 0.5, 2.0)))
+    feedback = draw(st.sampled_from(("identity", "identity", "quantize", "noise", "log")))
+    kwargs["feedback"] = feedback
+    if feedback == "quantize":
+        kwargs["q"] = draw(st.sampled_from((1e-3, 0.1, 1.0)))
+    if feedback == "noise":
+        kwargs["sigma"] = draw(st.sampled_from((0.0, 0.01, 1.0)))
+    return task, kwargs
+
+
 # ---------------------------------------------------------------- proof checks
+
+
+@st.composite
+def c4_gains(draw):
+    """Paired power-law gains meeting C4 by construction (closed-form rules of theory.conditions_gains):
+    0 < cp <= ap - 11/20, 3/5 <= ap <= 1 (so 2 (ap - cp) > 1, sum a = oo, sum c = oo, sum (a/c)^2 < oo, a, c -> 0)."""
+    from theory.gains import paper_gains
+
+    ap = draw(decimal_fractions(Fraction(3, 5), Fraction(1)))
+    cp = draw(decimal_fractions(Fraction(1, 20), ap - Fraction(11, 20)))
+    a0 = draw(decimal_fractions(Fraction(1, 10), Fraction(5), Fraction(1, 10)))
+    av = draw(decimal_fractions(Fraction(0), Fraction(500), Fraction(1)))
+    c0 = draw(decimal_fractions(Fraction(1, 100), Fraction(3), Fraction(1, 100)))
+    return paper_gains(a0, av, ap, c0, cp)
+
+
+@st.composite
+def proof_tasks(draw, names=("consensus", "role-assignment")):
+    """A built-in task with small N, n (default layout: robots and targets apart by construction)."""
+    from theory.tasks import make_task
+
+    name = draw(st.sampled_from(names))
+    N = draw(st.integers(1, 4))
+    n = draw(st.integers(1, 3))
+    return make_task(name, N=N, n=n)
+
+
+@st.composite
+def proof_step_samples(draw, task, gains, e, perturbation_name="bernoulli", max_rows=8):
+    """A StepSample of the modified controller: states within +-2 of the task's x0 (away from the
+    role-assignment singular points: robots and targets are >= 10 apart in the default layouts),
+    beta from the named perturbation (drawn from a hypothesis-chosen seed), even k up to 10^6."""
+    from proofs_checks.trace import step_sample
+    from theory.perturbations import make_perturbation
+
+    rows = draw(st.integers(1, max_rows))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    offsets = rng.uniform(-2.0, 2.0, (rows, task.N, task.n))
+    x = np.asarray(task.x0, dtype=float)[None] + offsets
+    beta = make_perturbation(perturbation_name).sample(rng, (rows, task.N, task.n))
+    k = 2 * np.asarray(draw(st.lists(st.integers(0, 500_000), min_size=rows, max_size=rows)), dtype=np.int64)
+    return step_sample(task, gains, e, x, beta, k)
+
+
+#: Saturation levels e > 0 (the paper uses 0.5 and 1).
+saturation_levels = st.floats(1e-3, 50.0, allow_nan=False, allow_infinity=False)
+
+# ---------------------------------------------------------------- repro
+
+
+@st.composite
+def convergence_times(draw, min_size=0, max_size=40):
+    """Convergence-time arrays as the engine reports them: ints >= 0, or -1 for a
+    run that never reached the threshold (censored)."""
+    values = draw(st.lists(st.one_of(st.integers(0, 5000), st.just(-1)), min_size=min_size, max_size=max_size))
+    return np.asarray(values, dtype=int)

@@ -1,0 +1,44 @@
+"""``bcast repro --out DIR [--quick] [--seed S]``: reproduce the paper's numbers.
+
+Writes DIR/report.md (readable on its own, figures embedded), DIR/tables.json
+(the same numbers for machines) and DIR/fig4.png .. fig9.png.  The same seed
+gives an identical tables.json.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from bcast.options import nonnegative_int
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "repro",
+        help="regenerate the paper's figures and tables beside its printed values",
+        description="Regenerate every numerical result of the paper (Figs 4-9, Tables 2-3), the "
+        "conditions C1-C5 of every printed gain set and the proof checks, each beside the paper's "
+        "printed value with a verdict on agreement.",
+    )
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory (created if missing)")
+    parser.add_argument("--quick", action="store_true",
+                        help="small run counts (seconds; for tests), same experiments")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from paper_repro.run import check_out_dir, reproduce
+
+    check_out_dir(args.out)  # fail fast on a bad --out, before any computing
+
+    def log(message):
+        print(f"bcast repro: {message}", file=sys.stderr)
+
+    start = time.perf_counter()
+    results = reproduce(args.out, quick=args.quick, seed=args.seed, log=log)
+    rows = results["table2"]
+    agree = sum(row["agrees"][c] for row in rows for c in ("modified", "standard", "cdrm"))
+    print(f"wrote {args.out}/report.md, tables.json, fig4-fig9.png in {time.perf_counter() - start:.1f} s; "
+          f"Table 2: {agree} of {3 * len(rows)} cells agree with the paper")
+    return 0

@@ -1,0 +1,67 @@
+"""The reproduction's fixed settings: run counts, horizons, thresholds, seeds.
+
+Nothing here is tuned to the paper's outcomes.  The horizons and thresholds
+are the paper's where it prints them (K = 2000 for Figs 4-9 and Table 2,
+J <= 5 for Table 3); where it does not, the choice and its reason are stated
+in ``CHOICES`` and copied into the report.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from paper_repro.paper_numbers import SNAPSHOT_STEPS, TABLE3
+
+
+@dataclass(frozen=True)
+class ReproConfig:
+    """Sizes of every experiment; ``full()`` and ``quick()`` are the two presets."""
+
+    seed: int = 0
+    quick: bool = False
+    # Figures 4-9 and Table 2 run to the paper's last plotted step.
+    iters_role: int = 2000
+    iters_consensus_figures: int = 2000
+    # Table 3: the paper's runs stop at J <= 5; K bounds a run that never gets there.
+    iters_table3: int = 4000
+    table2_runs: int = 200
+    table3_runs: int = 1000
+    table3_small_runs: int = TABLE3["runs"]
+    threshold: float = TABLE3["threshold"]
+    # Role-assignment success radius: half the closest target spacing (20) so
+    # "exactly one robot within r of each target" is unambiguous.
+    radius: float = 5.0
+    bootstrap_resamples: int = 4000
+    proofs_runs: int = 20
+    proofs_iters: int = 2000
+    snapshot_steps: tuple = field(default=SNAPSHOT_STEPS)
+
+    @classmethod
+    def make(cls, *, quick: bool = False, seed: int = 0) -> "ReproConfig":
+        """The full preset (the report's sizes) or the quick one (seconds, for tests)."""
+        if not quick:
+            return cls(seed=seed)
+        return cls(seed=seed, quick=True, table2_runs=4, table3_runs=40,
+                   bootstrap_resamples=400, proofs_runs=4, proofs_iters=400)
+
+    def seeds(self) -> dict:
+        """One recorded seed per experiment; every controller in an experiment
+        uses the same seed (common random numbers: same beta draws)."""
+        names = ("role_figures", "consensus_figures", "table2", "table3", "proofs", "bootstrap")
+        return {name: self.seed + offset for offset, name in enumerate(names)}
+
+    def to_json(self) -> dict:
+        out = asdict(self)
+        out["snapshot_steps"] = list(self.snapshot_steps)
+        return out
+
+
+CHOICES = {
+    "radius": "role-assignment success = every target has exactly one robot within radius r at the "
+    "final step; r = 5 is a quarter of the closest spacing between targets (20), so one robot can never "
+    "count for two targets, and a local minimiser of J found from the targets lies within 3 of them "
+    "(the overlap term pushes robots apart), so r = 5 accepts it (the engine's default r = 2 would not); "
+    "the report also gives r = 2 and r = 8",
+    "iters_table3": "runs that have not reached J <= 5 by K = 4000 (twice the paper's plotted horizon) "
+    "are counted as not converged and reported; statistics are over the converged runs",
+    "std": "sample standard deviation (ddof = 1); the paper does not say which",
+}

@@ -1,0 +1,381 @@
+"""The paper's numerical experiments, each a function returning plain data.
+
+Every experiment calls :func:`sim.engine.simulate` (the batched engine) with
+the paper's printed parameters; the outputs are JSON-friendly dicts plus, for
+the figures, the arrays to plot.  Nothing here looks at the paper's outcome.
+
+Readings used (READING.md), named in the report: Table 1's garbled layout,
+the overlap term ``||x_i - x_j||`` of eq. (6), consensus ``J = sum_i
+||x_i - p_i||^2`` (eq. (21)), k/2 as integer division with gains held on odd
+k, memory held at odd steps (eq. (3)), and CDRM as constant-length random
+movement ``c_bar beta`` with the standard deterministic step, ``c_bar = c0``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from paper_repro import stats
+from paper_repro.config import ReproConfig
+from paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, TABLE1, TABLE2, TABLE3
+
+ROLE_TASK = "role-assignment"
+CONSENSUS_TASK = "consensus"
+OUTCOMES = ("converge", "diverge", "no-convergence")
+# Plurality ties are resolved toward the less favourable outcome.
+TIE_ORDER = ("diverge", "no-convergence", "converge")
+# Success radii reported beside the primary one: the engine's default (2) and
+# a looser 8 (< 10, half the closest target spacing, so discs never overlap).
+SENSITIVITY_RADII = (2.0, 5.0, 8.0)
+
+
+def make_tasks() -> dict:
+    from theory.tasks import make_task
+
+    return {ROLE_TASK: make_task(ROLE_TASK), CONSENSUS_TASK: make_task(CONSENSUS_TASK)}
+
+
+def gains_of(values: dict):
+    from theory.gains import paper_gains
+
+    return paper_gains(*(values[key] for key in ("a0", "av", "ap", "c0", "cp")))
+
+
+def bernoulli():
+    from theory.perturbations import make_perturbation
+
+    return make_perturbation("bernoulli")
+
+
+def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, iters: int, seed: int,
+             threshold=None, radius=None, record_positions=False):
+    """One engine call with the paper's conventions: CDRM's c_bar = c0 (reading)."""
+    from sim.engine import simulate as engine_simulate
+
+    return engine_simulate(
+        task,
+        controller=controller,
+        gains=gains_of(gain_values),
+        e=e if controller == "modified" else None,
+        c_bar=float(gain_values["c0"]) if controller == "cdrm" else None,
+        perturbation=bernoulli(),
+        runs=runs,
+        iters=iters,
+        seed=seed,
+        threshold=threshold,
+        radius=radius,
+        record_positions=record_positions,
+    )
+
+
+def c2_evidence_of(result) -> dict:
+    """C2 evidence (theory.conditions) from one simulation of the modified controller."""
+    from theory.conditions import c2_evidence_from_simulation
+
+    return c2_evidence_from_simulation(result)
+
+
+def _int_or_none(value):
+    return None if value is None or value < 0 else int(value)
+
+
+def assignment_success(positions: np.ndarray, targets: np.ndarray, radius: float) -> np.ndarray:
+    """Each target has exactly one robot within radius; positions (..., N, n) -> (...)."""
+    with np.errstate(all="ignore"):
+        dist = np.linalg.norm(positions[..., :, None, :] - targets[None, :, :], axis=-1)
+    within = dist <= radius  # (..., robots, targets); NaN compares False
+    return (within.sum(axis=-2) == 1).all(axis=-1)
+
+
+def first_lasting_success(success: np.ndarray) -> int | None:
+    """First step from which success holds through the last recorded step."""
+    success = np.asarray(success, dtype=bool)
+    if not success.size or not success[-1]:
+        return None
+    failures = np.flatnonzero(~success)
+    return int(failures[-1] + 1) if failures.size else 0
+
+
+# ---------------------------------------------------------------- Figures 4-7
+
+
+def role_assignment_figures(config: ReproConfig, tasks: dict) -> dict:
+    """Figs 4, 5, 6, 7: one run per controller, Table 1's gains, e = 0.5, K = 2000."""
+    task = tasks[ROLE_TASK]
+    seed = config.seeds()["role_figures"]
+    out = {"seed": seed, "iters": config.iters_role, "radius": config.radius, "controllers": {}}
+    for controller in CONTROLLERS:
+        result = simulate(task, controller, TABLE1["gains"], TABLE1["e"], runs=1, iters=config.iters_role,
+                          seed=seed, radius=config.radius, record_positions="all")
+        positions = result.positions[0]  # (steps, N, n)
+        success_by_step = assignment_success(positions, task.targets, config.radius)
+        steps = np.asarray(result.position_steps)
+        snapshots = {int(k): positions[np.flatnonzero(steps == k)[0]] for k in (0, *config.snapshot_steps)
+                     if k in steps}
+        lasting = first_lasting_success(success_by_step)
+        # The single plotted run beside the same setting over many runs.
+        many = simulate(task, controller, TABLE1["gains"], TABLE1["e"], runs=config.table2_runs,
+                        iters=config.iters_role, seed=seed, radius=config.radius)
+        outcomes = run_outcomes(many, task.targets, config.radius)
+        if controller == "modified":
+            out["c2_evidence"] = c2_evidence_of(many)
+        out["controllers"][controller] = {
+            "cost": result.cost[0],
+            "snapshots": snapshots,
+            "diverged": bool(result.diverged[0]),
+            "divergence_step": _int_or_none(result.divergence_step[0]),
+            "success": bool(success_by_step[-1]),
+            "success_from_step": None if lasting is None else int(steps[lasting]),
+            "final_cost": _finite_or_none(result.cost[0][-1]),
+            "many_runs": {
+                "runs": int(outcomes.size),
+                **{f"fraction_{name.replace('-', '_')}": float(np.mean(outcomes == name)) for name in OUTCOMES},
+                "median_saturation_fraction": _median_or_none(
+                    np.asarray(many.saturation_fraction)[~np.asarray(many.diverged, dtype=bool)]),
+            },
+        }
+    return out
+
+
+def _median_or_none(values):
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if values.size else None
+
+
+def _finite_or_none(value):
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+# ---------------------------------------------------------------- Figures 8-9
+
+
+def consensus_figures(config: ReproConfig, tasks: dict) -> dict:
+    """Figs 8, 9: one run per controller, consensus gains, e = 1, K = 2000."""
+    task = tasks[CONSENSUS_TASK]
+    seed = config.seeds()["consensus_figures"]
+    out = {"seed": seed, "iters": config.iters_consensus_figures, "controllers": {}}
+    steps = [0, *config.snapshot_steps]
+    for controller in CONTROLLERS:
+        result = simulate(task, controller, CONSENSUS["gains"], CONSENSUS["e"], runs=1,
+                          iters=config.iters_consensus_figures, seed=seed, threshold=config.threshold,
+                          record_positions=steps)
+        position_steps = list(np.asarray(result.position_steps))
+        out["controllers"][controller] = {
+            "cost": result.cost[0],
+            "snapshots": {int(k): result.positions[0][position_steps.index(k)] for k in steps},
+            "diverged": bool(result.diverged[0]),
+            "convergence_time": _int_or_none(result.convergence_time[0]),
+            "final_cost": _finite_or_none(result.cost[0][-1]),
+        }
+    return out
+
+
+# ---------------------------------------------------------------- Table 2
+
+
+def run_outcomes(result, targets: np.ndarray, radius: float) -> np.ndarray:
+    """Per run: 'diverge' if the engine marked it diverged, else 'converge' if the
+    final positions are a role assignment (each target exactly one robot within
+    radius), else 'no-convergence'."""
+    diverged = np.asarray(result.diverged, dtype=bool)
+    success = getattr(result, "success", None)
+    if success is None:
+        success = assignment_success(result.final_positions, targets, radius)
+    success = np.asarray(success, dtype=bool)
+    return np.where(diverged, "diverge", np.where(success, "converge", "no-convergence"))
+
+
+def cell_verdict(outcomes) -> str:
+    """Plurality of the run outcomes; ties go to the less favourable (TIE_ORDER)."""
+    counts = {name: int(np.sum(np.asarray(outcomes) == name)) for name in OUTCOMES}
+    best = max(counts.values())
+    return next(name for name in TIE_ORDER if counts[name] == best)
+
+
+def table2(config: ReproConfig, tasks: dict) -> list[dict]:
+    """Table 2: five gain rows x three controllers on role assignment, e = 0.5."""
+    task = tasks[ROLE_TASK]
+    seed = config.seeds()["table2"]
+    # J with every robot on its own target: the scale of J near the role assignment.
+    reference_cost = float(task.cost(np.asarray(task.targets, dtype=float)))
+    rows = []
+    for row in TABLE2["rows"]:
+        entry = {"gains": dict(row["gains"]), "paper": dict(row["paper"]), "runs": config.table2_runs,
+                 "e": TABLE1["e"], "c_bar_cdrm": float(row["gains"]["c0"]), "radius": config.radius,
+                 "reference_cost": reference_cost,
+                 "fraction_converged": {}, "fraction_diverged": {}, "fraction_no_convergence": {},
+                 "median_divergence_step": {}, "median_final_cost_ratio": {},
+                 "fraction_converged_by_radius": {}, "median_saturation_fraction": {}}
+        for controller in CONTROLLERS:
+            result = simulate(task, controller, row["gains"], TABLE1["e"], runs=config.table2_runs,
+                              iters=config.iters_role, seed=seed, radius=config.radius)
+            outcomes = run_outcomes(result, task.targets, config.radius)
+            entry[controller] = cell_verdict(outcomes)
+            if controller == "modified":
+                entry["c2_evidence"] = c2_evidence_of(result)
+            runs = outcomes.size
+            entry["fraction_converged"][controller] = float(np.sum(outcomes == "converge") / runs)
+            entry["fraction_diverged"][controller] = float(np.sum(outcomes == "diverge") / runs)
+            entry["fraction_no_convergence"][controller] = float(np.sum(outcomes == "no-convergence") / runs)
+            diverged = np.asarray(result.diverged, dtype=bool)
+            steps = np.asarray(result.divergence_step)[diverged]
+            entry["median_divergence_step"][controller] = float(np.median(steps)) if steps.size else None
+            saturation = np.asarray(result.saturation_fraction)[~diverged]
+            entry["median_saturation_fraction"][controller] = (
+                float(np.median(saturation)) if saturation.size else None)
+            bounded_cost = np.asarray(result.final_cost)[~diverged]
+            entry["median_final_cost_ratio"][controller] = (
+                float(np.median(bounded_cost) / reference_cost) if bounded_cost.size else None)
+            entry["fraction_converged_by_radius"][controller] = {
+                f"{r:g}": float(np.mean(assignment_success(result.final_positions, task.targets, r) & ~diverged))
+                for r in SENSITIVITY_RADII}
+        entry["agrees"] = {c: entry[c] == entry["paper"][c] for c in CONTROLLERS}
+        rows.append(entry)
+    return rows
+
+
+# ---------------------------------------------------------------- Table 3
+
+
+def table3_times(config: ReproConfig, tasks: dict, runs: int) -> dict:
+    """Convergence times (first k with J <= 5; -1 when never within K) per controller,
+    and each controller's median fraction of limited deterministic steps."""
+    task = tasks[CONSENSUS_TASK]
+    seed = config.seeds()["table3"]
+    times, saturation = {}, {}
+    for controller in CONTROLLERS:
+        result = simulate(task, controller, CONSENSUS["gains"], CONSENSUS["e"], runs=runs,
+                          iters=config.iters_table3, seed=seed, threshold=config.threshold)
+        t = np.asarray(result.convergence_time).astype(int)
+        times[controller] = np.where(t >= 0, t, stats.NOT_CONVERGED)
+        saturation[controller] = _median_or_none(result.saturation_fraction)
+        if controller == "modified":
+            evidence = c2_evidence_of(result)
+    return times, saturation, evidence
+
+
+def table3(config: ReproConfig, tasks: dict) -> dict:
+    """Table 3: (a) 10 runs as in the paper, (b) many runs with 95% intervals.
+
+    The 10-run set is simulated separately with the same seed; by the engine's
+    stream contract it equals the first 10 runs of the large set.
+    """
+    small, _, _ = table3_times(config, tasks, config.table3_small_runs)
+    large, saturation, evidence = table3_times(config, tasks, config.table3_runs)
+    rng = np.random.default_rng(config.seeds()["bootstrap"])
+    runs10, runs_many = {}, {}
+    for controller in CONTROLLERS:
+        runs10[controller] = {**stats.summarize(small[controller]), "times": small[controller].tolist()}
+        done, _ = stats.split_times(large[controller])
+        summary = stats.summarize(large[controller])
+        summary["ci95"] = stats.mean_ci(done)
+        summary["median_saturation_fraction"] = saturation[controller]
+        summary["std_ci95"] = stats.std_ci(done, rng, config.bootstrap_resamples)
+        summary["ten_run_ranges95"] = stats.small_sample_ranges(done, rng, config.bootstrap_resamples,
+                                                                config.table3_small_runs)
+        paper = TABLE3[controller]
+        ranges = summary["ten_run_ranges95"] or {}
+        summary["paper_inside"] = {
+            "mean_ci95": stats.inside(paper["mean"], summary["ci95"]),
+            "std_ci95": stats.inside(paper["std"], summary["std_ci95"]),
+            **{f"ten_run_{key}": stats.inside(paper[key], ranges.get(key)) for key in ("min", "max", "mean", "std")},
+        }
+        runs_many[controller] = summary
+    done_std, _ = stats.split_times(large["standard"])
+    done_mod, _ = stats.split_times(large["modified"])
+    improvement = stats.improvement_ci(done_std, done_mod, rng, config.bootstrap_resamples)
+    paper_improvement = 1.0 - TABLE3["modified"]["mean"] / TABLE3["standard"]["mean"]
+    ten = runs10
+    ten_improvement = (1.0 - ten["modified"]["mean"] / ten["standard"]["mean"]
+                       if ten["modified"]["mean"] is not None and ten["standard"]["mean"] else None)
+    return {
+        "paper": {c: dict(TABLE3[c]) for c in CONTROLLERS},
+        "runs10": runs10,
+        "runs1000": runs_many,
+        "runs_large": config.table3_runs,
+        "iters": config.iters_table3,
+        "threshold": config.threshold,
+        "seed": config.seeds()["table3"],
+        "c2_evidence": evidence,
+        "improvement_modified_vs_standard": {
+            "paper": paper_improvement,
+            "paper_printed": TABLE3["improvement_modified_vs_standard"],
+            "runs10": ten_improvement,
+            "runs1000": improvement,
+            "paper_inside_ci95": stats.inside(paper_improvement, (improvement or {}).get("ci95")),
+        },
+    }
+
+
+# ---------------------------------------------------------------- Conditions and proofs
+
+
+def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None) -> dict:
+    """Theorem 1's C1-C5 (theory.conditions) for every printed gain set.
+
+    Role assignment (overlap reading) for Table 1 and Table 2's rows, consensus
+    for the consensus gains.  C2 gets the modified controller's simulation
+    evidence for that gain set (``c2_evidence[name]``, from
+    ``c2_evidence_from_simulation``).  ``check_all`` runs once per task; C1, C3
+    and C5 do not depend on the gains, so the other sets of the same task reuse
+    them and run ``check_c4`` and ``check_c2`` afresh (what check_all would do).
+    """
+    from theory.conditions import check_all, check_c2
+    from theory.conditions_gains import check_c4
+    from theory.gains import PAPER_GAIN_SETS
+
+    c2_evidence = c2_evidence or {}
+    out, by_task = {}, {}
+    for name, values in PAPER_GAIN_SETS.items():
+        task = tasks[CONSENSUS_TASK if name == "consensus" else ROLE_TASK]
+        gains = gains_of(values)
+        evidence = c2_evidence.get(name)
+        if task.name not in by_task:
+            results = check_all(task, gains, bernoulli(), c2_evidence=evidence)
+            by_task[task.name] = results
+        else:
+            shared = by_task[task.name]
+            results = {"C1": shared["C1"], "C2": check_c2(task, evidence=evidence), "C3": shared["C3"],
+                       "C4": check_c4(gains), "C5": shared["C5"]}
+        out[name] = {
+            "task": task.name,
+            "gains": dict(values),
+            **{key: result.verdict for key, result in results.items()},
+            "detail": {key: explain(result) for key, result in results.items()},
+            "method": {key: result.method for key, result in results.items()},
+        }
+    return out
+
+
+def explain(result) -> str:
+    """A check's detail; a bare 'fails: <names>' summary is replaced by the failing sub-checks' details."""
+    failing = [f"{sub.name}: {sub.detail}" for sub in result.checks if sub.verdict == "fails"]
+    if failing and result.detail.startswith("fails:"):
+        return "; ".join(failing)
+    return result.detail
+
+
+def proofs(config: ReproConfig, tasks: dict) -> dict:
+    """proofs_checks.run.check_proofs for the paper's two tasks."""
+    from proofs_checks.run import check_proofs
+
+    seed = config.seeds()["proofs"]
+    cases = {
+        "role-assignment (Table 1 gains, e=0.5)": (tasks[ROLE_TASK], TABLE1["gains"], TABLE1["e"]),
+        "consensus (consensus gains, e=1)": (tasks[CONSENSUS_TASK], CONSENSUS["gains"], CONSENSUS["e"]),
+    }
+    out = {}
+    for label, (task, values, e) in cases.items():
+        claims = check_proofs(task, gains_of(values), e, bernoulli(), runs=config.proofs_runs,
+                              iters=config.proofs_iters, seed=seed)
+        out[label] = {name: _claim_json(claim) for name, claim in claims.items()}
+    return out
+
+
+def _claim_json(claim) -> dict:
+    """verdict, method, detail, witness, corrected (the bulky per-sample ``data`` is left out)."""
+    from proofs_checks.run import jsonable
+
+    out = claim.to_json() if hasattr(claim, "to_json") else dict(claim)
+    return jsonable({key: value for key, value in out.items() if key != "data"})

@@ -1,0 +1,163 @@
+"""``reproduce(out, quick=..., seed=...)``: every numerical result of the paper.
+
+Writes ``report.md``, ``tables.json`` and ``fig4.png`` .. ``fig9.png`` into
+``out``.  The files are built in a temporary directory next to ``out`` and
+only then moved into place, one ``os.replace`` per file with ``report.md``
+last, so a failed or interrupted run leaves an existing report untouched.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+
+import numpy as np
+
+from bcast.errors import InputError
+from paper_repro import experiments, figures, report
+from paper_repro.config import CHOICES, ReproConfig
+from paper_repro.paper_numbers import TABLE1
+
+REPORT = "report.md"
+TABLES = "tables.json"
+
+
+def check_out_dir(out) -> str:
+    """The absolute output directory; InputError when it cannot be one."""
+    if not isinstance(out, (str, os.PathLike)) or not str(out).strip():
+        raise InputError(f"--out must be a directory path, got {out!r}")
+    path = os.path.abspath(os.fspath(out))
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise InputError(f"--out {out} exists and is not a directory")
+    parent = os.path.dirname(path)
+    existing = parent
+    while not os.path.exists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise InputError(f"--out {out}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK) or (os.path.isdir(path) and not os.access(path, os.W_OK)):
+        raise InputError(f"--out {out} is not writable")
+    return path
+
+
+def compute(config: ReproConfig, log=None) -> dict:
+    """Run every experiment; plain data (arrays only inside ``figure_data``)."""
+    log = log or (lambda message: None)
+    tasks = experiments.make_tasks()
+    results = {"seeds": config.seeds()}
+    steps = (
+        ("role-assignment figures (4-7)", "role", experiments.role_assignment_figures),
+        ("consensus figures (8-9)", "consensus", experiments.consensus_figures),
+        ("Table 2", "table2", experiments.table2),
+        ("Table 3", "table3", experiments.table3),
+        ("conditions C1-C5", "conditions", experiments.conditions),
+        ("proof checks", "proofs", experiments.proofs),
+    )
+    timings = {}
+    for label, key, fn in steps:
+        start = time.perf_counter()
+        if key == "conditions":
+            results[key] = fn(config, tasks, _collect_c2_evidence(results))
+        else:
+            results[key] = fn(config, tasks)
+        timings[key] = time.perf_counter() - start
+        log(f"{label}: {timings[key]:.1f} s")
+    results["timings"] = timings
+    results["figure_data"] = {"role": results.pop("role"), "consensus": results.pop("consensus")}
+    results["figure_sentences"] = report.figure_sentences(**results["figure_data"])
+    return results
+
+
+def _collect_c2_evidence(results) -> dict:
+    """C2 evidence per gain-set name (theory.gains.PAPER_GAIN_SETS), taken out of
+    the results (it holds per-run lists that tables.json does not need)."""
+    evidence = {"table1": results["role"].pop("c2_evidence"),
+                "consensus": results["table3"].pop("c2_evidence")}
+    for index, row in enumerate(results["table2"], start=1):
+        evidence[f"table2-row{index}"] = row.pop("c2_evidence")
+    return evidence
+
+
+def _figure_summary(figure_data) -> dict:
+    """The figures' numbers for tables.json (no arrays)."""
+    out = {}
+    for task, data in figure_data.items():
+        out[task] = {"seed": data["seed"], "iters": data["iters"], "controllers": {
+            c: {k: v for k, v in entry.items() if k not in ("cost", "snapshots")}
+            for c, entry in data["controllers"].items()}}
+    return out
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    return value
+
+
+def tables_json(results, config) -> dict:
+    return _jsonable({
+        "table2": results["table2"],
+        "table3": results["table3"],
+        "conditions": results["conditions"],
+        "proofs": results["proofs"],
+        "figures": _figure_summary(results["figure_data"]),
+        "figure_verdicts": results["figure_sentences"],
+        "discrepancies": report.discrepancies(results),
+        "seeds": results["seeds"],
+        "config": config.to_json(),
+        "choices": CHOICES,
+        "readings": dict(report.READINGS),
+    })
+
+
+def write_outputs(directory: str, results, config) -> list[str]:
+    """Write every file into directory; returns the file names (report.md last)."""
+    figure_files = figures.draw_all(directory, results["figure_data"]["role"], results["figure_data"]["consensus"],
+                                    TABLE1["x0"], TABLE1["targets"])
+    with open(os.path.join(directory, TABLES), "w", encoding="utf-8") as handle:
+        json.dump(tables_json(results, config), handle, indent=2, allow_nan=False)
+        handle.write("\n")
+    with open(os.path.join(directory, REPORT), "w", encoding="utf-8") as handle:
+        handle.write(report.render(results, config, figure_files))
+    return [*figure_files.values(), TABLES, REPORT]
+
+
+def publish(staging: str, out: str, names) -> None:
+    """Move the staged files into out, one os.replace each, report.md last."""
+    os.makedirs(out, exist_ok=True)
+    ordered = [name for name in names if name != REPORT] + [REPORT]
+    for name in ordered:
+        os.replace(os.path.join(staging, name), os.path.join(out, name))
+
+
+def reproduce(out, *, quick: bool = False, seed: int = 0, log=None) -> dict:
+    """Regenerate the paper's numerical results into ``out``; returns the results."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {seed!r}")
+    path = check_out_dir(out)
+    config = ReproConfig.make(quick=bool(quick), seed=int(seed))
+    parent = os.path.dirname(path)
+    os.makedirs(parent, exist_ok=True)
+    staging = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.tmp-", dir=parent)
+    try:
+        with np.errstate(all="ignore"):
+            results = compute(config, log)
+        names = write_outputs(staging, results, config)
+        publish(staging, path, names)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return results

@@ -1,0 +1,74 @@
+"""``bcast proofs``: check every claim of the proof of Theorem 1 for one task and gains.
+
+    bcast proofs (--task NAME | --task-expr EXPR) --controller modified --gains ... --e E
+                 [--perturbation NAME] [--runs R] [--iters K] [--seed S] [--json]
+
+``--json`` prints exactly one object ``{"claims": {name: {"verdict", "method",
+"detail", "witness", "corrected", "data"}}}``; the default is a readable table.
+"""
+from __future__ import annotations
+
+import json
+import textwrap
+
+from bcast.options import (
+    add_gain_options,
+    add_perturbation_option,
+    add_task_options,
+    gains_from_args,
+    nonnegative_int,
+    perturbation_from_args,
+    positive_float,
+    positive_int,
+    task_from_args,
+)
+
+DETAIL_WIDTH = 100
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "proofs",
+        help="check each claim of the proof of Theorem 1 (eqs. (13)-(20), (3A)) on trajectories and drawn states",
+        description="Check the proof of Theorem 1 claim by claim, literally as printed: holds (proof), "
+        "fails (witness) or unknown (sampled only), with corrected statements where a claim fails.",
+    )
+    add_task_options(p)
+    p.add_argument("--controller", choices=("modified",), default="modified",
+                   help="the controller of Theorem 1 (eqs. (3), (7), (8)); the standard one is run for 'instability'")
+    add_gain_options(p)
+    p.add_argument("--e", type=positive_float, required=True, help="saturation level e of gamma, eq. (7)")
+    add_perturbation_option(p)
+    p.add_argument("--runs", type=positive_int, default=4, help="simulated runs (default 4)")
+    p.add_argument("--iters", type=positive_int, default=2000, help="steps K per run (default 2000)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the random streams (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from proofs_checks.run import check_proofs, to_json
+
+    task = task_from_args(args)
+    gains = gains_from_args(args)
+    perturbation = perturbation_from_args(args)
+    results = check_proofs(task, gains, args.e, perturbation, runs=args.runs, iters=args.iters, seed=args.seed)
+    if args.json:
+        print(json.dumps(to_json(results), allow_nan=False))
+        return 0
+    print(render_table(results))
+    return 0
+
+
+def render_table(results) -> str:
+    """One block per claim: name, verdict, method, wrapped detail, corrected statement."""
+    lines = [f"{'claim':<18} {'verdict':<8} method", "-" * 78]
+    for name, result in results.items():
+        lines.append(f"{name:<18} {result.verdict:<8} {result.method}")
+        for chunk in textwrap.wrap(result.detail, DETAIL_WIDTH):
+            lines.append(f"    {chunk}")
+        if result.corrected:
+            text = f"corrected [{result.corrected['verdict']}]: {result.corrected['statement']}"
+            for chunk in textwrap.wrap(text, DETAIL_WIDTH):
+                lines.append(f"    {chunk}")
+    return "\n".join(lines)

@@ -1,0 +1,175 @@
+"""The constants delta_0 (eq. (17)) and omega_0 (C1) of the Taylor bound, eq. (18).
+
+For a set of pairs (a :class:`proofs_checks.trace.StepSample`):
+
+- ``grad_inf`` = ||grad J(x(2k))||_inf per row, exact up to rounding
+  (``task.gradient``); ``delta_0`` = its maximum over the set, the smallest
+  delta_0 that satisfies eq. (17) at every visited x(2k) (a finite set).
+- ``grad_dot_beta`` = grad J(x(2k)) . beta(2k).
+- The Hessian on the segment [x(2k), x(2k) + c(2k) beta(2k)] of each row:
+  for a task with a constant Hessian (consensus, or a user polynomial of
+  degree <= 2) it is exact and ``rigorous`` is True; otherwise it is
+  estimated by central differences of the exact gradient at t = 0, 1/2, 1 on
+  the segment, a *lower* estimate of the supremum (``rigorous`` False).
+  Per row: the spectral norm ``spec`` (largest |eigenvalue|), the Frobenius
+  norm ``frob`` and the largest entry ``maxabs`` (maxabs <= spec <= frob).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Points t on the segment x + t c beta where a non-constant Hessian is sampled.
+SEGMENT_POINTS = (0.0, 0.5, 1.0)
+#: Central-difference step relative to max(1, |x|) (truncation ~h^2, rounding ~eps/h).
+FD_RELATIVE_STEP = 1e-5
+#: Most rows whose Hessians are estimated (a strided subset beyond this).
+MAX_HESSIAN_ROWS = 4000
+
+
+@dataclass
+class TaylorData:
+    grad_inf: np.ndarray  # (M,)
+    grad_dot_beta: np.ndarray  # (M,)
+    delta_0: float
+    spec: np.ndarray  # (M,) sup over the segment (estimate unless rigorous), NaN if not estimated
+    frob: np.ndarray
+    maxabs: np.ndarray
+    rigorous: bool
+    method: str
+
+    @property
+    def omega_spec(self) -> float:
+        return _nanmax(self.spec)
+
+    @property
+    def omega_frob(self) -> float:
+        return _nanmax(self.frob)
+
+    @property
+    def omega_maxabs(self) -> float:
+        return _nanmax(self.maxabs)
+
+
+def _nanmax(values) -> float:
+    values = np.asarray(values, dtype=float)
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else float("nan")
+
+
+def constant_hessian(task):
+    """The Hessian (nN, nN) when it is provably constant, else None.
+
+    Consensus: 2I (closed form, theory.tasks).  A user expression that is a
+    polynomial of total degree <= 2 in its symbols: its exact Hessian.
+    """
+    if task.name == "consensus":
+        return np.asarray(task.hessian(np.asarray(task.x0, dtype=float)), dtype=float)
+    if task.name != "expression":
+        return None
+    import sympy
+
+    expr = task.expr
+    if not expr.is_polynomial(*task.symbols):
+        return None
+    if sympy.Poly(expr, *task.symbols).total_degree() > 2:
+        return None
+    return np.asarray(task.hessian(np.asarray(task.x0, dtype=float)), dtype=float)
+
+
+def _norms(H):
+    with np.errstate(all="ignore"):
+        sym = 0.5 * (H + np.swapaxes(H, -1, -2))
+        finite = np.isfinite(sym).all(axis=(-2, -1))
+        spec = np.full(H.shape[:-2], np.nan)
+        if finite.any():
+            spec[finite] = np.abs(np.linalg.eigvalsh(sym[finite])).max(axis=-1)
+        frob = np.sqrt((H * H).sum(axis=(-2, -1)))
+        maxabs = np.abs(H).max(axis=(-2, -1))
+    return spec, frob, maxabs
+
+
+def _fd_hessian(task, x):
+    """Central differences of the exact gradient: (M, nN, nN)."""
+    M, N, n = x.shape
+    m = N * n
+    h = FD_RELATIVE_STEP * np.maximum(1.0, np.abs(x).max(axis=(1, 2)))
+    H = np.empty((M, m, m))
+    with np.errstate(all="ignore"):
+        for col in range(m):
+            step = np.zeros((M, N, n))
+            step.reshape(M, m)[:, col] = h
+            g_plus = task.gradient(x + step).reshape(M, m)
+            g_minus = task.gradient(x - step).reshape(M, m)
+            H[:, :, col] = (g_plus - g_minus) / (2.0 * h[:, None])
+    return H
+
+
+def taylor_data(task, sample) -> TaylorData:
+    """delta_0, grad . beta and the segment Hessian norms of every row of ``sample``."""
+    x, beta = sample.x, sample.beta
+    M = x.shape[0]
+    with np.errstate(all="ignore"):
+        grad = np.asarray(task.gradient(x), dtype=float)
+        grad_inf = np.abs(grad).max(axis=(1, 2)) if M else np.empty(0)
+        grad_dot_beta = (grad * beta).sum(axis=(1, 2))
+    delta_0 = _nanmax(grad_inf)
+    H0 = constant_hessian(task)
+    if H0 is not None:
+        spec, frob, maxabs = (np.full(M, float(np.ravel(v)[0])) for v in _norms(H0.reshape((1,) + H0.shape[-2:])))
+        return TaylorData(grad_inf, grad_dot_beta, delta_0, spec, frob, maxabs, True,
+                          "constant Hessian, exact (closed form)")
+    spec = np.full(M, np.nan)
+    frob = np.full(M, np.nan)
+    maxabs = np.full(M, np.nan)
+    rows = np.arange(M)
+    if M > MAX_HESSIAN_ROWS:
+        rows = np.linspace(0, M - 1, MAX_HESSIAN_ROWS).astype(int)
+    if rows.size:
+        for t in SEGMENT_POINTS:
+            point = x[rows] + t * sample.c_even[rows, None, None] * beta[rows]
+            s, f, mx = _norms(_fd_hessian(task, point))
+            spec[rows] = np.fmax(spec[rows], s)
+            frob[rows] = np.fmax(frob[rows], f)
+            maxabs[rows] = np.fmax(maxabs[rows], mx)
+    method = (
+        f"estimate: central differences of the exact gradient at t = {SEGMENT_POINTS} on each segment"
+        + (f" ({rows.size} of {M} rows)" if rows.size < M else "")
+        + "; a lower estimate of the supremum, not a rigorous bound"
+    )
+    return TaylorData(grad_inf, grad_dot_beta, delta_0, spec, frob, maxabs, False, method)
+
+
+def segment_box(samples):
+    """(lower, upper) of length nN containing every segment [x, x + c beta] of ``samples`` (None if empty)."""
+    lows, highs = [], []
+    for sample in samples:
+        if len(sample) == 0:
+            continue
+        with np.errstate(all="ignore"):
+            end = sample.x + sample.c_even[:, None, None] * sample.beta
+            both = np.concatenate([sample.x, end]).reshape(2 * len(sample), -1)
+        both = both[np.isfinite(both).all(axis=1)]
+        if both.size:
+            lows.append(both.min(axis=0))
+            highs.append(both.max(axis=0))
+    if not lows:
+        return None
+    return np.min(lows, axis=0), np.max(highs, axis=0)
+
+
+def box_omega(task, samples):
+    """C1 on the box of all sampled segments (:func:`theory.conditions.check_c1`).
+
+    Returns (omega_0 or None, CheckResult): omega_0 is check_c1's rigorous upper
+    bound on the Hessian's spectral norm over the box when C1 holds there.
+    """
+    from theory.conditions import check_c1
+
+    box = segment_box(samples)
+    if box is None:
+        return None, None
+    result = check_c1(task, box=box)
+    omega = (result.data or {}).get("omega_0") if result.verdict == "holds" else None
+    return (float(omega) if omega is not None else None), result

@@ -1,0 +1,282 @@
+"""Validated simulation configuration and the per-run random streams.
+
+Both simulators (:mod:`sim.engine`, batched, and :mod:`sim.reference`, the
+oracle) take the same keywords and go through :func:`make_config`, so they
+refuse the same bad input with the same one-line :class:`InputError`, and
+draw from the same streams (:func:`run_streams`).
+
+Random streams: run r gets ``SeedSequence(seed).spawn(runs)[r]`` (built
+directly as ``SeedSequence(seed, spawn_key=(r,))``, the same object, so run r
+never depends on ``runs``).  Its perturbations beta(k) come from
+``default_rng`` of that sequence, drawn at even k only; measurement noise
+(``feedback="noise"``) comes from its first child, ``spawn_key=(r, 0)``, one
+standard-normal draw per step k = 0..K-1 (the ``normal`` perturbation's
+sampler).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from bcast.errors import InputError, require_finite, require_positive
+from sim.controllers import CDRM_READING, CONTROLLER_NAMES, LIMIT_NAMES, Feedback, feedback as make_feedback
+
+#: Divergence bound on max_ij |x_ij(k)| (default); larger is marked diverged.
+DEFAULT_BOUND = 1e8
+#: Role-assignment success radius (default): a target is taken when exactly
+#: one robot is within this distance of it at the final step.
+DEFAULT_RADIUS = 2.0
+#: Refuse configurations whose recorded histories would exceed this size.
+MAX_RECORD_BYTES = 768 * 2**20
+
+EQ13_NOTE = (
+    "ahat is eq. (13)'s value; it equals the gain actually applied only when "
+    "|beta_ij| = 1 (Bernoulli perturbations)"
+)
+
+
+def run_streams(seed: int, r: int):
+    """(perturbation generator, measurement-noise generator) of run r.
+
+    Equal to ``default_rng(SeedSequence(seed).spawn(runs)[r])`` and
+    ``default_rng(that.spawn(1)[0])`` for any ``runs > r``.
+    """
+    beta_seq = np.random.SeedSequence(seed, spawn_key=(r,))
+    noise_seq = np.random.SeedSequence(seed, spawn_key=(r, 0))
+    return np.random.default_rng(beta_seq), np.random.default_rng(noise_seq)
+
+
+def _to_jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _to_jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if value is None or isinstance(value, (str, int)):
+        return value
+    return str(value)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything a simulator needs, validated.  ``to_dict()`` is JSON-able."""
+
+    task: Any
+    controller: str
+    gains: Any
+    e: float | None
+    c_bar: float | None
+    limit: str
+    feedback: Feedback
+    perturbation: Any
+    runs: int
+    iters: int
+    seed: int
+    threshold: float | None
+    radius: float
+    bound: float
+    position_steps: np.ndarray | None
+    record_cost: bool
+    record_ahat: bool
+    progress: bool
+    a_table: np.ndarray = field(repr=False)
+    c_table: np.ndarray = field(repr=False)
+    noise_sampler: Any = field(repr=False, default=None)
+
+    def to_dict(self, engine: str) -> dict:
+        task = self.task
+        small = task.N * task.n <= 200
+        targets = getattr(task, "targets", None)
+        out = {
+            "engine": engine,
+            "task": {
+                "name": task.name,
+                "N": int(task.N),
+                "n": int(task.n),
+                "params": dict(getattr(task, "params", {}) or {}),
+                "reading": getattr(task, "reading", None),
+                "x0": np.asarray(task.x0) if small else "omitted (N*n > 200)",
+                "targets": (np.asarray(targets) if small else "omitted (N*n > 200)")
+                if targets is not None
+                else None,
+            },
+            "controller": self.controller,
+            "gains": {
+                "a": dict(getattr(self.gains.a, "spec", {}) or {}, kind=getattr(self.gains.a, "kind", None)),
+                "c": dict(getattr(self.gains.c, "spec", {}) or {}, kind=getattr(self.gains.c, "kind", None)),
+            },
+            "e": self.e,
+            "c_bar": self.c_bar if self.controller == "cdrm" else None,
+            "limit": self.limit if self.controller == "modified" else None,
+            "feedback": {"name": self.feedback.name, "q": self.feedback.q, "sigma": self.feedback.sigma},
+            "perturbation": {
+                "name": getattr(self.perturbation, "name", str(self.perturbation)),
+                "params": dict(getattr(self.perturbation, "params", {}) or {}),
+            },
+            "runs": self.runs,
+            "iters": self.iters,
+            "seed": self.seed,
+            "threshold": self.threshold,
+            "radius": self.radius,
+            "bound": self.bound,
+            "position_steps": self.position_steps,
+            "notes": [EQ13_NOTE] + ([CDRM_READING] if self.controller == "cdrm" else []),
+        }
+        return _to_jsonable(out)
+
+
+def _int_option(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _gain_table(name, schedule, iters, positive):
+    k = np.arange(iters)
+    try:
+        with np.errstate(all="ignore"):
+            table = np.broadcast_to(np.asarray(schedule(k), dtype=float), (iters,)).copy()
+    except InputError:
+        raise
+    except Exception as exc:  # a user schedule that cannot take an array of k
+        raise InputError(f"{name}(k) could not be evaluated: {exc}") from None
+    bad = ~np.isfinite(table) | ((table <= 0) if positive else (table < 0))
+    if bad.any():
+        j = int(np.argmax(bad))
+        need = "> 0" if positive else ">= 0"
+        raise InputError(f"{name}(k) must be finite and {need}; {name}({j}) = {table[j]!r}")
+    return table
+
+
+def _position_steps(record_positions, iters):
+    if record_positions is None or record_positions is False:
+        return None
+    if record_positions is True or (isinstance(record_positions, str) and record_positions == "all"):
+        return np.arange(iters + 1)
+    if isinstance(record_positions, str):
+        raise InputError(f"record_positions must be False, 'all' or a list of steps, got {record_positions!r}")
+    try:
+        steps = np.asarray(list(record_positions))
+    except TypeError:
+        raise InputError(f"record_positions must be False, 'all' or a list of steps, got {record_positions!r}") from None
+    if steps.size and (steps.dtype.kind not in "iu" or steps.min() < 0 or steps.max() > iters):
+        raise InputError(f"record_positions steps must be integers in 0..{iters}")
+    return np.unique(steps.astype(int))
+
+
+def make_config(
+    task,
+    *,
+    controller="standard",
+    gains=None,
+    e=None,
+    c_bar=None,
+    limit="elementwise",
+    feedback="identity",
+    q=None,
+    sigma=None,
+    perturbation="bernoulli",
+    runs=1,
+    iters=2000,
+    seed=0,
+    threshold=None,
+    radius=None,
+    bound=DEFAULT_BOUND,
+    record_positions=False,
+    record_cost=True,
+    record_ahat=True,
+    progress=False,
+) -> SimulationConfig:
+    """Validate the simulator keywords (see :func:`sim.engine.simulate`)."""
+    if controller not in CONTROLLER_NAMES:
+        raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
+    if limit not in LIMIT_NAMES:
+        raise InputError(f"limit must be one of {', '.join(LIMIT_NAMES)}, got {limit!r}")
+    runs = _int_option("runs", runs, 1)
+    iters = _int_option("iters", iters, 0)
+    seed = _int_option("seed", seed, 0)
+    if gains is None:
+        from theory.gains import TABLE1_GAINS, paper_gains
+
+        gains = paper_gains(**TABLE1_GAINS)
+    if e is not None:
+        e = require_positive("e", e)
+    if controller == "modified" and e is None:
+        raise InputError("the modified controller needs e (the saturation level), e.g. --e 0.5")
+    a_table = _gain_table("a", gains.a, iters, positive=True)
+    c_table = _gain_table("c", gains.c, iters, positive=True)
+    if controller == "cdrm":
+        if c_bar is None:
+            # Reading: default c_bar = c(0) (= c0 for the paired power law).
+            c_bar = float(np.asarray(gains.c(0), dtype=float))
+        c_bar = require_positive("c_bar", c_bar)
+    elif c_bar is not None:
+        c_bar = require_positive("c_bar", c_bar)
+    fb = feedback if isinstance(feedback, Feedback) else make_feedback(feedback, q=q, sigma=sigma)
+    if isinstance(perturbation, str):
+        from theory.perturbations import make_perturbation
+
+        perturbation = make_perturbation(perturbation)
+    noise_sampler = None
+    if fb.needs_noise:
+        from theory.perturbations import make_perturbation
+
+        noise_sampler = make_perturbation("normal")
+    if threshold is not None:
+        threshold = require_finite("threshold", threshold)
+    radius = DEFAULT_RADIUS if radius is None else require_positive("radius", radius)
+    try:
+        bound = float(bound)
+    except (TypeError, ValueError):
+        raise InputError(f"bound must be a number > 0, got {bound!r}") from None
+    if not bound > 0:  # also refuses NaN; inf is allowed (only non-finite values diverge)
+        raise InputError(f"bound must be > 0, got {bound!r}")
+    x0 = np.asarray(task.x0, dtype=float)
+    if x0.shape != (task.N, task.n) or not np.isfinite(x0).all():
+        raise InputError(f"task x0 must be a finite array of shape ({task.N}, {task.n})")
+    steps = _position_steps(record_positions, iters)
+    n_steps = 0 if steps is None else steps.size
+    record_bytes = 8 * runs * (
+        n_steps * task.N * task.n + (iters + 1 if record_cost else 0) + (iters // 2 if record_ahat else 0)
+    )
+    if record_bytes > MAX_RECORD_BYTES:
+        raise InputError(
+            f"recording would need {record_bytes / 2**20:.0f} MiB (> {MAX_RECORD_BYTES / 2**20:.0f} MiB); "
+            "record fewer position steps, fewer runs, or turn off the cost/ahat histories"
+        )
+    return SimulationConfig(
+        task=task,
+        controller=controller,
+        gains=gains,
+        e=e,
+        c_bar=c_bar,
+        limit=limit,
+        feedback=fb,
+        perturbation=perturbation,
+        runs=runs,
+        iters=iters,
+        seed=seed,
+        threshold=threshold,
+        radius=radius,
+        bound=bound,
+        position_steps=steps,
+        record_cost=bool(record_cost),
+        record_ahat=bool(record_ahat),
+        progress=bool(progress),
+        a_table=a_table,
+        c_table=c_table,
+        noise_sampler=noise_sampler,
+    )

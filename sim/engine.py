@@ -1,0 +1,292 @@
+"""Batched simulator of the broadcast control system, eqs. (1)-(5), (7)-(8).
+
+All runs advance together as (runs, N, n) arrays; the update law is the
+controller's pure ``step`` (:mod:`sim.controllers`), so this module only holds
+the loop, the random streams, the divergence bookkeeping and the records.
+
+Per step k = 0..K (K = ``iters``):
+
+1. the global controller measures J(x(k)) and broadcasts y(k) = f(J(x(k))), eq. (5);
+2. the divergence check: a run diverges at k when x(k) or J(x(k)) is not
+   finite or max_ij |x_ij(k)| > ``bound``; it is then frozen (its state stops
+   being used, its J history after k is NaN);
+3. every robot applies u_i(k) (eq. (4) or (7)) and x(k+1) = x(k) + u(k), eq. (1).
+
+Randomness: run r draws from its own stream (:func:`sim.config.run_streams`),
+so run r's result does not depend on ``runs``.  Perturbations are drawn per run
+in chunks of even steps, ``perturbation.sample(rng_r, (chunk, N, n))``, which
+by the stream contract equals drawing step by step (what :mod:`sim.reference`
+does).  The same seed gives bit-identical output.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, make_config, run_streams
+from sim.controllers import make_controller
+from sim.progress import ProgressBar
+from sim.result import SimulationResult, role_success
+
+__all__ = ["simulate", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
+
+#: Elements per state array in one block of runs (bounds the temporaries).
+BLOCK_ELEMENTS = 2**15
+#: Bytes of pre-drawn perturbations held per block.
+DRAW_BUFFER_BYTES = 64 * 2**20
+#: Most even steps drawn at once.
+MAX_DRAW_CHUNK = 512
+#: Steps of cost / ahat buffered before writing them (runs-major) to the result.
+RECORD_CHUNK = 256
+
+
+class _Table:
+    """A gain schedule precomputed for k = 0..K-1, looked up by index."""
+
+    def __init__(self, schedule, table):
+        self.values = table.tolist()
+        self.kind = getattr(schedule, "kind", None)
+        self.spec = getattr(schedule, "spec", {})
+
+    def __call__(self, k):
+        return self.values[k]
+
+
+class _Gains:
+    def __init__(self, a, c):
+        self.a, self.c = a, c
+
+
+class _ColumnRecorder:
+    """Collects one row of values per step for the block's live runs and writes
+    them, runs-major, into columns of ``out`` (NaN for frozen runs)."""
+
+    def __init__(self, out, rows):
+        self.out, self.rows = out, rows
+        self.buf = None if out is None else np.empty((RECORD_CHUNK, rows.stop - rows.start))
+        self.start, self.fill = 0, 0
+
+    def add(self, values, live):
+        if self.out is None:
+            return
+        if live is None:
+            self.buf[self.fill] = values
+        else:
+            self.buf[self.fill] = np.nan
+            self.buf[self.fill, live] = values
+        self.fill += 1
+        if self.fill == RECORD_CHUNK:
+            self.flush()
+
+    def flush(self):
+        if self.out is None or self.fill == 0:
+            return
+        self.out[self.rows, self.start:self.start + self.fill] = self.buf[: self.fill].T
+        self.start += self.fill
+        self.fill = 0
+
+    def finish(self):
+        """Flush, and NaN for the columns never reached (every run frozen)."""
+        self.flush()
+        if self.out is not None:
+            self.out[self.rows, self.start:] = np.nan
+
+
+def simulate(
+    task,
+    *,
+    controller="standard",
+    gains=None,
+    e=None,
+    c_bar=None,
+    limit="elementwise",
+    feedback="identity",
+    q=None,
+    sigma=None,
+    perturbation="bernoulli",
+    runs=1,
+    iters=2000,
+    seed=0,
+    threshold=None,
+    radius=None,
+    bound=DEFAULT_BOUND,
+    record_positions=False,
+    record_cost=True,
+    record_ahat=True,
+    progress=False,
+) -> SimulationResult:
+    """Simulate ``runs`` independent runs of ``iters`` steps; see :class:`SimulationResult`.
+
+    - ``task``: an object with ``N, n, x0 (N, n), targets, name, cost(x)``.
+    - ``controller``: ``"standard"`` (eq. (4)), ``"modified"`` (eqs. (7)-(8),
+      needs ``e``; ``limit`` ``"elementwise"`` = the paper's gamma or
+      ``"euclidean"``, beyond the paper) or ``"cdrm"`` (interpretation,
+      READING.md; ``c_bar`` defaults to c(0) = c0).
+    - ``gains``: ``Gains(a, c)`` (default Table 1).
+    - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``.
+    - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
+    - ``threshold``: convergence level for J; ``radius``: role-assignment success
+      radius (default ``DEFAULT_RADIUS`` = 2.0); ``bound``: divergence bound on
+      max |x| (default ``DEFAULT_BOUND`` = 1e8).
+    - ``record_positions``: False, ``"all"`` or a list of steps.
+    """
+    cfg = make_config(
+        task, controller=controller, gains=gains, e=e, c_bar=c_bar, limit=limit, feedback=feedback,
+        q=q, sigma=sigma, perturbation=perturbation, runs=runs, iters=iters, seed=seed,
+        threshold=threshold, radius=radius, bound=bound, record_positions=record_positions,
+        record_cost=record_cost, record_ahat=record_ahat, progress=progress,
+    )
+    return run_config(cfg)
+
+
+def run_config(cfg) -> SimulationResult:
+    """Run a validated :class:`sim.config.SimulationConfig` with the batched engine."""
+    task = cfg.task
+    N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
+    gains = _Gains(_Table(cfg.gains.a, cfg.a_table), _Table(cfg.gains.c, cfg.c_table))
+    ctrl = make_controller(cfg.controller, gains, e=cfg.e, c_bar=cfg.c_bar, limit=cfg.limit)
+    steps = cfg.position_steps
+    out = {
+        "cost": np.empty((R, K + 1)) if cfg.record_cost else None,
+        "ahat": np.empty((R, K // 2)) if cfg.record_ahat else None,
+        "positions": None if steps is None else np.full((R, steps.size, N, n), np.nan),
+        "final_positions": np.empty((R, N, n)),
+        "final_cost": np.empty(R),
+        "convergence_time": np.full(R, -1, dtype=np.int64),
+        "divergence_step": np.full(R, -1, dtype=np.int64),
+        "saturation_fraction": np.empty(R),
+    }
+    block = max(1, min(R, BLOCK_ELEMENTS // (N * n)))
+    bar = ProgressBar(R * (K + 1)) if cfg.progress else None
+    with np.errstate(all="ignore"):
+        for r0 in range(0, R, block):
+            _run_block(cfg, ctrl, slice(r0, min(R, r0 + block)), out, bar)
+    if bar is not None:
+        bar.close()
+    diverged = out["divergence_step"] >= 0
+    targets = getattr(task, "targets", None)
+    success = None if targets is None else role_success(out["final_positions"], targets, cfg.radius, diverged)
+    return SimulationResult(
+        cost=out["cost"],
+        positions=out["positions"],
+        position_steps=steps,
+        final_positions=out["final_positions"],
+        final_cost=out["final_cost"],
+        convergence_time=out["convergence_time"] if cfg.threshold is not None else None,
+        diverged=diverged,
+        divergence_step=out["divergence_step"],
+        success=success,
+        saturation_fraction=out["saturation_fraction"],
+        ahat=out["ahat"],
+        config=cfg.to_dict("batched"),
+    )
+
+
+def _run_block(cfg, ctrl, rows, out, bar):
+    """Simulate the runs ``rows``.  Diverged runs are frozen by removing them
+    from the live arrays, so the rest go on at full speed."""
+    task = cfg.task
+    N, n, K = task.N, task.n, cfg.iters
+    R = rows.stop - rows.start
+    streams = [run_streams(cfg.seed, r) for r in range(rows.start, rows.stop)]
+    x = np.empty((R, N, n))
+    x[:] = np.asarray(task.x0, dtype=float)
+    state = ctrl.init(x)
+    fb, bound, threshold = cfg.feedback, cfg.bound, cfg.threshold
+
+    live = np.arange(R)  # block indices of the runs still simulated
+    all_live = True
+    div_step = np.full(R, -1, dtype=np.int64)
+    conv = np.full(R, -1, dtype=np.int64)
+    final_x = np.empty((R, N, n))
+    final_J = np.empty(R)
+    sat_count = np.zeros(R, dtype=np.int64)
+    odd_count = np.zeros(R, dtype=np.int64)
+    cost_rec = _ColumnRecorder(out["cost"], rows)
+    ahat_rec = _ColumnRecorder(out["ahat"], rows)
+    pos_steps = {} if cfg.position_steps is None else {int(s): i for i, s in enumerate(cfg.position_steps)}
+
+    n_even = (K + 1) // 2  # even steps k < K, each draws beta(k)
+    draw_chunk = int(max(1, min(MAX_DRAW_CHUNK, DRAW_BUFFER_BYTES // (8 * R * N * n))))
+    betas, beta_start = None, 0
+    noise, noise_start = None, 0
+    J = np.zeros(R)
+
+    for k in range(K + 1):
+        J = np.asarray(task.cost(x), dtype=float).reshape(live.size)
+        # Divergence check: one fast global reduction; per run only when it trips.
+        size = np.abs(x).max() if x.size else 0.0
+        if not (size <= bound and np.isfinite(size) and np.isfinite(J).all()):
+            per_run = np.abs(x).reshape(live.size, -1).max(axis=1)
+            bad = ~(per_run <= bound) | ~np.isfinite(per_run) | ~np.isfinite(J)
+        else:
+            bad = None
+        where = None if all_live else live
+        cost_rec.add(J, where)
+        if k in pos_steps:
+            snap = np.full((R, N, n), np.nan)
+            snap[live] = x
+            out["positions"][rows, pos_steps[k]] = snap
+        if threshold is not None:
+            hit = (J <= threshold) & (conv[live] < 0)
+            if bad is not None:
+                hit &= ~bad
+            if hit.any():
+                conv[live[hit]] = k
+        if bad is not None and bad.any():
+            gone = live[bad]
+            div_step[gone] = k
+            final_x[gone] = x[bad]
+            final_J[gone] = J[bad]
+            keep = ~bad
+            live, all_live = live[keep], False
+            x, J = x[keep], J[keep]
+            state = type(state)(*(field[keep] for field in state))
+            streams = [s for s, kept in zip(streams, keep) if kept]
+            betas = None if betas is None else betas[:, keep]
+            noise = None if noise is None else noise[:, keep]
+            if live.size == 0:
+                break
+        if k == K:
+            break
+        if fb.needs_noise:
+            if noise is None or k - noise_start >= noise.shape[0]:
+                noise_start = k
+                count = min(RECORD_CHUNK, K - k)
+                noise = np.empty((count, live.size))
+                for j, (_, noise_rng) in enumerate(streams):
+                    noise[:, j] = cfg.noise_sampler.sample(noise_rng, (count,))
+            y = fb.apply(J, noise[k - noise_start])
+        else:
+            y = fb.apply(J)
+        if k % 2 == 0:
+            j = k // 2
+            if betas is None or j - beta_start >= betas.shape[0]:
+                beta_start = j
+                count = min(draw_chunk, n_even - j)
+                betas = np.empty((count, live.size, N, n))
+                for r, (beta_rng, _) in enumerate(streams):
+                    betas[:, r] = cfg.perturbation.sample(beta_rng, (count, N, n))
+            u, state, _ = ctrl.step(k, state, y, betas[j - beta_start])
+        else:
+            u, state, info = ctrl.step(k, state, y, None)
+            where = None if all_live else live
+            ahat_rec.add(info["ahat"], where)
+            if all_live:
+                sat_count += info["saturated"]
+                odd_count += 1
+            else:
+                sat_count[live] += info["saturated"]
+                odd_count[live] += 1
+        x += u  # eq. (1)
+        if bar is not None and k % 64 == 0:
+            bar.update(rows.start * (K + 1) + (k + 1) * R)
+
+    cost_rec.finish()
+    ahat_rec.finish()
+    final_x[live] = x
+    final_J[live] = J
+    out["final_positions"][rows] = final_x
+    out["final_cost"][rows] = final_J
+    out["divergence_step"][rows] = div_step
+    out["convergence_time"][rows] = conv
+    out["saturation_fraction"][rows] = np.where(odd_count > 0, sat_count / np.maximum(odd_count, 1), np.nan)

@@ -1,0 +1,127 @@
+"""The one result object of a simulation, python-control style.
+
+Axis order everywhere: (runs, steps, robots, dims).  Steps k run 0..K with
+K = ``iters``; every k (even and odd) is a step of eq. (1).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class SimulationResult:
+    """Outcome of ``simulate`` for ``runs`` independent runs.
+
+    Fields (R = runs, K = iters):
+
+    - ``cost`` (R, K+1): J(x(k)) for k = 0..K, or None (``record_cost=False``).
+      After a run's divergence step the entries are NaN (the run is frozen).
+    - ``positions`` (R, S, N, n): x(k) at the steps ``position_steps`` (S,),
+      or None.  NaN after the divergence step.
+    - ``final_positions`` (R, N, n): x(K), or x(k_div) for a diverged run.
+    - ``final_cost`` (R,): J at the last step reached (K or k_div).
+    - ``convergence_time`` (R,) int: first k with J(x(k)) <= threshold, -1 if
+      never (JSON null); None when no threshold was given.
+    - ``diverged`` (R,) bool; ``divergence_step`` (R,) int, -1 if not diverged
+      (JSON null).  A run diverges at the first k where x(k) or J(x(k)) is not
+      finite or max_ij |x_ij(k)| > ``bound``.
+    - ``success`` (R,) bool or None: each target has exactly one robot within
+      ``radius`` at the final step (False for a diverged run); None for tasks
+      without targets.
+    - ``saturation_fraction`` (R,): fraction of the deterministic (odd) steps
+      executed where the limit was active (any element clipped); NaN if none.
+    - ``ahat`` (R, K//2): eq. (13)'s effective gain of pair j (steps 2j, 2j+1),
+      NaN after divergence; None if not recorded.
+    - ``config``: the full configuration (JSON-able).
+    """
+
+    cost: np.ndarray | None
+    positions: np.ndarray | None
+    position_steps: np.ndarray | None
+    final_positions: np.ndarray
+    final_cost: np.ndarray
+    convergence_time: np.ndarray | None
+    diverged: np.ndarray
+    divergence_step: np.ndarray
+    success: np.ndarray | None
+    saturation_fraction: np.ndarray
+    ahat: np.ndarray | None
+    config: dict
+
+    @property
+    def converged(self) -> np.ndarray | None:
+        """(R,) bool: J reached the threshold at some step (None without threshold)."""
+        return None if self.convergence_time is None else self.convergence_time >= 0
+
+    def stats(self) -> dict:
+        """Convergence-time statistics over the converged runs, and counts.
+
+        Keys: ``min, max, mean, std, median`` (None when no run converged or no
+        threshold), ``converged``, ``diverged``, ``runs``, and ``success`` (count
+        or None).
+        """
+        out = {"runs": int(self.diverged.size), "diverged": int(self.diverged.sum())}
+        times = None if self.convergence_time is None else self.convergence_time[self.convergence_time >= 0]
+        out["converged"] = None if times is None else int(times.size)
+        for key, fn in (("min", np.min), ("max", np.max), ("mean", np.mean), ("std", np.std), ("median", np.median)):
+            out[key] = float(fn(times)) if times is not None and times.size else None
+        out["success"] = None if self.success is None else int(self.success.sum())
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-able summary: configuration, per-run lists, stats (no histories)."""
+
+        def nullable(values):
+            return [None if int(v) < 0 else int(v) for v in values]
+
+        sat = self.saturation_fraction
+        finite_sat = sat[np.isfinite(sat)]
+        return {
+            "config": self.config,
+            "convergence_times": None if self.convergence_time is None else nullable(self.convergence_time),
+            "diverged": [bool(v) for v in self.diverged],
+            "divergence_step": nullable(self.divergence_step),
+            "success": None if self.success is None else [bool(v) for v in self.success],
+            "saturation_fraction": [None if not np.isfinite(v) else float(v) for v in sat],
+            "final_cost": [float(v) if np.isfinite(v) else None for v in self.final_cost],
+            "stats": self.stats(),
+            "saturation_summary": {
+                "min": float(finite_sat.min()) if finite_sat.size else None,
+                "mean": float(finite_sat.mean()) if finite_sat.size else None,
+                "max": float(finite_sat.max()) if finite_sat.size else None,
+            },
+        }
+
+    def to_json(self, **kwargs) -> str:
+        """``to_dict()`` as a JSON string (NaN and inf never appear: they are null)."""
+        return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
+
+
+def role_success(final_positions, targets, radius, diverged) -> np.ndarray:
+    """(R,) bool: every target has exactly one robot within ``radius`` at the end.
+
+    Dense distances in blocks of runs for small N; a k-d tree per run for large
+    N (so N = 10,000 stays within memory).
+    """
+    x = np.asarray(final_positions, dtype=float)
+    p = np.asarray(targets, dtype=float)
+    diverged = np.asarray(diverged, dtype=bool)
+    R, N = x.shape[:2]
+    ok = np.zeros(R, dtype=bool)
+    live = np.flatnonzero(~diverged & np.isfinite(x).all(axis=(1, 2)))
+    if N * p.shape[0] <= 4096:
+        block = max(1, 2**20 // max(1, N * p.shape[0] * x.shape[2]))
+        for start in range(0, live.size, block):
+            idx = live[start:start + block]
+            dist = np.sqrt(((x[idx, :, None, :] - p[None, None, :, :]) ** 2).sum(axis=-1))
+            ok[idx] = ((dist <= radius).sum(axis=1) == 1).all(axis=1)
+        return ok
+    from scipy.spatial import cKDTree
+
+    for r in live:
+        counts = cKDTree(x[r]).query_ball_point(p, radius, return_length=True)
+        ok[r] = bool((counts == 1).all())
+    return ok

@@ -1,0 +1,105 @@
+"""``bcast check``: JSON shape, readable table, exit codes, one-line errors."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bcast.cli import main
+
+CONDITIONS = ["C1", "C2", "C3", "C4", "C5"]
+
+
+def run_json(capsys, *argv):
+    code = main(["check", *argv, "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0
+    assert err == ""
+    return json.loads(out)  # exactly one object: json.loads refuses trailing data
+
+
+def assert_shape(report):
+    assert list(report["conditions"]) == CONDITIONS
+    for result in report["conditions"].values():
+        assert result["verdict"] in ("holds", "fails", "unknown")
+        assert isinstance(result["method"], str) and isinstance(result["detail"], str)
+        for sub in result["checks"]:
+            assert {"name", "verdict", "detail"} <= set(sub)
+            assert sub["verdict"] in ("holds", "fails", "unknown")
+
+
+def test_consensus_json(capsys):
+    report = run_json(capsys, "--task", "consensus")
+    assert_shape(report)
+    conditions = report["conditions"]
+    assert conditions["C1"]["verdict"] == "holds" and conditions["C1"]["omega_0"] == 2
+    assert conditions["C2"]["verdict"] == "unknown"
+    assert conditions["C3"]["verdict"] == "holds"
+    assert report["gains"]["spec"] == "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
+
+
+def test_consensus_paper_gains_and_table_output(capsys):
+    code = main(["check", "--task", "consensus", "--gains", "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16"])
+    out, err = capsys.readouterr()
+    assert code == 0 and err == ""
+    for name in CONDITIONS:
+        assert any(line.startswith(name + " ") for line in out.splitlines())
+    assert "    - hessian_bounded: holds" in out
+
+
+def test_user_expression_and_box(capsys):
+    report = run_json(capsys, "--task-expr", "x_1_1**4", "--n", "1", "--box=-1,1")
+    assert_shape(report)
+    assert report["conditions"]["C1"]["verdict"] == "holds"
+    assert report["conditions"]["C1"]["omega_0"] >= 12
+    report = run_json(capsys, "--task-expr", "x_1_1**4", "--n", "1")
+    assert report["conditions"]["C1"]["verdict"] == "fails"
+
+
+def test_role_assignment_json_and_c2_simulation(capsys):
+    report = run_json(capsys, "--task", "role-assignment", "--c2-controller", "modified", "--runs", "2",
+                      "--iters", "40")
+    assert_shape(report)
+    c = report["conditions"]
+    assert c["C1"]["verdict"] == "fails" and "witness" in c["C1"]
+    assert c["C3"]["verdict"] != "holds"
+    assert c["C2"]["verdict"] in ("unknown", "fails")
+    assert "2 runs of 40 steps" in c["C2"]["method"]
+
+
+def test_subprocess_prints_one_json_object_and_no_warnings():
+    proc = subprocess.run(
+        [sys.executable, "-m", "bcast.cli", "check", "--task", "consensus", "--json"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0
+    assert proc.stderr == ""
+    assert_shape(json.loads(proc.stdout))
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--task-expr", "x_1_1 +"],
+        ["--task-expr", "__import__('os')"],
+        ["--task", "consensus", "--gains", "a0=-1,av=150,ap=1.55,c0=6,cp=0.86"],
+        ["--task", "consensus", "--gains", "a0=nan,av=150,ap=1.55,c0=6,cp=0.86"],
+        ["--task", "consensus", "--perturbation", "cauchy"],
+        ["--task", "consensus", "--N", "0"],
+        ["--task", "consensus", "--box", "2,1"],
+        ["--task", "consensus", "--box", "a,b"],
+        ["--task", "consensus", "--c2-controller", "modified", "--e", "-1"],
+        ["--task", "consensus", "--e", "0.5"],
+        ["--task", "nope"],
+        [],
+    ],
+)
+def test_bad_input_exits_2_with_one_line(capsys, argv):
+    code = main(["check", *argv])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert out == ""
+    assert err.startswith("bcast: error: ")
+    assert err.count("\n") == 1

@@ -1,0 +1,147 @@
+"""sympy -> numpy compilation (theory/codegen.py): against expr.subs/evalf and finite differences."""
+import numpy as np
+import pytest
+import sympy
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from tests import strategies as S
+from tests.tolerances import BATCH_VS_SINGLE_RTOL, COMPILED_VS_SYMPY_RTOL, FD_RTOL, FD_STEP
+from theory import codegen
+from theory.parser import parse_expression
+from theory.tasks import symbols_for
+
+N, n = 2, 2
+SYMBOLS = symbols_for(N, n)
+NAMES = [s.name for s in SYMBOLS]
+TABLE = {s.name: s for s in SYMBOLS}
+
+points = hnp.arrays(float, (N, n), elements=st.floats(-2, 2, allow_nan=False))
+batches = hnp.arrays(float, st.tuples(st.integers(1, 3), st.just(N), st.just(n)),
+                     elements=st.floats(-2, 2, allow_nan=False))
+
+
+def exact_value(expr, point):
+    """expr at the point by sympy: substitute exact rationals of the floats, 30 digits."""
+    values = {s: sympy.Rational(float(v)) for s, v in zip(SYMBOLS, np.ravel(point))}
+    return complex(expr.subs(values).evalf(30))
+
+
+def central_difference(f, x, out_shape):
+    """d f / d x_k by central differences, for every flat coordinate k of x (N, n)."""
+    flat = x.ravel()
+    columns = []
+    for k in range(flat.size):
+        h = FD_STEP * (1 + abs(flat[k]))
+        up, down = flat.copy(), flat.copy()
+        up[k] += h
+        down[k] -= h
+        columns.append((f(up.reshape(x.shape)) - f(down.reshape(x.shape))) / (2 * h))
+    return np.moveaxis(np.array(columns), 0, -1).reshape(out_shape)
+
+
+@given(S.grammar_expressions(NAMES, smooth=True), points)
+def test_compiled_cost_gradient_hessian_match_sympy_subs(pair, point):
+    text, expr = pair
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    gradient = codegen.gradient_exprs(expr, SYMBOLS)
+    hessian = codegen.hessian_matrix(gradient, SYMBOLS)
+    expected_cost = exact_value(expr, point)
+    expected_gradient = np.array([exact_value(g, point) for g in gradient])
+    expected_hessian = np.array([[exact_value(hessian[r, c], point) for c in range(N * n)] for r in range(N * n)])
+    # The smooth strategy is real-valued on the reals.
+    assert abs(expected_cost.imag) == 0
+    for got, expected in [
+        (compiled.cost(point), expected_cost.real),
+        (compiled.gradient(point).ravel(), expected_gradient.real),
+        (compiled.hessian(point), expected_hessian.real),
+    ]:
+        scale = 1 + np.max(np.abs(expected))
+        np.testing.assert_allclose(got, expected, rtol=0, atol=COMPILED_VS_SYMPY_RTOL * scale, err_msg=text)
+
+
+@given(S.grammar_expressions(NAMES, smooth=True), points)
+def test_compiled_derivatives_match_finite_differences(pair, point):
+    text, expr = pair
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    gradient = compiled.gradient(point)
+    hessian = compiled.hessian(point)
+    fd_gradient = central_difference(compiled.cost, point, (N, n))
+    fd_hessian = central_difference(lambda x: compiled.gradient(x).ravel(), point, (N * n, N * n))
+    scale = 1 + max(abs(float(compiled.cost(point))), np.max(np.abs(gradient)))
+    np.testing.assert_allclose(gradient, fd_gradient, rtol=0, atol=FD_RTOL * scale, err_msg=text)
+    scale = 1 + max(np.max(np.abs(gradient)), np.max(np.abs(hessian)))
+    np.testing.assert_allclose(hessian, fd_hessian.T, rtol=0, atol=FD_RTOL * scale, err_msg=text)
+    np.testing.assert_array_equal(hessian, hessian.T)
+
+
+@given(S.grammar_expressions(NAMES, smooth=True), batches)
+def test_batches_evaluate_row_by_row(pair, batch):
+    _, expr = pair
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    assert compiled.cost(batch).shape == batch.shape[:-2]
+    assert compiled.gradient(batch).shape == batch.shape
+    assert compiled.hessian(batch).shape == batch.shape[:-2] + (N * n, N * n)
+    for function in compiled:
+        values = function(batch)
+        for r in range(batch.shape[0]):
+            row = function(batch[r])
+            # Relative to the scale of the row: entries may be sums that cancel.
+            np.testing.assert_allclose(values[r], row, rtol=0, atol=BATCH_VS_SINGLE_RTOL * (1 + np.max(np.abs(row))))
+
+
+def test_constants_broadcast_to_the_batch_shape():
+    compiled = codegen.compile_task(sympy.Integer(7), SYMBOLS, N, n)
+    x = np.zeros((4, 3, N, n))
+    assert compiled.cost(x).shape == (4, 3)
+    assert np.all(compiled.cost(x) == 7)
+    assert np.all(compiled.gradient(x) == 0) and compiled.gradient(x).shape == x.shape
+    assert compiled.hessian(x).shape == (4, 3, N * n, N * n)
+    linear = codegen.compile_task(parse_expression("3*x_1_1 + x_2_2**2", TABLE), SYMBOLS, N, n)
+    g = linear.gradient(np.ones((5, N, n)))
+    np.testing.assert_array_equal(g[:, 0, 0], 3.0)
+    np.testing.assert_array_equal(g[:, 1, 1], 2.0)
+    assert linear.hessian(np.ones((5, N, n)))[:, 3, 3].tolist() == [2.0] * 5
+
+
+def test_compile_expression_vector_matrix_fix_the_symbol_order():
+    a, b = sympy.symbols("a b", real=True)
+    f = codegen.compile_expression(a - 2 * b, (a, b))
+    assert f(np.array([[1.0, 0.0], [0.0, 1.0]])).tolist() == [1.0, -2.0]
+    assert f(np.array([1.0, 1.0])).shape == ()
+    v = codegen.compile_vector([a, b, sympy.Integer(1)], (b, a))
+    assert v(np.array([[1.0, 2.0]])).tolist() == [[2.0, 1.0, 1.0]]
+    m = codegen.compile_matrix([[a, b], [b * a, 0]], (a, b))
+    assert m(np.array([2.0, 3.0])).tolist() == [[2.0, 3.0], [6.0, 0.0]]
+    with pytest.raises(ValueError):
+        f(np.zeros((2, 3)))
+
+
+def test_overflow_gives_inf_or_nan_without_warnings():
+    expr = parse_expression("exp(x_1_1) * x_1_2 + log(x_2_1) + sqrt(x_2_2)", TABLE)
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    x = np.array([[1e4, 0.0], [-1.0, -1.0]])  # overflow, 0*inf, log and sqrt of negatives
+    assert not np.isfinite(compiled.cost(x))
+    assert not np.all(np.isfinite(compiled.gradient(x)))
+    assert not np.all(np.isfinite(compiled.hessian(x)))
+
+
+def test_floor_and_abs_derivatives_are_taken_almost_everywhere():
+    expr = parse_expression("floor(x_1_1) + Abs(x_1_2)**3 + Abs(x_2_1*x_2_2)", TABLE)
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    x = np.array([[1.5, -2.0], [3.0, -0.5]])
+    np.testing.assert_allclose(compiled.gradient(x), [[0.0, -12.0], [0.5, -3.0]])  # sign(x*y)*y
+    hessian = compiled.hessian(x)
+    assert hessian[1, 1] == pytest.approx(12.0) and hessian[2, 3] == pytest.approx(-1.0)
+    assert hessian[0, 0] == 0.0
+
+
+def test_program_differentiation_agrees_with_sympy_diff_on_a_product():
+    xs = sympy.symbols("a b c d", real=True)
+    expr = sympy.Mul(*[sympy.sqrt(1 + (xs[i] - xs[j]) ** 2) for i in range(4) for j in range(i + 1, 4)])
+    program, jacobian = codegen.differentiate_program(codegen.program_of([expr]), xs)
+    gradient = codegen.compile_program(codegen.Program(program.assignments, tuple(jacobian[0])), xs)
+    point = [0.3, -1.2, 0.7, 2.0]
+    expected = [float(sympy.diff(expr, s).subs(dict(zip(xs, point)))) for s in xs]
+    np.testing.assert_allclose(gradient(*point), expected, rtol=1e-13)

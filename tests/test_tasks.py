@@ -1,0 +1,213 @@
+"""Tasks (theory/tasks.py): built-in closed forms vs compiled sympy, derivatives, validation."""
+import functools
+
+import numpy as np
+import pytest
+import sympy
+from hypothesis import given
+from hypothesis import strategies as st
+
+from bcast.errors import InputError
+from tests import strategies as S
+from tests.tolerances import BATCH_VS_SINGLE_RTOL, BUILTIN_VS_COMPILED_RTOL, FD_RTOL, FD_STEP
+from theory import tasks as T
+from theory.codegen import compile_task
+
+
+def central_difference(f, x, out_shape):
+    flat = x.ravel()
+    columns = []
+    for k in range(flat.size):
+        h = FD_STEP * (1 + abs(flat[k]))
+        up, down = flat.copy(), flat.copy()
+        up[k] += h
+        down[k] -= h
+        columns.append((f(up.reshape(x.shape)) - f(down.reshape(x.shape))) / (2 * h))
+    return np.moveaxis(np.array(columns), 0, -1).reshape(out_shape)
+
+
+@st.composite
+def small_tasks(draw, names=T.TASK_NAMES):
+    """A built-in task with N <= 3, n <= 2 and, at separated points, a state x (runs, N, n)."""
+    name = draw(st.sampled_from(names))
+    N = draw(st.integers(1, 3))
+    n = draw(st.integers(1, 2))
+    runs = 2
+    points = draw(S.separated_points(N, n, runs + 1))
+    targets, x = points[:N], points[N:].reshape(runs, N, n)
+    lam = draw(st.sampled_from([1.0, 1e6, 1e30])) if name != "consensus" else None
+    return T.make_task(name, N=N, n=n, targets=targets, lam=lam), x
+
+
+@given(small_tasks())
+def test_builtin_numpy_cost_equals_compiled_sympy_cost(case):
+    task, x = case
+    compiled = compile_task(task.expr, task.symbols, task.N, task.n)
+    np.testing.assert_allclose(task.cost(x), compiled.cost(x), rtol=BUILTIN_VS_COMPILED_RTOL)
+    assert task.cost(x).shape == x.shape[:1]
+    assert task.cost(x[0]).shape == ()
+
+
+@functools.lru_cache(maxsize=None)
+def default_task(name, N, n, lam):
+    """Compiled once per size: the default layout's targets (compilation is the slow part)."""
+    return T.make_task(name, N=N, n=n, lam=lam)
+
+
+@st.composite
+def tasks_and_states(draw):
+    """A cached built-in task (N in 2..3, n in 1..2) and a state separated from its targets.
+
+    N >= 2: for N = 1 the overlap term is the constant lam (an empty product), which
+    swallows the attraction term in floating point, so differences of J are meaningless.
+    """
+    name = draw(st.sampled_from(T.TASK_NAMES))
+    N, n = draw(st.integers(2, 3)), draw(st.integers(1, 2))
+    lam = None if name == "consensus" else draw(st.sampled_from([1.0, 1e30]))
+    task = default_task(name, N, n, lam)
+    return task, draw(S.separated_points(N, n, 1, avoid=task.targets))
+
+
+@given(tasks_and_states())
+def test_builtin_gradient_and_hessian_match_finite_differences(case):
+    task, point = case
+    gradient = task.gradient(point)
+    hessian = task.hessian(point)
+    fd_gradient = central_difference(task.cost, point, point.shape)
+    fd_hessian = central_difference(lambda y: task.gradient(y).ravel(), point, hessian.shape)
+    # Eq. (6) reaches ~1e30 * distance^-k: compare relative to the scale of the values.
+    np.testing.assert_allclose(gradient, fd_gradient, rtol=0, atol=FD_RTOL * np.max(np.abs(gradient)))
+    np.testing.assert_allclose(hessian, fd_hessian.T, rtol=0, atol=FD_RTOL * np.max(np.abs(hessian)))
+    batch = np.stack([point, point + 1.0])
+    assert task.gradient(batch).shape == batch.shape
+    assert task.hessian(batch).shape == (2, task.N * task.n, task.N * task.n)
+    # Relative to the matrix scale: entries can be sums that cancel to 1e-3 of it.
+    np.testing.assert_allclose(task.hessian(batch)[0], hessian, rtol=0,
+                               atol=BATCH_VS_SINGLE_RTOL * np.max(np.abs(hessian)))
+
+
+def test_consensus_closed_forms_match_codegen():
+    task = T.make_task("consensus", N=3, n=2)
+    compiled = compile_task(task.expr, task.symbols, 3, 2)
+    x = np.random.default_rng(0).uniform(0, 100, (4, 3, 2))
+    np.testing.assert_allclose(task.gradient(x), compiled.gradient(x), rtol=1e-14)
+    np.testing.assert_array_equal(task.hessian(x), compiled.hessian(x))
+
+
+def test_table1_role_assignment_derivatives():
+    """N = 6, lam = 1e30 as in Table 1: J ~ 2.5e10 at x0, so everything is relative.
+
+    (The as-printed variant goes through the same codegen; it is covered at small N.)
+    """
+    task = T.make_task("role-assignment")
+    point = np.array(task.x0)
+    gradient = task.gradient(point)
+    fd_gradient = central_difference(task.cost, point, point.shape)
+    np.testing.assert_allclose(gradient, fd_gradient, rtol=0, atol=FD_RTOL * np.max(np.abs(gradient)))
+    hessian = task.hessian(point)
+    fd_hessian = central_difference(lambda y: task.gradient(y).ravel(), point, hessian.shape)
+    np.testing.assert_allclose(hessian, fd_hessian.T, rtol=0, atol=FD_RTOL * np.max(np.abs(hessian)))
+
+
+def test_table1_defaults_and_the_overlap_readings():
+    task = T.make_task("role-assignment")
+    assert (task.N, task.n, task.params) == (6, 2, {"lam": 1e30})
+    np.testing.assert_array_equal(task.x0, T.TABLE1_X0)
+    np.testing.assert_array_equal(task.targets, T.TABLE1_TARGETS)
+    assert "Table 1" in task.reading
+    x, p = np.array(T.TABLE1_X0, float), np.array(T.TABLE1_TARGETS, float)
+    attraction = sum(np.prod([np.linalg.norm(x[i] - p[j]) for j in range(6)]) for i in range(6))
+    robots = np.prod([np.linalg.norm(x[i] - x[j]) for i in range(6) for j in range(i + 1, 6)])
+    printed = np.prod([np.linalg.norm(x[i] - p[j]) for i in range(6) for j in range(i + 1, 6)])
+    assert task.cost(x) == pytest.approx(attraction + 1e30 / robots, rel=1e-13)
+    assert T.make_task("role-assignment-as-printed").cost(x) == pytest.approx(attraction + 1e30 / printed, rel=1e-13)
+    assert T.make_task("consensus").cost(x) == pytest.approx(((x - p) ** 2).sum(), rel=1e-15)
+    # lam = 1e30 enters the expression exactly, as 10**30.
+    assert sympy.Integer(10**30) in task.expr.atoms(sympy.Integer)
+
+
+def test_expr_is_cached_and_symbols_are_robot_major():
+    task = T.make_task("consensus", N=2, n=3)
+    assert task.expr is task.expr
+    assert [s.name for s in task.symbols] == ["x_1_1", "x_1_2", "x_1_3", "x_2_1", "x_2_2", "x_2_3"]
+    assert all(s.is_real for s in task.symbols)
+
+
+@pytest.mark.parametrize("N, n", [(1, 1), (1, 2), (4, 1), (5, 3), (7, 2), (50, 2)])
+def test_default_layouts_are_deterministic_and_separated(N, n):
+    x0, targets = T.default_layout(N, n)
+    assert x0.shape == targets.shape == (N, n)
+    np.testing.assert_array_equal(x0, T.default_layout(N, n)[0])
+    points = np.concatenate([x0, targets])
+    distances = np.linalg.norm(points[:, None] - points[None], axis=-1)[np.triu_indices(2 * N, 1)]
+    assert distances.min() > 0
+    assert np.isfinite(T.make_task("role-assignment", N=min(N, 6), n=n).cost(T.make_task(
+        "role-assignment", N=min(N, 6), n=n).x0))
+
+
+def test_consensus_scales_to_ten_thousand_robots():
+    task = T.make_task("consensus", N=10_000, n=2)
+    x = np.stack([task.x0, task.targets])
+    cost = task.cost(x)
+    assert cost[1] == 0 and cost[0] > 0
+    assert task.gradient(x).shape == (2, 10_000, 2)
+    assert "expr" not in task.__dict__  # nothing symbolic was built
+
+
+def test_cost_never_warns_and_reports_overflow_as_inf():
+    task = T.make_task("role-assignment", N=3, n=2)
+    huge = np.full((3, 2), 1e200)
+    assert not np.isfinite(task.cost(huge))  # robots coincide and distances overflow
+    assert np.isinf(T.make_task("consensus").cost(np.full((6, 2), 1e300)))
+
+
+def test_user_expression_task():
+    task = T.task_from_expression("(x_1_1 - 3)**2 + (x_1_2 + 1)**2", N=1, n=2)
+    assert task.name == T.EXPRESSION_TASK and task.targets is None
+    np.testing.assert_array_equal(task.x0, np.zeros((1, 2)))
+    assert task.cost(np.array([[3.0, -1.0]])) == 0
+    np.testing.assert_allclose(task.gradient(np.zeros((1, 2))), [[-6.0, 2.0]])
+    np.testing.assert_allclose(task.hessian(np.zeros((1, 2))), 2 * np.eye(2))
+    assert task.describe()["params"] == {"expression": "(x_1_1 - 3)**2 + (x_1_2 + 1)**2"}
+    with pytest.raises(InputError, match="'x_7_1'"):
+        T.task_from_expression("x_7_1**2", N=6, n=2)
+    with pytest.raises(InputError):
+        T.task_from_expression("x_1_1", N=1, n=1, x0=[[1.0, 2.0]])
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"name": "nope"}, "unknown task"),
+        ({"name": "consensus", "N": 3, "targets": np.zeros((4, 2))}, "targets must have shape (3, 2)"),
+        ({"name": "consensus", "targets": np.zeros((6, 3)), "n": 2}, "targets must have shape"),
+        ({"name": "consensus", "x0": np.zeros(12)}, "x0 must have shape"),
+        ({"name": "consensus", "x0": np.full((6, 2), np.nan)}, "finite"),
+        ({"name": "role-assignment", "targets": np.full((6, 2), np.inf)}, "finite"),
+        ({"name": "role-assignment", "lam": -1.0}, "lam must be > 0"),
+        ({"name": "role-assignment", "lam": 0.0}, "lam must be > 0"),
+        ({"name": "role-assignment", "lam": float("nan")}, "lam must be finite"),
+        ({"name": "consensus", "lam": 1.0}, "lam applies only"),
+        ({"name": "consensus", "N": 0}, "N must be a positive integer"),
+        ({"name": "consensus", "n": 2.5}, "n must be a positive integer"),
+        ({"name": "consensus", "x0": [["a", "b"]]}, "x0 must be an array of numbers"),
+    ],
+)
+def test_make_task_rejects_bad_input_with_one_line(kwargs, fragment):
+    kwargs = dict(kwargs)
+    with pytest.raises(InputError) as info:
+        T.make_task(kwargs.pop("name"), **kwargs)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_state_shape_is_checked():
+    with pytest.raises(InputError, match=r"\(\.\.\., 6, 2\)"):
+        T.make_task("consensus").cost(np.zeros((6, 3)))
+
+
+def test_describe_is_json_ready():
+    import json
+
+    summary = T.make_task("role-assignment-as-printed", N=3, n=2, lam=5.0).describe()
+    assert json.loads(json.dumps(summary)) == summary
+    assert summary["params"] == {"lam": 5.0} and "as printed" in summary["reading"]

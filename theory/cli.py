@@ -1,0 +1,186 @@
+"""``bcast check``: Theorem 1's conditions C1-C5 for a task, gains and perturbation.
+
+Prints a table (condition, verdict, method, detail, sub-checks indented) or,
+with ``--json``, exactly one JSON object ``{"task", "gains", "perturbation",
+"box", "conditions": {"C1": {...}, ..., "C5": {...}}}``.  Exit code 0 whenever
+the check ran, whatever the verdicts; bad input raises InputError (exit 2 via
+:mod:`bcast.cli`).
+"""
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+
+from bcast.errors import InputError, require_positive
+from bcast.options import (
+    add_gain_options,
+    add_perturbation_option,
+    add_task_options,
+    gains_from_args,
+    nonnegative_int,
+    perturbation_from_args,
+    positive_float,
+    positive_int,
+    task_from_args,
+)
+
+#: Table 1's gains (the default of ``bcast check``).
+TABLE1_GAINS_SPEC = "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
+C2_CONTROLLERS = ("standard", "modified", "cdrm")
+C2_DEFAULT_RUNS = 10
+C2_DEFAULT_ITERS = 2000
+C2_MAX_RECORDED = 2**23  # recorded position elements (64 MiB) above which only final positions are kept
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "check",
+        help="check Theorem 1's conditions C1-C5 (holds / fails / unknown, with method and witness)",
+        description="Check Theorem 1's conditions C1-C5 for a task J, gains a(k), c(k) and the perturbation "
+        "beta.  'holds' only with a proof; numerical samples alone give 'unknown'; a counterexample gives "
+        "'fails' with a witness.  Exit code 0 whenever the check ran.",
+    )
+    add_task_options(parser)
+    add_gain_options(parser)  # its help names Table 1's values, the default here (TABLE1_GAINS_SPEC)
+    add_perturbation_option(parser)
+    parser.add_argument(
+        "--box",
+        metavar="LO,HI",
+        help="check C1 on the box [LO, HI]^{nN} instead of R^{nN} (rigorous interval bound on the Hessian); "
+        "write --box=-1,1 when LO is negative",
+    )
+    parser.add_argument(
+        "--c2-controller",
+        choices=C2_CONTROLLERS,
+        help="gather C2 evidence by simulating this controller (standard eq. (4), modified eqs. (7)-(8), "
+        "cdrm: interpretation of READING.md); without it C2 is unknown",
+    )
+    parser.add_argument("--e", type=positive_float, help="saturation level e of the modified controller "
+                        "(default Table 1's 0.5)")
+    parser.add_argument("--c-bar", type=positive_float, help="CDRM constant c_bar (default c(0) = c0)")
+    parser.add_argument("--runs", type=positive_int, default=C2_DEFAULT_RUNS,
+                        help=f"C2 simulation runs (default {C2_DEFAULT_RUNS})")
+    parser.add_argument("--iters", type=positive_int, default=C2_DEFAULT_ITERS,
+                        help=f"C2 simulation steps K (default {C2_DEFAULT_ITERS})")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="C2 simulation seed (default 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    parser.set_defaults(func=run)
+
+
+def _c2_evidence(args, task, gains, perturbation):
+    """Simulate the chosen controller and turn the result into C2 evidence (or None)."""
+    if args.c2_controller is None:
+        for name in ("e", "c_bar"):
+            if getattr(args, name) is not None:
+                raise InputError(f"--{name.replace('_', '-')} needs --c2-controller")
+        return None
+    from sim.engine import simulate
+    from theory.conditions import c2_evidence_from_simulation
+    from theory.gains import TABLE1_E
+
+    e = args.e
+    if args.c2_controller == "modified" and e is None:
+        e = TABLE1_E
+    if e is not None:
+        require_positive("e", e)
+    result = simulate(
+        task,
+        controller=args.c2_controller,
+        gains=gains,
+        e=e,
+        c_bar=args.c_bar,
+        perturbation=perturbation,
+        runs=args.runs,
+        iters=args.iters,
+        seed=args.seed,
+        record_ahat=False,
+        # every step's positions for max |x(k)|, unless that would be large (then final positions only)
+        record_positions=args.runs * (args.iters + 1) * task.N * task.n <= C2_MAX_RECORDED,
+    )
+    return c2_evidence_from_simulation(result)
+
+
+def _jsonable(value):
+    """Plain JSON: numpy scalars/arrays to Python, non-finite floats to strings ("inf", "nan")."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else str(value)
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
+
+
+def _gains_summary(args, gains) -> dict:
+    overridden = args.a_expr is not None and args.c_expr is not None
+    spec = args.gains if args.gains is not None else (None if overridden else TABLE1_GAINS_SPEC)
+    out = {"spec": spec, "table1_default": args.gains is None and not overridden}
+    for name, schedule in (("a", gains.a), ("c", gains.c)):
+        out[name] = {"kind": getattr(schedule, "kind", None), **dict(getattr(schedule, "spec", {}) or {})}
+    if args.a_expr is not None:
+        out["a_expr"] = args.a_expr
+    if args.c_expr is not None:
+        out["c_expr"] = args.c_expr
+    return out
+
+
+def _table(report: dict) -> str:
+    task = report["task"]
+    lines = [
+        f"task: {task['name']} (N={task['N']}, n={task['n']})"
+        + (f"  reading: {task['reading']}" if task.get("reading") else ""),
+        f"gains: {report['gains']['spec'] or 'expressions'}"
+        + (" (Table 1 default)" if report["gains"]["table1_default"] else "")
+        + (f" (a(k) = {report['gains']['a_expr']})" if "a_expr" in report["gains"] else "")
+        + (f" (c(k) = {report['gains']['c_expr']})" if "c_expr" in report["gains"] else ""),
+        f"perturbation: {report['perturbation']}",
+        f"C1 domain: {report['box'] or 'R^{nN}'}",
+        "",
+        f"{'condition':<10} {'verdict':<8} method",
+    ]
+    for name, result in report["conditions"].items():
+        lines.append(f"{name:<10} {result['verdict']:<8} {result['method']}")
+        lines.append(f"{'':<10} {'':<8} {result['detail']}")
+        if "omega_0" in result and "omega_0" not in result["detail"]:
+            lines.append(f"{'':<10} {'':<8} omega_0 = {result['omega_0']:.6g} ({result.get('omega_0_norm')})")
+        for sub in result.get("checks", []):
+            lines.append(f"    - {sub['name']}: {sub['verdict']}: {sub['detail']}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from theory.conditions import check_all, normalise_box
+
+    task = task_from_args(args)
+    gains = gains_from_args(args, default=TABLE1_GAINS_SPEC)
+    perturbation = perturbation_from_args(args)
+    box = normalise_box(args.box, task.N * task.n)
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")  # numeric/sympy warnings are data here, never output
+        evidence = _c2_evidence(args, task, gains, perturbation)
+        results = check_all(task, gains, perturbation, box=box, c2_evidence=evidence)
+    report = {
+        "task": task.describe(),
+        "gains": _gains_summary(args, gains),
+        "perturbation": perturbation.name,
+        "box": args.box,
+        "conditions": {name: result.to_json() for name, result in results.items()},
+    }
+    report = _jsonable(report)
+    if args.json:
+        print(json.dumps(report, allow_nan=False))
+    else:
+        print(_table(report))
+    return 0
