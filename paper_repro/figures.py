@@ -30,8 +30,8 @@ def _cost_axes(ax, curves: dict, title: str, threshold=None):
         finite = np.flatnonzero(np.isfinite(shown))
         label = LABELS.get(controller, controller)
         if finite.size < cost.size:
-            last = int(finite[-1]) if finite.size else 0
-            label += f" (diverged after k={last})"
+            first_bad = int(finite[-1]) + 1 if finite.size else 0
+            label += f" (diverged at k={first_bad})"
         ax.plot(k, shown, color=COLOURS.get(controller), label=label, linewidth=1)
         if finite.size and finite.size < cost.size:
             ax.plot([finite[-1]], [shown[finite[-1]]], marker="x", color=COLOURS.get(controller))

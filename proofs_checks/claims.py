@@ -440,7 +440,8 @@ def check_eq18(samples, taylors, n, N, box_c1=None) -> ClaimResult:
 
     ``taylors`` are the :class:`proofs_checks.taylor.TaylorData` of ``samples``;
     ``box_c1`` is ``(omega_0, CheckResult)`` of C1 on the box of all segments
-    (:func:`proofs_checks.taylor.box_omega`).  With a non-constant Hessian a
+    (:func:`proofs_checks.taylor.box_omega`), or a callable returning it, called
+    only when needed.  With a non-constant Hessian a
     violation is a proof only if it survives with the rigorous
     ``sqrt(nN) * omega_0`` (>= the Frobenius norm) from that box.
     omega_0 is read as the largest of the Hessian norms on the segments (the
@@ -470,7 +471,10 @@ def check_eq18(samples, taylors, n, N, box_c1=None) -> ClaimResult:
         violations.append(int(bad.sum()))
     corrected = _check_corrected_18(samples, taylors, N, n)
     data = {"sampled": counts, "n": n, "N": N, "state_dimension_nN": n * N}
-    box_omega, box_result = box_c1 if box_c1 else (None, None)
+    box_omega, box_result = None, None
+    if found and not found[1].rigorous and box_c1 is not None:
+        # Only a violation with an estimated omega_0 needs the (costly) rigorous bound.
+        box_omega, box_result = box_c1() if callable(box_c1) else box_c1
     if box_result is not None:
         data["C1_on_segment_box"] = {"verdict": box_result.verdict, "detail": box_result.detail,
                                      "omega_0_spectral_upper": box_omega}

@@ -56,8 +56,8 @@ def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000
     samples = [visited, drawn]
     taylors = [taylor_data(task, s) for s in samples]
     c4 = check_c4(gains)
-    # A rigorous omega_0 only matters when the Hessian is not constant.
-    box_c1 = None if all(t.rigorous for t in taylors) else box_omega(task, samples)
+    # A rigorous omega_0 only matters when the Hessian is not constant (computed on demand).
+    box_c1 = None if all(t.rigorous for t in taylors) else (lambda: box_omega(task, samples))
     sums = claims.partial_sums(modified)
     n, N = task.n, task.N
     states = [np.asarray(task.x0, dtype=float)]

@@ -192,9 +192,13 @@ def _make_controller(name, a_of, c_of, limit: Limit, spec: dict) -> Controller:
                 return u, LocalState(beta, u, np.asarray(y, dtype=float)), {}
             a, c = a_of(k), c_of(k)
             delta_J = y - state.xi3
-            d = a * ((delta_J / c)[..., None, None] * (1.0 / state.xi1))  # eq. (8)
+            # eq. (8), d = a ((Delta J / c) xi1^{-1}), evaluated in place (same roundings).
+            d = np.divide(1.0, state.xi1)
+            d *= (delta_J / c)[..., None, None]
+            d *= a
             limited, active = limit.apply(d)
-            u = -state.xi2 - limited  # eq. (4) / (7), odd k
+            u = np.negative(state.xi2)
+            u -= limited  # eq. (4) / (7), odd k: u = -xi2 - gamma(d)
             info = {
                 "d": d,
                 "saturated": active,

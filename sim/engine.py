@@ -32,7 +32,7 @@ __all__ = ["simulate", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
 #: Elements per state array in one block of runs (bounds the temporaries).
 BLOCK_ELEMENTS = 2**15
 #: Bytes of pre-drawn perturbations held per block.
-DRAW_BUFFER_BYTES = 64 * 2**20
+DRAW_BUFFER_BYTES = 128 * 2**20
 #: Most even steps drawn at once.
 MAX_DRAW_CHUNK = 512
 #: Steps of cost / ahat buffered before writing them (runs-major) to the result.
@@ -210,6 +210,7 @@ def _run_block(cfg, ctrl, rows, out, bar):
     betas, beta_start = None, 0
     noise, noise_start = None, 0
     J = np.zeros(R)
+    waiting = True  # some live run has not reached the threshold yet
 
     for k in range(K + 1):
         J = np.asarray(task.cost(x), dtype=float).reshape(live.size)
@@ -226,12 +227,14 @@ def _run_block(cfg, ctrl, rows, out, bar):
             snap = np.full((R, N, n), np.nan)
             snap[live] = x
             out["positions"][rows, pos_steps[k]] = snap
-        if threshold is not None:
-            hit = (J <= threshold) & (conv[live] < 0)
-            if bad is not None:
-                hit &= ~bad
+        if threshold is not None and waiting:
+            hit = J <= threshold
             if hit.any():
+                hit &= conv[live] < 0
+                if bad is not None:
+                    hit &= ~bad
                 conv[live[hit]] = k
+                waiting = bool((conv[live] < 0).any())
         if bad is not None and bad.any():
             gone = live[bad]
             div_step[gone] = k

@@ -278,3 +278,26 @@ def test_instability_reports_the_reference_divergence_step():
     steps = [r["divergence_step"] for r in result.data["standard"]]
     assert steps == [int(k) if k >= 0 else None for k in ref.divergence_step]
     assert result.verdict == ("fails" if any(r["diverged"] for r in result.data["modified"]) else "unknown")
+
+
+def test_printed_eq18_fails_rigorously_for_a_quartic_with_a_box_bound():
+    """Non-constant Hessian: the violation must survive C1's rigorous interval bound on the box."""
+    from proofs_checks.taylor import box_omega
+    from theory.tasks import task_from_expression
+
+    task = task_from_expression("x_1_1**4 + x_2_1**4", N=2, n=1)
+    gains = paper_gains(1, 0, 1, "0.01", "0.1")
+    beta = np.array([[[1.0], [-1.0]]])
+    sample = step_sample(task, gains, 1.0, 1.0 * beta, beta, np.array([0]))
+    taylor = taylor_data(task, sample)
+    assert not taylor.rigorous
+    result = claims.check_eq18([sample], [taylor], 1, 2, lambda: box_omega(task, [sample]))
+    assert result.verdict == "fails"
+    w = result.witness
+    c = 0.01
+    lhs = (1 + c) ** 4 + (1 + c) ** 4 - 2.0  # J(x + c beta) - J(x) at x = beta = (1, -1)
+    assert lhs == pytest.approx(w["lhs_abs_Delta_J"], rel=1e-12)
+    # delta_0 = 4 (grad = 4 x^3); the bound uses sqrt(nN) * (C1's spectral bound) >= the Frobenius norm.
+    assert w["rhs_printed"] == pytest.approx(c * 1 * 4.0 + 0.5 * c * c * w["omega_0_rigorous_upper"] ** 2, rel=1e-12)
+    assert w["omega_0_rigorous_upper"] >= math.sqrt(2) * 12 * (1 + c) ** 2 * (1 - 1e-12)
+    assert lhs > w["rhs_printed"]
