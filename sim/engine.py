@@ -32,7 +32,7 @@ __all__ = ["simulate", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
 #: Elements per state array in one block of runs (bounds the temporaries).
 BLOCK_ELEMENTS = 2**15
 #: Bytes of pre-drawn perturbations held per block.
-DRAW_BUFFER_BYTES = 128 * 2**20
+DRAW_BUFFER_BYTES = 64 * 2**20
 #: Most even steps drawn at once.
 MAX_DRAW_CHUNK = 512
 #: Steps of cost / ahat buffered before writing them (runs-major) to the result.
@@ -208,6 +208,7 @@ def _run_block(cfg, ctrl, rows, out, bar):
     n_even = (K + 1) // 2  # even steps k < K, each draws beta(k)
     draw_chunk = int(max(1, min(MAX_DRAW_CHUNK, DRAW_BUFFER_BYTES // (8 * R * N * n))))
     betas, beta_start = None, 0
+    spare = [None, None]
     noise, noise_start = None, 0
     J = np.zeros(R)
     waiting = True  # some live run has not reached the threshold yet
@@ -266,7 +267,13 @@ def _run_block(cfg, ctrl, rows, out, bar):
             if betas is None or j - beta_start >= betas.shape[0]:
                 beta_start = j
                 count = min(draw_chunk, n_even - j)
-                betas = np.empty((count, live.size, N, n))
+                # Two buffers in turn: the state's xi1 may still view the other one;
+                # reusing them avoids fresh pages (page faults) on every chunk.
+                spare.reverse()
+                shape = (count, live.size, N, n)
+                if spare[0] is None or spare[0].shape != shape:
+                    spare[0] = np.empty(shape)
+                betas = spare[0]
                 for r, (beta_rng, _) in enumerate(streams):
                     betas[:, r] = cfg.perturbation.sample(beta_rng, (count, N, n))
             u, state, _ = ctrl.step(k, state, y, betas[j - beta_start])

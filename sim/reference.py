@@ -125,7 +125,10 @@ def _one_run(cfg, r):
            "odd_steps": 0, "saturated_steps": 0}
     for k in range(K + 1):
         X = np.array(x)
-        J = f64(np.asarray(task.cost(X), dtype=float).reshape(()))  # J(x(k))
+        # J(x(k)), evaluated as a batch of one: a compiled user cost on a single state
+        # works on numpy scalars, whose x**2 (pow) can differ by an ulp from the
+        # array path (x*x) the engine uses; the cost itself is tested in theory/.
+        J = f64(np.asarray(task.cost(X[None]), dtype=float).reshape(()))
         out["cost"].append(J)
         if k in position_steps:
             out["positions"][k] = X.copy()
