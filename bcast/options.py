@@ -69,12 +69,29 @@ def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) 
     parser.add_argument("--n", type=positive_int, default=None, help="dimensions per robot")
 
 
+def infer_sizes(text: str) -> tuple[int, int]:
+    """Smallest (N, n) that covers every ``x_<i>_<d>`` named in ``text``.
+
+    A plain scan of the names; the expression itself is parsed (and any bad
+    name refused) by :func:`theory.parser.parse_expression` afterwards.
+    """
+    import re
+
+    pairs = [(int(i), int(d)) for i, d in re.findall(r"(?<![A-Za-z0-9_])x_([0-9]{1,6})_([0-9]{1,6})(?![A-Za-z0-9_])", text)]
+    if not pairs:
+        return 1, 1
+    return max(1, max(i for i, _ in pairs)), max(1, max(d for _, d in pairs))
+
+
 def task_from_args(args):
+    """The task named by --task, or built from --task-expr; N and n default to the
+    smallest sizes covering the symbols the expression uses."""
     from theory.tasks import make_task, task_from_expression
 
     if getattr(args, "task_expr", None) is not None:
-        N = args.N if args.N is not None else 1
-        n = args.n if args.n is not None else 2
+        inferred_N, inferred_n = infer_sizes(args.task_expr)
+        N = args.N if args.N is not None else inferred_N
+        n = args.n if args.n is not None else inferred_n
         return task_from_expression(args.task_expr, N=N, n=n)
     return make_task(args.task, N=args.N, n=args.n)
 

@@ -8,7 +8,6 @@ last, so a failed or interrupted run leaves an existing report untouched.
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -16,6 +15,7 @@ import time
 
 import numpy as np
 
+from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
 from paper_repro import experiments, figures, report
 from paper_repro.config import CHOICES, ReproConfig
@@ -92,20 +92,7 @@ def _figure_summary(figure_data) -> dict:
 
 
 def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    return value
+    return to_jsonable(value, nonfinite="null")
 
 
 def tables_json(results, config) -> dict:

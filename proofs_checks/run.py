@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_positive
 from proofs_checks import claims
 from proofs_checks.taylor import box_omega, taylor_data
@@ -84,21 +85,8 @@ def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000
 
 
 def jsonable(value):
-    """``value`` with numpy scalars as Python numbers and NaN/inf as the strings "nan", "inf", "-inf"."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if np.isfinite(v) else str(v)
-    return value
+    """JSON-safe ``value``; NaN/inf become the strings "nan", "inf", "-inf"."""
+    return to_jsonable(value, nonfinite="string")
 
 
 def to_json(results: dict) -> dict:

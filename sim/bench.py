@@ -12,14 +12,30 @@ Four measurements (medians of ``repeats``; ``quick`` shrinks the sizes):
 (c) swarm: consensus with N = 10,000 robots, 10,000 steps, one run.  Target <= 10 s.
 (d) peak traced memory (tracemalloc) of 10,000 runs x 4,000 steps with the
     cost history recorded.  Target <= 1 GiB.
+(e) ``bcast check`` wall time as a fresh process (imports included), for the
+    built-in role-assignment task (N=6, n=2; target <= 10 s) and consensus
+    (target <= 3 s).
 """
 from __future__ import annotations
 
 import statistics
+import subprocess
+import sys
 import time
 import tracemalloc
 
-TARGETS = {"throughput_ratio": 100.0, "role_assignment_s": 5.0, "swarm_s": 10.0, "peak_memory_MiB": 1024.0}
+TARGETS = {
+    "throughput_ratio": 100.0,
+    "role_assignment_s": 5.0,
+    "swarm_s": 10.0,
+    "peak_memory_MiB": 1024.0,
+    "check_role_assignment_s": 10.0,
+    "check_consensus_s": 3.0,
+}
+
+
+def _check_command(task):
+    return [sys.executable, "-m", "bcast.cli", "check", "--task", task, "--json"]
 
 
 def _median_time(fn, repeats):
@@ -105,11 +121,22 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
         tracemalloc.stop()
     out["memory"] = {"peak_MiB": peak / 2**20}
 
+    say("(e) bcast check ...")
+    out["check"] = {}
+    for task_name in ("role-assignment", "consensus"):
+        command = _check_command(task_name)
+        out["check"][task_name] = {
+            "seconds": _median_time(lambda: subprocess.run(command, check=True, capture_output=True),
+                                    1 if quick else repeats)
+        }
+
     out["verdicts"] = {
         "throughput_ratio": out["throughput"]["ratio_vs_per_run_loop"] >= TARGETS["throughput_ratio"],
         "role_assignment_s": t_role <= TARGETS["role_assignment_s"],
         "swarm_s": t_swarm <= TARGETS["swarm_s"],
         "peak_memory_MiB": out["memory"]["peak_MiB"] <= TARGETS["peak_memory_MiB"],
+        "check_role_assignment_s": out["check"]["role-assignment"]["seconds"] <= TARGETS["check_role_assignment_s"],
+        "check_consensus_s": out["check"]["consensus"]["seconds"] <= TARGETS["check_consensus_s"],
     }
     if quick:
         out["note"] = "quick sizes: the targets apply to the full sizes only"
@@ -135,6 +162,10 @@ def format_table(results: dict) -> str:
          "<= 10 s", mark(v["swarm_s"])),
         ("(d) peak memory", f"{results['memory']['peak_MiB']:.0f} MiB "
          f"({s['memory_runs']} runs x {s['memory_iters']} steps)", "<= 1024 MiB", mark(v["peak_memory_MiB"])),
+        ("(e) bcast check role-assignment", f"{results['check']['role-assignment']['seconds']:.2f} s",
+         "<= 10 s", mark(v["check_role_assignment_s"])),
+        ("(e) bcast check consensus", f"{results['check']['consensus']['seconds']:.2f} s",
+         "<= 3 s", mark(v["check_consensus_s"])),
     ]
     width = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = [f"bcast bench ({'quick' if results['quick'] else 'full'}, median of {results['repeats']})"]

@@ -15,12 +15,12 @@ sampler).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_finite, require_positive
 from sim.controllers import CDRM_READING, CONTROLLER_NAMES, LIMIT_NAMES, Feedback, feedback as make_feedback
 
@@ -50,22 +50,7 @@ def run_streams(seed: int, r: int):
 
 
 def _to_jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _to_jsonable(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if math.isfinite(v) else None if math.isnan(v) else ("inf" if v > 0 else "-inf")
-    if value is None or isinstance(value, (str, int)):
-        return value
-    return str(value)
+    return to_jsonable(value, nonfinite="nan-null")
 
 
 @dataclass(frozen=True)

@@ -103,3 +103,16 @@ def test_bad_input_exits_2_with_one_line(capsys, argv):
     assert out == ""
     assert err.startswith("bcast: error: ")
     assert err.count("\n") == 1
+
+
+def test_task_expr_sizes_are_inferred_from_the_symbols(capsys):
+    report = run_json(capsys, "--task-expr", "(x_1_1-3)**2 + (x_3_2+1)**2")
+    assert report["task"]["N"] == 3 and report["task"]["n"] == 2
+
+
+def test_task_expr_with_too_many_symbols_is_refused(capsys):
+    from bcast.cli import main
+
+    assert main(["check", "--task-expr", "x_999999_1**2"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "at most" in err

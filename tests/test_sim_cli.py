@@ -101,5 +101,7 @@ def test_bench_quick_json(capsys, monkeypatch):
     code, out, _ = _run(capsys, ["bench", "--quick", "--json"])
     assert code == 0
     data = json.loads(out)
-    assert set(data["verdicts"]) == {"throughput_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB"}
+    assert set(data["verdicts"]) == {"throughput_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB",
+                                     "check_role_assignment_s", "check_consensus_s"}
+    assert all(entry["seconds"] > 0 for entry in data["check"].values())
     assert data["throughput"]["ratio_vs_per_run_loop"] > 0 and data["memory"]["peak_MiB"] > 0

@@ -9,11 +9,11 @@ the check ran, whatever the verdicts; bad input raises InputError (exit 2 via
 from __future__ import annotations
 
 import json
-import math
 import warnings
 
 import numpy as np
 
+from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_positive
 from bcast.options import (
     add_gain_options,
@@ -104,23 +104,7 @@ def _c2_evidence(args, task, gains, perturbation):
 
 
 def _jsonable(value):
-    """Plain JSON: numpy scalars/arrays to Python, non-finite floats to strings ("inf", "nan")."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else str(value)
-    if value is None or isinstance(value, str):
-        return value
-    return str(value)
+    return to_jsonable(value, nonfinite="string")
 
 
 def _gains_summary(args, gains) -> dict:

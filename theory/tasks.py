@@ -171,7 +171,10 @@ class Task:
         x = self._check_shape(x)
         with np.errstate(all="ignore"):
             if self.name == "consensus":
-                return ((x - self.targets) ** 2).sum((-2, -1))
+                # einsum on the flattened difference: ~2x faster than a reduction
+                # over two short trailing axes, and the same for every batch size.
+                diff = (x - self.targets).reshape(x.shape[:-2] + (-1,))
+                return np.einsum("...i,...i->...", diff, diff)
             if self.name in TASK_NAMES:
                 return _role_assignment_cost(x, self.targets, self.params["lam"], self.name)
         return self.compiled.cost(x)
@@ -286,6 +289,10 @@ def make_task(name: str, *, N=None, n=None, targets=None, x0=None, lam=None) -> 
     )
 
 
+#: Largest N*n of a user expression task (the Hessian has (N*n)^2 symbolic entries).
+MAX_EXPRESSION_SYMBOLS = 400
+
+
 def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
     """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`theory.parser`.
 
@@ -294,6 +301,12 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
     """
     N = _size("N", N, 1)
     n = _size("n", n, 1)
+    if N * n > MAX_EXPRESSION_SYMBOLS:
+        # a symbolic gradient and Hessian over more symbols than this is resource exhaustion
+        raise InputError(
+            f"an expression task may have at most {MAX_EXPRESSION_SYMBOLS} symbols x_<i>_<d>, "
+            f"got N*n = {N}*{n} = {N * n}"
+        )
     x0 = np.zeros((N, n)) if x0 is None else _array("x0", x0, N, n)
     symbols = symbols_for(N, n)
     expr = parse_expression(text, {s.name: s for s in symbols})
