@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import warnings
 
 from bcast.errors import EXIT_BAD_INPUT, InputError
+
+EXIT_INTERNAL_ERROR = 1
 
 # (module, purpose); each module defines register(subparsers).
 SUBCOMMAND_MODULES = (
@@ -63,6 +66,16 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("bcast: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not bad input: still one line, unless debugging
+        if os.environ.get("BCAST_DEBUG"):
+            raise
+        message = " ".join(str(exc).split())[:300]
+        print(
+            f"bcast: internal error: {type(exc).__name__}: {message} "
+            "(a bug; rerun with BCAST_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL_ERROR
     return int(code or 0)
 
 

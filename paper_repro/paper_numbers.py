@@ -21,6 +21,7 @@ TABLE1 = {
     "perturbation": "bernoulli (+-1, probability 1/2 each)",
     "gains": {"a0": 2.1, "av": 150, "ap": 1.55, "c0": 6, "cp": 0.86},
     "e": 0.5,
+    "tolerance": "none: these are inputs of every experiment, used exactly as printed (under the readings)",
 }
 
 # Consensus task: the paragraph after eq. (21).
@@ -29,6 +30,7 @@ CONSENSUS = {
     "gains": {"a0": 2.2, "av": 450, "ap": 0.95, "c0": 0.26, "cp": 0.16},
     "e": 1.0,
     "threshold": 5.0,
+    "tolerance": "none: inputs, used exactly as printed",
 }
 
 # Table 2: five gain rows; every row reads Converge / Diverge / Diverge.
@@ -46,6 +48,8 @@ TABLE2 = {
         {"gains": {"a0": 2.3, "av": 120, "ap": 1.8, "c0": 1.8, "cp": 0.26},
          "paper": {"modified": "converge", "standard": "diverge", "cdrm": "diverge"}},
     ],
+    "tolerance": "categorical, no numeric tolerance: a cell agrees when our most frequent outcome over the "
+    "configured runs (ReproConfig.table2_runs) is the printed word; the fractions are reported beside it",
 }
 
 # Table 3: convergence time (first k with J <= 5) on consensus over 10 runs.
@@ -59,12 +63,19 @@ TABLE3 = {
     # "the modified broadcast controller significantly improves the convergence
     # time approximately 32% compared to the standard" = 1 - 945.7 / 1390.7.
     "improvement_modified_vs_standard": 0.32,
+    "tolerance": "statistical, no fixed numeric tolerance (the printed values are 10-run samples): a printed "
+    "statistic agrees when it lies inside the central 95% of the same statistic over 10-run bootstrap samples "
+    "of our runs (paper_repro.stats.small_sample_ranges); the mean and std are also set against our 95% CIs; "
+    "'approximately 32%' is read as rounded to a whole percent (tests.tolerances.REPRO_PAPER_PERCENT_ROUNDING) "
+    "and set against our bootstrap 95% CI of 1 - mean ratio",
 }
 
 # Figure 9's text: one run each, "converges at around k = ...".
 FIG9 = {
     "source": "text on Figure 9",
     "convergence_time": {"modified": 1093, "standard": 1465, "cdrm": 858},
+    "tolerance": "order only: 'converges at around k = ...' are single-run readings and one run's time varies "
+    "by about one Table 3 std, so only the order of the three controllers is compared",
 }
 
 # Figure 7's text: modified converges, beginning at about k = 400; standard and
@@ -75,10 +86,15 @@ FIG7 = {
     "modified_begins_at": 400,
     "standard": "diverge",
     "cdrm": "diverge",
+    # "about k = 400" is read off a plot; the report calls our onset "much later" only beyond this factor.
+    "begins_at_tolerance_factor": 2,
+    "tolerance": "categorical for the outcomes (most frequent over many runs); a factor "
+    "begins_at_tolerance_factor on the visual 'about k = 400'",
 }
 
 # Figure 4: standard controller on role assignment diverges.
-FIG4 = {"source": "Figure 4 and its paragraph", "standard": "diverge"}
+FIG4 = {"source": "Figure 4 and its paragraph", "standard": "diverge",
+        "tolerance": "categorical: the plotted standard run diverges or not"}
 
 # Figures 6 and 8: positions at these iterations.
 SNAPSHOT_STEPS = (500, 1000, 1500, 2000)

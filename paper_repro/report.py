@@ -129,9 +129,10 @@ def figure_sentences(role, consensus) -> dict:
         begin = mod["success_from_step"]
         mod_text = (f"the plotted run ends with every target holding exactly one robot within r = "
                     f"{role['radius']:g} at k = {role['iters']}, continuously from k = {begin}")
-        late = begin is not None and begin > 2 * paper_begin
+        factor = FIG7["begins_at_tolerance_factor"]
+        late = begin is not None and begin > factor * paper_begin
         verdict = ("**partly disagrees**: the end state agrees, but it is reached much later than the paper's "
-                   f"'about k = {paper_begin}' (a visual estimate; more than twice it)") if late else "agrees"
+                   f"'about k = {paper_begin}' (a visual estimate; more than {factor} times it)") if late else "agrees"
     else:
         mod_text = (f"the plotted run's final positions are not a role assignment within r = {role['radius']:g} "
                     f"({_divergence_phrase(mod)})")
@@ -140,7 +141,7 @@ def figure_sentences(role, consensus) -> dict:
         f"Paper: under the modified controller the robots move into the triangle of targets, beginning at about "
         f"k = {paper_begin}. Ours: {mod_text}; {verdict}.{many_text}"
     )
-    parts, agree7 = [], True
+    parts, agree7, differ = [], True, []
     for controller in CONTROLLERS:
         entry = rc[controller]
         expected = FIG7[controller]
@@ -148,6 +149,8 @@ def figure_sentences(role, consensus) -> dict:
         # The verdict rests on the many runs (a single run's end state is fragile).
         ours = _plurality(many)
         agree7 &= ours == expected
+        if ours != expected:
+            differ.append(f"the most frequent outcome of {NAMES[controller]} is {ours}, the paper's {expected}")
         parts.append(f"{NAMES[controller]} {_divergence_phrase(entry)}"
                      + ("" if entry["diverged"] else f", role assignment {'reached' if entry['success'] else 'not reached'}")
                      + f" (over {many['runs']} runs: {fmt(many['fraction_diverge'], 2)} diverge, "
@@ -155,7 +158,7 @@ def figure_sentences(role, consensus) -> dict:
     out["fig7"] = (
         "Paper: the modified controller converges; standard and CDRM diverge 'even at the beginning'. Ours (the "
         "plotted run, and the most frequent outcome over many runs, which the verdict uses): "
-        + "; ".join(parts) + f"; {'agrees' if agree7 else '**disagrees**'}."
+        + "; ".join(parts) + f"; {'agrees' if agree7 else '**disagrees**: ' + '; '.join(differ)}."
     )
     m = cc["modified"]
     out["fig8"] = (
@@ -382,6 +385,19 @@ def proofs_section(proofs) -> list[str]:
     return lines
 
 
+#: Likely reasons for figure disagreements; each only says what the evidence in this report supports.
+FIGURE_REASONS = {
+    "fig6": "the onset is a visual reading of the paper's plot; in ours the limit is active at nearly every "
+            "deterministic step, so the robots approach with steps of fixed length e and settle late (see "
+            "Table 2's discrepancy).",
+    "fig7": "the same as Table 2's modified cells (below): bounded, J falls, but the robots rarely end on "
+            "distinct targets within r by k = 2000.",
+    "fig9": "one run per controller; our single-run times spread with a std of {std} steps (Table 3, "
+            "modified); ordered by our Table 3 means the controllers read {means_order}, which {means_verdict} "
+            "the paper's Fig 9 order.",
+}
+
+
 def discrepancies(results) -> list[str]:
     """Every disagreement with the paper, each with its likely reason."""
     items = []
@@ -402,14 +418,24 @@ def discrepancies(results) -> list[str]:
             if claim.get("verdict") == "fails":
                 failed.setdefault(claim_name, []).append((label, claim))
     for claim_name, cases in failed.items():
-        labels = " and ".join(label for label, _ in cases)
-        claim = cases[0][1]
-        corrected = claim.get("corrected")
+        # One entry per claim; the evidence differs per task, so each task keeps its own detail.
+        evidence = "; ".join(f"for {label}: {claim.get('detail')}" for label, claim in cases)
+        corrected = cases[0][1].get("corrected")
         fix = (f" Corrected: {corrected.get('statement')} ({corrected.get('verdict')})." if corrected else "")
-        items.append(f"Proof claim '{claim_name}' fails for {labels}: {claim.get('detail')}.{fix}")
+        items.append(f"Proof claim '{claim_name}' fails ({len(cases)} of {len(results['proofs'])} tasks) "
+                     f"{evidence}.{fix}")
     for sentence_name, sentence in results["figure_sentences"].items():
-        if "**disagrees**" in sentence:
-            items.append(f"{sentence_name}: {sentence}")
+        if "disagrees**" in sentence:  # "**disagrees**" and "**partly disagrees**"
+            reason = FIGURE_REASONS.get(sentence_name, "")
+            if "{std}" in reason:
+                std = ((results.get("table3") or {}).get("runs1000") or {}).get("modified", {}).get("std")
+                reason = reason.replace("{std}", fmt(std, 1) if std is not None else "n/a")
+                large = ((results.get("table3") or {}).get("runs1000") or {})
+                means = {c: (large.get(c) or {}).get("mean") for c in CONTROLLERS}
+                same = _order(means) == _order(FIG9["convergence_time"])
+                reason = reason.replace("{means_order}", _order(means)).replace(
+                    "{means_verdict}", "matches" if same else "does not match")
+            items.append(f"{sentence_name}: {sentence}" + (f" Likely reason: {reason}" if reason else ""))
     groups = {}
     for row in results["table2"]:
         for c in CONTROLLERS:

@@ -28,12 +28,15 @@ import numpy as np
 
 from proofs_checks import symbolic
 from proofs_checks.trace import StepSample, _floats, gamma
+from sim.config import DEFAULT_BOUND
 
 #: Two float evaluations of the same real number through a handful of
 #: roundings agree to this relative difference (a few ulps, with margin).
 EQUALITY_RTOL = 1e-12
 #: An inequality counts as violated only beyond this relative margin.
 BOUND_RTOL = 1e-12
+#: multiple of eps * sum|x_ij| * ||grad J||_inf allowed for rounding of x + c beta (see _rounding_slack)
+ROUNDING_FACTOR = 8.0
 #: x(2k+2) - x(2k+1) loses up to a few ulps of |x|: absolute slack, in units of eps * max|x|.
 POSITION_ULPS = 8.0
 
@@ -430,6 +433,20 @@ def _corrected_taylor_rhs(sample, taylor):
     return c * taylor.grad_inf * l1 + 0.5 * c * c * taylor.spec * l2sq
 
 
+def _rounding_slack(sample, taylor):
+    """Floating-point slack for comparing |Delta J| with a bound it may meet with equality.
+
+    The simulated perturbed point x + c beta is rounded per coordinate by about
+    eps |x_ij|, which moves Delta J by up to ||grad J||_inf * sum_ij eps |x_ij|; with
+    |x| ~ 50 and c ~ 1e-3 that is ~1e-11 relative, far above BOUND_RTOL.  A
+    factor ROUNDING_FACTOR covers the grad J change along the segment and the
+    subtraction.
+    """
+    eps = np.finfo(float).eps
+    size = np.abs(sample.x).sum(axis=(1, 2)) + np.abs(sample.c_even)[:, None, None].sum(axis=(1, 2))
+    return ROUNDING_FACTOR * eps * size * np.maximum(taylor.grad_inf, 1.0)
+
+
 def _rigour_note(taylor):
     return "omega_0 exact (constant Hessian)" if taylor.rigorous else (
         "omega_0 only estimated (" + taylor.method + ")")
@@ -455,10 +472,11 @@ def check_eq18(samples, taylors, n, N, box_c1=None) -> ClaimResult:
         with np.errstate(all="ignore"):
             rhs = _printed_taylor_rhs(sample, n, taylor.delta_0, omega)
             lhs = np.abs(sample.delta_J)
-            bad = np.isfinite(lhs) & np.isfinite(rhs) & (lhs > rhs * (1 + BOUND_RTOL))
+            slack = _rounding_slack(sample, taylor)
+            bad = np.isfinite(lhs) & np.isfinite(rhs) & (lhs > rhs * (1 + BOUND_RTOL) + slack)
             ratio = np.where(np.isfinite(lhs) & (rhs > 0), lhs / rhs, np.nan)
         with np.errstate(all="ignore"):
-            per_step = lhs > _printed_taylor_rhs(sample, n, taylor.grad_inf, omega) * (1 + BOUND_RTOL)
+            per_step = lhs > _printed_taylor_rhs(sample, n, taylor.grad_inf, omega) * (1 + BOUND_RTOL) + slack
         counts[sample.source] = {"checked": len(sample), "violated": int(bad.sum()),
                                  "violated_with_per_step_delta_0": int((per_step & np.isfinite(lhs)).sum()),
                                  "delta_0": taylor.delta_0, "omega_0_frobenius": omega,
@@ -504,7 +522,10 @@ def check_eq18(samples, taylors, n, N, box_c1=None) -> ClaimResult:
             return ClaimResult("eq18", "fails", "counterexample with exact delta_0 and omega_0",
                                f"{sum(violations)} sampled pairs violate the printed bound; {why}; "
                                f"{_rigour_note(taylor)}; delta_0 is the max of ||grad J(x(2k))||_inf over the visited "
-                               "states, so it satisfies eq. (17) at the witness step", w, corrected, data)
+                               "states, so it satisfies eq. (17) at the witness step, and omega_0 (the Frobenius "
+                               "norm, the largest of the usual norms) satisfies C1; eq. (18) is claimed for every "
+                               "delta_0, omega_0 satisfying (17) and C1, so this one admissible pair refutes it",
+                               w, corrected, data)
         if rigorous_found:
             sample, m, lhs, rhs, upper, delta_0 = rigorous_found
             w = sample.row(m)
@@ -536,7 +557,7 @@ def _check_corrected_18(samples, taylors, N, n):
             rhs = _corrected_taylor_rhs(sample, taylor)
             lhs = np.abs(sample.delta_J)
             ok = np.isfinite(lhs) & np.isfinite(rhs)
-            bad = ok & (lhs > rhs * (1 + BOUND_RTOL) + 1e-300)
+            bad = ok & (lhs > rhs * (1 + BOUND_RTOL) + _rounding_slack(sample, taylor))
         total += int(ok.sum())
         bad_total += int(bad.sum())
         if found is None and bad.any():
@@ -544,9 +565,12 @@ def _check_corrected_18(samples, taylors, N, n):
             w = sample.row(m)
             w.update({"lhs_abs_Delta_J": float(lhs[m]), "rhs_corrected": float(rhs[m])})
             found = w
-    statement = (f"|Delta J| <= c delta_0 ||beta||_1 + (c^2/2) omega_0' ||beta||_2^2 "
-                 f"(= c (nN) delta_0 + (c^2/2)(nN) omega_0' for beta_ij = +-1, nN = {n * N}), omega_0' the sup of "
-                 "the Hessian's spectral norm on the segment [x(2k), x(2k) + c beta] (or (nN) max|H_ij|)")
+    statement = (f"if J is C^2 on the segment [x(2k), x(2k) + c beta] (C1 there), then "
+                 f"|Delta J| <= c delta_0 ||beta||_1 + (c^2/2) omega_0' ||beta||_2^2 "
+                 f"(= c (nN) delta_0 + (c^2/2)(nN) omega_0' for beta_ij = +-1, nN = {n * N}), with delta_0 >= "
+                 "||grad J(x(2k))||_inf and omega_0' the sup of the Hessian's spectral norm on that segment (or "
+                 "(nN) max|H_ij|); omega_0' is finite only where the segment avoids J's singular set (for role "
+                 "assignment the Hessian is unbounded near x_i = x_j, so no global omega_0 exists: C1 fails)")
     proof = ("Taylor's theorem with the Lagrange remainder on the segment (C1 there): Delta J = c grad J . beta + "
              "(c^2/2) beta^T H(z) beta; Hoelder gives |grad J . beta| <= ||grad J||_inf ||beta||_1, and "
              "|beta^T H beta| <= ||H||_2 ||beta||_2^2")
@@ -581,10 +605,12 @@ def check_eq19(samples, taylors, n, N, e) -> ClaimResult:
                       "delta_0": taylor.delta_0, "omega_0": omega, "n": n})
             found = (w, taylor.rigorous)
     corrected = _corrected(
+        "if J is C^2 on the segment [x(2k), x(2k) + c beta] and Delta J != 0: "
         "c e / |Delta J| >= e (delta_0 ||beta||_1 + c omega_0' ||beta||_2^2 / 2)^{-1} "
         f"(||beta||_1 = ||beta||_2^2 = nN = {n * N} for beta_ij = +-1)",
         "holds", "algebra from the corrected eq. (18) (divide by |Delta J| > 0)",
-        "equivalent to the corrected eq. (18) for Delta J != 0; see eq18.corrected",
+        "equivalent to the corrected eq. (18) for Delta J != 0 (same hypothesis: J C^2 on the segment); see "
+        "eq18.corrected",
     )
     data = {"sampled": counts}
     if found:
@@ -653,12 +679,21 @@ def check_eq20(samples, taylors, n, N, e, c4, gains, trace_sums) -> ClaimResult:
     sum_a_text = "unknown"
     if sum_a is not None:
         sum_a_text = f"C4's sum_a_diverges {sum_a.verdict}: {sum_a.detail}"
-    conclusion = ("sum ahat = oo iff sum a = oo (given C1, C2: delta_0, omega_0' finite on the bounded trajectory); "
+    conclusion = ("sum ahat = oo iff sum a = oo on realisations where sup_k delta_0(k) and sup_k omega_0'(k) are "
+                  "finite (C2 and C1 on a neighbourhood of the trajectory, neither of which a simulation proves); "
                   + sum_a_text)
+    c_pair = _c4_sub(c4, "c_paired")
+    paired = c_pair is not None and c_pair.verdict == "holds"
     corrected = _corrected(
-        "ahat(2k) >= min(a(2k), e / (delta_0 ||beta||_1 + c(2k) omega_0' ||beta||_2^2 / 2)), hence sum ahat = oo "
-        "iff sum a = oo; and always sum ahat <= sum a (ahat <= a)",
-        "holds", "proof: ahat = min(a, c e/|Delta J|) and the corrected eq. (19); checked on the same samples",
+        "given c(2k+1) = c(2k) (C4's pairing) and J C^2 on each segment [x(2k), x(2k) + c beta]: "
+        "ahat(2k) >= min(a(2k), e / (delta_0(k) ||beta||_1 + c(2k) omega_0'(k) ||beta||_2^2 / 2)) with "
+        "delta_0(k) = ||grad J(x(2k))||_inf and omega_0'(k) the sup of the Hessian's spectral norm on the segment; "
+        "hence, on a realisation with bounded trajectory (C2) along which delta_0(k) and omega_0'(k) stay bounded "
+        "(C1 on a neighbourhood of it), sum ahat = oo iff sum a = oo; and always sum ahat <= sum a (ahat <= a)",
+        "holds" if paired else "unknown",
+        "proof: ahat = min(a, c e/|Delta J|) and the corrected eq. (19); checked on the same samples"
+        + ("" if paired else f"; C4's c_paired is {getattr(c_pair, 'verdict', 'not reported')}, so the step "
+           "c(2k+1) = c(2k) the proof uses is not established"),
         f"{c_bad} of {c_total} sampled pairs violate the lower bound"
         + ("" if all(t.rigorous for t in taylors) else " (omega_0' estimated, so a violation would not be proof)")
         + f". Conclusion: {conclusion}",
@@ -970,28 +1005,175 @@ def _divergence_report(tr):
     return runs
 
 
-def check_instability(standard, modified, e) -> ClaimResult:
-    """The standard controller (eq. (4)) against the modified one (eq. (7)) on the same draws."""
+INSTABILITY_CLAIM = (
+    "the paper (Introduction; Section 2, Fig. 4): with the standard controller (eq. (4)) 'there is a possibility "
+    "that the deterministic input becomes too large to execute and numerically diverges'. Checked as the "
+    "existential statement P(max_ij |x_ij(k)| > bound for some k) > 0 for this task, x(0), gains and perturbation "
+    "(bound = the divergence rule of sim)"
+)
+
+
+def check_instability(standard, modified, e, task=None, gains=None, perturbation=None) -> ClaimResult:
+    """The paper's instability claim for the standard controller (eq. (4)), with the modified one (eq. (7)) on the
+    same draws beside it.
+
+    The claim is existential ("there is a possibility ... diverges"), so one verified divergent realisation of
+    positive probability proves it: ``holds`` when a standard run left the bound, the perturbation is Bernoulli
+    (the run up to step k is fixed by finitely many signs, a pattern of probability 2^(-nN m) > 0), and the run
+    re-computed in interval arithmetic from x(0) and the recorded signs leaves the bound too
+    (:func:`verify_standard_divergence`).  A float-only divergence, or one under a continuous perturbation
+    (a single realisation has probability 0), stays ``unknown``.  The contrast -- the modified controller
+    bounded on the same draws -- is a universal statement over realisations (C2) and is only sampled; it is
+    reported as ``data["modified_bounded"]`` and never upgrades the verdict.  If the modified controller
+    diverges, the paper's contrast (Figs. 4, 7) fails and the claim is reported ``fails`` with that witness.
+    """
     std, mod = _divergence_report(standard), _divergence_report(modified)
-    data = {"standard": std, "modified": mod, "iters": int(standard.cost.shape[1] - 1)}
+    iters = int(standard.cost.shape[1] - 1)
+    data = {"claim": INSTABILITY_CLAIM, "standard": std, "modified": mod, "iters": iters}
     n_std = sum(r["diverged"] for r in std)
     n_mod = sum(r["diverged"] for r in mod)
     R = len(std)
+    data["modified_bounded"] = {
+        "verdict": "fails" if n_mod else "unknown",
+        "statement": "the modified controller stays bounded on the same draws (for every realisation: C2)",
+        "detail": (f"diverged in {n_mod} of {R} runs" if n_mod else
+                   f"bounded in {R} runs of {iters} steps (a sample; cannot prove boundedness for all k)"),
+    }
     if n_mod:
         w = next(r for r in mod if r["diverged"])
         return ClaimResult("instability", "fails", "simulation (same seed for both controllers)",
-                           f"the modified controller diverged in {n_mod} of {R} runs", w, None, data)
-    if n_std:
-        first = next(r for r in std if r["diverged"])
-        steps = "; ".join(
-            f"pair k={h['k']}: max|x(2k)| = {h['max_abs_x(2k)']:.3g}, |Delta J| = {h['abs_Delta_J']:.3g}, "
-            f"max|d| = {h['max_abs_d']:.3g}" for h in first.get("history", []))
-        why = (f"d = a (Delta J/c) beta^-1 is unlimited in eq. (4): {steps}; the last with a = "
-               f"{first.get('a', float('nan')):.3g}, c = {first.get('c', float('nan')):.3g}")
-        detail = (f"standard controller diverged in {n_std} of {R} runs (first at k = {first['divergence_step']}; {why}); "
-                  f"the modified controller on the same draws stayed bounded in {R} runs of {data['iters']} steps, its "
-                  f"deterministic step limited to ||gamma(d)||_inf <= e = {e:g} (bounded in simulation only)")
-        return ClaimResult("instability", "unknown", "simulation (same seed for both controllers)", detail,
-                           {"standard_first_divergence": first}, None, data)
+                           f"the modified controller diverged in {n_mod} of {R} runs, so the paper's contrast "
+                           "(standard diverges, modified does not) fails", w, None, data)
+    if not n_std:
+        return ClaimResult("instability", "unknown", "simulation (same seed for both controllers)",
+                           f"neither controller diverged in {R} runs of {iters} steps; a sample cannot refute "
+                           "an existential claim, nor prove it", None, None, data)
+    first = next(r for r in std if r["diverged"])
+    steps = "; ".join(
+        f"pair k={h['k']}: max|x(2k)| = {h['max_abs_x(2k)']:.3g}, |Delta J| = {h['abs_Delta_J']:.3g}, "
+        f"max|d| = {h['max_abs_d']:.3g}" for h in first.get("history", []))
+    why = (f"d = a (Delta J/c) beta^-1 is unlimited in eq. (4): {steps}; the last with a = "
+           f"{first.get('a', float('nan')):.3g}, c = {first.get('c', float('nan')):.3g}")
+    contrast = (f"the modified controller on the same draws stayed bounded in {R} runs of {iters} steps, its "
+                f"deterministic step limited to ||gamma(d)||_inf <= e = {e:g} (a sample, not a proof: C2)")
+    k_div = int(first["divergence_step"])
+    r = int(first["run"])
+    m = (k_div + 1) // 2  # even draws beta(0), ..., beta(2(m-1)) fix the run up to step k_div
+    betas = standard.beta[r, :m]
+    witness = {"standard_first_divergence": first, "run": r, "k": k_div,
+               "x(0)": _floats(standard.x_even[r, 0]), "beta(2j), j < m": _floats(betas)}
+    name = getattr(perturbation, "name", None)
+    check = None
+    if task is not None and gains is not None and name == "bernoulli" and np.isfinite(betas).all():
+        check = verify_standard_divergence(task, gains, standard.x_even[r, 0], betas, k_div,
+                                           standard.config.get("bound", DEFAULT_BOUND))
+        witness["interval_check"] = check
+    base = f"standard controller diverged in {n_std} of {R} runs (first at k = {k_div}; {why}); {contrast}"
+    if check is not None and check["verified"]:
+        m_signs = m * standard.beta.shape[2] * standard.beta.shape[3]
+        return ClaimResult(
+            "instability", "holds", "witness of an existential claim, re-verified in interval arithmetic",
+            f"Claim: {INSTABILITY_CLAIM}. Proof: run {r} is fixed up to step {k_div} by x(0), the gains and the "
+            f"{m_signs} Bernoulli signs of beta(0..{2 * (m - 1)}), a pattern of probability 2^-{m_signs} > 0; "
+            f"recomputed in {INTERVAL_PRECISION}-bit interval arithmetic from those numbers, max|x({k_div})| >= "
+            f"{check['lower_bound_max_abs_x(k)']:.6g} > bound {check['bound']:g}, so P(divergence by step "
+            f"{k_div}) >= 2^-{m_signs} > 0. This proves the possibility the paper claims, not that every run "
+            f"diverges (observed: {base}).", witness, None, data)
+    reason = ("the perturbation is continuous, so a single realisation has probability 0 (a proof would need an "
+              "open set of draws)" if name not in (None, "bernoulli") else
+              (f"the interval re-check did not confirm it: {check['reason']}" if check is not None else
+               "not re-checked in interval arithmetic"))
     return ClaimResult("instability", "unknown", "simulation (same seed for both controllers)",
-                       f"neither controller diverged in {R} runs of {data['iters']} steps", None, None, data)
+                       f"Claim: {INSTABILITY_CLAIM}. Observed: {base}. Not a proof: {reason}",
+                       witness, None, data)
+
+
+# ---------------------------------------------------------------- instability: rigorous re-check of a witness
+
+#: Working precision (bits) of the interval re-computation of a divergent run.
+INTERVAL_PRECISION = 113
+
+
+def _iv_hull(*values):
+    from mpmath import iv
+
+    parts = [iv.mpf(v) if not isinstance(v, type(iv.mpf(0))) else v for v in values]
+    return iv.mpf([min(p.a for p in parts), max(p.b for p in parts)])
+
+
+def _iv_gain(schedule, k):
+    """An interval containing schedule(k) for the exact printed numbers and their floats (paired power law or
+    constant), else None."""
+    from fractions import Fraction
+
+    from mpmath import iv
+
+    def number(key):
+        exact = getattr(schedule, "exact", {}).get(key)
+        as_float = iv.mpf(float(getattr(schedule, key)))
+        if isinstance(exact, Fraction):
+            return _iv_hull(as_float, iv.mpf(exact.numerator) / iv.mpf(exact.denominator))
+        return as_float
+
+    kind = getattr(schedule, "kind", None)
+    if kind == "paired-power-law":
+        base = iv.mpf(int(k) // 2 + 1) + number("shift")
+        return number("scale") / iv.exp(number("exponent") * iv.log(base))
+    if kind == "constant" and hasattr(schedule, "value"):
+        return iv.mpf(float(schedule.value))
+    return None
+
+
+def verify_standard_divergence(task, gains, x0, betas, divergence_step, bound):
+    """Re-run the standard controller (eqs. (3)-(4)) in interval arithmetic from x0 with the recorded beta(2j).
+
+    ``betas`` (m, N, n) are beta(0), beta(2), ...; returns ``{"verified": bool, "reason": str, ...}``:
+    verified when the enclosure of max_ij |x_ij(k)| at ``divergence_step`` lies entirely above ``bound``, so
+    the exact-arithmetic run (not just its floating-point image) leaves the bound there.
+    """
+    from mpmath import iv
+
+    from theory.conditions import _IntervalProgram, _Unresolved
+
+    K = int(divergence_step)
+    betas = np.asarray(betas, dtype=float)
+    if not np.all(np.abs(betas) == 1.0):
+        return {"verified": False, "reason": "interval re-check implemented for beta_ij = +-1 only"}
+    program = _IntervalProgram([task.expr], task.symbols)
+    N, n = task.N, task.n
+    old = iv.prec
+    iv.prec = INTERVAL_PRECISION
+    try:
+        def cost(x):
+            env = {s: x[i] for i, s in enumerate(program.symbols)}
+            for symbol, sub in program.replacements:
+                env[symbol] = program._eval(sub, env)
+            return program._eval(program.outputs[0], env)
+
+        x = [iv.mpf(float(v)) for v in np.asarray(x0, dtype=float).ravel()]
+        y_stored, beta, c_beta = None, None, None
+        for k in range(K):
+            a_k, c_k = _iv_gain(gains.a, k), _iv_gain(gains.c, k)
+            if a_k is None or c_k is None:
+                return {"verified": False, "reason": "interval gains implemented for paired power laws only"}
+            if k % 2 == 0:
+                beta = betas[k // 2].ravel()
+                c_beta = [c_k * float(b) for b in beta]
+                y_stored = cost(x)
+                x = [xi + u for xi, u in zip(x, c_beta)]
+            else:
+                delta_J = cost(x) - y_stored
+                x = [xi - cb - a_k * (delta_J / c_k) / float(b) for xi, cb, b in zip(x, c_beta, beta)]
+        lower = max(min(abs(v.a), abs(v.b)) if not (v.a <= 0 <= v.b) else iv.mpf(0) for v in x)
+        lower = float(lower.a) if hasattr(lower, "a") else float(lower)
+        width = max(float(v.delta) for v in x)
+        verified = lower > bound
+        return {"verified": bool(verified), "k": K, "lower_bound_max_abs_x(k)": lower,
+                "largest_enclosure_width": width, "bound": float(bound), "precision_bits": INTERVAL_PRECISION,
+                "reason": ("interval enclosure of max|x(k)| lies above the bound" if verified else
+                           "the enclosure of max|x(k)| does not exceed the bound (the float run may have "
+                           "diverged through overflow of J only)")}
+    except (_Unresolved, ValueError, ZeroDivisionError, ArithmeticError, TypeError) as exc:
+        return {"verified": False, "reason": f"interval evaluation unresolved: {exc}"}
+    finally:
+        iv.prec = old

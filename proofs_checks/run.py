@@ -79,7 +79,7 @@ def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000
         "eq3A": claims.check_eq3a(task, perturbation, states, rng),
         "saturation_bound": claims.check_saturation_bound(samples, e, n),
         "ahat_sum_diverges": claims.check_ahat_sum_diverges(modified, c4, gains),
-        "instability": claims.check_instability(standard, modified, e),
+        "instability": claims.check_instability(standard, modified, e, task, gains, perturbation),
     }
     return out
 

@@ -45,16 +45,18 @@ def register(subparsers) -> None:
     p.add_argument("--controller", choices=CONTROLLER_NAMES, default="modified",
                    help="standard = eq. (4); modified = eqs. (7)-(8), needs --e; "
                    "cdrm = constant-distance random movement (an interpretation, READING.md)")
-    p.add_argument("--e", type=float, default=None, help="saturation level e of gamma, eq. (7) (> 0)")
+    p.add_argument("--e", type=float, default=None,
+                   help="saturation level e of gamma, eq. (7) (> 0; modified only; default the paper's: "
+                   "1 for consensus, Table 1's 0.5 otherwise)")
     p.add_argument("--c-bar", dest="c_bar", type=float, default=None,
-                   help="CDRM constant random-movement length (interpretation; default c(0) = c0)")
-    p.add_argument("--limit", choices=LIMIT_NAMES, default="elementwise",
-                   help="elementwise = the paper's gamma; euclidean = project each robot's d onto "
-                   "the ball of radius e (beyond the paper)")
+                   help="CDRM constant random-movement length (cdrm only; interpretation; default c(0) = c0)")
+    p.add_argument("--limit", choices=LIMIT_NAMES, default=None,
+                   help="modified only: elementwise (default) = the paper's gamma; euclidean = project each "
+                   "robot's d onto the ball of radius e (beyond the paper)")
     p.add_argument("--feedback", choices=FEEDBACK_NAMES, default="identity",
                    help="global controller f of eq. (5): identity, log, quantize (--q), noise (--sigma)")
-    p.add_argument("--q", type=float, default=None, help="quantisation step for --feedback quantize")
-    p.add_argument("--sigma", type=float, default=None, help="measurement-noise std for --feedback noise")
+    p.add_argument("--q", type=float, default=None, help="quantisation step (> 0), --feedback quantize only")
+    p.add_argument("--sigma", type=float, default=None, help="measurement-noise std (>= 0), --feedback noise only")
     add_perturbation_option(p)
     p.add_argument("--runs", type=positive_int, default=1, help="independent runs (default 1)")
     p.add_argument("--iters", type=nonnegative_int, default=2000, help="steps K (default 2000)")
@@ -88,7 +90,34 @@ def _default_gains(args) -> str:
     return gains_spec_string(CONSENSUS_GAINS if getattr(args, "task", None) == "consensus" else TABLE1_GAINS)
 
 
+def _default_e(args):
+    """The paper's e when --controller modified has no --e: consensus 1 (Table 3), else Table 1's 0.5."""
+    from theory.gains import CONSENSUS_E, TABLE1_E
+
+    if args.e is not None or args.controller != "modified":
+        return args.e
+    return CONSENSUS_E if getattr(args, "task", None) == "consensus" else TABLE1_E
+
+
+def _check_out_dir(path) -> None:
+    """Refuse an unusable --out before simulating, without creating anything."""
+    target = os.path.abspath(path)
+    if os.path.exists(target):
+        if not os.path.isdir(target):
+            raise InputError(f"--out {path!r} exists and is not a directory")
+        probe = target
+    else:
+        probe = os.path.dirname(target)
+        while not os.path.exists(probe):
+            probe = os.path.dirname(probe)
+        if not os.path.isdir(probe):
+            raise InputError(f"cannot create --out directory {path!r}: {probe!r} is not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write --out directory {path!r}: {probe!r} is not writable")
+
+
 def run(args) -> int:
+    from sim.config import MAX_RECORD_BYTES
     from sim.engine import simulate
 
     for name in ("e", "c_bar", "q", "sigma", "threshold", "radius", "bound"):
@@ -100,13 +129,22 @@ def run(args) -> int:
     perturbation = perturbation_from_args(args)
     record = False
     if args.out:
-        steps = _plot_steps(args.runs, args.iters, task.N, task.n)
-        record = list(steps)
+        _check_out_dir(args.out)
+        # Histories are kept only for --out (the summaries need none of them).
+        history_bytes = 8 * args.runs * ((args.iters + 1) + args.iters // 2)
+        budget = min(PLOT_POSITION_BYTES, MAX_RECORD_BYTES - history_bytes)
+        if budget < 2 * 8 * args.runs * task.N * task.n:
+            raise InputError(
+                f"--out would record {history_bytes / 2**20:.0f} MiB of J and ahat histories "
+                f"(limit {MAX_RECORD_BYTES / 2**20:.0f} MiB); use fewer --runs or --iters, or drop --out"
+            )
+        record = list(_plot_steps(args.runs, args.iters, task.N, task.n, budget))
     result = simulate(
-        task, controller=args.controller, gains=gains, e=args.e, c_bar=args.c_bar, limit=args.limit,
+        task, controller=args.controller, gains=gains, e=_default_e(args), c_bar=args.c_bar, limit=args.limit,
         feedback=args.feedback, q=args.q, sigma=args.sigma, perturbation=perturbation, runs=args.runs,
         iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius, bound=args.bound,
-        record_positions=record, progress=not (args.json or args.quiet),
+        record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),
+        progress=not (args.json or args.quiet),
     )
     if args.out:
         write_outputs(result, task, args.out)
@@ -117,9 +155,9 @@ def run(args) -> int:
     return 0
 
 
-def _plot_steps(runs, iters, N, n):
+def _plot_steps(runs, iters, N, n, budget=PLOT_POSITION_BYTES):
     per_step = 8 * runs * N * n
-    count = int(max(2, min(iters + 1, PLOT_POSITION_BYTES // max(1, per_step))))
+    count = int(max(2, min(iters + 1, budget // max(1, per_step))))
     return np.unique(np.linspace(0, iters, count).round().astype(int))
 
 
@@ -153,7 +191,7 @@ def summary_text(result) -> str:
         lines.append(f"success (each target has exactly one robot within {cfg['radius']}): "
                      f"{st['success']} of {st['runs']}")
     sat = result.saturation_fraction[np.isfinite(result.saturation_fraction)]
-    if sat.size:
+    if sat.size and cfg["controller"] == "modified":
         lines.append(f"saturation active on {100 * sat.mean():.1f}% of deterministic steps (mean over runs)")
     finite = result.final_cost[np.isfinite(result.final_cost)]
     if finite.size:
@@ -169,6 +207,9 @@ def _atomic_write(path, write):
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file ordinary permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -202,18 +243,41 @@ def write_outputs(result, task, out_dir) -> None:
     _atomic_write(os.path.join(out_dir, "histories.npz"), lambda h: np.savez_compressed(h, **arrays))
 
     if result.cost is not None:
+        from matplotlib.ticker import MaxNLocator
+
         fig, ax = plt.subplots(figsize=(7, 4))
-        shown = min(result.cost.shape[0], 50)
-        k = np.arange(result.cost.shape[1])
+        R, steps = result.cost.shape
+        shown = min(R, 50)
+        k = np.arange(steps)
+        marked = False
         with np.errstate(all="ignore"):
             for r in range(shown):
-                ax.plot(k, np.where(result.cost[r] > 0, result.cost[r], np.nan), lw=0.8)
+                J = np.where(np.isfinite(result.cost[r]) & (result.cost[r] > 0), result.cost[r], np.nan)
+                (line,) = ax.plot(k, J, lw=0.8)
+                k_div = int(result.divergence_step[r])
+                if k_div >= 0:
+                    # NaN after divergence; mark k_div at the last plottable J before it.
+                    seen = np.flatnonzero(np.isfinite(J[: k_div + 1]))
+                    if seen.size:
+                        ax.plot([k_div], [J[seen[-1]]], "x", ms=7, mew=1.5, color=line.get_color(),
+                                label=None if marked else "diverged at k (frozen, NaN after)")
+                        marked = True
         ax.set_yscale("log")
-        ax.set_xlabel("k")
+        shown_div = result.divergence_step[:shown]
+        # All shown runs diverged: zoom onto the steps that exist rather than an empty 0..K.
+        k_max = steps - 1 if (shown_div < 0).any() else int(shown_div.max())
+        ax.set_xlim(0, max(1, k_max) * 1.03 + 0.3)  # room for a divergence mark at k_max
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_xlabel("k" if k_max == steps - 1 else f"k (every shown run diverged by k={k_max}; K={steps - 1})")
         ax.set_ylabel("J(x(k))")
-        ax.set_title(f"{result.config['controller']} controller, {shown} of {result.cost.shape[0]} runs")
-        if result.config.get("threshold") is not None:
-            ax.axhline(result.config["threshold"], color="k", ls="--", lw=0.8)
+        n_div = int(result.diverged.sum())
+        ax.set_title(f"{result.config['task']['name']}, {result.config['controller']} controller: "
+                     f"{shown} of {R} runs shown, {n_div} of {R} diverged", fontsize=10)
+        if result.config.get("threshold") is not None and result.config["threshold"] > 0:
+            ax.axhline(result.config["threshold"], color="k", ls="--", lw=0.8, label="threshold")
+            marked = True
+        if marked:
+            ax.legend(loc="best", fontsize=8)
         fig.tight_layout()
         _atomic_write(os.path.join(out_dir, "cost.png"), lambda h: fig.savefig(h, format="png", dpi=120))
         plt.close(fig)
@@ -221,19 +285,28 @@ def write_outputs(result, task, out_dir) -> None:
     if result.positions is not None:
         fig, ax = plt.subplots(figsize=(5.5, 5))
         pos = result.positions[0]  # run 0: (steps, robots, dims)
-        dims = (0, 1) if task.n >= 2 else (0, 0)
+        ks = np.asarray(result.position_steps)
         N = pos.shape[1]
-        for i in range(min(N, 200)):
-            ax.plot(pos[:, i, dims[0]], pos[:, i, dims[1]], lw=0.8)
-            ax.plot(pos[0, i, dims[0]], pos[0, i, dims[1]], "o", ms=4, color="gray")
         targets = getattr(task, "targets", None)
+        for i in range(min(N, 200)):
+            if task.n >= 2:
+                ax.plot(pos[:, i, 0], pos[:, i, 1], lw=0.8)
+                ax.plot(pos[0, i, 0], pos[0, i, 1], "o", ms=4, color="gray")
+            else:  # one dimension: x_1 against k
+                ax.plot(ks, pos[:, i, 0], lw=0.8)
         if targets is not None:
-            t = np.asarray(targets)
-            ax.plot(t[:, dims[0]], t[:, dims[1]], "s", ms=5, mfc="none", color="k", label="targets")
+            t = np.asarray(targets)[:200]  # the shown robots' targets (robot i -> p_i)
+            if task.n >= 2:
+                ax.plot(t[:, 0], t[:, 1], "s", ms=5, mfc="none", color="k", label="targets")
+            else:
+                ax.plot(np.full(t.shape[0], ks[-1]), t[:, 0], "s", ms=5, mfc="none", color="k", label="targets")
             ax.legend(loc="best")
-        ax.set_xlabel(f"x_{dims[0] + 1}")
-        ax.set_ylabel(f"x_{dims[1] + 1}")
-        ax.set_title("robot paths, run 0" + (" (first 200 robots)" if N > 200 else ""))
+        ax.set_xlabel("x_1" if task.n >= 2 else "k")
+        ax.set_ylabel("x_2" if task.n >= 2 else "x_1")
+        k_div = int(result.divergence_step[0])
+        ax.set_title("robot paths, run 0" + (" (first 200 robots)" if N > 200 else "")
+                     + (f", diverged at k={k_div}" if k_div >= 0 else "")
+                     + (", coordinates 1-2" if task.n > 2 else ""), fontsize=10)
         fig.tight_layout()
         _atomic_write(os.path.join(out_dir, "paths.png"), lambda h: fig.savefig(h, format="png", dpi=120))
         plt.close(fig)

@@ -169,7 +169,7 @@ def make_config(
     gains=None,
     e=None,
     c_bar=None,
-    limit="elementwise",
+    limit=None,
     feedback="identity",
     q=None,
     sigma=None,
@@ -188,6 +188,16 @@ def make_config(
     """Validate the simulator keywords (see :func:`sim.engine.simulate`)."""
     if controller not in CONTROLLER_NAMES:
         raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
+    # A keyword that the chosen controller or feedback would silently ignore is bad input:
+    # the configuration (and the JSON summary) would claim a setting that was never used.
+    for name, value, owner in (("e", e, "modified"), ("limit", limit, "modified"), ("c_bar", c_bar, "cdrm")):
+        if value is not None and controller != owner:
+            raise InputError(f"{name} is used only by the {owner} controller, not by {controller!r}; drop it")
+    if not isinstance(feedback, Feedback):
+        for name, value, owner in (("q", q, "quantize"), ("sigma", sigma, "noise")):
+            if value is not None and feedback != owner:
+                raise InputError(f"{name} is used only by feedback {owner!r}, not by {feedback!r}; drop it")
+    limit = "elementwise" if limit is None else limit
     if limit not in LIMIT_NAMES:
         raise InputError(f"limit must be one of {', '.join(LIMIT_NAMES)}, got {limit!r}")
     runs = _int_option("runs", runs, 1)
@@ -207,8 +217,6 @@ def make_config(
         if c_bar is None:
             # Reading: default c_bar = c(0) (= c0 for the paired power law).
             c_bar = float(np.asarray(gains.c(0), dtype=float))
-        c_bar = require_positive("c_bar", c_bar)
-    elif c_bar is not None:
         c_bar = require_positive("c_bar", c_bar)
     fb = feedback if isinstance(feedback, Feedback) else make_feedback(feedback, q=q, sigma=sigma)
     if isinstance(perturbation, str):

@@ -98,7 +98,7 @@ def simulate(
     gains=None,
     e=None,
     c_bar=None,
-    limit="elementwise",
+    limit=None,
     feedback="identity",
     q=None,
     sigma=None,
@@ -118,11 +118,14 @@ def simulate(
 
     - ``task``: an object with ``N, n, x0 (N, n), targets, name, cost(x)``.
     - ``controller``: ``"standard"`` (eq. (4)), ``"modified"`` (eqs. (7)-(8),
-      needs ``e``; ``limit`` ``"elementwise"`` = the paper's gamma or
+      needs ``e``; ``limit`` ``"elementwise"`` (default) = the paper's gamma or
       ``"euclidean"``, beyond the paper) or ``"cdrm"`` (interpretation,
-      READING.md; ``c_bar`` defaults to c(0) = c0).
+      READING.md; ``c_bar`` defaults to c(0) = c0).  ``e`` and ``limit`` with a
+      controller other than modified, or ``c_bar`` with one other than cdrm,
+      raise ``InputError`` (they would be silently ignored).
     - ``gains``: ``Gains(a, c)`` (default Table 1).
-    - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``.
+    - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``;
+      ``q`` / ``sigma`` with another feedback raise ``InputError``.
     - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
     - ``threshold``: convergence level for J; ``radius``: role-assignment success
       radius (default ``DEFAULT_RADIUS`` = 2.0); ``bound``: divergence bound on

@@ -31,7 +31,7 @@ def simulate(
     gains=None,
     e=None,
     c_bar=None,
-    limit="elementwise",
+    limit=None,
     feedback="identity",
     q=None,
     sigma=None,

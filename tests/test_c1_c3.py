@@ -255,3 +255,49 @@ def test_check_all_returns_c1_to_c5():
     assert list(results) == ["C1", "C2", "C3", "C4", "C5"]
     assert all(isinstance(r, CheckResult) for r in results.values())
     assert results["C1"].verdict == "holds" and results["C3"].verdict == "holds"
+
+
+# ----------------------------------------------------------------------------- audit regressions
+
+
+def test_c3_odd_degree_polynomial_is_not_said_to_hold():
+    # x^3 - 3x: x = 1 is a strict local minimiser, but J is unbounded below, so there is no
+    # optimal solution x*; C3 once said "holds" here.
+    for text, N, n in [("x_1_1**3 - 3*x_1_1", 1, 1), ("x_1_1**3 + x_1_2**2 - 3*x_1_1", 1, 2)]:
+        result = check_c3(expr_task(text, N, n))
+        assert result.verdict == "unknown", text
+        assert sub(result, "minimiser_global").verdict == "unknown"
+        assert "unbounded below" in result.detail
+
+
+def test_c3_coercive_polynomials_still_hold():
+    for text, n in [("x_1_1**4 + x_1_2**4 - x_1_1*x_1_2", 2), ("x_1_1**4 - 2*x_1_1**2 + x_1_1", 1),
+                    ("(x_1_1**2 + x_1_2**2 + 1)**2", 2)]:
+        result = check_c3(expr_task(text, 1, n))
+        assert result.verdict == "holds", text
+        assert sub(result, "minimiser_global").verdict == "holds"
+
+
+def test_c3_not_coercive_gives_unknown():
+    result = check_c3(expr_task("x_1_1**2*x_1_2**2 + (x_1_1 - 1)**2", 1, 2))
+    assert result.verdict == "unknown"
+
+
+def test_c3_continuum_fails_only_at_the_least_critical_value():
+    # r^4 - r^2: the origin is an isolated critical point (a maximum, J = 0); the minimisers form
+    # the circle r^2 = 1/2 (J = -1/4): a continuum at the least level, so C3 fails exactly.
+    result = check_c3(expr_task("(x_1_1**2 + x_1_2**2)*(x_1_1**2 + x_1_2**2 - 1)", 1, 2))
+    assert result.verdict == "fails"
+    assert result.witness["J_on_continuum"] == -0.25
+    assert result.witness["free"] == ["x_1_1"]
+
+
+def test_c1_constant_hessian_omega_0_is_rounded_up():
+    from fractions import Fraction
+
+    # float(2/3) < 2/3: the reported omega_0 must still bound the Hessian.
+    result = check_c1(expr_task("x_1_1**2/3"))
+    assert result.verdict == "holds"
+    assert Fraction(result.data["omega_0"]) >= Fraction(2, 3)
+    result = check_c1(expr_task("pi*x_1_1*x_1_2", 1, 2))
+    assert result.data["omega_0"] >= np.pi

@@ -283,3 +283,23 @@ def test_combine_of_nothing_proves_nothing():
 def test_bad_verdict_is_refused():
     with pytest.raises(ValueError):
         CheckResult(name="x", verdict="maybe", method="m", detail="d")
+
+
+def test_series_with_a_pole_is_not_said_to_converge():
+    # a(k) = 1/(floor(k/2) - 3) is infinite at k = 6, 7: the tail of sum (a/c)^2 converges, but
+    # the sum over every k is infinite; the sub-check once said "holds".
+    gains = G.Gains(G.ExpressionSchedule("1/(floor(k/2) - 3)"), G.ExpressionSchedule("1"))
+    result = check_c4(gains)
+    ratio = next(c for c in result.checks if c.name == "sum_a_over_c_sq_converges")
+    assert ratio.verdict == "unknown"
+    assert "not proved finite" in ratio.detail
+    # c(0) = 0 makes (a/c)^2 infinite at k = 0, 1.
+    gains = G.Gains(G.ExpressionSchedule("1/(floor(k/2) + 1)"), G.ExpressionSchedule("floor(k/2)"))
+    ratio = next(c for c in check_c4(gains).checks if c.name == "sum_a_over_c_sq_converges")
+    assert ratio.verdict == "unknown"
+
+
+def test_floor_paired_expression_gains_hold():
+    gains = G.Gains(G.ExpressionSchedule("1/(floor(k/2)+1)"), G.ExpressionSchedule("1/(floor(k/2)+1)**0.25"))
+    result = check_c4(gains)
+    assert result.verdict == "holds", [(c.name, c.verdict) for c in result.checks]

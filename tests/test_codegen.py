@@ -29,15 +29,20 @@ def exact_value(expr, point):
 
 
 def central_difference(f, x, out_shape):
-    """d f / d x_k by central differences, for every flat coordinate k of x (N, n)."""
+    """d f / d x_k by central differences with Richardson extrapolation (steps h and h/2),
+    for every flat coordinate k of x (N, n).  The extrapolation cancels the h^2 term, so a
+    large higher derivative (46656 x^4 at 0: a plain difference of the gradient is off by
+    4*46656 h^2 there) is not mistaken for a wrong compiled derivative."""
     flat = x.ravel()
     columns = []
     for k in range(flat.size):
-        h = FD_STEP * (1 + abs(flat[k]))
-        up, down = flat.copy(), flat.copy()
-        up[k] += h
-        down[k] -= h
-        columns.append((f(up.reshape(x.shape)) - f(down.reshape(x.shape))) / (2 * h))
+        estimates = []
+        for h in (FD_STEP * (1 + abs(flat[k])), FD_STEP * (1 + abs(flat[k])) / 2):
+            up, down = flat.copy(), flat.copy()
+            up[k] += h
+            down[k] -= h
+            estimates.append((f(up.reshape(x.shape)) - f(down.reshape(x.shape))) / (2 * h))
+        columns.append((4 * estimates[1] - estimates[0]) / 3)
     return np.moveaxis(np.array(columns), 0, -1).reshape(out_shape)
 
 
@@ -145,3 +150,23 @@ def test_program_differentiation_agrees_with_sympy_diff_on_a_product():
     point = [0.3, -1.2, 0.7, 2.0]
     expected = [float(sympy.diff(expr, s).subs(dict(zip(xs, point)))) for s in xs]
     np.testing.assert_allclose(gradient(*point), expected, rtol=1e-13)
+
+
+def test_integer_literals_beyond_int64_compile():
+    # Printed as a Python int, 64000000000000000002 reached numpy's log as an object: TypeError.
+    expr = parse_expression("log(64000000000000000002)*(x_1_1 - 1)**2", TABLE)
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    point = np.ones((N, n)) * 2
+    np.testing.assert_allclose(compiled.cost(point), np.log(6.4e19), rtol=1e-12)
+    np.testing.assert_allclose(compiled.gradient(point)[0, 0], 2 * np.log(6.4e19), rtol=1e-12)
+    constant = codegen.compile_expression(parse_expression("sin(log(64000000000000000002))", TABLE), SYMBOLS)
+    np.testing.assert_allclose(constant(point.reshape(1, -1)), np.sin(np.log(6.4e19)), rtol=1e-12)
+
+
+def test_finite_differences_tolerate_a_large_fourth_derivative():
+    # 46656 x^4 at 0: hypothesis found that a plain central difference is off by 4*46656 h^2.
+    expr = parse_expression("(x_1_1*x_1_1*6**3)**2", TABLE)
+    compiled = codegen.compile_task(expr, SYMBOLS, N, n)
+    point = np.zeros((N, n))
+    fd_hessian = central_difference(lambda x: compiled.gradient(x).ravel(), point, (N * n, N * n))
+    np.testing.assert_allclose(compiled.hessian(point), fd_hessian.T, rtol=0, atol=FD_RTOL)

@@ -217,3 +217,12 @@ def test_valid_results_are_finite_numbers_where_constant():
     value = parse_expression("sqrt(2)**2 + log(E) + atan(1)*4/pi", SYMBOLS)
     assert value == 4
     assert math.isfinite(float(parse_expression("1e-300 * 1e-30", SYMBOLS)))
+
+
+@pytest.mark.parametrize("text", ["sqrt(-1)*x_1_1**2", "log(-1) + x_1_1**2", "x_1_1**2 + (-1)**(1/2)",
+                                  "(-8)**(1/3)*x_1_1**2", "sqrt(pi - 4)"])
+def test_non_real_constants_are_refused(text):
+    # These once reached the checker as complex sympy numbers and crashed it with a TypeError.
+    with pytest.raises(InputError, match="not a real number") as info:
+        parse_expression(text, {"x_1_1": sympy.Symbol("x_1_1", real=True)})
+    assert "\n" not in str(info.value)

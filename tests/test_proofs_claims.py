@@ -273,11 +273,56 @@ def test_instability_reports_the_reference_divergence_step():
     task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
     std = trace(task, gains, controller="standard", runs=2, iters=60, seed=3)
     mod = trace(task, gains, controller="modified", e=0.5, runs=2, iters=60, seed=3)
-    result = claims.check_instability(std, mod, 0.5)
+    result = claims.check_instability(std, mod, 0.5, task, gains, make_perturbation("bernoulli"))
     ref = sim.reference.simulate(task, gains=gains, controller="standard", runs=2, iters=60, seed=3)
     steps = [r["divergence_step"] for r in result.data["standard"]]
     assert steps == [int(k) if k >= 0 else None for k in ref.divergence_step]
-    assert result.verdict == ("fails" if any(r["diverged"] for r in result.data["modified"]) else "unknown")
+    if any(r["diverged"] for r in result.data["modified"]):
+        assert result.verdict == "fails"
+    elif any(r["diverged"] for r in result.data["standard"]):
+        # Existential claim: a divergent Bernoulli realisation, confirmed in interval arithmetic, proves it.
+        assert result.verdict == "holds"
+        check = result.witness["interval_check"]
+        assert check["verified"] and check["lower_bound_max_abs_x(k)"] > check["bound"]
+        assert result.data["modified_bounded"]["verdict"] == "unknown"  # only sampled
+    else:
+        assert result.verdict == "unknown"
+
+
+def test_instability_witness_recomputed_by_hand():
+    """The witness's printed x(0) and signs, run through eq. (4) by hand, leave the bound at the printed k."""
+    task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
+    std = trace(task, gains, controller="standard", runs=1, iters=20, seed=0)
+    mod = trace(task, gains, controller="modified", e=0.5, runs=1, iters=20, seed=0)
+    w = claims.check_instability(std, mod, 0.5, task, gains, make_perturbation("bernoulli")).witness
+    x = np.array(w["x(0)"])
+    for j, beta in enumerate(np.array(w["beta(2j), j < m"])):
+        k = 2 * j
+        c_even, a_odd, c_odd = float(gains.c(k)), float(gains.a(k + 1)), float(gains.c(k + 1))
+        delta_J = float(task.cost(x + c_even * beta) - task.cost(x))
+        x = x - a_odd * (delta_J / c_odd) / beta  # x(2k+2) = x(2k) + c beta - c beta - d, eq. (4)
+    assert 2 * len(w["beta(2j), j < m"]) == w["k"]
+    assert np.abs(x).max() > 1e8
+    assert w["interval_check"]["lower_bound_max_abs_x(k)"] == pytest.approx(np.abs(x).max(), rel=1e-6)
+
+
+def test_instability_interval_check_refuses_a_bounded_run():
+    """The interval re-check must be able to fail: a consensus run never leaves the bound."""
+    task, gains = make_task("consensus"), paper_gains(**CONSENSUS_GAINS)
+    tr = trace(task, gains, controller="standard", runs=1, iters=8, seed=0)
+    check = claims.verify_standard_divergence(task, gains, task.x0, tr.beta[0, :4], 8, 1e8)
+    assert not check["verified"] and check["lower_bound_max_abs_x(k)"] < 1e3
+
+
+def test_instability_with_a_continuous_perturbation_is_not_proved():
+    task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
+    p = make_perturbation("segmented-uniform")
+    std = trace(task, gains, controller="standard", perturbation=p, runs=1, iters=20, seed=0)
+    mod = trace(task, gains, controller="modified", e=0.5, perturbation=p, runs=1, iters=20, seed=0)
+    result = claims.check_instability(std, mod, 0.5, task, gains, p)
+    assert result.verdict in ("unknown", "fails")
+    if result.verdict == "unknown" and std.divergence_step[0] >= 0:
+        assert "probability 0" in result.detail
 
 
 def test_printed_eq18_fails_rigorously_for_a_quartic_with_a_box_bound():

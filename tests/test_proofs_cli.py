@@ -108,4 +108,8 @@ def test_paper_setups_full(capsys, args):
     for name in ("eq13", "eq14", "eq15", "eq16", "saturation_bound"):
         assert claims[name]["verdict"] == "holds", name  # Bernoulli: exhaustive proofs
     assert claims["ahat_bounds"]["corrected"]["verdict"] == "holds"
-    assert claims["instability"]["verdict"] in ("unknown", "fails")
+    if args is TABLE1:
+        # Existential claim with a divergent Bernoulli realisation re-verified in interval arithmetic.
+        assert claims["instability"]["verdict"] == "holds"
+    else:
+        assert claims["instability"]["verdict"] == "unknown"  # consensus: neither controller diverges

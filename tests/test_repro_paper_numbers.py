@@ -19,6 +19,7 @@ def test_every_printed_block_names_its_source():
     for block in (paper_numbers.TABLE1, paper_numbers.CONSENSUS, paper_numbers.TABLE2, paper_numbers.TABLE3,
                   paper_numbers.FIG4, paper_numbers.FIG7, paper_numbers.FIG9):
         assert block["source"].strip()
+        assert block["tolerance"].strip()  # how our number is compared with it, and why
 
 
 def test_gain_sets_agree_with_theory_gains():

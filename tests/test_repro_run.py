@@ -174,3 +174,21 @@ def test_negative_seed_is_input_error(tmp_path, capsys):
     assert main(["repro", "--out", str(tmp_path / "o"), "--seed", "-1"]) == 2
     assert capsys.readouterr().err.startswith("bcast: error:")
     assert not (tmp_path / "o").exists()
+
+
+def test_proof_discrepancies_keep_each_tasks_own_evidence(quick):
+    """A claim failing on both tasks is listed once, but each task's detail is its own (not the first task's)."""
+    proofs = quick["tables"]["proofs"]
+    items = [item for item in quick["tables"]["discrepancies"] if item.startswith("Proof claim")]
+    for label, claims in proofs.items():
+        for name, claim in claims.items():
+            if claim["verdict"] == "fails":
+                entry = next(item for item in items if item.startswith(f"Proof claim '{name}'"))
+                assert f"for {label}: {claim['detail']}" in entry
+
+
+def test_every_figure_disagreement_is_a_discrepancy_with_a_reason(quick):
+    for name, sentence in quick["tables"]["figure_verdicts"].items():
+        if "disagrees**" in sentence:
+            entry = next(item for item in quick["tables"]["discrepancies"] if item.startswith(f"{name}:"))
+            assert "Likely reason:" in entry

@@ -66,7 +66,6 @@ def test_simulate_out_writes_files_atomically(tmp_path, capsys):
 @pytest.mark.parametrize(
     "extra",
     [
-        ["--controller", "modified"],  # missing --e
         ["--controller", "modified", "--e", "0"],
         ["--controller", "modified", "--e", "-0.5"],
         ["--controller", "modified", "--e", "nan"],
@@ -77,6 +76,23 @@ def test_simulate_out_writes_files_atomically(tmp_path, capsys):
         ["--controller", "standard", "--runs", "0"],
         ["--controller", "standard", "--gains", "a0=-1,av=1,ap=1,c0=1,cp=0.1"],
         ["--controller", "standard", "--radius", "0"],
+        ["--controller", "standard", "--radius", "nan"],
+        ["--controller", "standard", "--threshold", "nan"],
+        ["--controller", "standard", "--threshold", "inf"],
+        ["--controller", "cdrm", "--c-bar", "nan"],
+        ["--controller", "standard", "--feedback", "quantize", "--q", "0"],
+        ["--controller", "standard", "--iters", "-5"],
+        ["--controller", "standard", "--N", "0"],
+        # an option the chosen controller / feedback would silently ignore
+        ["--controller", "standard", "--e", "0.5"],
+        ["--controller", "cdrm", "--e", "0.5"],
+        ["--controller", "standard", "--limit", "euclidean"],
+        ["--controller", "standard", "--limit", "elementwise"],
+        ["--controller", "modified", "--e", "1", "--c-bar", "1"],
+        ["--controller", "standard", "--q", "0.1"],
+        ["--controller", "standard", "--feedback", "quantize", "--q", "1", "--sigma", "0.1"],
+        # a task expression naming a robot beyond --N
+        ["--task-expr", "x_1_1**2 + x_2_1**2", "--N", "1", "--controller", "standard"],
     ],
 )
 def test_simulate_bad_input_one_line_exit_2(tmp_path, capsys, extra):
@@ -85,6 +101,65 @@ def test_simulate_bad_input_one_line_exit_2(tmp_path, capsys, extra):
     assert code == 2
     assert out == "" and err.startswith("bcast: error: ") and err.count("\n") == 1
     assert not out_dir.exists()  # no partial output
+
+
+def test_simulate_out_refused_before_simulating(tmp_path, capsys, monkeypatch):
+    from sim import engine
+
+    def never(*args, **kwargs):  # pragma: no cover - reached only on a regression
+        raise AssertionError("simulated before refusing --out")
+
+    monkeypatch.setattr(engine, "simulate", never)
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("keep")
+    for target in (a_file, a_file / "sub"):
+        code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard",
+                                       "--out", str(target)])
+        assert code == 2 and out == "" and err.startswith("bcast: error: ") and err.count("\n") == 1
+    assert a_file.read_text() == "keep"
+    # --out histories beyond the recording limit: refused up front, nothing created.
+    code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard", "--runs",
+                                   "100000", "--iters", "2000", "--out", str(tmp_path / "big")])
+    assert code == 2 and "--out" in err and not (tmp_path / "big").exists()
+
+
+def test_simulate_modified_defaults_to_the_papers_e(capsys):
+    for task, e in (("consensus", 1.0), ("role-assignment", 0.5)):
+        code, out, _ = _run(capsys, ["simulate", "--task", task, "--controller", "modified", "--iters", "10",
+                                     "--json"])
+        assert code == 0 and json.loads(out)["config"]["e"] == e
+
+
+def test_simulate_divergent_out_figures_and_permissions(tmp_path, capsys):
+    out_dir = tmp_path / "div"
+    code, out, err = _run(capsys, ["simulate", "--task", "role-assignment", "--controller", "standard", "--runs",
+                                   "3", "--iters", "200", "--out", str(out_dir), "--json"])
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    assert all(data["diverged"]) and data["stats"]["diverged"] == 3
+    with np.load(out_dir / "histories.npz") as z:
+        cost, k_div = z["cost"], z["divergence_step"]
+        assert cost.shape == (3, 201) and list(k_div) == data["divergence_step"]
+        for r in range(3):
+            assert np.isnan(cost[r, k_div[r] + 1:]).all() and np.isfinite(cost[r, :k_div[r]]).all()
+    umask = os.umask(0)
+    os.umask(umask)
+    for name in ("cost.png", "paths.png", "histories.npz"):
+        assert (out_dir / name).stat().st_mode & 0o777 == 0o666 & ~umask, name
+
+
+def test_simulate_progress_bar_on_stderr_only(capsys, monkeypatch):
+    from sim import progress
+
+    monkeypatch.setattr(progress.ProgressBar.__init__, "__defaults__",
+                        ("simulate", None, 0.0, 30, 0.0))  # draw at once (no delay, no interval)
+    code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard", "--iters", "300"])
+    assert code == 0 and "simulate [" in err and "100.0%" in err and "[" not in out
+    for flag in ("--json", "--quiet"):
+        code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard", "--iters",
+                                       "300", flag])
+        assert code == 0 and err == ""
+    json.loads(_run(capsys, ["simulate", "--task", "consensus", "--iters", "300", "--json"])[1])
 
 
 def test_bench_quick_json(capsys, monkeypatch):

@@ -210,3 +210,30 @@ def test_memory_guard_is_input_error():
 
     with pytest.raises(InputError):
         engine.simulate(make_task("consensus"), runs=10_000, iters=4000, record_positions="all")
+
+
+@pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(controller="standard", e=0.5),  # e would be ignored
+        dict(controller="cdrm", e=0.5),
+        dict(controller="standard", limit="euclidean"),
+        dict(controller="standard", limit="elementwise"),
+        dict(controller="modified", e=0.5, c_bar=1.0),  # c_bar would be ignored
+        dict(controller="standard", q=0.1),  # q without feedback quantize
+        dict(controller="standard", feedback="quantize", q=0.1, sigma=0.1),
+        dict(controller="modified"),  # no e
+        dict(controller="modified", e=0.5, limit="manhattan"),
+        dict(controller="standard", runs=0),
+        dict(controller="standard", iters=-1),
+        dict(controller="standard", threshold=float("nan")),
+        dict(controller="standard", bound=float("nan")),
+    ],
+)
+def test_unused_or_bad_keywords_are_input_errors(simulator, kwargs):
+    from bcast.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        simulator(make_task("consensus", N=2, n=2), **{"iters": 4, **kwargs})
+    assert "\n" not in str(info.value)

@@ -11,7 +11,9 @@ COMPILED_VS_SYMPY_RTOL = 1e-10
 # same formula with products and sums taken in a different order (<= 36 factors).
 BUILTIN_VS_COMPILED_RTOL = 1e-12
 
-# Central finite differences with step FD_STEP * (1 + |x|): truncation error
+# Central finite differences with step FD_STEP * (1 + |x|) (Richardson-extrapolated over
+# h and h/2 in test_codegen, so there the h^2 term cancels: 46656 x^4 at 0 broke the plain
+# difference). Plain differences (test_tasks): truncation error
 # ~ h^2 |f'''| / 6 and rounding ~ eps |f| / h, both below 1e-6 of the scale
 # (1 + max |value|) for the smooth test expressions on [-2, 2] and for eq. (6) at
 # separated points; FD_RTOL leaves a margin of 10-100.

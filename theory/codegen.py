@@ -27,8 +27,22 @@ import sympy
 Array = np.ndarray
 
 
+_INT64_SAFE = 2**53  # larger integer literals would reach numpy ufuncs as Python ints (object loops)
+
+
+def _float_safe(expr):
+    """``expr`` with integer literals beyond 2**53 as Floats (``log(64000000000000000002)`` would
+    otherwise be printed as a Python int that numpy's ufuncs cannot take)."""
+    if isinstance(expr, (list, tuple)):
+        return type(expr)(_float_safe(e) for e in expr)
+    if not isinstance(expr, sympy.Basic):
+        return expr
+    big = {i: sympy.Float(i, 30) for i in expr.atoms(sympy.Integer) if abs(i) > _INT64_SAFE}
+    return expr.xreplace(big) if big else expr
+
+
 def _lambdify(symbols: Sequence[sympy.Symbol], exprs) -> Callable:
-    return sympy.lambdify(tuple(symbols), exprs, modules="numpy", cse=True)
+    return sympy.lambdify(tuple(symbols), _float_safe(exprs), modules="numpy", cse=True)
 
 
 def _columns(X: Array, count: int) -> tuple[tuple[Array, ...], tuple[int, ...]]:
@@ -265,9 +279,9 @@ def differentiate_program(
 
 def compile_program(program: Program, symbols: Sequence[sympy.Symbol]) -> Callable:
     """lambdify a program as is (its lines become the cse block): returns the raw list."""
-    assignments = list(program.assignments)
+    assignments = [(name, _float_safe(value)) for name, value in program.assignments]
     return sympy.lambdify(
-        tuple(symbols), list(program.outputs), modules="numpy", cse=lambda exprs: (assignments, exprs)
+        tuple(symbols), _float_safe(list(program.outputs)), modules="numpy", cse=lambda exprs: (assignments, exprs)
     )
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from fractions import Fraction
 from functools import reduce
 
 import numpy as np
@@ -322,14 +323,30 @@ def _sparse_hessian(expr, symbols) -> dict:
     return entries
 
 
+def _exact_upper(value) -> Fraction:
+    """An exact rational >= |value|: floats as they are, sympy rationals exactly, other constants by intervals."""
+    if isinstance(value, (float, int, np.floating, np.integer)):
+        return Fraction(abs(float(value)))
+    value = abs(value)
+    if value.is_Rational:
+        return Fraction(int(value.p), int(value.q))
+    return Fraction(_upper(_iv_number(value)))
+
+
 def _row_sum_bound(entry_bounds: dict, m: int) -> float:
-    """max_r sum_c |H_rc| from bounds on the upper triangle (>= the spectral norm of symmetric H)."""
-    rows = np.zeros(m)
+    """max_r sum_c |H_rc| from bounds on the upper triangle (>= the spectral norm of symmetric H).
+
+    Summed exactly and rounded up to a float, so the reported omega_0 is a true bound.
+    """
+    rows = [Fraction(0)] * m
     for (r, c), bound in entry_bounds.items():
+        bound = _exact_upper(bound)
         rows[r] += bound
         if c != r:
             rows[c] += bound
-    return float(rows.max()) if m else 0.0
+    best = max(rows, default=Fraction(0))
+    value = float(best)
+    return math.nextafter(value, math.inf) if Fraction(value) < best else value
 
 
 def _fd_hessian_max(task, points) -> np.ndarray:
@@ -597,10 +614,10 @@ def _c1_polynomial(task, box) -> CheckResult:
     if all(e.is_number for e in entries.values()):
         diagonal = all(r == c for r, c in entries)
         if diagonal:
-            omega_0 = float(max((abs(e) for e in entries.values()), default=0))
-            norm = "spectral norm (exact: the Hessian is constant and diagonal)"
+            omega_0 = max((_row_sum_bound({key: e}, m) for key, e in entries.items()), default=0.0)
+            norm = "spectral norm (exact: the Hessian is constant and diagonal; rounded up to a float)"
         else:
-            omega_0 = _row_sum_bound({k: float(abs(v)) for k, v in entries.items()}, m)
+            omega_0 = _row_sum_bound(entries, m)
             norm = "spectral norm, bounded by the exact max absolute row sum of the constant Hessian"
         bounded = _sub(
             "hessian_bounded",
@@ -913,18 +930,38 @@ def _critical_points_exact(task):
         solutions = sympy.solve(gradient, symbols, dict=True)
     except (NotImplementedError, ValueError, TypeError):
         return None
-    points = []
+    points, continua = [], []
     for solution in solutions:
         if len(solution) < len(symbols) or any(v.free_symbols for v in solution.values()):
-            missing = [s for s in symbols if s not in solution or solution[s].free_symbols]
-            return points, {"critical_set": {str(k): sympy.sstr(v) for k, v in solution.items()},
-                            "free": [str(s) for s in missing]}
+            missing = [s for s in symbols if s not in solution]  # the family's free parameters
+            # A real point of the family (free variables at 0): else it may be a complex-only family.
+            at_zero = [sympy.sympify(solution.get(s, s)).xreplace({f: sympy.Integer(0) for f in missing}) for s in symbols]
+            if not all(v.is_real for v in at_zero):
+                return None
+            continua.append({"critical_set": {str(k): sympy.sstr(v) for k, v in solution.items()},
+                             "free": [str(s) for s in missing], "exact_point": at_zero})
+            continue
         values = [solution[s] for s in symbols]
         real = [v.is_real for v in values]
         if all(real):
             points.append(values)
         elif any(r is None for r in real):
             return None  # realness undecided: leave it to the numerical search
+    if continua:
+        # Exact only when the least critical value is taken on a continuum (and at no isolated
+        # critical point): then every candidate x* has other equilibria arbitrarily close.
+        # Otherwise (an isolated critical point as low as any continuum) leave it to the search.
+        def value(point):
+            return sympy.simplify(expr.xreplace(dict(zip(symbols, point))))
+
+        lowest = min(continua, key=lambda c: float(sympy.N(value(c["exact_point"]))))
+        level = value(lowest["exact_point"])
+        if all((level - value(p)).is_negative is True for p in points):
+            witness = {k: v for k, v in lowest.items() if k != "exact_point"}
+            witness["point_on_continuum"] = [float(v) for v in lowest["exact_point"]]
+            witness["J_on_continuum"] = float(sympy.N(level))
+            return points, witness
+        return None
     return points, None
 
 
@@ -934,8 +971,10 @@ def _c3_exact(task, found) -> CheckResult:
     method = "exact: sympy solve of nabla J = 0 (polynomial J)"
     if continuum is not None:
         witness = continuum
+        level = continuum.get("J_on_continuum")
         detail = ("the critical points form a continuum (free " + ", ".join(continuum["free"])
-                  + "): every equilibrium of z' = -nabla J(z) has other equilibria arbitrarily close, "
+                  + ("" if level is None else f"; the least critical value J = {_fmt(level)} is taken on it")
+                  + "): every candidate x* has other equilibria of z' = -nabla J(z) arbitrarily close, "
                   "so none is asymptotically stable")
         checks = (_sub("critical_points_found", "fails", method, detail, witness=witness),)
         return CheckResult("C3", "fails", method, detail, checks=checks, witness=witness)
@@ -985,7 +1024,9 @@ def _c3_exact(task, found) -> CheckResult:
         positive = _sub("minimiser_positive_definite", "unknown", how,
                         f"Hessian at x* positive semidefinite with eigenvalue 0 (eigenvalues {eig_text}): the "
                         "second-order test is inconclusive for asymptotic stability")
-    checks = (found, zero, nonsingular, positive)
+    minimal = _global_minimum_check(expr, symbols, linear=continuum is None and _gradient_is_linear(expr, symbols),
+                                    pd=pd and exact)
+    checks = (found, zero, nonsingular, positive, minimal)
     if any(c.verdict == "fails" for c in (found, zero, positive)):
         verdict = "fails"
         detail = next(c.detail for c in (found, zero, positive) if c.verdict == "fails")
@@ -997,9 +1038,73 @@ def _c3_exact(task, found) -> CheckResult:
             detail = f"{len(points)} critical points; least-J " + detail[7:]
     else:
         verdict = "unknown"
-        detail = ("x* = " + _point_text(task, star) + ": " + (positive.detail if positive.verdict == "unknown"
-                                                             else nonsingular.detail))
+        cause = next(c for c in (positive, nonsingular, minimal) if c.verdict != "holds")
+        detail = "x* = " + _point_text(task, star) + ": " + cause.detail
     return CheckResult("C3", verdict, method, detail, checks=checks, data=info)
+
+
+def _gradient_is_linear(expr, symbols) -> bool:
+    return sympy.Poly(expr, *symbols).total_degree() <= 2
+
+
+def _top_form_positive_definite(poly, symbols):
+    """True/False/None: is the leading homogeneous form of ``poly`` > 0 away from 0 (exact, <= 2 variables)."""
+    degree = poly.total_degree()
+    if degree % 2:
+        return False
+    used = [s for s in symbols if poly.degree(s) > 0]
+    top = sympy.Add(*[coef * sympy.Mul(*[s**e for s, e in zip(symbols, monom)])
+                      for monom, coef in poly.terms() if sum(monom) == degree])
+    if len(used) == 1:
+        return bool(top.xreplace({used[0]: 1}) > 0) if len(symbols) == 1 else None
+    if len(symbols) != 2 or len(used) != 2:
+        return None
+    x, y = symbols
+    t = sympy.Dummy("t")
+    on_lines = top.xreplace({x: 1, y: 0}) > 0 and top.xreplace({x: 0, y: 1}) > 0
+    dehomogenised = sympy.Poly(top.xreplace({x: t, y: 1}), t)
+    return bool(on_lines and dehomogenised.count_roots() == 0)
+
+
+def _separable_coercive(poly, symbols):
+    """True when J = sum_i p_i(x_i) with every p_i of even degree >= 2 and positive leading coefficient."""
+    if any(sum(1 for e in monom if e) > 1 for monom in poly.monoms()):
+        return False
+    for k, s in enumerate(symbols):
+        terms = [(monom[k], coef) for monom, coef in poly.terms() if monom[k] > 0]
+        if not terms:
+            return False
+        degree, lead = max(terms)
+        if degree % 2 or lead <= 0:
+            return False
+    return True
+
+
+def _global_minimum_check(expr, symbols, *, linear: bool, pd: bool) -> CheckResult:
+    """Is the least-J critical point the minimiser x* of J (the paper's "optimal solution")?
+
+    Exact arguments only: a quadratic J with positive definite Hessian is strictly
+    convex; a coercive polynomial (positive definite leading form, or a sum of
+    univariate even-degree polynomials with positive leading coefficients)
+    attains its minimum at a critical point, so the least-J point of a complete
+    list of critical points is a global minimiser.
+    """
+    name, method = "minimiser_global", "exact: degree and leading form of the polynomial J"
+    if linear:
+        if pd:
+            return _sub(name, "holds", method, "J is quadratic with positive definite Hessian: strictly convex, "
+                        "x* is its unique global minimiser")
+        return _sub(name, "unknown", method, "J is quadratic without a positive definite Hessian")
+    poly = sympy.Poly(expr, *symbols)
+    if poly.total_degree() % 2:
+        return _sub(name, "unknown", method, f"J has odd degree {poly.total_degree()}, so it is unbounded below: "
+                    "x* is only a local minimiser, and J has no minimiser (the paper's optimal solution x*)")
+    if _separable_coercive(poly, symbols) or _top_form_positive_definite(poly, symbols):
+        return _sub(name, "holds", method, "J is coercive (positive definite leading form or separable with "
+                    "even-degree, positive-leading parts), so its minimum is attained at a critical point: "
+                    "the least-J critical point is a global minimiser")
+    return _sub(name, "unknown", method, "J is not proven coercive: the least-J critical point is a strict local "
+                "minimiser, but it is not proven to be the minimiser of J (the paper's optimal solution x*)")
 
 
 def _fd_hessian(task, x, step):

@@ -325,8 +325,28 @@ def _p_series_comparison(term, nonnegative: bool):
     return None, f"p = 1 and j*t -> {ratio if ratio is not None else error}: inconclusive"
 
 
-def _symbolic_series(check, term_expr, terms, *, want_divergence: bool, nonnegative: bool):
-    """Sum over k >= 0 of ``term_expr``; verdict only when both methods agree."""
+def _symbolic_series(check, term_expr, terms, *, want_divergence: bool, nonnegative: bool, finite: bool):
+    """Sum over k >= 0 of ``term_expr``; verdict only when both methods agree.
+
+    Both methods judge the tail of the series; the sum over every k >= 0 follows only
+    when each term is finite (``finite``: proved by sympy for every integer k >= 0),
+    since one pole, e.g. 1/(floor(k/2) - 3) at k = 6, makes the sum infinite.
+    """
+    result = _series_verdict(check, term_expr, terms, want_divergence=want_divergence, nonnegative=nonnegative)
+    if result.verdict != "unknown" and not finite:
+        return _sub(check, "unknown", result.method,
+                    f"the tail {'converges' if (result.verdict == 'holds') != want_divergence else 'diverges'}, "
+                    f"but the terms are not proved finite for every integer k >= 0 (a pole would make the sum "
+                    f"infinite): {result.detail}", data=result.data)
+    return result
+
+
+def _proved(prop):
+    value, _ = _guarded(prop)
+    return value is True
+
+
+def _series_verdict(check, term_expr, terms, *, want_divergence: bool, nonnegative: bool):
     evidence = {"partial_sums": _partial_sums(terms)}
     parts, error = _guarded(_parity_parts, term_expr)
     if parts is None:
@@ -395,7 +415,8 @@ def _schedule_checks(name, schedule):
     positive = _symbolic_positive(name, expr, schedule)
     to_zero = _symbolic_to_zero(name, expr)
     series = _symbolic_series(
-        f"sum_{name}_diverges", expr, schedule, want_divergence=True, nonnegative=positive.verdict == "holds"
+        f"sum_{name}_diverges", expr, schedule, want_divergence=True, nonnegative=positive.verdict == "holds",
+        finite=positive.verdict == "holds" or _proved(lambda: expr.is_finite),
     )
     if series.verdict == "unknown":
         nonpositive, _ = _guarded(lambda: expr.is_nonpositive)
@@ -421,7 +442,12 @@ def _ratio_check(a, c):
         with np.errstate(all="ignore"):
             return (np.asarray(a(k), dtype=float) / np.asarray(c(k), dtype=float)) ** 2
 
-    return _symbolic_series("sum_a_over_c_sq_converges", ratio, terms, want_divergence=False, nonnegative=True)
+    # (a/c)^2 is finite at every k when a is finite and c is nonzero (sympy: c > 0, or c finite and != 0).
+    finite = _proved(lambda: a_expr.is_finite) and (
+        _proved(lambda: c_expr.is_positive) or (_proved(lambda: c_expr.is_finite) and _proved(lambda: c_expr.is_nonzero))
+    )
+    return _symbolic_series("sum_a_over_c_sq_converges", ratio, terms, want_divergence=False, nonnegative=True,
+                            finite=finite)
 
 
 def check_c4(gains) -> CheckResult:

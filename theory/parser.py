@@ -25,7 +25,9 @@ Limits against resource exhaustion: :data:`MAX_LENGTH` characters,
 ``e`` part of a literal, :data:`MAX_EXPONENT` for the magnitude of any numeric
 exponent after folding (so ``2**1000`` and ``2**64**64`` are refused), and
 :data:`MAX_RESULT_BITS` for any exact number the folding produces (so
-``((9**64)**64)**64`` is refused before it is computed).
+``((9**64)**64)**64`` is refused before it is computed).  Constants must be real:
+``sqrt(-1)``, ``log(-1)`` and ``(-8)**(1/3)`` are refused (J and the gains are
+real-valued).
 
 Every rejection raises :class:`bcast.errors.InputError` with one line naming the
 offending token or part and its 0-based character position.
@@ -149,6 +151,15 @@ def _exact_bits(value: sympy.Expr) -> int:
     return 0
 
 
+def _is_real_number(value: sympy.Expr) -> bool:
+    """A constant is accepted only when it is real (``sqrt(-1)``, ``log(-1)`` are refused)."""
+    real = value.is_extended_real
+    if real is None:  # undecided by the assumptions: decide from a 30-digit evaluation
+        number = value.evalf(30)
+        real = number.is_extended_real if number.is_Number else None
+    return real is True
+
+
 class _Parser:
     def __init__(self, text: str, symbols: Mapping[str, sympy.Symbol], functions: Mapping[str, object]):
         self.tokens = _tokenize(text)
@@ -195,6 +206,8 @@ class _Parser:
             raise InputError(f"{what} is undefined (division by zero or similar) at position {token.pos}")
         if _exact_bits(value) > MAX_RESULT_BITS:
             raise InputError(f"{what} at position {token.pos} gives a number larger than {MAX_RESULT_BITS} bits")
+        if value.is_number and not _is_real_number(value):
+            raise InputError(f"{what} at position {token.pos} is not a real number ({sympy.sstr(value)[:40]})")
         return value
 
     # -- grammar ---------------------------------------------------------------------
