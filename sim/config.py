@@ -185,7 +185,22 @@ def make_config(
     record_ahat=True,
     progress=False,
 ) -> SimulationConfig:
-    """Validate the simulator keywords (see :func:`sim.engine.simulate`)."""
+    """Validate the keywords of both simulators into a :class:`SimulationConfig`.
+
+    - ``task``: an object with ``N, n, x0 (N, n), targets, name, cost(x)``.
+    - ``controller``: ``"standard"`` (eq. (4)), ``"modified"`` (eqs. (7)-(8),
+      needs ``e``; ``limit`` ``"elementwise"`` = the paper's gamma (default) or
+      ``"euclidean"``, beyond the paper) or ``"cdrm"`` (interpretation,
+      READING.md; ``c_bar`` defaults to c(0) = c0).
+    - ``gains``: ``Gains(a, c)`` (default Table 1).
+    - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``.
+    - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
+    - ``threshold``: convergence level for J; ``radius``: role-assignment success
+      radius (default ``DEFAULT_RADIUS``); ``bound``: divergence bound on max |x|
+      (default ``DEFAULT_BOUND``).
+    - ``record_positions``: False, ``"all"`` or a list of steps; ``record_cost`` /
+      ``record_ahat``: keep the J and eq. (13) histories.
+    """
     if controller not in CONTROLLER_NAMES:
         raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
     # A keyword that the chosen controller or feedback would silently ignore is bad input:
@@ -273,3 +288,21 @@ def make_config(
         c_table=c_table,
         noise_sampler=noise_sampler,
     )
+
+
+def simulator(run_config, doc: str):
+    """``simulate(task, **keywords) -> SimulationResult`` for ``run_config(cfg)``.
+
+    Both simulators take exactly :func:`make_config`'s keywords, spelled once
+    there; the returned function carries that signature for ``help()``.
+    """
+    import inspect
+
+    def simulate(task, **keywords):
+        return run_config(make_config(task, **keywords))
+
+    simulate.__signature__ = inspect.signature(make_config).replace(return_annotation="SimulationResult")
+    simulate.__doc__ = doc + "\n\nKeywords: see :func:`sim.config.make_config`."
+    simulate.__module__ = run_config.__module__
+    simulate.__qualname__ = "simulate"
+    return simulate

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, make_config, run_streams
+from sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, run_streams, simulator
 from sim.controllers import make_controller
 from sim.progress import ProgressBar
 from sim.result import SimulationResult, role_success
@@ -89,56 +89,6 @@ class _ColumnRecorder:
         self.flush()
         if self.out is not None:
             self.out[self.rows, self.start:] = np.nan
-
-
-def simulate(
-    task,
-    *,
-    controller="standard",
-    gains=None,
-    e=None,
-    c_bar=None,
-    limit=None,
-    feedback="identity",
-    q=None,
-    sigma=None,
-    perturbation="bernoulli",
-    runs=1,
-    iters=2000,
-    seed=0,
-    threshold=None,
-    radius=None,
-    bound=DEFAULT_BOUND,
-    record_positions=False,
-    record_cost=True,
-    record_ahat=True,
-    progress=False,
-) -> SimulationResult:
-    """Simulate ``runs`` independent runs of ``iters`` steps; see :class:`SimulationResult`.
-
-    - ``task``: an object with ``N, n, x0 (N, n), targets, name, cost(x)``.
-    - ``controller``: ``"standard"`` (eq. (4)), ``"modified"`` (eqs. (7)-(8),
-      needs ``e``; ``limit`` ``"elementwise"`` (default) = the paper's gamma or
-      ``"euclidean"``, beyond the paper) or ``"cdrm"`` (interpretation,
-      READING.md; ``c_bar`` defaults to c(0) = c0).  ``e`` and ``limit`` with a
-      controller other than modified, or ``c_bar`` with one other than cdrm,
-      raise ``InputError`` (they would be silently ignored).
-    - ``gains``: ``Gains(a, c)`` (default Table 1).
-    - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``;
-      ``q`` / ``sigma`` with another feedback raise ``InputError``.
-    - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
-    - ``threshold``: convergence level for J; ``radius``: role-assignment success
-      radius (default ``DEFAULT_RADIUS`` = 2.0); ``bound``: divergence bound on
-      max |x| (default ``DEFAULT_BOUND`` = 1e8).
-    - ``record_positions``: False, ``"all"`` or a list of steps.
-    """
-    cfg = make_config(
-        task, controller=controller, gains=gains, e=e, c_bar=c_bar, limit=limit, feedback=feedback,
-        q=q, sigma=sigma, perturbation=perturbation, runs=runs, iters=iters, seed=seed,
-        threshold=threshold, radius=radius, bound=bound, record_positions=record_positions,
-        record_cost=record_cost, record_ahat=record_ahat, progress=progress,
-    )
-    return run_config(cfg)
 
 
 def run_config(cfg) -> SimulationResult:
@@ -303,3 +253,10 @@ def _run_block(cfg, ctrl, rows, out, bar):
     out["divergence_step"][rows] = div_step
     out["convergence_time"][rows] = conv
     out["saturation_fraction"][rows] = np.where(odd_count > 0, sat_count / np.maximum(odd_count, 1), np.nan)
+
+
+simulate = simulator(
+    run_config,
+    "Simulate ``runs`` independent runs of ``iters`` steps, batched over (runs, N, n); "
+    "see :class:`sim.result.SimulationResult` for the fields and axis order.",
+)

@@ -20,40 +20,13 @@ import math
 
 import numpy as np
 
-from sim.config import DEFAULT_BOUND, make_config, run_streams
+from sim.config import run_streams, simulator
 from sim.result import SimulationResult, role_success
 
 
-def simulate(
-    task,
-    *,
-    controller="standard",
-    gains=None,
-    e=None,
-    c_bar=None,
-    limit=None,
-    feedback="identity",
-    q=None,
-    sigma=None,
-    perturbation="bernoulli",
-    runs=1,
-    iters=2000,
-    seed=0,
-    threshold=None,
-    radius=None,
-    bound=DEFAULT_BOUND,
-    record_positions=False,
-    record_cost=True,
-    record_ahat=True,
-    progress=False,
-) -> SimulationResult:
-    """Same signature and result as :func:`sim.engine.simulate`, computed literally."""
-    cfg = make_config(
-        task, controller=controller, gains=gains, e=e, c_bar=c_bar, limit=limit, feedback=feedback,
-        q=q, sigma=sigma, perturbation=perturbation, runs=runs, iters=iters, seed=seed,
-        threshold=threshold, radius=radius, bound=bound, record_positions=record_positions,
-        record_cost=record_cost, record_ahat=record_ahat, progress=False,
-    )
+def run_config(cfg) -> SimulationResult:
+    """The literal simulation of a validated configuration (progress is never shown)."""
+    task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     steps = cfg.position_steps
     cost = np.full((R, K + 1), np.nan) if cfg.record_cost else None
@@ -188,3 +161,10 @@ def _one_run(cfg, r):
                 out["ahat"].append(a_k)
     out["x"] = np.array(x)  # x(K), or x(k_div): J at k_div is kept, later steps stay NaN
     return out
+
+
+simulate = simulator(
+    run_config,
+    "Same keywords and result as :func:`sim.engine.simulate`, computed literally, "
+    "one run, step and robot at a time (the oracle).",
+)
