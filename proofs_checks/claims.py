@@ -1133,13 +1133,13 @@ def verify_standard_divergence(task, gains, x0, betas, divergence_step, bound):
     """
     from mpmath import iv
 
-    from theory.conditions import _IntervalProgram, _Unresolved
+    from theory.intervals import IntervalProgram, Unresolved
 
     K = int(divergence_step)
     betas = np.asarray(betas, dtype=float)
     if not np.all(np.abs(betas) == 1.0):
         return {"verified": False, "reason": "interval re-check implemented for beta_ij = +-1 only"}
-    program = _IntervalProgram([task.expr], task.symbols)
+    program = IntervalProgram([task.expr], task.symbols)
     N, n = task.N, task.n
     old = iv.prec
     iv.prec = INTERVAL_PRECISION
@@ -1173,7 +1173,7 @@ def verify_standard_divergence(task, gains, x0, betas, divergence_step, bound):
                 "reason": ("interval enclosure of max|x(k)| lies above the bound" if verified else
                            "the enclosure of max|x(k)| does not exceed the bound (the float run may have "
                            "diverged through overflow of J only)")}
-    except (_Unresolved, ValueError, ZeroDivisionError, ArithmeticError, TypeError) as exc:
+    except (Unresolved, ValueError, ZeroDivisionError, ArithmeticError, TypeError) as exc:
         return {"verified": False, "reason": f"interval evaluation unresolved: {exc}"}
     finally:
         iv.prec = old

@@ -22,14 +22,13 @@ from __future__ import annotations
 import math
 import time
 from fractions import Fraction
-from functools import reduce
 
 import numpy as np
 import sympy
-from mpmath import iv, mp, mpf
 
 from bcast.errors import InputError
 from theory import codegen
+from theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
 from theory.verdicts import CheckResult, combine
 
 __all__ = [
@@ -135,175 +134,6 @@ def _domain_text(box) -> str:
     return "the given box"
 
 
-# ----------------------------------------------------------------------------- intervals
-
-
-class _Unresolved(Exception):
-    """The interval enclosure is infinite or leaves a function's smooth domain."""
-
-
-def _iv_number(value) -> "iv.mpf":
-    if value.is_Integer:
-        return iv.mpf(int(value))
-    if value.is_Rational:
-        return iv.mpf(int(value.p)) / iv.mpf(int(value.q))
-    if value is sympy.pi:
-        return iv.pi
-    if value is sympy.E:
-        return iv.e
-    if value.is_Float:
-        return iv.mpf(mpf(value._mpf_))
-    number = complex(value.evalf(30))
-    if number.imag != 0:
-        raise _Unresolved(f"complex constant {value}")
-    centre = mpf(number.real)
-    pad = abs(centre) * mpf(2) ** -45 + mpf(2) ** -1000
-    return iv.mpf([centre - pad, centre + pad])
-
-
-def _monotone(function, x) -> "iv.mpf":
-    """Enclosure of an increasing function, evaluated at 30 extra bits and padded outward."""
-    with mp.workprec(90):
-        lo = function(mpf(x.a.a))
-        hi = function(mpf(x.b.b))
-        pad = mpf(2) ** -60
-    return iv.mpf([lo - abs(lo) * pad - mpf(2) ** -1000, hi + abs(hi) * pad + mpf(2) ** -1000])
-
-
-def _excludes_zero(x) -> bool:
-    return x.a > 0 or x.b < 0
-
-
-class _IntervalProgram:
-    """Interval (mpmath.iv) evaluation of a list of sympy expressions, cse-shared.
-
-    Every operation is evaluated only where it is smooth: a fractional power,
-    log or Abs needs its argument bounded away from the kink, a negative power
-    its base bounded away from 0; otherwise :class:`_Unresolved` is raised (the
-    caller subdivides).  Infinite enclosures raise as well.
-    """
-
-    def __init__(self, exprs, symbols):
-        self.symbols = tuple(symbols)
-        self.replacements, self.outputs = sympy.cse(list(exprs), order="none")
-
-    def __call__(self, lower, upper):
-        env = {s: iv.mpf([float(a), float(b)]) for s, a, b in zip(self.symbols, lower, upper)}
-        try:
-            for symbol, sub in self.replacements:
-                env[symbol] = self._eval(sub, env)
-            return [self._eval(out, env) for out in self.outputs]
-        except (ValueError, ZeroDivisionError, ArithmeticError, TypeError) as exc:
-            raise _Unresolved(str(exc)) from None
-
-    def _eval(self, node, env):
-        if node in env:
-            return env[node]
-        value = self._node(node, env)
-        if not (math.isfinite(float(value.a)) and math.isfinite(float(value.b))):
-            raise _Unresolved(f"unbounded enclosure of {sympy.sstr(node)[:60]}")
-        env[node] = value
-        return value
-
-    def _node(self, node, env):
-        if node.is_Number or node.is_NumberSymbol:
-            return _iv_number(node)
-        args = [self._eval(arg, env) for arg in node.args] if not node.is_Pow else None
-        if node.is_Add:
-            return reduce(lambda a, b: a + b, args)
-        if node.is_Mul:
-            return reduce(lambda a, b: a * b, args)
-        if node.is_Pow:
-            base = self._eval(node.base, env)
-            exponent = node.exp
-            if exponent.is_Integer:
-                if exponent < 0 and not _excludes_zero(base):
-                    raise _Unresolved("pole: base of a negative power contains 0")
-                return base ** int(exponent)
-            if not base.a > 0:
-                raise _Unresolved("branch: base of a fractional power not bounded away from 0")
-            if exponent == sympy.Rational(1, 2):
-                return iv.sqrt(base)
-            return iv.exp(self._eval(exponent, env) * iv.log(base))
-        (arg,) = args if len(args) == 1 else (None,)
-        if isinstance(node, sympy.exp):
-            return iv.exp(arg)
-        if isinstance(node, sympy.log):
-            if not arg.a > 0:
-                raise _Unresolved("log argument not bounded away from 0")
-            return iv.log(arg)
-        if isinstance(node, sympy.sin):
-            return iv.sin(arg)
-        if isinstance(node, sympy.cos):
-            return iv.cos(arg)
-        if isinstance(node, sympy.tan):
-            cosine = iv.cos(arg)
-            if not _excludes_zero(cosine):
-                raise _Unresolved("tan: cos of the argument contains 0")
-            return iv.sin(arg) / cosine
-        if isinstance(node, sympy.atan):
-            return _monotone(mp.atan, arg)
-        if isinstance(node, sympy.tanh):
-            return _monotone(mp.tanh, arg)
-        if isinstance(node, sympy.Abs):
-            if arg.a > 0:
-                return arg
-            if arg.b < 0:
-                return -arg
-            raise _Unresolved("Abs argument contains its kink 0")
-        if isinstance(node, sympy.sign):
-            if _excludes_zero(arg):
-                return iv.mpf(1 if arg.a > 0 else -1)
-            raise _Unresolved("sign argument contains its jump 0")
-        if isinstance(node, (sympy.DiracDelta, sympy.Heaviside)) and len(args) == 1:
-            if _excludes_zero(arg):
-                return iv.mpf(0 if isinstance(node, sympy.DiracDelta) or arg.b < 0 else 1)
-            raise _Unresolved(f"{type(node).__name__} argument contains 0")
-        if isinstance(node, (sympy.floor, sympy.ceiling)):
-            lo, hi = mp.floor(arg.a.a), mp.floor(arg.b.b)
-            if lo == hi and lo != arg.a.a:
-                return iv.mpf(lo if isinstance(node, sympy.floor) else lo + 1)
-            raise _Unresolved(f"{type(node).__name__} jumps inside the enclosure")
-        raise _Unresolved(f"no interval rule for {type(node).__name__}")
-
-
-def _upper(value) -> float:
-    """A float >= max |value| over the interval (rounded up)."""
-    magnitude = max(abs(float(value.a)), abs(float(value.b)))
-    return math.nextafter(magnitude, math.inf)
-
-
-def _interval_bounds(program, lower, upper, *, budget=512):
-    """Bounds on max |e| over the box for each output, by exhaustive bisection.
-
-    Returns ``(bounds, boxes, None)``, or ``(None, boxes, (lo, hi, reason))`` when a
-    sub-box stays unresolved within ``budget`` evaluations.
-    """
-    bounds = np.zeros(len(program.outputs))
-    queue = [(np.asarray(lower, float), np.asarray(upper, float))]
-    evaluated = 0
-    while queue:
-        lo, hi = queue.pop()
-        if evaluated >= budget:
-            return None, evaluated, (lo, hi, "subdivision budget exhausted")
-        evaluated += 1
-        try:
-            values = program(lo, hi)
-        except _Unresolved as exc:
-            width = hi - lo
-            k = int(np.argmax(width))
-            middle = lo[k] + width[k] / 2
-            if not (lo[k] < middle < hi[k]) or width[k] < 1e-9 * max(1.0, abs(middle)):
-                return None, evaluated, (lo, hi, str(exc))
-            left_hi, right_lo = hi.copy(), lo.copy()
-            left_hi[k] = middle
-            right_lo[k] = middle
-            queue.append((right_lo, hi))
-            queue.append((lo, left_hi))
-            continue
-        bounds = np.maximum(bounds, [_upper(v) for v in values])
-    return bounds, evaluated, None
-
 
 # ----------------------------------------------------------------------------- Hessians
 
@@ -330,7 +160,7 @@ def _exact_upper(value) -> Fraction:
     value = abs(value)
     if value.is_Rational:
         return Fraction(int(value.p), int(value.q))
-    return Fraction(_upper(_iv_number(value)))
+    return Fraction(upper_float(interval_number(value)))
 
 
 def _row_sum_bound(entry_bounds: dict, m: int) -> float:
@@ -638,8 +468,8 @@ def _c1_polynomial(task, box) -> CheckResult:
                        witness=witness)
         return _c1_result((smooth, bounded), "no omega_0 exists on R^{nN}: " + detail, witness=witness)
     keys = sorted(entries)
-    program = _IntervalProgram([entries[k] for k in keys], symbols)
-    bounds, boxes, unresolved = _interval_bounds(program, box[0], box[1])
+    program = IntervalProgram([entries[k] for k in keys], symbols)
+    bounds, boxes, unresolved = interval_bounds(program, box[0], box[1])
     if bounds is None:
         detail = f"interval enclosure of the polynomial Hessian not finite on {_domain_text(box)} ({unresolved[2]})"
         bounded = _sub("hessian_bounded", "unknown", "interval arithmetic (mpmath.iv)", detail)
@@ -762,12 +592,12 @@ def _interval_on_whole_space(task, max_ops=400):
         return None
     hessian = codegen.hessian_matrix(codegen.gradient_exprs(expr, symbols), symbols)
     keys = [(r, c) for r in range(m) for c in range(r, m) if hessian[r, c] != 0]
-    program = _IntervalProgram([hessian[k] for k in keys], symbols)
+    program = IntervalProgram([hessian[k] for k in keys], symbols)
     try:
         values = program(np.full(m, -np.inf), np.full(m, np.inf))
-    except _Unresolved:
+    except Unresolved:
         return None
-    bounds = [_upper(v) for v in values]
+    bounds = [upper_float(v) for v in values]
     return _row_sum_bound(dict(zip(keys, bounds)), m), "rigorous interval arithmetic (mpmath.iv) on R^{nN}"
 
 
@@ -777,8 +607,8 @@ def _c1_box(task, box) -> CheckResult:
     gradient = codegen.gradient_exprs(expr, symbols)
     hessian = codegen.hessian_matrix(gradient, symbols)
     keys = [(r, c) for r in range(m) for c in range(r, m) if hessian[r, c] != 0]
-    program = _IntervalProgram([expr, *gradient, *[hessian[k] for k in keys]], symbols)
-    bounds, boxes, unresolved = _interval_bounds(program, box[0], box[1])
+    program = IntervalProgram([expr, *gradient, *[hessian[k] for k in keys]], symbols)
+    bounds, boxes, unresolved = interval_bounds(program, box[0], box[1])
     method = "rigorous interval arithmetic (mpmath.iv) on the symbolic J, gradient and Hessian, bisection"
     if bounds is not None:
         omega_0 = _row_sum_bound(dict(zip(keys, bounds[1 + m:])), m)

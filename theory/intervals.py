@@ -1,0 +1,184 @@
+"""Rigorous interval enclosures (mpmath.iv) of sympy expressions over boxes.
+
+Used wherever a verdict needs a *proof* that a quantity is bounded on a box:
+C1's omega_0 (theory.conditions) and the re-verification of witnesses in
+proofs_checks.  Every operation is evaluated only where it is smooth; anything
+else raises :class:`Unresolved`, so an enclosure is never silently wrong.
+"""
+from __future__ import annotations
+
+import math
+from functools import reduce
+
+import numpy as np
+import sympy
+from mpmath import iv, mp, mpf
+
+__all__ = ["IntervalProgram", "Unresolved", "interval_bounds", "interval_number", "upper_float"]
+
+
+class Unresolved(Exception):
+    """The interval enclosure is infinite or leaves a function's smooth domain."""
+
+
+def interval_number(value) -> "iv.mpf":
+    if value.is_Integer:
+        return iv.mpf(int(value))
+    if value.is_Rational:
+        return iv.mpf(int(value.p)) / iv.mpf(int(value.q))
+    if value is sympy.pi:
+        return iv.pi
+    if value is sympy.E:
+        return iv.e
+    if value.is_Float:
+        return iv.mpf(mpf(value._mpf_))
+    number = complex(value.evalf(30))
+    if number.imag != 0:
+        raise Unresolved(f"complex constant {value}")
+    centre = mpf(number.real)
+    pad = abs(centre) * mpf(2) ** -45 + mpf(2) ** -1000
+    return iv.mpf([centre - pad, centre + pad])
+
+
+def _monotone(function, x) -> "iv.mpf":
+    """Enclosure of an increasing function, evaluated at 30 extra bits and padded outward."""
+    with mp.workprec(90):
+        lo = function(mpf(x.a.a))
+        hi = function(mpf(x.b.b))
+        pad = mpf(2) ** -60
+    return iv.mpf([lo - abs(lo) * pad - mpf(2) ** -1000, hi + abs(hi) * pad + mpf(2) ** -1000])
+
+
+def _excludes_zero(x) -> bool:
+    return x.a > 0 or x.b < 0
+
+
+class IntervalProgram:
+    """Interval (mpmath.iv) evaluation of a list of sympy expressions, cse-shared.
+
+    Every operation is evaluated only where it is smooth: a fractional power,
+    log or Abs needs its argument bounded away from the kink, a negative power
+    its base bounded away from 0; otherwise :class:`Unresolved` is raised (the
+    caller subdivides).  Infinite enclosures raise as well.
+    """
+
+    def __init__(self, exprs, symbols):
+        self.symbols = tuple(symbols)
+        self.replacements, self.outputs = sympy.cse(list(exprs), order="none")
+
+    def __call__(self, lower, upper):
+        env = {s: iv.mpf([float(a), float(b)]) for s, a, b in zip(self.symbols, lower, upper)}
+        try:
+            for symbol, sub in self.replacements:
+                env[symbol] = self._eval(sub, env)
+            return [self._eval(out, env) for out in self.outputs]
+        except (ValueError, ZeroDivisionError, ArithmeticError, TypeError) as exc:
+            raise Unresolved(str(exc)) from None
+
+    def _eval(self, node, env):
+        if node in env:
+            return env[node]
+        value = self._node(node, env)
+        if not (math.isfinite(float(value.a)) and math.isfinite(float(value.b))):
+            raise Unresolved(f"unbounded enclosure of {sympy.sstr(node)[:60]}")
+        env[node] = value
+        return value
+
+    def _node(self, node, env):
+        if node.is_Number or node.is_NumberSymbol:
+            return interval_number(node)
+        args = [self._eval(arg, env) for arg in node.args] if not node.is_Pow else None
+        if node.is_Add:
+            return reduce(lambda a, b: a + b, args)
+        if node.is_Mul:
+            return reduce(lambda a, b: a * b, args)
+        if node.is_Pow:
+            base = self._eval(node.base, env)
+            exponent = node.exp
+            if exponent.is_Integer:
+                if exponent < 0 and not _excludes_zero(base):
+                    raise Unresolved("pole: base of a negative power contains 0")
+                return base ** int(exponent)
+            if not base.a > 0:
+                raise Unresolved("branch: base of a fractional power not bounded away from 0")
+            if exponent == sympy.Rational(1, 2):
+                return iv.sqrt(base)
+            return iv.exp(self._eval(exponent, env) * iv.log(base))
+        (arg,) = args if len(args) == 1 else (None,)
+        if isinstance(node, sympy.exp):
+            return iv.exp(arg)
+        if isinstance(node, sympy.log):
+            if not arg.a > 0:
+                raise Unresolved("log argument not bounded away from 0")
+            return iv.log(arg)
+        if isinstance(node, sympy.sin):
+            return iv.sin(arg)
+        if isinstance(node, sympy.cos):
+            return iv.cos(arg)
+        if isinstance(node, sympy.tan):
+            cosine = iv.cos(arg)
+            if not _excludes_zero(cosine):
+                raise Unresolved("tan: cos of the argument contains 0")
+            return iv.sin(arg) / cosine
+        if isinstance(node, sympy.atan):
+            return _monotone(mp.atan, arg)
+        if isinstance(node, sympy.tanh):
+            return _monotone(mp.tanh, arg)
+        if isinstance(node, sympy.Abs):
+            if arg.a > 0:
+                return arg
+            if arg.b < 0:
+                return -arg
+            raise Unresolved("Abs argument contains its kink 0")
+        if isinstance(node, sympy.sign):
+            if _excludes_zero(arg):
+                return iv.mpf(1 if arg.a > 0 else -1)
+            raise Unresolved("sign argument contains its jump 0")
+        if isinstance(node, (sympy.DiracDelta, sympy.Heaviside)) and len(args) == 1:
+            if _excludes_zero(arg):
+                return iv.mpf(0 if isinstance(node, sympy.DiracDelta) or arg.b < 0 else 1)
+            raise Unresolved(f"{type(node).__name__} argument contains 0")
+        if isinstance(node, (sympy.floor, sympy.ceiling)):
+            lo, hi = mp.floor(arg.a.a), mp.floor(arg.b.b)
+            if lo == hi and lo != arg.a.a:
+                return iv.mpf(lo if isinstance(node, sympy.floor) else lo + 1)
+            raise Unresolved(f"{type(node).__name__} jumps inside the enclosure")
+        raise Unresolved(f"no interval rule for {type(node).__name__}")
+
+
+def upper_float(value) -> float:
+    """A float >= max |value| over the interval (rounded up)."""
+    magnitude = max(abs(float(value.a)), abs(float(value.b)))
+    return math.nextafter(magnitude, math.inf)
+
+
+def interval_bounds(program, lower, upper, *, budget=512):
+    """Bounds on max |e| over the box for each output, by exhaustive bisection.
+
+    Returns ``(bounds, boxes, None)``, or ``(None, boxes, (lo, hi, reason))`` when a
+    sub-box stays unresolved within ``budget`` evaluations.
+    """
+    bounds = np.zeros(len(program.outputs))
+    queue = [(np.asarray(lower, float), np.asarray(upper, float))]
+    evaluated = 0
+    while queue:
+        lo, hi = queue.pop()
+        if evaluated >= budget:
+            return None, evaluated, (lo, hi, "subdivision budget exhausted")
+        evaluated += 1
+        try:
+            values = program(lo, hi)
+        except Unresolved as exc:
+            width = hi - lo
+            k = int(np.argmax(width))
+            middle = lo[k] + width[k] / 2
+            if not (lo[k] < middle < hi[k]) or width[k] < 1e-9 * max(1.0, abs(middle)):
+                return None, evaluated, (lo, hi, str(exc))
+            left_hi, right_lo = hi.copy(), lo.copy()
+            left_hi[k] = middle
+            right_lo[k] = middle
+            queue.append((right_lo, hi))
+            queue.append((lo, left_hi))
+            continue
+        bounds = np.maximum(bounds, [upper_float(v) for v in values])
+    return bounds, evaluated, None
