@@ -25,6 +25,8 @@ class ReproConfig:
     iters_table3: int = 4000
     table2_runs: int = 200
     table3_runs: int = 1000
+    # Reading sensitivity (as-printed overlap term, CDRM's c_bar): fewer runs per cell than Table 2.
+    sensitivity_runs: int = 100
     table3_small_runs: int = TABLE3["runs"]
     threshold: float = TABLE3["threshold"]
     # Role-assignment success radius: half the closest target spacing (20) so
@@ -40,13 +42,15 @@ class ReproConfig:
         """The full preset (the report's sizes) or the quick one (seconds, for tests)."""
         if not quick:
             return cls(seed=seed)
-        return cls(seed=seed, quick=True, table2_runs=4, table3_runs=40,
+        return cls(seed=seed, quick=True, table2_runs=4, table3_runs=40, sensitivity_runs=4,
                    bootstrap_resamples=400, proofs_runs=4, proofs_iters=400)
 
     def seeds(self) -> dict:
         """One recorded seed per experiment; every controller in an experiment
         uses the same seed (common random numbers: same beta draws)."""
-        names = ("role_figures", "consensus_figures", "table2", "table3", "proofs", "bootstrap")
+        # New names go at the end, so the existing seeds keep their offsets.
+        names = ("role_figures", "consensus_figures", "table2", "table3", "proofs", "bootstrap",
+                 "reading_sensitivity")
         return {name: self.seed + offset for offset, name in enumerate(names)}
 
     def to_json(self) -> dict:

@@ -16,7 +16,9 @@ import numpy as np
 
 from paper_repro import stats
 from paper_repro.config import ReproConfig
-from paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, TABLE1, TABLE2, TABLE3
+from paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
+
+FIG7_PAPER = {c: FIG7[c] for c in CONTROLLERS}
 
 ROLE_TASK = "role-assignment"
 CONSENSUS_TASK = "consensus"
@@ -47,8 +49,9 @@ def bernoulli():
 
 
 def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, iters: int, seed: int,
-             threshold=None, radius=None, record_positions=False):
-    """One engine call with the paper's conventions: CDRM's c_bar = c0 (reading)."""
+             threshold=None, radius=None, record_positions=False, c_bar=None):
+    """One engine call with the paper's conventions: CDRM's c_bar = c0 (reading)
+    unless ``c_bar`` is given (the reading-sensitivity section only)."""
     from sim.engine import simulate as engine_simulate
 
     return engine_simulate(
@@ -56,7 +59,7 @@ def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, i
         controller=controller,
         gains=gains_of(gain_values),
         e=e if controller == "modified" else None,
-        c_bar=float(gain_values["c0"]) if controller == "cdrm" else None,
+        c_bar=(float(gain_values["c0"]) if c_bar is None else float(c_bar)) if controller == "cdrm" else None,
         perturbation=bernoulli(),
         runs=runs,
         iters=iters,
@@ -84,6 +87,13 @@ def assignment_success(positions: np.ndarray, targets: np.ndarray, radius: float
         dist = np.linalg.norm(positions[..., :, None, :] - targets[None, :, :], axis=-1)
     within = dist <= radius  # (..., robots, targets); NaN compares False
     return (within.sum(axis=-2) == 1).all(axis=-1)
+
+
+def crowded_target(positions: np.ndarray, targets: np.ndarray, radius: float) -> np.ndarray:
+    """Some target has two or more robots within radius; positions (..., N, n) -> (...)."""
+    with np.errstate(all="ignore"):
+        dist = np.linalg.norm(positions[..., :, None, :] - targets[None, :, :], axis=-1)
+    return ((dist <= radius).sum(axis=-2) >= 2).any(axis=-1)
 
 
 def first_lasting_success(success: np.ndarray) -> int | None:
@@ -233,6 +243,107 @@ def table2(config: ReproConfig, tasks: dict) -> list[dict]:
         entry["agrees"] = {c: entry[c] == entry["paper"][c] for c in CONTROLLERS}
         rows.append(entry)
     return rows
+
+
+# ---------------------------------------------------------------- Reading sensitivity
+
+PRINTED_ROLE_TASK = "role-assignment-as-printed"
+
+
+def c_bar_alternatives(gain_values: dict, iters: int) -> dict:
+    """CDRM's constant c_bar: ours (c0) and two other constants (an interpretation;
+    READING.md leaves c_bar a parameter).  Label -> value."""
+    c_final = float(np.asarray(gains_of(gain_values).c(iters), dtype=float))
+    c0 = float(gain_values["c0"])
+    return {"c0": c0, "c(K)": c_final, "c0/10": c0 / 10.0}
+
+
+def _cell_summary(result, targets, radius) -> dict:
+    """The Table 2 criterion for one cell, with its run fractions."""
+    outcomes = run_outcomes(result, targets, radius)
+    runs = int(outcomes.size)
+    diverged = np.asarray(result.diverged, dtype=bool)
+    steps = np.asarray(result.divergence_step)[diverged]
+    return {
+        "verdict": cell_verdict(outcomes),
+        "runs": runs,
+        "fraction_converged": float(np.sum(outcomes == "converge") / runs),
+        "fraction_diverged": float(np.sum(outcomes == "diverge") / runs),
+        "fraction_no_convergence": float(np.sum(outcomes == "no-convergence") / runs),
+        "median_divergence_step": float(np.median(steps)) if steps.size else None,
+        "median_saturation_fraction": _median_or_none(np.asarray(result.saturation_fraction)[~diverged]),
+        "fraction_converged_by_radius": {
+            f"{r:g}": float(np.mean(assignment_success(result.final_positions, targets, r) & ~diverged))
+            for r in SENSITIVITY_RADII},
+        # Bounded runs in which some target has two or more robots within the radius.
+        "fraction_crowded": float(np.mean(crowded_target(result.final_positions, targets, radius) & ~diverged)),
+        # What the engine recorded it ran (the task's name and reading, CDRM's c_bar).
+        "task": result.config["task"]["name"],
+        "task_reading": result.config["task"]["reading"],
+        "c_bar": result.config.get("c_bar"),
+    }
+
+
+def reading_sensitivity(config: ReproConfig, tasks: dict) -> dict:
+    """Table 2 / Fig 7's cells under alternative readings, with Table 2's criterion.
+
+    (1) The overlap term of eq. (6) as printed (task ``role-assignment-as-printed``)
+    in place of our ``||x_i - x_j||``: Table 1's gains and the five Table 2 rows,
+    all three controllers.  (2) CDRM's c_bar (an interpretation): the Table 2 CDRM
+    cells, our task, with c_bar = c(K) and c0/10 beside ours (c0, which is Table 2's
+    own cell and is not recomputed here).  One recorded seed for every cell
+    (common random numbers); ``config.sensitivity_runs`` runs per cell.
+    """
+    from theory.tasks import make_task
+
+    printed = make_task(PRINTED_ROLE_TASK)
+    ours = tasks[ROLE_TASK]
+    seed = config.seeds()["reading_sensitivity"]
+    runs, iters, radius, e = config.sensitivity_runs, config.iters_role, config.radius, TABLE1["e"]
+    gain_sets = [("table1", TABLE1["gains"], dict(FIG7_PAPER))]
+    gain_sets += [(f"table2-row{i}", row["gains"], row["paper"]) for i, row in enumerate(TABLE2["rows"], start=1)]
+    overlap = []
+    for name, values, paper in gain_sets:
+        entry = {"gain_set": name, "gains": dict(values), "paper": dict(paper), "cells": {}}
+        for controller in CONTROLLERS:
+            result = simulate(printed, controller, values, e, runs=runs, iters=iters, seed=seed, radius=radius)
+            entry["cells"][controller] = _cell_summary(result, printed.targets, radius)
+        entry["agrees"] = {c: entry["cells"][c]["verdict"] == paper[c] for c in CONTROLLERS}
+        overlap.append(entry)
+    c_bar_rows = []
+    for index, row in enumerate(TABLE2["rows"], start=1):
+        values = row["gains"]
+        entry = {"gain_set": f"table2-row{index}", "gains": dict(values), "paper": row["paper"]["cdrm"],
+                 "c_bar": {}, "cells": {}}
+        for label, value in c_bar_alternatives(values, iters).items():
+            entry["c_bar"][label] = value
+            if label == "c0":
+                continue  # ours: Table 2's CDRM cell
+            result = simulate(ours, "cdrm", values, e, runs=runs, iters=iters, seed=seed, radius=radius,
+                              c_bar=value)
+            entry["cells"][label] = _cell_summary(result, ours.targets, radius)
+        c_bar_rows.append(entry)
+    return {
+        "seed": seed,
+        "runs": runs,
+        "iters": iters,
+        "radius": radius,
+        "e": e,
+        "overlap_as_printed": {
+            "task": PRINTED_ROLE_TASK,
+            "reading": printed.reading,
+            "ours_task": ROLE_TASK,
+            "rows": overlap,
+        },
+        "cdrm_c_bar": {
+            "interpretation": "an interpretation: CDRM is not defined in the paper; c_bar is a constant we "
+            "choose (READING.md). "
+            "c0 is our reading; c(K) is the schedule's c at k = K; c0/10 is a smaller constant",
+            "task": ROLE_TASK,
+            "ours": "c0",
+            "rows": c_bar_rows,
+        },
+    }
 
 
 # ---------------------------------------------------------------- Table 3

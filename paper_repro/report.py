@@ -256,6 +256,103 @@ def table2_section(rows, config) -> list[str]:
     return lines
 
 
+def _ours_cells(results) -> dict:
+    """Our reading's cells per gain-set name: (verdict, fraction converged, fraction diverged, runs[, median
+    divergence step]) by
+    controller, from Fig 7's many runs (Table 1's gains) and Table 2 (its rows); nothing is recomputed."""
+    out = {}
+    role = (results.get("figure_data") or {}).get("role")
+    if role:
+        out["table1"] = {c: (_plurality(e["many_runs"]), e["many_runs"]["fraction_converge"],
+                             e["many_runs"]["fraction_diverge"], e["many_runs"]["runs"])
+                         for c, e in role["controllers"].items()}
+    for index, row in enumerate(results["table2"], start=1):
+        out[f"table2-row{index}"] = {c: (row[c], row["fraction_converged"][c], row["fraction_diverged"][c],
+                                         row["runs"], row["median_divergence_step"][c]) for c in CONTROLLERS}
+    return out
+
+
+def _mark(verdict, paper):
+    return verdict if verdict == paper else f"**{verdict}**"
+
+
+def reading_sensitivity_section(results, config) -> list[str]:
+    sens = results["reading_sensitivity"]
+    overlap, cbar = sens["overlap_as_printed"], sens["cdrm_c_bar"]
+    ours = _ours_cells(results)
+    rows = overlap["rows"]
+    cells = [(row, c) for row in rows for c in CONTROLLERS if row["gain_set"] in ours]
+    changed = [(row, c) for row, c in cells if row["cells"][c]["verdict"] != ours[row["gain_set"]][c][0]]
+    agree_printed = sum(row["agrees"][c] for row, c in cells)
+    agree_ours = sum(ours[row["gain_set"]][c][0] == row["paper"][c] for row, c in cells)
+    if changed:
+        change_text = ("the cell verdict changes in " + f"{len(changed)} of {len(cells)} cells ("
+                       + "; ".join(f"{row['gain_set']} {NAMES[c]}: ours {ours[row['gain_set']][c][0]}, as printed "
+                                   f"{row['cells'][c]['verdict']}" for row, c in changed) + ")")
+    else:
+        change_text = f"no cell verdict changes ({len(cells)} cells)"
+    crowded = [row["cells"]["modified"]["fraction_crowded"] for row in rows]
+    cb_rows = cbar["rows"]
+    labels = [label for label in (cb_rows[0]["c_bar"] if cb_rows else {}) if label != cbar["ours"]]
+    cb_changed = [(row, label) for row in cb_rows for label in labels
+                  if row["cells"][label]["verdict"] != ours[row["gain_set"]]["cdrm"][0]]
+    cb_text = (f"changes the CDRM verdict in {len(cb_changed)} of {len(cb_rows) * len(labels)} cells"
+               if cb_changed else f"changes no CDRM verdict ({len(cb_rows) * len(labels)} cells)")
+    lines = [
+        "## Reading sensitivity: Table 2 and Fig 7 under alternative readings",
+        "",
+        f"Each alternative changes one reading and keeps everything else, with Table 2's criterion (r = "
+        f"{sens['radius']:g} at K = {sens['iters']}, e = {sens['e']:g}, most frequent outcome, ties to the less "
+        f"favourable), {sens['runs']} runs per cell (fewer than Table 2's {config.table2_runs}) and seed "
+        f"{sens['seed']} for every cell; the 'ours' cells are Table 2's and Fig 7's, not recomputed. "
+        f"(1) **Overlap term as printed** (task `{overlap['task']}`): eq. (6)'s overlap term lambda / "
+        "prod_{i<j} ||x_i - p_j||, which never involves p_1 and does not keep two robots apart, in place of our "
+        f"||x_i - x_j||. With it, {change_text}; {agree_printed} of {len(cells)} cells agree with the paper "
+        f"(ours: {agree_ours}). The modified controller's bounded runs end with some target holding two or more "
+        f"robots within r in a fraction {_span(crowded, 2)} of the runs. "
+        f"(2) **CDRM's c_bar** (an interpretation: the paper does not define CDRM, and c_bar is our parameter): "
+        f"c_bar = {' and '.join(labels)} in place of our c0 {cb_text}.",
+        "",
+        "| gain set | paper M / S / C | ours M / S / C (runs) | as printed M / S / C | as printed converged "
+        "M / S / C | as printed diverged M / S / C | as printed median divergence step S / C "
+        "| as printed M: crowded target |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for row in rows:
+        name, paper, mine = row["gain_set"], row["paper"], ours.get(row["gain_set"])
+        c = row["cells"]
+        ours_text = (" / ".join(_mark(mine[k][0], paper[k]) for k in CONTROLLERS) + f" ({mine['modified'][3]})"
+                     if mine else "n/a")
+        lines.append(
+            f"| {name}: {gains_text(row['gains'])} | {' / '.join(paper[k] for k in CONTROLLERS)} | {ours_text} "
+            f"| {' / '.join(_mark(c[k]['verdict'], paper[k]) for k in CONTROLLERS)} "
+            f"| {' / '.join(fmt(c[k]['fraction_converged'], 2) for k in CONTROLLERS)} "
+            f"| {' / '.join(fmt(c[k]['fraction_diverged'], 2) for k in CONTROLLERS)} "
+            f"| {' / '.join(fmt(c[k]['median_divergence_step'], 0) for k in ('standard', 'cdrm'))} "
+            f"| {fmt(c['modified']['fraction_crowded'], 2)} |")
+    lines += [
+        "",
+        f"CDRM with other constant c_bar (interpretation), our overlap reading, {sens['runs']} runs per cell; c(K) "
+        f"= c0 / (K//2 + 1)^cp at K = {sens['iters']}. Cell: verdict (fraction diverged, median divergence step).",
+        "",
+        "| gain set | paper CDRM | c_bar = c0 (ours, Table 2) | " + " | ".join(f"c_bar = {label}" for label in labels)
+        + " |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in labels) + " |",
+    ]
+    for row in cb_rows:
+        mine = ours.get(row["gain_set"], {}).get("cdrm")
+        ours_text = (f"{_mark(mine[0], row['paper'])} ({fmt(mine[2], 2)}, k = {fmt(mine[4], 0)}), "
+                     f"c_bar = {fmt(row['c_bar']['c0'], 3)}"
+                     if mine else "n/a")
+        cells_text = " | ".join(
+            f"{_mark(row['cells'][label]['verdict'], row['paper'])} ({fmt(row['cells'][label]['fraction_diverged'], 2)}, "
+            f"k = {fmt(row['cells'][label]['median_divergence_step'], 0)}), c_bar = {fmt(row['c_bar'][label], 3)}"
+            for label in labels)
+        lines.append(f"| {row['gain_set']}: {gains_text(row['gains'])} | {row['paper']} | {ours_text} | {cells_text} |")
+    lines.append("")
+    return lines
+
+
 STAT_KEYS = ("min", "max", "mean", "std")
 
 
@@ -543,6 +640,8 @@ def render(results, config, figure_files) -> str:
     lines += setup_section(config, seeds)
     lines += figures_section(figure_files, results["figure_sentences"])
     lines += table2_section(results["table2"], config)
+    if "reading_sensitivity" in results:
+        lines += reading_sensitivity_section(results, config)
     lines += table3_section(results["table3"])
     lines += conditions_section(results["conditions"])
     lines += proofs_section(results["proofs"])

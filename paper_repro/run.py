@@ -55,6 +55,7 @@ def compute(config: ReproConfig, log=None) -> dict:
         ("Table 3", "table3", experiments.table3),
         ("conditions C1-C5", "conditions", experiments.conditions),
         ("proof checks", "proofs", experiments.proofs),
+        ("reading sensitivity", "reading_sensitivity", experiments.reading_sensitivity),
     )
     timings = {}
     for label, key, fn in steps:
@@ -108,6 +109,7 @@ def tables_json(results, config) -> dict:
         "config": config.to_json(),
         "choices": CHOICES,
         "readings": dict(report.READINGS),
+        "reading_sensitivity": results["reading_sensitivity"],
     })
 
 

@@ -39,7 +39,7 @@ def test_writes_report_tables_and_figures(quick):
 
 
 def test_report_has_every_section(quick):
-    for heading in ("## Summary", "## Setup", "## Figures", "## Table 2", "## Table 3",
+    for heading in ("## Summary", "## Setup", "## Figures", "## Table 2", "## Reading sensitivity", "## Table 3",
                     "## Theorem 1's conditions C1-C5", "## Proof checks", "## Discrepancies with the paper"):
         assert heading in quick["report"]
     for name, _ in report.READINGS:
@@ -192,3 +192,65 @@ def test_every_figure_disagreement_is_a_discrepancy_with_a_reason(quick):
         if "disagrees**" in sentence:
             entry = next(item for item in quick["tables"]["discrepancies"] if item.startswith(f"{name}:"))
             assert "Likely reason:" in entry
+
+
+# ---------------------------------------------------------------- reading sensitivity
+
+
+def test_reading_sensitivity_section_and_key_exist(quick):
+    assert "## Reading sensitivity" in quick["report"]
+    assert quick["report"].index("## Table 2") < quick["report"].index("## Reading sensitivity") \
+        < quick["report"].index("## Table 3")
+    sens = quick["tables"]["reading_sensitivity"]
+    config = ReproConfig.make(quick=True, seed=0)
+    assert sens["seed"] == config.seeds()["reading_sensitivity"] == quick["tables"]["seeds"]["reading_sensitivity"]
+    assert sens["runs"] == config.sensitivity_runs and sens["radius"] == config.radius
+    rows = sens["overlap_as_printed"]["rows"]
+    assert [row["gain_set"] for row in rows] == ["table1", *(f"table2-row{i}" for i in range(1, 6))]
+    for row in rows:
+        assert set(row["cells"]) == set(CONTROLLERS)
+        for c in CONTROLLERS:
+            cell = row["cells"][c]
+            assert cell["verdict"] in experiments.OUTCOMES and cell["runs"] == config.sensitivity_runs
+            total = cell["fraction_converged"] + cell["fraction_diverged"] + cell["fraction_no_convergence"]
+            assert total == pytest.approx(1.0)
+            assert row["agrees"][c] == (cell["verdict"] == row["paper"][c])
+    assert len(sens["cdrm_c_bar"]["rows"]) == 5
+    assert "interpretation" in sens["cdrm_c_bar"]["interpretation"]
+
+
+def test_as_printed_rows_ran_the_as_printed_task(quick):
+    """The engine's own recorded config names the task each cell ran."""
+    sens = quick["tables"]["reading_sensitivity"]
+    assert sens["overlap_as_printed"]["task"] == "role-assignment-as-printed"
+    for row in sens["overlap_as_printed"]["rows"]:
+        for c in CONTROLLERS:
+            cell = row["cells"][c]
+            assert cell["task"] == "role-assignment-as-printed"
+            assert "as printed" in cell["task_reading"]
+        assert row["cells"]["cdrm"]["c_bar"] == row["gains"]["c0"]
+        assert row["cells"]["modified"]["c_bar"] is None
+    for row in sens["cdrm_c_bar"]["rows"]:
+        assert row["c_bar"]["c0"] == row["gains"]["c0"]
+        assert "c0" not in row["cells"]  # ours is Table 2's own cell, not recomputed
+        for label, cell in row["cells"].items():
+            assert cell["task"] == "role-assignment"
+            assert cell["c_bar"] == pytest.approx(row["c_bar"][label], rel=0, abs=0)
+    # Our Table 2 still runs our reading.
+    assert quick["results"]["table2"][0]["c_bar_cdrm"] == quick["results"]["table2"][0]["gains"]["c0"]
+
+
+def test_reading_sensitivity_is_deterministic(quick):
+    config = ReproConfig.make(quick=True, seed=0)
+    with np.errstate(all="ignore"):
+        again = experiments.reading_sensitivity(config, experiments.make_tasks())
+    assert run._jsonable(again) == quick["tables"]["reading_sensitivity"]
+
+
+def test_new_seed_leaves_existing_seeds_unchanged():
+    for seed in (0, 11):
+        seeds = ReproConfig.make(seed=seed).seeds()
+        old = ("role_figures", "consensus_figures", "table2", "table3", "proofs", "bootstrap")
+        assert [seeds[name] for name in old] == [seed + offset for offset in range(len(old))]
+        assert seeds["reading_sensitivity"] == seed + len(old)
+        assert list(seeds)[-1] == "reading_sensitivity"
