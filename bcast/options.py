@@ -10,9 +10,28 @@ import argparse
 from bcast.errors import InputError
 
 DEFAULT_GAINS_HELP = (
-    "paired power-law gains, eq. a(k)=a0/(k/2+1+av)^ap, c(k)=c0/(k/2+1)^cp "
-    "(Table 1 defaults: a0=2.1,av=150,ap=1.55,c0=6,cp=0.86)"
+    "paired power-law gains a(k) = a0/(k//2+1+av)**ap, c(k) = c0/(k//2+1)**cp (Table 1's form). "
+    "Default: the paper's gains for the task: consensus a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16 "
+    "(its section on Table 3); every other task Table 1's a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
 )
+
+EXPRESSION_HINT = (
+    "; a value starting with '-' needs the '=' form, e.g. --a-expr=-1/(k+1)"
+)
+
+
+def default_gains_spec(task_name: str | None) -> str:
+    """The paper's gains for a task: the consensus gains for consensus, Table 1's otherwise."""
+    from theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, gains_spec_string
+
+    return gains_spec_string(CONSENSUS_GAINS if task_name == "consensus" else TABLE1_GAINS)
+
+
+def default_e(task_name: str | None) -> float:
+    """The paper's saturation level e: 1 for consensus (Table 3's runs), Table 1's 0.5 otherwise."""
+    from theory.gains import CONSENSUS_E, TABLE1_E
+
+    return CONSENSUS_E if task_name == "consensus" else TABLE1_E
 
 
 def positive_int(text: str) -> int:
@@ -66,7 +85,14 @@ def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) 
         "e.g. '(x_1_1-3)**2 + (x_1_2+1)**2'",
     )
     parser.add_argument("--N", type=positive_int, default=None, help="number of robots")
-    parser.add_argument("--n", type=positive_int, default=None, help="dimensions per robot")
+    parser.add_argument("--n", type=positive_int, default=None, metavar="n", help="dimensions per robot")
+    parser.add_argument(
+        "--x0",
+        metavar="X",
+        default=None,
+        help="initial positions x(0), robot by robot: 'x11,x12;x21,x22;...' (N groups of n numbers). "
+        "Default: Table 1's for the built-in tasks at N=6, n=2; the origin for --task-expr",
+    )
 
 
 def infer_sizes(text: str) -> tuple[int, int]:
@@ -88,12 +114,54 @@ def task_from_args(args):
     smallest sizes covering the symbols the expression uses."""
     from theory.tasks import make_task, task_from_expression
 
+    x0 = parse_positions("--x0", args.x0) if getattr(args, "x0", None) is not None else None
     if getattr(args, "task_expr", None) is not None:
         inferred_N, inferred_n = infer_sizes(args.task_expr)
+        if x0 is not None:
+            inferred_N, inferred_n = x0.shape
         N = args.N if args.N is not None else inferred_N
         n = args.n if args.n is not None else inferred_n
-        return task_from_expression(args.task_expr, N=N, n=n)
-    return make_task(args.task, N=args.N, n=args.n)
+        with option_context("--task-expr"):
+            return task_from_expression(args.task_expr, N=N, n=n, x0=x0)
+    with option_context("--x0"):
+        return make_task(args.task, N=args.N if args.N is not None else (None if x0 is None else x0.shape[0]),
+                         n=args.n if args.n is not None else (None if x0 is None else x0.shape[1]), x0=x0)
+
+
+def parse_positions(option: str, text: str):
+    """'x11,x12;x21,x22' -> array (N, n); every group must have the same length, all finite."""
+    import math
+
+    import numpy as np
+
+    groups = [g.strip() for g in text.strip().strip(";").split(";")]
+    rows = []
+    for g in groups:
+        try:
+            row = [float(v) for v in g.split(",")]
+        except ValueError:
+            raise InputError(f"{option}: expected numbers like '90,60;80,80', got {g!r}") from None
+        if not all(math.isfinite(v) for v in row):
+            raise InputError(f"{option}: every coordinate must be finite, got {g!r}")
+        rows.append(row)
+    if not rows or len({len(r) for r in rows}) != 1:
+        raise InputError(f"{option}: every robot needs the same number of coordinates, got {text!r}")
+    return np.array(rows, dtype=float)
+
+
+class option_context:
+    """Prefix an InputError raised inside with the option it came from (several options hold expressions)."""
+
+    def __init__(self, option: str):
+        self.option = option
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if isinstance(exc, InputError) and not str(exc).startswith(self.option):
+            raise InputError(f"{self.option}: {exc}") from None
+        return False
 
 
 def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = None) -> None:
@@ -103,20 +171,31 @@ def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = N
         default=default,
         help=DEFAULT_GAINS_HELP,
     )
-    parser.add_argument("--a-expr", metavar="EXPR", help="a(k) as an expression in k (overrides --gains a)")
-    parser.add_argument("--c-expr", metavar="EXPR", help="c(k) as an expression in k (overrides --gains c)")
+    parser.add_argument(
+        "--a-expr", metavar="EXPR",
+        help="a(k) as an expression in k, e.g. '2.1/(k//2+151)**1.55' (// is floor division; "
+        "overrides --gains' a)" + EXPRESSION_HINT,
+    )
+    parser.add_argument(
+        "--c-expr", metavar="EXPR",
+        help="c(k) as an expression in k, e.g. '6/(k//2+1)**0.86' (overrides --gains' c)" + EXPRESSION_HINT,
+    )
 
 
-def gains_from_args(args, *, default=None):
-    """Gains from --gains / --a-expr / --c-expr; `default` is a gains spec string."""
+def gains_spec_from_args(args, task_name: str | None) -> str:
+    """The --gains text in force: the user's, else the paper's default for the task."""
+    return args.gains if args.gains is not None else default_gains_spec(task_name)
+
+
+def gains_from_args(args, task_name: str | None = None):
+    """Gains from --gains / --a-expr / --c-expr over the paper's default for ``task_name``."""
     from theory.gains import ExpressionSchedule, Gains, parse_gains
 
-    spec = args.gains if args.gains is not None else default
-    if spec is None and (args.a_expr is None or args.c_expr is None):
-        raise InputError("give --gains a0=..,av=..,ap=..,c0=..,cp=.. or both --a-expr and --c-expr")
-    base = parse_gains(spec) if spec is not None else None
-    a = ExpressionSchedule(args.a_expr) if args.a_expr is not None else base.a
-    c = ExpressionSchedule(args.c_expr) if args.c_expr is not None else base.c
+    base = parse_gains(gains_spec_from_args(args, task_name))
+    with option_context("--a-expr"):
+        a = ExpressionSchedule(args.a_expr) if args.a_expr is not None else base.a
+    with option_context("--c-expr"):
+        c = ExpressionSchedule(args.c_expr) if args.c_expr is not None else base.c
     return Gains(a, c)
 
 

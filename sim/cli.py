@@ -20,6 +20,7 @@ from bcast.options import (
     add_gain_options,
     add_perturbation_option,
     add_task_options,
+    default_e,
     gains_from_args,
     nonnegative_int,
     perturbation_from_args,
@@ -84,19 +85,11 @@ def register(subparsers) -> None:
     b.set_defaults(func=run_bench)
 
 
-def _default_gains(args) -> str:
-    from theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, gains_spec_string
-
-    return gains_spec_string(CONSENSUS_GAINS if getattr(args, "task", None) == "consensus" else TABLE1_GAINS)
-
-
-def _default_e(args):
-    """The paper's e when --controller modified has no --e: consensus 1 (Table 3), else Table 1's 0.5."""
-    from theory.gains import CONSENSUS_E, TABLE1_E
-
+def _default_e(args, task_name):
+    """The paper's e when --controller modified has no --e (bcast.options.default_e)."""
     if args.e is not None or args.controller != "modified":
         return args.e
-    return CONSENSUS_E if getattr(args, "task", None) == "consensus" else TABLE1_E
+    return default_e(task_name)
 
 
 def _check_out_dir(path) -> None:
@@ -125,7 +118,7 @@ def run(args) -> int:
         if value is not None and np.isnan(value):
             raise InputError(f"--{name.replace('_', '-')} must be a number, got nan")
     task = task_from_args(args)
-    gains = gains_from_args(args, default=_default_gains(args))
+    gains = gains_from_args(args, task.name)
     perturbation = perturbation_from_args(args)
     record = False
     if args.out:
@@ -140,7 +133,7 @@ def run(args) -> int:
             )
         record = list(_plot_steps(args.runs, args.iters, task.N, task.n, budget))
     result = simulate(
-        task, controller=args.controller, gains=gains, e=_default_e(args), c_bar=args.c_bar, limit=args.limit,
+        task, controller=args.controller, gains=gains, e=_default_e(args, task.name), c_bar=args.c_bar, limit=args.limit,
         feedback=args.feedback, q=args.q, sigma=args.sigma, perturbation=perturbation, runs=args.runs,
         iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius, bound=args.bound,
         record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),

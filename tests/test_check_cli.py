@@ -37,7 +37,29 @@ def test_consensus_json(capsys):
     assert conditions["C1"]["verdict"] == "holds" and conditions["C1"]["omega_0"] == 2
     assert conditions["C2"]["verdict"] == "unknown"
     assert conditions["C3"]["verdict"] == "holds"
+    # the paper's gains for consensus are the default (bcast.options.default_gains_spec)
+    assert report["gains"]["spec"] == "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16"
+    assert report["gains"]["paper_default"] is True
+
+
+def test_role_assignment_defaults_to_table1_gains(capsys):
+    report = run_json(capsys, "--task-expr", "(x_1_1-3)**2")
     assert report["gains"]["spec"] == "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
+
+
+def test_x0_option_sets_the_start_and_its_size(capsys):
+    from bcast.options import parse_positions
+
+    assert parse_positions("--x0", "1,2;3,4;5,6").shape == (3, 2)
+    assert main(["check", "--task-expr", "(x_1_1-3)**2", "--x0", "1,2;3"]) == 2
+    _, err = capsys.readouterr()
+    assert err.startswith("bcast: error: --x0") and err.count("\n") == 1
+
+
+def test_expression_errors_name_their_option(capsys):
+    assert main(["check", "--task", "consensus", "--a-expr", "1/(k+", "--c-expr", "1"]) == 2
+    _, err = capsys.readouterr()
+    assert err.startswith("bcast: error: --a-expr: ") and err.count("\n") == 1
 
 
 def test_consensus_paper_gains_and_table_output(capsys):

@@ -19,7 +19,9 @@ from bcast.options import (
     add_gain_options,
     add_perturbation_option,
     add_task_options,
+    default_e,
     gains_from_args,
+    gains_spec_from_args,
     nonnegative_int,
     perturbation_from_args,
     positive_float,
@@ -27,8 +29,6 @@ from bcast.options import (
     task_from_args,
 )
 
-#: Table 1's gains (the default of ``bcast check``).
-TABLE1_GAINS_SPEC = "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
 C2_CONTROLLERS = ("standard", "modified", "cdrm")
 C2_DEFAULT_RUNS = 10
 C2_DEFAULT_ITERS = 2000
@@ -44,7 +44,7 @@ def register(subparsers) -> None:
         "'fails' with a witness.  Exit code 0 whenever the check ran.",
     )
     add_task_options(parser)
-    add_gain_options(parser)  # its help names Table 1's values, the default here (TABLE1_GAINS_SPEC)
+    add_gain_options(parser)  # default: the paper's gains for the task
     add_perturbation_option(parser)
     parser.add_argument(
         "--box",
@@ -79,11 +79,9 @@ def _c2_evidence(args, task, gains, perturbation):
         return None
     from sim.engine import simulate
     from theory.conditions import c2_evidence_from_simulation
-    from theory.gains import TABLE1_E
-
     e = args.e
     if args.c2_controller == "modified" and e is None:
-        e = TABLE1_E
+        e = default_e(task.name)
     if e is not None:
         require_positive("e", e)
     result = simulate(
@@ -107,10 +105,10 @@ def _jsonable(value):
     return to_jsonable(value, nonfinite="string")
 
 
-def _gains_summary(args, gains) -> dict:
+def _gains_summary(args, gains, task_name) -> dict:
     overridden = args.a_expr is not None and args.c_expr is not None
-    spec = args.gains if args.gains is not None else (None if overridden else TABLE1_GAINS_SPEC)
-    out = {"spec": spec, "table1_default": args.gains is None and not overridden}
+    spec = None if overridden else gains_spec_from_args(args, task_name)
+    out = {"spec": spec, "paper_default": args.gains is None and not overridden}
     for name, schedule in (("a", gains.a), ("c", gains.c)):
         out[name] = {"kind": getattr(schedule, "kind", None), **dict(getattr(schedule, "spec", {}) or {})}
     if args.a_expr is not None:
@@ -126,7 +124,7 @@ def _table(report: dict) -> str:
         f"task: {task['name']} (N={task['N']}, n={task['n']})"
         + (f"  reading: {task['reading']}" if task.get("reading") else ""),
         f"gains: {report['gains']['spec'] or 'expressions'}"
-        + (" (Table 1 default)" if report["gains"]["table1_default"] else "")
+        + (" (the paper's default for this task)" if report["gains"]["paper_default"] else "")
         + (f" (a(k) = {report['gains']['a_expr']})" if "a_expr" in report["gains"] else "")
         + (f" (c(k) = {report['gains']['c_expr']})" if "c_expr" in report["gains"] else ""),
         f"perturbation: {report['perturbation']}",
@@ -148,7 +146,7 @@ def run(args) -> int:
     from theory.conditions import check_all, normalise_box
 
     task = task_from_args(args)
-    gains = gains_from_args(args, default=TABLE1_GAINS_SPEC)
+    gains = gains_from_args(args, task.name)
     perturbation = perturbation_from_args(args)
     box = normalise_box(args.box, task.N * task.n)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -157,7 +155,7 @@ def run(args) -> int:
         results = check_all(task, gains, perturbation, box=box, c2_evidence=evidence)
     report = {
         "task": task.describe(),
-        "gains": _gains_summary(args, gains),
+        "gains": _gains_summary(args, gains, task.name),
         "perturbation": perturbation.name,
         "box": args.box,
         "conditions": {name: result.to_json() for name, result in results.items()},
