@@ -4,10 +4,14 @@ Grammar (Python precedence; ``**`` is right-associative and binds tighter than
 unary minus, so ``-x**2 == -(x**2)`` and ``2**-1`` is allowed)::
 
     expr    := term (("+" | "-") term)*
-    term    := unary (("*" | "/") unary)*
+    term    := unary (("*" | "/" | "//") unary)*
     unary   := ("+" | "-") unary | power
     power   := primary ("**" unary)?
     primary := NUMBER | NAME | FUNCTION "(" expr ")" | "(" expr ")"
+
+``a // b`` is floor division (Python's, and READING.md's integer division ``k/2``
+for even k): it becomes ``sympy.floor(a/b)``, left-associative at the level of
+``*`` and ``/`` (``a*b//c == floor(a*b/c)``, ``a//b//c == floor(floor(a/b)/c)``).
 
 NUMBER is an integer, a decimal or exponent notation (``12``, ``0.5``, ``.5``,
 ``1e30``, ``2.5E-3``).  It becomes an exact ``sympy.Rational`` of its decimal
@@ -16,7 +20,7 @@ numbers.  NAME is a key of ``symbols`` or one of the constants ``pi`` and ``E``;
 FUNCTION is a key of ``functions`` (default :data:`FUNCTIONS`).
 
 The sympy tree is built directly from ``sympy.Integer``, ``Rational``, ``Add``,
-``Mul``, ``Pow`` and the whitelisted function classes; the text is never passed
+``Mul``, ``Pow``, ``floor`` (for ``//``) and the whitelisted function classes; the text is never passed
 to ``eval``, ``exec``, ``sympify``, ``parse_expr`` or ``S(str)``.
 
 Limits against resource exhaustion: :data:`MAX_LENGTH` characters,
@@ -66,7 +70,7 @@ CONSTANTS: Mapping[str, sympy.Expr] = {"pi": sympy.pi, "E": sympy.E}
 
 _NUMBER = re.compile(r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_OPERATORS = ("**", "+", "-", "*", "/", "(", ")", ",")
+_OPERATORS = ("**", "//", "+", "-", "*", "/", "(", ")", ",")  # longest first
 _UNDEFINED = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo)
 # Characters people try from Python or other calculators, with a targeted hint.
 _HINTS = {
@@ -234,14 +238,16 @@ class _Parser:
 
     def term(self) -> sympy.Expr:
         value = self.unary()
-        while self.at_op("*", "/"):
+        while self.at_op("*", "/", "//"):
             op = self.advance()
             right = self.unary()
-            if op.text == "/":
+            if op.text in ("/", "//"):
                 if right == 0:
                     raise InputError(f"division by zero at position {op.pos}")
-                right = self.checked(sympy.Pow(right, -1), op, "'/'")
+                right = self.checked(sympy.Pow(right, -1), op, f"'{op.text}'")
             value = self.checked(sympy.Mul(value, right), op, f"'{op.text}'")
+            if op.text == "//":
+                value = self.checked(sympy.floor(value), op, "'//'")
         return value
 
     def unary(self) -> sympy.Expr:
