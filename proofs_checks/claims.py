@@ -1050,8 +1050,8 @@ def check_instability(standard, modified, e, task=None, gains=None, perturbation
                            "an existential claim, nor prove it", None, None, data)
     first = next(r for r in std if r["diverged"])
     steps = "; ".join(
-        f"pair k={h['k']}: max|x(2k)| = {h['max_abs_x(2k)']:.3g}, |Delta J| = {h['abs_Delta_J']:.3g}, "
-        f"max|d| = {h['max_abs_d']:.3g}" for h in first.get("history", []))
+        f"step k={h['k']}: max|x(k)| = {h['max_abs_x(2k)']:.3g}, |Delta J| = {h['abs_Delta_J']:.3g}, "
+        f"max|d| = {h['max_abs_d']:.3g}" for h in first.get("history", []))  # h["k"] = 2j, the even step
     why = (f"d = a (Delta J/c) beta^-1 is unlimited in eq. (4): {steps}; the last with a = "
            f"{first.get('a', float('nan')):.3g}, c = {first.get('c', float('nan')):.3g}")
     contrast = (f"the modified controller on the same draws stayed bounded in {R} runs of {iters} steps, its "

@@ -1,6 +1,8 @@
 """``bcast bench``: speed and memory of the engine, measured within one run.
 
-Four measurements (medians of ``repeats``; ``quick`` shrinks the sizes):
+Five measurements (medians of ``repeats``; ``quick`` shrinks the sizes, and
+then the targets, set for the full sizes, are not judged: the table says
+"(quick: not judged)" and the JSON keeps the verdicts with ``"judged": false``):
 
 (a) batch throughput: the batched engine on consensus (N=6, n=2, 4,000 steps,
     10,000 runs) against a plain per-run loop -- the same engine called with
@@ -138,16 +140,21 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
         "check_role_assignment_s": out["check"]["role-assignment"]["seconds"] <= TARGETS["check_role_assignment_s"],
         "check_consensus_s": out["check"]["consensus"]["seconds"] <= TARGETS["check_consensus_s"],
     }
+    # The targets are set for the full sizes: a quick run's verdicts are kept for the record, not judged.
+    out["judged"] = not quick
     if quick:
-        out["note"] = "quick sizes: the targets apply to the full sizes only"
+        out["note"] = "quick sizes: the targets apply to the full sizes only, so nothing is judged"
     return out
 
 
 def format_table(results: dict) -> str:
     s, tp = results["sizes"], results["throughput"]
     v = results["verdicts"]
+    judged = results.get("judged", not results["quick"])
 
     def mark(ok):
+        if not judged:
+            return "(quick: not judged)"
         return "meets" if ok else "MISSES"
 
     rows = [

@@ -1,10 +1,13 @@
 """``bcast simulate`` and ``bcast bench``.
 
 ``simulate`` runs the batched engine (:mod:`sim.engine`) and prints a readable
-summary, or with ``--json`` one JSON object (full configuration, per-run
-convergence times / divergence, stats).  ``--out DIR`` writes
-``histories.npz``, ``cost.png`` (J(x(k)) on a log scale) and ``paths.png``
-(robot paths and targets of run 0); each file is written atomically.
+summary (the gains and e in force, defaults labelled; convergence-time stats
+with the sample std, ddof=1), or with ``--json`` one JSON object (full
+configuration, per-run convergence times / divergence, stats).  ``--out DIR``
+writes ``histories.npz``, ``cost.png`` (J(x(k)) on a log scale: the even-k,
+unperturbed states x(2j) as the line, every k faintly behind) and ``paths.png``
+(run 0's robot paths with a legend, start circles, end squares and the targets
+as stars); each file is written atomically.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ from bcast.options import (
     add_perturbation_option,
     add_task_options,
     default_e,
+    default_gains_spec,
     gains_from_args,
     nonnegative_int,
     perturbation_from_args,
@@ -63,13 +67,18 @@ def register(subparsers) -> None:
     p.add_argument("--iters", type=nonnegative_int, default=2000, help="steps K (default 2000)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of SeedSequence(seed).spawn(runs)")
     p.add_argument("--threshold", type=float, default=None,
-                   help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5)")
+                   help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); the summary "
+                   "gives min, median, mean, std (sample, ddof=1; n/a below 2 converged runs) and max")
     p.add_argument("--radius", type=float, default=None,
-                   help=f"role-assignment success radius (default {DEFAULT_RADIUS})")
+                   help=f"role-assignment success radius (default {DEFAULT_RADIUS}); only for tasks with "
+                   "targets (refused for --task-expr)")
     p.add_argument("--bound", type=float, default=DEFAULT_BOUND,
                    help=f"a run diverges when max|x| exceeds this (default {DEFAULT_BOUND:g})")
-    p.add_argument("--json", action="store_true", help="print one JSON summary object")
-    p.add_argument("--out", metavar="DIR", help="write histories.npz, cost.png, paths.png into DIR")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON summary object (stats.std is the sample std, ddof=1; null below 2 "
+                   "converged runs)")
+    p.add_argument("--out", metavar="DIR",
+                   help="write histories.npz, cost.png (J at even k, every k faintly), paths.png (run 0) into DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -79,7 +88,8 @@ def register(subparsers) -> None:
         description="Batch throughput vs a per-run loop, role assignment, a 10,000-robot swarm, "
         "and peak memory for 10,000 runs.",
     )
-    b.add_argument("--quick", action="store_true", help="small sizes (seconds, not minutes)")
+    b.add_argument("--quick", action="store_true",
+                   help="small sizes (seconds, not minutes); the full-size targets are then not judged")
     b.add_argument("--repeats", type=positive_int, default=3, help="repeats per timing (median)")
     b.add_argument("--json", action="store_true", help="print the results as JSON")
     b.set_defaults(func=run_bench)
@@ -144,8 +154,55 @@ def run(args) -> int:
     if args.json:
         print(result.to_json())
     else:
-        print(summary_text(result))
+        print(summary_text(result, gains_note=_gains_note(args, task.name),
+                           e_note=_e_note(args, task.name)))
     return 0
+
+
+def _gains_note(args, task_name):
+    """Where the gains came from, when the user did not give them all."""
+    if args.gains is not None or (args.a_expr is not None and args.c_expr is not None):
+        return None
+    from theory.gains import CONSENSUS_GAINS, gains_spec_string
+
+    paper = ("the paper's consensus gains" if default_gains_spec(task_name) == gains_spec_string(CONSENSUS_GAINS)
+             else "Table 1's")
+    which = "" if args.a_expr is None and args.c_expr is None else (" c" if args.a_expr is not None else " a")
+    return f"default{which}: {paper}"
+
+
+def _e_note(args, task_name):
+    if args.controller == "modified" and args.e is None:
+        return "default: the paper's e for consensus" if task_name == "consensus" else "default: Table 1's e"
+    return None
+
+
+def _number(value) -> str:
+    return f"{value:g}"
+
+
+def _schedule_text(name, spec) -> str:
+    """One schedule of the configuration's ``gains`` as a formula of k."""
+    kind = spec.get("kind")
+    if kind == "expression":
+        return f"{name}(k) = {spec['expression']}"
+    if kind == "constant":
+        return f"{name}(k) = {_number(spec['value'])}"
+    if kind == "paired-power-law":
+        shift = f" + {_number(spec['shift'])}" if spec["shift"] else ""
+        family = f" ({spec['family']})" if spec.get("family") else ""
+        return f"{name}(k) = {_number(spec['scale'])}/(k//2 + 1{shift})^{_number(spec['exponent'])}{family}"
+    return f"{name}(k): {kind} {dict((key, v) for key, v in spec.items() if key != 'kind')}"
+
+
+def gains_text(gains: dict) -> str:
+    """The configuration's gains as ``--gains`` text when they are Table 1's form, else as formulas."""
+    a, c = gains["a"], gains["c"]
+    if (a.get("kind") == c.get("kind") == "paired-power-law" and not a.get("family") and not c.get("family")
+            and c["shift"] == 0):
+        return ",".join(f"{key}={_number(value)}" for key, value in (
+            ("a0", a["scale"]), ("av", a["shift"]), ("ap", a["exponent"]), ("c0", c["scale"]), ("cp", c["exponent"])))
+    return f"{_schedule_text('a', a)}; {_schedule_text('c', c)}"
 
 
 def _plot_steps(runs, iters, N, n, budget=PLOT_POSITION_BYTES):
@@ -154,14 +211,17 @@ def _plot_steps(runs, iters, N, n, budget=PLOT_POSITION_BYTES):
     return np.unique(np.linspace(0, iters, count).round().astype(int))
 
 
-def summary_text(result) -> str:
+def summary_text(result, gains_note=None, e_note=None) -> str:
+    """The readable summary of ``bcast simulate``; the notes say where defaulted gains / e came from."""
     cfg = result.config
     st = result.stats()
     lines = [
         f"task {cfg['task']['name']} (N={cfg['task']['N']}, n={cfg['task']['n']}), controller "
-        f"{cfg['controller']}" + (f", e={cfg['e']}" if cfg["controller"] == "modified" else "")
+        f"{cfg['controller']}"
+        + (f", e={cfg['e']}" + (f" ({e_note})" if e_note else "") if cfg["controller"] == "modified" else "")
         + (f", limit={cfg['limit']}" if cfg["controller"] == "modified" else "")
         + (f", c_bar={cfg['c_bar']}" if cfg["controller"] == "cdrm" else ""),
+        f"gains: {gains_text(cfg['gains'])}" + (f" ({gains_note})" if gains_note else ""),
         f"runs {cfg['runs']}, iters {cfg['iters']}, seed {cfg['seed']}, perturbation "
         f"{cfg['perturbation']['name']}, feedback {cfg['feedback']['name']}",
         f"diverged: {st['diverged']} of {st['runs']}"
@@ -176,9 +236,10 @@ def summary_text(result) -> str:
     else:
         lines.append(f"converged (J <= {cfg['threshold']}): {st['converged']} of {st['runs']}")
         if st["converged"]:
+            std = "n/a (fewer than 2 converged runs)" if st["std"] is None else f"{st['std']:.1f}"
             lines.append(
                 f"convergence time: min {st['min']:.0f}, median {st['median']:.0f}, mean {st['mean']:.1f}, "
-                f"std {st['std']:.1f}, max {st['max']:.0f}"
+                f"std (sample, ddof=1) {std}, max {st['max']:.0f}"
             )
     if result.success is not None:
         lines.append(f"success (each target has exactly one robot within {cfg['radius']}): "
@@ -236,73 +297,134 @@ def write_outputs(result, task, out_dir) -> None:
     _atomic_write(os.path.join(out_dir, "histories.npz"), lambda h: np.savez_compressed(h, **arrays))
 
     if result.cost is not None:
-        from matplotlib.ticker import MaxNLocator
-
-        fig, ax = plt.subplots(figsize=(7, 4))
-        R, steps = result.cost.shape
-        shown = min(R, 50)
-        k = np.arange(steps)
-        marked = False
-        with np.errstate(all="ignore"):
-            for r in range(shown):
-                J = np.where(np.isfinite(result.cost[r]) & (result.cost[r] > 0), result.cost[r], np.nan)
-                (line,) = ax.plot(k, J, lw=0.8)
-                k_div = int(result.divergence_step[r])
-                if k_div >= 0:
-                    # NaN after divergence; mark k_div at the last plottable J before it.
-                    seen = np.flatnonzero(np.isfinite(J[: k_div + 1]))
-                    if seen.size:
-                        ax.plot([k_div], [J[seen[-1]]], "x", ms=7, mew=1.5, color=line.get_color(),
-                                label=None if marked else "diverged at k (frozen, NaN after)")
-                        marked = True
-        ax.set_yscale("log")
-        shown_div = result.divergence_step[:shown]
-        # All shown runs diverged: zoom onto the steps that exist rather than an empty 0..K.
-        k_max = steps - 1 if (shown_div < 0).any() else int(shown_div.max())
-        ax.set_xlim(0, max(1, k_max) * 1.03 + 0.3)  # room for a divergence mark at k_max
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.set_xlabel("k" if k_max == steps - 1 else f"k (every shown run diverged by k={k_max}; K={steps - 1})")
-        ax.set_ylabel("J(x(k))")
-        n_div = int(result.diverged.sum())
-        ax.set_title(f"{result.config['task']['name']}, {result.config['controller']} controller: "
-                     f"{shown} of {R} runs shown, {n_div} of {R} diverged", fontsize=10)
-        if result.config.get("threshold") is not None and result.config["threshold"] > 0:
-            ax.axhline(result.config["threshold"], color="k", ls="--", lw=0.8, label="threshold")
-            marked = True
-        if marked:
-            ax.legend(loc="best", fontsize=8)
-        fig.tight_layout()
-        _atomic_write(os.path.join(out_dir, "cost.png"), lambda h: fig.savefig(h, format="png", dpi=120))
-        plt.close(fig)
-
+        _atomic_write(os.path.join(out_dir, "cost.png"), _cost_figure(plt, result))
     if result.positions is not None:
-        fig, ax = plt.subplots(figsize=(5.5, 5))
-        pos = result.positions[0]  # run 0: (steps, robots, dims)
-        ks = np.asarray(result.position_steps)
-        N = pos.shape[1]
-        targets = getattr(task, "targets", None)
-        for i in range(min(N, 200)):
-            if task.n >= 2:
-                ax.plot(pos[:, i, 0], pos[:, i, 1], lw=0.8)
-                ax.plot(pos[0, i, 0], pos[0, i, 1], "o", ms=4, color="gray")
-            else:  # one dimension: x_1 against k
-                ax.plot(ks, pos[:, i, 0], lw=0.8)
-        if targets is not None:
-            t = np.asarray(targets)[:200]  # the shown robots' targets (robot i -> p_i)
-            if task.n >= 2:
-                ax.plot(t[:, 0], t[:, 1], "s", ms=5, mfc="none", color="k", label="targets")
-            else:
-                ax.plot(np.full(t.shape[0], ks[-1]), t[:, 0], "s", ms=5, mfc="none", color="k", label="targets")
-            ax.legend(loc="best")
-        ax.set_xlabel("x_1" if task.n >= 2 else "k")
-        ax.set_ylabel("x_2" if task.n >= 2 else "x_1")
-        k_div = int(result.divergence_step[0])
-        ax.set_title("robot paths, run 0" + (" (first 200 robots)" if N > 200 else "")
-                     + (f", diverged at k={k_div}" if k_div >= 0 else "")
-                     + (", coordinates 1-2" if task.n > 2 else ""), fontsize=10)
-        fig.tight_layout()
-        _atomic_write(os.path.join(out_dir, "paths.png"), lambda h: fig.savefig(h, format="png", dpi=120))
+        _atomic_write(os.path.join(out_dir, "paths.png"), _paths_figure(plt, result, task))
+
+
+#: Robots named one by one in the paths legend (more are described, not listed).
+LEGEND_ROBOTS = 10
+
+
+def _save(plt, fig):
+    def write(handle):
+        fig.savefig(handle, format="png", dpi=120, bbox_inches="tight")
         plt.close(fig)
+
+    return write
+
+
+def _cost_figure(plt, result):
+    """J(x(k)) on a log scale: x(2j) (even k, unperturbed) as the line, every k faintly behind it.
+
+    The odd-k states x(2j) + c(2j) beta(2j) are perturbed, so J at every k zigzags into a band;
+    the even-k line is the trajectory the deterministic steps drive.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import MaxNLocator
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    R, steps = result.cost.shape
+    shown = min(R, 50)
+    k = np.arange(steps)
+    even = k[::2]
+    handles = [
+        Line2D([], [], color="0.2", lw=1.3, label="J(x(k)) at even k: the unperturbed x(2j)"),
+        Line2D([], [], color="0.2", lw=0.6, alpha=0.3, label="J(x(k)) at every k (odd k: perturbed x(2j) + c beta)"),
+    ]
+    marked = False
+    with np.errstate(all="ignore"):
+        for r in range(shown):
+            J = np.where(np.isfinite(result.cost[r]) & (result.cost[r] > 0), result.cost[r], np.nan)
+            (line,) = ax.plot(k, J, lw=0.6, alpha=0.3, zorder=1)
+            ax.plot(even, J[::2], lw=1.3, color=line.get_color(), zorder=2)
+            k_div = int(result.divergence_step[r])
+            if k_div >= 0:
+                # NaN after divergence; mark k_div at the last plottable J before it.
+                seen = np.flatnonzero(np.isfinite(J[: k_div + 1]))
+                if seen.size:
+                    ax.plot([k_div], [J[seen[-1]]], "x", ms=7, mew=1.5, color=line.get_color(), zorder=3)
+                    marked = True
+    if marked:
+        handles.append(Line2D([], [], color="0.2", ls="none", marker="x", ms=7, mew=1.5,
+                              label="diverged at k (frozen, NaN after)"))
+    ax.set_yscale("log")
+    shown_div = result.divergence_step[:shown]
+    # All shown runs diverged: zoom onto the steps that exist rather than an empty 0..K.
+    k_max = steps - 1 if (shown_div < 0).any() else int(shown_div.max())
+    ax.set_xlim(0, max(1, k_max) * 1.03 + 0.3)  # room for a divergence mark at k_max
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("k" if k_max == steps - 1 else f"k (every shown run diverged by k={k_max}; K={steps - 1})")
+    ax.set_ylabel("J(x(k))")
+    n_div = int(result.diverged.sum())
+    cfg = result.config
+    ax.set_title(f"{cfg['task']['name']}, {cfg['controller']} controller: {shown} of {R} runs shown (one colour "
+                 f"each), {n_div} of {R} diverged\nline: J at even k (unperturbed); faint: every k", fontsize=9)
+    if cfg.get("threshold") is not None and cfg["threshold"] > 0:
+        ax.axhline(cfg["threshold"], color="k", ls="--", lw=0.8)
+        handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label=f"threshold {cfg['threshold']:g}"))
+    ax.legend(handles=handles, loc="best", fontsize=7)
+    fig.tight_layout()
+    return _save(plt, fig)
+
+
+def _last_finite(track):
+    """Index of the last step of ``track`` (steps, dims) with a finite position, or None."""
+    seen = np.flatnonzero(np.isfinite(track).all(axis=-1))
+    return int(seen[-1]) if seen.size else None
+
+
+def _paths_figure(plt, result, task):
+    """Run 0's robot paths: one colour per robot, start (circle) and end (square) markers, targets (stars)."""
+    from matplotlib.lines import Line2D
+
+    pos = result.positions[0]  # run 0: (steps, robots, dims)
+    ks = np.asarray(result.position_steps)
+    N = pos.shape[1]
+    shown = min(N, 200)
+    named = shown <= LEGEND_ROBOTS
+    two_d = task.n >= 2
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    robot_handles = []
+    with np.errstate(all="ignore"):
+        for i in range(shown):
+            track = pos[:, i, :]
+            last = _last_finite(track)
+            xs, ys = (track[:, 0], track[:, 1]) if two_d else (ks, track[:, 0])
+            color = plt.cm.tab10(i) if shown <= 10 else plt.cm.turbo(i / max(1, shown - 1))
+            (line,) = ax.plot(xs, ys, lw=0.9, color=color, label=f"robot {i + 1}" if named else None)
+            ax.plot(xs[0], ys[0], "o", ms=6, color=color, mfc="white", mec=color, mew=1.5, zorder=3)
+            if last is not None:
+                ax.plot(xs[last], ys[last], "s", ms=6, color=color, mec="k", mew=0.5, zorder=5)
+            if named:
+                robot_handles.append(line)
+    targets = getattr(task, "targets", None)
+    handles = list(robot_handles)
+    if not named:
+        handles.append(Line2D([], [], color="0.4", lw=0.9, label=f"{shown} robots, one colour each"))
+    handles += [
+        Line2D([], [], ls="none", marker="o", ms=6, mfc="white", mec="0.2", mew=1.5, label="start x_i(0)"),
+        Line2D([], [], ls="none", marker="s", ms=6, color="0.5", mec="k", mew=0.5,
+               label=f"end x_i({int(ks[-1])})" if result.divergence_step[0] < 0 else "end: last finite position"),
+    ]
+    if targets is not None:
+        t = np.asarray(targets)[:shown]  # the shown robots' targets (p_j for j <= shown)
+        tx, ty = (t[:, 0], t[:, 1]) if two_d else (np.full(t.shape[0], ks[-1]), t[:, 0])
+        ax.plot(tx, ty, "*", ms=13, color="gold", mec="k", mew=0.8, zorder=4)  # under the end squares
+        if t.shape[0] <= 20:
+            for j, (u, v) in enumerate(zip(tx, ty)):
+                ax.annotate(f"p{j + 1}", (u, v), textcoords="offset points", xytext=(6, 6), fontsize=8, zorder=6)
+        handles.append(Line2D([], [], ls="none", marker="*", ms=13, color="gold", mec="k", mew=0.8,
+                              label="targets p_j"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0)
+    ax.set_xlabel("x_1" if two_d else "k")
+    ax.set_ylabel("x_2" if two_d else "x_1")
+    k_div = int(result.divergence_step[0])
+    ax.set_title(f"{result.config['task']['name']}: robot paths, run 0" + (" (first 200 robots)" if N > 200 else "")
+                 + (f", diverged at k={k_div}" if k_div >= 0 else "")
+                 + (", coordinates 1-2" if task.n > 2 else ""), fontsize=10)
+    fig.tight_layout()
+    return _save(plt, fig)
 
 
 def run_bench(args) -> int:

@@ -69,7 +69,7 @@ class SimulationConfig:
     iters: int
     seed: int
     threshold: float | None
-    radius: float
+    radius: float | None
     bound: float
     position_steps: np.ndarray | None
     record_cost: bool
@@ -187,20 +187,36 @@ def make_config(
 ) -> SimulationConfig:
     """Validate the keywords of both simulators into a :class:`SimulationConfig`.
 
-    - ``task``: an object with ``N, n, x0 (N, n), targets, name, cost(x)``.
-    - ``controller``: ``"standard"`` (eq. (4)), ``"modified"`` (eqs. (7)-(8),
-      needs ``e``; ``limit`` ``"elementwise"`` = the paper's gamma (default) or
+    - ``task``: a task object with ``N, n, x0 (N, n), targets, name, cost(x)``
+      (``theory.tasks.make_task`` / ``task_from_expression``); anything else,
+      e.g. the string ``"consensus"``, is an InputError.
+    - ``controller``: ``"standard"`` (eq. (4), the default), ``"modified"``
+      (eqs. (7)-(8), needs ``e`` > 0, the saturation level, no default here;
+      ``limit`` ``"elementwise"`` = the paper's gamma (default) or
       ``"euclidean"``, beyond the paper) or ``"cdrm"`` (interpretation,
       READING.md; ``c_bar`` defaults to c(0) = c0).
-    - ``gains``: ``Gains(a, c)`` (default Table 1).
+    - ``gains``: ``Gains(a, c)``, schedules a(k), c(k) of eq. (4)/(8) (default
+      Table 1's ``paper_gains(2.1, 150, 1.55, 6, 0.86)``, whatever the task).
     - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``.
     - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
-    - ``threshold``: convergence level for J; ``radius``: role-assignment success
-      radius (default ``DEFAULT_RADIUS``); ``bound``: divergence bound on max |x|
-      (default ``DEFAULT_BOUND``).
+    - ``runs`` (default 1), ``iters`` = K steps (default 2000), ``seed`` (default 0):
+      run r draws from ``SeedSequence(seed).spawn(runs)[r]``.
+    - ``threshold``: convergence level for J (default None: no convergence times);
+      ``radius``: role-assignment success radius (default ``DEFAULT_RADIUS``;
+      only for tasks with targets, refused otherwise); ``bound``: divergence
+      bound on max |x| (default ``DEFAULT_BOUND``).
     - ``record_positions``: False, ``"all"`` or a list of steps; ``record_cost`` /
-      ``record_ahat``: keep the J and eq. (13) histories.
+      ``record_ahat``: keep the J and eq. (13) histories; ``progress``: a
+      progress bar on stderr.
+
+    A keyword the chosen controller, feedback or task would ignore (``e``
+    without ``"modified"``, ``c_bar`` without ``"cdrm"``, ``q`` without
+    ``"quantize"``, ``radius`` without targets, ...) is an InputError, not
+    silently dropped.
     """
+    if not all(hasattr(task, name) for name in ("N", "n", "x0", "cost")):
+        raise InputError("task must be a task object, e.g. theory.tasks.make_task('consensus'); "
+                         f"got {type(task).__name__}")
     if controller not in CONTROLLER_NAMES:
         raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
     # A keyword that the chosen controller or feedback would silently ignore is bad input:
@@ -225,7 +241,7 @@ def make_config(
     if e is not None:
         e = require_positive("e", e)
     if controller == "modified" and e is None:
-        raise InputError("the modified controller needs e (the saturation level), e.g. --e 0.5")
+        raise InputError("the modified controller needs e (the saturation level), e.g. e=0.5")
     a_table = _gain_table("a", gains.a, iters, positive=True)
     c_table = _gain_table("c", gains.c, iters, positive=True)
     if controller == "cdrm":
@@ -245,7 +261,12 @@ def make_config(
         noise_sampler = make_perturbation("normal")
     if threshold is not None:
         threshold = require_finite("threshold", threshold)
-    radius = DEFAULT_RADIUS if radius is None else require_positive("radius", radius)
+    if getattr(task, "targets", None) is None:
+        if radius is not None:
+            raise InputError(f"radius is used only by tasks with targets (role-assignment success), "
+                             f"not by task {getattr(task, 'name', '?')!r}; drop it")
+    else:
+        radius = DEFAULT_RADIUS if radius is None else require_positive("radius", radius)
     try:
         bound = float(bound)
     except (TypeError, ValueError):
@@ -290,19 +311,52 @@ def make_config(
     )
 
 
+SIMULATE_INPUTS = """Building the inputs:
+
+- task: ``theory.tasks.make_task(name, N=, n=, x0=)`` for a built-in task
+  (``"consensus"``, ``"role-assignment"``, ``"role-assignment-as-printed"``;
+  sizes default to Table 1's N=6, n=2), or
+  ``theory.tasks.task_from_expression(text, N=, n=)`` for your own J over
+  ``x_<i>_<d>`` (no targets; x0 defaults to the origin).
+- gains: ``theory.gains.paper_gains(a0, av, ap, c0, cp)`` (Table 1's form,
+  a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp; ``theory.gains.TABLE1_GAINS``
+  and ``CONSENSUS_GAINS`` hold the paper's values), or
+  ``theory.gains.Gains(a, c)`` from any two schedules, callables of k.
+
+Example::
+
+    from theory.tasks import make_task
+    from theory.gains import paper_gains
+    from sim.engine import simulate
+    result = simulate(make_task("consensus"), controller="modified", e=1.0,
+                      gains=paper_gains(2.2, 450, 0.95, 0.26, 0.16),
+                      runs=10, iters=4000, threshold=5.0)
+    result.stats()["mean"], result.cost.shape   # (runs, iters + 1)"""
+
+
 def simulator(run_config, doc: str):
     """``simulate(task, **keywords) -> SimulationResult`` for ``run_config(cfg)``.
 
     Both simulators take exactly :func:`make_config`'s keywords, spelled once
-    there; the returned function carries that signature for ``help()``.
+    there; the returned function carries that signature, and a docstring for
+    ``help()`` made of ``doc``, how to build the inputs (:data:`SIMULATE_INPUTS`),
+    :func:`make_config`'s keyword documentation and :class:`SimulationResult`'s
+    fields and axis order -- each written once, in its own place.
     """
     import inspect
+
+    from sim.result import SimulationResult
 
     def simulate(task, **keywords):
         return run_config(make_config(task, **keywords))
 
     simulate.__signature__ = inspect.signature(make_config).replace(return_annotation="SimulationResult")
-    simulate.__doc__ = doc + "\n\nKeywords: see :func:`sim.config.make_config`."
+    simulate.__doc__ = "\n\n".join([
+        inspect.cleandoc(doc),
+        SIMULATE_INPUTS,
+        "Keywords (sim.config.make_config):\n\n" + inspect.cleandoc(make_config.__doc__),
+        "Returns a SimulationResult (sim.result):\n\n" + inspect.cleandoc(SimulationResult.__doc__),
+    ])
     simulate.__module__ = run_config.__module__
     simulate.__qualname__ = "simulate"
     return simulate

@@ -15,7 +15,8 @@ import numpy as np
 class SimulationResult:
     """Outcome of ``simulate`` for ``runs`` independent runs.
 
-    Fields (R = runs, K = iters):
+    Axis order of every array: (runs, steps, robots, dims).  Fields (R = runs,
+    K = iters, S = recorded position steps, N robots, n dims):
 
     - ``cost`` (R, K+1): J(x(k)) for k = 0..K, or None (``record_cost=False``).
       After a run's divergence step the entries are NaN (the run is frozen).
@@ -36,6 +37,10 @@ class SimulationResult:
     - ``ahat`` (R, K//2): eq. (13)'s effective gain of pair j (steps 2j, 2j+1),
       NaN after divergence; None if not recorded.
     - ``config``: the full configuration (JSON-able).
+
+    Methods: ``converged`` (R,) bool; ``stats()`` convergence-time min, max,
+    mean, sample std (ddof=1) and median over the converged runs, with the
+    counts; ``to_dict()`` / ``to_json()`` the JSON summary (no histories).
     """
 
     cost: np.ndarray | None
@@ -59,15 +64,21 @@ class SimulationResult:
     def stats(self) -> dict:
         """Convergence-time statistics over the converged runs, and counts.
 
-        Keys: ``min, max, mean, std, median`` (None when no run converged or no
-        threshold), ``converged``, ``diverged``, ``runs``, and ``success`` (count
+        Keys: ``min, max, mean, median`` (None when no run converged or no
+        threshold) and ``std``, the *sample* standard deviation (``ddof=1``, the
+        same estimator as ``bcast repro``'s Table 3), None when fewer than 2 runs
+        converged; ``converged``, ``diverged``, ``runs``, and ``success`` (count
         or None).
         """
         out = {"runs": int(self.diverged.size), "diverged": int(self.diverged.sum())}
         times = None if self.convergence_time is None else self.convergence_time[self.convergence_time >= 0]
         out["converged"] = None if times is None else int(times.size)
-        for key, fn in (("min", np.min), ("max", np.max), ("mean", np.mean), ("std", np.std), ("median", np.median)):
-            out[key] = float(fn(times)) if times is not None and times.size else None
+        some = times is not None and times.size > 0
+        out["min"] = float(times.min()) if some else None
+        out["max"] = float(times.max()) if some else None
+        out["mean"] = float(times.mean()) if some else None
+        out["std"] = float(np.std(times, ddof=1)) if some and times.size >= 2 else None  # sample std
+        out["median"] = float(np.median(times)) if some else None
         out["success"] = None if self.success is None else int(self.success.sum())
         return out
 

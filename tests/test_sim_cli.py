@@ -180,3 +180,114 @@ def test_bench_quick_json(capsys, monkeypatch):
                                      "check_role_assignment_s", "check_consensus_s"}
     assert all(entry["seconds"] > 0 for entry in data["check"].values())
     assert data["throughput"]["ratio_vs_per_run_loop"] > 0 and data["memory"]["peak_MiB"] > 0
+    # Quick sizes: the verdicts are kept for the record but not judged against the full-size targets.
+    assert data["quick"] is True and data["judged"] is False
+    assert all(isinstance(v, bool) for v in data["verdicts"].values())
+
+
+def _bench_results(quick, ok):
+    """A bench result dict of run_all's shape, with every verdict ``ok`` (no timing involved)."""
+    from sim.bench import TARGETS
+
+    return {
+        "quick": quick, "repeats": 1, "judged": not quick, "targets": TARGETS,
+        "sizes": {"role_runs": 1, "role_iters": 1, "swarm_N": 1, "swarm_iters": 1, "memory_runs": 1,
+                  "memory_iters": 1},
+        "throughput": {"ratio_vs_per_run_loop": 1.0, "batched_runs_per_s": 1.0, "per_run_loop_runs_per_s": 1.0,
+                       "ratio_vs_reference": 1.0},
+        "role_assignment": {"seconds": 1.0}, "swarm": {"seconds": 1.0}, "memory": {"peak_MiB": 1.0},
+        "check": {"role-assignment": {"seconds": 1.0}, "consensus": {"seconds": 1.0}},
+        "verdicts": {key: ok for key in TARGETS},
+    }
+
+
+@pytest.mark.parametrize("ok", [True, False])
+def test_bench_table_judges_only_full_sizes(ok):
+    from sim.bench import format_table
+
+    quick = format_table(_bench_results(True, ok))
+    assert "meets" not in quick and "MISSES" not in quick
+    assert quick.count("(quick: not judged)") == 6
+    full = format_table(_bench_results(False, ok))
+    assert "not judged" not in full
+    assert full.count("meets" if ok else "MISSES") == 6
+
+
+def _summary(capsys, extra):
+    code, out, err = _run(capsys, ["simulate", "--quiet"] + extra)
+    assert code == 0, err
+    return out
+
+
+def test_simulate_summary_std_is_the_sample_std(capsys):
+    out = _summary(capsys, ["--task", "consensus", "--controller", "modified", "--runs", "4", "--iters", "1500",
+                            "--threshold", "5"])
+    data = json.loads(_run(capsys, ["simulate", "--task", "consensus", "--controller", "modified", "--runs", "4",
+                                    "--iters", "1500", "--threshold", "5", "--json"])[1])
+    times = [t for t in data["convergence_times"] if t is not None]
+    assert len(times) >= 2  # consensus with the paper's gains converges by k = 1500
+    assert data["stats"]["std"] == pytest.approx(np.std(times, ddof=1))
+    assert f"std (sample, ddof=1) {np.std(times, ddof=1):.1f}," in out
+
+
+def test_simulate_summary_names_the_gains_and_e_in_force(capsys):
+    out = _summary(capsys, ["--task", "consensus", "--controller", "modified", "--iters", "10"])
+    assert "gains: a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16 (default: the paper's consensus gains)" in out
+    assert "e=1.0 (default: the paper's e for consensus)" in out
+    out = _summary(capsys, ["--task", "role-assignment", "--controller", "modified", "--iters", "10"])
+    assert "gains: a0=2.1,av=150,ap=1.55,c0=6,cp=0.86 (default: Table 1's)" in out
+    assert "e=0.5 (default: Table 1's e)" in out
+    # Given values are printed without a default label.
+    out = _summary(capsys, ["--task", "consensus", "--controller", "modified", "--e", "0.25", "--iters", "10",
+                            "--gains", "a0=1,av=2,ap=0.9,c0=0.5,cp=0.2"])
+    assert "gains: a0=1,av=2,ap=0.9,c0=0.5,cp=0.2\n" in out and "e=0.25," in out and "default" not in out
+    # An expression schedule is printed as its text; the schedule not given is labelled default.
+    out = _summary(capsys, ["--task", "consensus", "--controller", "standard", "--iters", "10", "--a-expr",
+                            "0.01/(k//2 + 1)"])
+    assert "gains: a(k) = 0.01/(k//2 + 1); c(k) = 0.26/(k//2 + 1)^0.16 (default c: the paper's consensus gains)" in out
+    assert "e=" not in out  # the standard controller has no e
+
+
+def test_simulate_radius_without_targets_is_refused(tmp_path, capsys):
+    code, out, err = _run(capsys, ["simulate", "--task-expr", "x_1_1**2", "--N", "2", "--n", "1", "--radius", "3",
+                                   "--out", str(tmp_path / "never")])
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith("bcast: error: radius is used only by tasks with targets")
+    assert not (tmp_path / "never").exists()
+    # Without --radius the same task runs, and its configuration claims no radius.
+    code, out, _ = _run(capsys, ["simulate", "--task-expr", "x_1_1**2", "--N", "2", "--n", "1", "--iters", "10",
+                                 "--json"])
+    assert code == 0 and json.loads(out)["config"]["radius"] is None and json.loads(out)["success"] is None
+
+
+def _png_pixels(path):
+    import matplotlib.image
+
+    return matplotlib.image.imread(path)
+
+
+def test_simulate_out_figures_label_robots_and_even_steps(tmp_path, monkeypatch, capsys):
+    """The figures' legends say which robot is which, mark start/end/targets, and name the even-k line."""
+    import matplotlib.axes
+
+    texts = []
+    real_legend = matplotlib.axes.Axes.legend
+
+    def spy(self, *args, **kwargs):
+        legend = real_legend(self, *args, **kwargs)
+        texts.append([t.get_text() for t in legend.get_texts()])
+        return legend
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "legend", spy)
+    out_dir = tmp_path / "figs"
+    code, _, _ = _run(capsys, ["simulate", "--task", "consensus", "--controller", "modified", "--runs", "2",
+                               "--iters", "400", "--threshold", "5", "--out", str(out_dir), "--quiet"])
+    assert code == 0 and len(texts) == 2
+    cost_legend, paths_legend = texts
+    assert any("even k" in t and "unperturbed" in t for t in cost_legend)
+    assert any("every k" in t and "perturbed" in t for t in cost_legend)
+    assert [f"robot {i}" for i in range(1, 7)] == [t for t in paths_legend if t.startswith("robot")]
+    assert any(t.startswith("start") for t in paths_legend) and any(t.startswith("end") for t in paths_legend)
+    assert "targets p_j" in paths_legend
+    for png in ("cost.png", "paths.png"):
+        assert _png_pixels(out_dir / png).ndim == 3

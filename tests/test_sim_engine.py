@@ -237,3 +237,74 @@ def test_unused_or_bad_keywords_are_input_errors(simulator, kwargs):
     with pytest.raises(InputError) as info:
         simulator(make_task("consensus", N=2, n=2), **{"iters": 4, **kwargs})
     assert "\n" not in str(info.value)
+
+
+def _result_with_times(times):
+    """A SimulationResult whose only content is the given convergence times (-1 = not converged)."""
+    from sim.result import SimulationResult
+
+    t = np.asarray(times, dtype=np.int64)
+    R = t.size
+    return SimulationResult(cost=None, positions=None, position_steps=None, final_positions=np.zeros((R, 1, 1)),
+                            final_cost=np.zeros(R), convergence_time=t, diverged=np.zeros(R, dtype=bool),
+                            divergence_step=np.full(R, -1), success=None, saturation_fraction=np.full(R, np.nan),
+                            ahat=None, config={})
+
+
+def test_stats_std_is_the_sample_std_and_null_below_two_runs():
+    st = _result_with_times([10, 20, -1, 40]).stats()
+    assert st["converged"] == 3 and st["mean"] == pytest.approx(70 / 3)
+    assert st["std"] == pytest.approx(np.std([10, 20, 40], ddof=1))  # ddof=1, as in bcast repro's Table 3
+    assert st["std"] != pytest.approx(np.std([10, 20, 40]))
+    one = _result_with_times([-1, 7])
+    assert one.stats()["std"] is None and one.stats()["min"] == 7.0 and one.stats()["mean"] == 7.0
+    assert _result_with_times([-1, -1]).stats()["std"] is None
+    assert '"std": null' in one.to_json()
+    assert "ddof=1" in type(one).stats.__doc__
+
+
+@pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])
+def test_a_task_name_instead_of_a_task_is_an_input_error(simulator):
+    from bcast.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        simulator("consensus", iters=4)
+    assert str(info.value) == ("task must be a task object, e.g. theory.tasks.make_task('consensus'); got str")
+
+
+def test_modified_without_e_names_the_keyword_not_a_flag():
+    from bcast.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        engine.simulate(make_task("consensus"), controller="modified", iters=4)
+    assert "e (the saturation level), e.g. e=0.5" in str(info.value) and "--e" not in str(info.value)
+
+
+@pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])
+def test_radius_without_targets_is_an_input_error(simulator):
+    from bcast.errors import InputError
+    from theory.tasks import task_from_expression
+
+    task = task_from_expression("x_1_1**2", N=2, n=1)
+    with pytest.raises(InputError) as info:
+        simulator(task, iters=4, radius=3.0)
+    assert "radius" in str(info.value) and "\n" not in str(info.value)
+    result = simulator(task, iters=4)
+    assert result.success is None and result.config["radius"] is None
+    # A task with targets still takes it.
+    assert simulator(make_task("consensus", N=2, n=2), iters=4, radius=3.0).config["radius"] == 3.0
+
+
+@pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])
+def test_help_documents_keywords_inputs_and_result(simulator):
+    from sim.config import make_config
+    from sim.result import SimulationResult
+
+    doc = simulator.__doc__
+    assert " ".join(make_config.__doc__.split()) in " ".join(doc.split())  # the full keyword documentation
+    for text in ("theory.tasks.make_task(name, N=, n=, x0=)", "task_from_expression(text, N=, n=)",
+                 "theory.gains.paper_gains(a0, av, ap, c0, cp)", "Gains(a, c)", "(runs, steps, robots, dims)",
+                 "convergence_time", "divergence_step", "saturation_fraction"):
+        assert text in doc, text
+    for line in SimulationResult.__doc__.strip().splitlines()[2:]:
+        assert line.strip() in doc
