@@ -123,9 +123,12 @@ def task_from_args(args):
         n = args.n if args.n is not None else inferred_n
         with option_context("--task-expr"):
             return task_from_expression(args.task_expr, N=N, n=n, x0=x0)
+    N = args.N if args.N is not None else (None if x0 is None else x0.shape[0])
+    n = args.n if args.n is not None else (None if x0 is None else x0.shape[1])
+    if x0 is None:
+        return make_task(args.task, N=N, n=n)
     with option_context("--x0"):
-        return make_task(args.task, N=args.N if args.N is not None else (None if x0 is None else x0.shape[0]),
-                         n=args.n if args.n is not None else (None if x0 is None else x0.shape[1]), x0=x0)
+        return make_task(args.task, N=N, n=n, x0=x0)
 
 
 def parse_positions(option: str, text: str):

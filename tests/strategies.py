@@ -56,7 +56,7 @@ def grammar_expressions(names, *, smooth=False, max_depth=3):
 
     Text is printed with minimal parentheses under Python precedence (so it exercises
     ``-x**2``, right-associative ``**``, ``a-b-c``, ``a/b/c``), the expected value is
-    built by sympy's own operators.  Divisors and negative-power bases are ``2 + (e)**2``
+    built by sympy's own operators (``a//b`` as ``sympy.floor(a/b)``, unless ``smooth``).  Divisors and negative-power bases are ``2 + (e)**2``
     and function arguments are wrapped into their domains, so no value folds to an
     undefined constant.  ``smooth=True`` keeps to smooth functions and exponents <= 3, for
     finite-difference tests on [-2, 2]; depth <= 3 keeps exact numbers far below the
@@ -86,6 +86,8 @@ def grammar_expressions(names, *, smooth=False, max_depth=3):
                 (ta, ea), (tb, eb) = _wrap(a, _PRODUCT), _wrap(b, _UNARY)
                 return f"{ta}*{tb}", ea * eb, _PRODUCT
             (ta, ea), (tb, eb) = _wrap(a, _PRODUCT), _wrap(b, _ATOM)
+            if op == "//":  # floor division, at the level of * and / (not smooth)
+                return f"{ta}//(2 + {tb}**2)", sympy.floor(ea / (2 + eb**2)), _PRODUCT
             return f"{ta}/(2 + {tb}**2)", ea / (2 + eb**2), _PRODUCT
 
         def negate(a):
@@ -105,7 +107,7 @@ def grammar_expressions(names, *, smooth=False, max_depth=3):
 
         exponents = st.sampled_from([2, 3, -1] if smooth else [0, 1, 2, 3, -1, -2])
         return st.one_of(
-            st.builds(binary, st.sampled_from("+-*/"), child, child),
+            st.builds(binary, st.sampled_from(["+", "-", "*", "/"] + ([] if smooth else ["//"])), child, child),
             st.builds(negate, child),
             st.builds(power, child, exponents),
             st.builds(call, st.sampled_from(calls), child),

@@ -303,3 +303,19 @@ def test_floor_paired_expression_gains_hold():
     gains = G.Gains(G.ExpressionSchedule("1/(floor(k/2)+1)"), G.ExpressionSchedule("1/(floor(k/2)+1)**0.25"))
     result = check_c4(gains)
     assert result.verdict == "holds", [(c.name, c.verdict) for c in result.checks]
+
+
+def test_floor_division_gains_give_the_same_c4_verdicts_as_floor_and_the_power_law():
+    # Table 1's gains written three ways: k//2 (READING.md's integer division), floor(k/2),
+    # and the closed-form PairedPowerLaw; the checker must not tell them apart.
+    slashes = G.Gains(G.ExpressionSchedule("2.1/(k//2+151)**1.55"), G.ExpressionSchedule("6/(k//2+1)**0.86"))
+    floors = G.Gains(G.ExpressionSchedule("2.1/(floor(k/2)+151)**1.55"),
+                     G.ExpressionSchedule("6/(floor(k/2)+1)**0.86"))
+    closed = G.paper_gains(2.1, 150, 1.55, 6, 0.86)
+    assert slashes.a.expr == floors.a.expr and slashes.c.expr == floors.c.expr
+    expected = expected_c4((Fraction("2.1"), 150, Fraction("1.55")), (6, 0, Fraction("0.86")))
+    results = [check_c4(gains) for gains in (slashes, floors, closed)]
+    for result in results:
+        assert_well_formed(result, C4_NAMES)
+        assert sub_verdicts(result) == expected
+    assert len({result.verdict for result in results}) == 1

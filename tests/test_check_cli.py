@@ -138,3 +138,37 @@ def test_task_expr_with_too_many_symbols_is_refused(capsys):
     assert main(["check", "--task-expr", "x_999999_1**2"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and "at most" in err
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--task", "consensus", "--N", "1000000000"], "coordinates exceed the limit"),
+        (["--task", "consensus", "--N", "201"], "402 symbols; at most 400 are supported"),
+        (["--task", "role-assignment", "--N", "8"], "at most N = 7 robots"),
+        (["--task", "role-assignment", "--N", "8", "--c2-controller", "standard"], "at most N = 7 robots"),
+    ],
+)
+def test_too_large_symbolic_tasks_are_refused_fast(capsys, argv, fragment):
+    code = main(["check", *argv])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_box_domain_is_printed_as_a_box(capsys):
+    assert main(["check", "--task", "consensus", "--box=-1,1"]) == 0
+    out = capsys.readouterr().out
+    assert "C1 domain: [-1, 1]^12" in out.splitlines()
+    assert main(["check", "--task", "consensus"]) == 0
+    assert "C1 domain: R^{nN}" in capsys.readouterr().out.splitlines()
+
+
+def test_floor_division_gains_on_the_command_line(capsys):
+    floor = run_json(capsys, "--task", "role-assignment", "--a-expr", "2.1/(floor(k/2)+151)**1.55",
+                     "--c-expr", "6/(floor(k/2)+1)**0.86")
+    slashes = run_json(capsys, "--task", "role-assignment", "--a-expr", "2.1/(k//2+151)**1.55",
+                       "--c-expr", "6/(k//2+1)**0.86")
+    c4 = [{key: value for key, value in report["conditions"]["C4"].items() if key != "gains"}
+          for report in (slashes, floor)]
+    assert c4[0] == c4[1] and c4[0]["verdict"] == "fails"  # ap = 1.55 > 1: sum a(k) converges

@@ -170,3 +170,10 @@ def test_finite_differences_tolerate_a_large_fourth_derivative():
     point = np.zeros((N, n))
     fd_hessian = central_difference(lambda x: compiled.gradient(x).ravel(), point, (N * n, N * n))
     np.testing.assert_allclose(compiled.hessian(point), fd_hessian.T, rtol=0, atol=FD_RTOL)
+
+
+def test_floor_division_evaluates_on_integer_arrays():
+    k = sympy.Symbol("k", real=True)
+    f = codegen.compile_expression(parse_expression("k//2 + 10*(k//3)", {"k": k}), (k,))
+    ks = np.array([0, 1, 2, 3, 4, 5, 6, 7, 99, 10**6 + 1, 2**40 + 3, -1, -4, -5], dtype=np.int64)
+    assert f(ks[:, None]).tolist() == [float(v // 2 + 10 * (v // 3)) for v in ks]

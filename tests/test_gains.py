@@ -158,3 +158,13 @@ def test_constant_and_spall():
     assert gains.a(4) == pytest.approx(1.0 / (2 + 1 + 10) ** 0.602, rel=1e-15)
     assert gains.c(5) == pytest.approx(0.2 / 3**0.101, rel=1e-15)
     assert gains.a.spec["family"] == "spall"
+
+
+def test_floor_division_schedule_equals_table1_power_law():
+    ks = np.arange(0, 2000)
+    for text, law in [("2.1/(k//2+151)**1.55", G.PairedPowerLaw(2.1, 150, 1.55)),
+                      ("6/(k//2+1)**0.86", G.PairedPowerLaw(6, 0, 0.86))]:
+        schedule = G.ExpressionSchedule(text)
+        np.testing.assert_allclose(schedule(ks), law(ks), rtol=EXPRESSION_VS_POWER_LAW_RTOL)
+        assert schedule(ks[0::2]).tolist() == schedule(ks[1::2]).tolist()  # held on odd k
+        assert sympy.simplify(schedule.expr - law.expr) == 0

@@ -53,6 +53,19 @@ def test_random_grammar_expressions_parse_to_the_expected_tree(pair):
         ("  x_1_1\t*\n2 ", 2 * x11),
         ("x_1_1**64", x11**64),
         ("(" * MAX_DEPTH + "x_1_1" + ")" * MAX_DEPTH, x11),
+        # floor division: Python's //, at the level of * and /, left-associative
+        ("x_1_1//2", sympy.floor(x11 / 2)),
+        ("x_1_1//2 + 1", sympy.floor(x11 / 2) + 1),
+        ("2*x_1_1//3", sympy.floor(2 * x11 / 3)),
+        ("x_1_1//2*3", 3 * sympy.floor(x11 / 2)),
+        ("x_1_1//2//2", sympy.floor(sympy.floor(x11 / 2) / 2)),
+        ("x_1_1/2//3", sympy.floor(x11 / 6)),
+        ("x_1_1//2**2", sympy.floor(x11 / 4)),
+        ("x_1_1 // 0.5", sympy.floor(2 * x11)),
+        ("7//2", sympy.Integer(3)),
+        ("-7//2", sympy.Integer(-4)),
+        ("7.5//2", sympy.Integer(3)),
+        ("2**3//3", sympy.Integer(2)),
     ],
 )
 def test_known_parses(text, expected):
@@ -86,6 +99,10 @@ def test_hostile_inputs_are_refused_with_one_line(text):
         ("1 2", "'2' at position 2"),
         ("x" * (MAX_LENGTH + 1), f"longer than {MAX_LENGTH} characters"),
         ("(" * (MAX_DEPTH + 1) + "1" + ")" * (MAX_DEPTH + 1), f"deeper than {MAX_DEPTH}"),
+        ("1//0", "division by zero at position 1"),
+        ("x_1_1//(x_1_2 - x_1_2)", "division by zero at position 5"),
+        ("x_1_1///2", "'/' at position 7"),
+        ("x_1_1/ /2", "'/' at position 7"),
     ],
 )
 def test_messages_name_the_token_and_position(text, fragment):
@@ -226,3 +243,20 @@ def test_non_real_constants_are_refused(text):
     with pytest.raises(InputError, match="not a real number") as info:
         parse_expression(text, {"x_1_1": sympy.Symbol("x_1_1", real=True)})
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("a, b", [(7, 2), (-7, 2), (7, -2), (-7, -2), (0, 3), (6, 3), (1, 7)])
+def test_floor_division_of_constants_is_pythons(a, b):
+    assert parse_expression(f"({a})//({b})", {}) == a // b
+
+
+def test_floor_division_is_floor_of_the_quotient():
+    k = sympy.Symbol("k", integer=True, nonnegative=True)
+    table = {"k": k}
+    for slashes, floor in [
+        ("2.1/(k//2+151)**1.55", "2.1/(floor(k/2)+151)**1.55"),
+        ("6/(k//2+1)**0.86", "6/(floor(k/2)+1)**0.86"),
+        ("a0/(k//2+1+av)**ap", "a0/(floor(k/2)+1+av)**ap"),
+    ]:
+        names = dict(table, **{name: sympy.Symbol(name, positive=True) for name in ("a0", "av", "ap")})
+        assert parse_expression(slashes, names) == parse_expression(floor, names), slashes

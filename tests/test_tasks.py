@@ -211,3 +211,50 @@ def test_describe_is_json_ready():
     summary = T.make_task("role-assignment-as-printed", N=3, n=2, lam=5.0).describe()
     assert json.loads(json.dumps(summary)) == summary
     assert summary["params"] == {"lam": 5.0} and "as printed" in summary["reading"]
+
+
+@pytest.mark.parametrize(
+    "name, N, n, fragment",
+    [
+        ("consensus", 201, 2, "N*n = 201*2 = 402 symbols; at most 400"),
+        ("consensus", 401, 1, "N*n = 401*1 = 401 symbols"),
+        ("role-assignment", T.MAX_SYMBOLIC_ROLE_N + 1, 1, f"at most N = {T.MAX_SYMBOLIC_ROLE_N} robots"),
+        ("role-assignment-as-printed", T.MAX_SYMBOLIC_ROLE_N + 1, 2, "at most N = "),
+    ],
+)
+def test_symbolic_j_is_refused_beyond_the_limits_without_building_it(name, N, n, fragment):
+    task = T.make_task(name, N=N, n=n)
+    for attribute in ("symbols", "expr", "compiled"):
+        with pytest.raises(InputError) as info:
+            getattr(task, attribute)
+        message = str(info.value)
+        assert fragment in message and "simulate handles any N" in message and "\n" not in message
+    assert "expr" not in task.__dict__ and "symbols" not in task.__dict__  # nothing was built
+    assert np.all(np.isfinite(task.cost(task.x0)))  # the numpy closed form is unaffected
+
+
+def test_symbolic_limits_are_inclusive():
+    T.make_task("consensus", N=200, n=2).require_symbolic()
+    T.make_task("role-assignment", N=T.MAX_SYMBOLIC_ROLE_N, n=2).require_symbolic()
+    assert T.task_from_expression("x_1_1**2", N=T.MAX_EXPRESSION_SYMBOLS, n=1).expr is not None
+
+
+def test_large_consensus_keeps_its_closed_forms():
+    task = T.make_task("consensus", N=10_000, n=2)
+    x = np.asarray(task.x0)[None]
+    assert task.cost(x).shape == (1,)
+    np.testing.assert_array_equal(task.gradient(x), 2.0 * (x - task.targets))
+    small = T.make_task("consensus", N=250, n=2)  # above the symbolic limit, Hessian still closed form
+    assert np.array_equal(small.hessian(small.x0[None])[0], 2.0 * np.eye(500))
+
+
+def test_large_consensus_still_simulates():
+    from sim.engine import simulate
+
+    result = simulate(T.make_task("consensus", N=10_000, n=2), controller="standard", runs=1, iters=20, seed=0)
+    assert result is not None
+
+
+def test_layouts_beyond_memory_are_refused():
+    with pytest.raises(InputError, match="coordinates exceed the limit"):
+        T.make_task("consensus", N=10**9, n=2)

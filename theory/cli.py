@@ -128,7 +128,7 @@ def _table(report: dict) -> str:
         + (f" (a(k) = {report['gains']['a_expr']})" if "a_expr" in report["gains"] else "")
         + (f" (c(k) = {report['gains']['c_expr']})" if "c_expr" in report["gains"] else ""),
         f"perturbation: {report['perturbation']}",
-        f"C1 domain: {report['box'] or 'R^{nN}'}",
+        f"C1 domain: {report['domain']}",
         "",
         f"{'condition':<10} {'verdict':<8} method",
     ]
@@ -142,10 +142,21 @@ def _table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _domain(box, m: int) -> str:
+    """``R^{nN}``, or the normalised box as ``[LO, HI]^m`` (one interval per coordinate otherwise)."""
+    if box is None:
+        return "R^{nN}"
+    lower, upper = box
+    if np.all(lower == lower[0]) and np.all(upper == upper[0]):
+        return f"[{lower[0]:g}, {upper[0]:g}]^{m}"
+    return " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(lower, upper))
+
+
 def run(args) -> int:
     from theory.conditions import check_all, normalise_box
 
     task = task_from_args(args)
+    task.require_symbolic()  # before any simulation: C1/C3 build J symbolically
     gains = gains_from_args(args, task.name)
     perturbation = perturbation_from_args(args)
     box = normalise_box(args.box, task.N * task.n)
@@ -164,5 +175,5 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:
-        print(_table(report))
+        print(_table({**report, "domain": _domain(box, task.N * task.n)}))
     return 0

@@ -30,6 +30,12 @@ Built-in costs are hand-written vectorised numpy (consensus at N = 10,000 is
 cheap); ``expr`` is built symbolically from the same formula and the
 role-assignment gradient and Hessian are compiled from it by
 :mod:`theory.codegen`.  Consensus uses its closed forms 2(x - p) and 2I.
+
+The symbolic side (``symbols``, ``expr``, ``compiled`` and so the C1/C3 checks of
+``bcast check``) is refused with an InputError beyond :data:`MAX_EXPRESSION_SYMBOLS`
+symbols N*n, and for the role-assignment tasks beyond :data:`MAX_SYMBOLIC_ROLE_N`
+robots (:meth:`Task.require_symbolic`); ``cost`` (and consensus' closed-form
+``gradient``/``hessian``) never build sympy and work at any N.
 """
 from __future__ import annotations
 
@@ -46,6 +52,21 @@ from theory.parser import parse_expression
 
 TASK_NAMES = ("consensus", "role-assignment", "role-assignment-as-printed")
 EXPRESSION_TASK = "expression"
+
+#: Largest N*n of a symbolic J (user expressions, and ``expr`` of a built-in task): the
+#: Hessian has (N*n)^2 symbolic entries.  Measured for ``bcast check --task consensus`` on a
+#: 2-core machine: N*n = 200: 3.9 s, 300: 8.2 s, 400: 17.7 s (also with --box, and with
+#: n = 1), 600: 76 s and 1.3 GB; N = 10^9 was killed for lack of memory.
+MAX_EXPRESSION_SYMBOLS = 400
+#: Largest N of a role-assignment task's symbolic J (products over the N^2 robot/target
+#: pairs).  Measured ``bcast check --task role-assignment --box=0,100``: N = 6: 1.8 s,
+#: N = 7: 2.6 s (n = 3: 2.2 s), N = 8: 44 s, N = 9 and N = 12 (n = 1): over 60 s; without
+#: --box N = 12: 3.7 s, N = 20: 10 s, N = 40: 52 s.  The limit covers the --box path.
+MAX_SYMBOLIC_ROLE_N = 7
+#: Largest N*n of any built-in task: its (N, n) layout arrays alone are 16 bytes per
+#: coordinate (x0 and targets), so N = 10^9 would need 32 GB before anything runs.
+#: Far above what ``bcast simulate`` uses (N = 10,000, n = 2 is 2*10^4).
+MAX_TASK_COORDINATES = 10**7
 
 TABLE1_N = 6
 TABLE1_n = 2
@@ -130,14 +151,39 @@ class Task:
     description: str = ""
 
     # -- symbolic ------------------------------------------------------------------
+    def require_symbolic(self) -> None:
+        """Raise InputError (one line) if J is too large to build symbolically.
+
+        Limits: N*n <= :data:`MAX_EXPRESSION_SYMBOLS`, and N <= :data:`MAX_SYMBOLIC_ROLE_N`
+        for the role-assignment tasks.  Cheap: nothing is built.
+        """
+        m = self.N * self.n
+        advice = "use a smaller --N or --n; bcast simulate handles any N"
+        if m > MAX_EXPRESSION_SYMBOLS:
+            raise InputError(
+                f"bcast check builds J symbolically over N*n = {self.N}*{self.n} = {m} symbols; "
+                f"at most {MAX_EXPRESSION_SYMBOLS} are supported ({advice})"
+            )
+        if self.name in TASK_NAMES and self.name != "consensus" and self.N > MAX_SYMBOLIC_ROLE_N:
+            raise InputError(
+                f"bcast check builds the {self.name} J symbolically as products over N^2 = {self.N**2} "
+                f"pairs; at most N = {MAX_SYMBOLIC_ROLE_N} robots are supported, got N = {self.N} "
+                f"({advice})"
+            )
+
     @cached_property
     def symbols(self) -> tuple[sympy.Symbol, ...]:
-        """x_<i>_<d>, robot-major, 1-based, real."""
+        """x_<i>_<d>, robot-major, 1-based, real (refused beyond the limits of :meth:`require_symbolic`)."""
+        self.require_symbolic()
         return symbols_for(self.N, self.n)
 
     @cached_property
     def expr(self) -> sympy.Expr:
-        """J as a sympy expression over :attr:`symbols` (built from the same formula as ``cost``)."""
+        """J as a sympy expression over :attr:`symbols` (built from the same formula as ``cost``).
+
+        Refused with InputError beyond the limits of :meth:`require_symbolic`.
+        """
+        self.require_symbolic()
         if self.name == EXPRESSION_TASK:
             return parse_expression(self.params["expression"], {s.name: s for s in self.symbols})
         x = [list(self.symbols[i * self.n:(i + 1) * self.n]) for i in range(self.N)]
@@ -265,6 +311,11 @@ def make_task(name: str, *, N=None, n=None, targets=None, x0=None, lam=None) -> 
     if name not in TASK_NAMES:
         raise InputError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
     N, n = _infer_sizes(N, n, targets, x0)
+    if N * n > MAX_TASK_COORDINATES:
+        raise InputError(
+            f"N*n = {N}*{n} = {N * n} coordinates exceed the limit {MAX_TASK_COORDINATES} "
+            f"(the positions alone would need {16 * N * n / 1e9:.3g} GB); use a smaller --N"
+        )
     default_x0, default_targets = default_layout(N, n)
     from_table1 = (N, n) == (TABLE1_N, TABLE1_n) and targets is None and x0 is None
     targets = default_targets if targets is None else _array("targets", targets, N, n)
@@ -287,10 +338,6 @@ def make_task(name: str, *, N=None, n=None, targets=None, x0=None, lam=None) -> 
         reading=f"{READINGS[name]}; {layout}",
         description=DESCRIPTIONS[name],
     )
-
-
-#: Largest N*n of a user expression task (the Hessian has (N*n)^2 symbolic entries).
-MAX_EXPRESSION_SYMBOLS = 400
 
 
 def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
