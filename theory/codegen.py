@@ -126,13 +126,30 @@ def gradient_exprs(expr: sympy.Expr, symbols: Sequence[sympy.Symbol]) -> list[sy
     return [sympy.diff(expr, s) for s in symbols]
 
 
+def sparse_hessian(gradient: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol]) -> dict:
+    """``{(r, c): d^2J/dx_r dx_c}`` for r <= c, nonzero entries only, from an already computed gradient.
+
+    Each gradient entry is differentiated only by the symbols it contains (cheap for sums of
+    few-variable terms).
+    """
+    index = {s: k for k, s in enumerate(symbols)}
+    entries = {}
+    for r, first in enumerate(gradient):
+        for t in sorted(first.free_symbols, key=lambda s: index.get(s, -1)):
+            c = index.get(t)
+            if c is not None and c >= r:
+                second = sympy.diff(first, t)
+                if second != 0:
+                    entries[(r, c)] = second
+    return entries
+
+
 def hessian_matrix(gradient: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol]) -> sympy.Matrix:
-    """The Hessian from an already computed gradient: upper triangle differentiated once, mirrored."""
+    """The dense symmetric Hessian from an already computed gradient (see :func:`sparse_hessian`)."""
     m = len(symbols)
     H = sympy.zeros(m, m)
-    for r in range(m):
-        for c in range(r, m):
-            H[r, c] = H[c, r] = sympy.diff(gradient[r], symbols[c])
+    for (r, c), entry in sparse_hessian(gradient, symbols).items():
+        H[r, c] = H[c, r] = entry
     return H
 
 

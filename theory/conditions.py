@@ -138,21 +138,6 @@ def _domain_text(box) -> str:
 # ----------------------------------------------------------------------------- Hessians
 
 
-def _sparse_hessian(expr, symbols) -> dict:
-    """{(r, c): d^2J/dx_r dx_c} for r <= c, nonzero entries only (cheap for sums of few-variable terms)."""
-    index = {s: k for k, s in enumerate(symbols)}
-    entries = {}
-    for r, s in enumerate(symbols):
-        first = sympy.diff(expr, s)
-        for t in first.free_symbols:
-            c = index.get(t)
-            if c is not None and c >= r:
-                second = sympy.diff(first, t)
-                if second != 0:
-                    entries[(r, c)] = second
-    return entries
-
-
 def _exact_upper(value) -> Fraction:
     """An exact rational >= |value|: floats as they are, sympy rationals exactly, other constants by intervals."""
     if isinstance(value, (float, int, np.floating, np.integer)):
@@ -440,7 +425,7 @@ def _polynomial_witness(entry, symbols, r, c):
 def _c1_polynomial(task, box) -> CheckResult:
     symbols, m = task.symbols, task.N * task.n
     smooth = _sub("twice_differentiable", "holds", "exact: polynomial", "J is a polynomial, hence C^infinity")
-    entries = _sparse_hessian(task.expr, symbols)
+    entries = task.symbolic_hessian
     if all(e.is_number for e in entries.values()):
         diagonal = all(r == c for r, c in entries)
         if diagonal:
@@ -590,8 +575,8 @@ def _interval_on_whole_space(task, max_ops=400):
     expr, symbols, m = task.expr, task.symbols, task.N * task.n
     if sympy.count_ops(expr) > max_ops:
         return None
-    hessian = codegen.hessian_matrix(codegen.gradient_exprs(expr, symbols), symbols)
-    keys = [(r, c) for r in range(m) for c in range(r, m) if hessian[r, c] != 0]
+    hessian = task.symbolic_hessian
+    keys = sorted(hessian)
     program = IntervalProgram([hessian[k] for k in keys], symbols)
     try:
         values = program(np.full(m, -np.inf), np.full(m, np.inf))
@@ -604,9 +589,8 @@ def _interval_on_whole_space(task, max_ops=400):
 def _c1_box(task, box) -> CheckResult:
     expr, symbols, m = task.expr, task.symbols, task.N * task.n
     domain = _domain_text(box)
-    gradient = codegen.gradient_exprs(expr, symbols)
-    hessian = codegen.hessian_matrix(gradient, symbols)
-    keys = [(r, c) for r in range(m) for c in range(r, m) if hessian[r, c] != 0]
+    gradient, hessian = task.symbolic_gradient, task.symbolic_hessian
+    keys = sorted(hessian)
     program = IntervalProgram([expr, *gradient, *[hessian[k] for k in keys]], symbols)
     bounds, boxes, unresolved = interval_bounds(program, box[0], box[1])
     method = "rigorous interval arithmetic (mpmath.iv) on the symbolic J, gradient and Hessian, bisection"
@@ -736,7 +720,7 @@ def _exact_eigen_summary(matrix: sympy.Matrix):
 def _critical_points_exact(task):
     """Exact real critical points of a polynomial J: (points, continuum_witness) or None (not attempted)."""
     expr, symbols = task.expr, list(task.symbols)
-    gradient = [sympy.diff(expr, s) for s in symbols]
+    gradient = list(task.symbolic_gradient)
     degrees = [sympy.Poly(g, *symbols).total_degree() if g != 0 else 0 for g in gradient]
     if max(degrees, default=0) <= 1:
         solutions = sympy.linsolve(gradient, symbols)
@@ -812,7 +796,7 @@ def _c3_exact(task, found) -> CheckResult:
         detail = "nabla J = 0 has no real solution: the gradient flow has no equilibrium x*"
         checks = (_sub("critical_points_found", "fails", method, detail),)
         return CheckResult("C3", "fails", method, detail, checks=checks)
-    entries = _sparse_hessian(expr, task.symbols)
+    entries = task.symbolic_hessian
     m = len(symbols)
 
     def hessian_at(point):
@@ -825,7 +809,7 @@ def _c3_exact(task, found) -> CheckResult:
     costs = [expr.xreplace(dict(zip(symbols, p))) for p in points]
     best = min(range(len(points)), key=lambda k: float(sympy.N(costs[k])))
     x_star = points[best]
-    grad_values = [sympy.simplify(sympy.diff(expr, s).xreplace(dict(zip(symbols, x_star)))) for s in symbols]
+    grad_values = [sympy.simplify(g.xreplace(dict(zip(symbols, x_star)))) for g in task.symbolic_gradient]
     eig, pd, singular, exact = _exact_eigen_summary(hessian_at(x_star))
     star = [float(sympy.N(v)) for v in x_star]
     info = {"x_star": star, "J_at_x_star": float(sympy.N(costs[best])), "hessian_eigenvalues": eig,

@@ -201,6 +201,16 @@ class Task:
         return attraction + _exact(self.params["lam"]) / overlap
 
     @cached_property
+    def symbolic_gradient(self) -> tuple[sympy.Expr, ...]:
+        """dJ/dx_r as sympy expressions in :attr:`symbols` order, derived once per task."""
+        return tuple(codegen.gradient_exprs(self.expr, self.symbols))
+
+    @cached_property
+    def symbolic_hessian(self) -> dict:
+        """``{(r, c): d^2J/dx_r dx_c}`` for r <= c, nonzero entries only, derived once per task."""
+        return codegen.sparse_hessian(self.symbolic_gradient, self.symbols)
+
+    @cached_property
     def compiled(self) -> codegen.CompiledTask:
         """``expr`` compiled by :func:`theory.codegen.compile_task` (Hessian on first use)."""
         return codegen.compile_task(self.expr, self.symbols, self.N, self.n)
