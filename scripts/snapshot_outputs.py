@@ -1,0 +1,120 @@
+"""Record or compare the JSON outputs of fixed-seed commands (a refactoring guard).
+
+    python scripts/snapshot_outputs.py record DIR     # write DIR/<name>.json
+    python scripts/snapshot_outputs.py compare DIR    # diff the current outputs against DIR
+
+Each case is a ``bcast`` command line run in-process through ``bcast.cli.main``;
+``repro`` cases store the written ``tables.json``.  ``compare`` prints every
+differing JSON path and exits 1 when any case differs.  The stored snapshots in
+``tests/golden/`` were recorded before the namespace-and-registries change
+(issue 8); ``tests/test_golden_outputs.py`` compares the cheap cases on every run,
+and this script compares all of them.  When a later change alters an output on
+purpose, re-record and say why in the commit.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import sys
+import tempfile
+
+#: name -> (argv, cheap).  Cheap cases run in the test suite; all run here.
+CASES = {
+    "check_consensus": (["check", "--task", "consensus", "--json"], True),
+    "check_role_assignment": (["check", "--task", "role-assignment", "--json"], False),
+    "check_expression": (["check", "--task-expr", "(x_1_1-3)**2 + (x_1_2+1)**2", "--json"], True),
+    "check_expression_gains": (["check", "--task-expr", "x_1_1**2 + x_2_1**2", "--a-expr", "1/(k//2+2)",
+                                "--c-expr", "1/(k//2+1)**0.2", "--json"], True),
+    "check_c2_standard": (["check", "--task", "role-assignment", "--c2-controller", "standard", "--runs", "2",
+                           "--iters", "50", "--json"], False),
+    "simulate_consensus_modified": (["simulate", "--task", "consensus", "--controller", "modified", "--runs", "10",
+                                     "--iters", "4000", "--threshold", "5", "--seed", "0", "--json"], True),
+    "simulate_role_standard": (["simulate", "--task", "role-assignment", "--controller", "standard", "--runs", "4",
+                                "--iters", "200", "--json"], True),
+    "simulate_consensus_cdrm": (["simulate", "--task", "consensus", "--controller", "cdrm", "--runs", "3",
+                                 "--iters", "2000", "--threshold", "5", "--json"], True),
+    "simulate_euclidean_noise": (["simulate", "--task", "consensus", "--controller", "modified", "--limit",
+                                  "euclidean", "--feedback", "noise", "--sigma", "0.01", "--runs", "3", "--iters",
+                                  "1000", "--threshold", "5", "--json"], True),
+    "simulate_quantize_segmented": (["simulate", "--task", "consensus", "--controller", "modified", "--feedback",
+                                     "quantize", "--q", "0.1", "--perturbation", "segmented-uniform", "--runs", "3",
+                                     "--iters", "1000", "--threshold", "5", "--json"], True),
+    "simulate_expression": (["simulate", "--task-expr", "(x_1_1-1)**2 + (x_1_2-2)**2", "--controller", "modified",
+                             "--runs", "2", "--iters", "500", "--threshold", "0.01", "--json"], True),
+    "proofs_consensus": (["proofs", "--task", "consensus", "--runs", "2", "--iters", "400", "--json"], False),
+    "proofs_role_assignment": (["proofs", "--task", "role-assignment", "--runs", "2", "--iters", "400", "--json"],
+                               False),
+    "repro_quick": (["repro", "--quick", "--out", "{tmp}"], False),
+}
+
+
+def run_case(argv) -> dict:
+    from bcast.cli import main
+
+    with tempfile.TemporaryDirectory() as tmp:
+        argv = [a.replace("{tmp}", os.path.join(tmp, "out")) for a in argv]
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(argv)
+        if code != 0:
+            raise SystemExit(f"{' '.join(argv)} exited {code}: {err.getvalue()}")
+        if argv[0] == "repro":
+            with open(os.path.join(tmp, "out", "tables.json"), encoding="utf-8") as handle:
+                return json.load(handle)
+        return json.loads(out.getvalue())
+
+
+def differences(old, new, path="$"):
+    """Every JSON path where ``old`` and ``new`` differ, as text lines."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        lines = []
+        for key in sorted(set(old) | set(new), key=str):
+            if key not in new:
+                lines.append(f"{path}.{key}: removed")
+            elif key not in old:
+                lines.append(f"{path}.{key}: added")
+            else:
+                lines += differences(old[key], new[key], f"{path}.{key}")
+        return lines
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        lines = []
+        for index, (a, b) in enumerate(zip(old, new)):
+            lines += differences(a, b, f"{path}[{index}]")
+        return lines
+    if old != new:
+        return [f"{path}: {json.dumps(old)[:120]} -> {json.dumps(new)[:120]}"]
+    return []
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) < 2 or argv[0] not in ("record", "compare"):
+        print(__doc__)
+        return 2
+    mode, directory, *names = argv
+    names = names or list(CASES)
+    os.makedirs(directory, exist_ok=True)
+    failed = 0
+    for name in names:
+        value = run_case(CASES[name][0])
+        path = os.path.join(directory, f"{name}.json")
+        if mode == "record":
+            with open(path, "w", encoding="utf-8") as handle:
+                json.dump(value, handle, indent=1, sort_keys=True)
+                handle.write("\n")
+            print(f"recorded {name}")
+            continue
+        with open(path, encoding="utf-8") as handle:
+            old = json.load(handle)
+        diff = differences(old, json.loads(json.dumps(value)))
+        print(f"{name}: {'same' if not diff else f'{len(diff)} differences'}")
+        for line in diff[:40]:
+            print("   ", line)
+        failed += bool(diff)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
