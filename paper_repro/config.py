@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from paper_repro.paper_numbers import SNAPSHOT_STEPS, TABLE3
+from bcast.paper_repro.paper_numbers import SNAPSHOT_STEPS, TABLE3
 
 
 @dataclass(frozen=True)

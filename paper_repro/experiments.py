@@ -1,6 +1,6 @@
 """The paper's numerical experiments, each a function returning plain data.
 
-Every experiment calls :func:`sim.engine.simulate` (the batched engine) with
+Every experiment calls :func:`bcast.sim.engine.simulate` (the batched engine) with
 the paper's printed parameters; the outputs are JSON-friendly dicts plus, for
 the figures, the arrays to plot.  Nothing here looks at the paper's outcome.
 
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from paper_repro import stats
-from paper_repro.config import ReproConfig
-from paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
+from bcast.paper_repro import stats
+from bcast.paper_repro.config import ReproConfig
+from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
 
 FIG7_PAPER = {c: FIG7[c] for c in CONTROLLERS}
 
@@ -31,19 +31,19 @@ SENSITIVITY_RADII = (2.0, 5.0, 8.0)
 
 
 def make_tasks() -> dict:
-    from theory.tasks import make_task
+    from bcast.theory.tasks import make_task
 
     return {ROLE_TASK: make_task(ROLE_TASK), CONSENSUS_TASK: make_task(CONSENSUS_TASK)}
 
 
 def gains_of(values: dict):
-    from theory.gains import paper_gains
+    from bcast.theory.gains import paper_gains
 
     return paper_gains(*(values[key] for key in ("a0", "av", "ap", "c0", "cp")))
 
 
 def bernoulli():
-    from theory.perturbations import make_perturbation
+    from bcast.theory.perturbations import make_perturbation
 
     return make_perturbation("bernoulli")
 
@@ -52,7 +52,7 @@ def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, i
              threshold=None, radius=None, record_positions=False, c_bar=None):
     """One engine call with the paper's conventions: CDRM's c_bar = c0 (reading)
     unless ``c_bar`` is given (the reading-sensitivity section only)."""
-    from sim.engine import simulate as engine_simulate
+    from bcast.sim.engine import simulate as engine_simulate
 
     return engine_simulate(
         task,
@@ -71,8 +71,8 @@ def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, i
 
 
 def c2_evidence_of(result) -> dict:
-    """C2 evidence (theory.conditions) from one simulation of the modified controller."""
-    from theory.conditions import c2_evidence_from_simulation
+    """C2 evidence (bcast.theory.conditions) from one simulation of the modified controller."""
+    from bcast.theory.conditions import c2_evidence_from_simulation
 
     return c2_evidence_from_simulation(result)
 
@@ -294,7 +294,7 @@ def reading_sensitivity(config: ReproConfig, tasks: dict) -> dict:
     own cell and is not recomputed here).  One recorded seed for every cell
     (common random numbers); ``config.sensitivity_runs`` runs per cell.
     """
-    from theory.tasks import make_task
+    from bcast.theory.tasks import make_task
 
     printed = make_task(PRINTED_ROLE_TASK)
     ours = tasks[ROLE_TASK]
@@ -423,7 +423,7 @@ def table3(config: ReproConfig, tasks: dict) -> dict:
 
 
 def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None) -> dict:
-    """Theorem 1's C1-C5 (theory.conditions) for every printed gain set.
+    """Theorem 1's C1-C5 (bcast.theory.conditions) for every printed gain set.
 
     Role assignment (overlap reading) for Table 1 and Table 2's rows, consensus
     for the consensus gains.  C2 gets the modified controller's simulation
@@ -432,9 +432,9 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
     and C5 do not depend on the gains, so the other sets of the same task reuse
     them and run ``check_c4`` and ``check_c2`` afresh (what check_all would do).
     """
-    from theory.conditions import check_all, check_c2
-    from theory.conditions_gains import check_c4
-    from theory.gains import PAPER_GAIN_SETS
+    from bcast.theory.conditions import check_all, check_c2
+    from bcast.theory.conditions_gains import check_c4
+    from bcast.theory.gains import PAPER_GAIN_SETS
 
     c2_evidence = c2_evidence or {}
     out, by_task = {}, {}
@@ -468,8 +468,8 @@ def explain(result) -> str:
 
 
 def proofs(config: ReproConfig, tasks: dict) -> dict:
-    """proofs_checks.run.check_proofs for the paper's two tasks."""
-    from proofs_checks.run import check_proofs
+    """bcast.proofs_checks.run.check_proofs for the paper's two tasks."""
+    from bcast.proofs_checks.run import check_proofs
 
     seed = config.seeds()["proofs"]
     cases = {
@@ -486,7 +486,7 @@ def proofs(config: ReproConfig, tasks: dict) -> dict:
 
 def _claim_json(claim) -> dict:
     """verdict, method, detail, witness, corrected (the bulky per-sample ``data`` is left out)."""
-    from proofs_checks.run import jsonable
+    from bcast.proofs_checks.run import jsonable
 
     out = claim.to_json() if hasattr(claim, "to_json") else dict(claim)
     return jsonable({key: value for key, value in out.items() if key != "data"})

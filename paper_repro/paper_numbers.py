@@ -3,7 +3,7 @@
 Source: ``shared/paper/broadcast-control-norm-limited-update.txt`` (the text
 extracted from the paper's PDF) and its reading notes ``READING.md``.  These
 are the values the reproduction puts beside ours; nothing here is fitted to
-our simulation.  Gain sets are taken from :mod:`theory.gains`, which holds
+our simulation.  Gain sets are taken from :mod:`bcast.theory.gains`, which holds
 the same printed numbers, so that the two cannot drift apart (a test checks).
 """
 from __future__ import annotations
@@ -65,7 +65,7 @@ TABLE3 = {
     "improvement_modified_vs_standard": 0.32,
     "tolerance": "statistical, no fixed numeric tolerance (the printed values are 10-run samples): a printed "
     "statistic agrees when it lies inside the central 95% of the same statistic over 10-run bootstrap samples "
-    "of our runs (paper_repro.stats.small_sample_ranges); the mean and std are also set against our 95% CIs; "
+    "of our runs (bcast.paper_repro.stats.small_sample_ranges); the mean and std are also set against our 95% CIs; "
     "'approximately 32%' is read as rounded to a whole percent (tests.tolerances.REPRO_PAPER_PERCENT_ROUNDING) "
     "and set against our bootstrap 95% CI of 1 - mean ratio",
 }

@@ -6,8 +6,8 @@ words.  ``discrepancies`` collects every place we disagree with the paper.
 """
 from __future__ import annotations
 
-from paper_repro.config import CHOICES
-from paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, FIG9, TABLE1, TABLE3
+from bcast.paper_repro.config import CHOICES
+from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, FIG9, TABLE1, TABLE3
 
 NAMES = {"modified": "Modified", "standard": "Standard", "cdrm": "CDRM"}
 
@@ -183,7 +183,7 @@ def figure_sentences(role, consensus) -> dict:
 
 def _plurality(many: dict) -> str:
     """Most frequent outcome of the many runs; ties go to the less favourable (as Table 2)."""
-    from paper_repro.experiments import TIE_ORDER
+    from bcast.paper_repro.experiments import TIE_ORDER
 
     fractions = {name: many[f"fraction_{name.replace('-', '_')}"] for name in TIE_ORDER}
     best = max(fractions.values())
@@ -425,7 +425,7 @@ def fmt_pct(value):
 
 def conditions_section(cond) -> list[str]:
     lines = [
-        "## Theorem 1's conditions C1-C5 (theory.conditions.check_all)",
+        "## Theorem 1's conditions C1-C5 (bcast.theory.conditions.check_all)",
         "",
         "Role-assignment task (overlap reading) for Table 1 and the Table 2 rows, consensus task for the consensus "
         "gains; Bernoulli ±1 perturbation. 'holds' only with a proof; sampled evidence alone gives 'unknown'.",
@@ -464,7 +464,7 @@ def _cell(text) -> str:
 
 def proofs_section(proofs) -> list[str]:
     lines = [
-        "## Proof checks (proofs_checks.run.check_proofs)",
+        "## Proof checks (bcast.proofs_checks.run.check_proofs)",
         "",
         "Each claim of the proof of Theorem 1, checked as printed on the modified controller's trajectories and on "
         "drawn states; where a claim fails, the corrected statement the checker proves instead is given.",

@@ -17,9 +17,9 @@ import numpy as np
 
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
-from paper_repro import experiments, figures, report
-from paper_repro.config import CHOICES, ReproConfig
-from paper_repro.paper_numbers import TABLE1
+from bcast.paper_repro import experiments, figures, report
+from bcast.paper_repro.config import CHOICES, ReproConfig
+from bcast.paper_repro.paper_numbers import TABLE1
 
 REPORT = "report.md"
 TABLES = "tables.json"
@@ -73,7 +73,7 @@ def compute(config: ReproConfig, log=None) -> dict:
 
 
 def _collect_c2_evidence(results) -> dict:
-    """C2 evidence per gain-set name (theory.gains.PAPER_GAIN_SETS), taken out of
+    """C2 evidence per gain-set name (bcast.theory.gains.PAPER_GAIN_SETS), taken out of
     the results (it holds per-run lists that tables.json does not need)."""
     evidence = {"table1": results["role"].pop("c2_evidence"),
                 "consensus": results["table3"].pop("c2_evidence")}

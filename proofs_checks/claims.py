@@ -1,13 +1,13 @@
 """One small check per claim of the proof of Theorem 1, literally as printed.
 
-Each check reads :class:`proofs_checks.trace.StepSample` s -- the pairs
-(2k, 2k+1) of reference-equal trajectories (:func:`proofs_checks.trace.trace`)
-and drawn states (:func:`proofs_checks.trace.drawn_steps`) -- and returns a
+Each check reads :class:`bcast.proofs_checks.trace.StepSample` s -- the pairs
+(2k, 2k+1) of reference-equal trajectories (:func:`bcast.proofs_checks.trace.trace`)
+and drawn states (:func:`bcast.proofs_checks.trace.drawn_steps`) -- and returns a
 :class:`ClaimResult`:
 
 - ``holds`` only with a proof: an exhaustive sympy case analysis
-  (:mod:`proofs_checks.symbolic`), a closed form (C4's p-series rules,
-  :func:`theory.conditions_gains.check_c4`) or a short argument from a
+  (:mod:`bcast.proofs_checks.symbolic`), a closed form (C4's p-series rules,
+  :func:`bcast.theory.conditions_gains.check_c4`) or a short argument from a
   definition, stated in ``detail``;
 - ``fails`` with a concrete witness (the step k, the state x(2k), beta(2k),
   the numbers on both sides) or a proof of the negation;
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from proofs_checks import symbolic
-from proofs_checks.trace import StepSample, _floats, gamma
-from sim.config import DEFAULT_BOUND
+from bcast.proofs_checks import symbolic
+from bcast.proofs_checks.trace import StepSample, _floats, gamma
+from bcast.sim.config import DEFAULT_BOUND
 
 #: Two float evaluations of the same real number through a handful of
 #: roundings agree to this relative difference (a few ulps, with margin).
@@ -455,9 +455,9 @@ def _rigour_note(taylor):
 def check_eq18(samples, taylors, n, N, box_c1=None) -> ClaimResult:
     """Eq. (18): |Delta J| <= c n delta_0 + c^2/2 n^2 omega_0^2 (n = dims per robot, as printed).
 
-    ``taylors`` are the :class:`proofs_checks.taylor.TaylorData` of ``samples``;
+    ``taylors`` are the :class:`bcast.proofs_checks.taylor.TaylorData` of ``samples``;
     ``box_c1`` is ``(omega_0, CheckResult)`` of C1 on the box of all segments
-    (:func:`proofs_checks.taylor.box_omega`), or a callable returning it, called
+    (:func:`bcast.proofs_checks.taylor.box_omega`), or a callable returning it, called
     only when needed.  With a non-constant Hessian a
     violation is a proof only if it survives with the rigorous
     ``sqrt(nN) * omega_0`` (>= the Frobenius norm) from that box.
@@ -1133,7 +1133,7 @@ def verify_standard_divergence(task, gains, x0, betas, divergence_step, bound):
     """
     from mpmath import iv
 
-    from theory.intervals import IntervalProgram, Unresolved
+    from bcast.theory.intervals import IntervalProgram, Unresolved
 
     K = int(divergence_step)
     betas = np.asarray(betas, dtype=float)

@@ -3,13 +3,13 @@
 The evidence, shared by the claims:
 
 1. ``runs`` trajectories of the modified controller (eqs. (3), (7), (8)) traced
-   by :func:`proofs_checks.trace.trace`, which reproduces
-   :func:`sim.reference.simulate` (the oracle) bit for bit on the same seed;
-2. ``DRAWN_STATES`` drawn pairs (:func:`proofs_checks.trace.drawn_steps`):
+   by :func:`bcast.proofs_checks.trace.trace`, which reproduces
+   :func:`bcast.sim.reference.simulate` (the oracle) bit for bit on the same seed;
+2. ``DRAWN_STATES`` drawn pairs (:func:`bcast.proofs_checks.trace.drawn_steps`):
    states near the visited ones, fresh beta, even k log-uniform up to
    ``DRAWN_K_FACTOR * iters`` (the claims are for every k >= 0);
 3. the standard controller (eq. (4)) on the same draws, for ``instability``;
-4. C4's verdicts (:func:`theory.conditions_gains.check_c4`).
+4. C4's verdicts (:func:`bcast.theory.conditions_gains.check_c4`).
 """
 from __future__ import annotations
 
@@ -17,9 +17,9 @@ import numpy as np
 
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_positive
-from proofs_checks import claims
-from proofs_checks.taylor import box_omega, taylor_data
-from proofs_checks.trace import drawn_steps, trace
+from bcast.proofs_checks import claims
+from bcast.proofs_checks.taylor import box_omega, taylor_data
+from bcast.proofs_checks.trace import drawn_steps, trace
 
 #: Number of drawn (not visited) pairs checked besides the trajectories.
 DRAWN_STATES = 2000
@@ -31,15 +31,15 @@ DRAWN_SPREAD = 0.1
 
 def _perturbation(perturbation):
     if isinstance(perturbation, str):
-        from theory.perturbations import make_perturbation
+        from bcast.theory.perturbations import make_perturbation
 
         return make_perturbation(perturbation)
     return perturbation
 
 
 def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000, seed=0) -> dict:
-    """``{claim name: ClaimResult}`` for every claim in :data:`proofs_checks.claims.CLAIM_NAMES`."""
-    from theory.conditions_gains import check_c4
+    """``{claim name: ClaimResult}`` for every claim in :data:`bcast.proofs_checks.claims.CLAIM_NAMES`."""
+    from bcast.theory.conditions_gains import check_c4
 
     e = require_positive("e", e)
     perturbation = _perturbation(perturbation)

@@ -1,6 +1,6 @@
 """The constants delta_0 (eq. (17)) and omega_0 (C1) of the Taylor bound, eq. (18).
 
-For a set of pairs (a :class:`proofs_checks.trace.StepSample`):
+For a set of pairs (a :class:`bcast.proofs_checks.trace.StepSample`):
 
 - ``grad_inf`` = ||grad J(x(2k))||_inf per row, exact up to rounding
   (``task.gradient``); ``delta_0`` = its maximum over the set, the smallest
@@ -61,7 +61,7 @@ def _nanmax(values) -> float:
 def constant_hessian(task):
     """The Hessian (nN, nN) when it is provably constant, else None.
 
-    Consensus: 2I (closed form, theory.tasks).  A user expression that is a
+    Consensus: 2I (closed form, bcast.theory.tasks).  A user expression that is a
     polynomial of total degree <= 2 in its symbols: its exact Hessian.
     """
     if task.name == "consensus":
@@ -160,12 +160,12 @@ def segment_box(samples):
 
 
 def box_omega(task, samples):
-    """C1 on the box of all sampled segments (:func:`theory.conditions.check_c1`).
+    """C1 on the box of all sampled segments (:func:`bcast.theory.conditions.check_c1`).
 
     Returns (omega_0 or None, CheckResult): omega_0 is check_c1's rigorous upper
     bound on the Hessian's spectral norm over the box when C1 holds there.
     """
-    from theory.conditions import check_c1
+    from bcast.theory.conditions import check_c1
 
     box = segment_box(samples)
     if box is None:

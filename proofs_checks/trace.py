@@ -2,9 +2,9 @@
 
 :mod:`sim` reports trajectories (cost, positions, ahat) but not the per-step
 quantities the proof of Theorem 1 talks about.  :func:`trace` runs the same
-loop as :mod:`sim.engine` -- the controller's own pure ``step``
-(:mod:`sim.controllers`), the same random streams
-(:func:`sim.config.run_streams`: run r's beta(k) drawn at even k from its
+loop as :mod:`bcast.sim.engine` -- the controller's own pure ``step``
+(:mod:`bcast.sim.controllers`), the same random streams
+(:func:`bcast.sim.config.run_streams`: run r's beta(k) drawn at even k from its
 own generator) and the same divergence rule -- and keeps, for every pair of
 steps (2j, 2j+1) of every run:
 
@@ -16,7 +16,7 @@ steps (2j, 2j+1) of every run:
 
 Only the identity feedback f of eq. (5) is traced (the paper's choice), so
 y = J.  :func:`tests.test_proofs_trace` checks that the traced trajectory
-equals :func:`sim.reference.simulate`'s (the oracle) on the same seed.
+equals :func:`bcast.sim.reference.simulate`'s (the oracle) on the same seed.
 
 :class:`StepSample` is the flat form every claim check reads: one row per
 pair (run, j) of a trajectory, or one row per drawn state (see
@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bcast.errors import InputError
-from sim.config import DEFAULT_BOUND, make_config, run_streams
-from sim.controllers import make_controller
+from bcast.sim.config import DEFAULT_BOUND, make_config, run_streams
+from bcast.sim.controllers import make_controller
 
 
 @dataclass
@@ -39,7 +39,7 @@ class Trace:
 
     P = ``iters // 2`` complete pairs.  Entries of pairs not reached (after a
     run's divergence) are NaN and ``alive`` is False there.  ``cost`` is
-    (runs, iters+1) like :class:`sim.result.SimulationResult`'s.
+    (runs, iters+1) like :class:`bcast.sim.result.SimulationResult`'s.
     """
 
     controller: str
@@ -198,7 +198,7 @@ def trace(
 ) -> Trace:
     """Run the control loop and keep the per-pair internals (see the module docstring).
 
-    Validates its input through :func:`sim.config.make_config` (the
+    Validates its input through :func:`bcast.sim.config.make_config` (the
     simulators' own checks), so bad input raises the same InputError.
     """
     cfg = make_config(

@@ -7,7 +7,7 @@ then the targets, set for the full sizes, are not judged: the table says
 (a) batch throughput: the batched engine on consensus (N=6, n=2, 4,000 steps,
     10,000 runs) against a plain per-run loop -- the same engine called with
     ``runs=1`` once per run (a per-run numpy loop), measured on a few runs and
-    extrapolated per run; the literal oracle :mod:`sim.reference` is timed too.
+    extrapolated per run; the literal oracle :mod:`bcast.sim.reference` is timed too.
     Target: ratio >= 100.
 (b) role assignment (Table 1 gains, modified controller, e = 0.5):
     1,000 runs x 2,000 steps.  Target <= 5 s.
@@ -50,9 +50,9 @@ def _median_time(fn, repeats):
 
 
 def run_all(*, quick=False, repeats=3, stream=None) -> dict:
-    from sim import engine, reference
-    from theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
-    from theory.tasks import make_task
+    from bcast.sim import engine, reference
+    from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
+    from bcast.theory.tasks import make_task
 
     def say(text):
         if stream is not None:

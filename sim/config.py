@@ -1,6 +1,6 @@
 """Validated simulation configuration and the per-run random streams.
 
-Both simulators (:mod:`sim.engine`, batched, and :mod:`sim.reference`, the
+Both simulators (:mod:`bcast.sim.engine`, batched, and :mod:`bcast.sim.reference`, the
 oracle) take the same keywords and go through :func:`make_config`, so they
 refuse the same bad input with the same one-line :class:`InputError`, and
 draw from the same streams (:func:`run_streams`).
@@ -22,7 +22,7 @@ import numpy as np
 
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_finite, require_positive
-from sim.controllers import CDRM_READING, CONTROLLER_NAMES, LIMIT_NAMES, Feedback, feedback as make_feedback
+from bcast.sim.controllers import CDRM_READING, CONTROLLER_NAMES, LIMIT_NAMES, Feedback, feedback as make_feedback
 
 #: Divergence bound on max_ij |x_ij(k)| (default); larger is marked diverged.
 DEFAULT_BOUND = 1e8
@@ -188,7 +188,7 @@ def make_config(
     """Validate the keywords of both simulators into a :class:`SimulationConfig`.
 
     - ``task``: a task object with ``N, n, x0 (N, n), targets, name, cost(x)``
-      (``theory.tasks.make_task`` / ``task_from_expression``); anything else,
+      (``bcast.theory.tasks.make_task`` / ``task_from_expression``); anything else,
       e.g. the string ``"consensus"``, is an InputError.
     - ``controller``: ``"standard"`` (eq. (4), the default), ``"modified"``
       (eqs. (7)-(8), needs ``e`` > 0, the saturation level, no default here;
@@ -215,7 +215,7 @@ def make_config(
     silently dropped.
     """
     if not all(hasattr(task, name) for name in ("N", "n", "x0", "cost")):
-        raise InputError("task must be a task object, e.g. theory.tasks.make_task('consensus'); "
+        raise InputError("task must be a task object, e.g. bcast.theory.tasks.make_task('consensus'); "
                          f"got {type(task).__name__}")
     if controller not in CONTROLLER_NAMES:
         raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
@@ -235,7 +235,7 @@ def make_config(
     iters = _int_option("iters", iters, 0)
     seed = _int_option("seed", seed, 0)
     if gains is None:
-        from theory.gains import TABLE1_GAINS, paper_gains
+        from bcast.theory.gains import TABLE1_GAINS, paper_gains
 
         gains = paper_gains(**TABLE1_GAINS)
     if e is not None:
@@ -251,12 +251,12 @@ def make_config(
         c_bar = require_positive("c_bar", c_bar)
     fb = feedback if isinstance(feedback, Feedback) else make_feedback(feedback, q=q, sigma=sigma)
     if isinstance(perturbation, str):
-        from theory.perturbations import make_perturbation
+        from bcast.theory.perturbations import make_perturbation
 
         perturbation = make_perturbation(perturbation)
     noise_sampler = None
     if fb.needs_noise:
-        from theory.perturbations import make_perturbation
+        from bcast.theory.perturbations import make_perturbation
 
         noise_sampler = make_perturbation("normal")
     if threshold is not None:
@@ -313,21 +313,21 @@ def make_config(
 
 SIMULATE_INPUTS = """Building the inputs:
 
-- task: ``theory.tasks.make_task(name, N=, n=, x0=)`` for a built-in task
+- task: ``bcast.theory.tasks.make_task(name, N=, n=, x0=)`` for a built-in task
   (``"consensus"``, ``"role-assignment"``, ``"role-assignment-as-printed"``;
   sizes default to Table 1's N=6, n=2), or
-  ``theory.tasks.task_from_expression(text, N=, n=)`` for your own J over
+  ``bcast.theory.tasks.task_from_expression(text, N=, n=)`` for your own J over
   ``x_<i>_<d>`` (no targets; x0 defaults to the origin).
-- gains: ``theory.gains.paper_gains(a0, av, ap, c0, cp)`` (Table 1's form,
-  a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp; ``theory.gains.TABLE1_GAINS``
+- gains: ``bcast.theory.gains.paper_gains(a0, av, ap, c0, cp)`` (Table 1's form,
+  a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp; ``bcast.theory.gains.TABLE1_GAINS``
   and ``CONSENSUS_GAINS`` hold the paper's values), or
-  ``theory.gains.Gains(a, c)`` from any two schedules, callables of k.
+  ``bcast.theory.gains.Gains(a, c)`` from any two schedules, callables of k.
 
 Example::
 
-    from theory.tasks import make_task
-    from theory.gains import paper_gains
-    from sim.engine import simulate
+    from bcast.theory.tasks import make_task
+    from bcast.theory.gains import paper_gains
+    from bcast.sim.engine import simulate
     result = simulate(make_task("consensus"), controller="modified", e=1.0,
                       gains=paper_gains(2.2, 450, 0.95, 0.26, 0.16),
                       runs=10, iters=4000, threshold=5.0)
@@ -345,7 +345,7 @@ def simulator(run_config, doc: str):
     """
     import inspect
 
-    from sim.result import SimulationResult
+    from bcast.sim.result import SimulationResult
 
     def simulate(task, **keywords):
         return run_config(make_config(task, **keywords))
@@ -354,8 +354,8 @@ def simulator(run_config, doc: str):
     simulate.__doc__ = "\n\n".join([
         inspect.cleandoc(doc),
         SIMULATE_INPUTS,
-        "Keywords (sim.config.make_config):\n\n" + inspect.cleandoc(make_config.__doc__),
-        "Returns a SimulationResult (sim.result):\n\n" + inspect.cleandoc(SimulationResult.__doc__),
+        "Keywords (bcast.sim.config.make_config):\n\n" + inspect.cleandoc(make_config.__doc__),
+        "Returns a SimulationResult (bcast.sim.result):\n\n" + inspect.cleandoc(SimulationResult.__doc__),
     ])
     simulate.__module__ = run_config.__module__
     simulate.__qualname__ = "simulate"

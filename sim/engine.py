@@ -1,7 +1,7 @@
 """Batched simulator of the broadcast control system, eqs. (1)-(5), (7)-(8).
 
 All runs advance together as (runs, N, n) arrays; the update law is the
-controller's pure ``step`` (:mod:`sim.controllers`), so this module only holds
+controller's pure ``step`` (:mod:`bcast.sim.controllers`), so this module only holds
 the loop, the random streams, the divergence bookkeeping and the records.
 
 Per step k = 0..K (K = ``iters``):
@@ -12,20 +12,20 @@ Per step k = 0..K (K = ``iters``):
    being used, its J history after k is NaN);
 3. every robot applies u_i(k) (eq. (4) or (7)) and x(k+1) = x(k) + u(k), eq. (1).
 
-Randomness: run r draws from its own stream (:func:`sim.config.run_streams`),
+Randomness: run r draws from its own stream (:func:`bcast.sim.config.run_streams`),
 so run r's result does not depend on ``runs``.  Perturbations are drawn per run
 in chunks of even steps, ``perturbation.sample(rng_r, (chunk, N, n))``, which
-by the stream contract equals drawing step by step (what :mod:`sim.reference`
+by the stream contract equals drawing step by step (what :mod:`bcast.sim.reference`
 does).  The same seed gives bit-identical output.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, run_streams, simulator
-from sim.controllers import make_controller
-from sim.progress import ProgressBar
-from sim.result import SimulationResult, role_success
+from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, run_streams, simulator
+from bcast.sim.controllers import make_controller
+from bcast.sim.progress import ProgressBar
+from bcast.sim.result import SimulationResult, role_success
 
 __all__ = ["simulate", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
 
@@ -92,7 +92,7 @@ class _ColumnRecorder:
 
 
 def run_config(cfg) -> SimulationResult:
-    """Run a validated :class:`sim.config.SimulationConfig` with the batched engine."""
+    """Run a validated :class:`bcast.sim.config.SimulationConfig` with the batched engine."""
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     gains = _Gains(_Table(cfg.gains.a, cfg.a_table), _Table(cfg.gains.c, cfg.c_table))
@@ -258,5 +258,5 @@ def _run_block(cfg, ctrl, rows, out, bar):
 simulate = simulator(
     run_config,
     "Simulate ``runs`` independent runs of ``iters`` steps, batched over (runs, N, n); "
-    "see :class:`sim.result.SimulationResult` for the fields and axis order.",
+    "see :class:`bcast.sim.result.SimulationResult` for the fields and axis order.",
 )

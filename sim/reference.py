@@ -4,14 +4,14 @@ One run at a time, one step at a time, one robot at a time.  Each robot i
 holds its memory xi_i explicitly as a vector of length 2n+1,
 ``[xi_i1 (n), xi_i2 (n), xi_i3]`` (eq. (3)).  Arithmetic is on numpy float64
 scalars so that overflow and division by zero give inf/NaN (as data) instead
-of Python exceptions.  Nothing here is shared with :mod:`sim.controllers`;
+of Python exceptions.  Nothing here is shared with :mod:`bcast.sim.controllers`;
 only the configuration checks and the random streams are shared with
-:mod:`sim.engine` (:mod:`sim.config`), so that both see the same draws:
+:mod:`bcast.sim.engine` (:mod:`bcast.sim.config`), so that both see the same draws:
 
 - beta_i(k) is drawn robot by robot at even k, ``perturbation.sample(rng, (n,))``;
 - the measurement noise (``feedback="noise"``) is one draw per step k < K.
 
-``simulate`` takes exactly the keywords of :func:`sim.engine.simulate` and
+``simulate`` takes exactly the keywords of :func:`bcast.sim.engine.simulate` and
 returns the same :class:`SimulationResult`.
 """
 from __future__ import annotations
@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from sim.config import run_streams, simulator
-from sim.result import SimulationResult, role_success
+from bcast.sim.config import run_streams, simulator
+from bcast.sim.result import SimulationResult, role_success
 
 
 def run_config(cfg) -> SimulationResult:
@@ -165,6 +165,6 @@ def _one_run(cfg, r):
 
 simulate = simulator(
     run_config,
-    "Same keywords and result as :func:`sim.engine.simulate`, computed literally, "
+    "Same keywords and result as :func:`bcast.sim.engine.simulate`, computed literally, "
     "one run, step and robot at a time (the oracle).",
 )

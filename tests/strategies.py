@@ -295,7 +295,7 @@ def diagonal_quadratics(draw, max_vars=4):
 def sim_tasks(draw):
     """A small task: consensus, role-assignment with a small lam (default layout,
     robots and targets apart), or a user diagonal quadratic with its own x0."""
-    from theory.tasks import make_task, task_from_expression
+    from bcast.theory.tasks import make_task, task_from_expression
 
     kind = draw(st.sampled_from(("consensus", "role-assignment", "expression")))
     n = draw(st.integers(1, 3))
@@ -317,7 +317,7 @@ def sim_tasks(draw):
 def sim_gains(draw):
     """Paired power-law gains meeting C4: 1/2 < ap <= 1 (sum a = inf) and
     ap - cp > 1/2 (sum a^2/c^2 < inf), a0, c0 > 0, av >= 0."""
-    from theory.gains import paper_gains
+    from bcast.theory.gains import paper_gains
 
     ap = draw(st.sampled_from((0.6, 0.7, 0.8, 0.9, 0.95, 1.0)))
     cp = draw(st.sampled_from([c for c in (0.0, 0.02, 0.05, 0.1, 0.16, 0.25, 0.4) if ap - c > 0.5 + 1e-9]))
@@ -363,9 +363,9 @@ def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, limit=None):
 
 @st.composite
 def c4_gains(draw):
-    """Paired power-law gains meeting C4 by construction (closed-form rules of theory.conditions_gains):
+    """Paired power-law gains meeting C4 by construction (closed-form rules of bcast.theory.conditions_gains):
     0 < cp <= ap - 11/20, 3/5 <= ap <= 1 (so 2 (ap - cp) > 1, sum a = oo, sum c = oo, sum (a/c)^2 < oo, a, c -> 0)."""
-    from theory.gains import paper_gains
+    from bcast.theory.gains import paper_gains
 
     ap = draw(decimal_fractions(Fraction(3, 5), Fraction(1)))
     cp = draw(decimal_fractions(Fraction(1, 20), ap - Fraction(11, 20)))
@@ -378,7 +378,7 @@ def c4_gains(draw):
 @st.composite
 def proof_tasks(draw, names=("consensus", "role-assignment")):
     """A built-in task with small N, n (default layout: robots and targets apart by construction)."""
-    from theory.tasks import make_task
+    from bcast.theory.tasks import make_task
 
     name = draw(st.sampled_from(names))
     N = draw(st.integers(1, 4))
@@ -391,8 +391,8 @@ def proof_step_samples(draw, task, gains, e, perturbation_name="bernoulli", max_
     """A StepSample of the modified controller: states within +-2 of the task's x0 (away from the
     role-assignment singular points: robots and targets are >= 10 apart in the default layouts),
     beta from the named perturbation (drawn from a hypothesis-chosen seed), even k up to 10^6."""
-    from proofs_checks.trace import step_sample
-    from theory.perturbations import make_perturbation
+    from bcast.proofs_checks.trace import step_sample
+    from bcast.theory.perturbations import make_perturbation
 
     rows = draw(st.integers(1, max_rows))
     seed = draw(st.integers(0, 2**32 - 1))

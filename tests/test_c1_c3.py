@@ -1,4 +1,4 @@
-"""Theorem 1's C1-C3 (theory.conditions): verdicts, omega_0, witnesses, soundness."""
+"""Theorem 1's C1-C3 (bcast.theory.conditions): verdicts, omega_0, witnesses, soundness."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 
 from bcast.errors import InputError
-from theory.conditions import (
+from bcast.theory.conditions import (
     CheckResult,
     c2_evidence_from_simulation,
     check_all,
@@ -15,9 +15,9 @@ from theory.conditions import (
     check_c3,
     normalise_box,
 )
-from theory.gains import parse_gains
-from theory.perturbations import make_perturbation
-from theory.tasks import make_task, task_from_expression
+from bcast.theory.gains import parse_gains
+from bcast.theory.perturbations import make_perturbation
+from bcast.theory.tasks import make_task, task_from_expression
 
 from tests.strategies import diagonal_quadratics
 from tests.tolerances import INTERVAL_BOUND_SLACK
@@ -177,7 +177,7 @@ def test_c2_evidence_divergence_fails_and_bounded_is_unknown():
 
 
 def test_c2_evidence_from_real_simulations():
-    from sim.engine import simulate
+    from bcast.sim.engine import simulate
 
     task = make_task("role-assignment")
     gains = parse_gains("a0=2.1,av=150,ap=1.55,c0=6,cp=0.86")

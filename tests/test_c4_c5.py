@@ -19,10 +19,10 @@ from hypothesis import strategies as st
 
 from tests import strategies as S
 from tests.tolerances import INVERSE_MOMENT_QUAD_RTOL, SUM_A_ZETA_RTOL
-from theory import gains as G
-from theory.conditions_gains import check_c4, check_c5
-from theory.perturbations import make_perturbation
-from theory.verdicts import VERDICTS, CheckResult, combine
+from bcast.theory import gains as G
+from bcast.theory.conditions_gains import check_c4, check_c5
+from bcast.theory.perturbations import make_perturbation
+from bcast.theory.verdicts import VERDICTS, CheckResult, combine
 
 C4_NAMES = (
     "a_paired", "c_paired", "a_positive", "c_positive", "a_to_zero", "c_to_zero",

@@ -37,7 +37,7 @@ def test_consensus_json(capsys):
     assert conditions["C1"]["verdict"] == "holds" and conditions["C1"]["omega_0"] == 2
     assert conditions["C2"]["verdict"] == "unknown"
     assert conditions["C3"]["verdict"] == "holds"
-    # the paper's gains for consensus are the default (bcast.options.default_gains_spec)
+    # the paper's gains for consensus are the default (bcast.cli.options.default_gains_spec)
     assert report["gains"]["spec"] == "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16"
     assert report["gains"]["paper_default"] is True
 
@@ -48,7 +48,7 @@ def test_role_assignment_defaults_to_table1_gains(capsys):
 
 
 def test_x0_option_sets_the_start_and_its_size(capsys):
-    from bcast.options import parse_positions
+    from bcast.cli.options import parse_positions
 
     assert parse_positions("--x0", "1,2;3,4;5,6").shape == (3, 2)
     assert main(["check", "--task-expr", "(x_1_1-3)**2", "--x0", "1,2;3"]) == 2

@@ -8,9 +8,9 @@ from hypothesis.extra import numpy as hnp
 
 from tests import strategies as S
 from tests.tolerances import BATCH_VS_SINGLE_RTOL, COMPILED_VS_SYMPY_RTOL, FD_RTOL, FD_STEP
-from theory import codegen
-from theory.parser import parse_expression
-from theory.tasks import symbols_for
+from bcast.theory import codegen
+from bcast.theory.parser import parse_expression
+from bcast.theory.tasks import symbols_for
 
 N, n = 2, 2
 SYMBOLS = symbols_for(N, n)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from bcast.errors import InputError
 from tests import strategies as S
 from tests.tolerances import EXPRESSION_VS_POWER_LAW_RTOL
-from theory import gains as G
+from bcast.theory import gains as G
 
 
 @given(S.power_law_params(), st.integers(0, 10**6))

@@ -10,10 +10,10 @@ import sympy
 from hypothesis import given
 from hypothesis import strategies as st
 
-import theory.parser as parser_module
+import bcast.theory.parser as parser_module
 from bcast.errors import InputError
 from tests import strategies as S
-from theory.parser import MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, parse_expression
+from bcast.theory.parser import MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, parse_expression
 
 NAMES = ("x_1_1", "x_1_2", "x_2_1", "x_2_2")
 SYMBOLS = {name: sympy.Symbol(name, real=True) for name in NAMES}

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from bcast.errors import InputError
 from tests import strategies as S
 from tests.tolerances import SAMPLE_MEAN_SIGMAS
-from theory.perturbations import PERTURBATION_NAMES, make_perturbation
+from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
 
 
 @given(S.perturbation_specs(), st.integers(0, 2**32 - 1), st.integers(0, 6), S.step_shapes)

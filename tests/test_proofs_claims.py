@@ -1,4 +1,4 @@
-"""Property tests of the proof checks (proofs_checks.claims) on hypothesis-drawn states.
+"""Property tests of the proof checks (bcast.proofs_checks.claims) on hypothesis-drawn states.
 
 Every test recomputes the claim it checks from the paper's formulas, so a
 wrong verdict or a witness that does not reproduce fails the test.
@@ -10,15 +10,15 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from proofs_checks import claims, symbolic
-from proofs_checks.taylor import taylor_data
-from proofs_checks.trace import effective_gain, gamma, step_sample, trace
+from bcast.proofs_checks import claims, symbolic
+from bcast.proofs_checks.taylor import taylor_data
+from bcast.proofs_checks.trace import effective_gain, gamma, step_sample, trace
 from tests.strategies import c4_gains, proof_step_samples, proof_tasks, saturation_levels
 from tests.tolerances import PROOF_IDENTITY_RTOL
-from theory.conditions_gains import check_c4
-from theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
-from theory.perturbations import PERTURBATION_NAMES, make_perturbation
-from theory.tasks import make_task
+from bcast.theory.conditions_gains import check_c4
+from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
+from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
+from bcast.theory.tasks import make_task
 
 
 def _rel(a, b):
@@ -268,13 +268,13 @@ def test_consensus_gains_sum_of_ahat_is_unknown_and_tracks_sum_a():
 
 
 def test_instability_reports_the_reference_divergence_step():
-    import sim.reference
+    import bcast.sim.reference
 
     task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
     std = trace(task, gains, controller="standard", runs=2, iters=60, seed=3)
     mod = trace(task, gains, controller="modified", e=0.5, runs=2, iters=60, seed=3)
     result = claims.check_instability(std, mod, 0.5, task, gains, make_perturbation("bernoulli"))
-    ref = sim.reference.simulate(task, gains=gains, controller="standard", runs=2, iters=60, seed=3)
+    ref = bcast.sim.reference.simulate(task, gains=gains, controller="standard", runs=2, iters=60, seed=3)
     steps = [r["divergence_step"] for r in result.data["standard"]]
     assert steps == [int(k) if k >= 0 else None for k in ref.divergence_step]
     if any(r["diverged"] for r in result.data["modified"]):
@@ -327,8 +327,8 @@ def test_instability_with_a_continuous_perturbation_is_not_proved():
 
 def test_printed_eq18_fails_rigorously_for_a_quartic_with_a_box_bound():
     """Non-constant Hessian: the violation must survive C1's rigorous interval bound on the box."""
-    from proofs_checks.taylor import box_omega
-    from theory.tasks import task_from_expression
+    from bcast.proofs_checks.taylor import box_omega
+    from bcast.theory.tasks import task_from_expression
 
     task = task_from_expression("x_1_1**4 + x_2_1**4", N=2, n=1)
     gains = paper_gains(1, 0, 1, "0.01", "0.1")

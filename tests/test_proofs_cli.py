@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from bcast.cli import main
-from proofs_checks.claims import CLAIM_NAMES
-from theory.gains import paper_gains
-from theory.tasks import make_task
+from bcast.proofs_checks.claims import CLAIM_NAMES
+from bcast.theory.gains import paper_gains
+from bcast.theory.tasks import make_task
 
 CONSENSUS = ["--task", "consensus", "--gains", "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16", "--e", "1"]
 TABLE1 = ["--task", "role-assignment", "--gains", "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86", "--e", "0.5"]

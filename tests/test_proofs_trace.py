@@ -1,13 +1,13 @@
-"""proofs_checks.trace reproduces sim.reference (the oracle) on the same seed."""
+"""bcast.proofs_checks.trace reproduces bcast.sim.reference (the oracle) on the same seed."""
 import numpy as np
 import pytest
 
-import sim.reference
-from proofs_checks.trace import trace
+import bcast.sim.reference
+from bcast.proofs_checks.trace import trace
 from tests.tolerances import PROOF_TRACE_VS_REFERENCE_RTOL
-from theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
-from theory.perturbations import make_perturbation
-from theory.tasks import make_task
+from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
+from bcast.theory.perturbations import make_perturbation
+from bcast.theory.tasks import make_task
 
 
 def _close(a, b):
@@ -36,7 +36,7 @@ def test_trace_equals_reference(name, gains, e, controller, perturbation, iters)
     kw = dict(controller=controller, e=e if controller == "modified" else None,
               perturbation=make_perturbation(perturbation), runs=2, iters=iters, seed=11)
     tr = trace(task, g, **kw)
-    ref = sim.reference.simulate(task, gains=g, record_positions=True, **kw)
+    ref = bcast.sim.reference.simulate(task, gains=g, record_positions=True, **kw)
     _close(tr.cost, ref.cost)
     assert np.array_equal(tr.divergence_step, ref.divergence_step)
     P = tr.pairs

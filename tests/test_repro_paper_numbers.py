@@ -1,8 +1,8 @@
-"""The paper's printed numbers (paper_repro.paper_numbers) and the reproduction's statistics.
+"""The paper's printed numbers (bcast.paper_repro.paper_numbers) and the reproduction's statistics.
 
 Each fixture value carries its source (table or figure); these tests check the
 fixture against the other copies of the same printed numbers in the toolkit
-and against the paper's own arithmetic, and test paper_repro.stats on inputs
+and against the paper's own arithmetic, and test bcast.paper_repro.stats on inputs
 from tests/strategies.py.
 """
 import numpy as np
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from paper_repro import paper_numbers, stats
+from bcast.paper_repro import paper_numbers, stats
 from tests.strategies import convergence_times
 from tests.tolerances import REPRO_MINIMISER_OFFSET_BOUND, REPRO_PAPER_PERCENT_ROUNDING
 
@@ -23,7 +23,7 @@ def test_every_printed_block_names_its_source():
 
 
 def test_gain_sets_agree_with_theory_gains():
-    from theory import gains
+    from bcast.theory import gains
 
     assert paper_numbers.TABLE1["gains"] == gains.TABLE1_GAINS
     assert [row["gains"] for row in paper_numbers.TABLE2["rows"]] == gains.TABLE2_GAINS
@@ -33,7 +33,7 @@ def test_gain_sets_agree_with_theory_gains():
 
 
 def test_table1_positions_agree_with_the_task_defaults():
-    from theory.tasks import make_task
+    from bcast.theory.tasks import make_task
 
     task = make_task("role-assignment")
     assert np.array_equal(task.x0, np.asarray(paper_numbers.TABLE1["x0"], dtype=float))
@@ -64,7 +64,7 @@ def test_radius_choice_claim_minimiser_near_targets():
     """config.CHOICES: a local minimiser of J found from the targets lies within 3 of them."""
     from scipy.optimize import minimize
 
-    from theory.tasks import make_task
+    from bcast.theory.tasks import make_task
 
     task = make_task("role-assignment")
     targets = np.asarray(task.targets, dtype=float)

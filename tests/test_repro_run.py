@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from bcast.cli import main
-from paper_repro import experiments, report, run, stats
-from paper_repro.config import ReproConfig
-from paper_repro.paper_numbers import CONTROLLERS, TABLE3
+from bcast.paper_repro import experiments, report, run, stats
+from bcast.paper_repro.config import ReproConfig
+from bcast.paper_repro.paper_numbers import CONTROLLERS, TABLE3
 
 FIGURES = [f"fig{i}.png" for i in range(4, 10)]
 
@@ -119,7 +119,7 @@ def test_ten_run_statistics_are_the_first_ten_runs_of_the_large_set():
 def test_same_seed_gives_identical_tables(quick, tmp_path, monkeypatch):
     """Everything our code computes is rerun; the conditions and proof checks are
     reused from the first run (their determinism is their owners' to test, and
-    theory.conditions' C3 search has a wall-clock budget)."""
+    bcast.theory.conditions' C3 search has a wall-clock budget)."""
     first = quick["results"]
     monkeypatch.setattr(experiments, "conditions", lambda *args, **kwargs: copy.deepcopy(first["conditions"]))
     monkeypatch.setattr(experiments, "proofs", lambda *args, **kwargs: copy.deepcopy(first["proofs"]))

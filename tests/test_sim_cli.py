@@ -104,7 +104,7 @@ def test_simulate_bad_input_one_line_exit_2(tmp_path, capsys, extra):
 
 
 def test_simulate_out_refused_before_simulating(tmp_path, capsys, monkeypatch):
-    from sim import engine
+    from bcast.sim import engine
 
     def never(*args, **kwargs):  # pragma: no cover - reached only on a regression
         raise AssertionError("simulated before refusing --out")
@@ -149,7 +149,7 @@ def test_simulate_divergent_out_figures_and_permissions(tmp_path, capsys):
 
 
 def test_simulate_progress_bar_on_stderr_only(capsys, monkeypatch):
-    from sim import progress
+    from bcast.sim import progress
 
     monkeypatch.setattr(progress.ProgressBar.__init__, "__defaults__",
                         ("simulate", None, 0.0, 30, 0.0))  # draw at once (no delay, no interval)
@@ -163,7 +163,7 @@ def test_simulate_progress_bar_on_stderr_only(capsys, monkeypatch):
 
 
 def test_bench_quick_json(capsys, monkeypatch):
-    from sim import bench
+    from bcast.sim import bench
 
     real = bench.run_all
 
@@ -187,7 +187,7 @@ def test_bench_quick_json(capsys, monkeypatch):
 
 def _bench_results(quick, ok):
     """A bench result dict of run_all's shape, with every verdict ``ok`` (no timing involved)."""
-    from sim.bench import TARGETS
+    from bcast.sim.bench import TARGETS
 
     return {
         "quick": quick, "repeats": 1, "judged": not quick, "targets": TARGETS,
@@ -203,7 +203,7 @@ def _bench_results(quick, ok):
 
 @pytest.mark.parametrize("ok", [True, False])
 def test_bench_table_judges_only_full_sizes(ok):
-    from sim.bench import format_table
+    from bcast.sim.bench import format_table
 
     quick = format_table(_bench_results(True, ok))
     assert "meets" not in quick and "MISSES" not in quick

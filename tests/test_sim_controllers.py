@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from bcast.errors import InputError
-from sim.controllers import (
+from bcast.sim.controllers import (
     cdrm,
     effective_gain,
     feedback,
@@ -17,7 +17,7 @@ from sim.controllers import (
     saturate,
     standard,
 )
-from theory.gains import Constant, Gains
+from bcast.theory.gains import Constant, Gains
 
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 d_arrays = hnp.arrays(np.float64, hnp.array_shapes(min_dims=3, max_dims=3, max_side=4), elements=finite)

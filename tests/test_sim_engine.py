@@ -6,11 +6,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim import engine, reference
+from bcast.sim import engine, reference
 from tests.strategies import sim_configs
 from tests.tolerances import ENGINE_VS_REFERENCE_ATOL_SCALE, ENGINE_VS_REFERENCE_RTOL, GAMMA_FROM_POSITIONS_ULPS
-from theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
-from theory.tasks import make_task
+from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
+from bcast.theory.tasks import make_task
 
 
 def _close(a, b):
@@ -96,7 +96,7 @@ def test_same_seed_bit_identical_and_seeds_differ():
 
 
 def test_stream_is_seed_sequence_spawn():
-    from sim.config import run_streams
+    from bcast.sim.config import run_streams
 
     spawned = np.random.SeedSequence(11).spawn(5)
     for r in (0, 4):
@@ -241,7 +241,7 @@ def test_unused_or_bad_keywords_are_input_errors(simulator, kwargs):
 
 def _result_with_times(times):
     """A SimulationResult whose only content is the given convergence times (-1 = not converged)."""
-    from sim.result import SimulationResult
+    from bcast.sim.result import SimulationResult
 
     t = np.asarray(times, dtype=np.int64)
     R = t.size
@@ -269,7 +269,7 @@ def test_a_task_name_instead_of_a_task_is_an_input_error(simulator):
 
     with pytest.raises(InputError) as info:
         simulator("consensus", iters=4)
-    assert str(info.value) == ("task must be a task object, e.g. theory.tasks.make_task('consensus'); got str")
+    assert str(info.value) == ("task must be a task object, e.g. bcast.theory.tasks.make_task('consensus'); got str")
 
 
 def test_modified_without_e_names_the_keyword_not_a_flag():
@@ -283,7 +283,7 @@ def test_modified_without_e_names_the_keyword_not_a_flag():
 @pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])
 def test_radius_without_targets_is_an_input_error(simulator):
     from bcast.errors import InputError
-    from theory.tasks import task_from_expression
+    from bcast.theory.tasks import task_from_expression
 
     task = task_from_expression("x_1_1**2", N=2, n=1)
     with pytest.raises(InputError) as info:
@@ -297,13 +297,13 @@ def test_radius_without_targets_is_an_input_error(simulator):
 
 @pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])
 def test_help_documents_keywords_inputs_and_result(simulator):
-    from sim.config import make_config
-    from sim.result import SimulationResult
+    from bcast.sim.config import make_config
+    from bcast.sim.result import SimulationResult
 
     doc = simulator.__doc__
     assert " ".join(make_config.__doc__.split()) in " ".join(doc.split())  # the full keyword documentation
-    for text in ("theory.tasks.make_task(name, N=, n=, x0=)", "task_from_expression(text, N=, n=)",
-                 "theory.gains.paper_gains(a0, av, ap, c0, cp)", "Gains(a, c)", "(runs, steps, robots, dims)",
+    for text in ("bcast.theory.tasks.make_task(name, N=, n=, x0=)", "task_from_expression(text, N=, n=)",
+                 "bcast.theory.gains.paper_gains(a0, av, ap, c0, cp)", "Gains(a, c)", "(runs, steps, robots, dims)",
                  "convergence_time", "divergence_step", "saturation_fraction"):
         assert text in doc, text
     for line in SimulationResult.__doc__.strip().splitlines()[2:]:

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from bcast.errors import InputError
 from tests import strategies as S
 from tests.tolerances import BATCH_VS_SINGLE_RTOL, BUILTIN_VS_COMPILED_RTOL, FD_RTOL, FD_STEP
-from theory import tasks as T
-from theory.codegen import compile_task
+from bcast.theory import tasks as T
+from bcast.theory.codegen import compile_task
 
 
 def central_difference(f, x, out_shape):
@@ -249,7 +249,7 @@ def test_large_consensus_keeps_its_closed_forms():
 
 
 def test_large_consensus_still_simulates():
-    from sim.engine import simulate
+    from bcast.sim.engine import simulate
 
     result = simulate(T.make_task("consensus", N=10_000, n=2), controller="standard", runs=1, iters=20, seed=0)
     assert result is not None

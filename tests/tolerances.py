@@ -71,7 +71,7 @@ GAMMA_FROM_POSITIONS_ULPS = 8.0
 
 # ---------------------------------------------------------------- proof checks
 
-# proofs_checks.trace.trace vs sim.reference: the trace runs the controllers' own step
+# bcast.proofs_checks.trace.trace vs bcast.sim.reference: the trace runs the controllers' own step
 # (the engine's arithmetic) on the reference's draws; the two evaluate the same
 # float operations in the same order, so they agree to the last bit in practice.  A
 # relative slack of a few ulps guards against a reordered sum in either.
@@ -87,7 +87,7 @@ PROOF_IDENTITY_RTOL = 1e-12
 # whole percent: 1 - 945.7/1390.7 must lie within half a percent of 0.32.
 REPRO_PAPER_PERCENT_ROUNDING = 0.005
 
-# paper_repro.config.CHOICES says a local minimiser of the role-assignment J
+# bcast.paper_repro.config.CHOICES says a local minimiser of the role-assignment J
 # found from the targets lies "within 3" of them; the check allows no slack
 # beyond that printed 3 (it is a claim in the report, not a fit).
 REPRO_MINIMISER_OFFSET_BOUND = 3.0

@@ -11,7 +11,7 @@
 - C3: x* is an asymptotically stable equilibrium of the gradient flow
   ``z' = -nabla J(z)``.  The paper's sufficient condition ("the Hessian must be
   nonsingular at each x with nabla J(x) = 0") is reported as a sub-check.
-- C4, C5: :mod:`theory.conditions_gains`.
+- C4, C5: :mod:`bcast.theory.conditions_gains`.
 
 Verdicts (CONTRIBUTING.md): ``holds`` only with a proof (exact symbolic fact,
 rigorous interval bound, exhaustive argument); samples alone give ``unknown``;
@@ -27,9 +27,9 @@ import numpy as np
 import sympy
 
 from bcast.errors import InputError
-from theory import codegen
-from theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
-from theory.verdicts import CheckResult, combine
+from bcast.theory import codegen
+from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
+from bcast.theory.verdicts import CheckResult, combine
 
 __all__ = [
     "CheckResult",
@@ -637,7 +637,7 @@ def check_c1(task, box=None) -> CheckResult:
 
 
 def c2_evidence_from_simulation(result) -> dict:
-    """The C2 evidence dict from a ``sim.result.SimulationResult``."""
+    """The C2 evidence dict from a ``bcast.sim.result.SimulationResult``."""
     config = dict(result.config or {})
     diverged = [bool(v) for v in np.asarray(result.diverged).ravel()]
     steps = [int(v) for v in np.asarray(result.divergence_step).ravel()]
@@ -1100,8 +1100,8 @@ def check_c3(task) -> CheckResult:
 
 
 def check_all(task, gains, perturbation, *, box=None, c2_evidence=None) -> dict:
-    """{"C1": ..., "C5": ...}, each a CheckResult (C4, C5 from theory.conditions_gains)."""
-    from theory.conditions_gains import check_c4, check_c5
+    """{"C1": ..., "C5": ...}, each a CheckResult (C4, C5 from bcast.theory.conditions_gains)."""
+    from bcast.theory.conditions_gains import check_c4, check_c5
 
     return {
         "C1": check_c1(task, box=box),

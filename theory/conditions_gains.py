@@ -32,8 +32,8 @@ import numpy as np
 import sympy
 import sympy.stats
 
-from theory.gains import K, rationalize
-from theory.verdicts import CheckResult, combine
+from bcast.theory.gains import K, rationalize
+from bcast.theory.verdicts import CheckResult, combine
 
 #: Seconds any single sympy call may take before its method counts as failed.
 SYMPY_TIMEOUT = 10.0
@@ -599,13 +599,13 @@ def _c5_bounded(variable):
 
 
 def check_c5(perturbation) -> CheckResult:
-    """Theorem 1's C5 for a ``theory.perturbations`` law: iid, symmetric, bounded, two inverse moments.
+    """Theorem 1's C5 for a ``bcast.theory.perturbations`` law: iid, symmetric, bounded, two inverse moments.
 
     C5 as printed names the Bernoulli ±1 law of eq. (9) and then lists the SPSA
     conditions it meets (symmetric, bounded, E|beta^-1|, E|beta^-2| finite);
     the sub-checks are those conditions, so other laws can be judged too.
     """
-    from theory.perturbations import Bernoulli, Normal, SegmentedUniform, Uniform
+    from bcast.theory.perturbations import Bernoulli, Normal, SegmentedUniform, Uniform
 
     built_in = type(perturbation) in (Bernoulli, SegmentedUniform, Uniform, Normal)
     if built_in:

@@ -185,19 +185,19 @@ def rationalize(expr: sympy.Expr) -> sympy.Expr:
 
 
 class ExpressionSchedule:
-    """A user expression in ``k``, through the safe parser (``theory.parser``).
+    """A user expression in ``k``, through the safe parser (``bcast.theory.parser``).
 
     E.g. ``"2.1/(floor(k/2)+151)**1.55"`` (Table 1's a(k)).  ``expr`` is the
     parsed expression with decimals read as exact rationals; the numeric
-    callable is compiled by ``theory.codegen`` (the one place sympy becomes
+    callable is compiled by ``bcast.theory.codegen`` (the one place sympy becomes
     numpy).  Evaluation never warns; overflow gives inf/nan as data.
     """
 
     kind = "expression"
 
     def __init__(self, text: str):
-        from theory.codegen import compile_expression
-        from theory.parser import parse_expression
+        from bcast.theory.codegen import compile_expression
+        from bcast.theory.parser import parse_expression
 
         if not isinstance(text, str):
             raise InputError(f"gain expression must be text, got {text!r}")

@@ -1,7 +1,7 @@
 """Rigorous interval enclosures (mpmath.iv) of sympy expressions over boxes.
 
 Used wherever a verdict needs a *proof* that a quantity is bounded on a box:
-C1's omega_0 (theory.conditions) and the re-verification of witnesses in
+C1's omega_0 (bcast.theory.conditions) and the re-verification of witnesses in
 proofs_checks.  Every operation is evaluated only where it is smooth; anything
 else raises :class:`Unresolved`, so an enclosure is never silently wrong.
 """

@@ -14,7 +14,7 @@ Generator fills ``random`` in C order from one stream).
   unbounded and E|1/beta| = ∞.
 
 ``sympy_variable()`` gives the same law as a ``sympy.stats`` random symbol,
-used by ``theory.conditions_gains.check_c5`` to compute moments exactly.
+used by ``bcast.theory.conditions_gains.check_c5`` to compute moments exactly.
 """
 from __future__ import annotations
 
@@ -105,7 +105,7 @@ class SegmentedUniform(Perturbation):
         return sign * (self.a + (self.b - self.a) * u[..., 1])
 
     def sympy_variable(self):
-        from theory.gains import exact_number
+        from bcast.theory.gains import exact_number
 
         a = sympy.Rational(str(exact_number("a", self.a)))
         b = sympy.Rational(str(exact_number("b", self.b)))

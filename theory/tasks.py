@@ -29,7 +29,7 @@ both role-assignment costs are finite at x0.
 Built-in costs are hand-written vectorised numpy (consensus at N = 10,000 is
 cheap); ``expr`` is built symbolically from the same formula and the
 role-assignment gradient and Hessian are compiled from it by
-:mod:`theory.codegen`.  Consensus uses its closed forms 2(x - p) and 2I.
+:mod:`bcast.theory.codegen`.  Consensus uses its closed forms 2(x - p) and 2I.
 
 The symbolic side (``symbols``, ``expr``, ``compiled`` and so the C1/C3 checks of
 ``bcast check``) is refused with an InputError beyond :data:`MAX_EXPRESSION_SYMBOLS`
@@ -47,8 +47,8 @@ import numpy as np
 import sympy
 
 from bcast.errors import InputError, require_positive
-from theory import codegen
-from theory.parser import parse_expression
+from bcast.theory import codegen
+from bcast.theory.parser import parse_expression
 
 TASK_NAMES = ("consensus", "role-assignment", "role-assignment-as-printed")
 EXPRESSION_TASK = "expression"
@@ -87,7 +87,7 @@ DESCRIPTIONS = {
     ),
 }
 TABLE1_READING = "Table 1 positions in the reading of READING.md"
-LAYOUT_READING = "default layout of theory.tasks.default_layout (not from the paper)"
+LAYOUT_READING = "default layout of bcast.theory.tasks.default_layout (not from the paper)"
 
 
 def symbols_for(N: int, n: int) -> tuple[sympy.Symbol, ...]:
@@ -212,7 +212,7 @@ class Task:
 
     @cached_property
     def compiled(self) -> codegen.CompiledTask:
-        """``expr`` compiled by :func:`theory.codegen.compile_task` (Hessian on first use)."""
+        """``expr`` compiled by :func:`bcast.theory.codegen.compile_task` (Hessian on first use)."""
         return codegen.compile_task(self.expr, self.symbols, self.N, self.n)
 
     # -- numeric -------------------------------------------------------------------
@@ -351,7 +351,7 @@ def make_task(name: str, *, N=None, n=None, targets=None, x0=None, lam=None) -> 
 
 
 def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
-    """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`theory.parser`.
+    """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`bcast.theory.parser`.
 
     ``x0`` defaults to zeros (N, n) (the origin; pass your own start point otherwise);
     there are no targets.  Names other than those symbols, pi and E raise InputError.

@@ -3,7 +3,7 @@
 A check answers ``"holds"`` only with a proof (closed form, exact symbolic
 result, rigorous bound, exhaustive argument), ``"fails"`` with a
 counterexample (the ``witness``), and ``"unknown"`` otherwise -- in particular
-when the only evidence is numerical sampling.  ``theory.conditions`` re-exports
+when the only evidence is numerical sampling.  ``bcast.theory.conditions`` re-exports
 :class:`CheckResult` and :func:`combine`.
 """
 from __future__ import annotations

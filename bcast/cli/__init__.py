@@ -1,8 +1,11 @@
 """The ``bcast`` console command: one entry point, one subcommand per job.
 
-Each package contributes its subcommands through a ``register(subparsers)``
-function in its ``cli`` module; ``main`` only dispatches and turns
-:class:`bcast.errors.InputError` into one line on stderr and exit code 2.
+The command-line layer sits on top of every package.  Each subcommand is one
+module of :mod:`bcast.cli` listed in :data:`SUBCOMMAND_MODULES`, with a
+``register(subparsers)`` function; ``main`` only dispatches and turns
+:class:`bcast.errors.InputError` into one line on stderr and exit code 2.  A
+subcommand module that fails to import is an internal error (exit 1, one
+line), never a quietly missing subcommand.
 """
 from __future__ import annotations
 
@@ -16,12 +19,13 @@ from bcast.errors import EXIT_BAD_INPUT, InputError
 
 EXIT_INTERNAL_ERROR = 1
 
-# (module, purpose); each module defines register(subparsers).
+#: The subcommand modules, in the order ``bcast --help`` lists them; each defines register(subparsers).
 SUBCOMMAND_MODULES = (
-    "theory.cli",
-    "sim.cli",
-    "proofs_checks.cli",
-    "paper_repro.cli",
+    "bcast.cli.check",
+    "bcast.cli.simulate",
+    "bcast.cli.bench",
+    "bcast.cli.proofs",
+    "bcast.cli.repro",
 )
 
 
@@ -41,13 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     for name in SUBCOMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:  # a package not built yet
-            if exc.name and name.startswith(exc.name):
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(name).register(sub)
     return parser
 
 

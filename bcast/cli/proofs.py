@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import textwrap
 
-from bcast.options import (
+from bcast.cli.options import (
     add_gain_options,
     add_perturbation_option,
     add_task_options,
@@ -49,7 +49,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from proofs_checks.run import check_proofs, to_json
+    from bcast.proofs_checks.run import check_proofs, to_json
 
     task = task_from_args(args)
     gains = gains_from_args(args, task.name)

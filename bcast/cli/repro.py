@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 import time
 
-from bcast.options import nonnegative_int
+from bcast.cli.options import nonnegative_int
 
 
 def register(subparsers) -> None:
@@ -28,7 +28,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from paper_repro.run import check_out_dir, reproduce
+    from bcast.paper_repro.run import check_out_dir, reproduce
 
     check_out_dir(args.out)  # fail fast on a bad --out, before any computing
 

@@ -22,14 +22,14 @@ EXPRESSION_HINT = (
 
 def default_gains_spec(task_name: str | None) -> str:
     """The paper's gains for a task: the consensus gains for consensus, Table 1's otherwise."""
-    from theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, gains_spec_string
+    from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, gains_spec_string
 
     return gains_spec_string(CONSENSUS_GAINS if task_name == "consensus" else TABLE1_GAINS)
 
 
 def default_e(task_name: str | None) -> float:
     """The paper's saturation level e: 1 for consensus (Table 3's runs), Table 1's 0.5 otherwise."""
-    from theory.gains import CONSENSUS_E, TABLE1_E
+    from bcast.theory.gains import CONSENSUS_E, TABLE1_E
 
     return CONSENSUS_E if task_name == "consensus" else TABLE1_E
 
@@ -74,7 +74,7 @@ def positive_float(text: str) -> float:
 
 
 def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) -> None:
-    from theory.tasks import TASK_NAMES
+    from bcast.theory.tasks import TASK_NAMES
 
     group = parser.add_mutually_exclusive_group(required=required)
     group.add_argument("--task", choices=TASK_NAMES, help="built-in task")
@@ -99,7 +99,7 @@ def infer_sizes(text: str) -> tuple[int, int]:
     """Smallest (N, n) that covers every ``x_<i>_<d>`` named in ``text``.
 
     A plain scan of the names; the expression itself is parsed (and any bad
-    name refused) by :func:`theory.parser.parse_expression` afterwards.
+    name refused) by :func:`bcast.theory.parser.parse_expression` afterwards.
     """
     import re
 
@@ -112,7 +112,7 @@ def infer_sizes(text: str) -> tuple[int, int]:
 def task_from_args(args):
     """The task named by --task, or built from --task-expr; N and n default to the
     smallest sizes covering the symbols the expression uses."""
-    from theory.tasks import make_task, task_from_expression
+    from bcast.theory.tasks import make_task, task_from_expression
 
     x0 = parse_positions("--x0", args.x0) if getattr(args, "x0", None) is not None else None
     if getattr(args, "task_expr", None) is not None:
@@ -192,7 +192,7 @@ def gains_spec_from_args(args, task_name: str | None) -> str:
 
 def gains_from_args(args, task_name: str | None = None):
     """Gains from --gains / --a-expr / --c-expr over the paper's default for ``task_name``."""
-    from theory.gains import ExpressionSchedule, Gains, parse_gains
+    from bcast.theory.gains import ExpressionSchedule, Gains, parse_gains
 
     base = parse_gains(gains_spec_from_args(args, task_name))
     with option_context("--a-expr"):
@@ -203,7 +203,7 @@ def gains_from_args(args, task_name: str | None = None):
 
 
 def add_perturbation_option(parser: argparse.ArgumentParser) -> None:
-    from theory.perturbations import PERTURBATION_NAMES
+    from bcast.theory.perturbations import PERTURBATION_NAMES
 
     parser.add_argument(
         "--perturbation",
@@ -214,6 +214,6 @@ def add_perturbation_option(parser: argparse.ArgumentParser) -> None:
 
 
 def perturbation_from_args(args):
-    from theory.perturbations import make_perturbation
+    from bcast.theory.perturbations import make_perturbation
 
     return make_perturbation(args.perturbation)

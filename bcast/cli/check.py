@@ -15,7 +15,7 @@ import numpy as np
 
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_positive
-from bcast.options import (
+from bcast.cli.options import (
     add_gain_options,
     add_perturbation_option,
     add_task_options,
@@ -77,8 +77,8 @@ def _c2_evidence(args, task, gains, perturbation):
             if getattr(args, name) is not None:
                 raise InputError(f"--{name.replace('_', '-')} needs --c2-controller")
         return None
-    from sim.engine import simulate
-    from theory.conditions import c2_evidence_from_simulation
+    from bcast.sim.engine import simulate
+    from bcast.theory.conditions import c2_evidence_from_simulation
     e = args.e
     if args.c2_controller == "modified" and e is None:
         e = default_e(task.name)
@@ -153,7 +153,7 @@ def _domain(box, m: int) -> str:
 
 
 def run(args) -> int:
-    from theory.conditions import check_all, normalise_box
+    from bcast.theory.conditions import check_all, normalise_box
 
     task = task_from_args(args)
     task.require_symbolic()  # before any simulation: C1/C3 build J symbolically

@@ -1,0 +1,4 @@
+from bcast.cli import main
+import sys
+
+sys.exit(main())

@@ -1,0 +1,34 @@
+"""``bcast bench``: speed and memory of the engines, measured within one run (:mod:`bcast.sim.bench`)."""
+from __future__ import annotations
+
+import json
+import sys
+
+from bcast.cli.options import positive_int
+
+
+def register(subparsers) -> None:
+    b = subparsers.add_parser(
+        "bench",
+        help="measure engine speed and memory as ratios/medians within one run",
+        description="Batch throughput vs a per-run loop, role assignment, a 10,000-robot swarm, "
+        "and peak memory for 10,000 runs.",
+    )
+    b.add_argument("--quick", action="store_true",
+                   help="small sizes (seconds, not minutes); the full-size targets are then not judged")
+    b.add_argument("--repeats", type=positive_int, default=3, help="repeats per timing (median)")
+    b.add_argument("--json", action="store_true", help="print the results as JSON")
+    b.set_defaults(func=run_bench)
+
+
+def run_bench(args) -> int:
+    from bcast.sim.bench import format_table, run_all
+
+    results = run_all(quick=args.quick, repeats=args.repeats, stream=None if args.json else sys.stderr)
+    if args.json:
+        print(json.dumps(results))
+    else:
+        print(format_table(results))
+    return 0
+
+
