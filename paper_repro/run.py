@@ -93,7 +93,7 @@ def _figure_summary(figure_data) -> dict:
 
 
 def _jsonable(value):
-    return to_jsonable(value, nonfinite="null")
+    return to_jsonable(value)
 
 
 def tables_json(results, config) -> dict:

@@ -86,7 +86,7 @@ def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000
 
 def jsonable(value):
     """JSON-safe ``value``; NaN/inf become the strings "nan", "inf", "-inf"."""
-    return to_jsonable(value, nonfinite="string")
+    return to_jsonable(value)
 
 
 def to_json(results: dict) -> dict:

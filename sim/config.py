@@ -50,7 +50,7 @@ def run_streams(seed: int, r: int):
 
 
 def _to_jsonable(value):
-    return to_jsonable(value, nonfinite="nan-null")
+    return to_jsonable(value)
 
 
 @dataclass(frozen=True)

@@ -1,21 +1,99 @@
-"""The three-valued result of a condition check (Theorem 1's C1–C5).
+"""The one three-valued result type, for Theorem 1's conditions and the proof's claims alike.
 
 A check answers ``"holds"`` only with a proof (closed form, exact symbolic
-result, rigorous bound, exhaustive argument), ``"fails"`` with a
-counterexample (the ``witness``), and ``"unknown"`` otherwise -- in particular
-when the only evidence is numerical sampling.  ``bcast.theory.conditions`` re-exports
-:class:`CheckResult` and :func:`combine`.
+result, rigorous interval bound, exhaustive argument), ``"fails"`` only with a
+certified counterexample (the ``witness``, re-verified exactly or rigorously),
+and ``"unknown"`` otherwise -- in particular when the only evidence is
+numerical sampling, which the ``detail`` then states.
+
+:class:`Verdict` fields:
+
+- ``name``: ``"C1"``, ``"hessian_bounded"``, ``"eq18"``, ...;
+- ``verdict``: one of :data:`VERDICTS`;
+- ``method``: how it was decided; ``detail``: the evidence in words;
+- ``checks``: sub-verdicts (a condition's sub-conditions);
+- ``witness``: the counterexample or proof certificate (JSON-friendly dict);
+- ``corrected``: where a printed claim fails, the corrected statement's own
+  Verdict (with ``statement`` set);
+- ``statement``: the statement checked, when it is not implied by the name;
+- ``data``: further numbers worth reporting (exact values, partial sums, ...).
+
+``to_dict()`` returns a dict with every field (``checks`` a list, ``corrected``
+a dict or None, ``data`` a dict); ``to_json()`` returns the same as a JSON
+string.  Non-finite numbers follow :mod:`bcast.jsonio`'s single policy.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+from dataclasses import dataclass, field, replace
 from typing import Iterable
+
+from bcast.jsonio import to_jsonable
 
 VERDICTS = ("holds", "fails", "unknown")
 
+__all__ = ["VERDICTS", "Verdict", "combine", "CheckResult"]
+
 
 @dataclass(frozen=True)
-class CheckResult:
+class Verdict:
+    """A verdict with its method and evidence; see the module docstring for the fields."""
+
+    name: str
+    verdict: str
+    method: str
+    detail: str
+    checks: tuple = ()
+    witness: dict | None = None
+    corrected: "Verdict | None" = None
+    statement: str | None = None
+    data: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
+        object.__setattr__(self, "checks", tuple(self.checks))
+        object.__setattr__(self, "data", dict(self.data or {}))
+        if self.corrected is not None and not isinstance(self.corrected, Verdict):
+            raise TypeError("corrected must be a Verdict or None")
+
+    @property
+    def holds(self) -> bool:
+        return self.verdict == "holds"
+
+    @property
+    def fails(self) -> bool:
+        return self.verdict == "fails"
+
+    def with_changes(self, **changes) -> "Verdict":
+        """A copy with some fields replaced (Verdicts are immutable)."""
+        return replace(self, **changes)
+
+    def sub(self, name: str) -> "Verdict | None":
+        """The sub-verdict called ``name``, or None."""
+        return next((c for c in self.checks if c.name == name), None)
+
+    def to_dict(self) -> dict:
+        """Every field as plain JSON types (see the module docstring)."""
+        return to_jsonable({
+            "name": self.name,
+            "verdict": self.verdict,
+            "method": self.method,
+            "detail": self.detail,
+            "statement": self.statement,
+            "checks": [c.to_dict() for c in self.checks],
+            "witness": self.witness,
+            "corrected": None if self.corrected is None else self.corrected.to_dict(),
+            "data": self.data,
+        })
+
+    def to_json(self, **kwargs) -> str:
+        """:meth:`to_dict` as a JSON string."""
+        return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
+
+
+@dataclass(frozen=True)
+class CheckResult:  # legacy shape, removed once conditions and claims use Verdict (issue 8)
     """One check's verdict with the method used and the evidence.
 
     ``checks`` holds the sub-checks (each a CheckResult), ``witness`` the
@@ -59,10 +137,11 @@ class CheckResult:
         return out
 
 
-def combine(name: str, checks: Iterable[CheckResult], method: str = "all sub-checks") -> CheckResult:
+def combine(name: str, checks: Iterable[Verdict], method: str = "all sub-checks", **fields) -> Verdict:
     """Conjunction of sub-checks: fails if any fails, holds if all hold, else unknown.
 
-    An empty list proves nothing, so it gives unknown.
+    An empty list proves nothing, so it gives unknown.  ``fields`` (``data``,
+    ``witness``, ...) are passed on to the Verdict.
     """
     checks = tuple(checks)
     failed = [c.name for c in checks if c.verdict == "fails"]
@@ -80,4 +159,4 @@ def combine(name: str, checks: Iterable[CheckResult], method: str = "all sub-che
         detail = f"all {len(checks)} sub-checks hold" if checks else "no sub-checks"
     if not checks:
         verdict = "unknown"
-    return CheckResult(name=name, verdict=verdict, method=method, detail=detail, checks=checks)
+    return CheckResult(name=name, verdict=verdict, method=method, detail=detail, checks=checks, **fields)

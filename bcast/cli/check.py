@@ -102,7 +102,7 @@ def _c2_evidence(args, task, gains, perturbation):
 
 
 def _jsonable(value):
-    return to_jsonable(value, nonfinite="string")
+    return to_jsonable(value)
 
 
 def _gains_summary(args, gains, task_name) -> dict:
