@@ -119,6 +119,12 @@ def _any_trailing(mask):
     return ((flat.astype(np.float64) @ np.ones(flat.shape[1])) > 0).reshape(mask.shape[:-1])
 
 
+def gamma(d, e):
+    """The paper's saturation gamma (Notation, eq. (7)): ``sign(d) min(|d|, e)`` elementwise."""
+    with np.errstate(all="ignore"):
+        return np.clip(d, -e, e)
+
+
 def saturate(e: float) -> Limit:
     """gamma of eq. (7): elementwise ``sign(d) min(|d|, e)`` (READING.md)."""
     e = require_positive("e", e)
@@ -127,7 +133,7 @@ def saturate(e: float) -> Limit:
         with np.errstate(all="ignore"):
             over = np.abs(d) > e
             active = _any_trailing(over.reshape(*over.shape[:-2], -1))
-            return np.clip(d, -e, e), active
+            return gamma(d, e), active
 
     return Limit("elementwise", e, apply)
 

@@ -30,6 +30,7 @@ from bcast.errors import InputError
 from bcast.theory import codegen
 from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
 from bcast.theory.verdicts import CheckResult, combine
+from bcast.theory.conditions_gains import check_c4, check_c5  # the public path: bcast.theory.conditions
 
 __all__ = [
     "CheckResult",
@@ -37,6 +38,8 @@ __all__ = [
     "check_c1",
     "check_c2",
     "check_c3",
+    "check_c4",
+    "check_c5",
     "check_all",
     "normalise_box",
     "c2_evidence_from_simulation",
@@ -1101,8 +1104,6 @@ def check_c3(task) -> CheckResult:
 
 def check_all(task, gains, perturbation, *, box=None, c2_evidence=None) -> dict:
     """{"C1": ..., "C5": ...}, each a CheckResult (C4, C5 from bcast.theory.conditions_gains)."""
-    from bcast.theory.conditions_gains import check_c4, check_c5
-
     return {
         "C1": check_c1(task, box=box),
         "C2": check_c2(task, evidence=c2_evidence),
