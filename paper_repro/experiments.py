@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.paper_repro import stats
+from bcast.sim.metrics import assignment_success
 from bcast.paper_repro.config import ReproConfig
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
 
@@ -50,16 +51,20 @@ def bernoulli():
 
 def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, iters: int, seed: int,
              threshold=None, radius=None, record_positions=False, c_bar=None):
-    """One engine call with the paper's conventions: CDRM's c_bar = c0 (reading)
-    unless ``c_bar`` is given (the reading-sensitivity section only)."""
+    """One engine call with the paper's conventions.
+
+    ``e`` and ``c_bar`` go to the controllers that take them (their specs say which);
+    CDRM's c_bar defaults to c(0) = c0 (its spec's reading) unless ``c_bar`` is given
+    (the reading-sensitivity section only)."""
+    from bcast.sim.controllers import CONTROLLERS
     from bcast.sim.engine import simulate as engine_simulate
 
+    given = {"e": e, "c_bar": c_bar}
+    options = {kw.name: given[kw.name] for kw in CONTROLLERS[controller].keywords if given.get(kw.name) is not None}
     return engine_simulate(
         task,
         controller=controller,
         gains=gains_of(gain_values),
-        e=e if controller == "modified" else None,
-        c_bar=(float(gain_values["c0"]) if c_bar is None else float(c_bar)) if controller == "cdrm" else None,
         perturbation=bernoulli(),
         runs=runs,
         iters=iters,
@@ -67,6 +72,7 @@ def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, i
         threshold=threshold,
         radius=radius,
         record_positions=record_positions,
+        **options,
     )
 
 
@@ -79,14 +85,6 @@ def c2_evidence_of(result) -> dict:
 
 def _int_or_none(value):
     return None if value is None or value < 0 else int(value)
-
-
-def assignment_success(positions: np.ndarray, targets: np.ndarray, radius: float) -> np.ndarray:
-    """Each target has exactly one robot within radius; positions (..., N, n) -> (...)."""
-    with np.errstate(all="ignore"):
-        dist = np.linalg.norm(positions[..., :, None, :] - targets[None, :, :], axis=-1)
-    within = dist <= radius  # (..., robots, targets); NaN compares False
-    return (within.sum(axis=-2) == 1).all(axis=-1)
 
 
 def crowded_target(positions: np.ndarray, targets: np.ndarray, radius: float) -> np.ndarray:

@@ -9,7 +9,10 @@ from __future__ import annotations
 from bcast.paper_repro.config import CHOICES
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, FIG9, TABLE1, TABLE3
 
-NAMES = {"modified": "Modified", "standard": "Standard", "cdrm": "CDRM"}
+from bcast.sim.controllers import CONTROLLERS as CONTROLLER_SPECS
+
+#: The controllers' labels, from their specs.
+NAMES = {name: spec.label for name, spec in CONTROLLER_SPECS.items()}
 
 READINGS = (
     ("Table 1 layout", "the extracted Table 1 is garbled: its 24 numbers are read as x(0) = (90,60), (80,80), "

@@ -30,7 +30,6 @@ import numpy as np
 
 from bcast.errors import InputError
 from bcast.sim.config import DEFAULT_BOUND, make_config, run_streams
-from bcast.sim.controllers import make_controller
 
 
 @dataclass
@@ -205,9 +204,9 @@ def trace(
         task, controller=controller, gains=gains, e=e, c_bar=c_bar, perturbation=perturbation,
         runs=runs, iters=iters, seed=seed, bound=bound, record_cost=False, record_ahat=False,
     )
-    if cfg.limit != "elementwise":  # pragma: no cover - make_config default
+    if cfg.limit not in (None, "elementwise"):  # the standard and CDRM controllers have no limit
         raise InputError("the proof checks trace the paper's elementwise gamma only")
-    ctrl = make_controller(controller, cfg.gains, e=cfg.e, c_bar=cfg.c_bar)
+    ctrl = cfg.spec.build(cfg.gains, **cfg.options)
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     P = K // 2
     even_draws = (K + 1) // 2

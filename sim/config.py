@@ -1,28 +1,39 @@
 """Validated simulation configuration and the per-run random streams.
 
-Both simulators (:mod:`bcast.sim.engine`, batched, and :mod:`bcast.sim.reference`, the
-oracle) take the same keywords and go through :func:`make_config`, so they
-refuse the same bad input with the same one-line :class:`InputError`, and
-draw from the same streams (:func:`run_streams`).
+Both simulators (:mod:`bcast.sim.engine`, batched, and :mod:`bcast.sim.reference`,
+the oracle) take the same keywords and go through :func:`make_config`, so they
+refuse the same bad input with the same one-line :class:`InputError`, and draw
+from the same streams (:func:`run_streams`).
 
-Random streams: run r gets ``SeedSequence(seed).spawn(runs)[r]`` (built
-directly as ``SeedSequence(seed, spawn_key=(r,))``, the same object, so run r
-never depends on ``runs``).  Its perturbations beta(k) come from
-``default_rng`` of that sequence, drawn at even k only; measurement noise
-(``feedback="noise"``) comes from its first child, ``spawn_key=(r, 0)``, one
-standard-normal draw per step k = 0..K-1 (the ``normal`` perturbation's
-sampler).
+The keywords of the controllers (``e``, ``limit``, ``c_bar``) and of the global
+controller's f (``q``, ``sigma``) are not listed here: they come from the specs
+in :data:`bcast.sim.controllers.CONTROLLERS` and :data:`bcast.sim.feedback.FEEDBACKS`
+(:func:`component_keywords`), with their defaults, validation and help text.
+A keyword the chosen controller or feedback does not take is refused.
+
+Defaults are the same from Python and the CLI (:data:`DEFAULTS`; the task's own
+gains and e come from its family).
+
+Random streams: run r gets ``SeedSequence(seed, spawn_key=(*stream_key, first_run + r))``
+(for the defaults ``stream_key=()``, ``first_run=0`` that is ``SeedSequence(seed).spawn(runs)[r]``,
+so run r never depends on ``runs``; a sweep keys cell c's replicates by
+``stream_key=(c,)``).  Its perturbations beta(k) come from ``default_rng`` of that
+sequence, drawn at even k only; measurement noise (``feedback="noise"``) comes from
+its first child, ``spawn_key=(..., r, 0)``, one standard-normal draw per step
+k = 0..K-1 (the ``normal`` perturbation's sampler).
 """
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from bcast.jsonio import to_jsonable
 from bcast.errors import InputError, require_finite, require_positive
-from bcast.sim.controllers import CDRM_READING, CONTROLLER_NAMES, LIMIT_NAMES, Feedback, feedback as make_feedback
+from bcast.jsonio import to_jsonable
+from bcast.sim.controllers import CONTROLLERS, DefaultContext
+from bcast.sim.feedback import FEEDBACKS, Feedback, feedback as make_feedback
 
 #: Divergence bound on max_ij |x_ij(k)| (default); larger is marked diverged.
 DEFAULT_BOUND = 1e8
@@ -32,42 +43,72 @@ DEFAULT_RADIUS = 2.0
 #: Refuse configurations whose recorded histories would exceed this size.
 MAX_RECORD_BYTES = 768 * 2**20
 
+#: The simulation defaults, the same from Python and the CLI.
+DEFAULTS = {
+    "controller": "modified",
+    "feedback": "identity",
+    "perturbation": "bernoulli",
+    "runs": 1,
+    "iters": 2000,
+    "seed": 0,
+    "bound": DEFAULT_BOUND,
+    "radius": DEFAULT_RADIUS,
+}
+
 EQ13_NOTE = (
     "ahat is eq. (13)'s value; it equals the gain actually applied only when "
     "|beta_ij| = 1 (Bernoulli perturbations)"
 )
 
 
-def run_streams(seed: int, r: int):
+def component_keywords() -> dict:
+    """``{keyword name: (Keyword, [owner names])}`` over every registered controller and feedback."""
+    out: dict = {}
+    for kind, registry in (("controller", CONTROLLERS), ("feedback", FEEDBACKS)):
+        for spec in registry.values():
+            for kw in spec.keywords:
+                entry = out.setdefault(kw.name, (kw, kind, []))
+                entry[2].append(spec.name)
+    return {name: (kw, owners) for name, (kw, kind, owners) in out.items()}
+
+
+def _owner_text(name: str) -> str:
+    kw, owners = component_keywords()[name]
+    kind = "controller" if owners[0] in CONTROLLERS else "feedback"
+    return f"the {' / '.join(owners)} {kind}"
+
+
+def run_streams(seed: int, r: int, stream_key: tuple = ()):
     """(perturbation generator, measurement-noise generator) of run r.
 
     Equal to ``default_rng(SeedSequence(seed).spawn(runs)[r])`` and
-    ``default_rng(that.spawn(1)[0])`` for any ``runs > r``.
+    ``default_rng(that.spawn(1)[0])`` for any ``runs > r`` when ``stream_key`` is empty.
     """
-    beta_seq = np.random.SeedSequence(seed, spawn_key=(r,))
-    noise_seq = np.random.SeedSequence(seed, spawn_key=(r, 0))
+    beta_seq = np.random.SeedSequence(seed, spawn_key=(*stream_key, r))
+    noise_seq = np.random.SeedSequence(seed, spawn_key=(*stream_key, r, 0))
     return np.random.default_rng(beta_seq), np.random.default_rng(noise_seq)
-
-
-def _to_jsonable(value):
-    return to_jsonable(value)
 
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Everything a simulator needs, validated.  ``to_dict()`` is JSON-able."""
+    """Everything a simulator needs, validated.  ``to_dict()`` is JSON-able.
+
+    ``options`` holds the chosen controller's own keywords (e.g. ``{"e": 1.0,
+    "limit": "elementwise"}`` for the modified controller); ``e``, ``limit`` and
+    ``c_bar`` read it (None when the controller does not take them).
+    """
 
     task: Any
     controller: str
     gains: Any
-    e: float | None
-    c_bar: float | None
-    limit: str
+    options: dict
     feedback: Feedback
     perturbation: Any
     runs: int
     iters: int
     seed: int
+    stream_key: tuple
+    first_run: int
     threshold: float | None
     radius: float | None
     bound: float
@@ -79,7 +120,30 @@ class SimulationConfig:
     c_table: np.ndarray = field(repr=False)
     noise_sampler: Any = field(repr=False, default=None)
 
+    @property
+    def spec(self):
+        """The controller's :class:`~bcast.sim.controllers.ControllerSpec`."""
+        return CONTROLLERS[self.controller]
+
+    @property
+    def e(self):
+        return self.options.get("e")
+
+    @property
+    def limit(self):
+        return self.options.get("limit")
+
+    @property
+    def c_bar(self):
+        return self.options.get("c_bar")
+
+    def streams(self, r: int):
+        """Run r's (perturbation, noise) generators (:func:`run_streams` with this config's key)."""
+        return run_streams(self.seed, self.first_run + r, self.stream_key)
+
     def to_dict(self, engine: str) -> dict:
+        from bcast.theory.gains import gains_spec
+
         task = self.task
         small = task.N * task.n <= 200
         targets = getattr(task, "targets", None)
@@ -97,13 +161,9 @@ class SimulationConfig:
                 else None,
             },
             "controller": self.controller,
-            "gains": {
-                "a": dict(getattr(self.gains.a, "spec", {}) or {}, kind=getattr(self.gains.a, "kind", None)),
-                "c": dict(getattr(self.gains.c, "spec", {}) or {}, kind=getattr(self.gains.c, "kind", None)),
-            },
-            "e": self.e,
-            "c_bar": self.c_bar if self.controller == "cdrm" else None,
-            "limit": self.limit if self.controller == "modified" else None,
+            "gains": gains_spec(self.gains),
+            **{name: self.options.get(name) for name, (kw, owners) in component_keywords().items()
+               if owners[0] in CONTROLLERS},
             "feedback": {"name": self.feedback.name, "q": self.feedback.q, "sigma": self.feedback.sigma},
             "perturbation": {
                 "name": getattr(self.perturbation, "name", str(self.perturbation)),
@@ -116,9 +176,12 @@ class SimulationConfig:
             "radius": self.radius,
             "bound": self.bound,
             "position_steps": self.position_steps,
-            "notes": [EQ13_NOTE] + ([CDRM_READING] if self.controller == "cdrm" else []),
+            "notes": [EQ13_NOTE] + ([self.spec.note] if self.spec.note else []),
         }
-        return _to_jsonable(out)
+        if self.stream_key or self.first_run:
+            out["stream_key"] = list(self.stream_key)
+            out["first_run"] = self.first_run
+        return to_jsonable(out)
 
 
 def _int_option(name, value, minimum):
@@ -165,18 +228,13 @@ def _position_steps(record_positions, iters):
 def make_config(
     task,
     *,
-    controller="standard",
+    controller=DEFAULTS["controller"],
     gains=None,
-    e=None,
-    c_bar=None,
-    limit=None,
-    feedback="identity",
-    q=None,
-    sigma=None,
-    perturbation="bernoulli",
-    runs=1,
-    iters=2000,
-    seed=0,
+    feedback=DEFAULTS["feedback"],
+    perturbation=DEFAULTS["perturbation"],
+    runs=DEFAULTS["runs"],
+    iters=DEFAULTS["iters"],
+    seed=DEFAULTS["seed"],
     threshold=None,
     radius=None,
     bound=DEFAULT_BOUND,
@@ -184,23 +242,30 @@ def make_config(
     record_cost=True,
     record_ahat=True,
     progress=False,
+    stream_key=(),
+    first_run=0,
+    **options,
 ) -> SimulationConfig:
     """Validate the keywords of both simulators into a :class:`SimulationConfig`.
 
     - ``task``: a task object with ``N, n, x0 (N, n), targets, name, cost(x)``
       (``bcast.theory.tasks.make_task`` / ``task_from_expression``); anything else,
       e.g. the string ``"consensus"``, is an InputError.
-    - ``controller``: ``"standard"`` (eq. (4), the default), ``"modified"``
-      (eqs. (7)-(8), needs ``e`` > 0, the saturation level, no default here;
-      ``limit`` ``"elementwise"`` = the paper's gamma (default) or
-      ``"euclidean"``, beyond the paper) or ``"cdrm"`` (interpretation,
-      READING.md; ``c_bar`` defaults to c(0) = c0).
-    - ``gains``: ``Gains(a, c)``, schedules a(k), c(k) of eq. (4)/(8) (default
-      Table 1's ``paper_gains(2.1, 150, 1.55, 6, 0.86)``, whatever the task).
-    - ``feedback``: f of eq. (5), ``identity | log | quantize (q) | noise (sigma)``.
+    - ``controller``: a name in ``bcast.sim.controllers.CONTROLLERS`` (default
+      ``"modified"``, eqs. (7)-(8); ``"standard"`` is eq. (4); ``"cdrm"`` an
+      interpretation, READING.md).  Its own keywords are passed flat, e.g.
+      ``e=0.5`` and ``limit="euclidean"`` for the modified controller or
+      ``c_bar=6`` for CDRM (see "Controller and feedback keywords" below).
+    - ``gains``: ``Gains(a, c)`` (schedules a(k), c(k) of eq. (4)/(8)), a text
+      ``"a0=..,av=..,ap=..,c0=..,cp=.."`` or a dict of those keys; default: the
+      task's own (the paper's for its tasks).
+    - ``feedback``: f of eq. (5), a name in ``bcast.sim.feedback.FEEDBACKS``
+      (``identity`` default, ``log``, ``quantize`` with ``q``, ``noise`` with ``sigma``).
     - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
     - ``runs`` (default 1), ``iters`` = K steps (default 2000), ``seed`` (default 0):
-      run r draws from ``SeedSequence(seed).spawn(runs)[r]``.
+      run r draws from ``SeedSequence(seed, spawn_key=(*stream_key, first_run + r))``;
+      ``stream_key`` (default ``()``) and ``first_run`` (default 0) let a sweep give
+      cell c's replicates their own streams, and split them into chunks.
     - ``threshold``: convergence level for J (default None: no convergence times);
       ``radius``: role-assignment success radius (default ``DEFAULT_RADIUS``;
       only for tasks with targets, refused otherwise); ``bound``: divergence
@@ -212,44 +277,49 @@ def make_config(
     A keyword the chosen controller, feedback or task would ignore (``e``
     without ``"modified"``, ``c_bar`` without ``"cdrm"``, ``q`` without
     ``"quantize"``, ``radius`` without targets, ...) is an InputError, not
-    silently dropped.
+    silently dropped; an unknown keyword too.
     """
     if not all(hasattr(task, name) for name in ("N", "n", "x0", "cost")):
         raise InputError("task must be a task object, e.g. bcast.theory.tasks.make_task('consensus'); "
                          f"got {type(task).__name__}")
-    if controller not in CONTROLLER_NAMES:
-        raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
+    spec = CONTROLLERS[controller]
+    known = component_keywords()
+    for name in options:
+        if name not in known:
+            raise InputError(f"unknown keyword {name!r}; simulate takes {', '.join(_keyword_names())}")
     # A keyword that the chosen controller or feedback would silently ignore is bad input:
     # the configuration (and the JSON summary) would claim a setting that was never used.
-    for name, value, owner in (("e", e, "modified"), ("limit", limit, "modified"), ("c_bar", c_bar, "cdrm")):
-        if value is not None and controller != owner:
-            raise InputError(f"{name} is used only by the {owner} controller, not by {controller!r}; drop it")
+    own = {kw.name for kw in spec.keywords}
+    feedback_name = feedback.name if isinstance(feedback, Feedback) else feedback
     if not isinstance(feedback, Feedback):
-        for name, value, owner in (("q", q, "quantize"), ("sigma", sigma, "noise")):
-            if value is not None and feedback != owner:
-                raise InputError(f"{name} is used only by feedback {owner!r}, not by {feedback!r}; drop it")
-    limit = "elementwise" if limit is None else limit
-    if limit not in LIMIT_NAMES:
-        raise InputError(f"limit must be one of {', '.join(LIMIT_NAMES)}, got {limit!r}")
+        FEEDBACKS[feedback]  # unknown names refused before anything else
+        own |= {kw.name for kw in FEEDBACKS[feedback].keywords}
+    for name, value in options.items():
+        if value is not None and name not in own:
+            chosen = controller if name in _controller_keyword_names() else feedback_name
+            raise InputError(f"{name} is used only by {_owner_text(name)}, not by {chosen!r}; drop it")
     runs = _int_option("runs", runs, 1)
     iters = _int_option("iters", iters, 0)
     seed = _int_option("seed", seed, 0)
-    if gains is None:
-        from bcast.theory.gains import TABLE1_GAINS, paper_gains
+    first_run = _int_option("first_run", first_run, 0)
+    try:
+        stream_key = tuple(_int_option("stream_key entry", v, 0) for v in stream_key)
+    except TypeError:
+        raise InputError(f"stream_key must be a tuple of non-negative integers, got {stream_key!r}") from None
+    from bcast.theory.gains import as_gains, paper_gains
 
-        gains = paper_gains(**TABLE1_GAINS)
-    if e is not None:
-        e = require_positive("e", e)
-    if controller == "modified" and e is None:
-        raise InputError("the modified controller needs e (the saturation level), e.g. e=0.5")
+    gains = paper_gains(**task.family.default_gains) if gains is None else as_gains(gains)
+    context = DefaultContext(task, gains)
+    chosen = {}
+    for kw in spec.keywords:
+        value = options.get(kw.name)
+        chosen[kw.name] = kw.parse(kw.default(context) if value is None else value)
     a_table = _gain_table("a", gains.a, iters, positive=True)
     c_table = _gain_table("c", gains.c, iters, positive=True)
-    if controller == "cdrm":
-        if c_bar is None:
-            # Reading: default c_bar = c(0) (= c0 for the paired power law).
-            c_bar = float(np.asarray(gains.c(0), dtype=float))
-        c_bar = require_positive("c_bar", c_bar)
-    fb = feedback if isinstance(feedback, Feedback) else make_feedback(feedback, q=q, sigma=sigma)
+    if isinstance(feedback, Feedback):
+        fb = feedback
+    else:
+        fb = make_feedback(feedback, **{kw.name: options.get(kw.name) for kw in FEEDBACKS[feedback].keywords})
     if isinstance(perturbation, str):
         from bcast.theory.perturbations import make_perturbation
 
@@ -290,14 +360,14 @@ def make_config(
         task=task,
         controller=controller,
         gains=gains,
-        e=e,
-        c_bar=c_bar,
-        limit=limit,
+        options=chosen,
         feedback=fb,
         perturbation=perturbation,
         runs=runs,
         iters=iters,
         seed=seed,
+        stream_key=stream_key,
+        first_run=first_run,
         threshold=threshold,
         radius=radius,
         bound=bound,
@@ -309,6 +379,32 @@ def make_config(
         c_table=c_table,
         noise_sampler=noise_sampler,
     )
+
+
+def _controller_keyword_names() -> set:
+    return {kw.name for spec in CONTROLLERS.values() for kw in spec.keywords}
+
+
+def _keyword_names() -> list:
+    explicit = [p for p in inspect.signature(make_config).parameters if p not in ("task", "options")]
+    return explicit + list(component_keywords())
+
+
+def signature():
+    """``make_config``'s signature with every registered controller / feedback keyword spelled out."""
+    base = inspect.signature(make_config)
+    params = [p for p in base.parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    params += [inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=None)
+               for name in component_keywords()]
+    return base.replace(parameters=params, return_annotation="SimulationResult")
+
+
+def keywords_doc() -> str:
+    """The registered controller and feedback keywords, one line each, for ``help(simulate)``."""
+    lines = ["Controller and feedback keywords (from the registered specs):", ""]
+    for name, (kw, owners) in component_keywords().items():
+        lines.append(f"- ``{name}`` ({' / '.join(owners)} only): {kw.help}; default: {kw.default_help}.")
+    return "\n".join(lines)
 
 
 SIMULATE_INPUTS = """Building the inputs:
@@ -343,18 +439,17 @@ def simulator(run_config, doc: str):
     :func:`make_config`'s keyword documentation and :class:`SimulationResult`'s
     fields and axis order -- each written once, in its own place.
     """
-    import inspect
-
     from bcast.sim.result import SimulationResult
 
     def simulate(task, **keywords):
         return run_config(make_config(task, **keywords))
 
-    simulate.__signature__ = inspect.signature(make_config).replace(return_annotation="SimulationResult")
+    simulate.__signature__ = signature()
     simulate.__doc__ = "\n\n".join([
         inspect.cleandoc(doc),
         SIMULATE_INPUTS,
         "Keywords (bcast.sim.config.make_config):\n\n" + inspect.cleandoc(make_config.__doc__),
+        keywords_doc(),
         "Returns a SimulationResult (bcast.sim.result):\n\n" + inspect.cleandoc(SimulationResult.__doc__),
     ])
     simulate.__module__ = run_config.__module__

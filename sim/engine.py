@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, run_streams, simulator
-from bcast.sim.controllers import make_controller
+from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, simulator
 from bcast.sim.progress import ProgressBar
-from bcast.sim.result import SimulationResult, role_success
+from bcast.sim.metrics import assignment_success
+from bcast.sim.result import SimulationResult
 
 __all__ = ["simulate", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
 
@@ -96,7 +96,7 @@ def run_config(cfg) -> SimulationResult:
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     gains = _Gains(_Table(cfg.gains.a, cfg.a_table), _Table(cfg.gains.c, cfg.c_table))
-    ctrl = make_controller(cfg.controller, gains, e=cfg.e, c_bar=cfg.c_bar, limit=cfg.limit)
+    ctrl = cfg.spec.build(gains, **cfg.options)
     steps = cfg.position_steps
     out = {
         "cost": np.empty((R, K + 1)) if cfg.record_cost else None,
@@ -117,7 +117,7 @@ def run_config(cfg) -> SimulationResult:
         bar.close()
     diverged = out["divergence_step"] >= 0
     targets = getattr(task, "targets", None)
-    success = None if targets is None else role_success(out["final_positions"], targets, cfg.radius, diverged)
+    success = None if targets is None else assignment_success(out["final_positions"], targets, cfg.radius) & ~diverged
     return SimulationResult(
         cost=out["cost"],
         positions=out["positions"],
@@ -140,7 +140,7 @@ def _run_block(cfg, ctrl, rows, out, bar):
     task = cfg.task
     N, n, K = task.N, task.n, cfg.iters
     R = rows.stop - rows.start
-    streams = [run_streams(cfg.seed, r) for r in range(rows.start, rows.stop)]
+    streams = [cfg.streams(r) for r in range(rows.start, rows.stop)]
     x = np.empty((R, N, n))
     x[:] = np.asarray(task.x0, dtype=float)
     state = ctrl.init(x)

@@ -20,8 +20,9 @@ import math
 
 import numpy as np
 
-from bcast.sim.config import run_streams, simulator
-from bcast.sim.result import SimulationResult, role_success
+from bcast.sim.config import simulator
+from bcast.sim.metrics import assignment_success
+from bcast.sim.result import SimulationResult
 
 
 def run_config(cfg) -> SimulationResult:
@@ -65,7 +66,7 @@ def run_config(cfg) -> SimulationResult:
         convergence_time=convergence_time if cfg.threshold is not None else None,
         diverged=diverged,
         divergence_step=divergence_step,
-        success=None if targets is None else role_success(final_positions, targets, cfg.radius, diverged),
+        success=None if targets is None else assignment_success(final_positions, targets, cfg.radius) & ~diverged,
         saturation_fraction=saturation_fraction,
         ahat=ahat,
         config=cfg.to_dict("reference"),
@@ -89,7 +90,7 @@ def _one_run(cfg, r):
     task = cfg.task
     N, n, K = task.N, task.n, cfg.iters
     f64 = np.float64
-    beta_rng, noise_rng = run_streams(cfg.seed, r)
+    beta_rng, noise_rng = cfg.streams(r)
     position_steps = set() if cfg.position_steps is None else {int(s) for s in cfg.position_steps}
     # Robot states x_i(k) and memories xi_i(k) (length 2n+1: xi_i1, xi_i2, xi_i3).
     x = [np.array(task.x0[i], dtype=float) for i in range(N)]

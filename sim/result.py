@@ -109,30 +109,3 @@ class SimulationResult:
     def to_json(self, **kwargs) -> str:
         """``to_dict()`` as a JSON string (NaN and inf never appear: they are null)."""
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
-
-
-def role_success(final_positions, targets, radius, diverged) -> np.ndarray:
-    """(R,) bool: every target has exactly one robot within ``radius`` at the end.
-
-    Dense distances in blocks of runs for small N; a k-d tree per run for large
-    N (so N = 10,000 stays within memory).
-    """
-    x = np.asarray(final_positions, dtype=float)
-    p = np.asarray(targets, dtype=float)
-    diverged = np.asarray(diverged, dtype=bool)
-    R, N = x.shape[:2]
-    ok = np.zeros(R, dtype=bool)
-    live = np.flatnonzero(~diverged & np.isfinite(x).all(axis=(1, 2)))
-    if N * p.shape[0] <= 4096:
-        block = max(1, 2**20 // max(1, N * p.shape[0] * x.shape[2]))
-        for start in range(0, live.size, block):
-            idx = live[start:start + block]
-            dist = np.sqrt(((x[idx, :, None, :] - p[None, None, :, :]) ** 2).sum(axis=-1))
-            ok[idx] = ((dist <= radius).sum(axis=1) == 1).all(axis=1)
-        return ok
-    from scipy.spatial import cKDTree
-
-    for r in live:
-        counts = cKDTree(x[r]).query_ball_point(p, radius, return_length=True)
-        ok[r] = bool((counts == 1).all())
-    return ok

@@ -327,35 +327,51 @@ def sim_gains(draw):
     return paper_gains(a0, av, ap, c0, cp)
 
 
+#: Valid values of every registered controller / feedback keyword (a new keyword needs an entry here).
+KEYWORD_VALUES = {
+    "e": st.sampled_from((0.05, 0.5, 1.0, 3.0)),
+    "limit": st.sampled_from(("elementwise", "euclidean")),
+    "c_bar": st.sampled_from((None, 0.1, 0.5, 2.0)),
+    "q": st.sampled_from((1e-3, 0.1, 1.0)),
+    "sigma": st.sampled_from((0.0, 0.01, 1.0)),
+}
+
+
+def keyword_values(keywords, fixed):
+    """A strategy for {name: value} of the given Keyword specs; ``fixed`` pins some of them."""
+    missing = [kw.name for kw in keywords if kw.name not in KEYWORD_VALUES and kw.name not in fixed]
+    if missing:
+        raise KeyError(f"tests/strategies.py KEYWORD_VALUES has no strategy for {missing}")
+    return st.fixed_dictionaries({kw.name: st.just(fixed[kw.name]) if kw.name in fixed else KEYWORD_VALUES[kw.name]
+                                  for kw in keywords})
+
+
 @st.composite
-def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, limit=None):
-    """(task, simulate keywords): every controller (modified with both limits),
-    perturbation and feedback, valid by construction (e, c_bar, q, sigma > 0).
-    ``controller`` / ``limit`` fix those choices."""
+def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, **fixed):
+    """(task, simulate keywords): every registered controller and feedback with their keywords,
+    every perturbation, valid by construction (e, c_bar, q, sigma > 0).  ``controller`` and
+    keyword values (e.g. ``limit="euclidean"``) given here are fixed."""
+    from bcast.sim.controllers import CONTROLLERS
+    from bcast.sim.feedback import FEEDBACKS
+    from bcast.theory.perturbations import PERTURBATION_NAMES
+
     task = draw(sim_tasks())
     if controller is None:
-        controller = draw(st.sampled_from(("standard", "modified", "cdrm")))
+        controller = draw(st.sampled_from(CONTROLLERS.names))
     kwargs = {
         "controller": controller,
         "gains": draw(sim_gains()),
-        "perturbation": draw(st.sampled_from(("bernoulli", "segmented-uniform", "uniform", "normal"))),
+        "perturbation": draw(st.sampled_from(PERTURBATION_NAMES)),
         "runs": draw(st.integers(1, max_runs)),
         "iters": draw(st.integers(0, max_iters)),
         "seed": draw(st.integers(0, 2**32 - 1)),
         "threshold": draw(st.sampled_from((None, 1.0, 100.0))),
     }
-    if controller == "modified":
-        kwargs["e"] = draw(st.sampled_from((0.05, 0.5, 1.0, 3.0)))
-        kwargs["limit"] = limit if limit is not None else draw(st.sampled_from(("elementwise", "euclidean")))
-    if controller == "cdrm" and draw(st.booleans()):
-        kwargs["c_bar"] = draw(st.sampled_from((0.1, 0.5, 2.0)))
-    feedback = draw(st.sampled_from(("identity", "identity", "quantize", "noise", "log")))
+    kwargs.update(draw(keyword_values(CONTROLLERS[controller].keywords, fixed)))
+    feedback = draw(st.sampled_from(("identity", *FEEDBACKS.names)))  # the paper's f twice as often
     kwargs["feedback"] = feedback
-    if feedback == "quantize":
-        kwargs["q"] = draw(st.sampled_from((1e-3, 0.1, 1.0)))
-    if feedback == "noise":
-        kwargs["sigma"] = draw(st.sampled_from((0.0, 0.01, 1.0)))
-    return task, kwargs
+    kwargs.update(draw(keyword_values(FEEDBACKS[feedback].keywords, fixed)))
+    return task, {key: value for key, value in kwargs.items() if value is not None}
 
 
 # ---------------------------------------------------------------- proof checks

@@ -39,7 +39,7 @@ def test_consensus_json(capsys):
     assert conditions["C3"]["verdict"] == "holds"
     # the paper's gains for consensus are the default (bcast.cli.options.default_gains_spec)
     assert report["gains"]["spec"] == "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16"
-    assert report["gains"]["paper_default"] is True
+    assert report["gains"]["default"] == "default: the paper's consensus gains"
 
 
 def test_role_assignment_defaults_to_table1_gains(capsys):

@@ -9,7 +9,6 @@ from bcast.errors import InputError
 from bcast.sim.controllers import (
     cdrm,
     effective_gain,
-    feedback,
     identity,
     make_controller,
     modified,
@@ -17,6 +16,8 @@ from bcast.sim.controllers import (
     saturate,
     standard,
 )
+from bcast.sim.controllers import CONTROLLERS
+from bcast.sim.feedback import feedback
 from bcast.theory.gains import Constant, Gains
 
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
@@ -109,7 +110,7 @@ def test_cdrm_uses_c_bar_everywhere():
     np.testing.assert_array_equal(u, [[[0.7]]])
     u, _, _ = ctrl.step(1, state, np.array([2.0]), None)
     np.testing.assert_allclose(u, [[[-0.7 - 0.3 * 1.0 / 0.7]]])
-    assert "interpretation" in ctrl.spec
+    assert "interpretation" in CONTROLLERS["cdrm"].note
 
 
 @pytest.mark.parametrize(

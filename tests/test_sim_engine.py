@@ -42,12 +42,23 @@ def _same_result(a, b, exact=False):
             np.testing.assert_array_equal(u, v, err_msg=name)
 
 
-CONTROLLER_CASES = {
-    "standard": dict(controller="standard"),
-    "modified-elementwise": dict(controller="modified", limit="elementwise"),
-    "modified-euclidean": dict(controller="modified", limit="euclidean"),
-    "cdrm": dict(controller="cdrm"),
-}
+def _controller_cases():
+    """Every registered controller, and for one with choice keywords (the modified controller's
+    limit) every choice: a new controller or limit becomes a test case automatically."""
+    from bcast.sim.controllers import CONTROLLERS
+
+    cases = {}
+    for name, spec in CONTROLLERS.items():
+        choices = [kw for kw in spec.keywords if kw.choices]
+        if not choices:
+            cases[name] = dict(controller=name)
+        for kw in choices:
+            for value in kw.choices:
+                cases[f"{name}-{kw.name}={value}"] = {"controller": name, kw.name: value}
+    return cases
+
+
+CONTROLLER_CASES = _controller_cases()
 
 
 @pytest.mark.parametrize("which", sorted(CONTROLLER_CASES))
@@ -223,7 +234,6 @@ def test_memory_guard_is_input_error():
         dict(controller="modified", e=0.5, c_bar=1.0),  # c_bar would be ignored
         dict(controller="standard", q=0.1),  # q without feedback quantize
         dict(controller="standard", feedback="quantize", q=0.1, sigma=0.1),
-        dict(controller="modified"),  # no e
         dict(controller="modified", e=0.5, limit="manhattan"),
         dict(controller="standard", runs=0),
         dict(controller="standard", iters=-1),
@@ -272,12 +282,14 @@ def test_a_task_name_instead_of_a_task_is_an_input_error(simulator):
     assert str(info.value) == ("task must be a task object, e.g. bcast.theory.tasks.make_task('consensus'); got str")
 
 
-def test_modified_without_e_names_the_keyword_not_a_flag():
-    from bcast.errors import InputError
-
-    with pytest.raises(InputError) as info:
-        engine.simulate(make_task("consensus"), controller="modified", iters=4)
-    assert "e (the saturation level), e.g. e=0.5" in str(info.value) and "--e" not in str(info.value)
+@pytest.mark.parametrize("name", ["consensus", "role-assignment"])
+def test_python_defaults_are_the_tasks_own(name):
+    """No controller, gains or e given: the modified controller with the task's gains and e, as on the CLI."""
+    task = make_task(name)
+    res = engine.simulate(task, iters=4)
+    cfg = res.config
+    assert cfg["controller"] == "modified" and cfg["e"] == task.family.default_e
+    assert cfg["gains"] == engine.simulate(task, iters=4, gains=task.family.default_gains).config["gains"]
 
 
 @pytest.mark.parametrize("simulator", [engine.simulate, reference.simulate])

@@ -223,6 +223,33 @@ class Gains(NamedTuple):
     c: object
 
 
+def schedule_spec(schedule) -> dict:
+    """``{"kind": ..., **schedule.spec}``: one schedule described for reports and JSON."""
+    return {**dict(getattr(schedule, "spec", {}) or {}), "kind": getattr(schedule, "kind", None)}
+
+
+def gains_spec(gains) -> dict:
+    """``{"a": schedule_spec(a), "c": schedule_spec(c)}``: the gains described for reports and JSON."""
+    return {"a": schedule_spec(gains.a), "c": schedule_spec(gains.c)}
+
+
+def as_gains(value) -> "Gains":
+    """Gains from what a user may pass: :class:`Gains`, ``"a0=..,av=..,ap=..,c0=..,cp=.."`` or a dict of those keys."""
+    if isinstance(value, Gains):
+        return value
+    if isinstance(value, str):
+        return parse_gains(value)
+    if isinstance(value, dict):
+        unknown = sorted(set(map(str, value)) - set(GAIN_KEYS))
+        if unknown:
+            raise InputError(f"gains: unknown key {unknown[0]!r}; expected {', '.join(GAIN_KEYS)}")
+        return parse_gains(gains_spec_string(value))
+    if isinstance(value, tuple) and len(value) == 2 and all(callable(s) for s in value):
+        return Gains(*value)
+    raise InputError(f"gains must be Gains(a, c), a text like a0=2.1,av=150,ap=1.55,c0=6,cp=0.86 or a dict of "
+                     f"those keys, got {type(value).__name__}")
+
+
 def paper_gains(a0, av, ap, c0, cp) -> Gains:
     """Table 1's form: a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp (reading: k//2)."""
     return Gains(PairedPowerLaw(a0, av, ap), PairedPowerLaw(c0, 0, cp))

@@ -150,6 +150,19 @@ class Task:
     reading: str | None = None
     description: str = ""
 
+    @property
+    def family(self):
+        """Temporary stand-in for the task-family registry (issue 8): the defaults of this task."""
+        from types import SimpleNamespace
+
+        from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS
+
+        if self.name == "consensus":
+            return SimpleNamespace(default_gains=CONSENSUS_GAINS, default_e=CONSENSUS_E,
+                                   gains_source="the paper's consensus gains", e_source="the paper's e for consensus")
+        return SimpleNamespace(default_gains=TABLE1_GAINS, default_e=TABLE1_E, gains_source="Table 1's",
+                               e_source="Table 1's e")
+
     # -- symbolic ------------------------------------------------------------------
     def require_symbolic(self) -> None:
         """Raise InputError (one line) if J is too large to build symbolically.

@@ -14,22 +14,22 @@ import warnings
 import numpy as np
 
 from bcast.jsonio import to_jsonable
-from bcast.errors import InputError, require_positive
+from bcast.errors import InputError
 from bcast.cli.options import (
+    add_controller_options,
     add_gain_options,
     add_perturbation_option,
     add_task_options,
-    default_e,
+    component_options_from_args,
     gains_from_args,
+    gains_note,
     gains_spec_from_args,
     nonnegative_int,
     perturbation_from_args,
-    positive_float,
     positive_int,
     task_from_args,
 )
 
-C2_CONTROLLERS = ("standard", "modified", "cdrm")
 C2_DEFAULT_RUNS = 10
 C2_DEFAULT_ITERS = 2000
 C2_MAX_RECORDED = 2**23  # recorded position elements (64 MiB) above which only final positions are kept
@@ -52,15 +52,8 @@ def register(subparsers) -> None:
         help="check C1 on the box [LO, HI]^{nN} instead of R^{nN} (rigorous interval bound on the Hessian); "
         "write --box=-1,1 when LO is negative",
     )
-    parser.add_argument(
-        "--c2-controller",
-        choices=C2_CONTROLLERS,
-        help="gather C2 evidence by simulating this controller (standard eq. (4), modified eqs. (7)-(8), "
-        "cdrm: interpretation of READING.md); without it C2 is unknown",
-    )
-    parser.add_argument("--e", type=positive_float, help="saturation level e of the modified controller "
-                        "(default Table 1's 0.5)")
-    parser.add_argument("--c-bar", type=positive_float, help="CDRM constant c_bar (default c(0) = c0)")
+    add_controller_options(parser, option="--c2-controller", dest="c2_controller",
+                           purpose="gather C2 evidence by simulating this controller (without it C2 is unknown)")
     parser.add_argument("--runs", type=positive_int, default=C2_DEFAULT_RUNS,
                         help=f"C2 simulation runs (default {C2_DEFAULT_RUNS})")
     parser.add_argument("--iters", type=positive_int, default=C2_DEFAULT_ITERS,
@@ -72,24 +65,19 @@ def register(subparsers) -> None:
 
 def _c2_evidence(args, task, gains, perturbation):
     """Simulate the chosen controller and turn the result into C2 evidence (or None)."""
+    options = component_options_from_args(args)
     if args.c2_controller is None:
-        for name in ("e", "c_bar"):
-            if getattr(args, name) is not None:
-                raise InputError(f"--{name.replace('_', '-')} needs --c2-controller")
+        if options:
+            given = ", ".join("--" + name.replace("_", "-") for name in options)
+            raise InputError(f"{given} needs --c2-controller")
         return None
     from bcast.sim.engine import simulate
     from bcast.theory.conditions import c2_evidence_from_simulation
-    e = args.e
-    if args.c2_controller == "modified" and e is None:
-        e = default_e(task.name)
-    if e is not None:
-        require_positive("e", e)
+
     result = simulate(
         task,
         controller=args.c2_controller,
         gains=gains,
-        e=e,
-        c_bar=args.c_bar,
         perturbation=perturbation,
         runs=args.runs,
         iters=args.iters,
@@ -97,6 +85,7 @@ def _c2_evidence(args, task, gains, perturbation):
         record_ahat=False,
         # every step's positions for max |x(k)|, unless that would be large (then final positions only)
         record_positions=args.runs * (args.iters + 1) * task.N * task.n <= C2_MAX_RECORDED,
+        **options,
     )
     return c2_evidence_from_simulation(result)
 
@@ -105,10 +94,10 @@ def _jsonable(value):
     return to_jsonable(value)
 
 
-def _gains_summary(args, gains, task_name) -> dict:
+def _gains_summary(args, gains, task) -> dict:
     overridden = args.a_expr is not None and args.c_expr is not None
-    spec = None if overridden else gains_spec_from_args(args, task_name)
-    out = {"spec": spec, "paper_default": args.gains is None and not overridden}
+    spec = None if overridden else gains_spec_from_args(args, task)
+    out = {"spec": spec, "default": gains_note(args, task)}
     for name, schedule in (("a", gains.a), ("c", gains.c)):
         out[name] = {"kind": getattr(schedule, "kind", None), **dict(getattr(schedule, "spec", {}) or {})}
     if args.a_expr is not None:
@@ -124,7 +113,7 @@ def _table(report: dict) -> str:
         f"task: {task['name']} (N={task['N']}, n={task['n']})"
         + (f"  reading: {task['reading']}" if task.get("reading") else ""),
         f"gains: {report['gains']['spec'] or 'expressions'}"
-        + (" (the paper's default for this task)" if report["gains"]["paper_default"] else "")
+        + (f" ({report['gains']['default']})" if report["gains"]["default"] else "")
         + (f" (a(k) = {report['gains']['a_expr']})" if "a_expr" in report["gains"] else "")
         + (f" (c(k) = {report['gains']['c_expr']})" if "c_expr" in report["gains"] else ""),
         f"perturbation: {report['perturbation']}",
@@ -157,7 +146,7 @@ def run(args) -> int:
 
     task = task_from_args(args)
     task.require_symbolic()  # before any simulation: C1/C3 build J symbolically
-    gains = gains_from_args(args, task.name)
+    gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)
     box = normalise_box(args.box, task.N * task.n)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -166,7 +155,7 @@ def run(args) -> int:
         results = check_all(task, gains, perturbation, box=box, c2_evidence=evidence)
     report = {
         "task": task.describe(),
-        "gains": _gains_summary(args, gains, task.name),
+        "gains": _gains_summary(args, gains, task),
         "perturbation": perturbation.name,
         "box": args.box,
         "conditions": {name: result.to_json() for name, result in results.items()},

@@ -20,18 +20,11 @@ EXPRESSION_HINT = (
 )
 
 
-def default_gains_spec(task_name: str | None) -> str:
-    """The paper's gains for a task: the consensus gains for consensus, Table 1's otherwise."""
-    from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, gains_spec_string
+def default_gains_spec(task) -> str:
+    """The task's default gains as ``--gains`` text (its family's: the paper's for the paper's tasks)."""
+    from bcast.theory.gains import gains_spec_string
 
-    return gains_spec_string(CONSENSUS_GAINS if task_name == "consensus" else TABLE1_GAINS)
-
-
-def default_e(task_name: str | None) -> float:
-    """The paper's saturation level e: 1 for consensus (Table 3's runs), Table 1's 0.5 otherwise."""
-    from bcast.theory.gains import CONSENSUS_E, TABLE1_E
-
-    return CONSENSUS_E if task_name == "consensus" else TABLE1_E
+    return gains_spec_string(task.family.default_gains)
 
 
 def positive_int(text: str) -> int:
@@ -185,16 +178,16 @@ def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = N
     )
 
 
-def gains_spec_from_args(args, task_name: str | None) -> str:
-    """The --gains text in force: the user's, else the paper's default for the task."""
-    return args.gains if args.gains is not None else default_gains_spec(task_name)
+def gains_spec_from_args(args, task) -> str:
+    """The --gains text in force: the user's, else the task's default."""
+    return args.gains if args.gains is not None else default_gains_spec(task)
 
 
-def gains_from_args(args, task_name: str | None = None):
-    """Gains from --gains / --a-expr / --c-expr over the paper's default for ``task_name``."""
+def gains_from_args(args, task):
+    """Gains from --gains / --a-expr / --c-expr over the task's default."""
     from bcast.theory.gains import ExpressionSchedule, Gains, parse_gains
 
-    base = parse_gains(gains_spec_from_args(args, task_name))
+    base = parse_gains(gains_spec_from_args(args, task))
     with option_context("--a-expr"):
         a = ExpressionSchedule(args.a_expr) if args.a_expr is not None else base.a
     with option_context("--c-expr"):
@@ -217,3 +210,74 @@ def perturbation_from_args(args):
     from bcast.theory.perturbations import make_perturbation
 
     return make_perturbation(args.perturbation)
+
+
+def gains_note(args, task) -> str | None:
+    """Where the gains came from when the user did not give them all ("default: Table 1's", ...)."""
+    if args.gains is not None or (args.a_expr is not None and args.c_expr is not None):
+        return None
+    which = "" if args.a_expr is None and args.c_expr is None else (" c" if args.a_expr is not None else " a")
+    return f"default{which}: {task.family.gains_source}"
+
+
+# ---------------------------------------------------------------- controllers and feedback
+
+
+def _cli_type(keyword):
+    """The argparse type of a controller/feedback keyword: numbers must be finite on the CLI."""
+    return finite_float if keyword.cli_type is float else keyword.cli_type
+
+
+def _keyword_help(keyword, owners, kind) -> str:
+    return f"{keyword.help}; {' / '.join(owners)} {kind} only; default: {keyword.default_help}"
+
+
+def add_controller_options(parser, *, option: str = "--controller", default=None, dest: str = "controller",
+                           purpose: str = "the local controller") -> None:
+    """``--controller`` (or ``option``) with the registered names, and every controller keyword once.
+
+    ``default=None`` makes the option optional with no controller chosen (``bcast check``'s C2 evidence).
+    """
+    from bcast.sim.config import component_keywords
+    from bcast.sim.controllers import CONTROLLERS
+
+    names = "; ".join(f"{spec.name} = {spec.help}" for spec in CONTROLLERS.values())
+    shown = f" (default {default})" if default is not None else ""
+    parser.add_argument(option, dest=dest, choices=CONTROLLERS.names, default=default,
+                        help=f"{purpose}{shown}: {names}")
+    for name, (keyword, owners) in component_keywords().items():
+        if owners[0] in CONTROLLERS:
+            parser.add_argument(keyword.option, dest=name, type=_cli_type(keyword), choices=keyword.choices,
+                                metavar=keyword.metavar, default=None,
+                                help=_keyword_help(keyword, owners, "controller"))
+
+
+def add_feedback_options(parser) -> None:
+    """``--feedback`` with the registered f of eq. (5), and each feedback's keywords once."""
+    from bcast.sim.config import DEFAULTS, component_keywords
+    from bcast.sim.feedback import FEEDBACKS
+
+    names = "; ".join(f"{spec.name}: {spec.help}" for spec in FEEDBACKS.values())
+    parser.add_argument("--feedback", choices=FEEDBACKS.names, default=DEFAULTS["feedback"],
+                        help=f"the global controller's f of eq. (5) (default {DEFAULTS['feedback']}): {names}")
+    for name, (keyword, owners) in component_keywords().items():
+        if owners[0] in FEEDBACKS:
+            parser.add_argument(keyword.option, dest=name, type=_cli_type(keyword), choices=keyword.choices,
+                                metavar=keyword.metavar, default=None,
+                                help=_keyword_help(keyword, owners, "feedback"))
+
+
+def component_options_from_args(args) -> dict:
+    """The controller and feedback keywords the user gave, ``{name: value}`` (absent ones left out)."""
+    from bcast.sim.config import component_keywords
+
+    return {name: getattr(args, name) for name in component_keywords()
+            if getattr(args, name, None) is not None}
+
+
+def defaulted_notes(config, given: dict) -> dict:
+    """``{keyword: "default: ..."}`` for the chosen controller's keywords the user did not give."""
+    from bcast.sim.controllers import DefaultContext
+
+    context = DefaultContext(config.task, config.gains)
+    return {kw.name: f"default: {kw.source(context)}" for kw in config.spec.keywords if kw.name not in given}

@@ -28,6 +28,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from bcast.paper_repro.paper_numbers import CONTROLLERS
     from bcast.paper_repro.run import check_out_dir, reproduce
 
     check_out_dir(args.out)  # fail fast on a bad --out, before any computing
@@ -38,7 +39,7 @@ def run(args) -> int:
     start = time.perf_counter()
     results = reproduce(args.out, quick=args.quick, seed=args.seed, log=log)
     rows = results["table2"]
-    agree = sum(row["agrees"][c] for row in rows for c in ("modified", "standard", "cdrm"))
+    agree = sum(row["agrees"][c] for row in rows for c in CONTROLLERS)
     print(f"wrote {args.out}/report.md, tables.json, fig4-fig9.png in {time.perf_counter() - start:.1f} s; "
           f"Table 2: {agree} of {3 * len(rows)} cells agree with the paper")
     return 0

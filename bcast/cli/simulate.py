@@ -11,7 +11,6 @@ as stars); each file is written atomically.
 """
 from __future__ import annotations
 
-import json
 import os
 import sys
 
@@ -20,26 +19,31 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.files import check_out_dir
 from bcast.cli.options import (
+    add_controller_options,
+    add_feedback_options,
     add_gain_options,
     add_perturbation_option,
     add_task_options,
-    default_e,
-    default_gains_spec,
+    component_options_from_args,
+    defaulted_notes,
+    finite_float,
     gains_from_args,
+    gains_note,
     nonnegative_int,
     perturbation_from_args,
     positive_int,
     task_from_args,
 )
-from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS
+from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, DEFAULTS
 from bcast.sim.outputs import OUTPUT_FILES
-from bcast.sim.controllers import CDRM_READING, CONTROLLER_NAMES, FEEDBACK_NAMES, LIMIT_NAMES
 
 #: Bytes of positions recorded for the --out path plot (steps subsampled to fit).
 PLOT_POSITION_BYTES = 128 * 2**20
 
 
 def register(subparsers) -> None:
+    from bcast.sim.controllers import CDRM_READING
+
     p = subparsers.add_parser(
         "simulate",
         help="simulate the broadcast control system (eqs. (1)-(8)), many runs at once",
@@ -48,29 +52,19 @@ def register(subparsers) -> None:
     )
     add_task_options(p)
     add_gain_options(p)
-    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="modified",
-                   help="standard = eq. (4); modified = eqs. (7)-(8), needs --e; "
-                   "cdrm = constant-distance random movement (an interpretation, READING.md)")
-    p.add_argument("--e", type=float, default=None,
-                   help="saturation level e of gamma, eq. (7) (> 0; modified only; default the paper's: "
-                   "1 for consensus, Table 1's 0.5 otherwise)")
-    p.add_argument("--c-bar", dest="c_bar", type=float, default=None,
-                   help="CDRM constant random-movement length (cdrm only; interpretation; default c(0) = c0)")
-    p.add_argument("--limit", choices=LIMIT_NAMES, default=None,
-                   help="modified only: elementwise (default) = the paper's gamma; euclidean = project each "
-                   "robot's d onto the ball of radius e (beyond the paper)")
-    p.add_argument("--feedback", choices=FEEDBACK_NAMES, default="identity",
-                   help="global controller f of eq. (5): identity, log, quantize (--q), noise (--sigma)")
-    p.add_argument("--q", type=float, default=None, help="quantisation step (> 0), --feedback quantize only")
-    p.add_argument("--sigma", type=float, default=None, help="measurement-noise std (>= 0), --feedback noise only")
+    add_controller_options(p, default=DEFAULTS["controller"])
+    add_feedback_options(p)
     add_perturbation_option(p)
-    p.add_argument("--runs", type=positive_int, default=1, help="independent runs (default 1)")
-    p.add_argument("--iters", type=nonnegative_int, default=2000, help="steps K (default 2000)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of SeedSequence(seed).spawn(runs)")
-    p.add_argument("--threshold", type=float, default=None,
+    p.add_argument("--runs", type=positive_int, default=DEFAULTS["runs"],
+                   help=f"independent runs (default {DEFAULTS['runs']})")
+    p.add_argument("--iters", type=nonnegative_int, default=DEFAULTS["iters"],
+                   help=f"steps K (default {DEFAULTS['iters']})")
+    p.add_argument("--seed", type=nonnegative_int, default=DEFAULTS["seed"],
+                   help=f"run r draws from SeedSequence(seed).spawn(runs)[r] (default {DEFAULTS['seed']})")
+    p.add_argument("--threshold", type=finite_float, default=None,
                    help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); the summary "
                    "gives min, median, mean, std (sample, ddof=1; n/a below 2 converged runs) and max")
-    p.add_argument("--radius", type=float, default=None,
+    p.add_argument("--radius", type=finite_float, default=None,
                    help=f"role-assignment success radius (default {DEFAULT_RADIUS}); only for tasks with "
                    "targets (refused for --task-expr)")
     p.add_argument("--bound", type=float, default=DEFAULT_BOUND,
@@ -84,25 +78,16 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-
-def _default_e(args, task_name):
-    """The paper's e when --controller modified has no --e (bcast.cli.options.default_e)."""
-    if args.e is not None or args.controller != "modified":
-        return args.e
-    return default_e(task_name)
-
-
 def run(args) -> int:
-    from bcast.sim.config import MAX_RECORD_BYTES
-    from bcast.sim.engine import simulate
+    from bcast.sim.config import MAX_RECORD_BYTES, make_config
+    from bcast.sim.engine import run_config
 
-    for name in ("e", "c_bar", "q", "sigma", "threshold", "radius", "bound"):
-        value = getattr(args, name)
-        if value is not None and np.isnan(value):
-            raise InputError(f"--{name.replace('_', '-')} must be a number, got nan")
+    if args.bound is not None and np.isnan(args.bound):
+        raise InputError("--bound must be a number, got nan")
     task = task_from_args(args)
-    gains = gains_from_args(args, task.name)
+    gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)
+    options = component_options_from_args(args)
     record = False
     if args.out:
         check_out_dir(args.out, OUTPUT_FILES)
@@ -115,13 +100,13 @@ def run(args) -> int:
                 f"(limit {MAX_RECORD_BYTES / 2**20:.0f} MiB); use fewer --runs or --iters, or drop --out"
             )
         record = list(_plot_steps(args.runs, args.iters, task.N, task.n, budget))
-    result = simulate(
-        task, controller=args.controller, gains=gains, e=_default_e(args, task.name), c_bar=args.c_bar, limit=args.limit,
-        feedback=args.feedback, q=args.q, sigma=args.sigma, perturbation=perturbation, runs=args.runs,
-        iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius, bound=args.bound,
-        record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),
-        progress=not (args.json or args.quiet),
+    config = make_config(
+        task, controller=args.controller, gains=gains, feedback=args.feedback, perturbation=perturbation,
+        runs=args.runs, iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius,
+        bound=args.bound, record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),
+        progress=not (args.json or args.quiet), **options,
     )
+    result = run_config(config)
     if args.out:
         from bcast.sim.outputs import write_outputs
 
@@ -129,27 +114,8 @@ def run(args) -> int:
     if args.json:
         print(result.to_json())
     else:
-        print(summary_text(result, gains_note=_gains_note(args, task.name),
-                           e_note=_e_note(args, task.name)))
+        print(summary_text(result, gains_note=gains_note(args, task), notes=defaulted_notes(config, options)))
     return 0
-
-
-def _gains_note(args, task_name):
-    """Where the gains came from, when the user did not give them all."""
-    if args.gains is not None or (args.a_expr is not None and args.c_expr is not None):
-        return None
-    from bcast.theory.gains import CONSENSUS_GAINS, gains_spec_string
-
-    paper = ("the paper's consensus gains" if default_gains_spec(task_name) == gains_spec_string(CONSENSUS_GAINS)
-             else "Table 1's")
-    which = "" if args.a_expr is None and args.c_expr is None else (" c" if args.a_expr is not None else " a")
-    return f"default{which}: {paper}"
-
-
-def _e_note(args, task_name):
-    if args.controller == "modified" and args.e is None:
-        return "default: the paper's e for consensus" if task_name == "consensus" else "default: Table 1's e"
-    return None
 
 
 def _number(value) -> str:
@@ -186,16 +152,20 @@ def _plot_steps(runs, iters, N, n, budget=PLOT_POSITION_BYTES):
     return np.unique(np.linspace(0, iters, count).round().astype(int))
 
 
-def summary_text(result, gains_note=None, e_note=None) -> str:
-    """The readable summary of ``bcast simulate``; the notes say where defaulted gains / e came from."""
+def summary_text(result, gains_note=None, notes=None) -> str:
+    """The readable summary of ``bcast simulate``; ``notes`` ``{keyword: "default: ..."}`` say where
+    defaulted controller keywords came from (``e`` only: the others' defaults are not worth a note)."""
+    from bcast.sim.controllers import CONTROLLERS
+
     cfg = result.config
+    spec = CONTROLLERS[cfg["controller"]]
     st = result.stats()
+    notes = notes or {}
+    shown = "".join(f", {kw.name}={cfg[kw.name]}" + (f" ({notes[kw.name]})" if kw.name in notes and kw.name == "e"
+                                                     else "") for kw in spec.keywords)
     lines = [
         f"task {cfg['task']['name']} (N={cfg['task']['N']}, n={cfg['task']['n']}), controller "
-        f"{cfg['controller']}"
-        + (f", e={cfg['e']}" + (f" ({e_note})" if e_note else "") if cfg["controller"] == "modified" else "")
-        + (f", limit={cfg['limit']}" if cfg["controller"] == "modified" else "")
-        + (f", c_bar={cfg['c_bar']}" if cfg["controller"] == "cdrm" else ""),
+        f"{cfg['controller']}" + shown,
         f"gains: {gains_text(cfg['gains'])}" + (f" ({gains_note})" if gains_note else ""),
         f"runs {cfg['runs']}, iters {cfg['iters']}, seed {cfg['seed']}, perturbation "
         f"{cfg['perturbation']['name']}, feedback {cfg['feedback']['name']}",
@@ -220,13 +190,13 @@ def summary_text(result, gains_note=None, e_note=None) -> str:
         lines.append(f"success (each target has exactly one robot within {cfg['radius']}): "
                      f"{st['success']} of {st['runs']}")
     sat = result.saturation_fraction[np.isfinite(result.saturation_fraction)]
-    if sat.size and cfg["controller"] == "modified":
+    if sat.size and spec.limits_step:
         lines.append(f"saturation active on {100 * sat.mean():.1f}% of deterministic steps (mean over runs)")
     finite = result.final_cost[np.isfinite(result.final_cost)]
     if finite.size:
         lines.append(f"final J: median {np.median(finite):.6g} (over {finite.size} runs with finite J)")
-    if cfg["controller"] == "cdrm":
-        lines.append("note: " + CDRM_READING)
+    if spec.note:
+        lines.append("note: " + spec.note)
     return "\n".join(lines)
 
 

@@ -1,4 +1,4 @@
-"""Broadcast controllers as pairs of pure functions (optax style).
+"""The pieces every broadcast controller is built from (optax style).
 
 A controller is ``Controller(init, step)`` over a :class:`LocalState` with a
 leading batch axis ``runs``:
@@ -26,7 +26,10 @@ elementwise inverse.  The limit is a separate small transform:
 or robot limited), ``ahat`` (runs,) the effective gain of eq. (13) and
 ``delta_J`` (runs,).  At even k ``info`` is empty.
 
-The global controller G of eq. (5), ``y = f(J)``, is :func:`feedback`.
+A controller's *spec* (:class:`ControllerSpec`) owns its name, its label, its
+keywords (:class:`Keyword`: default, validation, help text) and its constructor;
+the specs are registered in :data:`bcast.sim.controllers.CONTROLLERS`.  The
+global controller G of eq. (5), ``y = f(J)``, is :mod:`bcast.sim.feedback`.
 """
 from __future__ import annotations
 
@@ -34,18 +37,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from bcast.errors import InputError, require_nonnegative, require_positive
-
-CONTROLLER_NAMES = ("standard", "modified", "cdrm")
-LIMIT_NAMES = ("elementwise", "euclidean")
-FEEDBACK_NAMES = ("identity", "log", "quantize", "noise")
-
-CDRM_READING = (
-    "CDRM is an interpretation (READING.md): the random movement has constant "
-    "length c_bar (c(k) replaced by c_bar), the deterministic step is the "
-    "standard eq. (4) with that c_bar"
-)
-
+from bcast.errors import require_positive
+from bcast.registry import Registry
 
 class LocalState(NamedTuple):
     """Memory xi_i = (xi_i1, xi_i2, xi_i3) of every robot, eq. (3), batched.
@@ -64,8 +57,6 @@ class Controller(NamedTuple):
 
     init: Callable
     step: Callable
-    name: str = ""
-    spec: dict = {}
 
 
 class Limit(NamedTuple):
@@ -77,21 +68,6 @@ class Limit(NamedTuple):
 
     name: str
     e: float | None
-    apply: Callable
-
-
-class Feedback(NamedTuple):
-    """Global controller f of eq. (5): ``apply(J, z) -> y``.
-
-    ``z`` are standard-normal measurement draws of J's shape, used only when
-    ``needs_noise`` (the caller draws them from the run's measurement stream,
-    so ``apply`` stays pure).
-    """
-
-    name: str
-    q: float | None
-    sigma: float | None
-    needs_noise: bool
     apply: Callable
 
 
@@ -153,13 +129,24 @@ def project_ball(e: float) -> Limit:
     return Limit("euclidean", e, apply)
 
 
+class LimitSpec(NamedTuple):
+    """A named deterministic-step limit: ``build(e) -> Limit``."""
+
+    name: str
+    help: str
+    build: Callable[[float], Limit]
+
+
+#: The limits of the modified controller's deterministic step, by name.
+LIMITS = Registry("limit", [
+    LimitSpec("elementwise", "the paper's gamma, eq. (7): each element clipped to [-e, e]", saturate),
+    LimitSpec("euclidean", "beyond the paper: each robot's d projected onto the ball ||d_i||_2 <= e", project_ball),
+])
+
+
 def make_limit(limit: str, e: float) -> Limit:
-    """``saturate(e)`` for ``"elementwise"``, ``project_ball(e)`` for ``"euclidean"``."""
-    if limit == "elementwise":
-        return saturate(e)
-    if limit == "euclidean":
-        return project_ball(e)
-    raise InputError(f"limit must be one of {', '.join(LIMIT_NAMES)}, got {limit!r}")
+    """The limit registered as ``limit`` (:data:`LIMITS`) at level ``e``."""
+    return LIMITS[limit].build(e)
 
 
 # ---------------------------------------------------------------- eq. (13)
@@ -180,10 +167,16 @@ def effective_gain(a, c, e, delta_J):
         return np.where(size > c * e / a, e * c / size, a)
 
 
-# ---------------------------------------------------------------- controllers
+# ---------------------------------------------------------------- the local controller
 
 
-def _make_controller(name, a_of, c_of, limit: Limit, spec: dict) -> Controller:
+def local_controller(a_of, c_of, limit: Limit) -> Controller:
+    """L_i of eqs. (2)-(4)/(7)-(8) for gains ``a_of(k)``, ``c_of(k)`` and a deterministic-step ``limit``.
+
+    Even k: ``u = c(k) beta``, memory ``(beta, c beta, y)`` (eq. (3)).  Odd k:
+    ``u = -xi2 - limit(d)`` with d of eq. (8); the memory is held (reading of eq. (3)).
+    """
+
     def init(x0_batch):
         x0_batch = np.asarray(x0_batch, dtype=float)
         # Never read before the first even step overwrites it; ones keep 1/xi1 finite.
@@ -213,104 +206,69 @@ def _make_controller(name, a_of, c_of, limit: Limit, spec: dict) -> Controller:
             }
             return u, state, info  # odd k: memory held, eq. (3) (reading)
 
-    return Controller(init, step, name, spec)
+    return Controller(init, step)
 
 
-def _gain_spec(gains) -> dict:
-    return {
-        "a": dict(getattr(gains.a, "spec", {}) or {}, kind=getattr(gains.a, "kind", None)),
-        "c": dict(getattr(gains.c, "spec", {}) or {}, kind=getattr(gains.c, "kind", None)),
-    }
+# ---------------------------------------------------------------- specs
 
 
-def standard(gains) -> Controller:
-    """The standard broadcast controller, eqs. (3)-(4)."""
-    return _make_controller(
-        "standard", gains.a, gains.c, identity(), {"controller": "standard", "gains": _gain_spec(gains)}
-    )
+class DefaultContext(NamedTuple):
+    """What a keyword's default may depend on: the task and the gains in force."""
+
+    task: object
+    gains: object
 
 
-def modified(gains, e: float, limit: str = "elementwise") -> Controller:
-    """The modified controller, eqs. (3), (7)-(8): ``u = -xi2 - gamma(d)``.
+class Keyword(NamedTuple):
+    """One keyword of a controller or feedback: its one name everywhere (Python and ``--name`` on the CLI).
 
-    ``limit="elementwise"`` is the paper's gamma; ``"euclidean"`` projects each
-    robot's d onto the ball of radius e (beyond the paper).
+    ``parse(value)`` validates a user value (InputError, one line) and returns it
+    normalised; ``default(context)`` gives the value when the user gives none;
+    ``default_help`` says in words how the default is chosen (for ``--help``),
+    and ``default_source(context)``, when given, names where this particular
+    default came from (for summaries, e.g. "the paper's e for consensus");
+    ``cli_type`` converts the CLI text before ``parse``; ``choices`` restricts
+    the values.
     """
-    if e is None:
-        raise InputError("the modified controller needs e (the saturation level), e.g. e=0.5")
-    lim = make_limit(limit, e)
-    spec = {"controller": "modified", "gains": _gain_spec(gains), "e": lim.e, "limit": limit}
-    return _make_controller("modified", gains.a, gains.c, lim, spec)
+
+    name: str
+    help: str
+    parse: Callable[[object], object]
+    default: Callable[[DefaultContext], object]
+    default_help: str
+    cli_type: Callable[[str], object] = float
+    choices: tuple | None = None
+    metavar: str | None = None
+    default_source: Callable[[DefaultContext], str] | None = None
+
+    def source(self, context: DefaultContext) -> str:
+        """Where the default value in ``context`` came from, in words."""
+        return self.default_source(context) if self.default_source is not None else self.default_help
+
+    @property
+    def option(self) -> str:
+        """The CLI spelling, ``--c-bar`` for ``c_bar``."""
+        return "--" + self.name.replace("_", "-")
 
 
-def cdrm(gains, c_bar: float) -> Controller:
-    """CDRM, an interpretation (READING.md): c(k) replaced by the constant c_bar.
+class ControllerSpec(NamedTuple):
+    """Everything about one controller, in one place (registered in ``CONTROLLERS``).
 
-    The random movement is ``c_bar beta``; the deterministic step is the
-    standard eq. (4) with ``c = c_bar``; a(k) is unchanged.
+    ``build(gains, **options) -> Controller`` gets exactly the keywords in
+    ``keywords``, validated and defaulted.  ``limits_step`` says whether the
+    deterministic step is limited (then the saturation fraction is reported).
+    ``note``: a reading or interpretation the outputs must name (CDRM).
     """
-    c_bar = require_positive("c_bar", c_bar)
-    spec = {
-        "controller": "cdrm",
-        "gains": _gain_spec(gains),
-        "c_bar": c_bar,
-        "interpretation": CDRM_READING,
-    }
-    return _make_controller("cdrm", gains.a, lambda k: c_bar, identity(), spec)
 
+    name: str
+    label: str
+    help: str
+    keywords: tuple
+    build: Callable[..., Controller]
+    limits_step: bool = False
+    note: str | None = None
 
-def make_controller(controller: str, gains, *, e=None, c_bar=None, limit="elementwise") -> Controller:
-    """Controller by name: ``standard``, ``modified`` (needs e) or ``cdrm`` (needs c_bar)."""
-    if controller == "standard":
-        return standard(gains)
-    if controller == "modified":
-        return modified(gains, e, limit)
-    if controller == "cdrm":
-        if c_bar is None:
-            raise InputError("the cdrm controller needs c_bar")
-        return cdrm(gains, c_bar)
-    raise InputError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {controller!r}")
-
-
-# ---------------------------------------------------------------- global controller
-
-
-def feedback(name: str = "identity", q: float | None = None, sigma: float | None = None) -> Feedback:
-    """The global controller's f of eq. (5), ``y(k) = f(J(x(k)))``.
-
-    - ``identity``: y = J (the paper's choice);
-    - ``log``: y = log J;
-    - ``quantize``: y = q round(J / q) (round half to even), needs q > 0;
-    - ``noise``: y = J + sigma z, z ~ N(0, 1) from the run's measurement stream,
-      needs sigma >= 0.
-    """
-    if name == "identity":
-        return Feedback(name, None, None, False, lambda J, z=None: J)
-    if name == "log":
-
-        def log_apply(J, z=None):
-            with np.errstate(all="ignore"):
-                return np.log(J)
-
-        return Feedback(name, None, None, False, log_apply)
-    if name == "quantize":
-        if q is None:
-            raise InputError("feedback 'quantize' needs q (the quantisation step), e.g. q=0.1")
-        q = require_positive("q", q)
-
-        def quantize_apply(J, z=None):
-            with np.errstate(all="ignore"):
-                return q * np.round(J / q)
-
-        return Feedback(name, q, None, False, quantize_apply)
-    if name == "noise":
-        if sigma is None:
-            raise InputError("feedback 'noise' needs sigma (the measurement-noise std), e.g. sigma=0.01")
-        sigma = require_nonnegative("sigma", sigma)
-
-        def noise_apply(J, z):
-            with np.errstate(all="ignore"):
-                return J + sigma * z
-
-        return Feedback(name, None, sigma, True, noise_apply)
-    raise InputError(f"feedback must be one of {', '.join(FEEDBACK_NAMES)}, got {name!r}")
+    def describe(self, options: dict) -> str:
+        """``"modified, e=1.0, limit=elementwise"``: the name and its options, for summaries."""
+        parts = [self.name] + [f"{kw.name}={options[kw.name]}" for kw in self.keywords if kw.name in options]
+        return ", ".join(parts)
