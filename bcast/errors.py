@@ -13,7 +13,12 @@ class InputError(ValueError):
         super().__init__(" ".join(str(message).split()))
 
 
+#: Exit codes of the ``bcast`` command (README, ``bcast --help``).
+EXIT_OK = 0
+EXIT_INTERNAL_ERROR = 1
 EXIT_BAD_INPUT = 2
+EXIT_REQUIRED_FAILS = 3
+EXIT_REQUIRED_UNKNOWN = 4
 
 
 def require_finite(name: str, value: float) -> float:

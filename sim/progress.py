@@ -1,41 +1,40 @@
-"""A small hand-written progress bar on stderr (no dependency)."""
+"""Progress bars for long jobs, drawn by tqdm, and only on a terminal.
+
+CI logs and pipes never see carriage-return lines: when the stream is not a
+TTY the bar is disabled.  One small interface for every job (``simulate``,
+``bench``, ``repro``, ``sweep``): ``ProgressBar(total, label)``,
+``update(done)`` with the absolute amount done, ``close()``.
+"""
 from __future__ import annotations
 
 import sys
-import time
+
+
+def on_terminal(stream=None) -> bool:
+    """True when ``stream`` (default stderr) is an interactive terminal."""
+    stream = sys.stderr if stream is None else stream
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
 
 
 class ProgressBar:
-    """``update(done)`` redraws at most every ``interval`` seconds; ``close()`` ends the line."""
+    """A tqdm bar on ``stream`` (stderr), disabled off a terminal; ``update(done)`` takes the total so far."""
 
-    def __init__(self, total: int, label: str = "simulate", stream=None, interval: float = 0.2,
-                 width: int = 30, delay: float = 0.5):
-        self.total = max(1, int(total))
-        self.label = label
-        self.stream = sys.stderr if stream is None else stream
-        self.interval = interval
-        self.width = width
-        self.start = time.perf_counter()
-        self.last = self.start + delay - interval  # nothing drawn for short runs
-        self.shown = False
+    def __init__(self, total: int, label: str = "simulate", stream=None, delay: float = 0.5):
+        from tqdm import tqdm
+
+        stream = sys.stderr if stream is None else stream
+        self._done = 0
+        self._bar = tqdm(total=max(1, int(total)), desc=label, file=stream, delay=delay, leave=False,
+                         disable=not on_terminal(stream), dynamic_ncols=True, unit_scale=True)
 
     def update(self, done: int) -> None:
-        now = time.perf_counter()
-        if now - self.last < self.interval and (done < self.total or not self.shown):
-            return
-        self.last = now
-        frac = min(1.0, done / self.total)
-        filled = int(round(frac * self.width))
-        elapsed = now - self.start
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        bar = "#" * filled + "-" * (self.width - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}% {elapsed:6.1f}s eta {eta:6.1f}s")
-        self.stream.flush()
-        self.shown = True
+        done = min(int(done), self._bar.total)
+        if done > self._done:
+            self._bar.update(done - self._done)
+            self._done = done
 
     def close(self) -> None:
-        if self.shown:
-            self.last = 0.0
-            self.update(self.total)
-            self.stream.write("\n")
-            self.stream.flush()
+        self._bar.close()

@@ -148,13 +148,16 @@ def test_simulate_divergent_out_figures_and_permissions(tmp_path, capsys):
         assert (out_dir / name).stat().st_mode & 0o777 == 0o666 & ~umask, name
 
 
-def test_simulate_progress_bar_on_stderr_only(capsys, monkeypatch):
+def test_simulate_progress_bar_on_a_terminal_only(capsys, monkeypatch):
     from bcast.sim import progress
 
-    monkeypatch.setattr(progress.ProgressBar.__init__, "__defaults__",
-                        ("simulate", None, 0.0, 30, 0.0))  # draw at once (no delay, no interval)
+    monkeypatch.setattr(progress.ProgressBar.__init__, "__defaults__", ("simulate", None, 0.0))  # draw at once
+    # Not a terminal (pytest captures stderr): no bar, so CI logs stay clean.
     code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard", "--iters", "300"])
-    assert code == 0 and "simulate [" in err and "100.0%" in err and "[" not in out
+    assert code == 0 and err == ""
+    monkeypatch.setattr(progress, "on_terminal", lambda stream=None: True)
+    code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard", "--iters", "300"])
+    assert code == 0 and "simulate:" in err and "%|" in err and "%|" not in out
     for flag in ("--json", "--quiet"):
         code, out, err = _run(capsys, ["simulate", "--task", "consensus", "--controller", "standard", "--iters",
                                        "300", flag])

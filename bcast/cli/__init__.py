@@ -9,15 +9,28 @@ line), never a quietly missing subcommand.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
 import os
+import signal
 import sys
-import warnings
 
-from bcast.errors import EXIT_BAD_INPUT, InputError
 
-EXIT_INTERNAL_ERROR = 1
+def _interrupted_while_starting(signum, frame):  # pragma: no cover - exercised by a subprocess test
+    os.write(2, b"bcast: interrupted\n")
+    os._exit(130)
+
+
+# Ctrl-C while the command is still importing ends quietly, like Ctrl-C later on; only when
+# this process is the bcast command (importing bcast.cli from Python changes nothing).
+_AS_COMMAND = os.path.basename(sys.argv[0] if sys.argv else "") in ("bcast", "__main__.py") and (
+    signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+if _AS_COMMAND:
+    signal.signal(signal.SIGINT, _interrupted_while_starting)
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import warnings  # noqa: E402
+
+from bcast.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, InputError  # noqa: E402
 
 #: The subcommand modules, in the order ``bcast --help`` lists them; each defines register(subparsers).
 SUBCOMMAND_MODULES = (
@@ -42,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Broadcast control of multi-robot systems: check Theorem 1's "
         "conditions, simulate, check the proof, reproduce the paper.",
     )
+    from bcast import __version__
+
+    parser.add_argument("--version", action="version", version=f"bcast {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     for name in SUBCOMMAND_MODULES:
@@ -51,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if _AS_COMMAND:
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on: KeyboardInterrupt below
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -64,6 +82,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("bcast: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (``bcast check ... | head -1``): end quietly, as standard tools do.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except Exception as exc:  # a bug, not bad input: still one line, unless debugging
         if os.environ.get("BCAST_DEBUG"):
             raise
