@@ -67,7 +67,19 @@ class IntervalProgram:
         self.replacements, self.outputs = sympy.cse(list(exprs), order="none")
 
     def __call__(self, lower, upper):
-        env = {s: iv.mpf([float(a), float(b)]) for s, a, b in zip(self.symbols, lower, upper)}
+        """Enclosures of the outputs on the box [lower, upper] (floats, one pair per symbol)."""
+        return self.evaluate([iv.mpf([float(a), float(b)]) for a, b in zip(lower, upper)])
+
+    def evaluate(self, intervals):
+        """Enclosures of the outputs for interval inputs: one ``mpmath.iv.mpf`` per symbol, in order.
+
+        Evaluated at the caller's ``iv.prec``; raises :class:`Unresolved` where an
+        operation is not smooth on its argument's enclosure or an enclosure is unbounded.
+        """
+        intervals = list(intervals)
+        if len(intervals) != len(self.symbols):
+            raise ValueError(f"expected {len(self.symbols)} intervals (one per symbol), got {len(intervals)}")
+        env = dict(zip(self.symbols, intervals))
         try:
             for symbol, sub in self.replacements:
                 env[symbol] = self._eval(sub, env)
