@@ -432,8 +432,7 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
     and C5 do not depend on the gains, so the other sets of the same task reuse
     them and run ``check_c4`` and ``check_c2`` afresh (what check_all would do).
     """
-    from bcast.theory.conditions import check_all, check_c2
-    from bcast.theory.conditions_gains import check_c4
+    from bcast.theory.conditions import check_all, check_c2, check_c4
     from bcast.theory.gains import PAPER_GAIN_SETS
 
     c2_evidence = c2_evidence or {}
