@@ -484,8 +484,5 @@ def proofs(config: ReproConfig, tasks: dict) -> dict:
 
 
 def _claim_json(claim) -> dict:
-    """verdict, method, detail, witness, corrected (the bulky per-sample ``data`` is left out)."""
-    from bcast.proofs_checks.run import jsonable
-
-    out = claim.to_json() if hasattr(claim, "to_json") else dict(claim)
-    return jsonable({key: value for key, value in out.items() if key != "data"})
+    """The claim's ``Verdict.to_dict()`` without its bulky per-sample ``data``."""
+    return {key: value for key, value in claim.to_dict().items() if key != "data"}

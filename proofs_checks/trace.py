@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bcast.errors import InputError
+from bcast.jsonio import to_jsonable
 from bcast.sim.config import DEFAULT_BOUND, make_config, run_streams
-from bcast.sim.controllers import make_controller
+from bcast.sim.controllers import effective_gain, gamma, make_controller
 
 
 @dataclass
@@ -135,13 +136,13 @@ class StepSample:
         return StepSample(source=self.source, **pick)
 
     def row(self, m: int) -> dict:
-        """Row m as a JSON-friendly witness (lists of floats; robot and coordinate 1-based)."""
+        """Row m as a JSON-friendly witness (lists of floats, non-finite as None; robot and coordinate 1-based)."""
         out = {
             "source": self.source,
             "row": int(m),
             "k": int(self.k[m]),
-            "x(2k)": _floats(self.x[m]),
-            "beta(2k)": _floats(self.beta[m]),
+            "x(2k)": to_jsonable(self.x[m]),
+            "beta(2k)": to_jsonable(self.beta[m]),
             "a": float(self.a[m]),
             "c": float(self.c[m]),
             "Delta_J": float(self.delta_J[m]),
@@ -152,35 +153,10 @@ class StepSample:
         return out
 
 
-def _floats(array) -> list:
-    """Nested lists of floats (JSON: NaN/inf as strings)."""
-    values = np.asarray(array, dtype=float)
-
-    def fix(v):
-        if isinstance(v, list):
-            return [fix(w) for w in v]
-        return v if np.isfinite(v) else str(v)
-
-    return fix(values.tolist())
-
-
-def effective_gain(a, c, e, delta_J):
-    """ahat of eq. (13): ``e c / |Delta J|`` if ``|Delta J| > c e / a``, else ``a``."""
-    with np.errstate(all="ignore"):
-        size = np.abs(delta_J)
-        return np.where(size > c * e / a, e * c / size, a)
-
-
 def update_vector(a, c, delta_J, beta):
     """d of eq. (8): ``a (Delta J / c) beta^{-1}`` per robot; a, c, Delta J (M,), beta (M, N, n)."""
     with np.errstate(all="ignore"):
         return a[:, None, None] * ((delta_J / c)[:, None, None] * (1.0 / beta))
-
-
-def gamma(d, e):
-    """The paper's saturation (Notation): ``sign(d) min(|d|, e)`` elementwise."""
-    with np.errstate(all="ignore"):
-        return np.sign(d) * np.minimum(np.abs(d), e)
 
 
 def trace(

@@ -1,8 +1,11 @@
 """Property tests of the proof checks (bcast.proofs_checks.claims) on hypothesis-drawn states.
 
 Every test recomputes the claim it checks from the paper's formulas, so a
-wrong verdict or a witness that does not reproduce fails the test.
+wrong verdict or a witness that does not reproduce fails the test.  Each claim
+reads a :class:`bcast.proofs_checks.evidence.ProofEvidence`; a test checking a
+hand-made sample gives it as ``samples=[sample]``.
 """
+import json
 import math
 
 import numpy as np
@@ -10,15 +13,26 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from bcast.proofs_checks import claims, symbolic
-from bcast.proofs_checks.taylor import taylor_data
-from bcast.proofs_checks.trace import effective_gain, gamma, step_sample, trace
+from bcast.proofs_checks import symbolic
+from bcast.proofs_checks.claims import CLAIM_NAMES, CLAIMS
+from bcast.proofs_checks.claims.common import sum_a_closed_form
+from bcast.proofs_checks.claims.eq13 import eq13_rhs
+from bcast.proofs_checks.claims.instability import verify_standard_divergence
+from bcast.proofs_checks.evidence import ProofEvidence
+from bcast.proofs_checks.run import check_proofs
+from bcast.proofs_checks.trace import step_sample, trace
+from bcast.sim.controllers import effective_gain, gamma
 from tests.strategies import c4_gains, proof_step_samples, proof_tasks, saturation_levels
 from tests.tolerances import PROOF_IDENTITY_RTOL
-from bcast.theory.conditions_gains import check_c4
+from bcast.theory.verdicts import Verdict
 from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
 from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
 from bcast.theory.tasks import make_task
+
+
+def _check(name, task, gains, e, perturbation="bernoulli", **parts):
+    """Claim ``name`` on evidence for ``task`` etc., with ``parts`` (e.g. ``samples=[...]``) given."""
+    return CLAIMS[name].check(ProofEvidence(task, gains, e, perturbation, **parts))
 
 
 def _rel(a, b):
@@ -41,7 +55,7 @@ def test_saturation_bound_on_drawn_states(data, task, gains, e, perturbation):
     bound = sample.c_even[:, None] * np.abs(sample.beta).max(axis=-1) + e
     u_inf = np.abs(sample.u_odd).max(axis=-1)
     assert np.all(u_inf[np.isfinite(u_inf)] <= bound[np.isfinite(u_inf)] * (1 + 1e-12))
-    result = claims.check_saturation_bound([sample], e, task.n)
+    result = _check("saturation_bound", task, gains, e, perturbation, samples=[sample])
     assert result.verdict == ("holds" if np.isfinite(sample.d).all() else "fails")
 
 
@@ -53,7 +67,7 @@ def test_saturation_bound_detects_an_unlimited_step(data, task, gains):
     e = 0.5 * float(size)  # some element of d is beyond e by construction
     sample = step_sample(task, gains, e, sample.x, sample.beta, sample.k)
     sample.u_odd = -sample.c_even[:, None, None] * sample.beta - sample.d  # the standard step, unlimited
-    result = claims.check_saturation_bound([sample], e, task.n)
+    result = _check("saturation_bound", task, gains, e, samples=[sample])
     assert result.verdict == "fails"
     w = result.witness
     i, j = w["robot_i"] - 1, w["coordinate_j"] - 1
@@ -68,9 +82,9 @@ def test_eq13_equality_holds_for_bernoulli(data, task, gains, e):
     sample = data.draw(proof_step_samples(task, gains, e, "bernoulli"))
     ok = np.isfinite(sample.delta_J)
     lhs = gamma(sample.d, e)[ok]
-    rhs = claims.eq13_rhs(sample, e)[ok]
+    rhs = eq13_rhs(sample, e)[ok]
     assert np.all(_rel(lhs, rhs) <= PROOF_IDENTITY_RTOL)
-    result = claims.check_eq13([sample], e, make_perturbation("bernoulli"))
+    result = _check("eq13", task, gains, e, samples=[sample])
     assert result.verdict == "holds"
     assert len(result.witness["certificate"]["cases"]) == 10
 
@@ -90,9 +104,9 @@ def test_eq13_fails_for_segmented_uniform_and_the_witness_reproduces(data, task,
     e = _e_between(draft)
     assume(e is not None)  # |d_ij| all equal happens only for Delta J = 0
     sample = step_sample(task, gains, e, draft.x, draft.beta, draft.k)
-    result = claims.check_eq13([sample], e, make_perturbation("segmented-uniform"))
+    result = _check("eq13", task, gains, e, "segmented-uniform", samples=[sample])
     assert result.verdict == "fails"
-    assert result.corrected["verdict"] == "holds"
+    assert result.corrected.verdict == "holds" and result.corrected.name == "eq13_corrected"
     w = result.witness
     x, beta, k = np.array(w["x(2k)"]), np.array(w["beta(2k)"]), w["k"]
     i, j = w["robot_i"] - 1, w["coordinate_j"] - 1
@@ -111,15 +125,15 @@ def test_eq13_fails_for_segmented_uniform_and_the_witness_reproduces(data, task,
        perturbation=st.sampled_from(PERTURBATION_NAMES))
 def test_eq14_holds_for_every_perturbation(data, task, gains, e, perturbation):
     sample = data.draw(proof_step_samples(task, gains, e, perturbation))
-    result = claims.check_eq14([sample], e, make_perturbation(perturbation))
+    result = _check("eq14", task, gains, e, perturbation, samples=[sample])
     assert result.verdict == "holds"
 
 
 @given(data=st.data(), task=proof_tasks(), gains=c4_gains(), e=saturation_levels)
 def test_eq15_eq16_hold_for_bernoulli(data, task, gains, e):
     sample = data.draw(proof_step_samples(task, gains, e, "bernoulli"))
-    for check in (claims.check_eq15, claims.check_eq16):
-        assert check([sample], e, make_perturbation("bernoulli")).verdict == "holds"
+    for name in ("eq15", "eq16"):
+        assert _check(name, task, gains, e, samples=[sample]).verdict == "holds"
 
 
 @given(data=st.data(), task=proof_tasks(), gains=c4_gains())
@@ -129,12 +143,12 @@ def test_eq15_eq16_fail_for_segmented_uniform(data, task, gains):
     assume(e is not None)
     seg = make_perturbation("segmented-uniform")
     sample = step_sample(task, gains, e, draft.x, draft.beta, draft.k)
-    assert claims.check_eq15([sample], e, seg).verdict == "fails"
+    assert _check("eq15", task, gains, e, seg, samples=[sample]).verdict == "fails"
     # All elements saturated: e below every |d_ij|, so eq. (16)'s branch |Delta J| > c e / a applies.
     e_small = 0.5 * float(np.abs(draft.d[0]).min())
     saturated = step_sample(task, gains, e_small, draft.x, draft.beta, draft.k)
-    r16 = claims.check_eq16([saturated], e_small, seg)
-    assert r16.verdict == "fails" and r16.corrected["verdict"] == "holds"
+    r16 = _check("eq16", task, gains, e_small, seg, samples=[saturated])
+    assert r16.verdict == "fails" and r16.corrected.verdict == "holds"
     i, j = r16.witness["robot_i"] - 1, r16.witness["coordinate_j"] - 1
     assert abs(abs(r16.witness["rhs_ij"]) - e_small / abs(draft.beta[0, i, j])) <= 1e-9 * e_small
 
@@ -162,8 +176,8 @@ def test_ahat_is_at_most_a(data, task, gains, e, perturbation):
     assert np.all(ahat > 0) and np.all(ahat <= a)
     unsaturated = np.abs(sample.delta_J[ok]) <= sample.c[ok] * e / a
     assert np.array_equal(ahat == a, unsaturated)
-    result = claims.check_ahat_bounds([sample], e)
-    assert result.corrected["verdict"] == "holds"
+    result = _check("ahat_bounds", task, gains, e, perturbation, samples=[sample])
+    assert result.corrected.verdict == "holds"
     assert result.verdict == ("fails" if unsaturated.any() else "unknown")
 
 
@@ -180,9 +194,9 @@ def test_corrected_eq18_holds_for_consensus(data, task, gains, perturbation):
     bound = (c * np.abs(grad).max(axis=(1, 2)) * np.abs(sample.beta).sum(axis=(1, 2))
              + 0.5 * c * c * 2.0 * (sample.beta ** 2).sum(axis=(1, 2)))
     assert np.all(np.abs(sample.delta_J) <= bound * (1 + 1e-12) + 1e-12)
-    result = claims.check_eq18([sample], [taylor_data(task, sample)], task.n, task.N)
-    assert result.corrected["verdict"] == "holds"
-    assert result.corrected["witness"] is None
+    result = _check("eq18", task, gains, 1.0, perturbation, samples=[sample])
+    assert result.corrected.verdict == "holds"
+    assert result.corrected.witness is None
 
 
 @given(N=st.integers(2, 5), n=st.integers(1, 3), gains=c4_gains(), seed=st.integers(0, 2**32 - 1),
@@ -196,8 +210,7 @@ def test_printed_eq18_fails_when_the_gradient_is_aligned_with_beta(N, n, gains, 
     s = 100.0 * c * n * n  # x - p = s beta: grad J . beta = 2 s nN, beyond the printed 2 s n (N >= 2)
     x = task.targets[None] + s * beta
     sample = step_sample(task, gains, 1.0, x, beta, k)
-    taylor = taylor_data(task, sample)
-    result = claims.check_eq18([sample], [taylor], n, N)
+    result = _check("eq18", task, gains, 1.0, samples=[sample])
     assert result.verdict == "fails"
     w = result.witness
     lhs = abs(float(task.cost(x + c * beta)[0] - task.cost(x)[0]))
@@ -207,7 +220,7 @@ def test_printed_eq18_fails_when_the_gradient_is_aligned_with_beta(N, n, gains, 
     assert lhs == pytest.approx(w["lhs_abs_Delta_J"], rel=1e-12)
     assert rhs == pytest.approx(w["rhs_printed"], rel=1e-12)
     assert lhs > rhs
-    assert result.corrected["verdict"] == "holds"
+    assert result.corrected.verdict == "holds"
 
 
 # ---------------------------------------------------------------- (3A)
@@ -215,7 +228,7 @@ def test_printed_eq18_fails_when_the_gradient_is_aligned_with_beta(N, n, gains, 
 
 def test_eq3a_exact_enumeration_for_consensus_bernoulli():
     task = make_task("consensus", N=2, n=2)
-    result = claims.check_eq3a(task, make_perturbation("bernoulli"), [task.x0], np.random.default_rng(0))
+    result = _check("eq3A", task, paper_gains(**CONSENSUS_GAINS), 1.0, states=[task.x0], rng=np.random.default_rng(0))
     assert result.verdict == "unknown"  # (3A) is asymptotic: exact means at four c cannot prove it
     # Quadratic J and symmetric beta: the mean is exactly grad J (bias only rounding).
     assert max(row["relative_bias"] for row in result.data["rows"]) < 1e-12
@@ -223,7 +236,7 @@ def test_eq3a_exact_enumeration_for_consensus_bernoulli():
 
 def test_eq3a_fails_for_uniform_and_the_witness_reproduces():
     task = make_task("consensus", N=2, n=2)
-    result = claims.check_eq3a(task, make_perturbation("uniform"), [task.x0], np.random.default_rng(1))
+    result = _check("eq3A", task, paper_gains(**CONSENSUS_GAINS), 1.0, "uniform", states=[task.x0], rng=np.random.default_rng(1))
     assert result.verdict == "fails"
     w = result.witness
     x, beta, c = np.array(w["x"]), np.array(w["beta_with_beta_11_zero"]), w["c"]
@@ -237,18 +250,19 @@ def test_eq3a_fails_for_uniform_and_the_witness_reproduces():
 
 def test_table1_gains_give_a_finite_sum_of_ahat():
     gains = paper_gains(**TABLE1_GAINS)
-    tr = trace(make_task("role-assignment"), gains, e=0.5, runs=1, iters=200, seed=0)
-    c4 = check_c4(gains)
-    result = claims.check_ahat_sum_diverges(tr, c4, gains)
+    evidence = ProofEvidence(make_task("role-assignment"), gains, 0.5, runs=1, iters=200, seed=0)
+    tr, c4 = evidence.modified, evidence.c4
+    result = CLAIMS["ahat_sum_diverges"].check(evidence)
     assert result.verdict == "fails"
-    total, per_pair = claims.sum_a_closed_form(gains)
+    total, per_pair = sum_a_closed_form(gains)
     assert total == pytest.approx(_c4_value(c4), rel=1e-9)
     assert np.nansum(tr.ahat[0]) <= per_pair
     direct = sum(2.1 / (j + 151) ** 1.55 for j in range(200_000))
     assert direct < per_pair < direct + 2.1 * 200_150 ** -0.55 / 0.55 + 1e-12
-    prime = claims.check_c4prime(c4, claims.partial_sums(tr))
+    prime = CLAIMS["C4prime"].check(evidence)
     assert prime.verdict == "fails"
-    subs = {s["name"]: s["verdict"] for s in prime.data["sub_checks"]}
+    assert all(isinstance(s, Verdict) and s.method for s in prime.checks)
+    subs = {s.name: s.verdict for s in prime.checks}
     assert subs["sum_ahat_diverges"] == "fails"
     assert subs["ahat_to_zero"] == "holds" and subs["sum_ahat_sq_over_c_sq_converges"] == "holds"
 
@@ -259,8 +273,9 @@ def _c4_value(c4):
 
 def test_consensus_gains_sum_of_ahat_is_unknown_and_tracks_sum_a():
     gains = paper_gains(**CONSENSUS_GAINS)
-    tr = trace(make_task("consensus"), gains, e=1.0, runs=1, iters=400, seed=0)
-    result = claims.check_ahat_sum_diverges(tr, check_c4(gains), gains)
+    evidence = ProofEvidence(make_task("consensus"), gains, 1.0, runs=1, iters=400, seed=0)
+    tr = evidence.modified
+    result = CLAIMS["ahat_sum_diverges"].check(evidence)
     assert result.verdict == "unknown"
     run = result.data["partial_sums"]["runs"][0]
     assert all(0 < r <= 1 for r in run["ratio"])
@@ -271,9 +286,7 @@ def test_instability_reports_the_reference_divergence_step():
     import bcast.sim.reference
 
     task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
-    std = trace(task, gains, controller="standard", runs=2, iters=60, seed=3)
-    mod = trace(task, gains, controller="modified", e=0.5, runs=2, iters=60, seed=3)
-    result = claims.check_instability(std, mod, 0.5, task, gains, make_perturbation("bernoulli"))
+    result = _check("instability", task, gains, 0.5, runs=2, iters=60, seed=3)
     ref = bcast.sim.reference.simulate(task, gains=gains, controller="standard", runs=2, iters=60, seed=3)
     steps = [r["divergence_step"] for r in result.data["standard"]]
     assert steps == [int(k) if k >= 0 else None for k in ref.divergence_step]
@@ -284,7 +297,7 @@ def test_instability_reports_the_reference_divergence_step():
         assert result.verdict == "holds"
         check = result.witness["interval_check"]
         assert check["verified"] and check["lower_bound_max_abs_x(k)"] > check["bound"]
-        assert result.data["modified_bounded"]["verdict"] == "unknown"  # only sampled
+        assert result.sub("modified_bounded").verdict == "unknown"  # only sampled
     else:
         assert result.verdict == "unknown"
 
@@ -292,9 +305,7 @@ def test_instability_reports_the_reference_divergence_step():
 def test_instability_witness_recomputed_by_hand():
     """The witness's printed x(0) and signs, run through eq. (4) by hand, leave the bound at the printed k."""
     task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
-    std = trace(task, gains, controller="standard", runs=1, iters=20, seed=0)
-    mod = trace(task, gains, controller="modified", e=0.5, runs=1, iters=20, seed=0)
-    w = claims.check_instability(std, mod, 0.5, task, gains, make_perturbation("bernoulli")).witness
+    w = _check("instability", task, gains, 0.5, runs=1, iters=20, seed=0).witness
     x = np.array(w["x(0)"])
     for j, beta in enumerate(np.array(w["beta(2j), j < m"])):
         k = 2 * j
@@ -310,16 +321,16 @@ def test_instability_interval_check_refuses_a_bounded_run():
     """The interval re-check must be able to fail: a consensus run never leaves the bound."""
     task, gains = make_task("consensus"), paper_gains(**CONSENSUS_GAINS)
     tr = trace(task, gains, controller="standard", runs=1, iters=8, seed=0)
-    check = claims.verify_standard_divergence(task, gains, task.x0, tr.beta[0, :4], 8, 1e8)
+    check = verify_standard_divergence(task, gains, task.x0, tr.beta[0, :4], 8, 1e8)
     assert not check["verified"] and check["lower_bound_max_abs_x(k)"] < 1e3
 
 
 def test_instability_with_a_continuous_perturbation_is_not_proved():
     task, gains = make_task("role-assignment"), paper_gains(**TABLE1_GAINS)
     p = make_perturbation("segmented-uniform")
-    std = trace(task, gains, controller="standard", perturbation=p, runs=1, iters=20, seed=0)
-    mod = trace(task, gains, controller="modified", e=0.5, perturbation=p, runs=1, iters=20, seed=0)
-    result = claims.check_instability(std, mod, 0.5, task, gains, p)
+    evidence = ProofEvidence(task, gains, 0.5, p, runs=1, iters=20, seed=0)
+    std = evidence.standard
+    result = CLAIMS["instability"].check(evidence)
     assert result.verdict in ("unknown", "fails")
     if result.verdict == "unknown" and std.divergence_step[0] >= 0:
         assert "probability 0" in result.detail
@@ -327,7 +338,7 @@ def test_instability_with_a_continuous_perturbation_is_not_proved():
 
 def test_printed_eq18_fails_rigorously_for_a_quartic_with_a_box_bound():
     """Non-constant Hessian: the violation must survive C1's rigorous interval bound on the box."""
-    from bcast.proofs_checks.taylor import box_omega
+    from bcast.proofs_checks.taylor import taylor_data
     from bcast.theory.tasks import task_from_expression
 
     task = task_from_expression("x_1_1**4 + x_2_1**4", N=2, n=1)
@@ -336,7 +347,9 @@ def test_printed_eq18_fails_rigorously_for_a_quartic_with_a_box_bound():
     sample = step_sample(task, gains, 1.0, 1.0 * beta, beta, np.array([0]))
     taylor = taylor_data(task, sample)
     assert not taylor.rigorous
-    result = claims.check_eq18([sample], [taylor], 1, 2, lambda: box_omega(task, [sample]))
+    evidence = ProofEvidence(task, gains, 1.0, samples=[sample])
+    result = CLAIMS["eq18"].check(evidence)
+    assert "omega_box" in vars(evidence)  # the rigorous bound was asked for (lazily)
     assert result.verdict == "fails"
     w = result.witness
     c = 0.01
@@ -346,3 +359,96 @@ def test_printed_eq18_fails_rigorously_for_a_quartic_with_a_box_bound():
     assert w["rhs_printed"] == pytest.approx(c * 1 * 4.0 + 0.5 * c * c * w["omega_0_rigorous_upper"] ** 2, rel=1e-12)
     assert w["omega_0_rigorous_upper"] >= math.sqrt(2) * 12 * (1 + c) ** 2 * (1 - 1e-12)
     assert lhs > w["rhs_printed"]
+
+
+# ---------------------------------------------------------------- the registry and the evidence
+
+
+@pytest.fixture(scope="module")
+def evidences():
+    """Two setups that reach different branches: consensus/Bernoulli (constant Hessian, exact proofs) and
+    role-assignment/segmented-uniform (estimated Hessian, |beta_ij| != 1, a diverging standard controller)."""
+    return {
+        "consensus": ProofEvidence(make_task("consensus"), paper_gains(**CONSENSUS_GAINS), 1.0,
+                                   runs=1, iters=40, seed=0),
+        "role-assignment": ProofEvidence(make_task("role-assignment"), paper_gains(**TABLE1_GAINS), 0.5,
+                                         "segmented-uniform", runs=1, iters=20, seed=0),
+    }
+
+
+@pytest.mark.parametrize("setup", ["consensus", "role-assignment"])
+@pytest.mark.parametrize("name", CLAIMS.names)
+def test_each_claim_returns_a_verdict_named_after_itself(evidences, setup, name):
+    claim = CLAIMS[name]
+    result = claim.check(evidences[setup])
+    assert isinstance(result, Verdict)
+    assert result.name == claim.name == name
+    assert result.method and result.detail
+    assert result.statement == claim.statement and claim.where
+    if result.corrected is not None:
+        assert isinstance(result.corrected, Verdict)
+        assert result.corrected.name == f"{name}_corrected" and result.corrected.statement
+    for sub in result.checks:
+        assert isinstance(sub, Verdict) and sub.method and sub.detail
+    if result.fails:
+        assert result.witness is not None
+    json.loads(result.to_json())  # plain JSON (allow_nan=False)
+
+
+def test_check_proofs_iterates_the_registry_in_order():
+    results = check_proofs(make_task("consensus"), paper_gains(**CONSENSUS_GAINS), 1.0, runs=1, iters=20, seed=0)
+    assert tuple(results) == CLAIMS.names == CLAIM_NAMES
+    assert all(isinstance(v, Verdict) and v.name == name for name, v in results.items())
+
+
+def test_eq3a_does_not_depend_on_which_claims_ran_before():
+    """eq. (3A)'s Monte Carlo continues the drawn pairs' stream whether or not they were drawn yet."""
+    def make():
+        return ProofEvidence(make_task("consensus", N=2, n=2), paper_gains(**CONSENSUS_GAINS), 1.0, "normal",
+                             runs=1, iters=20, seed=4)
+
+    alone = CLAIMS["eq3A"].check(make())
+    evidence = make()
+    CLAIMS["eq13"].check(evidence)
+    after = CLAIMS["eq3A"].check(evidence)
+    assert alone.to_dict() == after.to_dict()
+    assert alone.data["rows"][0]["ci_half_width_max"] > 0  # Monte Carlo: the stream was read
+
+
+def test_evidence_refuses_bad_input():
+    from bcast.errors import InputError
+
+    task, gains = make_task("consensus"), paper_gains(**CONSENSUS_GAINS)
+    with pytest.raises(InputError):
+        ProofEvidence(task, gains, 0.0)
+    with pytest.raises(InputError):
+        ProofEvidence(task, gains, 1.0, iters=1)
+    with pytest.raises(TypeError):
+        ProofEvidence(task, gains, 1.0, sample=[])  # not a part's name
+
+
+def test_interval_program_evaluate_matches_the_box_call():
+    import sympy
+    from mpmath import iv
+
+    from bcast.theory.intervals import IntervalProgram
+
+    x, y = sympy.symbols("x y")
+    program = IntervalProgram([x**2 * y - sympy.exp(y)], (x, y))
+    (box,) = program([1.0, -1.0], [2.0, 0.5])
+    (direct,) = program.evaluate([iv.mpf([1.0, 2.0]), iv.mpf([-1.0, 0.5])])
+    assert (box.a, box.b) == (direct.a, direct.b)
+    assert direct.a <= 4 * 0.5 - math.exp(0.5) <= direct.b  # a point value lies in the enclosure
+    with pytest.raises(ValueError):
+        program.evaluate([iv.mpf(1.0)])
+
+
+def test_a_non_finite_witness_is_null_in_json():
+    """One JSON policy (bcast.jsonio): a NaN in a witness is null, never the string "nan"."""
+    task, gains = make_task("consensus", N=2, n=1), paper_gains(**CONSENSUS_GAINS)
+    x = np.array([[[1.0], [np.nan]]])
+    sample = step_sample(task, gains, 1.0, x, np.ones((1, 2, 1)), np.array([0]))
+    result = _check("saturation_bound", task, gains, 1.0, samples=[sample])
+    assert result.verdict == "fails"
+    w = json.loads(result.to_json())["witness"]
+    assert w["x(2k)"] == [[1.0], [None]] and w["d_ij"] is None

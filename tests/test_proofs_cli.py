@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bcast.cli import main
-from bcast.proofs_checks.claims import CLAIM_NAMES
+from bcast.proofs_checks.claims import CLAIMS
 from bcast.theory.gains import paper_gains
 from bcast.theory.tasks import make_task
 
@@ -29,15 +29,22 @@ def _run_json(capsys, args):
 def test_json_shape(capsys):
     doc = _run_json(capsys, [*CONSENSUS, "--runs", "1", "--iters", "60"])
     assert list(doc) == ["claims"]
-    assert list(doc["claims"]) == list(CLAIM_NAMES)
+    assert list(doc["claims"]) == list(CLAIMS.names)
+    layout = {"name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data"}
     for name, claim in doc["claims"].items():
+        assert set(claim) == layout, name  # Verdict.to_dict(), the one result type
+        assert claim["name"] == name
+        assert claim["statement"] == CLAIMS[name].statement
         assert claim["verdict"] in ("holds", "fails", "unknown"), name
         assert isinstance(claim["detail"], str) and claim["detail"], name
         assert claim["witness"] is None or isinstance(claim["witness"], dict), name
         assert claim["corrected"] is None or isinstance(claim["corrected"], dict), name
         if claim["corrected"] is not None:
+            assert set(claim["corrected"]) == layout
             assert claim["corrected"]["verdict"] in ("holds", "fails", "unknown")
             assert claim["corrected"]["statement"]
+        for sub in claim["checks"]:
+            assert set(sub) == layout and sub["verdict"] in ("holds", "fails", "unknown"), name
         if claim["verdict"] == "fails":
             assert claim["witness"] is not None, name
 
@@ -51,7 +58,7 @@ def test_table_lists_every_claim(capsys):
     code = main(["proofs", *TABLE1, "--runs", "1", "--iters", "20"])
     out, err = capsys.readouterr()
     assert code == 0 and err == ""
-    for name in CLAIM_NAMES:
+    for name in CLAIMS.names:
         assert f"\n{name} " in out
 
 

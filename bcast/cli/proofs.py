@@ -3,8 +3,10 @@
     bcast proofs (--task NAME | --task-expr EXPR) --controller modified --gains ... --e E
                  [--perturbation NAME] [--runs R] [--iters K] [--seed S] [--json]
 
-``--json`` prints exactly one object ``{"claims": {name: {"verdict", "method",
-"detail", "witness", "corrected", "data"}}}``; the default is a readable table.
+``--json`` prints exactly one object ``{"claims": {name: Verdict.to_dict()}}``
+(name, verdict, method, detail, statement, checks, witness, corrected, data; see
+:mod:`bcast.theory.verdicts`), the claims in the order of
+:data:`bcast.proofs_checks.claims.CLAIMS`; the default is a readable table.
 """
 from __future__ import annotations
 
@@ -64,14 +66,17 @@ def run(args) -> int:
 
 
 def render_table(results) -> str:
-    """One block per claim: name, verdict, method, wrapped detail, corrected statement."""
+    """One block per claim: name, verdict, method, wrapped detail, sub-checks, corrected statement."""
     lines = [f"{'claim':<18} {'verdict':<8} method", "-" * 78]
     for name, result in results.items():
         lines.append(f"{name:<18} {result.verdict:<8} {result.method}")
         for chunk in textwrap.wrap(result.detail, DETAIL_WIDTH):
             lines.append(f"    {chunk}")
-        if result.corrected:
-            text = f"corrected [{result.corrected['verdict']}]: {result.corrected['statement']}"
+        for sub in result.checks:
+            lines += textwrap.wrap(f"{sub.name} [{sub.verdict}]: {sub.detail}", DETAIL_WIDTH + 4,
+                                   initial_indent="    - ", subsequent_indent="      ")
+        if result.corrected is not None:
+            text = f"corrected [{result.corrected.verdict}]: {result.corrected.statement}"
             for chunk in textwrap.wrap(text, DETAIL_WIDTH):
                 lines.append(f"    {chunk}")
     return "\n".join(lines)
