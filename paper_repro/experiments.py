@@ -430,8 +430,7 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
     and C5 do not depend on the gains, so the other sets of the same task reuse
     them and run ``check_c4`` and ``check_c2`` afresh (what check_all would do).
     """
-    from bcast.theory.conditions import check_all, check_c2
-    from bcast.theory.conditions_gains import check_c4
+    from bcast.theory.conditions import check_all, check_c2, check_c4
     from bcast.theory.gains import PAPER_GAIN_SETS
 
     c2_evidence = c2_evidence or {}
@@ -483,8 +482,5 @@ def proofs(config: ReproConfig, tasks: dict) -> dict:
 
 
 def _claim_json(claim) -> dict:
-    """verdict, method, detail, witness, corrected (the bulky per-sample ``data`` is left out)."""
-    from bcast.proofs_checks.run import jsonable
-
-    out = claim.to_json() if hasattr(claim, "to_json") else dict(claim)
-    return jsonable({key: value for key, value in out.items() if key != "data"})
+    """The claim's ``Verdict.to_dict()`` without its bulky per-sample ``data``."""
+    return {key: value for key, value in claim.to_dict().items() if key != "data"}

@@ -258,6 +258,8 @@ class ControllerSpec(NamedTuple):
     ``keywords``, validated and defaulted.  ``limits_step`` says whether the
     deterministic step is limited (then the saturation fraction is reported).
     ``note``: a reading or interpretation the outputs must name (CDRM).
+    ``c_schedule(gains, options)``, when given, is the perturbation gain the
+    controller uses in place of ``gains.c`` (CDRM's constant c_bar).
     """
 
     name: str
@@ -267,6 +269,11 @@ class ControllerSpec(NamedTuple):
     build: Callable[..., Controller]
     limits_step: bool = False
     note: str | None = None
+    c_schedule: Callable | None = None
+
+    def perturbation_gain(self, gains, options: dict):
+        """The c(k) this controller moves with, eqs. (4)/(10): ``gains.c`` unless the spec replaces it."""
+        return gains.c if self.c_schedule is None else self.c_schedule(gains, options)
 
     def describe(self, options: dict) -> str:
         """``"modified, e=1.0, limit=elementwise"``: the name and its options, for summaries."""

@@ -18,10 +18,15 @@ READING = (
 )
 
 
+def constant_c(gains, options):
+    """CDRM's perturbation gain: the constant c_bar at every k (reading)."""
+    c_bar = require_positive("c_bar", options["c_bar"])
+    return lambda k: c_bar
+
+
 def cdrm(gains, c_bar):
     """CDRM (interpretation): ``c(k)`` replaced by the constant ``c_bar``, deterministic step of eq. (4)."""
-    c_bar = require_positive("c_bar", c_bar)
-    return local_controller(gains.a, lambda k: c_bar, identity())
+    return local_controller(gains.a, constant_c(gains, {"c_bar": c_bar}), identity())
 
 
 def _c_zero(context):
@@ -40,4 +45,5 @@ SPEC = ControllerSpec(
     ),
     build=cdrm,
     note=READING,
+    c_schedule=constant_c,
 )
