@@ -110,15 +110,18 @@ def test_constants_broadcast_to_the_batch_shape():
     assert linear.hessian(np.ones((5, N, n)))[:, 3, 3].tolist() == [2.0] * 5
 
 
-def test_compile_expression_vector_matrix_fix_the_symbol_order():
+def test_compile_expression_vector_task_fix_the_symbol_order():
     a, b = sympy.symbols("a b", real=True)
     f = codegen.compile_expression(a - 2 * b, (a, b))
     assert f(np.array([[1.0, 0.0], [0.0, 1.0]])).tolist() == [1.0, -2.0]
     assert f(np.array([1.0, 1.0])).shape == ()
     v = codegen.compile_vector([a, b, sympy.Integer(1)], (b, a))
     assert v(np.array([[1.0, 2.0]])).tolist() == [[2.0, 1.0, 1.0]]
-    m = codegen.compile_matrix([[a, b], [b * a, 0]], (a, b))
-    assert m(np.array([2.0, 3.0])).tolist() == [[2.0, 3.0], [6.0, 0.0]]
+    # The Hessian is compiled from its upper triangle and mirrored, in the given symbol order:
+    # J = a^2 b + 3 b over (b, a) at b = 2, a = 3 has H = [[0, 2a], [2a, 2b]].
+    task = codegen.compile_task(a**2 * b + 3 * b, (b, a), 1, 2)
+    assert task.gradient(np.array([[2.0, 3.0]])).tolist() == [[12.0, 12.0]]
+    assert task.hessian(np.array([[2.0, 3.0]])).tolist() == [[0.0, 6.0], [6.0, 4.0]]
     with pytest.raises(ValueError):
         f(np.zeros((2, 3)))
 

@@ -92,35 +92,6 @@ def compile_vector(exprs: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol])
     return evaluate
 
 
-def compile_matrix(matrix, symbols: Sequence[sympy.Symbol]) -> Callable[[Array], Array]:
-    """``f(X) -> (..., rows, cols)`` for a sympy Matrix or a list of rows.
-
-    A symmetric matrix compiles only its upper triangle and mirrors it.
-    """
-    matrix = sympy.Matrix(matrix)
-    rows, cols = matrix.shape
-    symmetric = rows == cols and matrix.is_symmetric(simplify=False)
-    if symmetric:
-        index = [(r, c) for r in range(rows) for c in range(r, cols)]
-    else:
-        index = [(r, c) for r in range(rows) for c in range(cols)]
-    entries = compile_vector([matrix[r, c] for r, c in index], symbols)
-    r_index = np.array([r for r, _ in index], dtype=int)
-    c_index = np.array([c for _, c in index], dtype=int)
-
-    def evaluate(X: Array) -> Array:
-        flat = entries(X)
-        out = np.empty(flat.shape[:-1] + (rows, cols), dtype=float)
-        out[..., r_index, c_index] = flat
-        if symmetric:
-            out[..., c_index, r_index] = flat
-        return out
-
-    evaluate.matrix = matrix
-    evaluate.symbols = tuple(symbols)
-    return evaluate
-
-
 def gradient_exprs(expr: sympy.Expr, symbols: Sequence[sympy.Symbol]) -> list[sympy.Expr]:
     """The partial derivatives of ``expr`` in symbol order, as plain sympy expressions."""
     return [sympy.diff(expr, s) for s in symbols]
