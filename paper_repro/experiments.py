@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bcast.evidence import c2_evidence_from_simulation
 from bcast.paper_repro import stats
 from bcast.paper_repro.config import ReproConfig
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
@@ -70,13 +71,6 @@ def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, i
     )
 
 
-def c2_evidence_of(result) -> dict:
-    """C2 evidence (bcast.theory.conditions) from one simulation of the modified controller."""
-    from bcast.theory.conditions import c2_evidence_from_simulation
-
-    return c2_evidence_from_simulation(result)
-
-
 def _int_or_none(value):
     return None if value is None or value < 0 else int(value)
 
@@ -127,7 +121,7 @@ def role_assignment_figures(config: ReproConfig, tasks: dict) -> dict:
                         iters=config.iters_role, seed=seed, radius=config.radius)
         outcomes = run_outcomes(many, task.targets, config.radius)
         if controller == "modified":
-            out["c2_evidence"] = c2_evidence_of(many)
+            out["c2_evidence"] = c2_evidence_from_simulation(many)
         out["controllers"][controller] = {
             "cost": result.cost[0],
             "snapshots": snapshots,
@@ -223,7 +217,7 @@ def table2(config: ReproConfig, tasks: dict) -> list[dict]:
             outcomes = run_outcomes(result, task.targets, config.radius)
             entry[controller] = cell_verdict(outcomes)
             if controller == "modified":
-                entry["c2_evidence"] = c2_evidence_of(result)
+                entry["c2_evidence"] = c2_evidence_from_simulation(result)
             runs = outcomes.size
             entry["fraction_converged"][controller] = float(np.sum(outcomes == "converge") / runs)
             entry["fraction_diverged"][controller] = float(np.sum(outcomes == "diverge") / runs)
@@ -362,7 +356,7 @@ def table3_times(config: ReproConfig, tasks: dict, runs: int) -> dict:
         times[controller] = np.where(t >= 0, t, stats.NOT_CONVERGED)
         saturation[controller] = _median_or_none(result.saturation_fraction)
         if controller == "modified":
-            evidence = c2_evidence_of(result)
+            evidence = c2_evidence_from_simulation(result)
     return times, saturation, evidence
 
 
@@ -423,19 +417,20 @@ def table3(config: ReproConfig, tasks: dict) -> dict:
 
 
 def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None) -> dict:
-    """Theorem 1's C1-C5 (bcast.theory.conditions) for every printed gain set.
+    """Theorem 1's conditions (bcast.theory.conditions.CONDITIONS) for every printed gain set.
 
     Role assignment (overlap reading) for Table 1 and Table 2's rows, consensus
     for the consensus gains.  C2 gets the modified controller's simulation
     evidence for that gain set (``c2_evidence[name]``, from
-    ``c2_evidence_from_simulation``).  ``check_all`` runs once per task; C1, C3
-    and C5 do not depend on the gains, so the other sets of the same task reuse
-    them and run ``check_c4`` and ``check_c2`` afresh (what check_all would do).
+    ``bcast.evidence.c2_evidence_from_simulation``).  ``check_all`` runs once per
+    task; the other sets of the same task reuse the verdicts of the conditions
+    that need neither the gains nor the C2 evidence, and rerun the others (what
+    check_all would do).
     """
-    from bcast.theory.conditions import check_all, check_c2
-    from bcast.theory.conditions_gains import check_c4
+    from bcast.theory.conditions import CONDITIONS, check_all
     from bcast.theory.gains import PAPER_GAIN_SETS
 
+    per_gain_set = {"gains", "c2_evidence"}
     c2_evidence = c2_evidence or {}
     out, by_task = {}, {}
     for name, values in PAPER_GAIN_SETS.items():
@@ -447,8 +442,9 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
             by_task[task.name] = results
         else:
             shared = by_task[task.name]
-            results = {"C1": shared["C1"], "C2": check_c2(task, evidence=evidence), "C3": shared["C3"],
-                       "C4": check_c4(gains), "C5": shared["C5"]}
+            inputs = {"task": task, "box": None, "gains": gains, "perturbation": bernoulli(), "c2_evidence": evidence}
+            results = {key: condition.run(inputs) if per_gain_set & set(condition.needs) else shared[key]
+                       for key, condition in CONDITIONS.items()}
         out[name] = {
             "task": task.name,
             "gains": dict(values),

@@ -424,17 +424,20 @@ def fmt_pct(value):
 
 
 def conditions_section(cond) -> list[str]:
+    from bcast.theory.conditions import CONDITIONS
+
+    names = CONDITIONS.names
     lines = [
-        "## Theorem 1's conditions C1-C5 (bcast.theory.conditions.check_all)",
+        f"## Theorem 1's conditions {names[0]}-{names[-1]} (bcast.theory.conditions.check_all)",
         "",
         "Role-assignment task (overlap reading) for Table 1 and the Table 2 rows, consensus task for the consensus "
         "gains; Bernoulli ±1 perturbation. 'holds' only with a proof; sampled evidence alone gives 'unknown'.",
         "",
-        "| gain set | task | gains | C1 | C2 | C3 | C4 | C5 |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| gain set | task | gains | " + " | ".join(names) + " |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in names) + " |",
     ]
     for name, entry in cond.items():
-        verdicts = " | ".join(_verdict_cell(entry.get(key)) for key in ("C1", "C2", "C3", "C4", "C5"))
+        verdicts = " | ".join(_verdict_cell(entry.get(key)) for key in names)
         lines.append(f"| {name} | {entry['task']} | {gains_text(entry['gains'])} | {verdicts} |")
     lines += ["", "Why (every verdict other than 'holds', once per distinct explanation):", ""]
     for key, names, detail, method in _grouped_details(cond, lambda verdict: verdict != "holds"):
@@ -445,9 +448,11 @@ def conditions_section(cond) -> list[str]:
 
 def _grouped_details(cond, wanted):
     """[(condition, [gain-set names], detail, method)] for verdicts with wanted(verdict), grouped."""
+    from bcast.theory.conditions import CONDITIONS
+
     groups = {}
     for name, entry in cond.items():
-        for key in ("C1", "C2", "C3", "C4", "C5"):
+        for key in CONDITIONS.names:
             if wanted(entry.get(key)):
                 slot = (key, entry.get(key), entry["detail"].get(key), entry.get("method", {}).get(key, ""))
                 groups.setdefault(slot, []).append(name)

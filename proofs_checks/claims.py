@@ -717,7 +717,7 @@ def check_eq20(samples, taylors, n, N, e, c4, gains, trace_sums) -> ClaimResult:
                      f"for every realisation (C4: {sum_a.detail})")
         if witness is None:
             witness = {"proof": "sum_k ahat(k) <= sum_k a(k) < oo", "sum_k_a(k)": closed[0] if closed else None,
-                       "c4_sum_a_diverges": sum_a.to_json()}
+                       "c4_sum_a_diverges": sum_a.to_dict()}
     elif sum_a is not None and sum_a.verdict == "holds":
         parts.append("sum a = oo (C4); divergence of sum ahat then follows from the corrected lower bound under C2, "
                      "which a simulation cannot prove")

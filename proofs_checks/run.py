@@ -9,7 +9,7 @@ The evidence, shared by the claims:
    states near the visited ones, fresh beta, even k log-uniform up to
    ``DRAWN_K_FACTOR * iters`` (the claims are for every k >= 0);
 3. the standard controller (eq. (4)) on the same draws, for ``instability``;
-4. C4's verdicts (:func:`bcast.theory.conditions_gains.check_c4`).
+4. C4's verdicts (:func:`bcast.theory.conditions.check_c4`).
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def _perturbation(perturbation):
 
 def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000, seed=0) -> dict:
     """``{claim name: ClaimResult}`` for every claim in :data:`bcast.proofs_checks.claims.CLAIM_NAMES`."""
-    from bcast.theory.conditions_gains import check_c4
+    from bcast.theory.conditions import check_c4
 
     e = require_positive("e", e)
     perturbation = _perturbation(perturbation)

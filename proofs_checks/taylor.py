@@ -162,7 +162,7 @@ def segment_box(samples):
 def box_omega(task, samples):
     """C1 on the box of all sampled segments (:func:`bcast.theory.conditions.check_c1`).
 
-    Returns (omega_0 or None, CheckResult): omega_0 is check_c1's rigorous upper
+    Returns (omega_0 or None, Verdict): omega_0 is check_c1's rigorous upper
     bound on the Hessian's spectral norm over the box when C1 holds there.
     """
     from bcast.theory.conditions import check_c1

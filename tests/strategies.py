@@ -363,7 +363,7 @@ def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, limit=None):
 
 @st.composite
 def c4_gains(draw):
-    """Paired power-law gains meeting C4 by construction (closed-form rules of bcast.theory.conditions_gains):
+    """Paired power-law gains meeting C4 by construction (closed-form rules of bcast.theory.conditions.c4):
     0 < cp <= ap - 11/20, 3/5 <= ap <= 1 (so 2 (ap - cp) > 1, sum a = oo, sum c = oo, sum (a/c)^2 < oo, a, c -> 0)."""
     from bcast.theory.gains import paper_gains
 

@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given
 
 from bcast.errors import InputError
+from bcast.evidence import c2_evidence_from_simulation
 from bcast.theory.conditions import (
-    CheckResult,
-    c2_evidence_from_simulation,
+    CONDITIONS,
     check_all,
     check_c1,
     check_c2,
@@ -18,6 +18,7 @@ from bcast.theory.conditions import (
 from bcast.theory.gains import parse_gains
 from bcast.theory.perturbations import make_perturbation
 from bcast.theory.tasks import make_task, task_from_expression
+from bcast.theory.verdicts import Verdict
 
 from tests.strategies import diagonal_quadratics
 from tests.tolerances import INTERVAL_BOUND_SLACK
@@ -157,21 +158,20 @@ def test_bad_boxes_raise_input_error(box):
 
 
 def test_c2_without_evidence_is_unknown():
-    result = check_c2(make_task("consensus"))
+    result = check_c2()
     assert result.verdict == "unknown"
     assert "not of J alone" in result.detail
 
 
 def test_c2_evidence_divergence_fails_and_bounded_is_unknown():
-    task = make_task("consensus")
     diverged = {"controller": "standard", "runs": 3, "iters": 100, "diverged": [False, True, True],
                 "divergence_step": [-1, 7, 9], "max_abs_state": 1e9}
-    result = check_c2(task, diverged)
+    result = check_c2(diverged)
     assert result.verdict == "fails"
     assert result.detail.startswith("run 1 diverged at step 7")
     assert result.witness["run"] == 1 and result.witness["step"] == 7
     bounded = dict(diverged, diverged=[False] * 3, divergence_step=[-1] * 3, max_abs_state=90.0)
-    result = check_c2(task, bounded)
+    result = check_c2(bounded)
     assert result.verdict == "unknown"
     assert "bounded in 3 runs of 100 steps" in result.detail
 
@@ -185,7 +185,7 @@ def test_c2_evidence_from_real_simulations():
     evidence = c2_evidence_from_simulation(standard)
     assert evidence["runs"] == 2 and evidence["iters"] == 60
     if any(evidence["diverged"]):
-        result = check_c2(task, evidence)
+        result = check_c2(evidence)
         assert result.verdict == "fails"
         r = result.witness["run"]
         assert result.witness["step"] == int(standard.divergence_step[r])
@@ -194,7 +194,7 @@ def test_c2_evidence_from_real_simulations():
     evidence = c2_evidence_from_simulation(modified)
     assert not any(evidence["diverged"])
     assert evidence["max_abs_state"] == pytest.approx(np.nanmax(np.abs(modified.positions)))
-    assert check_c2(task, evidence).verdict == "unknown"
+    assert check_c2(evidence).verdict == "unknown"
 
 
 # ----------------------------------------------------------------------------- C3
@@ -249,11 +249,11 @@ def test_c3_role_assignment_minimiser_sits_on_a_cone():
             assert plus > 0 and minus > 0  # J rises both ways: not differentiable there
 
 
-def test_check_all_returns_c1_to_c5():
+def test_check_all_returns_every_condition_in_order():
     results = check_all(make_task("consensus"), parse_gains("a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16"),
                         make_perturbation("bernoulli"))
-    assert list(results) == ["C1", "C2", "C3", "C4", "C5"]
-    assert all(isinstance(r, CheckResult) for r in results.values())
+    assert tuple(results) == CONDITIONS.names
+    assert all(isinstance(r, Verdict) and r.name == name for name, r in results.items())
     assert results["C1"].verdict == "holds" and results["C3"].verdict == "holds"
 
 

@@ -1,7 +1,7 @@
 """C4 (gains) and C5 (perturbations) checks, and the shared verdict type.
 
 Expected C4 verdicts are computed here from the exponents with exact
-rationals (p-series rules), independently of theory/conditions_gains.py; the
+rationals (p-series rules), independently of theory/conditions/c4.py; the
 symbolic path for expression schedules is cross-checked against them.  The
 paper's gain sets are judged by the same independent rules, never by the
 paper's claim that they satisfy C4.
@@ -20,9 +20,9 @@ from hypothesis import strategies as st
 from tests import strategies as S
 from tests.tolerances import INVERSE_MOMENT_QUAD_RTOL, SUM_A_ZETA_RTOL
 from bcast.theory import gains as G
-from bcast.theory.conditions_gains import check_c4, check_c5
+from bcast.theory.conditions import check_c4, check_c5
 from bcast.theory.perturbations import make_perturbation
-from bcast.theory.verdicts import VERDICTS, CheckResult, combine
+from bcast.theory.verdicts import VERDICTS, Verdict, combine
 
 C4_NAMES = (
     "a_paired", "c_paired", "a_positive", "c_positive", "a_to_zero", "c_to_zero",
@@ -52,18 +52,18 @@ def expected_c4(a_params, c_params) -> dict:
     }
 
 
-def sub_verdicts(result: CheckResult) -> dict:
+def sub_verdicts(result: Verdict) -> dict:
     return {check.name: check.verdict for check in result.checks}
 
 
-def assert_well_formed(result: CheckResult, names):
+def assert_well_formed(result: Verdict, names):
     assert result.verdict in VERDICTS
     assert tuple(check.name for check in result.checks) == tuple(names)
     for check in result.checks:
         assert check.verdict in VERDICTS and check.detail
         if check.verdict == "fails":
             assert check.witness, f"{check.name} fails without a witness"
-    json.dumps(result.to_json())  # JSON-serialisable
+    assert json.loads(result.to_json()) == result.to_dict()  # JSON-serialisable, no NaN
 
 
 @given(S.power_law_params(), S.power_law_params(), st.booleans())
@@ -157,16 +157,14 @@ def test_nonpositive_expression_cannot_sum_to_infinity():
 
 
 @pytest.mark.parametrize("name", list(G.PAPER_GAIN_SETS))
-def test_paper_gain_sets_are_judged_by_the_rules(name, capsys):
+def test_paper_gain_sets_are_judged_by_the_rules(name):
     values = G.PAPER_GAIN_SETS[name]
     result = check_c4(G.paper_gains(**values))
     assert_well_formed(result, C4_NAMES)
     exact = {key: Fraction(str(value)) for key, value in values.items()}
     expected = expected_c4((exact["a0"], exact["av"], exact["ap"]), (exact["c0"], 0, exact["cp"]))
     assert sub_verdicts(result) == expected
-    with capsys.disabled():
-        failing = [check.name for check in result.checks if check.verdict != "holds"]
-        print(f"\nC4 {name}: {result.verdict} {failing}")
+    assert result.verdict == ("holds" if all(v == "holds" for v in expected.values()) else "fails")
 
 
 def test_table1_sum_a_witness_is_the_true_finite_sum():
@@ -259,12 +257,14 @@ def test_c5_normal_is_unbounded_and_fails_the_moments():
 
 
 def _leaf(name, value):
-    return CheckResult(name=name, verdict=value, method="test", detail=value)
+    return Verdict(name=name, verdict=value, method="test", detail=value)
 
 
 @given(st.lists(st.sampled_from(VERDICTS), min_size=1, max_size=6))
 def test_combine_is_the_three_valued_conjunction(values):
-    result = combine("X", [_leaf(f"c{i}", v) for i, v in enumerate(values)])
+    leaves = [_leaf(f"c{i}", v) for i, v in enumerate(values)]
+    result = combine("X", leaves, data={"n": len(values)})
+    assert isinstance(result, Verdict) and result.checks == tuple(leaves) and result.data == {"n": len(values)}
     if "fails" in values:
         assert result.verdict == "fails"
     elif "unknown" in values:
@@ -282,7 +282,7 @@ def test_combine_of_nothing_proves_nothing():
 
 def test_bad_verdict_is_refused():
     with pytest.raises(ValueError):
-        CheckResult(name="x", verdict="maybe", method="m", detail="d")
+        Verdict(name="x", verdict="maybe", method="m", detail="d")
 
 
 def test_series_with_a_pole_is_not_said_to_converge():

@@ -8,8 +8,9 @@ import sys
 import pytest
 
 from bcast.cli import main
+from bcast.theory.conditions import CONDITIONS
 
-CONDITIONS = ["C1", "C2", "C3", "C4", "C5"]
+VERDICT_FIELDS = {"name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data"}
 
 
 def run_json(capsys, *argv):
@@ -21,12 +22,15 @@ def run_json(capsys, *argv):
 
 
 def assert_shape(report):
-    assert list(report["conditions"]) == CONDITIONS
-    for result in report["conditions"].values():
+    assert set(report) == {"task", "gains", "perturbation", "box", "conditions"}
+    assert tuple(report["conditions"]) == CONDITIONS.names
+    for name, result in report["conditions"].items():
+        assert set(result) == VERDICT_FIELDS and result["name"] == name  # Verdict.to_dict()
         assert result["verdict"] in ("holds", "fails", "unknown")
         assert isinstance(result["method"], str) and isinstance(result["detail"], str)
+        assert isinstance(result["data"], dict)
         for sub in result["checks"]:
-            assert {"name", "verdict", "detail"} <= set(sub)
+            assert set(sub) == VERDICT_FIELDS
             assert sub["verdict"] in ("holds", "fails", "unknown")
 
 
@@ -34,7 +38,7 @@ def test_consensus_json(capsys):
     report = run_json(capsys, "--task", "consensus")
     assert_shape(report)
     conditions = report["conditions"]
-    assert conditions["C1"]["verdict"] == "holds" and conditions["C1"]["omega_0"] == 2
+    assert conditions["C1"]["verdict"] == "holds" and conditions["C1"]["data"]["omega_0"] == 2
     assert conditions["C2"]["verdict"] == "unknown"
     assert conditions["C3"]["verdict"] == "holds"
     # the paper's gains for consensus are the default (bcast.cli.options.default_gains_spec)
@@ -75,7 +79,7 @@ def test_user_expression_and_box(capsys):
     report = run_json(capsys, "--task-expr", "x_1_1**4", "--n", "1", "--box=-1,1")
     assert_shape(report)
     assert report["conditions"]["C1"]["verdict"] == "holds"
-    assert report["conditions"]["C1"]["omega_0"] >= 12
+    assert report["conditions"]["C1"]["data"]["omega_0"] >= 12
     report = run_json(capsys, "--task-expr", "x_1_1**4", "--n", "1")
     assert report["conditions"]["C1"]["verdict"] == "fails"
 
@@ -85,7 +89,7 @@ def test_role_assignment_json_and_c2_simulation(capsys):
                       "--iters", "40")
     assert_shape(report)
     c = report["conditions"]
-    assert c["C1"]["verdict"] == "fails" and "witness" in c["C1"]
+    assert c["C1"]["verdict"] == "fails" and c["C1"]["witness"]
     assert c["C3"]["verdict"] != "holds"
     assert c["C2"]["verdict"] in ("unknown", "fails")
     assert "2 runs of 40 steps" in c["C2"]["method"]
@@ -169,6 +173,6 @@ def test_floor_division_gains_on_the_command_line(capsys):
                      "--c-expr", "6/(floor(k/2)+1)**0.86")
     slashes = run_json(capsys, "--task", "role-assignment", "--a-expr", "2.1/(k//2+151)**1.55",
                        "--c-expr", "6/(k//2+1)**0.86")
-    c4 = [{key: value for key, value in report["conditions"]["C4"].items() if key != "gains"}
+    c4 = [{key: value for key, value in report["conditions"]["C4"].items() if key != "data"}
           for report in (slashes, floor)]
     assert c4[0] == c4[1] and c4[0]["verdict"] == "fails"  # ap = 1.55 > 1: sum a(k) converges

@@ -15,7 +15,7 @@ from bcast.proofs_checks.taylor import taylor_data
 from bcast.proofs_checks.trace import effective_gain, gamma, step_sample, trace
 from tests.strategies import c4_gains, proof_step_samples, proof_tasks, saturation_levels
 from tests.tolerances import PROOF_IDENTITY_RTOL
-from bcast.theory.conditions_gains import check_c4
+from bcast.theory.conditions import check_c4
 from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
 from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
 from bcast.theory.tasks import make_task

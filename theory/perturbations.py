@@ -14,7 +14,7 @@ Generator fills ``random`` in C order from one stream).
   unbounded and E|1/beta| = ∞.
 
 ``sympy_variable()`` gives the same law as a ``sympy.stats`` random symbol,
-used by ``bcast.theory.conditions_gains.check_c5`` to compute moments exactly.
+used by ``bcast.theory.conditions.check_c5`` to compute moments exactly.
 """
 from __future__ import annotations
 

@@ -32,7 +32,7 @@ from bcast.jsonio import to_jsonable
 
 VERDICTS = ("holds", "fails", "unknown")
 
-__all__ = ["VERDICTS", "Verdict", "combine", "CheckResult"]
+__all__ = ["VERDICTS", "Verdict", "combine"]
 
 
 @dataclass(frozen=True)
@@ -92,51 +92,6 @@ class Verdict:
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
 
 
-@dataclass(frozen=True)
-class CheckResult:  # legacy shape, removed once conditions and claims use Verdict (issue 8)
-    """One check's verdict with the method used and the evidence.
-
-    ``checks`` holds the sub-checks (each a CheckResult), ``witness`` the
-    counterexample or proof certificate (JSON-friendly dict), ``data`` any
-    further numbers worth reporting (exact values, partial sums, ...).
-    """
-
-    name: str
-    verdict: str
-    method: str
-    detail: str
-    checks: tuple = ()
-    witness: dict | None = None
-    data: dict | None = None
-
-    def __post_init__(self):
-        if self.verdict not in VERDICTS:
-            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
-        object.__setattr__(self, "checks", tuple(self.checks))
-
-    def to_json(self) -> dict:
-        """A JSON-serialisable dict: verdict, method, detail, checks, witness, data."""
-        out = {"verdict": self.verdict, "method": self.method, "detail": self.detail}
-        subs = []
-        for sub in self.checks:
-            entry = {"name": sub.name, "verdict": sub.verdict, "detail": sub.detail}
-            if sub.method:
-                entry["method"] = sub.method
-            if sub.witness is not None:
-                entry["witness"] = sub.witness
-            if sub.data:
-                entry["data"] = sub.data
-            if sub.checks:
-                entry["checks"] = sub.to_json()["checks"]
-            subs.append(entry)
-        out["checks"] = subs
-        if self.witness is not None:
-            out["witness"] = self.witness
-        if self.data:
-            out.update({key: value for key, value in self.data.items() if key not in out})
-        return out
-
-
 def combine(name: str, checks: Iterable[Verdict], method: str = "all sub-checks", **fields) -> Verdict:
     """Conjunction of sub-checks: fails if any fails, holds if all hold, else unknown.
 
@@ -159,4 +114,4 @@ def combine(name: str, checks: Iterable[Verdict], method: str = "all sub-checks"
         detail = f"all {len(checks)} sub-checks hold" if checks else "no sub-checks"
     if not checks:
         verdict = "unknown"
-    return CheckResult(name=name, verdict=verdict, method=method, detail=detail, checks=checks, **fields)
+    return Verdict(name=name, verdict=verdict, method=method, detail=detail, checks=checks, **fields)

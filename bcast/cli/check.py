@@ -2,7 +2,8 @@
 
 Prints a table (condition, verdict, method, detail, sub-checks indented) or,
 with ``--json``, exactly one JSON object ``{"task", "gains", "perturbation",
-"box", "conditions": {"C1": {...}, ..., "C5": {...}}}``.  Exit code 0 whenever
+"box", "conditions": {name: Verdict.to_dict()}}`` (one entry per condition of
+:data:`bcast.theory.conditions.CONDITIONS`, in order).  Exit code 0 whenever
 the check ran, whatever the verdicts; bad input raises InputError (exit 2 via
 :mod:`bcast.cli`).
 """
@@ -77,8 +78,9 @@ def _c2_evidence(args, task, gains, perturbation):
             if getattr(args, name) is not None:
                 raise InputError(f"--{name.replace('_', '-')} needs --c2-controller")
         return None
+    from bcast.evidence import c2_evidence_from_simulation
     from bcast.sim.engine import simulate
-    from bcast.theory.conditions import c2_evidence_from_simulation
+
     e = args.e
     if args.c2_controller == "modified" and e is None:
         e = default_e(task.name)
@@ -135,9 +137,10 @@ def _table(report: dict) -> str:
     for name, result in report["conditions"].items():
         lines.append(f"{name:<10} {result['verdict']:<8} {result['method']}")
         lines.append(f"{'':<10} {'':<8} {result['detail']}")
-        if "omega_0" in result and "omega_0" not in result["detail"]:
-            lines.append(f"{'':<10} {'':<8} omega_0 = {result['omega_0']:.6g} ({result.get('omega_0_norm')})")
-        for sub in result.get("checks", []):
+        data = result["data"]
+        if "omega_0" in data and "omega_0" not in result["detail"]:
+            lines.append(f"{'':<10} {'':<8} omega_0 = {data['omega_0']:.6g} ({data.get('omega_0_norm')})")
+        for sub in result["checks"]:
             lines.append(f"    - {sub['name']}: {sub['verdict']}: {sub['detail']}")
     return "\n".join(lines)
 
@@ -169,7 +172,7 @@ def run(args) -> int:
         "gains": _gains_summary(args, gains, task.name),
         "perturbation": perturbation.name,
         "box": args.box,
-        "conditions": {name: result.to_json() for name, result in results.items()},
+        "conditions": {name: result.to_dict() for name, result in results.items()},
     }
     report = _jsonable(report)
     if args.json:

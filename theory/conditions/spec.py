@@ -1,0 +1,57 @@
+"""The spec of one of Theorem 1's conditions: its name, what it says, what it needs, its check.
+
+A condition is one module (``c1.py`` ... ``c5.py``) that ends with its
+``CONDITION = Condition(...)``; the registry
+:data:`bcast.theory.conditions.CONDITIONS` lists them, and everything that needs
+"all conditions" (``check_all``, the CLI table, the reproduction report, the
+tests) iterates the registry.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from bcast.theory.verdicts import Verdict
+
+__all__ = ["INPUTS", "Condition"]
+
+#: The inputs a condition's check may take, by keyword:
+#: ``task`` (a ``bcast.theory.tasks.Task``), ``box`` (C1's domain, see
+#: :func:`~bcast.theory.conditions.boxes.normalise_box`), ``gains``
+#: (``bcast.theory.gains.Gains``), ``perturbation`` (a
+#: ``bcast.theory.perturbations`` law) and ``c2_evidence`` (simulation evidence,
+#: keys documented in :func:`~bcast.theory.conditions.c2.check_c2`).
+INPUTS = ("task", "box", "gains", "perturbation", "c2_evidence")
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One condition of Theorem 1.
+
+    Parameters
+    ----------
+    name : str
+        ``"C1"`` ... ``"C5"``; the key of the registry and of ``check_all``'s result.
+    title : str
+        The condition as the paper states it, in one line.
+    needs : tuple of str
+        The inputs (among :data:`INPUTS`) that ``check`` takes, by keyword, in
+        its signature's order.
+    check : callable
+        ``check(**{need: value}) -> Verdict`` named ``name``.
+    """
+
+    name: str
+    title: str
+    needs: tuple[str, ...]
+    check: Callable[..., Verdict]
+
+    def __post_init__(self):
+        object.__setattr__(self, "needs", tuple(self.needs))
+        unknown = [need for need in self.needs if need not in INPUTS]
+        if unknown:
+            raise ValueError(f"condition {self.name}: unknown inputs {unknown}; choose among {INPUTS}")
+
+    def run(self, inputs: Mapping[str, object]) -> Verdict:
+        """The verdict of ``check`` given only the inputs it needs (``inputs`` may hold more)."""
+        return self.check(**{need: inputs[need] for need in self.needs})
