@@ -13,7 +13,7 @@ from bcast.jsonio import to_jsonable
 from bcast.theory.verdicts import Verdict
 
 __all__ = ["Claim", "EQUALITY_RTOL", "BOUND_RTOL", "corrected", "finite_rows", "search", "element_witness",
-           "sampled", "is_unit", "rel_diff", "inv", "col", "pointwise_claim", "c4_sub", "verdict_json",
+           "sampled", "is_unit", "rel_diff", "inv", "col", "pointwise_claim", "c4_sub",
            "sum_a_closed_form"]
 
 #: Two float evaluations of the same real number through a handful of
@@ -178,11 +178,6 @@ def c4_sub(c4, name):
         if sub.name == name:
             return sub
     return None
-
-
-def verdict_json(result) -> dict:
-    """A condition's verdict as a JSON dict (a Verdict, or the legacy CheckResult until C4 migrates)."""
-    return result.to_dict() if isinstance(result, Verdict) else result.to_json()
 
 
 def sum_a_closed_form(gains):

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.proofs_checks.claims.common import (
-    BOUND_RTOL, Claim, c4_sub, corrected, element_witness, sampled, search, sum_a_closed_form, verdict_json,
+    BOUND_RTOL, Claim, c4_sub, corrected, element_witness, sampled, search, sum_a_closed_form,
 )
 from bcast.theory.verdicts import Verdict
 
@@ -93,7 +93,7 @@ def check(evidence) -> Verdict:
                      f"for every realisation (C4: {sum_a.detail})")
         if witness is None:
             witness = {"proof": "sum_k ahat(k) <= sum_k a(k) < oo", "sum_k_a(k)": closed[0] if closed else None,
-                       "c4_sum_a_diverges": verdict_json(sum_a)}
+                       "c4_sum_a_diverges": sum_a.to_dict()}
     elif sum_a is not None and sum_a.verdict == "holds":
         parts.append("sum a = oo (C4); divergence of sum ahat then follows from the corrected lower bound under C2, "
                      "which a simulation cannot prove")
