@@ -2,6 +2,17 @@
 
     python scripts/snapshot_outputs.py record DIR     # write DIR/<name>.json
     python scripts/snapshot_outputs.py compare DIR    # diff the current outputs against DIR
+    python scripts/snapshot_outputs.py compare DIR --verdict-layout   # old snapshots mapped first
+
+``--verdict-layout`` maps snapshots recorded before the unified Verdict (issue 8)
+into its layout before comparing: every condition and claim entry becomes
+``{name, verdict, method, detail, statement, checks, witness, corrected, data}``
+(keys that used to be merged into a condition's entry move under ``data``;
+``corrected`` dicts become Verdicts; C4prime's sub-checks and instability's
+contrast become sub-verdicts; ``gains.paper_default`` became ``gains.default``).
+Only what did not exist before is taken from the new output (the new
+``statement`` texts and the method strings of the new sub-verdicts); every
+value that existed must be equal.
 
 Each case is a ``bcast`` command line run in-process through ``bcast.cli.main``;
 ``repro`` cases store the written ``tables.json``.  ``compare`` prints every
@@ -88,13 +99,58 @@ def differences(old, new, path="$"):
     return []
 
 
+VERDICT_KEYS = ("name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data")
+
+
+def _old_verdict(name, old, new):
+    """An old condition/claim entry in the unified Verdict layout (see the module docstring)."""
+    new = new or {}
+    out = {"name": name, "verdict": old["verdict"], "method": old.get("method", new.get("method")),
+           "detail": old["detail"], "statement": new.get("statement"), "checks": [],
+           "witness": old.get("witness"), "corrected": None,
+           "data": dict(old.get("data") or {}) if "data" in old else {}}
+    for key, value in old.items():  # condition entries merged their data into the top level
+        if key not in (*VERDICT_KEYS, "corrected"):
+            out["data"][key] = value
+    new_checks = {c["name"]: c for c in new.get("checks", [])}
+    subs = old.get("checks") or out["data"].pop("sub_checks", None) or []
+    if name == "instability" and "modified_bounded" in out["data"]:
+        subs = [{"name": "modified_bounded", **out["data"].pop("modified_bounded")}]
+    out["checks"] = [_old_verdict(s["name"], s, new_checks.get(s["name"])) for s in subs]
+    if name == "C4prime" and out["witness"] and "sub_checks" in out["witness"]:
+        out["witness"] = {"sub_checks": [_old_verdict(s["name"], s, new_checks.get(s["name"]))
+                                         for s in out["witness"]["sub_checks"]]}
+    if old.get("corrected"):
+        corrected = dict(old["corrected"])
+        base = {key: corrected.pop(key) for key in ("statement", "verdict", "method", "detail", "witness")}
+        out["corrected"] = {"name": f"{name}_corrected", **base, "checks": [], "corrected": None, "data": corrected}
+    if "data" not in new and new:
+        out.pop("data")  # tables.json's claim entries leave the bulky data out
+    return out
+
+
+def migrate_verdict_layout(name: str, old, new):
+    """``old`` (recorded before issue 8) in the current layout, for :func:`differences`."""
+    old = json.loads(json.dumps(old))
+    if name.startswith("check_"):
+        old["conditions"] = {c: _old_verdict(c, v, new["conditions"].get(c)) for c, v in old["conditions"].items()}
+        old["gains"]["default"] = new["gains"].get("default") if old["gains"].pop("paper_default", None) else None
+    if name.startswith("proofs_"):
+        old["claims"] = {c: _old_verdict(c, v, new["claims"].get(c)) for c, v in old["claims"].items()}
+    if name.startswith("repro_"):
+        for label, claims in old["proofs"].items():
+            old["proofs"][label] = {c: _old_verdict(c, v, new["proofs"][label].get(c)) for c, v in claims.items()}
+    return old
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) < 2 or argv[0] not in ("record", "compare"):
         print(__doc__)
         return 2
     mode, directory, *names = argv
-    names = names or list(CASES)
+    layout = "--verdict-layout" in names
+    names = [n for n in names if n != "--verdict-layout"] or list(CASES)
     os.makedirs(directory, exist_ok=True)
     failed = 0
     for name in names:
@@ -108,7 +164,10 @@ def main(argv=None) -> int:
             continue
         with open(path, encoding="utf-8") as handle:
             old = json.load(handle)
-        diff = differences(old, json.loads(json.dumps(value)))
+        new = json.loads(json.dumps(value))
+        if layout:
+            old = migrate_verdict_layout(name, old, new)
+        diff = differences(old, new)
         print(f"{name}: {'same' if not diff else f'{len(diff)} differences'}")
         for line in diff[:40]:
             print("   ", line)
