@@ -15,21 +15,40 @@ C4 rules compare exponents exactly (``2*(0.95 - 0.45) == 1`` exactly).
 Table 1's gains (reading, READING.md): a(k) = a0/(k/2 + 1 + av)^ap on even k,
 held on odd k, with k/2 integer division; c(k) = c0/(k/2 + 1)^cp likewise.
 That is ``PairedPowerLaw(a0, av, ap)`` and ``PairedPowerLaw(c0, 0, cp)``.
+
+sympy is imported only when a symbolic form is asked for (``.expr``, ``K``,
+expression schedules), so reading the printed gain sets and evaluating power
+laws numerically (``bcast simulate`` on a built-in task) never loads it.
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from fractions import Fraction
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import sympy
 
 from bcast.errors import InputError
 
-#: The step symbol of expression schedules and of every ``.expr``.
-K = sympy.Symbol("k", integer=True, nonnegative=True)
+if TYPE_CHECKING:
+    import sympy
+
+
+@functools.lru_cache(maxsize=None)
+def step_symbol() -> "sympy.Symbol":
+    """``K``: the step symbol ``k`` (integer, nonnegative) of expression schedules and of every ``.expr``."""
+    import sympy
+
+    return sympy.Symbol("k", integer=True, nonnegative=True)
+
+
+def __getattr__(name: str):
+    # ``K`` is built on first use so that importing this module does not import sympy.
+    if name == "K":
+        return step_symbol()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 # Printed numbers of the paper (a0, av, ap, c0, cp), each as a dict.
 GAIN_KEYS = ("a0", "av", "ap", "c0", "cp")
@@ -91,6 +110,8 @@ def _decimal_fraction(name: str, text: str) -> Fraction:
 
 
 def _rational(value: Fraction) -> sympy.Rational:
+    import sympy
+
     return sympy.Rational(value.numerator, value.denominator)
 
 
@@ -131,8 +152,10 @@ class PairedPowerLaw:
 
     @property
     def expr(self) -> sympy.Expr:
+        import sympy
+
         scale, shift, exponent = (_rational(self.exact[key]) for key in ("scale", "shift", "exponent"))
-        return scale / (sympy.floor(K / 2) + 1 + shift) ** exponent
+        return scale / (sympy.floor(step_symbol() / 2) + 1 + shift) ** exponent
 
     def __repr__(self):
         return f"PairedPowerLaw(scale={self.scale!r}, shift={self.shift!r}, exponent={self.exponent!r})"
@@ -180,6 +203,8 @@ class Constant:
 
 def rationalize(expr: sympy.Expr) -> sympy.Expr:
     """Replace each sympy Float by the exact decimal it prints as (0.95 -> 19/20)."""
+    import sympy
+
     floats = expr.atoms(sympy.Float)
     return expr.xreplace({f: sympy.Rational(str(f)) for f in floats}) if floats else expr
 
@@ -202,9 +227,10 @@ class ExpressionSchedule:
         if not isinstance(text, str):
             raise InputError(f"gain expression must be text, got {text!r}")
         self.text = text
-        self.expr = rationalize(parse_expression(text, {"k": K}))
+        k = step_symbol()
+        self.expr = rationalize(parse_expression(text, {"k": k}))
         self.spec = {"expression": text}
-        self._compiled = compile_expression(self.expr, (K,))
+        self._compiled = compile_expression(self.expr, (k,))
 
     def __call__(self, k):
         k = np.asarray(k)
