@@ -61,21 +61,11 @@ def _nanmax(values) -> float:
 def constant_hessian(task):
     """The Hessian (nN, nN) when it is provably constant, else None.
 
-    Consensus: 2I (closed form, bcast.theory.tasks).  A user expression that is a
-    polynomial of total degree <= 2 in its symbols: its exact Hessian.
+    Asked of the task's family (:meth:`bcast.theory.tasks.Task.constant_hessian`):
+    consensus and formation have constant closed forms; a user expression has one
+    when it is a polynomial of total degree <= 2 (its exact Hessian).
     """
-    if task.name == "consensus":
-        return np.asarray(task.hessian(np.asarray(task.x0, dtype=float)), dtype=float)
-    if task.name != "expression":
-        return None
-    import sympy
-
-    expr = task.expr
-    if not expr.is_polynomial(*task.symbols):
-        return None
-    if sympy.Poly(expr, *task.symbols).total_degree() > 2:
-        return None
-    return np.asarray(task.hessian(np.asarray(task.x0, dtype=float)), dtype=float)
+    return task.constant_hessian()
 
 
 def _norms(H):

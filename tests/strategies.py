@@ -288,6 +288,44 @@ def diagonal_quadratics(draw, max_vars=4):
     return text, N, n, weights, centres
 
 
+# ---------------------------------------------------------------- task families
+
+#: Valid values of every task-family parameter (bcast.theory.tasks.base.Parameter), by name.
+#: A family with a parameter missing here makes task_parameters fail: add its values.
+TASK_PARAMETER_VALUES = {
+    "lam": st.sampled_from([1.0, 1e6, 1e30]),
+}
+#: Values every family must refuse for the parameter (with a one-line InputError).
+BAD_TASK_PARAMETER_VALUES = {
+    "lam": (-1.0, 0.0, float("nan"), float("inf"), "big"),
+}
+
+
+@st.composite
+def task_parameters(draw, family):
+    """``{name: value}`` for each of ``family.parameters``, valid by construction."""
+    missing = [p.name for p in family.parameters if p.name not in TASK_PARAMETER_VALUES]
+    if missing:
+        raise KeyError(f"tests/strategies.py has no values for task parameter(s) {missing}")
+    return {p.name: draw(TASK_PARAMETER_VALUES[p.name]) for p in family.parameters}
+
+
+@st.composite
+def family_tasks(draw, family, *, max_N=3, max_n=2, runs=2):
+    """A task of the built-in ``family`` (N <= max_N, n <= max_n) with its own drawn targets,
+    and a batch of states x (runs, N, n); targets and states are >= 4 apart (separated_points),
+    away from the singular points of eq. (6)."""
+    from bcast.theory.tasks import make_task
+
+    n = draw(st.integers(1, max_n))
+    N = draw(st.integers(1, min(max_N, 10**n // (runs + 1))))  # separated_points has 10^n cells
+    points = draw(separated_points(N, n, runs + 1))
+    targets, x = points[:N], points[N:].reshape(runs, N, n)
+    task = make_task(family.name, N=N, n=n, targets=targets if family.has_targets else None,
+                     **draw(task_parameters(family)))
+    return task, x
+
+
 # ---------------------------------------------------------------- simulation
 
 

@@ -1,4 +1,8 @@
-"""Tasks (theory/tasks.py): built-in closed forms vs compiled sympy, derivatives, validation."""
+"""Tasks (theory/tasks/): derivatives, layouts, validation, limits.
+
+Per-family properties (closed forms vs sympy, metadata, defaults, parameter refusals,
+formation's conditions) are in tests/test_task_families.py, parametrised over the registry.
+"""
 import functools
 
 import numpy as np
@@ -9,9 +13,8 @@ from hypothesis import strategies as st
 
 from bcast.errors import InputError
 from tests import strategies as S
-from tests.tolerances import BATCH_VS_SINGLE_RTOL, BUILTIN_VS_COMPILED_RTOL, FD_RTOL, FD_STEP
+from tests.tolerances import BATCH_VS_SINGLE_RTOL, FD_RTOL, FD_STEP
 from bcast.theory import tasks as T
-from bcast.theory.codegen import compile_task
 
 
 def central_difference(f, x, out_shape):
@@ -26,45 +29,23 @@ def central_difference(f, x, out_shape):
     return np.moveaxis(np.array(columns), 0, -1).reshape(out_shape)
 
 
-@st.composite
-def small_tasks(draw, names=T.TASK_NAMES):
-    """A built-in task with N <= 3, n <= 2 and, at separated points, a state x (runs, N, n)."""
-    name = draw(st.sampled_from(names))
-    N = draw(st.integers(1, 3))
-    n = draw(st.integers(1, 2))
-    runs = 2
-    points = draw(S.separated_points(N, n, runs + 1))
-    targets, x = points[:N], points[N:].reshape(runs, N, n)
-    lam = draw(st.sampled_from([1.0, 1e6, 1e30])) if name != "consensus" else None
-    return T.make_task(name, N=N, n=n, targets=targets, lam=lam), x
-
-
-@given(small_tasks())
-def test_builtin_numpy_cost_equals_compiled_sympy_cost(case):
-    task, x = case
-    compiled = compile_task(task.expr, task.symbols, task.N, task.n)
-    np.testing.assert_allclose(task.cost(x), compiled.cost(x), rtol=BUILTIN_VS_COMPILED_RTOL)
-    assert task.cost(x).shape == x.shape[:1]
-    assert task.cost(x[0]).shape == ()
-
-
 @functools.lru_cache(maxsize=None)
-def default_task(name, N, n, lam):
+def default_task(name, N, n, params):
     """Compiled once per size: the default layout's targets (compilation is the slow part)."""
-    return T.make_task(name, N=N, n=n, lam=lam)
+    return T.make_task(name, N=N, n=n, **dict(params))
 
 
 @st.composite
 def tasks_and_states(draw):
     """A cached built-in task (N in 2..3, n in 1..2) and a state separated from its targets.
 
-    N >= 2: for N = 1 the overlap term is the constant lam (an empty product), which
+    N >= 2: for N = 1 eq. (6)'s overlap term is the constant lam (an empty product), which
     swallows the attraction term in floating point, so differences of J are meaningless.
     """
-    name = draw(st.sampled_from(T.TASK_NAMES))
+    family = T.FAMILIES[draw(st.sampled_from(T.TASK_NAMES))]
     N, n = draw(st.integers(2, 3)), draw(st.integers(1, 2))
-    lam = None if name == "consensus" else draw(st.sampled_from([1.0, 1e30]))
-    task = default_task(name, N, n, lam)
+    params = draw(S.task_parameters(family))
+    task = default_task(family.name, N, n, tuple(sorted(params.items())))
     return task, draw(S.separated_points(N, n, 1, avoid=task.targets))
 
 
@@ -84,14 +65,6 @@ def test_builtin_gradient_and_hessian_match_finite_differences(case):
     # Relative to the matrix scale: entries can be sums that cancel to 1e-3 of it.
     np.testing.assert_allclose(task.hessian(batch)[0], hessian, rtol=0,
                                atol=BATCH_VS_SINGLE_RTOL * np.max(np.abs(hessian)))
-
-
-def test_consensus_closed_forms_match_codegen():
-    task = T.make_task("consensus", N=3, n=2)
-    compiled = compile_task(task.expr, task.symbols, 3, 2)
-    x = np.random.default_rng(0).uniform(0, 100, (4, 3, 2))
-    np.testing.assert_allclose(task.gradient(x), compiled.gradient(x), rtol=1e-14)
-    np.testing.assert_array_equal(task.hessian(x), compiled.hessian(x))
 
 
 def test_table1_role_assignment_derivatives():
@@ -187,7 +160,8 @@ def test_user_expression_task():
         ({"name": "role-assignment", "lam": -1.0}, "lam must be > 0"),
         ({"name": "role-assignment", "lam": 0.0}, "lam must be > 0"),
         ({"name": "role-assignment", "lam": float("nan")}, "lam must be finite"),
-        ({"name": "consensus", "lam": 1.0}, "lam applies only"),
+        ({"name": "consensus", "lam": 1.0}, "lam is not a parameter of the consensus task (it takes no parameters)"),
+        ({"name": "role-assignment", "lamda": 1.0}, "lamda is not a parameter of the role-assignment task (it takes lam)"),
         ({"name": "consensus", "N": 0}, "N must be a positive integer"),
         ({"name": "consensus", "n": 2.5}, "n must be a positive integer"),
         ({"name": "consensus", "x0": [["a", "b"]]}, "x0 must be an array of numbers"),

@@ -11,6 +11,12 @@ COMPILED_VS_SYMPY_RTOL = 1e-10
 # same formula with products and sums taken in a different order (<= 36 factors).
 BUILTIN_VS_COMPILED_RTOL = 1e-12
 
+# A family's closed-form cost / gradient / Hessian (float64 numpy) vs its sympy J evaluated
+# exactly (``expr.xreplace`` at the same float point, evalf to 30 digits): only the float
+# formula's own rounding, relative to the largest |value| (gradient entries are differences
+# that can cancel).  Measured <= 1e-15 for every built-in family at N <= 3; x1000 margin.
+CLOSED_FORM_VS_EXACT_RTOL = 1e-12
+
 # Central finite differences with step FD_STEP * (1 + |x|) (Richardson-extrapolated over
 # h and h/2 in test_codegen, so there the h^2 term cancels: 46656 x^4 at 0 broke the plain
 # difference). Plain differences (test_tasks): truncation error

@@ -1,19 +1,13 @@
-"""Coordination tasks: a cost J over the stacked robot positions x = [x_1^T ... x_N^T]^T.
+"""What every task family shares: :class:`Task`, :class:`TaskFamily`, the default layout, the limits.
 
-Built-ins (:data:`TASK_NAMES`), with ``p_j`` the target of robot j and ``||.||`` Euclidean:
+A task is a cost J over the stacked robot positions x = [x_1^T ... x_N^T]^T (shape
+(N, n) per state).  Everything that differs between tasks lives in the task's
+:class:`TaskFamily` (one module per family, listed by :data:`bcast.theory.tasks.FAMILIES`);
+:class:`Task` only dispatches to it, so no code branches on a task's name.
 
-- ``consensus``, eq. (21) in the reading of READING.md: J = sum_i ||x_i - p_i||^2
-  (robot i must reach target i).
-- ``role-assignment``, eq. (6) with the overlap-term reading of READING.md:
-  J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||
-  (a robot-to-robot distance, which is what keeps robots apart).
-- ``role-assignment-as-printed``, eq. (6) literally as printed:
-  J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||
-  (i < j over robot i and target j).
-
-Defaults are Table 1 in the reading of READING.md (:data:`TABLE1_X0`,
-:data:`TABLE1_TARGETS`, :data:`TABLE1_LAMBDA` = 1e30, N = 6, n = 2).  For any other
-N or n the default layout is deterministic (:func:`default_layout`):
+Default layout (:func:`default_layout`): Table 1 in the reading of READING.md
+(:data:`TABLE1_X0`, :data:`TABLE1_TARGETS`, N = 6, n = 2); for any other N or n a
+deterministic layout:
 
 - n = 1: robots evenly spaced on [10, 90], targets evenly spaced on [30, 70]
   (a single robot at 90 with its target at 50);
@@ -24,45 +18,37 @@ N or n the default layout is deterministic (:func:`default_layout`):
   are 50.  A single robot starts at c + 40 e_1 with its target at c.
 
 All targets are distinct and no robot starts on a target or on another robot, so
-both role-assignment costs are finite at x0.
-
-Built-in costs are hand-written vectorised numpy (consensus at N = 10,000 is
-cheap); ``expr`` is built symbolically from the same formula and the
-role-assignment gradient and Hessian are compiled from it by
-:mod:`bcast.theory.codegen`.  Consensus uses its closed forms 2(x - p) and 2I.
+the role-assignment costs are finite at x0.
 
 The symbolic side (``symbols``, ``expr``, ``compiled`` and so the C1/C3 checks of
 ``bcast check``) is refused with an InputError beyond :data:`MAX_EXPRESSION_SYMBOLS`
-symbols N*n, and for the role-assignment tasks beyond :data:`MAX_SYMBOLIC_ROLE_N`
-robots (:meth:`Task.require_symbolic`); ``cost`` (and consensus' closed-form
-``gradient``/``hessian``) never build sympy and work at any N.
+symbols N*n and beyond the family's own robot limit (:meth:`Task.require_symbolic`).
+A family's closed forms never build sympy and work at any N; importing this
+module, building a built-in task and evaluating its closed forms never imports
+sympy (it is imported by the symbolic properties only).
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-import sympy
 
-from bcast.errors import InputError, require_positive
-from bcast.theory import codegen
-from bcast.theory.parser import parse_expression
+from bcast.errors import InputError
 
-TASK_NAMES = ("consensus", "role-assignment", "role-assignment-as-printed")
-EXPRESSION_TASK = "expression"
+if TYPE_CHECKING:
+    import sympy
+
+    from bcast.theory import codegen
 
 #: Largest N*n of a symbolic J (user expressions, and ``expr`` of a built-in task): the
 #: Hessian has (N*n)^2 symbolic entries.  Measured for ``bcast check --task consensus`` on a
 #: 2-core machine: N*n = 200: 3.9 s, 300: 8.2 s, 400: 17.7 s (also with --box, and with
 #: n = 1), 600: 76 s and 1.3 GB; N = 10^9 was killed for lack of memory.
 MAX_EXPRESSION_SYMBOLS = 400
-#: Largest N of a role-assignment task's symbolic J (products over the N^2 robot/target
-#: pairs).  Measured ``bcast check --task role-assignment --box=0,100``: N = 6: 1.8 s,
-#: N = 7: 2.6 s (n = 3: 2.2 s), N = 8: 44 s, N = 9 and N = 12 (n = 1): over 60 s; without
-#: --box N = 12: 3.7 s, N = 20: 10 s, N = 40: 52 s.  The limit covers the --box path.
-MAX_SYMBOLIC_ROLE_N = 7
 #: Largest N*n of any built-in task: its (N, n) layout arrays alone are 16 bytes per
 #: coordinate (x0 and targets), so N = 10^9 would need 32 GB before anything runs.
 #: Far above what ``bcast simulate`` uses (N = 10,000, n = 2 is 2*10^4).
@@ -70,28 +56,114 @@ MAX_TASK_COORDINATES = 10**7
 
 TABLE1_N = 6
 TABLE1_n = 2
-TABLE1_LAMBDA = 1e30
 TABLE1_X0 = ((90, 60), (80, 80), (60, 90), (40, 90), (20, 80), (10, 60))
 TABLE1_TARGETS = ((50, 80), (40, 60), (60, 60), (30, 40), (50, 40), (70, 40))
 
-READINGS = {
-    "consensus": "eq. (21) read as J = sum_i ||x_i - p_i||^2 (READING.md)",
-    "role-assignment": "eq. (6) with the overlap term read as lam / prod_{i<j} ||x_i - x_j|| (READING.md)",
-    "role-assignment-as-printed": "eq. (6) as printed: overlap term lam / prod_{i<j} ||x_i - p_j||",
-}
-DESCRIPTIONS = {
-    "consensus": "consensus, eq. (21): J = sum_i ||x_i - p_i||^2",
-    "role-assignment": "role assignment, eq. (6): J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||",
-    "role-assignment-as-printed": (
-        "role assignment, eq. (6) as printed: J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||"
-    ),
-}
 TABLE1_READING = "Table 1 positions in the reading of READING.md"
 LAYOUT_READING = "default layout of bcast.theory.tasks.default_layout (not from the paper)"
+
+Array = np.ndarray
+
+
+# ------------------------------------------------------------------ the family type
+
+
+class Parameter(NamedTuple):
+    """A keyword a family takes (e.g. role assignment's ``lam``).
+
+    ``validate(name, value)`` returns the value to store or raises InputError
+    (one line); ``default`` is used when the keyword is not given (or is None).
+    """
+
+    name: str
+    default: Any
+    validate: Callable[[str, Any], Any]
+    help: str
+
+
+class TaskFamily(NamedTuple):
+    """One kind of task: everything that differs between tasks, in one place.
+
+    Attributes
+    ----------
+    name : str
+        The registry name (``make_task(name)``, ``bcast --task name``).
+    description : str
+        One line: the cost, citing the paper's equation number (or saying it is not the paper's).
+    reading : str or None
+        The READING.md reading the family follows; None when it follows none.
+    expr : callable
+        ``expr(task) -> sympy.Expr``: J over ``task.symbols`` (imports sympy itself).
+    default_gains : mapping
+        ``{"a0", "av", "ap", "c0", "cp"}`` of Table 1's gain form, eq. (4)/(8);
+        a paper's set is the very dict of :mod:`bcast.theory.gains`, never a copy.
+    default_e : float
+        The saturation level e of eq. (7) used when none is given.
+    defaults_source : str
+        A short phrase saying where ``default_gains`` and ``default_e`` come from.
+    defaults_from_paper : bool
+        True when both defaults are printed in the paper.
+    parameters : tuple of Parameter
+        The keywords ``make_task`` accepts for this family.
+    has_targets : bool
+        Whether the task has targets p (``make_task`` builds them from the layout).
+    cost, gradient, hessian : callable or None
+        Closed forms ``f(task, x)`` over a batch x of shape (..., N, n), returning
+        (...), (..., N, n) and (..., N*n, N*n) (robot-major); vectorised numpy that
+        never warns (called under ``np.errstate(all="ignore")``).  None: compiled
+        from ``expr`` by :mod:`bcast.theory.codegen`.
+    constant_hessian : callable or None
+        ``constant_hessian(task)``: the exact Hessian (N*n, N*n) when it is provably
+        constant, else None.  None here: the family's Hessian is never constant.
+    max_symbolic_N : int or None
+        Largest N whose symbolic J is built (None: only :data:`MAX_EXPRESSION_SYMBOLS` applies).
+    symbolic_growth : str
+        How the symbolic J grows with N, for the refusal message (``"{N2}"`` is N^2).
+    """
+
+    name: str
+    description: str
+    reading: str | None
+    expr: Callable[["Task"], "sympy.Expr"]
+    default_gains: Mapping[str, float]
+    default_e: float
+    defaults_source: str
+    defaults_from_paper: bool
+    parameters: tuple[Parameter, ...] = ()
+    has_targets: bool = True
+    cost: Callable[["Task", Array], Array] | None = None
+    gradient: Callable[["Task", Array], Array] | None = None
+    hessian: Callable[["Task", Array], Array] | None = None
+    constant_hessian: Callable[["Task"], Array | None] | None = None
+    max_symbolic_N: int | None = None
+    symbolic_growth: str = ""
+
+    def resolve_params(self, given: Mapping[str, Any]) -> dict:
+        """``given`` keywords (None = not given) validated, with the defaults filled in.
+
+        A keyword the family does not take raises InputError naming what it takes.
+        """
+        known = {parameter.name: parameter for parameter in self.parameters}
+        for key, value in given.items():
+            if value is not None and key not in known:
+                takes = ", ".join(known) if known else "no parameters"
+                raise InputError(f"{key} is not a parameter of the {self.name} task (it takes {takes})")
+        params = {}
+        for parameter in self.parameters:
+            value = given.get(parameter.name)
+            if value is None:
+                value = parameter.default
+            params[parameter.name] = parameter.validate(parameter.name, value)
+        return params
+
+
+# ------------------------------------------------------------------ layout and symbols
 
 
 def symbols_for(N: int, n: int) -> tuple[sympy.Symbol, ...]:
     """The robot-major symbols x_<i>_<d> (1-based, real) of an N-robot, n-dim task."""
+    import sympy
+
     return tuple(sympy.Symbol(f"x_{i}_{d}", real=True) for i in range(1, N + 1) for d in range(1, n + 1))
 
 
@@ -124,7 +196,36 @@ def default_layout(N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     return x0, targets
 
 
-def _frozen(array: np.ndarray | None) -> np.ndarray | None:
+def exact(value: float) -> sympy.Rational:
+    """A float as the exact decimal it was written as (1e30 -> 10**30, 0.1 -> 1/10)."""
+    import sympy
+
+    return sympy.Rational(repr(float(value)))
+
+
+def robot_symbols(task: "Task") -> list[list]:
+    """``task.symbols`` grouped per robot: ``[[x_1_1, ..., x_1_n], ..., [x_N_1, ...]]``."""
+    s, n = task.symbols, task.n
+    return [list(s[i * n:(i + 1) * n]) for i in range(task.N)]
+
+
+def exact_targets(task: "Task") -> list[list]:
+    """The targets as exact rationals, per robot (see :func:`exact`)."""
+    return [[exact(v) for v in row] for row in task.targets]
+
+
+def squared_distance(a, b):
+    """``||a - b||^2`` of two coordinate lists, as a sympy sum."""
+    import sympy
+
+    return sympy.Add(*[(ai - bi) ** 2 for ai, bi in zip(a, b)])
+
+
+# ------------------------------------------------------------------ the task
+
+
+def frozen_array(array) -> np.ndarray | None:
+    """A read-only float copy (None stays None): the arrays a Task holds."""
     if array is None:
         return None
     array = np.array(array, dtype=float)
@@ -132,16 +233,11 @@ def _frozen(array: np.ndarray | None) -> np.ndarray | None:
     return array
 
 
-def _exact(value: float) -> sympy.Rational:
-    """A float as the exact decimal it was written as (1e30 -> 10**30)."""
-    return sympy.Rational(repr(float(value)))
-
-
 @dataclass(frozen=True, eq=False)
 class Task:
-    """A coordination task; see the module docstring.  Arrays are (N, n), read-only."""
+    """A coordination task of a :class:`TaskFamily`; see the module docstring.  Arrays are (N, n), read-only."""
 
-    name: str
+    family: TaskFamily
     N: int
     n: int
     x0: np.ndarray
@@ -150,12 +246,20 @@ class Task:
     reading: str | None = None
     description: str = ""
 
+    @property
+    def name(self) -> str:
+        """The family's name (``"consensus"``, ``"expression"``, ...)."""
+        return self.family.name
+
+    def __repr__(self) -> str:
+        return f"Task(name={self.name!r}, N={self.N}, n={self.n}, params={self.params!r})"
+
     # -- symbolic ------------------------------------------------------------------
     def require_symbolic(self) -> None:
         """Raise InputError (one line) if J is too large to build symbolically.
 
-        Limits: N*n <= :data:`MAX_EXPRESSION_SYMBOLS`, and N <= :data:`MAX_SYMBOLIC_ROLE_N`
-        for the role-assignment tasks.  Cheap: nothing is built.
+        Limits: N*n <= :data:`MAX_EXPRESSION_SYMBOLS`, and N <= the family's
+        ``max_symbolic_N`` (role assignment: 7).  Cheap: nothing is built.
         """
         m = self.N * self.n
         advice = "use a smaller --N or --n; bcast simulate handles any N"
@@ -164,11 +268,12 @@ class Task:
                 f"bcast check builds J symbolically over N*n = {self.N}*{self.n} = {m} symbols; "
                 f"at most {MAX_EXPRESSION_SYMBOLS} are supported ({advice})"
             )
-        if self.name in TASK_NAMES and self.name != "consensus" and self.N > MAX_SYMBOLIC_ROLE_N:
+        limit = self.family.max_symbolic_N
+        if limit is not None and self.N > limit:
+            growth = self.family.symbolic_growth.format(N2=self.N**2)
             raise InputError(
-                f"bcast check builds the {self.name} J symbolically as products over N^2 = {self.N**2} "
-                f"pairs; at most N = {MAX_SYMBOLIC_ROLE_N} robots are supported, got N = {self.N} "
-                f"({advice})"
+                f"bcast check builds the {self.name} J symbolically as {growth}; at most N = {limit} "
+                f"robots are supported, got N = {self.N} ({advice})"
             )
 
     @cached_property
@@ -184,35 +289,27 @@ class Task:
         Refused with InputError beyond the limits of :meth:`require_symbolic`.
         """
         self.require_symbolic()
-        if self.name == EXPRESSION_TASK:
-            return parse_expression(self.params["expression"], {s.name: s for s in self.symbols})
-        x = [list(self.symbols[i * self.n:(i + 1) * self.n]) for i in range(self.N)]
-        p = [[_exact(v) for v in row] for row in self.targets]
-
-        def sq(a, b):
-            return sympy.Add(*[(ai - bi) ** 2 for ai, bi in zip(a, b)])
-
-        if self.name == "consensus":
-            return sympy.Add(*[sq(x[i], p[i]) for i in range(self.N)])
-        N = self.N
-        attraction = sympy.Add(*[sympy.Mul(*[sympy.sqrt(sq(x[i], p[j])) for j in range(N)]) for i in range(N)])
-        other = x if self.name == "role-assignment" else p
-        overlap = sympy.Mul(*[sympy.sqrt(sq(x[i], other[j])) for i in range(N) for j in range(i + 1, N)])
-        return attraction + _exact(self.params["lam"]) / overlap
+        return self.family.expr(self)
 
     @cached_property
     def symbolic_gradient(self) -> tuple[sympy.Expr, ...]:
         """dJ/dx_r as sympy expressions in :attr:`symbols` order, derived once per task."""
+        from bcast.theory import codegen
+
         return tuple(codegen.gradient_exprs(self.expr, self.symbols))
 
     @cached_property
     def symbolic_hessian(self) -> dict:
         """``{(r, c): d^2J/dx_r dx_c}`` for r <= c, nonzero entries only, derived once per task."""
+        from bcast.theory import codegen
+
         return codegen.sparse_hessian(self.symbolic_gradient, self.symbols)
 
     @cached_property
     def compiled(self) -> codegen.CompiledTask:
         """``expr`` compiled by :func:`bcast.theory.codegen.compile_task` (Hessian on first use)."""
+        from bcast.theory import codegen
+
         return codegen.compile_task(self.expr, self.symbols, self.N, self.n)
 
     # -- numeric -------------------------------------------------------------------
@@ -225,37 +322,42 @@ class Task:
     def cost(self, x) -> np.ndarray:
         """J at each state of ``x`` (shape (..., N, n)) -> shape (...).  Never warns."""
         x = self._check_shape(x)
+        if self.family.cost is None:
+            return self.compiled.cost(x)
         with np.errstate(all="ignore"):
-            if self.name == "consensus":
-                # einsum on the flattened difference: ~2x faster than a reduction
-                # over two short trailing axes, and the same for every batch size.
-                diff = (x - self.targets).reshape(x.shape[:-2] + (-1,))
-                return np.einsum("...i,...i->...", diff, diff)
-            if self.name in TASK_NAMES:
-                return _role_assignment_cost(x, self.targets, self.params["lam"], self.name)
-        return self.compiled.cost(x)
+            return self.family.cost(self, x)
 
     def gradient(self, x) -> np.ndarray:
         """dJ/dx at each state, shape (..., N, n)."""
         x = self._check_shape(x)
-        if self.name == "consensus":
-            with np.errstate(all="ignore"):
-                return 2.0 * (x - self.targets)
-        return self.compiled.gradient(x)
+        if self.family.gradient is None:
+            return self.compiled.gradient(x)
+        with np.errstate(all="ignore"):
+            return self.family.gradient(self, x)
 
     def hessian(self, x) -> np.ndarray:
         """d^2J/dx^2 at each state, shape (..., N*n, N*n), robot-major.
 
-        Consensus returns its closed form 2I without building sympy; it is still a dense
-        (N*n)^2 array per state (3.2 GB at N = 10,000, n = 2), so use it at moderate N.
+        A closed-form Hessian (consensus, formation) needs no sympy; it is still a
+        dense (N*n)^2 array per state (3.2 GB at N = 10,000, n = 2), so use it at
+        moderate N.
         """
         x = self._check_shape(x)
-        if self.name == "consensus":
-            m = self.N * self.n
-            out = np.zeros(x.shape[:-2] + (m, m))
-            out[..., np.arange(m), np.arange(m)] = 2.0
-            return out
-        return self.compiled.hessian(x)
+        if self.family.hessian is None:
+            return self.compiled.hessian(x)
+        with np.errstate(all="ignore"):
+            return self.family.hessian(self, x)
+
+    def constant_hessian(self) -> np.ndarray | None:
+        """The exact Hessian (N*n, N*n) when J's Hessian is provably constant, else None.
+
+        Decided by the family: consensus and formation have constant closed forms; a
+        user expression has one when it is a polynomial of total degree <= 2.
+        """
+        if self.family.constant_hessian is None:
+            return None
+        H = self.family.constant_hessian(self)
+        return None if H is None else np.asarray(H, dtype=float)
 
     def describe(self) -> dict:
         """Short summary for reports and JSON."""
@@ -268,20 +370,11 @@ class Task:
         }
 
 
-def _role_assignment_cost(x: np.ndarray, targets: np.ndarray, lam: float, name: str) -> np.ndarray:
-    """Eq. (6), vectorised over the batch (both overlap readings)."""
-    N = targets.shape[0]
-    to_targets = np.sqrt(((x[..., :, None, :] - targets) ** 2).sum(-1))  # (..., i, j)
-    attraction = to_targets.prod(-1).sum(-1)
-    upper_i, upper_j = np.triu_indices(N, 1)
-    if name == "role-assignment":
-        pairs = np.sqrt(((x[..., upper_i, :] - x[..., upper_j, :]) ** 2).sum(-1))
-    else:
-        pairs = to_targets[..., upper_i, upper_j]
-    return attraction + lam / pairs.prod(-1)
+# ------------------------------------------------------------------ construction
 
 
-def _array(name: str, value, N: int, n: int) -> np.ndarray:
+def checked_array(name: str, value, N: int, n: int) -> np.ndarray:
+    """``value`` as a finite float array of shape (N, n); InputError naming ``name`` otherwise."""
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -293,7 +386,8 @@ def _array(name: str, value, N: int, n: int) -> np.ndarray:
     return array
 
 
-def _size(name: str, value, default: int) -> int:
+def positive_size(name: str, value, default: int) -> int:
+    """``value`` as a positive int (``default`` when None); InputError otherwise."""
     if value is None:
         return default
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -308,18 +402,11 @@ def _infer_sizes(N, n, *arrays) -> tuple[int, int]:
             if len(shape) == 2:
                 N = shape[0] if N is None else N
                 n = shape[1] if n is None else n
-    return _size("N", N, TABLE1_N), _size("n", n, TABLE1_n)
+    return positive_size("N", N, TABLE1_N), positive_size("n", n, TABLE1_n)
 
 
-def make_task(name: str, *, N=None, n=None, targets=None, x0=None, lam=None) -> Task:
-    """A built-in task (:data:`TASK_NAMES`).
-
-    ``N``, ``n`` default to the shape of the given ``targets``/``x0``, else Table 1's 6, 2;
-    ``targets`` and ``x0`` default to :func:`default_layout`; ``lam`` (role-assignment
-    only) defaults to :data:`TABLE1_LAMBDA`.  Bad sizes, NaN or lam <= 0 raise InputError.
-    """
-    if name not in TASK_NAMES:
-        raise InputError(f"unknown task {name!r}; choose one of {', '.join(TASK_NAMES)}")
+def build_task(family: TaskFamily, *, N=None, n=None, targets=None, x0=None, params: Mapping | None = None) -> Task:
+    """A task of a built-in ``family`` on the default layout (see :func:`bcast.theory.tasks.make_task`)."""
     N, n = _infer_sizes(N, n, targets, x0)
     if N * n > MAX_TASK_COORDINATES:
         raise InputError(
@@ -328,55 +415,20 @@ def make_task(name: str, *, N=None, n=None, targets=None, x0=None, lam=None) -> 
         )
     default_x0, default_targets = default_layout(N, n)
     from_table1 = (N, n) == (TABLE1_N, TABLE1_n) and targets is None and x0 is None
-    targets = default_targets if targets is None else _array("targets", targets, N, n)
-    x0 = default_x0 if x0 is None else _array("x0", x0, N, n)
-    params = {}
-    if name != "consensus":
-        if lam is None:
-            lam = TABLE1_LAMBDA
-        params["lam"] = require_positive("lam", lam)
-    elif lam is not None:
-        raise InputError("lam applies only to the role-assignment tasks, not to consensus")
+    if family.has_targets:
+        targets = default_targets if targets is None else checked_array("targets", targets, N, n)
+    elif targets is not None:
+        raise InputError(f"the {family.name} task has no targets; drop them")
+    x0 = default_x0 if x0 is None else checked_array("x0", x0, N, n)
+    params = family.resolve_params(params or {})
     layout = TABLE1_READING if from_table1 else LAYOUT_READING
     return Task(
-        name=name,
+        family=family,
         N=N,
         n=n,
-        x0=_frozen(x0),
-        targets=_frozen(targets),
+        x0=frozen_array(x0),
+        targets=frozen_array(targets),
         params=params,
-        reading=f"{READINGS[name]}; {layout}",
-        description=DESCRIPTIONS[name],
+        reading="; ".join(part for part in (family.reading, layout) if part),
+        description=family.description,
     )
-
-
-def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
-    """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`bcast.theory.parser`.
-
-    ``x0`` defaults to zeros (N, n) (the origin; pass your own start point otherwise);
-    there are no targets.  Names other than those symbols, pi and E raise InputError.
-    """
-    N = _size("N", N, 1)
-    n = _size("n", n, 1)
-    if N * n > MAX_EXPRESSION_SYMBOLS:
-        # a symbolic gradient and Hessian over more symbols than this is resource exhaustion
-        raise InputError(
-            f"an expression task may have at most {MAX_EXPRESSION_SYMBOLS} symbols x_<i>_<d>, "
-            f"got N*n = {N}*{n} = {N * n}"
-        )
-    x0 = np.zeros((N, n)) if x0 is None else _array("x0", x0, N, n)
-    symbols = symbols_for(N, n)
-    expr = parse_expression(text, {s.name: s for s in symbols})
-    task = Task(
-        name=EXPRESSION_TASK,
-        N=N,
-        n=n,
-        x0=_frozen(x0),
-        targets=None,
-        params={"expression": text},
-        reading=None,
-        description=f"user cost J = {text}",
-    )
-    task.__dict__["symbols"] = symbols  # cached_property slots: reuse the parse
-    task.__dict__["expr"] = expr
-    return task

@@ -1,0 +1,97 @@
+"""The user's own cost J, given as text over x_<i>_<d> (``bcast --task-expr``).
+
+Not a named built-in: :func:`bcast.theory.tasks.task_from_expression` builds these
+tasks (the registry :data:`bcast.theory.tasks.FAMILIES` lists only the built-ins).  The
+text goes through the safe parser (:mod:`bcast.theory.parser`); cost, gradient and
+Hessian are compiled from the parsed expression by :mod:`bcast.theory.codegen`.  There
+are no targets, no reading of the paper and no parameters besides the text.  The
+Hessian is constant exactly when J is a polynomial of total degree <= 2.
+
+Default gains (bcast's, not the paper's): :data:`EXPRESSION_GAINS`
+``a0=0.5,av=10,ap=0.9,c0=0.1,cp=0.2`` and e = 0.5, chosen to meet C4 (ap = 0.9 <= 1,
+so sum a(k) diverges; 2 (ap - cp) = 1.4 > 1, so sum (a(k)/c(k))^2 converges), so a
+first ``bcast check --task-expr`` reports no C4 failure from gains the user never chose.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from bcast.errors import InputError
+from bcast.theory.tasks.base import (
+    MAX_EXPRESSION_SYMBOLS,
+    Task,
+    TaskFamily,
+    checked_array,
+    frozen_array,
+    positive_size,
+    symbols_for,
+)
+
+EXPRESSION_GAINS = {"a0": 0.5, "av": 10, "ap": 0.9, "c0": 0.1, "cp": 0.2}
+EXPRESSION_E = 0.5
+
+
+def expr(task):
+    """The parsed text (:func:`bcast.theory.parser.parse_expression`) over ``task.symbols``."""
+    from bcast.theory.parser import parse_expression
+
+    return parse_expression(task.params["expression"], {s.name: s for s in task.symbols})
+
+
+def constant_hessian(task):
+    """The exact Hessian when J is a polynomial of total degree <= 2 in its symbols, else None."""
+    import sympy
+
+    expr, symbols = task.expr, task.symbols
+    if not expr.is_polynomial(*symbols):
+        return None
+    if sympy.Poly(expr, *symbols).total_degree() > 2:
+        return None
+    return np.asarray(task.hessian(np.asarray(task.x0, dtype=float)), dtype=float)
+
+
+FAMILY = TaskFamily(
+    name="expression",
+    description="user cost J over x_<i>_<d> (not from the paper)",
+    reading=None,
+    expr=expr,
+    default_gains=EXPRESSION_GAINS,
+    default_e=EXPRESSION_E,
+    defaults_source=(
+        "bcast's default for expression tasks (meets C4: ap = 0.9 <= 1, 2(ap - cp) = 1.4 > 1; not from the paper)"
+    ),
+    defaults_from_paper=False,
+    has_targets=False,
+    constant_hessian=constant_hessian,
+)
+
+
+def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
+    """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`bcast.theory.parser`.
+
+    ``x0`` defaults to zeros (N, n) (the origin; pass your own start point otherwise);
+    there are no targets.  Names other than those symbols, pi and E raise InputError.
+    """
+    N = positive_size("N", N, 1)
+    n = positive_size("n", n, 1)
+    if N * n > MAX_EXPRESSION_SYMBOLS:
+        # a symbolic gradient and Hessian over more symbols than this is resource exhaustion
+        raise InputError(
+            f"an expression task may have at most {MAX_EXPRESSION_SYMBOLS} symbols x_<i>_<d>, "
+            f"got N*n = {N}*{n} = {N * n}"
+        )
+    x0 = np.zeros((N, n)) if x0 is None else checked_array("x0", x0, N, n)
+    task = Task(
+        family=FAMILY,
+        N=N,
+        n=n,
+        x0=frozen_array(x0),
+        targets=None,
+        params={"expression": text},
+        reading=None,
+        description=f"user cost J = {text}",
+    )
+    symbols = symbols_for(N, n)
+    task.__dict__["symbols"] = symbols  # cached_property slots: parse once, now, so bad text fails here
+    task.__dict__["expr"] = expr(task)
+    return task
