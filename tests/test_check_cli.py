@@ -42,9 +42,24 @@ def test_consensus_json(capsys):
     assert report["gains"]["paper_default"] is True
 
 
-def test_role_assignment_defaults_to_table1_gains(capsys):
+def test_expression_tasks_default_to_bcast_gains_that_meet_c4(capsys):
+    """A first --task-expr check reports no C4 failure from gains the user never chose."""
     report = run_json(capsys, "--task-expr", "(x_1_1-3)**2")
-    assert report["gains"]["spec"] == "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
+    assert report["gains"]["spec"] == "a0=0.5,av=10,ap=0.9,c0=0.1,cp=0.2"
+    assert report["gains"]["paper_default"] is False  # bcast's default, not the paper's
+    assert report["conditions"]["C4"]["verdict"] == "holds"
+    assert main(["check", "--task-expr", "(x_1_1-3)**2"]) == 0
+    table = capsys.readouterr().out
+    assert "(default: bcast's default for expression tasks (meets C4" in table
+
+
+def test_formation_meets_c1_c3_c4_c5_with_its_defaults(capsys):
+    report = run_json(capsys, "--task", "formation")
+    assert_shape(report)
+    verdicts = {name: result["verdict"] for name, result in report["conditions"].items()}
+    assert verdicts == {"C1": "holds", "C2": "unknown", "C3": "holds", "C4": "holds", "C5": "holds"}
+    assert report["gains"]["spec"] == "a0=15,av=450,ap=0.95,c0=0.26,cp=0.16"
+    assert report["gains"]["paper_default"] is False  # bcast's choice, not the paper's
 
 
 def test_x0_option_sets_the_start_and_its_size(capsys):

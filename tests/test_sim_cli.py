@@ -230,13 +230,30 @@ def test_simulate_summary_std_is_the_sample_std(capsys):
     assert f"std (sample, ddof=1) {np.std(times, ddof=1):.1f}," in out
 
 
+def test_formation_converges_with_its_default_gains_and_e(capsys):
+    code, out, err = _run(capsys, ["simulate", "--task", "formation", "--controller", "modified", "--runs", "10",
+                                   "--iters", "4000", "--threshold", "5", "--json"])
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["config"]["e"] == 1.0 and data["stats"]["diverged"] == 0
+    assert data["stats"]["converged"] == 10 and data["stats"]["success"] == 10
+
+
 def test_simulate_summary_names_the_gains_and_e_in_force(capsys):
     out = _summary(capsys, ["--task", "consensus", "--controller", "modified", "--iters", "10"])
-    assert "gains: a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16 (default: the paper's consensus gains)" in out
-    assert "e=1.0 (default: the paper's e for consensus)" in out
+    consensus = "the paper's consensus gains (the paragraph after eq. (21))"
+    assert f"gains: a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16 (default: {consensus})" in out
+    assert f"e=1.0 (default: {consensus})" in out
     out = _summary(capsys, ["--task", "role-assignment", "--controller", "modified", "--iters", "10"])
     assert "gains: a0=2.1,av=150,ap=1.55,c0=6,cp=0.86 (default: Table 1's)" in out
-    assert "e=0.5 (default: Table 1's e)" in out
+    assert "e=0.5 (default: Table 1's)" in out
+    # each family's phrase, read from the family: formation's and the user expression's are bcast's
+    out = _summary(capsys, ["--task", "formation", "--controller", "modified", "--iters", "10"])
+    assert "gains: a0=15,av=450,ap=0.95,c0=0.26,cp=0.16 (default: bcast's default for formation" in out
+    assert "e=1.0 (default: bcast's default for formation" in out and "not from the paper" in out
+    out = _summary(capsys, ["--task-expr", "x_1_1**2", "--controller", "modified", "--iters", "10"])
+    assert "gains: a0=0.5,av=10,ap=0.9,c0=0.1,cp=0.2 (default: bcast's default for expression tasks" in out
+    assert "e=0.5 (default: bcast's default for expression tasks" in out
     # Given values are printed without a default label.
     out = _summary(capsys, ["--task", "consensus", "--controller", "modified", "--e", "0.25", "--iters", "10",
                             "--gains", "a0=1,av=2,ap=0.9,c0=0.5,cp=0.2"])
@@ -244,7 +261,7 @@ def test_simulate_summary_names_the_gains_and_e_in_force(capsys):
     # An expression schedule is printed as its text; the schedule not given is labelled default.
     out = _summary(capsys, ["--task", "consensus", "--controller", "standard", "--iters", "10", "--a-expr",
                             "0.01/(k//2 + 1)"])
-    assert "gains: a(k) = 0.01/(k//2 + 1); c(k) = 0.26/(k//2 + 1)^0.16 (default c: the paper's consensus gains)" in out
+    assert "gains: a(k) = 0.01/(k//2 + 1); c(k) = 0.26/(k//2 + 1)^0.16 (default c: the paper's consensus gains" in out
     assert "e=" not in out  # the standard controller has no e
 
 

@@ -59,7 +59,7 @@ def register(subparsers) -> None:
         "cdrm: interpretation of READING.md); without it C2 is unknown",
     )
     parser.add_argument("--e", type=positive_float, help="saturation level e of the modified controller "
-                        "(default Table 1's 0.5)")
+                        "(default: the task's, e.g. 1 for consensus, Table 1's 0.5 for role assignment)")
     parser.add_argument("--c-bar", type=positive_float, help="CDRM constant c_bar (default c(0) = c0)")
     parser.add_argument("--runs", type=positive_int, default=C2_DEFAULT_RUNS,
                         help=f"C2 simulation runs (default {C2_DEFAULT_RUNS})")
@@ -81,7 +81,7 @@ def _c2_evidence(args, task, gains, perturbation):
     from bcast.theory.conditions import c2_evidence_from_simulation
     e = args.e
     if args.c2_controller == "modified" and e is None:
-        e = default_e(task.name)
+        e = default_e(task)
     if e is not None:
         require_positive("e", e)
     result = simulate(
@@ -105,10 +105,16 @@ def _jsonable(value):
     return to_jsonable(value)
 
 
-def _gains_summary(args, gains, task_name) -> dict:
+def _gains_defaulted(args) -> bool:
+    """True when the task's default gains are in force (no --gains, not both --a-expr and --c-expr)."""
+    return args.gains is None and not (args.a_expr is not None and args.c_expr is not None)
+
+
+def _gains_summary(args, gains, task) -> dict:
+    """The gains in force; ``paper_default`` says they are the task's default and that it is the paper's."""
     overridden = args.a_expr is not None and args.c_expr is not None
-    spec = None if overridden else gains_spec_from_args(args, task_name)
-    out = {"spec": spec, "paper_default": args.gains is None and not overridden}
+    spec = None if overridden else gains_spec_from_args(args, task)
+    out = {"spec": spec, "paper_default": _gains_defaulted(args) and task.family.defaults_from_paper}
     for name, schedule in (("a", gains.a), ("c", gains.c)):
         out[name] = {"kind": getattr(schedule, "kind", None), **dict(getattr(schedule, "spec", {}) or {})}
     if args.a_expr is not None:
@@ -124,7 +130,7 @@ def _table(report: dict) -> str:
         f"task: {task['name']} (N={task['N']}, n={task['n']})"
         + (f"  reading: {task['reading']}" if task.get("reading") else ""),
         f"gains: {report['gains']['spec'] or 'expressions'}"
-        + (" (the paper's default for this task)" if report["gains"]["paper_default"] else "")
+        + (f" (default: {report['defaults_source']})" if report.get("defaults_source") else "")
         + (f" (a(k) = {report['gains']['a_expr']})" if "a_expr" in report["gains"] else "")
         + (f" (c(k) = {report['gains']['c_expr']})" if "c_expr" in report["gains"] else ""),
         f"perturbation: {report['perturbation']}",
@@ -157,7 +163,7 @@ def run(args) -> int:
 
     task = task_from_args(args)
     task.require_symbolic()  # before any simulation: C1/C3 build J symbolically
-    gains = gains_from_args(args, task.name)
+    gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)
     box = normalise_box(args.box, task.N * task.n)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -166,7 +172,7 @@ def run(args) -> int:
         results = check_all(task, gains, perturbation, box=box, c2_evidence=evidence)
     report = {
         "task": task.describe(),
-        "gains": _gains_summary(args, gains, task.name),
+        "gains": _gains_summary(args, gains, task),
         "perturbation": perturbation.name,
         "box": args.box,
         "conditions": {name: result.to_json() for name, result in results.items()},
@@ -175,5 +181,6 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:
-        print(_table({**report, "domain": _domain(box, task.N * task.n)}))
+        print(_table({**report, "domain": _domain(box, task.N * task.n),
+                      "defaults_source": task.family.defaults_source if _gains_defaulted(args) else None}))
     return 0

@@ -9,29 +9,36 @@ import argparse
 
 from bcast.errors import InputError
 
-DEFAULT_GAINS_HELP = (
+GAINS_FORM_HELP = (
     "paired power-law gains a(k) = a0/(k//2+1+av)**ap, c(k) = c0/(k//2+1)**cp (Table 1's form). "
-    "Default: the paper's gains for the task: consensus a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16 "
-    "(its section on Table 3); every other task Table 1's a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
 )
+
+
+def default_gains_help() -> str:
+    """--gains' help: the form, and each task family's default (read from the families)."""
+    from bcast.theory.gains import gains_spec_string
+    from bcast.theory.tasks import EXPRESSION_FAMILY, FAMILIES
+
+    builtins = "; ".join(f"{family.name} {gains_spec_string(family.default_gains)}" for family in FAMILIES.values())
+    user = gains_spec_string(EXPRESSION_FAMILY.default_gains)
+    return GAINS_FORM_HELP + f"Default: the task's: {builtins}; --task-expr {user}"
+
 
 EXPRESSION_HINT = (
     "; a value starting with '-' needs the '=' form, e.g. --a-expr=-1/(k+1)"
 )
 
 
-def default_gains_spec(task_name: str | None) -> str:
-    """The paper's gains for a task: the consensus gains for consensus, Table 1's otherwise."""
-    from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, gains_spec_string
+def default_gains_spec(task) -> str:
+    """The default --gains text of ``task``: its family's default gains (bcast.theory.tasks)."""
+    from bcast.theory.gains import gains_spec_string
 
-    return gains_spec_string(CONSENSUS_GAINS if task_name == "consensus" else TABLE1_GAINS)
+    return gains_spec_string(task.family.default_gains)
 
 
-def default_e(task_name: str | None) -> float:
-    """The paper's saturation level e: 1 for consensus (Table 3's runs), Table 1's 0.5 otherwise."""
-    from bcast.theory.gains import CONSENSUS_E, TABLE1_E
-
-    return CONSENSUS_E if task_name == "consensus" else TABLE1_E
+def default_e(task) -> float:
+    """The default saturation level e of ``task``: its family's (bcast.theory.tasks)."""
+    return task.family.default_e
 
 
 def positive_int(text: str) -> int:
@@ -172,7 +179,7 @@ def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = N
         "--gains",
         metavar="a0=..,av=..,ap=..,c0=..,cp=..",
         default=default,
-        help=DEFAULT_GAINS_HELP,
+        help=default_gains_help(),
     )
     parser.add_argument(
         "--a-expr", metavar="EXPR",
@@ -185,16 +192,16 @@ def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = N
     )
 
 
-def gains_spec_from_args(args, task_name: str | None) -> str:
-    """The --gains text in force: the user's, else the paper's default for the task."""
-    return args.gains if args.gains is not None else default_gains_spec(task_name)
+def gains_spec_from_args(args, task) -> str:
+    """The --gains text in force: the user's, else the task's default (:func:`default_gains_spec`)."""
+    return args.gains if args.gains is not None else default_gains_spec(task)
 
 
-def gains_from_args(args, task_name: str | None = None):
-    """Gains from --gains / --a-expr / --c-expr over the paper's default for ``task_name``."""
+def gains_from_args(args, task):
+    """Gains from --gains / --a-expr / --c-expr over the task's default (:func:`default_gains_spec`)."""
     from bcast.theory.gains import ExpressionSchedule, Gains, parse_gains
 
-    base = parse_gains(gains_spec_from_args(args, task_name))
+    base = parse_gains(gains_spec_from_args(args, task))
     with option_context("--a-expr"):
         a = ExpressionSchedule(args.a_expr) if args.a_expr is not None else base.a
     with option_context("--c-expr"):

@@ -39,7 +39,8 @@ def register(subparsers) -> None:
                    help="the controller of Theorem 1 (eqs. (3), (7), (8)); the standard one is run for 'instability'")
     add_gain_options(p)
     p.add_argument("--e", type=positive_float, default=None,
-                   help="saturation level e of gamma, eq. (7) (default: the paper's, 1 for consensus, else 0.5)")
+                   help="saturation level e of gamma, eq. (7) (default: the task's, e.g. 1 for consensus, "
+                   "Table 1's 0.5 for role assignment)")
     add_perturbation_option(p)
     p.add_argument("--runs", type=positive_int, default=4, help="simulated runs (default 4)")
     p.add_argument("--iters", type=positive_int, default=2000, help="steps K per run (default 2000)")
@@ -52,9 +53,9 @@ def run(args) -> int:
     from bcast.proofs_checks.run import check_proofs, to_json
 
     task = task_from_args(args)
-    gains = gains_from_args(args, task.name)
+    gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)
-    e = args.e if args.e is not None else default_e(task.name)
+    e = args.e if args.e is not None else default_e(task)
     results = check_proofs(task, gains, e, perturbation, runs=args.runs, iters=args.iters, seed=args.seed)
     if args.json:
         print(json.dumps(to_json(results), allow_nan=False))

@@ -24,7 +24,6 @@ from bcast.cli.options import (
     add_perturbation_option,
     add_task_options,
     default_e,
-    default_gains_spec,
     gains_from_args,
     nonnegative_int,
     perturbation_from_args,
@@ -52,8 +51,8 @@ def register(subparsers) -> None:
                    help="standard = eq. (4); modified = eqs. (7)-(8), needs --e; "
                    "cdrm = constant-distance random movement (an interpretation, READING.md)")
     p.add_argument("--e", type=float, default=None,
-                   help="saturation level e of gamma, eq. (7) (> 0; modified only; default the paper's: "
-                   "1 for consensus, Table 1's 0.5 otherwise)")
+                   help="saturation level e of gamma, eq. (7) (> 0; modified only; default: the task's, "
+                   "e.g. 1 for consensus, Table 1's 0.5 for role assignment)")
     p.add_argument("--c-bar", dest="c_bar", type=float, default=None,
                    help="CDRM constant random-movement length (cdrm only; interpretation; default c(0) = c0)")
     p.add_argument("--limit", choices=LIMIT_NAMES, default=None,
@@ -85,11 +84,11 @@ def register(subparsers) -> None:
 
 
 
-def _default_e(args, task_name):
-    """The paper's e when --controller modified has no --e (bcast.cli.options.default_e)."""
+def _default_e(args, task):
+    """The task's default e when --controller modified has no --e (bcast.cli.options.default_e)."""
     if args.e is not None or args.controller != "modified":
         return args.e
-    return default_e(task_name)
+    return default_e(task)
 
 
 def run(args) -> int:
@@ -101,7 +100,7 @@ def run(args) -> int:
         if value is not None and np.isnan(value):
             raise InputError(f"--{name.replace('_', '-')} must be a number, got nan")
     task = task_from_args(args)
-    gains = gains_from_args(args, task.name)
+    gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)
     record = False
     if args.out:
@@ -116,7 +115,7 @@ def run(args) -> int:
             )
         record = list(_plot_steps(args.runs, args.iters, task.N, task.n, budget))
     result = simulate(
-        task, controller=args.controller, gains=gains, e=_default_e(args, task.name), c_bar=args.c_bar, limit=args.limit,
+        task, controller=args.controller, gains=gains, e=_default_e(args, task), c_bar=args.c_bar, limit=args.limit,
         feedback=args.feedback, q=args.q, sigma=args.sigma, perturbation=perturbation, runs=args.runs,
         iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius, bound=args.bound,
         record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),
@@ -129,26 +128,23 @@ def run(args) -> int:
     if args.json:
         print(result.to_json())
     else:
-        print(summary_text(result, gains_note=_gains_note(args, task.name),
-                           e_note=_e_note(args, task.name)))
+        print(summary_text(result, gains_note=_gains_note(args, task),
+                           e_note=_e_note(args, task)))
     return 0
 
 
-def _gains_note(args, task_name):
-    """Where the gains came from, when the user did not give them all."""
+def _gains_note(args, task):
+    """Where the gains came from (the task family's phrase), when the user did not give them all."""
     if args.gains is not None or (args.a_expr is not None and args.c_expr is not None):
         return None
-    from bcast.theory.gains import CONSENSUS_GAINS, gains_spec_string
-
-    paper = ("the paper's consensus gains" if default_gains_spec(task_name) == gains_spec_string(CONSENSUS_GAINS)
-             else "Table 1's")
     which = "" if args.a_expr is None and args.c_expr is None else (" c" if args.a_expr is not None else " a")
-    return f"default{which}: {paper}"
+    return f"default{which}: {task.family.defaults_source}"
 
 
-def _e_note(args, task_name):
+def _e_note(args, task):
+    """Where e came from (the task family's phrase), when the modified controller runs without --e."""
     if args.controller == "modified" and args.e is None:
-        return "default: the paper's e for consensus" if task_name == "consensus" else "default: Table 1's e"
+        return f"default: {task.family.defaults_source}"
     return None
 
 
