@@ -99,7 +99,8 @@ def _jsonable(value):
 def _gains_summary(args, gains, task) -> dict:
     overridden = args.a_expr is not None and args.c_expr is not None
     spec = None if overridden else gains_spec_from_args(args, task)
-    out = {"spec": spec, "default": gains_note(args, task)}
+    note = gains_note(args, task)
+    out = {"spec": spec, "default": note, "paper_default": note is not None and task.family.defaults_from_paper}
     for name, schedule in (("a", gains.a), ("c", gains.c)):
         out[name] = {"kind": getattr(schedule, "kind", None), **dict(getattr(schedule, "spec", {}) or {})}
     if args.a_expr is not None:

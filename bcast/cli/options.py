@@ -9,11 +9,20 @@ import argparse
 
 from bcast.errors import InputError
 
-DEFAULT_GAINS_HELP = (
+GAINS_FORM_HELP = (
     "paired power-law gains a(k) = a0/(k//2+1+av)**ap, c(k) = c0/(k//2+1)**cp (Table 1's form). "
-    "Default: the paper's gains for the task: consensus a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16 "
-    "(its section on Table 3); every other task Table 1's a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"
 )
+
+
+def default_gains_help() -> str:
+    """--gains' help: the form, and each task family's default (read from the families)."""
+    from bcast.theory.gains import gains_spec_string
+    from bcast.theory.tasks import EXPRESSION_FAMILY, FAMILIES
+
+    builtins = "; ".join(f"{family.name} {gains_spec_string(family.default_gains)}" for family in FAMILIES.values())
+    user = gains_spec_string(EXPRESSION_FAMILY.default_gains)
+    return GAINS_FORM_HELP + f"Default: the task's: {builtins}; --task-expr {user}"
+
 
 EXPRESSION_HINT = (
     "; a value starting with '-' needs the '=' form, e.g. --a-expr=-1/(k+1)"
@@ -165,7 +174,7 @@ def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = N
         "--gains",
         metavar="a0=..,av=..,ap=..,c0=..,cp=..",
         default=default,
-        help=DEFAULT_GAINS_HELP,
+        help=default_gains_help(),
     )
     parser.add_argument(
         "--a-expr", metavar="EXPR",
@@ -217,7 +226,7 @@ def gains_note(args, task) -> str | None:
     if args.gains is not None or (args.a_expr is not None and args.c_expr is not None):
         return None
     which = "" if args.a_expr is None and args.c_expr is None else (" c" if args.a_expr is not None else " a")
-    return f"default{which}: {task.family.gains_source}"
+    return f"default{which}: {task.family.defaults_source}"
 
 
 # ---------------------------------------------------------------- controllers and feedback

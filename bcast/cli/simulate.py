@@ -11,8 +11,6 @@ as stars); each file is written atomically.
 """
 from __future__ import annotations
 
-import os
-import sys
 
 import numpy as np
 
