@@ -134,7 +134,7 @@ def migrate_verdict_layout(name: str, old, new):
     old = json.loads(json.dumps(old))
     if name.startswith("check_"):
         old["conditions"] = {c: _old_verdict(c, v, new["conditions"].get(c)) for c, v in old["conditions"].items()}
-        old["gains"]["default"] = new["gains"].get("default") if old["gains"].pop("paper_default", None) else None
+        old["gains"]["default"] = new["gains"].get("default") if old["gains"].get("paper_default") else None
     if name.startswith("proofs_"):
         old["claims"] = {c: _old_verdict(c, v, new["claims"].get(c)) for c, v in old["claims"].items()}
     if name.startswith("repro_"):
