@@ -1,7 +1,57 @@
 """bcast: verified-theory toolkit for broadcast control of multi-robot systems.
 
-The console command ``bcast`` (see :mod:`bcast.cli`) reaches every part:
-``check`` (theory/), ``simulate`` and ``bench`` (sim/), ``proofs``
-(proofs_checks/) and ``repro`` (paper_repro/).
+One global controller sends every robot the same signal, the cost J(x); each
+robot alternates a random SPSA perturbation with a deterministic step.  The
+paper's modified controller limits that step (eqs. (7)-(8)) and Theorem 1
+proves convergence w.p. 1 under conditions C1-C5.
+
+The Python API (the same as the ``bcast`` command, with the same defaults):
+
+- :func:`task` -- a built-in task by name, or your own J as an expression;
+- :func:`check` -- Theorem 1's C1-C5 -> :class:`ConditionReport` (``.require(...)`` for CI);
+- :func:`simulate` -- the broadcast control system -> :class:`SimulationResult`;
+- :func:`proofs` -- each claim of the proof of Theorem 1 -> :class:`ProofReport`;
+- :func:`repro` -- the paper's tables and figures, beside the printed numbers.
+
+Bad input raises :class:`InputError` (one line); an unmet requirement raises
+:class:`ConditionsNotMet` (an AssertionError).  :data:`NEVER` (-1) is the step
+recorded for "never" (not converged, not diverged), in arrays and in JSON.
+The subpackages are ``bcast.theory``, ``bcast.sim``, ``bcast.proofs_checks``,
+``bcast.paper_repro`` and ``bcast.testing`` (strategies and assertions for your
+own property tests).
 """
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+# Loaded on first use, so ``import bcast`` (and the bcast command's start-up) stays light.
+_LAZY = {
+    "task": ("bcast.api", "task"),
+    "check": ("bcast.api", "check"),
+    "simulate": ("bcast.api", "simulate"),
+    "proofs": ("bcast.api", "proofs"),
+    "repro": ("bcast.api", "repro"),
+    "ConditionReport": ("bcast.api", "ConditionReport"),
+    "ProofReport": ("bcast.api", "ProofReport"),
+    "ConditionsNotMet": ("bcast.api", "ConditionsNotMet"),
+    "SimulationResult": ("bcast.sim.result", "SimulationResult"),
+    "Verdict": ("bcast.theory.verdicts", "Verdict"),
+    "InputError": ("bcast.errors", "InputError"),
+    "NEVER": ("bcast.jsonio", "NEVER"),
+}
+
+__all__ = [*_LAZY, "__version__"]
+
+
+def __getattr__(name):
+    try:
+        module, attribute = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'bcast' has no attribute {name!r}") from None
+    import importlib
+
+    value = getattr(importlib.import_module(module), attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -8,7 +8,6 @@ as stars.  The files are published together (:class:`bcast.files.StagedOutput`).
 """
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
@@ -25,21 +24,9 @@ def write_outputs(result, task, out_dir) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    arrays = {
-        "final_positions": result.final_positions,
-        "final_cost": result.final_cost,
-        "diverged": result.diverged,
-        "divergence_step": result.divergence_step,
-        "saturation_fraction": result.saturation_fraction,
-        "config_json": np.array(json.dumps(result.config)),
-    }
-    for name in ("cost", "ahat", "positions", "position_steps", "convergence_time", "success"):
-        value = getattr(result, name)
-        if value is not None:
-            arrays[name] = value
     with StagedOutput(out_dir, OUTPUT_FILES) as staging:
         with open(os.path.join(staging, "histories.npz"), "wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            result.save(handle)
         if result.cost is not None:
             with open(os.path.join(staging, "cost.png"), "wb") as handle:
                 _cost_figure(plt, result)(handle)

@@ -24,10 +24,11 @@ class SimulationResult:
       or None.  NaN after the divergence step.
     - ``final_positions`` (R, N, n): x(K), or x(k_div) for a diverged run.
     - ``final_cost`` (R,): J at the last step reached (K or k_div).
-    - ``convergence_time`` (R,) int: first k with J(x(k)) <= threshold, -1 if
-      never (JSON null); None when no threshold was given.
-    - ``diverged`` (R,) bool; ``divergence_step`` (R,) int, -1 if not diverged
-      (JSON null).  A run diverges at the first k where x(k) or J(x(k)) is not
+    - ``convergence_time`` (R,) int: first k with J(x(k)) <= threshold,
+      ``bcast.NEVER`` (-1) if never, in Python and in JSON; None when no
+      threshold was given.
+    - ``diverged`` (R,) bool; ``divergence_step`` (R,) int, ``NEVER`` (-1) if
+      not diverged.  A run diverges at the first k where x(k) or J(x(k)) is not
       finite or max_ij |x_ij(k)| > ``bound``.
     - ``success`` (R,) bool or None: each target has exactly one robot within
       ``radius`` at the final step (False for a diverged run); None for tasks
@@ -40,7 +41,9 @@ class SimulationResult:
 
     Methods: ``converged`` (R,) bool; ``stats()`` convergence-time min, max,
     mean, sample std (ddof=1) and median over the converged runs, with the
-    counts; ``to_dict()`` / ``to_json()`` the JSON summary (no histories).
+    counts; ``to_dict()`` / ``to_json()`` the JSON summary (no histories);
+    ``save(path)`` / ``SimulationResult.load(path)`` the npz that
+    ``bcast simulate --out`` writes as ``histories.npz`` (every field).
     """
 
     cost: np.ndarray | None
@@ -55,6 +58,38 @@ class SimulationResult:
     saturation_fraction: np.ndarray
     ahat: np.ndarray | None
     config: dict
+
+    #: Array fields that may be None (absent from the npz then).
+    OPTIONAL = ("cost", "positions", "position_steps", "convergence_time", "success", "ahat")
+    REQUIRED = ("final_positions", "final_cost", "diverged", "divergence_step", "saturation_fraction")
+
+    def save(self, path) -> None:
+        """Write every field to ``path`` (a file name or a binary file object) as a compressed npz.
+
+        The fields that are None are left out; ``config`` is stored as JSON text in ``config_json``.
+        """
+        arrays = {name: getattr(self, name) for name in self.REQUIRED}
+        arrays.update({name: getattr(self, name) for name in self.OPTIONAL if getattr(self, name) is not None})
+        arrays["config_json"] = np.array(json.dumps(self.config))
+        np.savez_compressed(path, **arrays)
+
+    @classmethod
+    def load(cls, path) -> "SimulationResult":
+        """The result :meth:`save` (or ``bcast simulate --out``'s ``histories.npz``) wrote."""
+        from bcast.errors import InputError
+
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                fields = {name: data[name] for name in data.files}
+        except (OSError, ValueError) as exc:
+            raise InputError(f"cannot read a simulation result from {path!r}: {exc}") from None
+        missing = [name for name in (*cls.REQUIRED, "config_json") if name not in fields]
+        if missing:
+            raise InputError(f"{path!r} is not a bcast simulation result (missing {', '.join(missing)})")
+        config = json.loads(str(fields.pop("config_json")))
+        for name in cls.OPTIONAL:
+            fields.setdefault(name, None)
+        return cls(config=config, **fields)
 
     @property
     def converged(self) -> np.ndarray | None:
@@ -85,16 +120,16 @@ class SimulationResult:
     def to_dict(self) -> dict:
         """JSON-able summary: configuration, per-run lists, stats (no histories)."""
 
-        def nullable(values):
-            return [None if int(v) < 0 else int(v) for v in values]
+        def steps(values):
+            return [int(v) for v in values]  # NEVER (-1) stays -1: one convention in Python and JSON
 
         sat = self.saturation_fraction
         finite_sat = sat[np.isfinite(sat)]
         return {
             "config": self.config,
-            "convergence_times": None if self.convergence_time is None else nullable(self.convergence_time),
+            "convergence_times": None if self.convergence_time is None else steps(self.convergence_time),
             "diverged": [bool(v) for v in self.diverged],
-            "divergence_step": nullable(self.divergence_step),
+            "divergence_step": steps(self.divergence_step),
             "success": None if self.success is None else [bool(v) for v in self.success],
             "saturation_fraction": [None if not np.isfinite(v) else float(v) for v in sat],
             "final_cost": [float(v) if np.isfinite(v) else None for v in self.final_cost],

@@ -68,9 +68,9 @@ def test_formation_meets_c1_c3_c4_c5_with_its_defaults(capsys):
 
 
 def test_x0_option_sets_the_start_and_its_size(capsys):
-    from bcast.cli.options import parse_positions
+    from bcast.api import parse_positions
 
-    assert parse_positions("--x0", "1,2;3,4;5,6").shape == (3, 2)
+    assert parse_positions("1,2;3,4;5,6").shape == (3, 2)
     assert main(["check", "--task-expr", "(x_1_1-3)**2", "--x0", "1,2;3"]) == 2
     _, err = capsys.readouterr()
     assert err.startswith("bcast: error: --x0") and err.count("\n") == 1

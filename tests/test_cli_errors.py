@@ -26,7 +26,7 @@ def test_internal_error_is_one_line_and_exit_1(capsys, monkeypatch):
         raise ZeroDivisionError("division by zero")
 
     monkeypatch.delenv("BCAST_DEBUG", raising=False)
-    monkeypatch.setattr(cli, "build_parser", lambda: _parser_with(boom))
+    monkeypatch.setattr(cli, "build_parser", lambda argv=None: _parser_with(boom))
     assert cli.main(["boom"]) == cli.EXIT_INTERNAL_ERROR
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and "internal error: ZeroDivisionError" in err
@@ -37,6 +37,6 @@ def test_internal_error_traceback_with_debug(monkeypatch):
         raise ZeroDivisionError("division by zero")
 
     monkeypatch.setenv("BCAST_DEBUG", "1")
-    monkeypatch.setattr(cli, "build_parser", lambda: _parser_with(boom))
+    monkeypatch.setattr(cli, "build_parser", lambda argv=None: _parser_with(boom))
     with pytest.raises(ZeroDivisionError):
         cli.main(["boom"])

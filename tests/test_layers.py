@@ -1,7 +1,8 @@
 """The import layers of DESIGN.md / the context notes, checked statically over every module (AST scan).
 
 foundation (bcast.errors, jsonio, files, registry) < theory < sim < evidence
-(where theory meets sim) < proofs_checks < paper_repro < cli.  Every import
+(where theory meets sim) < proofs_checks < paper_repro < api (the Python facade)
+< testing (strategies and assertions for users' tests) < cli.  Every import
 counts, also the lazy ones inside functions.
 """
 import ast
@@ -13,7 +14,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 FOUNDATION = ("bcast.errors", "bcast.jsonio", "bcast.files", "bcast.registry")
-ABOVE_THEORY = ("bcast.sim", "bcast.evidence", "bcast.proofs_checks", "bcast.paper_repro", "bcast.cli")
+ABOVE_THEORY = ("bcast.sim", "bcast.evidence", "bcast.proofs_checks", "bcast.paper_repro", "bcast.api",
+                "bcast.testing", "bcast.cli")
 
 #: (layer, the modules in it (with their submodules), the bcast.* modules it must not import).
 LAYERS = (
@@ -21,8 +23,10 @@ LAYERS = (
     ("theory", ("bcast.theory",), ABOVE_THEORY),
     ("sim", ("bcast.sim",), ABOVE_THEORY[1:]),
     ("evidence", ("bcast.evidence",), ABOVE_THEORY[2:]),
-    ("proofs_checks", ("bcast.proofs_checks",), ("bcast.paper_repro", "bcast.cli")),
-    ("paper_repro", ("bcast.paper_repro",), ("bcast.cli",)),
+    ("proofs_checks", ("bcast.proofs_checks",), ABOVE_THEORY[3:]),
+    ("paper_repro", ("bcast.paper_repro",), ABOVE_THEORY[4:]),
+    ("api", ("bcast.api",), ABOVE_THEORY[5:]),
+    ("testing", ("bcast.testing",), ABOVE_THEORY[6:]),
     ("cli", ("bcast.cli", "bcast.__main__"), ()),
 )
 

@@ -32,7 +32,9 @@ import warnings  # noqa: E402
 
 from bcast.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, InputError  # noqa: E402
 
-#: The subcommand modules, in the order ``bcast --help`` lists them; each defines register(subparsers).
+#: The subcommand modules, in the order ``bcast --help`` lists them; each defines NAME, HELP (one line)
+#: and register(subparsers).  Only the chosen subcommand is registered in full, so its start-up
+#: never pays for another's imports (``bcast simulate`` never imports sympy).
 SUBCOMMAND_MODULES = (
     "bcast.cli.check",
     "bcast.cli.simulate",
@@ -49,19 +51,28 @@ class OneLineParser(argparse.ArgumentParser):
         raise InputError(message)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The parser; with ``argv``, only the subcommand it names is registered in full (the rest as stubs)."""
     parser = OneLineParser(
         prog="bcast",
         description="Broadcast control of multi-robot systems: check Theorem 1's "
         "conditions, simulate, check the proof, reproduce the paper.",
+        epilog="exit codes: 0 success; 1 internal error (a bug); 2 bad input; 3 a verdict required with "
+        "--require fails; 4 a required verdict is unknown (without --allow-unknown); 130 interrupted; "
+        "141 the output pipe was closed",
     )
     from bcast import __version__
 
     parser.add_argument("--version", action="version", version=f"bcast {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
-    for name in SUBCOMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    modules = [importlib.import_module(name) for name in SUBCOMMAND_MODULES]
+    chosen = next((word for word in argv if not word.startswith("-")), None) if argv is not None else None
+    for module in modules:
+        if argv is None or module.NAME == chosen:
+            module.register(sub)
+        else:
+            sub.add_parser(module.NAME, help=module.HELP, add_help=False)
     return parser
 
 
@@ -70,7 +81,7 @@ def main(argv=None) -> int:
     if _AS_COMMAND:
         signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on: KeyboardInterrupt below
     try:
-        parser = build_parser()
+        parser = build_parser(argv)
         args = parser.parse_args(argv)
         with warnings.catch_warnings():
             # Divergence is a result: numeric warnings never reach the user.

@@ -7,10 +7,14 @@ import sys
 from bcast.cli.options import positive_int
 
 
+NAME = "bench"
+HELP = "measure engine speed and memory as ratios/medians within one run"
+
+
 def register(subparsers) -> None:
     b = subparsers.add_parser(
         "bench",
-        help="measure engine speed and memory as ratios/medians within one run",
+        help=HELP,
         description="Batch throughput vs a per-run loop, role assignment, a 10,000-robot swarm, "
         "and peak memory for 10,000 runs.",
     )

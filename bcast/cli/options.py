@@ -24,9 +24,40 @@ def default_gains_help() -> str:
     return GAINS_FORM_HELP + f"Default: the task's: {builtins}; --task-expr {user}"
 
 
-EXPRESSION_HINT = (
-    "; a value starting with '-' needs the '=' form, e.g. --a-expr=-1/(k+1)"
+def _expression_hint(option: str) -> str:
+    return f"; a value starting with '-' needs the '=' form, e.g. {option}=-1/(k+1)"
+
+
+EXIT_CODES_HELP = (
+    "exit codes: 0 every required verdict holds (or nothing is required); 1 internal error; 2 bad input; "
+    "3 a required verdict fails; 4 a required verdict is unknown and --allow-unknown is not given"
 )
+
+
+def add_require_options(parser, names, kind: str) -> None:
+    """``--require NAME,...`` (a CI gate over the registered ``names``) and ``--allow-unknown``."""
+    parser.add_argument("--require", metavar="NAMES", default=None,
+                        help=f"a CI gate: each {kind} named here ({', '.join(names)}; 'all' for every one) must "
+                        "hold, else the exit code is 3 (fails) or 4 (unknown); the unmet ones are named first, "
+                        "one line each, with their witness")
+    parser.add_argument("--allow-unknown", action="store_true",
+                        help="with --require: accept 'unknown' as well as 'holds' (exit 0 unless one fails)")
+
+
+def required_names(args, names, kind: str) -> list:
+    """The names of ``--require`` (all of ``names`` for 'all'); InputError for an unknown one."""
+    if args.require is None:
+        if args.allow_unknown:
+            raise InputError("--allow-unknown needs --require")
+        return []
+    wanted = [part.strip() for part in args.require.split(",") if part.strip()]
+    if wanted == ["all"]:
+        return list(names)
+    unknown = [name for name in wanted if name not in names]
+    if unknown or not wanted:
+        raise InputError(f"--require: unknown {kind} {(unknown or [args.require])[0]!r}; choose from "
+                         f"{', '.join(names)} (or 'all')")
+    return wanted
 
 
 def default_gains_spec(task) -> str:
@@ -97,61 +128,21 @@ def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) 
     )
 
 
-def infer_sizes(text: str) -> tuple[int, int]:
-    """Smallest (N, n) that covers every ``x_<i>_<d>`` named in ``text``.
-
-    A plain scan of the names; the expression itself is parsed (and any bad
-    name refused) by :func:`bcast.theory.parser.parse_expression` afterwards.
-    """
-    import re
-
-    pairs = [(int(i), int(d)) for i, d in re.findall(r"(?<![A-Za-z0-9_])x_([0-9]{1,6})_([0-9]{1,6})(?![A-Za-z0-9_])", text)]
-    if not pairs:
-        return 1, 1
-    return max(1, max(i for i, _ in pairs)), max(1, max(d for _, d in pairs))
-
-
 def task_from_args(args):
-    """The task named by --task, or built from --task-expr; N and n default to the
-    smallest sizes covering the symbols the expression uses."""
-    from bcast.theory.tasks import make_task, task_from_expression
+    """The task named by --task, or built from --task-expr (:func:`bcast.api.task`: N and n default
+    to the smallest sizes covering the symbols the expression uses, or to --x0's shape)."""
+    from bcast.api import parse_positions, task
 
-    x0 = parse_positions("--x0", args.x0) if getattr(args, "x0", None) is not None else None
+    x0 = None
+    if getattr(args, "x0", None) is not None:
+        x0 = parse_positions(args.x0, "--x0")
     if getattr(args, "task_expr", None) is not None:
-        inferred_N, inferred_n = infer_sizes(args.task_expr)
-        if x0 is not None:
-            inferred_N, inferred_n = x0.shape
-        N = args.N if args.N is not None else inferred_N
-        n = args.n if args.n is not None else inferred_n
         with option_context("--task-expr"):
-            return task_from_expression(args.task_expr, N=N, n=n, x0=x0)
-    N = args.N if args.N is not None else (None if x0 is None else x0.shape[0])
-    n = args.n if args.n is not None else (None if x0 is None else x0.shape[1])
+            return task(args.task_expr, N=args.N, n=args.n, x0=x0)
     if x0 is None:
-        return make_task(args.task, N=N, n=n)
+        return task(args.task, N=args.N, n=args.n)
     with option_context("--x0"):
-        return make_task(args.task, N=N, n=n, x0=x0)
-
-
-def parse_positions(option: str, text: str):
-    """'x11,x12;x21,x22' -> array (N, n); every group must have the same length, all finite."""
-    import math
-
-    import numpy as np
-
-    groups = [g.strip() for g in text.strip().strip(";").split(";")]
-    rows = []
-    for g in groups:
-        try:
-            row = [float(v) for v in g.split(",")]
-        except ValueError:
-            raise InputError(f"{option}: expected numbers like '90,60;80,80', got {g!r}") from None
-        if not all(math.isfinite(v) for v in row):
-            raise InputError(f"{option}: every coordinate must be finite, got {g!r}")
-        rows.append(row)
-    if not rows or len({len(r) for r in rows}) != 1:
-        raise InputError(f"{option}: every robot needs the same number of coordinates, got {text!r}")
-    return np.array(rows, dtype=float)
+        return task(args.task, N=args.N, n=args.n, x0=x0)
 
 
 class option_context:
@@ -179,11 +170,11 @@ def add_gain_options(parser: argparse.ArgumentParser, *, default: str | None = N
     parser.add_argument(
         "--a-expr", metavar="EXPR",
         help="a(k) as an expression in k, e.g. '2.1/(k//2+151)**1.55' (// is floor division; "
-        "overrides --gains' a)" + EXPRESSION_HINT,
+        "overrides --gains' a)" + _expression_hint("--a-expr"),
     )
     parser.add_argument(
         "--c-expr", metavar="EXPR",
-        help="c(k) as an expression in k, e.g. '6/(k//2+1)**0.86' (overrides --gains' c)" + EXPRESSION_HINT,
+        help="c(k) as an expression in k, e.g. '6/(k//2+1)**0.86' (overrides --gains' c)" + _expression_hint("--c-expr"),
     )
 
 

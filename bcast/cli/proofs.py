@@ -7,14 +7,18 @@
 (name, verdict, method, detail, statement, checks, witness, corrected, data; see
 :mod:`bcast.theory.verdicts`), the claims in the order of
 :data:`bcast.proofs_checks.claims.CLAIMS`; the default is a readable table.
+``--require CLAIM,...`` is a CI gate with the exit codes of ``bcast check``.
 """
 from __future__ import annotations
 
-import json
+import sys
 import textwrap
 
 from bcast.cli.options import (
+    EXIT_CODES_HELP,
     add_gain_options,
+    add_require_options,
+    required_names,
     add_perturbation_option,
     add_task_options,
     gains_from_args,
@@ -28,12 +32,19 @@ from bcast.cli.options import (
 DETAIL_WIDTH = 100
 
 
+NAME = "proofs"
+HELP = "check each claim of the proof of Theorem 1 (eqs. (13)-(20), (3A)) on trajectories and drawn states"
+
+
 def register(subparsers) -> None:
+    from bcast.proofs_checks.claims import CLAIMS
+
     p = subparsers.add_parser(
         "proofs",
-        help="check each claim of the proof of Theorem 1 (eqs. (13)-(20), (3A)) on trajectories and drawn states",
+        help=HELP,
         description="Check the proof of Theorem 1 claim by claim, literally as printed: holds (proof), "
         "fails (witness) or unknown (sampled only), with corrected statements where a claim fails.",
+        epilog=EXIT_CODES_HELP,
     )
     add_task_options(p)
     p.add_argument("--controller", choices=("modified",), default="modified",
@@ -46,23 +57,29 @@ def register(subparsers) -> None:
     p.add_argument("--runs", type=positive_int, default=4, help="simulated runs (default 4)")
     p.add_argument("--iters", type=positive_int, default=2000, help="steps K per run (default 2000)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the random streams (default 0)")
+    add_require_options(p, CLAIMS.names, "claim")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.proofs_checks.run import check_proofs, to_json
+    from bcast.api import proofs
+    from bcast.proofs_checks.claims import CLAIMS
 
+    required = required_names(args, CLAIMS.names, "claim")
     task = task_from_args(args)
-    gains = gains_from_args(args, task)
-    perturbation = perturbation_from_args(args)
-    e = args.e if args.e is not None else task.family.default_e
-    results = check_proofs(task, gains, e, perturbation, runs=args.runs, iters=args.iters, seed=args.seed)
+    report = proofs(task, gains=gains_from_args(args, task), e=args.e, perturbation=perturbation_from_args(args),
+                    runs=args.runs, iters=args.iters, seed=args.seed)
+    gate = report.gate_lines(required, allow_unknown=args.allow_unknown) if required else []
+    for line in gate:
+        print(line, file=sys.stderr if args.json else sys.stdout)
     if args.json:
-        print(json.dumps(to_json(results), allow_nan=False))
-        return 0
-    print(render_table(results))
-    return 0
+        print(report.to_json())
+    else:
+        if gate:
+            print()
+        print(render_table(report.verdicts))
+    return report.exit_code(required, allow_unknown=args.allow_unknown) if required else 0
 
 
 def render_table(results) -> str:

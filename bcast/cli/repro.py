@@ -12,10 +12,14 @@ import time
 from bcast.cli.options import nonnegative_int
 
 
+NAME = "repro"
+HELP = "regenerate the paper's figures and tables beside its printed values"
+
+
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "repro",
-        help="regenerate the paper's figures and tables beside its printed values",
+        help=HELP,
         description="Regenerate every numerical result of the paper (Figs 4-9, Tables 2-3), the "
         "conditions C1-C5 of every printed gain set and the proof checks, each beside the paper's "
         "printed value with a verdict on agreement.",

@@ -39,12 +39,16 @@ from bcast.sim.outputs import OUTPUT_FILES
 PLOT_POSITION_BYTES = 128 * 2**20
 
 
+NAME = "simulate"
+HELP = "simulate the broadcast control system (eqs. (1)-(8)), many runs at once"
+
+
 def register(subparsers) -> None:
     from bcast.sim.controllers import CDRM_READING
 
     p = subparsers.add_parser(
         "simulate",
-        help="simulate the broadcast control system (eqs. (1)-(8)), many runs at once",
+        help=HELP,
         description="Simulate the standard (eq. (4)), modified (eqs. (7)-(8)) or CDRM "
         "controller. " + CDRM_READING + ". Axis order of every array: (runs, steps, robots, dims).",
     )
