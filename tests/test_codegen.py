@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 import sympy
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -72,6 +72,10 @@ def test_compiled_derivatives_match_finite_differences(pair, point):
     compiled = codegen.compile_task(expr, SYMBOLS, N, n)
     gradient = compiled.gradient(point)
     hessian = compiled.hessian(point)
+    # Finite differences are an oracle only where the step resolves the function's local length
+    # scale (sin(10000 x) has none at h = 3e-5); the exact derivatives are checked against sympy above.
+    step = FD_STEP * (1 + np.max(np.abs(point)))
+    assume(step * np.max(np.abs(hessian)) < 1e-2 * (1 + np.max(np.abs(gradient))))
     fd_gradient = central_difference(compiled.cost, point, (N, n))
     fd_hessian = central_difference(lambda x: compiled.gradient(x).ravel(), point, (N * n, N * n))
     scale = 1 + max(abs(float(compiled.cost(point))), np.max(np.abs(gradient)))
