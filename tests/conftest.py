@@ -1,30 +1,22 @@
-"""Hypothesis profiles and opt-in marks.
+"""The suite's hypothesis profiles and opt-in marks.
 
-Profiles: ``dev`` (fast, local default) and ``ci`` (deterministic: derandomize,
-no deadline, print the reproduction blob). CI selects ``ci`` through the
-environment variable ``HYPOTHESIS_PROFILE=ci`` (set by ``.ci/run``).
+The profiles are the plugin's (:mod:`bcast.testing.plugin`): ``bcast-dev``
+(fast, the local default) and ``bcast-ci`` (derandomized, no deadline, the
+reproduction blob printed), which CI selects with ``HYPOTHESIS_PROFILE=bcast-ci``
+(``.ci/run``).  ``dev`` and ``ci`` are kept as their aliases.
 Heavy sweeps carry ``@pytest.mark.slow`` and run only with ``--run-slow``.
 """
 import os
 
 import pytest
-from hypothesis import HealthCheck, settings
+from hypothesis import settings
 
-settings.register_profile(
-    "dev",
-    max_examples=25,
-    deadline=None,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.register_profile(
-    "ci",
-    max_examples=60,
-    derandomize=True,
-    deadline=None,
-    print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
+from bcast.testing.plugin import register_profiles
+
+register_profiles()
+settings.register_profile("dev", parent=settings.get_profile("bcast-dev"))
+settings.register_profile("ci", parent=settings.get_profile("bcast-ci"))
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "bcast-dev"))
 
 
 def pytest_addoption(parser):

@@ -1,0 +1,94 @@
+"""bcast.testing: the public assertions and the pytest plugin (issue 11); each assertion can fail."""
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from bcast.sim.controllers import CONTROLLERS
+from bcast.testing import (
+    assert_ahat_sum_tracks,
+    assert_conditions,
+    assert_engines_agree,
+    assert_saturation_bound,
+)
+from bcast.testing import plugin
+
+
+def test_assert_conditions_passes_and_fails_with_a_repro():
+    report = assert_conditions("consensus")
+    assert report["C4"].verdict == "holds"
+    with pytest.raises(AssertionError) as info:
+        assert_conditions("consensus", gains="a0=2.1,av=150,ap=1.55,c0=6,cp=0.86")
+    assert "C4 fails" in str(info.value) and "repro: import bcast; bcast.check(" in str(info.value)
+    assert_conditions("consensus", require=("C2",), allow_unknown=True)
+
+
+@pytest.mark.parametrize("limit", ["elementwise", "euclidean"])
+def test_assert_saturation_bound_on_trajectories(limit):
+    out = assert_saturation_bound("role-assignment", limit=limit, runs=2, iters=60)
+    assert out["checked"] > 0 and 0 < out["largest_margin_used"] <= 1 + 1e-9
+
+
+def test_assert_saturation_bound_catches_a_missing_limit(monkeypatch):
+    from bcast.sim.controllers import base
+
+    monkeypatch.setattr(base, "gamma", lambda d, e: d)  # a planted bug: gamma does not clip
+    with pytest.raises(AssertionError) as info:
+        assert_saturation_bound("role-assignment", runs=1, iters=20)
+    assert "exceeds its limit" in str(info.value) and "repro:" in str(info.value)
+
+
+@settings(max_examples=10)
+@given(hnp.arrays(np.float64, (3, 6, 2), elements=st.floats(0, 100)))
+def test_assert_saturation_bound_on_drawn_states(states):
+    assert_saturation_bound("consensus", states=states)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS.names)
+def test_assert_engines_agree_for_every_controller(controller):
+    assert_engines_agree("role-assignment", controller=controller, runs=2, iters=30, seed=3)
+
+
+def test_assert_engines_agree_catches_a_planted_difference(monkeypatch):
+    from bcast.sim import reference
+
+    real = reference._f
+    monkeypatch.setattr(reference, "_f", lambda cfg, J, z: real(cfg, J, z) * (1 + 1e-9))
+    with pytest.raises(AssertionError) as info:
+        assert_engines_agree("consensus", runs=1, iters=20)
+    assert "disagree" in str(info.value) and "repro:" in str(info.value)
+
+
+def test_assert_ahat_sum_tracks_says_what_follows():
+    tracked = assert_ahat_sum_tracks("consensus", runs=2, iters=400)
+    assert all(0 < r <= 1 for r in tracked["ratio"])
+    assert tracked["sum_a_diverges"] == "holds" and "not a proof" in tracked["conclusion"]
+    table1 = assert_ahat_sum_tracks("role-assignment", runs=1, iters=200)
+    assert table1["sum_a_diverges"] == "fails" and "C4' fails (a proof)" in table1["conclusion"]
+
+
+def test_plugin_profiles_and_fixture(bcast_rng):
+    from hypothesis import settings as hypothesis_settings
+
+    plugin.register_profiles()
+    ci = hypothesis_settings.get_profile("bcast-ci")
+    assert ci.derandomize and ci.deadline is None and ci.max_examples == 60
+    assert hypothesis_settings.get_profile("bcast-dev").max_examples == 25
+    first = bcast_rng.random()
+    assert 0 <= first < 1
+
+
+def test_bcast_rng_is_the_same_on_every_run(bcast_rng, request):
+    import hashlib
+
+    digest = hashlib.sha256(request.node.nodeid.encode()).digest()
+    expected = np.random.default_rng(int.from_bytes(digest[:8], "little")).random(3)
+    np.testing.assert_array_equal(bcast_rng.random(3), expected)
+
+
+def test_the_plugin_is_installed_as_a_pytest11_entry_point():
+    from importlib import metadata
+
+    points = [p for p in metadata.entry_points(group="pytest11") if p.name == "bcast"]
+    assert points and points[0].value == "bcast.testing.plugin"
