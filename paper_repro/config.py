@@ -13,6 +13,28 @@ from bcast.paper_repro.paper_numbers import SNAPSHOT_STEPS, TABLE3
 
 
 @dataclass(frozen=True)
+class CostRule:
+    """When a cost curve J(x(k)), k = 0..K, "converges" (Table 2's "Evolution of cost function").
+
+    Fixed before any curve was graded with it, and not tuned to the paper
+    (the reasons are in ``CHOICES["cost_rule"]``).  Per run, at horizon K:
+
+    - **diverge**: the engine marked the run diverged at a step <= K;
+    - **converge**: not diverged, and with M(k) the median of J over the
+      ``tail * K`` steps ending at k (a running median one tenth of the horizon
+      wide), evaluated at ``points`` equally spaced k through the last tenth
+      [K - tail K, K]: every M(k) lies within a factor ``factor`` of the final
+      M(K) (settled: it neither falls nor rises by more than the factor), and
+      M(K) <= J(x(0)) (it came down);
+    - **no-convergence**: anything else (bounded but not settled).
+    """
+
+    tail: float = 0.1
+    factor: float = 2.0
+    points: int = 21
+
+
+@dataclass(frozen=True)
 class ReproConfig:
     """Sizes of every experiment; ``full()`` and ``quick()`` are the two presets."""
 
@@ -36,6 +58,12 @@ class ReproConfig:
     proofs_runs: int = 20
     proofs_iters: int = 2000
     snapshot_steps: tuple = field(default=SNAPSHOT_STEPS)
+    # Table 2's criterion (the paper's): the cost curve (CostRule); its sensitivity
+    # to the factor (on Table 2's runs) and to the horizon (Table 2's runs graded
+    # at an earlier K, and the K = 4000 alternative's runs at K = 4000).
+    cost_rule: CostRule = field(default_factory=CostRule)
+    cost_rule_factors: tuple = (1.5, 2.0, 4.0)
+    cost_rule_horizons: tuple = (1000, 2000)
 
     @classmethod
     def make(cls, *, quick: bool = False, seed: int = 0) -> "ReproConfig":
@@ -56,10 +84,20 @@ class ReproConfig:
     def to_json(self) -> dict:
         out = asdict(self)
         out["snapshot_steps"] = list(self.snapshot_steps)
+        out["cost_rule_factors"] = list(self.cost_rule_factors)
+        out["cost_rule_horizons"] = list(self.cost_rule_horizons)
         return out
 
 
 CHOICES = {
+    "cost_rule": "Table 2 grades the 'Evolution of cost function', so a cell is graded by the cost curve "
+    "(CostRule, fixed before it was run on any curve): a run converges when it does not diverge and, over the "
+    "last tenth of the horizon, the running median of J (a window one tenth of the horizon wide) stays within a "
+    "factor 2 of its final value, which is at most J(x(0)). The median absorbs the alternation of unperturbed "
+    "(even k) and perturbed (odd k) states and the SPSA noise; one tenth of the horizon needs no step count to be "
+    "chosen; a factor 2 (0.3 decades) reads as a flat line on the paper's log-scale cost plots, which span many "
+    "decades; exact monotonicity means nothing for a random curve, so 'non-increasing' is read as 'does not rise "
+    "by more than the factor'. The report gives the factors 1.5 and 4 and other horizons beside it",
     "radius": "role-assignment success = every target has exactly one robot within radius r at the "
     "final step; r = 5 is a quarter of the closest spacing between targets (20), so one robot can never "
     "count for two targets, and a local minimiser of J found from the targets lies within 3 of them "

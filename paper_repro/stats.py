@@ -109,3 +109,51 @@ def inside(value, interval) -> bool | None:
     if value is None or interval is None:
         return None
     return bool(interval[0] <= value <= interval[1])
+
+
+# ---------------------------------------------------------------- cost curves (Table 2's criterion)
+
+
+def running_median_tail(cost, horizon: int, tail: float = 0.1, points: int = 21) -> np.ndarray:
+    """M(k) at ``points`` equally spaced k through the last ``tail`` of the horizon.
+
+    M(k) is the median of ``cost[:, j]`` over the ``w = round(tail * horizon)``
+    steps j in (k - w, k]; the k run from ``horizon - w`` to ``horizon``.
+    ``cost`` is (R, >= horizon + 1); returns (R, points), the last column M(horizon).
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    cost = np.asarray(cost, dtype=float)
+    w = max(1, int(round(tail * horizon)))
+    if horizon - 2 * w + 1 < 0 or cost.shape[1] < horizon + 1:
+        raise ValueError(f"horizon {horizon} needs {2 * w} recorded steps of J and at most {cost.shape[1] - 1}")
+    segment = cost[:, horizon - 2 * w + 1: horizon + 1]  # windows ending at k = horizon - w .. horizon
+    ends = np.unique(np.linspace(0, w, points).round().astype(int))  # window index 0 .. w
+    windows = sliding_window_view(segment, w, axis=1)[:, ends]
+    return np.median(windows, axis=-1)
+
+
+def cost_curve_outcomes(cost, divergence_step, horizon: int, factor: float = 2.0, tail: float = 0.1,
+                        points: int = 21) -> np.ndarray:
+    """Per run, the cost curve's outcome at ``horizon`` (config.CostRule): 'diverge', 'converge' or
+    'no-convergence'.
+
+    'diverge': the run diverged at a step <= horizon (``divergence_step`` >= 0,
+    -1 for never).  'converge': not diverged, every M(k) of
+    :func:`running_median_tail` within ``[M(K) / factor, factor M(K)]``, and
+    M(K) <= J(x(0)) (``cost[:, 0]``).  'no-convergence': otherwise.
+    """
+    cost = np.asarray(cost, dtype=float)
+    step = np.asarray(divergence_step)
+    diverged = (step >= 0) & (step <= horizon)
+    settled = np.zeros(diverged.shape, dtype=bool)
+    live = np.flatnonzero(~diverged)
+    if live.size:
+        with np.errstate(all="ignore"):
+            m = running_median_tail(cost[live], horizon, tail, points)
+            final = m[:, -1:]
+            ok = np.isfinite(m).all(axis=1)
+            ok &= ((m <= factor * final) & (m >= final / factor)).all(axis=1)
+            ok &= final[:, 0] <= cost[live, 0]
+        settled[live] = ok
+    return np.where(diverged, "diverge", np.where(settled, "converge", "no-convergence"))

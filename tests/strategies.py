@@ -432,3 +432,16 @@ def convergence_times(draw, min_size=0, max_size=40):
     run that never reached the threshold (censored)."""
     values = draw(st.lists(st.one_of(st.integers(0, 5000), st.just(-1)), min_size=min_size, max_size=max_size))
     return np.asarray(values, dtype=int)
+
+
+@st.composite
+def cost_curves(draw, steps=4000):
+    """Positive cost curves J(x(k)), k = 0..steps: a geometric fall to a level at a random knee,
+    then flat, times log-normal noise (a settling SPSA curve, noisy as the engine's are)."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    knee = draw(st.integers(1, 2 * steps))
+    level = draw(st.floats(1e-3, 1e3))
+    rng = np.random.default_rng(seed)
+    t = np.arange(steps + 1)
+    curve = np.where(t < knee, 1e4 * (level / 1e4) ** (t / knee), level)
+    return curve * rng.lognormal(0.0, draw(st.floats(0.0, 1.0)), steps + 1)
