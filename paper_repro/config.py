@@ -49,6 +49,16 @@ class ReproConfig:
     table3_runs: int = 1000
     # Reading sensitivity (as-printed overlap term, CDRM's c_bar): fewer runs per cell than Table 2.
     sensitivity_runs: int = 100
+    # The parameter alternatives (Euclidean limit, e/2, 2e, K = 4000) change only the modified
+    # controller's cells (K also the others', which diverge within a few steps): each modified
+    # cell costs full runs, so fewer per cell: 20 (a fraction's standard error <= 0.11), enough
+    # to see whether a cell's most frequent outcome changes; 24 cells, 1.2M run-steps in all.
+    variant_runs: int = 20
+    # Table 3 under the same alternatives (modified controller, consensus): the mean's 95% CI
+    # is about +-13 steps at 100 runs (std ~63), enough to place the paper's 945.7.
+    table3_variant_runs: int = 100
+    # The K = 4000 alternative: twice the paper's plotted horizon.
+    long_horizon: int = 4000
     table3_small_runs: int = TABLE3["runs"]
     threshold: float = TABLE3["threshold"]
     # Role-assignment success radius: half the closest target spacing (20) so
@@ -60,18 +70,20 @@ class ReproConfig:
     snapshot_steps: tuple = field(default=SNAPSHOT_STEPS)
     # Table 2's criterion (the paper's): the cost curve (CostRule); its sensitivity
     # to the factor (on Table 2's runs) and to the horizon (Table 2's runs graded
-    # at an earlier K, and the K = 4000 alternative's runs at K = 4000).
+    # at an earlier K, and the K = 4000 alternative's runs at K = 4000).  1.5 and 4
+    # and K = 1000 were fixed with the rule; 1.1, 1.25 and K = 500 were added after
+    # every run passed at 1.5-4, to show where the rule starts to bite.
     cost_rule: CostRule = field(default_factory=CostRule)
-    cost_rule_factors: tuple = (1.5, 2.0, 4.0)
-    cost_rule_horizons: tuple = (1000, 2000)
+    cost_rule_factors: tuple = (1.1, 1.25, 1.5, 2.0, 4.0)
+    cost_rule_horizons: tuple = (500, 1000, 2000)
 
     @classmethod
     def make(cls, *, quick: bool = False, seed: int = 0) -> "ReproConfig":
         """The full preset (the report's sizes) or the quick one (seconds, for tests)."""
         if not quick:
             return cls(seed=seed)
-        return cls(seed=seed, quick=True, table2_runs=4, table3_runs=40, sensitivity_runs=4,
-                   bootstrap_resamples=400, proofs_runs=4, proofs_iters=400)
+        return cls(seed=seed, quick=True, table2_runs=4, table3_runs=40, sensitivity_runs=4, variant_runs=4,
+                   table3_variant_runs=20, bootstrap_resamples=400, proofs_runs=4, proofs_iters=400)
 
     def seeds(self) -> dict:
         """One recorded seed per experiment; every controller in an experiment

@@ -12,9 +12,12 @@ movement ``c_bar beta`` with the standard deterministic step, ``c_bar = c0``.
 """
 from __future__ import annotations
 
+from typing import Callable, NamedTuple
+
 import numpy as np
 
 from bcast.paper_repro import stats
+from bcast.registry import Registry
 from bcast.sim.metrics import assignment_success
 from bcast.paper_repro.config import ReproConfig
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
@@ -26,6 +29,9 @@ CONSENSUS_TASK = "consensus"
 OUTCOMES = ("converge", "diverge", "no-convergence")
 # Plurality ties are resolved toward the less favourable outcome.
 TIE_ORDER = ("diverge", "no-convergence", "converge")
+# Table 2's two criteria: the paper's (the cost curve, config.CostRule) and ours before issue 14
+# (the role assignment: each target exactly one robot within r at the final step).
+CRITERIA = ("cost_curve", "role_assignment")
 # Success radii reported beside the primary one: the engine's default (2) and
 # a looser 8 (< 10, half the closest target spacing, so discs never overlap).
 SENSITIVITY_RADII = (2.0, 5.0, 8.0)
@@ -50,16 +56,17 @@ def bernoulli():
 
 
 def simulate(task, controller: str, gain_values: dict, e: float, *, runs: int, iters: int, seed: int,
-             threshold=None, radius=None, record_positions=False, c_bar=None):
+             threshold=None, radius=None, record_positions=False, c_bar=None, limit=None):
     """One engine call with the paper's conventions.
 
-    ``e`` and ``c_bar`` go to the controllers that take them (their specs say which);
-    CDRM's c_bar defaults to c(0) = c0 (its spec's reading) unless ``c_bar`` is given
+    ``e``, ``c_bar`` and ``limit`` go to the controllers that take them (their specs
+    say which); CDRM's c_bar defaults to c(0) = c0 (its spec's reading) and the
+    modified controller's limit to the paper's elementwise gamma unless given
     (the reading-sensitivity section only)."""
     from bcast.sim.controllers import CONTROLLERS
     from bcast.sim.engine import simulate as engine_simulate
 
-    given = {"e": e, "c_bar": c_bar}
+    given = {"e": e, "c_bar": c_bar, "limit": limit}
     options = {kw.name: given[kw.name] for kw in CONTROLLERS[controller].keywords if given.get(kw.name) is not None}
     return engine_simulate(
         task,
@@ -94,6 +101,16 @@ def crowded_target(positions: np.ndarray, targets: np.ndarray, radius: float) ->
     return ((dist <= radius).sum(axis=-2) >= 2).any(axis=-1)
 
 
+def robots_coincide(positions: np.ndarray) -> np.ndarray:
+    """Finite positions with two robots at exactly the same point; (..., N, n) -> (...)."""
+    x = np.asarray(positions, dtype=float)
+    with np.errstate(all="ignore"):
+        same = (x[..., :, None, :] == x[..., None, :, :]).all(axis=-1)
+    N = x.shape[-2]
+    same &= ~np.eye(N, dtype=bool)
+    return same.any(axis=(-1, -2)) & np.isfinite(x).all(axis=(-1, -2))
+
+
 def first_lasting_success(success: np.ndarray) -> int | None:
     """First step from which success holds through the last recorded step."""
     success = np.asarray(success, dtype=bool)
@@ -103,14 +120,115 @@ def first_lasting_success(success: np.ndarray) -> int | None:
     return int(failures[-1] + 1) if failures.size else 0
 
 
+def reference_cost(task) -> float:
+    """J with every robot on its own target: the scale of J near the role assignment."""
+    return float(task.cost(np.asarray(task.targets, dtype=float)))
+
+
+# ---------------------------------------------------------------- one cell, both criteria
+
+
+def run_outcomes(result, targets: np.ndarray, radius: float) -> np.ndarray:
+    """The role-assignment criterion per run: 'diverge' if the engine marked it diverged,
+    else 'converge' if the final positions are a role assignment (each target exactly
+    one robot within radius), else 'no-convergence'."""
+    diverged = np.asarray(result.diverged, dtype=bool)
+    success = getattr(result, "success", None)
+    if success is None or float(result.config.get("radius") or radius) != float(radius):
+        success = assignment_success(result.final_positions, targets, radius)
+    success = np.asarray(success, dtype=bool)
+    return np.where(diverged, "diverge", np.where(success, "converge", "no-convergence"))
+
+
+def cost_outcomes(result, rule, horizon: int | None = None, factor: float | None = None) -> np.ndarray:
+    """The cost-curve criterion per run (config.CostRule) at ``horizon`` (default: the run's K)."""
+    horizon = int(result.config["iters"]) if horizon is None else int(horizon)
+    return stats.cost_curve_outcomes(result.cost, result.divergence_step, horizon,
+                                     rule.factor if factor is None else factor, rule.tail, rule.points)
+
+
+def cell_verdict(outcomes) -> str:
+    """Plurality of the run outcomes; ties go to the less favourable (TIE_ORDER)."""
+    counts = {name: int(np.sum(np.asarray(outcomes) == name)) for name in OUTCOMES}
+    best = max(counts.values())
+    return next(name for name in TIE_ORDER if counts[name] == best)
+
+
+def _fractions(outcomes) -> dict:
+    outcomes = np.asarray(outcomes)
+    return {name: float(np.mean(outcomes == name)) for name in OUTCOMES}
+
+
+def cell_summary(result, task, config: ReproConfig) -> dict:
+    """One cell (a gain set, a controller, a reading) under both criteria.
+
+    ``cost_curve`` (the paper's criterion): the verdict (plurality of the runs'
+    :func:`cost_outcomes`, ties to the less favourable), the run fractions, and
+    the fraction converged under the other factors (``config.cost_rule_factors``)
+    and at the other horizons (``config.cost_rule_horizons`` up to the run's K,
+    and K).  ``role_assignment``: the same for each target holding exactly one
+    robot within ``config.radius`` at K, with the fraction at every radius of
+    SENSITIVITY_RADII and the fraction of bounded runs with a crowded target.
+    ``ran``: what the engine recorded it ran.
+    """
+    rule, radius = config.cost_rule, config.radius
+    iters = int(result.config["iters"])
+    diverged = np.asarray(result.diverged, dtype=bool)
+    by_cost = cost_outcomes(result, rule)
+    by_role = run_outcomes(result, task.targets, radius)
+    horizons = sorted({h for h in config.cost_rule_horizons if h <= iters} | {iters})
+    steps = np.asarray(result.divergence_step)[diverged]
+    bounded_cost = np.asarray(result.final_cost)[~diverged]
+    ran = result.config
+    return {
+        "runs": int(diverged.size),
+        "cost_curve": {
+            "verdict": cell_verdict(by_cost),
+            "fractions": _fractions(by_cost),
+            "converge_by_factor": {f"{f:g}": float(np.mean(cost_outcomes(result, rule, factor=f) == "converge"))
+                                   for f in config.cost_rule_factors},
+            "converge_by_horizon": {str(h): float(np.mean(cost_outcomes(result, rule, horizon=h) == "converge"))
+                                    for h in horizons},
+        },
+        "role_assignment": {
+            "verdict": cell_verdict(by_role),
+            "fractions": _fractions(by_role),
+            "converge_by_radius": {
+                f"{r:g}": float(np.mean(assignment_success(result.final_positions, task.targets, r) & ~diverged))
+                for r in SENSITIVITY_RADII},
+            # Bounded runs in which some target has two or more robots within the radius.
+            "fraction_crowded": float(np.mean(crowded_target(result.final_positions, task.targets, radius)
+                                              & ~diverged)),
+        },
+        # Diverged runs whose last positions are finite with two robots on the same point: J is
+        # infinite through the overlap term (a collision), not because the positions blew up.
+        "fraction_diverged_robots_coincide": float(np.mean(diverged & robots_coincide(result.final_positions))),
+        "median_divergence_step": float(np.median(steps)) if steps.size else None,
+        "median_saturation_fraction": _median_or_none(np.asarray(result.saturation_fraction)[~diverged]),
+        "median_final_cost_ratio": (float(np.median(bounded_cost) / reference_cost(task))
+                                    if bounded_cost.size else None),
+        "ran": {"task": ran["task"]["name"], "task_reading": ran["task"]["reading"],
+                "controller": ran["controller"], "e": ran.get("e"), "limit": ran.get("limit"),
+                "c_bar": ran.get("c_bar"), "iters": iters, "seed": ran["seed"]},
+    }
+
+
+def agreement(cells: dict, paper: dict) -> dict:
+    """Per criterion, per controller: our cell verdict is the paper's word."""
+    return {criterion: {c: cell[criterion]["verdict"] == paper[c] for c, cell in cells.items()}
+            for criterion in CRITERIA}
+
+
 # ---------------------------------------------------------------- Figures 4-7
 
 
 def role_assignment_figures(config: ReproConfig, tasks: dict) -> dict:
-    """Figs 4, 5, 6, 7: one run per controller, Table 1's gains, e = 0.5, K = 2000."""
+    """Figs 4, 5, 6, 7: one run per controller, Table 1's gains, e = 0.5, K = 2000;
+    beside it the same setting over ``config.table2_runs`` runs (Fig 7's verdict)."""
     task = tasks[ROLE_TASK]
     seed = config.seeds()["role_figures"]
-    out = {"seed": seed, "iters": config.iters_role, "radius": config.radius, "controllers": {}}
+    out = {"seed": seed, "iters": config.iters_role, "radius": config.radius, "e": TABLE1["e"],
+           "reference_cost": reference_cost(task), "controllers": {}}
     for controller in CONTROLLERS:
         result = simulate(task, controller, TABLE1["gains"], TABLE1["e"], runs=1, iters=config.iters_role,
                           seed=seed, radius=config.radius, record_positions="all")
@@ -123,7 +241,6 @@ def role_assignment_figures(config: ReproConfig, tasks: dict) -> dict:
         # The single plotted run beside the same setting over many runs.
         many = simulate(task, controller, TABLE1["gains"], TABLE1["e"], runs=config.table2_runs,
                         iters=config.iters_role, seed=seed, radius=config.radius)
-        outcomes = run_outcomes(many, task.targets, config.radius)
         if controller == "modified":
             out["c2_evidence"] = c2_evidence_of(many)
         out["controllers"][controller] = {
@@ -131,15 +248,11 @@ def role_assignment_figures(config: ReproConfig, tasks: dict) -> dict:
             "snapshots": snapshots,
             "diverged": bool(result.diverged[0]),
             "divergence_step": _int_or_none(result.divergence_step[0]),
+            "cost_curve": str(cost_outcomes(result, config.cost_rule)[0]),
             "success": bool(success_by_step[-1]),
             "success_from_step": None if lasting is None else int(steps[lasting]),
             "final_cost": _finite_or_none(result.cost[0][-1]),
-            "many_runs": {
-                "runs": int(outcomes.size),
-                **{f"fraction_{name.replace('-', '_')}": float(np.mean(outcomes == name)) for name in OUTCOMES},
-                "median_saturation_fraction": _median_or_none(
-                    np.asarray(many.saturation_fraction)[~np.asarray(many.diverged, dtype=bool)]),
-            },
+            "many_runs": cell_summary(many, task, config),
         }
     return out
 
@@ -162,7 +275,8 @@ def consensus_figures(config: ReproConfig, tasks: dict) -> dict:
     """Figs 8, 9: one run per controller, consensus gains, e = 1, K = 2000."""
     task = tasks[CONSENSUS_TASK]
     seed = config.seeds()["consensus_figures"]
-    out = {"seed": seed, "iters": config.iters_consensus_figures, "controllers": {}}
+    out = {"seed": seed, "iters": config.iters_consensus_figures, "e": CONSENSUS["e"],
+           "threshold": config.threshold, "controllers": {}}
     steps = [0, *config.snapshot_steps]
     for controller in CONTROLLERS:
         result = simulate(task, controller, CONSENSUS["gains"], CONSENSUS["e"], runs=1,
@@ -182,63 +296,29 @@ def consensus_figures(config: ReproConfig, tasks: dict) -> dict:
 # ---------------------------------------------------------------- Table 2
 
 
-def run_outcomes(result, targets: np.ndarray, radius: float) -> np.ndarray:
-    """Per run: 'diverge' if the engine marked it diverged, else 'converge' if the
-    final positions are a role assignment (each target exactly one robot within
-    radius), else 'no-convergence'."""
-    diverged = np.asarray(result.diverged, dtype=bool)
-    success = getattr(result, "success", None)
-    if success is None:
-        success = assignment_success(result.final_positions, targets, radius)
-    success = np.asarray(success, dtype=bool)
-    return np.where(diverged, "diverge", np.where(success, "converge", "no-convergence"))
-
-
-def cell_verdict(outcomes) -> str:
-    """Plurality of the run outcomes; ties go to the less favourable (TIE_ORDER)."""
-    counts = {name: int(np.sum(np.asarray(outcomes) == name)) for name in OUTCOMES}
-    best = max(counts.values())
-    return next(name for name in TIE_ORDER if counts[name] == best)
+def gain_sets() -> list:
+    """(name, gain values, the paper's words) for Fig 7 (Table 1's gains) and Table 2's rows."""
+    sets = [("table1", TABLE1["gains"], dict(FIG7_PAPER))]
+    return sets + [(f"table2-row{i}", row["gains"], dict(row["paper"]))
+                   for i, row in enumerate(TABLE2["rows"], start=1)]
 
 
 def table2(config: ReproConfig, tasks: dict) -> list[dict]:
-    """Table 2: five gain rows x three controllers on role assignment, e = 0.5."""
+    """Table 2: five gain rows x three controllers on role assignment, e = 0.5, both criteria."""
     task = tasks[ROLE_TASK]
     seed = config.seeds()["table2"]
-    # J with every robot on its own target: the scale of J near the role assignment.
-    reference_cost = float(task.cost(np.asarray(task.targets, dtype=float)))
     rows = []
-    for row in TABLE2["rows"]:
-        entry = {"gains": dict(row["gains"]), "paper": dict(row["paper"]), "runs": config.table2_runs,
-                 "e": TABLE1["e"], "c_bar_cdrm": float(row["gains"]["c0"]), "radius": config.radius,
-                 "reference_cost": reference_cost,
-                 "fraction_converged": {}, "fraction_diverged": {}, "fraction_no_convergence": {},
-                 "median_divergence_step": {}, "median_final_cost_ratio": {},
-                 "fraction_converged_by_radius": {}, "median_saturation_fraction": {}}
+    for name, values, paper in gain_sets()[1:]:
+        entry = {"gain_set": name, "gains": dict(values), "paper": paper, "runs": config.table2_runs,
+                 "iters": config.iters_role, "seed": seed, "e": TABLE1["e"], "c_bar_cdrm": float(values["c0"]),
+                 "radius": config.radius, "reference_cost": reference_cost(task), "cells": {}}
         for controller in CONTROLLERS:
-            result = simulate(task, controller, row["gains"], TABLE1["e"], runs=config.table2_runs,
+            result = simulate(task, controller, values, TABLE1["e"], runs=config.table2_runs,
                               iters=config.iters_role, seed=seed, radius=config.radius)
-            outcomes = run_outcomes(result, task.targets, config.radius)
-            entry[controller] = cell_verdict(outcomes)
+            entry["cells"][controller] = cell_summary(result, task, config)
             if controller == "modified":
                 entry["c2_evidence"] = c2_evidence_of(result)
-            runs = outcomes.size
-            entry["fraction_converged"][controller] = float(np.sum(outcomes == "converge") / runs)
-            entry["fraction_diverged"][controller] = float(np.sum(outcomes == "diverge") / runs)
-            entry["fraction_no_convergence"][controller] = float(np.sum(outcomes == "no-convergence") / runs)
-            diverged = np.asarray(result.diverged, dtype=bool)
-            steps = np.asarray(result.divergence_step)[diverged]
-            entry["median_divergence_step"][controller] = float(np.median(steps)) if steps.size else None
-            saturation = np.asarray(result.saturation_fraction)[~diverged]
-            entry["median_saturation_fraction"][controller] = (
-                float(np.median(saturation)) if saturation.size else None)
-            bounded_cost = np.asarray(result.final_cost)[~diverged]
-            entry["median_final_cost_ratio"][controller] = (
-                float(np.median(bounded_cost) / reference_cost) if bounded_cost.size else None)
-            entry["fraction_converged_by_radius"][controller] = {
-                f"{r:g}": float(np.mean(assignment_success(result.final_positions, task.targets, r) & ~diverged))
-                for r in SENSITIVITY_RADII}
-        entry["agrees"] = {c: entry[c] == entry["paper"][c] for c in CONTROLLERS}
+        entry["agrees"] = agreement(entry["cells"], paper)
         rows.append(entry)
     return rows
 
@@ -256,92 +336,131 @@ def c_bar_alternatives(gain_values: dict, iters: int) -> dict:
     return {"c0": c0, "c(K)": c_final, "c0/10": c0 / 10.0}
 
 
-def _cell_summary(result, targets, radius) -> dict:
-    """The Table 2 criterion for one cell, with its run fractions."""
-    outcomes = run_outcomes(result, targets, radius)
-    runs = int(outcomes.size)
-    diverged = np.asarray(result.diverged, dtype=bool)
-    steps = np.asarray(result.divergence_step)[diverged]
-    return {
-        "verdict": cell_verdict(outcomes),
-        "runs": runs,
-        "fraction_converged": float(np.sum(outcomes == "converge") / runs),
-        "fraction_diverged": float(np.sum(outcomes == "diverge") / runs),
-        "fraction_no_convergence": float(np.sum(outcomes == "no-convergence") / runs),
-        "median_divergence_step": float(np.median(steps)) if steps.size else None,
-        "median_saturation_fraction": _median_or_none(np.asarray(result.saturation_fraction)[~diverged]),
-        "fraction_converged_by_radius": {
-            f"{r:g}": float(np.mean(assignment_success(result.final_positions, targets, r) & ~diverged))
-            for r in SENSITIVITY_RADII},
-        # Bounded runs in which some target has two or more robots within the radius.
-        "fraction_crowded": float(np.mean(crowded_target(result.final_positions, targets, radius) & ~diverged)),
-        # What the engine recorded it ran (the task's name and reading, CDRM's c_bar).
-        "task": result.config["task"]["name"],
-        "task_reading": result.config["task"]["reading"],
-        "c_bar": result.config.get("c_bar"),
-    }
+class Alternative(NamedTuple):
+    """One labelled alternative to a reading or a parameter of ours (never a replacement).
+
+    ``controllers``: the cells it changes (the others are ours, unchanged);
+    ``task``: the role-assignment task it runs; ``options(e, gain values, K)``:
+    the controller keywords it sets (``e``, ``limit``, ``c_bar``);
+    ``iters(config)``: its horizon K; ``runs(config)``: runs per cell;
+    ``table3``: whether it also changes Table 3's (consensus) modified cell.
+    """
+
+    name: str
+    kind: str
+    label: str
+    note: str
+    controllers: tuple
+    runs: Callable
+    options: Callable = lambda e, values, iters: {}
+    task: str = ROLE_TASK
+    iters: Callable = lambda config: config.iters_role
+    table3: bool = False
+
+
+def _c_bar_alternative(label: str) -> Alternative:
+    return Alternative(
+        name=f"cdrm-c_bar={label}", kind="interpretation", label=f"CDRM's c_bar = {label}",
+        note="CDRM is not defined in the paper; its constant c_bar is ours to choose (READING.md): ours is c0, "
+        "c(K) is the gain schedule's c at k = K, c0/10 a smaller constant",
+        controllers=("cdrm",), runs=lambda config: config.sensitivity_runs,
+        options=lambda e, values, iters: {"c_bar": c_bar_alternatives(values, iters)[label]})
+
+
+#: The alternatives of the reading-sensitivity section, in the order the report lists them.
+ALTERNATIVES = Registry("alternative", [
+    Alternative(
+        name="overlap-as-printed", kind="reading", label="eq. (6)'s overlap term as printed",
+        note="lambda / prod_{i<j} ||x_i - p_j||, which never involves p_1 and does not keep two robots apart, "
+        "in place of our ||x_i - x_j|| (READING.md)",
+        controllers=CONTROLLERS, runs=lambda config: config.sensitivity_runs, task=PRINTED_ROLE_TASK),
+    _c_bar_alternative("c(K)"),
+    _c_bar_alternative("c0/10"),
+    Alternative(
+        name="limit=euclidean", kind="reading", label="Euclidean-norm limit (the title's 'norm-limited')",
+        note="each robot's update vector d_i projected onto the ball ||d_i||_2 <= e (the modified controller's "
+        "limit='euclidean') in place of eqs. (7)-(8)'s elementwise gamma; the title and abstract speak of "
+        "'limiting the norm of the update vector'",
+        controllers=("modified",), runs=lambda config: config.variant_runs,
+        options=lambda e, values, iters: {"limit": "euclidean"}, table3=True),
+    Alternative(
+        name="e/2", kind="parameter", label="e halved",
+        note="the saturation level e halved (0.25 for role assignment, 0.5 for consensus)",
+        controllers=("modified",), runs=lambda config: config.variant_runs,
+        options=lambda e, values, iters: {"e": e / 2}, table3=True),
+    Alternative(
+        name="2e", kind="parameter", label="e doubled",
+        note="the saturation level e doubled (1 for role assignment, 2 for consensus)",
+        controllers=("modified",), runs=lambda config: config.variant_runs,
+        options=lambda e, values, iters: {"e": 2 * e}, table3=True),
+    Alternative(
+        name="K=4000", kind="parameter", label="horizon K = 4000",
+        note="the runs go on to K = 4000, twice the paper's plotted horizon, and are graded there; Table 3 "
+        "already runs to K = 4000 (a run's first k with J <= 5 does not depend on K, so K only censors)",
+        controllers=CONTROLLERS, runs=lambda config: config.variant_runs,
+        iters=lambda config: config.long_horizon),
+])
+
+
+def _alternative_rows(alt: Alternative, config: ReproConfig, task, seed: int) -> list[dict]:
+    runs, iters, e = alt.runs(config), alt.iters(config), TABLE1["e"]
+    rows = []
+    for name, values, paper in gain_sets():
+        options = alt.options(e, values, iters)
+        cells = {}
+        for controller in alt.controllers:
+            result = simulate(task, controller, values, options.get("e", e), runs=runs, iters=iters, seed=seed,
+                              radius=config.radius, c_bar=options.get("c_bar"), limit=options.get("limit"))
+            cells[controller] = cell_summary(result, task, config)
+        rows.append({"gain_set": name, "gains": dict(values), "paper": {c: paper[c] for c in alt.controllers},
+                     "cells": cells, "agrees": agreement(cells, paper)})
+    return rows
+
+
+def _alternative_table3(alt: Alternative, config: ReproConfig, tasks: dict) -> dict | None:
+    """The modified controller's Table 3 cell under the alternative (consensus, seed of Table 3)."""
+    if not alt.table3:
+        return None
+    task, e = tasks[CONSENSUS_TASK], CONSENSUS["e"]
+    options = alt.options(e, CONSENSUS["gains"], config.iters_table3)
+    seed = config.seeds()["table3"]
+    result = simulate(task, "modified", CONSENSUS["gains"], options.get("e", e), runs=config.table3_variant_runs,
+                      iters=config.iters_table3, seed=seed, threshold=config.threshold, limit=options.get("limit"))
+    t = np.asarray(result.convergence_time).astype(int)
+    times = np.where(t >= 0, t, stats.NOT_CONVERGED)
+    done, _ = stats.split_times(times)
+    summary = stats.summarize(times)
+    summary["ci95"] = stats.mean_ci(done)
+    summary["median_saturation_fraction"] = _median_or_none(result.saturation_fraction)
+    summary["paper_mean_inside_ci95"] = stats.inside(TABLE3["modified"]["mean"], summary["ci95"])
+    return {"runs": config.table3_variant_runs, "iters": config.iters_table3, "seed": seed,
+            "e": result.config.get("e"), "limit": result.config.get("limit"), "modified": summary}
 
 
 def reading_sensitivity(config: ReproConfig, tasks: dict) -> dict:
-    """Table 2 / Fig 7's cells under alternative readings, with Table 2's criterion.
+    """Table 2 / Fig 7's cells (and Table 3's where it applies) under each of ALTERNATIVES.
 
-    (1) The overlap term of eq. (6) as printed (task ``role-assignment-as-printed``)
-    in place of our ``||x_i - x_j||``: Table 1's gains and the five Table 2 rows,
-    all three controllers.  (2) CDRM's c_bar (an interpretation): the Table 2 CDRM
-    cells, our task, with c_bar = c(K) and c0/10 beside ours (c0, which is Table 2's
-    own cell and is not recomputed here).  One recorded seed for every cell
-    (common random numbers); ``config.sensitivity_runs`` runs per cell.
+    Each alternative changes one reading or parameter and keeps everything else;
+    both criteria are reported.  Role-assignment cells use one recorded seed for
+    every cell (common random numbers) and ``alt.runs(config)`` runs per cell;
+    the Table 3 cells use Table 3's seed, so their runs are paired with ours.
+    The cells an alternative does not change are ours (Fig 7's and Table 2's),
+    not recomputed.
     """
     from bcast.theory.tasks import make_task
 
-    printed = make_task(PRINTED_ROLE_TASK)
-    ours = tasks[ROLE_TASK]
     seed = config.seeds()["reading_sensitivity"]
-    runs, iters, radius, e = config.sensitivity_runs, config.iters_role, config.radius, TABLE1["e"]
-    gain_sets = [("table1", TABLE1["gains"], dict(FIG7_PAPER))]
-    gain_sets += [(f"table2-row{i}", row["gains"], row["paper"]) for i, row in enumerate(TABLE2["rows"], start=1)]
-    overlap = []
-    for name, values, paper in gain_sets:
-        entry = {"gain_set": name, "gains": dict(values), "paper": dict(paper), "cells": {}}
-        for controller in CONTROLLERS:
-            result = simulate(printed, controller, values, e, runs=runs, iters=iters, seed=seed, radius=radius)
-            entry["cells"][controller] = _cell_summary(result, printed.targets, radius)
-        entry["agrees"] = {c: entry["cells"][c]["verdict"] == paper[c] for c in CONTROLLERS}
-        overlap.append(entry)
-    c_bar_rows = []
-    for index, row in enumerate(TABLE2["rows"], start=1):
-        values = row["gains"]
-        entry = {"gain_set": f"table2-row{index}", "gains": dict(values), "paper": row["paper"]["cdrm"],
-                 "c_bar": {}, "cells": {}}
-        for label, value in c_bar_alternatives(values, iters).items():
-            entry["c_bar"][label] = value
-            if label == "c0":
-                continue  # ours: Table 2's CDRM cell
-            result = simulate(ours, "cdrm", values, e, runs=runs, iters=iters, seed=seed, radius=radius,
-                              c_bar=value)
-            entry["cells"][label] = _cell_summary(result, ours.targets, radius)
-        c_bar_rows.append(entry)
-    return {
-        "seed": seed,
-        "runs": runs,
-        "iters": iters,
-        "radius": radius,
-        "e": e,
-        "overlap_as_printed": {
-            "task": PRINTED_ROLE_TASK,
-            "reading": printed.reading,
-            "ours_task": ROLE_TASK,
-            "rows": overlap,
-        },
-        "cdrm_c_bar": {
-            "interpretation": "an interpretation: CDRM is not defined in the paper; c_bar is a constant we "
-            "choose (READING.md). "
-            "c0 is our reading; c(K) is the schedule's c at k = K; c0/10 is a smaller constant",
-            "task": ROLE_TASK,
-            "ours": "c0",
-            "rows": c_bar_rows,
-        },
-    }
+    out = []
+    for alt in ALTERNATIVES.values():
+        task = tasks[alt.task] if alt.task in tasks else make_task(alt.task)
+        out.append({
+            "name": alt.name, "kind": alt.kind, "label": alt.label, "note": alt.note,
+            "task": task.name, "task_reading": task.reading, "controllers": list(alt.controllers),
+            "runs": alt.runs(config), "iters": alt.iters(config), "seed": seed,
+            "rows": _alternative_rows(alt, config, task, seed),
+            "table3": _alternative_table3(alt, config, tasks),
+        })
+    return {"seed": seed, "radius": config.radius, "e": TABLE1["e"], "ours_task": ROLE_TASK, "alternatives": out}
 
 
 # ---------------------------------------------------------------- Table 3
@@ -380,6 +499,8 @@ def table3(config: ReproConfig, tasks: dict) -> dict:
         summary = stats.summarize(large[controller])
         summary["ci95"] = stats.mean_ci(done)
         summary["median_saturation_fraction"] = saturation[controller]
+        # Runs that reach J <= 5 only after the paper's plotted horizon (censored there).
+        summary["reached_after"] = {str(config.iters_role): int(np.sum(done > config.iters_role))}
         summary["std_ci95"] = stats.std_ci(done, rng, config.bootstrap_resamples)
         summary["ten_run_ranges95"] = stats.small_sample_ranges(done, rng, config.bootstrap_resamples,
                                                                 config.table3_small_runs)
@@ -429,6 +550,10 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
     ``c2_evidence_from_simulation``).  ``check_all`` runs once per task; C1, C3
     and C5 do not depend on the gains, so the other sets of the same task reuse
     them and run ``check_c4`` and ``check_c2`` afresh (what check_all would do).
+
+    Per gain set: ``{"task", "gains", "conditions": {"C1": ..., "C5": ...}}``, each
+    condition exactly ``Verdict.to_dict()`` (:func:`verdict_dict`), the shape of
+    ``bcast check --json``'s condition entries.
     """
     from bcast.theory.conditions import check_all, check_c2
     from bcast.theory.conditions_gains import check_c4
@@ -447,22 +572,32 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
             shared = by_task[task.name]
             results = {"C1": shared["C1"], "C2": check_c2(task, evidence=evidence), "C3": shared["C3"],
                        "C4": check_c4(gains), "C5": shared["C5"]}
-        out[name] = {
-            "task": task.name,
-            "gains": dict(values),
-            **{key: result.verdict for key, result in results.items()},
-            "detail": {key: explain(result) for key, result in results.items()},
-            "method": {key: result.method for key, result in results.items()},
-        }
+        out[name] = {"task": task.name, "gains": dict(values),
+                     "conditions": {key: verdict_dict(result) for key, result in results.items()}}
     return out
 
 
-def explain(result) -> str:
-    """A check's detail; a bare 'fails: <names>' summary is replaced by the failing sub-checks' details."""
-    failing = [f"{sub.name}: {sub.detail}" for sub in result.checks if sub.verdict == "fails"]
-    if failing and result.detail.startswith("fails:"):
-        return "; ".join(failing)
-    return result.detail
+def verdict_dict(result) -> dict:
+    """``Verdict.to_dict()`` of a condition's result.
+
+    Migration adapter (delete once bcast.theory.verdicts.CheckResult is gone): a
+    legacy CheckResult is converted, sub-checks included, to the Verdict it
+    stands for (its ``data`` becomes the Verdict's ``data``), so the entry has
+    the Verdict's shape with either type.
+    """
+    if hasattr(result, "to_dict"):
+        return result.to_dict()
+    return _as_verdict(result).to_dict()
+
+
+def _as_verdict(result):
+    from bcast.theory.verdicts import Verdict
+
+    if isinstance(result, Verdict):
+        return result
+    return Verdict(name=result.name, verdict=result.verdict, method=result.method or "", detail=result.detail,
+                   checks=tuple(_as_verdict(sub) for sub in result.checks), witness=result.witness,
+                   data=dict(result.data or {}))
 
 
 def proofs(config: ReproConfig, tasks: dict) -> dict:

@@ -7,6 +7,7 @@ words.  ``discrepancies`` collects every place we disagree with the paper.
 from __future__ import annotations
 
 from bcast.paper_repro.config import CHOICES
+from bcast.paper_repro.experiments import CRITERIA, ROLE_TASK
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, FIG9, TABLE1, TABLE3
 
 from bcast.sim.controllers import CONTROLLERS as CONTROLLER_SPECS
@@ -32,6 +33,9 @@ READINGS = (
     ("Delta J", "Delta J = y(k) - xi_i3 = J(x(k-1) + c beta) - J(x(k-1)): all robots perturb at once and one "
      "global difference is broadcast (READING.md)"),
     ("e", "gamma saturates each element at e; e = 0.5 for role assignment (Table 1 section), e = 1 for consensus"),
+    ("norm limit", "the Notation and eqs. (7)-(8) define gamma elementwise, and that is what we run; the title and "
+     "abstract speak of 'limiting the norm of the update vector', read most naturally as a Euclidean-norm limit "
+     "per robot, which the reading-sensitivity section runs as a labelled alternative"),
 )
 
 
@@ -92,7 +96,10 @@ def setup_section(config, seeds) -> list[str]:
         "",
         f"Sizes: Table 2 {config.table2_runs} runs per cell, K = {config.iters_role}; Table 3 "
         f"{config.table3_small_runs} and {config.table3_runs} runs per controller, K = {config.iters_table3}; "
-        f"figures one run each (K = {config.iters_role}); bootstrap {config.bootstrap_resamples} resamples. "
+        f"figures one run each (K = {config.iters_role}); bootstrap {config.bootstrap_resamples} resamples; "
+        f"reading sensitivity {config.sensitivity_runs} runs per cell for the readings, {config.variant_runs} for "
+        f"the parameter alternatives and the Euclidean limit (their Table 3 cells {config.table3_variant_runs} "
+        "runs). "
         "Divergence = the engine's rule (x or J not finite, or max |x_ij| > bound = 1e8).",
         "",
         "Seeds (every controller in an experiment uses the same seed, so the same beta draws): "
@@ -106,6 +113,18 @@ def _divergence_phrase(entry) -> str:
     if entry["diverged"]:
         return f"diverged at k = {entry['divergence_step']}"
     return "stayed bounded"
+
+
+def table2_counts(rows) -> dict:
+    """How many Table 2 cells agree with the paper, per criterion, and of how many."""
+    out = {criterion: sum(row["agrees"][criterion][c] for row in rows for c in CONTROLLERS) for criterion in CRITERIA}
+    out["cells"] = len(rows) * len(CONTROLLERS)
+    return out
+
+
+def _fractions_text(cell, criterion) -> str:
+    f = cell[criterion]["fractions"]
+    return f"{fmt(f['converge'], 2)} converge, {fmt(f['diverge'], 2)} diverge"
 
 
 def figure_sentences(role, consensus) -> dict:
@@ -122,11 +141,12 @@ def figure_sentences(role, consensus) -> dict:
         "from the Table 1 reading; agrees by construction (it is the reading, not a result)."
     )
     many = mod["many_runs"]
+    role_many = many["role_assignment"]
     many_text = (f" Over {many['runs']} runs with the same setting (run 0 is the plotted one): "
-                 f"{fmt(many['fraction_converge'], 2)} reach the role assignment at k = {role['iters']}, "
-                 f"{fmt(many['fraction_no_convergence'], 2)} stay bounded without it, "
-                 f"{fmt(many['fraction_diverge'], 2)} diverge; the limit is active in a median "
-                 f"{fmt(many['median_saturation_fraction'], 2)} of the deterministic steps.")
+                 f"{fmt(role_many['fractions']['converge'], 2)} reach the role assignment within r = "
+                 f"{role['radius']:g} at k = {role['iters']}, {fmt(role_many['fractions']['no-convergence'], 2)} "
+                 f"stay bounded without it, {fmt(role_many['fractions']['diverge'], 2)} diverge; the limit is active "
+                 f"in a median {fmt(many['median_saturation_fraction'], 2)} of the deterministic steps.")
     paper_begin = FIG7["modified_begins_at"]
     if mod["success"]:
         begin = mod["success_from_step"]
@@ -144,24 +164,27 @@ def figure_sentences(role, consensus) -> dict:
         f"Paper: under the modified controller the robots move into the triangle of targets, beginning at about "
         f"k = {paper_begin}. Ours: {mod_text}; {verdict}.{many_text}"
     )
-    parts, agree7, differ = [], True, []
+    parts, differ, role_parts = [], [], []
     for controller in CONTROLLERS:
         entry = rc[controller]
         expected = FIG7[controller]
-        many = entry["many_runs"]
-        # The verdict rests on the many runs (a single run's end state is fragile).
-        ours = _plurality(many)
-        agree7 &= ours == expected
+        cell = entry["many_runs"]
+        # The verdict rests on the many runs (a single run's curve is fragile), graded as Table 2.
+        ours = cell["cost_curve"]["verdict"]
         if ours != expected:
-            differ.append(f"the most frequent outcome of {NAMES[controller]} is {ours}, the paper's {expected}")
-        parts.append(f"{NAMES[controller]} {_divergence_phrase(entry)}"
-                     + ("" if entry["diverged"] else f", role assignment {'reached' if entry['success'] else 'not reached'}")
-                     + f" (over {many['runs']} runs: {fmt(many['fraction_diverge'], 2)} diverge, "
-                       f"{fmt(many['fraction_converge'], 2)} converge)")
+            differ.append(f"the most frequent cost-curve outcome of {NAMES[controller]} is {ours}, the paper's "
+                          f"{expected}")
+        parts.append(f"{NAMES[controller]}: the plotted run {_divergence_phrase(entry)}, its curve graded "
+                     f"{entry['cost_curve']}; over {cell['runs']} runs {_fractions_text(cell, 'cost_curve')}")
+        role_parts.append(f"{NAMES[controller]} {cell['role_assignment']['verdict']} "
+                          f"({fmt(cell['role_assignment']['fractions']['converge'], 2)} converge)")
     out["fig7"] = (
-        "Paper: the modified controller converges; standard and CDRM diverge 'even at the beginning'. Ours (the "
-        "plotted run, and the most frequent outcome over many runs, which the verdict uses): "
-        + "; ".join(parts) + f"; {'agrees' if agree7 else '**disagrees**: ' + '; '.join(differ)}."
+        "Paper: the modified controller converges; standard and CDRM diverge 'even at the beginning'. Ours, "
+        "graded by the cost curve as Table 2 (the plotted run, and the most frequent outcome over many runs, which "
+        "the verdict uses): " + "; ".join(parts)
+        + f"; {'agrees' if not differ else '**disagrees**: ' + '; '.join(differ)}. By the role-assignment "
+        f"criterion (r = {role['radius']:g} at k = {role['iters']}) the most frequent outcomes are: "
+        + ", ".join(role_parts) + "."
     )
     m = cc["modified"]
     out["fig8"] = (
@@ -184,15 +207,6 @@ def figure_sentences(role, consensus) -> dict:
     return out
 
 
-def _plurality(many: dict) -> str:
-    """Most frequent outcome of the many runs; ties go to the less favourable (as Table 2)."""
-    from bcast.paper_repro.experiments import TIE_ORDER
-
-    fractions = {name: many[f"fraction_{name.replace('-', '_')}"] for name in TIE_ORDER}
-    best = max(fractions.values())
-    return next(name for name in TIE_ORDER if fractions[name] == best)
-
-
 def _order(times: dict) -> str:
     known = {c: t for c, t in times.items() if t is not None}
     ranked = sorted(known, key=lambda c: known[c])
@@ -201,158 +215,310 @@ def _order(times: dict) -> str:
     return text + (f" (never: {', '.join(missing)})" if missing else "")
 
 
+FIGURE_TITLES = {
+    "fig4": "Fig 4: standard controller on role assignment, the first steps (J vs k, log scale)",
+    "fig5": "Fig 5: initial and target positions",
+    "fig6": "Fig 6: positions at k = 500, 1000, 1500, 2000 under the modified controller (role assignment)",
+    "fig7": "Fig 7: cost of the three controllers on role assignment ((a) first steps, (b) whole horizon)",
+    "fig8": "Fig 8: positions at k = 500, 1000, 1500, 2000 under the modified controller (consensus)",
+    "fig9": "Fig 9: cost of the three controllers on consensus",
+}
+
+
 def figures_section(figure_files, sentences) -> list[str]:
-    titles = {
-        "fig4": "Fig 4: standard controller on role assignment (J vs k, log scale)",
-        "fig5": "Fig 5: initial and target positions",
-        "fig6": "Fig 6: positions at k = 500, 1000, 1500, 2000 under the modified controller (role assignment)",
-        "fig7": "Fig 7: cost of the three controllers on role assignment",
-        "fig8": "Fig 8: positions at k = 500, 1000, 1500, 2000 under the modified controller (consensus)",
-        "fig9": "Fig 9: cost of the three controllers on consensus",
-    }
     lines = ["## Figures", ""]
-    for name, title in titles.items():
+    for name, title in FIGURE_TITLES.items():
         lines += [f"### {title}", "", f"![]({figure_files[name]})", "", sentences[name], ""]
     return lines
 
 
-def table2_section(rows, config) -> list[str]:
-    lines = [
-        "## Table 2: gain rows x controllers on role assignment",
-        "",
-        f"Criterion, per run (K = {config.iters_role} steps, e = {TABLE1['e']} from Table 1 for every row, CDRM "
-        f"c_bar = c0 of the row (reading)): **converge** = not diverged and at k = {config.iters_role} every target "
-        f"has exactly one robot within r = {config.radius:g}; **diverge** = the engine marked the run diverged "
-        "(x or J non-finite, or max |x_ij| > 1e8); otherwise **no-convergence** (bounded but not a role "
-        f"assignment). The cell is the most frequent outcome over {config.table2_runs} runs; a tie goes to the "
-        "less favourable outcome (diverge, then no-convergence, then converge). The paper does not say how many "
-        "runs its cells rest on.",
-        "",
-        "| gains | paper M / S / C | ours M / S / C | converged M / S / C | diverged M / S / C "
-        "| median divergence step S / C | agree |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for row in rows:
-        paper = " / ".join(row["paper"][c] for c in CONTROLLERS)
-        ours = " / ".join(row[c] if row[c] == row["paper"][c] else f"**{row[c]}**" for c in CONTROLLERS)
-        frac = " / ".join(fmt(row["fraction_converged"][c], 2) for c in CONTROLLERS)
-        dfrac = " / ".join(fmt(row["fraction_diverged"][c], 2) for c in CONTROLLERS)
-        med = " / ".join(fmt(row["median_divergence_step"][c], 0) for c in ("standard", "cdrm"))
-        agree = "yes" if all(row["agrees"].values()) else "**no**"
-        lines.append(f"| {gains_text(row['gains'])} | {paper} | {ours} | {frac} | {dfrac} | {med} | {agree} |")
-    radii = list(rows[0]["fraction_converged_by_radius"]["modified"]) if rows else []
-    lines += [
-        "",
-        "Sensitivity of the modified controller's cell to the success radius r (fraction of runs with every "
-        "target holding exactly one robot within r at the final step), and the median final cost of the "
-        "bounded runs relative to J(p) = J with every robot on its own target "
-        f"({fmt(rows[0]['reference_cost'] if rows else None)}):",
-        "",
-        "| gains | " + " | ".join(f"r = {r}" for r in radii) + " | median J(x(K)) / J(p) |",
-        "| --- | " + " | ".join("---" for _ in radii) + " | --- |",
-    ]
-    for row in rows:
-        by_r = row["fraction_converged_by_radius"]["modified"]
-        lines.append(f"| {gains_text(row['gains'])} | " + " | ".join(fmt(by_r[r], 2) for r in radii)
-                     + f" | {fmt(row['median_final_cost_ratio']['modified'], 2)} |")
-    lines.append("")
-    return lines
+def rule_text(config) -> str:
+    """The cost-curve criterion in words, from config.CostRule."""
+    rule = config.cost_rule
+    return (f"**converge** = not diverged, and over the last {rule.tail:g} of the horizon the running median of "
+            f"J (a window {rule.tail:g} of the horizon wide, evaluated at {rule.points} equally spaced steps) stays "
+            f"within a factor {rule.factor:g} of its final value, which is at most J(x(0)); **diverge** = the "
+            "engine's rule (x or J non-finite, or max |x_ij| > 1e8); otherwise **no-convergence**")
 
 
-def _ours_cells(results) -> dict:
-    """Our reading's cells per gain-set name: (verdict, fraction converged, fraction diverged, runs[, median
-    divergence step]) by
-    controller, from Fig 7's many runs (Table 1's gains) and Table 2 (its rows); nothing is recomputed."""
-    out = {}
-    role = (results.get("figure_data") or {}).get("role")
-    if role:
-        out["table1"] = {c: (_plurality(e["many_runs"]), e["many_runs"]["fraction_converge"],
-                             e["many_runs"]["fraction_diverge"], e["many_runs"]["runs"])
-                         for c, e in role["controllers"].items()}
-    for index, row in enumerate(results["table2"], start=1):
-        out[f"table2-row{index}"] = {c: (row[c], row["fraction_converged"][c], row["fraction_diverged"][c],
-                                         row["runs"], row["median_divergence_step"][c]) for c in CONTROLLERS}
-    return out
+def _ml(row_cells, key) -> str:
+    return " / ".join(key(row_cells[c]) for c in CONTROLLERS)
 
 
 def _mark(verdict, paper):
     return verdict if verdict == paper else f"**{verdict}**"
 
 
-def reading_sensitivity_section(results, config) -> list[str]:
-    sens = results["reading_sensitivity"]
-    overlap, cbar = sens["overlap_as_printed"], sens["cdrm_c_bar"]
-    ours = _ours_cells(results)
-    rows = overlap["rows"]
-    cells = [(row, c) for row in rows for c in CONTROLLERS if row["gain_set"] in ours]
-    changed = [(row, c) for row, c in cells if row["cells"][c]["verdict"] != ours[row["gain_set"]][c][0]]
-    agree_printed = sum(row["agrees"][c] for row, c in cells)
-    agree_ours = sum(ours[row["gain_set"]][c][0] == row["paper"][c] for row, c in cells)
-    if changed:
-        change_text = ("the cell verdict changes in " + f"{len(changed)} of {len(cells)} cells ("
-                       + "; ".join(f"{row['gain_set']} {NAMES[c]}: ours {ours[row['gain_set']][c][0]}, as printed "
-                                   f"{row['cells'][c]['verdict']}" for row, c in changed) + ")")
-    else:
-        change_text = f"no cell verdict changes ({len(cells)} cells)"
-    crowded = [row["cells"]["modified"]["fraction_crowded"] for row in rows]
-    cb_rows = cbar["rows"]
-    labels = [label for label in (cb_rows[0]["c_bar"] if cb_rows else {}) if label != cbar["ours"]]
-    cb_changed = [(row, label) for row in cb_rows for label in labels
-                  if row["cells"][label]["verdict"] != ours[row["gain_set"]]["cdrm"][0]]
-    cb_text = (f"changes the CDRM verdict in {len(cb_changed)} of {len(cb_rows) * len(labels)} cells"
-               if cb_changed else f"changes no CDRM verdict ({len(cb_rows) * len(labels)} cells)")
+def table2_section(results, config) -> list[str]:
+    rows = results["table2"]
+    role = (results.get("figure_data") or {}).get("role")
+    counts = table2_counts(rows)
     lines = [
-        "## Reading sensitivity: Table 2 and Fig 7 under alternative readings",
+        "## Table 2: gain rows x controllers on role assignment",
         "",
-        f"Each alternative changes one reading and keeps everything else, with Table 2's criterion (r = "
-        f"{sens['radius']:g} at K = {sens['iters']}, e = {sens['e']:g}, most frequent outcome, ties to the less "
-        f"favourable), {sens['runs']} runs per cell (fewer than Table 2's {config.table2_runs}) and seed "
-        f"{sens['seed']} for every cell; the 'ours' cells are Table 2's and Fig 7's, not recomputed. "
-        f"(1) **Overlap term as printed** (task `{overlap['task']}`): eq. (6)'s overlap term lambda / "
-        "prod_{i<j} ||x_i - p_j||, which never involves p_1 and does not keep two robots apart, in place of our "
-        f"||x_i - x_j||. With it, {change_text}; {agree_printed} of {len(cells)} cells agree with the paper "
-        f"(ours: {agree_ours}). The modified controller's bounded runs end with some target holding two or more "
-        f"robots within r in a fraction {_span(crowded, 2)} of the runs. "
-        f"(2) **CDRM's c_bar** (an interpretation: the paper does not define CDRM, and c_bar is our parameter): "
-        f"c_bar = {' and '.join(labels)} in place of our c0 {cb_text}.",
+        "The paper's Table 2 grades the 'Evolution of cost function' (Converge / Diverge), so each cell is graded "
+        f"by the **cost curve** (the paper's criterion; config.CostRule, fixed before it was run), per run at K = "
+        f"{config.iters_role}: {rule_text(config)}. Beside it, the **role-assignment** criterion (the cell as this "
+        f"report graded it before): converge = at k = {config.iters_role} every target has exactly one robot "
+        f"within r = {config.radius:g}. e = {TABLE1['e']} from Table 1 for every row; CDRM c_bar = c0 of the row "
+        f"(reading). A cell is the most frequent outcome over {config.table2_runs} runs, a tie going to the less "
+        "favourable (diverge, then no-convergence, then converge). The paper does not say how many runs its cells "
+        f"rest on. **{counts['cost_curve']} of {counts['cells']} cells agree with the paper by the cost curve; "
+        f"{counts['role_assignment']} of {counts['cells']} by the role assignment.**",
         "",
-        "| gain set | paper M / S / C | ours M / S / C (runs) | as printed M / S / C | as printed converged "
-        "M / S / C | as printed diverged M / S / C | as printed median divergence step S / C "
-        "| as printed M: crowded target |",
+        "| gains | paper M / S / C | cost curve M / S / C | converge (cost) M / S / C | diverge M / S / C "
+        f"| median divergence step S / C | role assignment (r = {config.radius:g}) M / S / C "
+        "| agree: cost / role |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for row in rows:
-        name, paper, mine = row["gain_set"], row["paper"], ours.get(row["gain_set"])
-        c = row["cells"]
-        ours_text = (" / ".join(_mark(mine[k][0], paper[k]) for k in CONTROLLERS) + f" ({mine['modified'][3]})"
-                     if mine else "n/a")
+        cells, paper = row["cells"], row["paper"]
+        agree = "/".join("yes" if all(row["agrees"][k].values()) else "**no**" for k in CRITERIA)
         lines.append(
-            f"| {name}: {gains_text(row['gains'])} | {' / '.join(paper[k] for k in CONTROLLERS)} | {ours_text} "
-            f"| {' / '.join(_mark(c[k]['verdict'], paper[k]) for k in CONTROLLERS)} "
-            f"| {' / '.join(fmt(c[k]['fraction_converged'], 2) for k in CONTROLLERS)} "
-            f"| {' / '.join(fmt(c[k]['fraction_diverged'], 2) for k in CONTROLLERS)} "
-            f"| {' / '.join(fmt(c[k]['median_divergence_step'], 0) for k in ('standard', 'cdrm'))} "
-            f"| {fmt(c['modified']['fraction_crowded'], 2)} |")
+            f"| {gains_text(row['gains'])} | {' / '.join(paper[c] for c in CONTROLLERS)} "
+            f"| {' / '.join(_mark(cells[c]['cost_curve']['verdict'], paper[c]) for c in CONTROLLERS)} "
+            f"| {_ml(cells, lambda x: fmt(x['cost_curve']['fractions']['converge'], 2))} "
+            f"| {_ml(cells, lambda x: fmt(x['cost_curve']['fractions']['diverge'], 2))} "
+            f"| {' / '.join(fmt(cells[c]['median_divergence_step'], 0) for c in ('standard', 'cdrm'))} "
+            f"| {' / '.join(_mark(cells[c]['role_assignment']['verdict'], paper[c]) for c in CONTROLLERS)} "
+            f"| {agree} |")
+    longer = _longer_horizon_cells(results, config)
+    lines += [""] + _rule_sensitivity(rows, config, role, longer) + [""] + _radius_sensitivity(rows) + [""]
+    note = _role_note(rows)
+    if note:
+        lines += [note, ""]
+    return lines
+
+
+def _sensitivity_cells(rows, role):
+    """(gain-set label, modified cell) for Fig 7's many runs (Table 1's gains) and each Table 2 row."""
+    out = []
+    if role:
+        out.append((f"table1 (Fig 7, seed {role['seed']})", role["controllers"]["modified"]["many_runs"]))
+    out += [(row["gain_set"], row["cells"]["modified"]) for row in rows]
+    return out
+
+
+def _longer_horizon_cells(results, config) -> dict:
+    """{gain set: modified cell} of the reading-sensitivity alternative that only lengthens K (if any)."""
+    for alt in (results.get("reading_sensitivity") or {}).get("alternatives", []):
+        if alt["iters"] > config.iters_role and "modified" in alt["controllers"] and alt["task"] == ROLE_TASK:
+            return {row["gain_set"]: row["cells"]["modified"] for row in alt["rows"]}
+    return {}
+
+
+def _rule_sensitivity(rows, config, role, longer) -> list[str]:
+    cells = _sensitivity_cells(rows, role)
+    factors = [f"{f:g}" for f in config.cost_rule_factors]
+    horizons = sorted({h for _, cell in cells for h in cell["cost_curve"]["converge_by_horizon"]}, key=int)
+    others = [c for c in CONTROLLERS if c != "modified"]
+    diverge = [row["cells"][c]["cost_curve"]["fractions"]["diverge"] for row in rows for c in others]
+    long_k = str(config.long_horizon)
+    header_long = [f"K = {long_k} ({config.variant_runs} runs)"] if longer else []
+    lines = [
+        f"Sensitivity of the cost-curve rule: the fraction of the modified controller's runs that converge, with "
+        f"the factor F varied at K = {config.iters_role} and the horizon K varied at F = {config.cost_rule.factor:g} "
+        "(the same runs graded at an earlier K"
+        + (f"; K = {long_k} is the reading-sensitivity section's K = {long_k} alternative, {config.variant_runs} runs "
+           f"per cell, seed {config.seeds()['reading_sensitivity']}" if longer else "")
+        + f"). {' and '.join(NAMES[c] for c in others)} diverge in a fraction {_span(diverge, 2)} of their Table 2 "
+        "runs, at every horizon and factor (the rule only grades bounded runs).",
+        "",
+        "| gain set | " + " | ".join(f"F = {f}" for f in factors) + " | "
+        + " | ".join(f"K = {h}" for h in horizons + header_long) + " |",
+        "| --- | " + " | ".join("---" for _ in factors + horizons + header_long) + " |",
+    ]
+    for name, cell in cells:
+        extra = []
+        if longer:
+            other = longer.get(name.split(" ")[0])
+            extra = [fmt(other["cost_curve"]["converge_by_horizon"].get(long_k) if other else None, 2)]
+        lines.append(f"| {name} | " + " | ".join(fmt(cell["cost_curve"]["converge_by_factor"][f], 2) for f in factors)
+                     + " | " + " | ".join([fmt(cell["cost_curve"]["converge_by_horizon"].get(h), 2) for h in horizons]
+                                         + extra) + " |")
+    return lines
+
+
+def _radius_sensitivity(rows) -> list[str]:
+    radii = list(rows[0]["cells"]["modified"]["role_assignment"]["converge_by_radius"]) if rows else []
+    lines = [
+        "The role-assignment criterion's sensitivity to the success radius r (fraction of the modified "
+        "controller's runs with every target holding exactly one robot within r at the final step), and the "
+        "median final cost of the bounded runs relative to J(p) = J with every robot on its own target "
+        f"({fmt(rows[0]['reference_cost'] if rows else None)}):",
+        "",
+        "| gains | " + " | ".join(f"r = {r}" for r in radii) + " | median J(x(K)) / J(p) |",
+        "| --- | " + " | ".join("---" for _ in radii) + " | --- |",
+    ]
+    for row in rows:
+        cell = row["cells"]["modified"]
+        by_r = cell["role_assignment"]["converge_by_radius"]
+        lines.append(f"| {gains_text(row['gains'])} | " + " | ".join(fmt(by_r[r], 2) for r in radii)
+                     + f" | {fmt(cell['median_final_cost_ratio'], 2)} |")
+    return lines
+
+
+def _role_note(rows) -> str | None:
+    """Why the modified cells miss the role assignment, when they do (from the numbers)."""
+    missed = [row for row in rows if row["cells"]["modified"]["role_assignment"]["verdict"] == "no-convergence"]
+    if not missed:
+        return None
+    cells = [row["cells"]["modified"] for row in missed]
+    saturation = [cell["median_saturation_fraction"] for cell in cells]
+    ratios = [cell["median_final_cost_ratio"] for cell in cells]
+    loose = max(cells[0]["role_assignment"]["converge_by_radius"], key=float)
+    loose_fractions = [cell["role_assignment"]["converge_by_radius"][loose] for cell in cells]
+    return (
+        f"**Role-assignment criterion.** In {len(missed)} of {len(rows)} rows the modified controller's most "
+        "frequent outcome is bounded without every target holding exactly one robot. The limit is active in a "
+        f"median {_span(saturation, 2)} of the deterministic steps, so the update is nearly always the fixed-length "
+        "step e sign(d), which does not shrink as a(k) decays: the robots keep moving around the targets. J falls "
+        f"from J(x(0)) to a median {_span(ratios, 2)} x J(p); with a looser radius r = {loose}, "
+        f"{_span(loose_fractions, 2)} of the runs count as a role assignment.")
+
+
+def _ours_cells(results) -> dict:
+    """Our cells per gain-set name and controller: Fig 7's many runs (Table 1's gains) and Table 2's rows."""
+    out = {}
+    role = (results.get("figure_data") or {}).get("role")
+    if role:
+        out["table1"] = {c: e["many_runs"] for c, e in role["controllers"].items()}
+    for row in results["table2"]:
+        out[row["gain_set"]] = row["cells"]
+    return out
+
+
+def _cell_text(cell, paper) -> str:
+    """'converge (0.97 / 0.00)': the cost-curve verdict (fractions converge / diverge)."""
+    cost = cell["cost_curve"]
+    return (f"{_mark(cost['verdict'], paper)} ({fmt(cost['fractions']['converge'], 2)} / "
+            f"{fmt(cost['fractions']['diverge'], 2)})")
+
+
+def _role_text(cell, paper) -> str:
+    role = cell["role_assignment"]
+    return f"{_mark(role['verdict'], paper)} ({fmt(role['fractions']['converge'], 2)})"
+
+
+def _alternative_counts(alt, ours) -> dict:
+    """Cells of the alternative: how many change verdict against ours, and agree with the paper, per criterion."""
+    pairs = [(row, c) for row in alt["rows"] for c in alt["controllers"] if row["gain_set"] in ours]
+    out = {"cells": len(pairs)}
+    for criterion in CRITERIA:
+        mine = [ours[row["gain_set"]][c][criterion]["verdict"] for row, c in pairs]
+        theirs = [row["cells"][c][criterion]["verdict"] for row, c in pairs]
+        out[criterion] = {
+            "changed": sum(a != b for a, b in zip(mine, theirs)),
+            "agree": sum(row["agrees"][criterion][c] for row, c in pairs),
+            "agree_ours": sum(v == row["paper"][c] for v, (row, c) in zip(mine, pairs)),
+        }
+    return out
+
+
+def reading_sensitivity_section(results, config) -> list[str]:
+    sens = results["reading_sensitivity"]
+    ours = _ours_cells(results)
+    lines = [
+        "## Reading sensitivity: Table 2, Fig 7 and Table 3 under alternative readings and parameters",
+        "",
+        "Each alternative changes one reading or one parameter and keeps everything else; it is a labelled "
+        "alternative, never a replacement: every other section runs ours. Both criteria of Table 2 are given. "
+        f"Role-assignment cells use seed {sens['seed']} for every cell (common random numbers) and fewer runs than "
+        "Table 2; the cells an alternative does not change, and the 'ours' cells, are Fig 7's many runs (Table 1's "
+        "gains) and Table 2's, not recomputed. Table 3 cells use Table 3's seed, so their runs are paired with "
+        "ours.",
+        "",
+        "| alternative | what changes | cells (runs each, K) | cost-curve verdict changed | agree with the paper: "
+        "cost curve (ours) | role assignment changed | agree: role assignment (ours) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for alt in sens["alternatives"]:
+        n = _alternative_counts(alt, ours)
+        cost, role = n["cost_curve"], n["role_assignment"]
+        lines.append(
+            f"| **{alt['label']}** ({alt['kind']}) | {alt['note']} | {n['cells']} "
+            f"({', '.join(NAMES[c] for c in alt['controllers'])}; {alt['runs']} runs, K = {alt['iters']}) "
+            f"| {cost['changed']} of {n['cells']} | {cost['agree']} ({cost['agree_ours']}) "
+            f"| {role['changed']} of {n['cells']} | {role['agree']} ({role['agree_ours']}) |")
     lines += [
         "",
-        f"CDRM with other constant c_bar (interpretation), our overlap reading, {sens['runs']} runs per cell; c(K) "
-        f"= c0 / (K//2 + 1)^cp at K = {sens['iters']}. Cell: verdict (fraction diverged, median divergence step).",
+        "Per cell: the cost-curve verdict (fractions converge / diverge), and the role-assignment verdict (fraction "
+        f"converge within r = {sens['radius']:g}); a verdict other than the paper's is in bold.",
         "",
-        "| gain set | paper CDRM | c_bar = c0 (ours, Table 2) | " + " | ".join(f"c_bar = {label}" for label in labels)
-        + " |",
-        "| --- | --- | --- | " + " | ".join("---" for _ in labels) + " |",
+        "| alternative | gain set | controller | paper | ours: cost curve | ours: role | alternative: cost curve "
+        "| alternative: role | crowded target | median limited steps | median divergence step "
+        "| diverged with two robots on one point |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for row in cb_rows:
-        mine = ours.get(row["gain_set"], {}).get("cdrm")
-        ours_text = (f"{_mark(mine[0], row['paper'])} ({fmt(mine[2], 2)}, k = {fmt(mine[4], 0)}), "
-                     f"c_bar = {fmt(row['c_bar']['c0'], 3)}"
-                     if mine else "n/a")
-        cells_text = " | ".join(
-            f"{_mark(row['cells'][label]['verdict'], row['paper'])} ({fmt(row['cells'][label]['fraction_diverged'], 2)}, "
-            f"k = {fmt(row['cells'][label]['median_divergence_step'], 0)}), c_bar = {fmt(row['c_bar'][label], 3)}"
-            for label in labels)
-        lines.append(f"| {row['gain_set']}: {gains_text(row['gains'])} | {row['paper']} | {ours_text} | {cells_text} |")
-    lines.append("")
+    for alt in sens["alternatives"]:
+        for row in alt["rows"]:
+            mine = ours.get(row["gain_set"], {})
+            for c in alt["controllers"]:
+                cell, paper = row["cells"][c], row["paper"][c]
+                base = mine.get(c)
+                lines.append(
+                    f"| {alt['label']} | {row['gain_set']} | {NAMES[c]} | {paper} "
+                    f"| {_cell_text(base, paper) if base else 'n/a'} | {_role_text(base, paper) if base else 'n/a'} "
+                    f"| {_cell_text(cell, paper)} | {_role_text(cell, paper)} "
+                    f"| {fmt(cell['role_assignment']['fraction_crowded'], 2)} "
+                    f"| {fmt(cell['median_saturation_fraction'], 2)} | {fmt(cell['median_divergence_step'], 0)} "
+                    f"| {fmt(cell['fraction_diverged_robots_coincide'], 2)} |")
+    collisions = _collision_note(sens)
+    lines += ([""] + [collisions] if collisions else []) + [""] + _table3_alternatives(sens, results, config) + [""]
+    return lines
+
+
+def _collision_note(sens) -> str | None:
+    """Cells with diverged runs in which no position blew up: two robots on one point (from the numbers)."""
+    found = [(alt, row, c) for alt in sens["alternatives"] for row in alt["rows"] for c in alt["controllers"]
+             if c in CONTROLLER_SPECS and CONTROLLER_SPECS[c].limits_step
+             and row["cells"][c]["fraction_diverged_robots_coincide"] > 0]
+    if not found:
+        return None
+    cells = "; ".join(f"{alt['label']}, {row['gain_set']}, {NAMES[c]}: "
+                      f"{fmt(row['cells'][c]['fraction_diverged_robots_coincide'], 2)} of the runs"
+                      for alt, row, c in found)
+    saturation = [row["cells"][c]["median_saturation_fraction"] for _, row, c in found]
+    return (f"**Limited controller, diverged runs.** In {len(found)} cells some runs of a controller with a limited "
+            f"step end 'diverged' with finite positions and two robots on exactly the same point ({cells}): J is "
+            "infinite there through the overlap term lambda / prod ||x_i - x_j||, a collision rather than a blow-up. "
+            f"Likely reason: the limit is active in a median {_span(saturation, 2)} of their deterministic steps, so "
+            "with beta_ij = +-1 every element of d has the same size and a limited pair of steps moves each "
+            "coordinate by +-e; robots that start on integer positions (Table 1) then stay on a lattice of spacing e, "
+            "where two of them can land on the same point.")
+
+
+def _table3_alternatives(sens, results, config) -> list[str]:
+    t3 = results["table3"]
+    mine = t3["runs1000"]
+    with_t3 = [alt for alt in sens["alternatives"] if alt["table3"]]
+    lines = [
+        f"Table 3 (consensus, first k with J <= {t3['threshold']:g}) under the alternatives that change the "
+        f"modified controller; ours: mean {fmt(mine['modified']['mean'])} over {mine['modified']['runs']} runs "
+        f"(Standard {fmt(mine['standard']['mean'])}, CDRM {fmt(mine['cdrm']['mean'])}); paper: Modified "
+        f"{TABLE3['modified']['mean']}, Standard {TABLE3['standard']['mean']}.",
+        "",
+        "| alternative | e, limit | runs | not converged | mean [95% CI] | paper's 945.7 in CI | std | min | max "
+        "| median limited steps | vs our Standard mean |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for alt in with_t3:
+        s = alt["table3"]["modified"]
+        versus = (1.0 - s["mean"] / mine["standard"]["mean"]
+                  if s["mean"] is not None and mine["standard"]["mean"] else None)
+        lines.append(
+            f"| {alt['label']} | e = {fmt(alt['table3']['e'], 2)}, {alt['table3']['limit']} | {s['runs']} "
+            f"| {s['not_converged']} | {fmt(s['mean'])} {fmt_interval(s['ci95'])} "
+            f"| {yes_no(s['paper_mean_inside_ci95'])} | {fmt(s['std'])} | {fmt(s['min'])} | {fmt(s['max'])} "
+            f"| {fmt(s['median_saturation_fraction'], 2)} | {_faster(versus)} |")
+    # An alternative that only changes K: Table 3 has its own K, so say what K does there.
+    longer = [alt for alt in sens["alternatives"] if not alt["table3"] and alt["iters"] != config.iters_role]
+    for alt in longer:
+        plotted = str(config.iters_role)
+        late = ", ".join(f"{NAMES[c]} {mine[c]['reached_after'][plotted]}" for c in CONTROLLERS)
+        lines += ["", f"{alt['label']}: Table 3 already runs to K = {t3['iters']}. Runs that reached J <= "
+                  f"{t3['threshold']:g} only after k = {plotted} (they would count as not converged at the paper's "
+                  f"plotted horizon), of {mine['modified']['runs']} per controller: {late}."]
     return lines
 
 
@@ -437,7 +603,7 @@ def conditions_section(cond) -> list[str]:
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, entry in cond.items():
-        verdicts = " | ".join(_verdict_cell(entry.get(key)) for key in ("C1", "C2", "C3", "C4", "C5"))
+        verdicts = " | ".join(_verdict_cell((entry["conditions"].get(key) or {}).get("verdict")) for key in CONDITIONS)
         lines.append(f"| {name} | {entry['task']} | {gains_text(entry['gains'])} | {verdicts} |")
     lines += ["", "Why (every verdict other than 'holds', once per distinct explanation):", ""]
     for key, names, detail, method in _grouped_details(cond, lambda verdict: verdict != "holds"):
@@ -446,13 +612,25 @@ def conditions_section(cond) -> list[str]:
     return lines
 
 
+CONDITIONS = ("C1", "C2", "C3", "C4", "C5")
+
+
+def explain(verdict: dict) -> str:
+    """A condition's detail; a bare 'fails: <names>' summary is replaced by the failing sub-checks' details."""
+    failing = [f"{sub['name']}: {sub['detail']}" for sub in verdict.get("checks", []) if sub["verdict"] == "fails"]
+    if failing and verdict["detail"].startswith("fails:"):
+        return "; ".join(failing)
+    return verdict["detail"]
+
+
 def _grouped_details(cond, wanted):
     """[(condition, [gain-set names], detail, method)] for verdicts with wanted(verdict), grouped."""
     groups = {}
     for name, entry in cond.items():
-        for key in ("C1", "C2", "C3", "C4", "C5"):
-            if wanted(entry.get(key)):
-                slot = (key, entry.get(key), entry["detail"].get(key), entry.get("method", {}).get(key, ""))
+        for key in CONDITIONS:
+            verdict = entry["conditions"].get(key)
+            if verdict is not None and wanted(verdict["verdict"]):
+                slot = (key, verdict["verdict"], explain(verdict), verdict.get("method", ""))
                 groups.setdefault(slot, []).append(name)
     return [(f"{key} {verdict}", names, detail, method) for (key, verdict, detail, method), names in groups.items()]
 
@@ -489,9 +667,8 @@ def proofs_section(proofs) -> list[str]:
 FIGURE_REASONS = {
     "fig6": "the onset is a visual reading of the paper's plot; in ours the limit is active at nearly every "
             "deterministic step, so the robots approach with steps of fixed length e and settle late (see "
-            "Table 2's discrepancy).",
-    "fig7": "the same as Table 2's modified cells (below): bounded, J falls, but the robots rarely end on "
-            "distinct targets within r by k = 2000.",
+            "Table 2's role-assignment criterion).",
+    "fig7": "the same as Table 2's cells graded by the cost curve (see Table 2 and its rule's sensitivity).",
     "fig9": "one run per controller; our single-run times spread with a std of {std} steps (Table 3, "
             "modified); ordered by our Table 3 means the controllers read {means_order}, which {means_verdict} "
             "the paper's Fig 9 order.",
@@ -539,14 +716,14 @@ def discrepancies(results) -> list[str]:
     groups = {}
     for row in results["table2"]:
         for c in CONTROLLERS:
-            if not row["agrees"][c]:
-                groups.setdefault((c, row["paper"][c], row[c]), []).append(row)
+            if not row["agrees"]["cost_curve"][c]:
+                groups.setdefault((c, row["paper"][c], row["cells"][c]["cost_curve"]["verdict"]), []).append(row)
     for (c, paper, ours), rows in groups.items():
         cells = "; ".join(
-            f"{gains_text(row['gains'])}: converged {fmt(row['fraction_converged'][c], 2)}, diverged "
-            f"{fmt(row['fraction_diverged'][c], 2)}" for row in rows)
-        items.append(f"Table 2, {NAMES[c]}, {len(rows)} of {len(results['table2'])} rows: paper {paper}, ours "
-                     f"{ours} ({rows[0]['runs']} runs each; {cells}). {_table2_reason(rows, c)}")
+            f"{gains_text(row['gains'])}: converge {fmt(row['cells'][c]['cost_curve']['fractions']['converge'], 2)}, "
+            f"diverge {fmt(row['cells'][c]['cost_curve']['fractions']['diverge'], 2)}" for row in rows)
+        items.append(f"Table 2, {NAMES[c]}, {len(rows)} of {len(results['table2'])} rows, graded by the cost curve: "
+                     f"paper {paper}, ours {ours} ({rows[0]['runs']} runs each; {cells}). {_table2_reason(rows, c)}")
     t3 = results["table3"]
     for c in CONTROLLERS:
         s = t3["runs1000"][c]
@@ -576,8 +753,20 @@ def discrepancies(results) -> list[str]:
             f"{fmt_pct(large['ci95'][1])}]). The paper attributes its gain to the limit e; in our runs the limit is "
             f"active in a median {fmt(t3['runs1000']['modified'].get('median_saturation_fraction'), 2)} of the "
             "modified controller's deterministic steps (by definition the long ones, |d| > e); clipping them "
-            "can only shorten those steps, and the modified runs are the slower ones. The paper's 32% rests on its slow, widely spread standard runs (std 357.5).")
+            "can only shorten those steps, and the modified runs are the slower ones. The paper's 32% rests on its "
+            "slow, widely spread standard runs (std 357.5)." + _alternatives_vs_standard(results))
     return items
+
+
+def _alternatives_vs_standard(results) -> str:
+    """What the Table 3 alternatives (reading sensitivity) give for modified vs our standard."""
+    standard = results["table3"]["runs1000"]["standard"]["mean"]
+    alts = [alt for alt in (results.get("reading_sensitivity") or {}).get("alternatives", []) if alt["table3"]]
+    if not alts or standard is None:
+        return ""
+    parts = [f"{alt['label']} {_faster(1 - alt['table3']['modified']['mean'] / standard)}" for alt in alts
+             if alt["table3"]["modified"]["mean"] is not None]
+    return " Under the reading-sensitivity alternatives, modified vs our standard: " + "; ".join(parts) + "."
 
 
 def _table3_reason(controller, t3) -> str:
@@ -594,20 +783,16 @@ def _table3_reason(controller, t3) -> str:
 
 
 def _table2_reason(rows, controller) -> str:
-    ours, paper = rows[0][controller], rows[0]["paper"][controller]
+    cell = rows[0]["cells"][controller]
+    ours, paper = cell["cost_curve"]["verdict"], rows[0]["paper"][controller]
     if controller == "modified" and ours == "no-convergence":
-        saturation = [row["median_saturation_fraction"]["modified"] for row in rows]
-        ratios = [row["median_final_cost_ratio"]["modified"] for row in rows]
-        loose = max(rows[0]["fraction_converged_by_radius"]["modified"], key=float)
-        loose_fractions = [row["fraction_converged_by_radius"]["modified"][loose] for row in rows]
-        return (
-            "The modified controller never diverges here (the paper's main point holds), but the robots do not all "
-            f"settle on distinct targets within K. The limit is active in a median {_span(saturation, 2)} of the "
-            "deterministic steps, so the update is nearly always the fixed-length step e sign(d), which does not "
-            "shrink as a(k) decays: the robots keep moving around the targets. J falls from J(x(0)) to a median "
-            f"{_span(ratios, 2)} x J(p) and stays bounded; with a looser radius r = {loose}, {_span(loose_fractions, 2)} "
-            "of the runs count as converged. The paper's Table 2 grades the 'evolution of cost function', i.e. "
-            "probably the cost curve, not the positions.")
+        by_factor = [row["cells"][controller]["cost_curve"]["converge_by_factor"] for row in rows]
+        loose = max(by_factor[0], key=float)
+        by_horizon = [row["cells"][controller]["cost_curve"]["converge_by_horizon"] for row in rows]
+        early = min(by_horizon[0], key=int)
+        return (f"Likely reason: the runs stay bounded but J is still moving over the last tenth of K by more than "
+                f"the rule's factor; with a factor {loose}, {_span([f[loose] for f in by_factor], 2)} of the runs "
+                f"converge, at K = {early} {_span([h[early] for h in by_horizon], 2)} (the rule's sensitivity table).")
     if paper == "diverge" and ours != "diverge":
         return ("Likely reason: with these gains the unlimited step a(k) Delta J / c(k) stays below the divergence "
                 "bound within K.")
@@ -642,7 +827,7 @@ def render(results, config, figure_files) -> str:
     lines += [f"- {len(items)} discrepancies with the paper, listed at the end.", ""]
     lines += setup_section(config, seeds)
     lines += figures_section(figure_files, results["figure_sentences"])
-    lines += table2_section(results["table2"], config)
+    lines += table2_section(results, config)
     if "reading_sensitivity" in results:
         lines += reading_sensitivity_section(results, config)
     lines += table3_section(results["table3"])
@@ -655,14 +840,15 @@ def render(results, config, figure_files) -> str:
 
 
 def _summary(results) -> list[str]:
-    rows = results["table2"]
-    cells = len(rows) * len(CONTROLLERS)
-    agree = sum(row["agrees"][c] for row in rows for c in CONTROLLERS)
+    counts = table2_counts(results["table2"])
     t3 = results["table3"]["runs1000"]
     means = ", ".join(f"{NAMES[c]} {fmt(t3[c]['mean'])} (paper {TABLE3[c]['mean']})" for c in CONTROLLERS)
     imp = results["table3"]["improvement_modified_vs_standard"]
+    radius = results["table2"][0]["radius"] if results["table2"] else None
     return [
-        f"- Table 2: {agree} of {cells} cells agree with the paper.",
+        f"- Table 2: {counts['cost_curve']} of {counts['cells']} cells agree with the paper by its criterion, the "
+        f"cost curve ('Evolution of cost function'); {counts['role_assignment']} of {counts['cells']} by the "
+        f"role-assignment criterion (every target exactly one robot within r = {fmt(radius, 0)} at K).",
         f"- Table 3 mean convergence times over {results['table3']['runs_large']} runs: {means}.",
         f"- Modified vs standard mean convergence time on consensus: {_faster((imp['runs1000'] or {}).get('value'))} "
         f"(paper: {_faster(imp['paper'])}).",

@@ -23,6 +23,15 @@ from bcast.paper_repro.paper_numbers import TABLE1
 
 REPORT = "report.md"
 TABLES = "tables.json"
+#: The JSON Schema (draft 2020-12) of tables.json, shipped as package data.
+TABLES_SCHEMA = "schemas/tables.schema.json"
+
+
+def tables_schema() -> dict:
+    """The JSON Schema of tables.json (``bcast/schemas/tables.schema.json``)."""
+    from importlib.resources import files
+
+    return json.loads(files("bcast").joinpath(TABLES_SCHEMA).read_text(encoding="utf-8"))
 
 
 def check_out_dir(out) -> str:
@@ -86,7 +95,7 @@ def _figure_summary(figure_data) -> dict:
     """The figures' numbers for tables.json (no arrays)."""
     out = {}
     for task, data in figure_data.items():
-        out[task] = {"seed": data["seed"], "iters": data["iters"], "controllers": {
+        out[task] = {**{k: v for k, v in data.items() if k != "controllers"}, "controllers": {
             c: {k: v for k, v in entry.items() if k not in ("cost", "snapshots")}
             for c, entry in data["controllers"].items()}}
     return out
@@ -116,7 +125,7 @@ def tables_json(results, config) -> dict:
 def write_outputs(directory: str, results, config) -> list[str]:
     """Write every file into directory; returns the file names (report.md last)."""
     figure_files = figures.draw_all(directory, results["figure_data"]["role"], results["figure_data"]["consensus"],
-                                    TABLE1["x0"], TABLE1["targets"])
+                                    TABLE1["x0"], TABLE1["targets"], config.cost_rule)
     with open(os.path.join(directory, TABLES), "w", encoding="utf-8") as handle:
         json.dump(tables_json(results, config), handle, indent=2, allow_nan=False)
         handle.write("\n")

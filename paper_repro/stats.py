@@ -114,6 +114,13 @@ def inside(value, interval) -> bool | None:
 # ---------------------------------------------------------------- cost curves (Table 2's criterion)
 
 
+def running_median(values, width: int) -> np.ndarray:
+    """Trailing running median: entry i is the median of ``values[i : i + width]`` (len - width + 1 entries)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    return np.median(sliding_window_view(np.asarray(values, dtype=float), width), axis=-1)
+
+
 def running_median_tail(cost, horizon: int, tail: float = 0.1, points: int = 21) -> np.ndarray:
     """M(k) at ``points`` equally spaced k through the last ``tail`` of the horizon.
 

@@ -46,43 +46,97 @@ def test_report_has_every_section(quick):
         assert f"**Reading ({name}):**" in quick["report"]
 
 
-def test_tables_json_schema(quick):
+def test_tables_json_matches_its_schema(quick):
+    """tables.json against bcast/schemas/tables.schema.json (JSON Schema draft 2020-12, shipped with the package)."""
+    import jsonschema
+
+    schema = run.tables_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(quick["tables"]), key=str)
+    assert not errors, "\n".join(f"{list(e.absolute_path)}: {e.message}" for e in errors[:5])
+
+
+def test_schema_refuses_a_wrong_outcome_and_a_flattened_condition(quick):
+    """The schema can fail: an unknown outcome word, or a condition not in Verdict.to_dict() shape."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(run.tables_schema())
+    bad = copy.deepcopy(quick["tables"])
+    bad["table2"][0]["cells"]["modified"]["cost_curve"]["verdict"] = "settled"
+    assert not validator.is_valid(bad)
+    flat = copy.deepcopy(quick["tables"])
+    flat["conditions"]["table1"]["conditions"]["C1"] = "fails"
+    assert not validator.is_valid(flat)
+
+
+def test_tables_json_contents(quick):
     t = quick["tables"]
     assert len(t["table2"]) == 5
     for row in t["table2"]:
         for c in CONTROLLERS:
-            assert row[c] in experiments.OUTCOMES
-            assert 0 <= row["fraction_converged"][c] <= 1
+            cell = row["cells"][c]
+            for criterion in experiments.CRITERIA:
+                assert sum(cell[criterion]["fractions"].values()) == pytest.approx(1.0)
+                assert row["agrees"][criterion][c] == (cell[criterion]["verdict"] == row["paper"][c])
         assert row["e"] == 0.5 and row["c_bar_cdrm"] == row["gains"]["c0"]
+        assert row["cells"]["cdrm"]["ran"]["c_bar"] == row["gains"]["c0"]
     assert set(t["table3"]["paper"]) == set(CONTROLLERS)
     for c in CONTROLLERS:
         assert t["table3"]["paper"][c] == {k: TABLE3[c][k] for k in ("min", "max", "mean", "std")}
-        assert set(t["table3"]["runs10"][c]) >= {"runs", "min", "max", "mean", "std"}
         lo, hi = t["table3"]["runs1000"][c]["ci95"]
         assert lo <= t["table3"]["runs1000"][c]["mean"] <= hi
-    assert set(t["conditions"]) == {"table1", *(f"table2-row{i}" for i in range(1, 6)), "consensus"}
-    for entry in t["conditions"].values():
-        assert all(entry[key] in ("holds", "fails", "unknown") for key in ("C1", "C2", "C3", "C4", "C5"))
     assert len(t["proofs"]) == 2
     assert t["seeds"] == ReproConfig.make(quick=True, seed=0).seeds()
 
 
+def test_conditions_entries_are_verdict_dicts_as_bcast_check_gives(quick):
+    """Each condition is Verdict.to_dict() of what bcast.theory.conditions returns (C4 recomputed here)."""
+    from bcast.theory.conditions_gains import check_c4
+    from bcast.theory.gains import PAPER_GAIN_SETS
+
+    conditions = quick["tables"]["conditions"]
+    assert set(conditions) == set(PAPER_GAIN_SETS)
+    for name, entry in conditions.items():
+        assert set(entry["conditions"]) == {"C1", "C2", "C3", "C4", "C5"}
+        expected = experiments.verdict_dict(check_c4(experiments.gains_of(PAPER_GAIN_SETS[name])))
+        assert entry["conditions"]["C4"] == run._jsonable(expected)
+
+
+def test_verdict_dict_gives_the_verdict_shape_for_both_result_types():
+    from bcast.theory.verdicts import CheckResult, Verdict
+
+    sub = CheckResult("sub", "fails", "exact", "no", witness={"x": 1.0}, data={"v": 2})
+    legacy = CheckResult("C9", "fails", "all sub-checks", "fails: sub", checks=(sub,), data={"n": 3})
+    new = Verdict("C9", "fails", "all sub-checks", "fails: sub",
+                  checks=(Verdict("sub", "fails", "exact", "no", witness={"x": 1.0}, data={"v": 2}),), data={"n": 3})
+    assert experiments.verdict_dict(legacy) == experiments.verdict_dict(new) == new.to_dict()
+
+
 def test_table2_pattern_our_simulation_reproduces(quick):
     for row in quick["tables"]["table2"]:
-        assert row["fraction_diverged"]["standard"] == 1.0
-        assert row["fraction_diverged"]["cdrm"] == 1.0
-        assert row["standard"] == row["cdrm"] == "diverge"
-        assert row["fraction_diverged"]["modified"] == 0.0
-        assert row["modified"] != "diverge"
+        cells = row["cells"]
+        for c in ("standard", "cdrm"):
+            assert cells[c]["cost_curve"]["fractions"]["diverge"] == 1.0
+            assert cells[c]["cost_curve"]["verdict"] == cells[c]["role_assignment"]["verdict"] == "diverge"
+        assert cells["modified"]["cost_curve"]["fractions"]["diverge"] == 0.0
+        assert cells["modified"]["cost_curve"]["verdict"] != "diverge"
 
 
 def test_table2_disagreements_are_flagged(quick):
     t = quick["tables"]
-    disagreeing = [(row, c) for row in t["table2"] for c in CONTROLLERS if row[c] != row["paper"][c]]
+    disagreeing = [(row, c) for row in t["table2"] for c in CONTROLLERS
+                   if row["cells"][c]["cost_curve"]["verdict"] != row["paper"][c]]
     for row, c in disagreeing:
-        assert not row["agrees"][c]
+        assert not row["agrees"]["cost_curve"][c]
     if disagreeing:
         assert any(item.startswith("Table 2,") for item in t["discrepancies"])
+
+
+def test_headline_names_both_criteria(quick):
+    counts = report.table2_counts(quick["tables"]["table2"])
+    assert f"Table 2: {counts['cost_curve']} of 15 cells agree with the paper by its criterion, the cost curve" \
+        in quick["report"]
+    assert f"{counts['role_assignment']} of 15 by the role-assignment criterion" in quick["report"]
 
 
 def test_figures_standard_diverges_modified_bounded(quick):
@@ -123,6 +177,9 @@ def test_same_seed_gives_identical_tables(quick, tmp_path, monkeypatch):
     first = quick["results"]
     monkeypatch.setattr(experiments, "conditions", lambda *args, **kwargs: copy.deepcopy(first["conditions"]))
     monkeypatch.setattr(experiments, "proofs", lambda *args, **kwargs: copy.deepcopy(first["proofs"]))
+    # The reading sensitivity has its own determinism test (the costliest step, rerun in part there).
+    monkeypatch.setattr(experiments, "reading_sensitivity",
+                        lambda *args, **kwargs: copy.deepcopy(first["reading_sensitivity"]))
     run.reproduce(tmp_path / "again", quick=True, seed=0)
     assert (tmp_path / "again" / "tables.json").read_text() == (quick["out"] / "tables.json").read_text()
     assert (tmp_path / "again" / "report.md").read_text() == quick["report"]
@@ -204,47 +261,59 @@ def test_reading_sensitivity_section_and_key_exist(quick):
     sens = quick["tables"]["reading_sensitivity"]
     config = ReproConfig.make(quick=True, seed=0)
     assert sens["seed"] == config.seeds()["reading_sensitivity"] == quick["tables"]["seeds"]["reading_sensitivity"]
-    assert sens["runs"] == config.sensitivity_runs and sens["radius"] == config.radius
-    rows = sens["overlap_as_printed"]["rows"]
-    assert [row["gain_set"] for row in rows] == ["table1", *(f"table2-row{i}" for i in range(1, 6))]
-    for row in rows:
-        assert set(row["cells"]) == set(CONTROLLERS)
-        for c in CONTROLLERS:
-            cell = row["cells"][c]
-            assert cell["verdict"] in experiments.OUTCOMES and cell["runs"] == config.sensitivity_runs
-            total = cell["fraction_converged"] + cell["fraction_diverged"] + cell["fraction_no_convergence"]
-            assert total == pytest.approx(1.0)
-            assert row["agrees"][c] == (cell["verdict"] == row["paper"][c])
-    assert len(sens["cdrm_c_bar"]["rows"]) == 5
-    assert "interpretation" in sens["cdrm_c_bar"]["interpretation"]
+    assert [alt["name"] for alt in sens["alternatives"]] == list(experiments.ALTERNATIVES)
+    for alt in sens["alternatives"]:
+        spec = experiments.ALTERNATIVES[alt["name"]]
+        assert alt["runs"] == spec.runs(config) and alt["iters"] == spec.iters(config)
+        assert alt["label"] in quick["report"]
+        assert [row["gain_set"] for row in alt["rows"]] == ["table1", *(f"table2-row{i}" for i in range(1, 6))]
+        for row in alt["rows"]:
+            assert set(row["cells"]) == set(alt["controllers"])
+            for c, cell in row["cells"].items():
+                assert cell["runs"] == alt["runs"] and cell["ran"]["iters"] == alt["iters"]
+                assert cell["ran"]["seed"] == sens["seed"] and cell["ran"]["task"] == alt["task"]
+                for criterion in experiments.CRITERIA:
+                    assert row["agrees"][criterion][c] == (cell[criterion]["verdict"] == row["paper"][c])
 
 
-def test_as_printed_rows_ran_the_as_printed_task(quick):
-    """The engine's own recorded config names the task each cell ran."""
-    sens = quick["tables"]["reading_sensitivity"]
-    assert sens["overlap_as_printed"]["task"] == "role-assignment-as-printed"
-    for row in sens["overlap_as_printed"]["rows"]:
-        for c in CONTROLLERS:
-            cell = row["cells"][c]
-            assert cell["task"] == "role-assignment-as-printed"
-            assert "as printed" in cell["task_reading"]
-        assert row["cells"]["cdrm"]["c_bar"] == row["gains"]["c0"]
-        assert row["cells"]["modified"]["c_bar"] is None
-    for row in sens["cdrm_c_bar"]["rows"]:
-        assert row["c_bar"]["c0"] == row["gains"]["c0"]
-        assert "c0" not in row["cells"]  # ours is Table 2's own cell, not recomputed
-        for label, cell in row["cells"].items():
-            assert cell["task"] == "role-assignment"
-            assert cell["c_bar"] == pytest.approx(row["c_bar"][label], rel=0, abs=0)
+def test_each_alternative_ran_what_it_says(quick):
+    """The engine's own recorded config names the task, limit, e and c_bar each cell ran."""
+    alts = {alt["name"]: alt for alt in quick["tables"]["reading_sensitivity"]["alternatives"]}
+    for row in alts["overlap-as-printed"]["rows"]:
+        for cell in row["cells"].values():
+            assert cell["ran"]["task"] == "role-assignment-as-printed" and "as printed" in cell["ran"]["task_reading"]
+        assert row["cells"]["cdrm"]["ran"]["c_bar"] == row["gains"]["c0"]
+    for label in ("c(K)", "c0/10"):
+        for row in alts[f"cdrm-c_bar={label}"]["rows"]:
+            expected = experiments.c_bar_alternatives(row["gains"], 2000)[label]
+            assert row["cells"]["cdrm"]["ran"]["c_bar"] == pytest.approx(expected, rel=0, abs=0)
+            assert row["cells"]["cdrm"]["ran"]["task"] == "role-assignment"
+    for name, e, limit in (("limit=euclidean", 0.5, "euclidean"), ("e/2", 0.25, "elementwise"),
+                           ("2e", 1.0, "elementwise")):
+        alt = alts[name]
+        assert alt["controllers"] == ["modified"]
+        for row in alt["rows"]:
+            assert (row["cells"]["modified"]["ran"]["e"], row["cells"]["modified"]["ran"]["limit"]) == (e, limit)
+        consensus_e = {"limit=euclidean": 1.0, "e/2": 0.5, "2e": 2.0}[name]
+        assert (alt["table3"]["e"], alt["table3"]["limit"]) == (consensus_e, limit)
+        assert alt["table3"]["seed"] == quick["tables"]["table3"]["seed"]
+    assert alts["K=4000"]["iters"] == 4000 and alts["K=4000"]["table3"] is None
+    for row in alts["K=4000"]["rows"]:
+        assert set(row["cells"]["modified"]["cost_curve"]["converge_by_horizon"]) == {"500", "1000", "2000", "4000"}
     # Our Table 2 still runs our reading.
-    assert quick["results"]["table2"][0]["c_bar_cdrm"] == quick["results"]["table2"][0]["gains"]["c0"]
+    row = quick["tables"]["table2"][0]
+    assert row["cells"]["modified"]["ran"]["limit"] == "elementwise" and row["cells"]["modified"]["ran"]["e"] == 0.5
 
 
-def test_reading_sensitivity_is_deterministic(quick):
+def test_reading_sensitivity_is_deterministic(quick, monkeypatch):
+    """Two alternatives rerun (one reading, one parameter) give the same numbers."""
     config = ReproConfig.make(quick=True, seed=0)
+    names = ("limit=euclidean", "cdrm-c_bar=c0/10")
+    monkeypatch.setattr(experiments, "ALTERNATIVES", {name: experiments.ALTERNATIVES[name] for name in names})
     with np.errstate(all="ignore"):
         again = experiments.reading_sensitivity(config, experiments.make_tasks())
-    assert run._jsonable(again) == quick["tables"]["reading_sensitivity"]
+    first = {alt["name"]: alt for alt in quick["tables"]["reading_sensitivity"]["alternatives"]}
+    assert run._jsonable(again)["alternatives"] == [first[name] for name in names]
 
 
 def test_new_seed_leaves_existing_seeds_unchanged():
@@ -254,3 +323,11 @@ def test_new_seed_leaves_existing_seeds_unchanged():
         assert [seeds[name] for name in old] == [seed + offset for offset in range(len(old))]
         assert seeds["reading_sensitivity"] == seed + len(old)
         assert list(seeds)[-1] == "reading_sensitivity"
+
+
+def test_run_counts_are_the_configs_and_named_in_the_report(quick):
+    config = ReproConfig.make(quick=True, seed=0)
+    for alt in quick["tables"]["reading_sensitivity"]["alternatives"]:
+        if alt["table3"]:
+            assert alt["table3"]["runs"] == alt["table3"]["modified"]["runs"] == config.table3_variant_runs
+    assert f"{config.variant_runs} for the parameter alternatives" in quick["report"]

@@ -28,7 +28,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from bcast.paper_repro.paper_numbers import CONTROLLERS
+    from bcast.paper_repro.report import table2_counts
     from bcast.paper_repro.run import check_out_dir, reproduce
 
     check_out_dir(args.out)  # fail fast on a bad --out, before any computing
@@ -38,8 +38,8 @@ def run(args) -> int:
 
     start = time.perf_counter()
     results = reproduce(args.out, quick=args.quick, seed=args.seed, log=log)
-    rows = results["table2"]
-    agree = sum(row["agrees"][c] for row in rows for c in CONTROLLERS)
+    counts = table2_counts(results["table2"])
     print(f"wrote {args.out}/report.md, tables.json, fig4-fig9.png in {time.perf_counter() - start:.1f} s; "
-          f"Table 2: {agree} of {3 * len(rows)} cells agree with the paper")
+          f"Table 2: {counts['cost_curve']} of {counts['cells']} cells agree with the paper by the cost curve "
+          f"({counts['role_assignment']} by the role assignment)")
     return 0
