@@ -9,6 +9,11 @@ the overlap term ``||x_i - x_j||`` of eq. (6), consensus ``J = sum_i
 ||x_i - p_i||^2`` (eq. (21)), k/2 as integer division with gains held on odd
 k, memory held at odd steps (eq. (3)), and CDRM as constant-length random
 movement ``c_bar beta`` with the standard deterministic step, ``c_bar = c0``.
+
+Table 2 and Fig 7's cells are graded twice (:func:`cell_summary`): by the cost
+curve (the paper's "Evolution of cost function", config.CostRule) and by the
+role assignment at K.  :data:`ALTERNATIVES` lists the reading-sensitivity
+section's labelled alternatives.
 """
 from __future__ import annotations
 

@@ -240,7 +240,7 @@ def positions_figure(snapshots: dict, targets, title: str, provenance: str, radi
 
 def fig5(x0, targets) -> Figure:
     """Fig 5: (a) the initial positions, (b) the targets (Table 1 reading)."""
-    fig = _new_figure((8.4, 4.1))
+    fig = _new_figure((8.4, 3.9))
     x0 = np.asarray(x0, dtype=float)
     targets = np.asarray(targets, dtype=float)
     for index, (name, robots, goal) in enumerate((("(a) initial positions x_i(0)", x0, targets[:0]),

@@ -313,8 +313,14 @@ def _rule_sensitivity(rows, config, role, longer) -> list[str]:
     horizons = sorted({h for _, cell in cells for h in cell["cost_curve"]["converge_by_horizon"]}, key=int)
     others = [c for c in CONTROLLERS if c != "modified"]
     diverge = [row["cells"][c]["cost_curve"]["fractions"]["diverge"] for row in rows for c in others]
+    converge_anywhere = max([value for row in rows for c in others
+                             for key in ("converge_by_factor", "converge_by_horizon")
+                             for value in row["cells"][c]["cost_curve"][key].values()], default=None)
+    anywhere = ("none of their runs converges at any of these factors and horizons" if converge_anywhere == 0
+                else f"at most a fraction {fmt(converge_anywhere, 2)} of their runs converges at these factors and "
+                     "horizons")
     long_k = str(config.long_horizon)
-    header_long = [f"K = {long_k} ({config.variant_runs} runs)"] if longer else []
+    header_long = [f"{long_k} ({config.variant_runs} runs)"] if longer else []
     lines = [
         f"Sensitivity of the cost-curve rule: the fraction of the modified controller's runs that converge, with "
         f"the factor F varied at K = {config.iters_role} and the horizon K varied at F = {config.cost_rule.factor:g} "
@@ -322,7 +328,7 @@ def _rule_sensitivity(rows, config, role, longer) -> list[str]:
         + (f"; K = {long_k} is the reading-sensitivity section's K = {long_k} alternative, {config.variant_runs} runs "
            f"per cell, seed {config.seeds()['reading_sensitivity']}" if longer else "")
         + f"). {' and '.join(NAMES[c] for c in others)} diverge in a fraction {_span(diverge, 2)} of their Table 2 "
-        "runs, at every horizon and factor (the rule only grades bounded runs).",
+        f"runs; {anywhere}.",
         "",
         "| gain set | " + " | ".join(f"F = {f}" for f in factors) + " | "
         + " | ".join(f"K = {h}" for h in horizons + header_long) + " |",
