@@ -103,8 +103,13 @@ def test_conditions_entries_are_verdict_dicts_as_bcast_check_gives(quick):
 
 
 def test_verdict_dict_gives_the_verdict_shape_for_both_result_types():
-    from bcast.theory.verdicts import CheckResult, Verdict
+    """The migration adapter (experiments.verdict_dict); goes with it once CheckResult is deleted."""
+    from bcast.theory import verdicts
+    from bcast.theory.verdicts import Verdict
 
+    CheckResult = getattr(verdicts, "CheckResult", None)
+    if CheckResult is None:
+        pytest.skip("the legacy CheckResult is gone: delete experiments._as_verdict and this test")
     sub = CheckResult("sub", "fails", "exact", "no", witness={"x": 1.0}, data={"v": 2})
     legacy = CheckResult("C9", "fails", "all sub-checks", "fails: sub", checks=(sub,), data={"n": 3})
     new = Verdict("C9", "fails", "all sub-checks", "fails: sub",
