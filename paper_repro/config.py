@@ -109,7 +109,9 @@ CHOICES = {
     "(even k) and perturbed (odd k) states and the SPSA noise; one tenth of the horizon needs no step count to be "
     "chosen; a factor 2 (0.3 decades) reads as a flat line on the paper's log-scale cost plots, which span many "
     "decades; exact monotonicity means nothing for a random curve, so 'non-increasing' is read as 'does not rise "
-    "by more than the factor'. The report gives the factors 1.5 and 4 and other horizons beside it",
+    "by more than the factor'. The report gives other factors and horizons beside it: 1.5, 4 and K = 1000 were "
+    "fixed with the rule; 1.1, 1.25 and K = 500 were added after those gave (nearly) every run converged, to show "
+    "where the rule starts to bite",
     "radius": "role-assignment success = every target has exactly one robot within radius r at the "
     "final step; r = 5 is a quarter of the closest spacing between targets (20), so one robot can never "
     "count for two targets, and a local minimiser of J found from the targets lies within 3 of them "
