@@ -21,7 +21,10 @@ of :data:`bcast.proofs_checks.claims.CLAIMS`.  What it holds:
 6. ``standard``: the standard controller (eq. (4)) on the same draws, for the
    instability claim;
 7. ``states``: the fixed states at which eq. (3A)'s mean is computed;
-8. ``rng``: the generator eq. (3A)'s Monte Carlo draws from.
+8. ``rng``: the generator eq. (3A)'s Monte Carlo draws from;
+9. ``exact``: the :class:`bcast.proofs_checks.certify.ExactModel` that re-verifies a
+   float candidate at exact inputs before any claim reports it as a witness
+   (floats may search, only exact or interval arithmetic decides).
 
 Every part is computed on first use and cached, so a claim pays only for what
 it reads and the costly parts (traces, Hessian estimates, interval bounds) are
@@ -46,7 +49,8 @@ DRAWN_K_FACTOR = 10_000
 DRAWN_SPREAD = 0.1
 
 #: The parts computed on first use (or given to the constructor).
-LAZY_PARTS = ("modified", "standard", "samples", "taylors", "c4", "omega_box", "ahat_sums", "states", "rng")
+LAZY_PARTS = ("modified", "standard", "samples", "taylors", "c4", "omega_box", "ahat_sums", "states", "rng",
+              "exact")
 
 __all__ = ["ProofEvidence", "ahat_partial_sums", "DRAWN_STATES", "DRAWN_K_FACTOR", "DRAWN_SPREAD", "LAZY_PARTS"]
 
@@ -96,6 +100,8 @@ class ProofEvidence:
     rng : numpy Generator
         The stream eq. (3A)'s Monte Carlo continues: it follows the drawn pairs on one
         generator seeded from ``seed``, so it is the same whichever claims ran before.
+    exact : ExactModel
+        J, grad J, the gains and e at exact inputs (:mod:`bcast.proofs_checks.certify`).
     """
 
     def __init__(self, task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000, seed=0, **given):
@@ -176,6 +182,12 @@ class ProofEvidence:
             if live.shape[0] > 2:
                 states += [live[live.shape[0] // 2], live[-1]]
         return states
+
+    @cached_property
+    def exact(self):
+        from bcast.proofs_checks.certify import ExactModel
+
+        return ExactModel(self.task, self.gains, self.e)
 
     @cached_property
     def rng(self):
