@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.proofs_checks import symbolic
+from bcast.proofs_checks.certify import gt
 from bcast.proofs_checks.claims.common import Claim, col, inv, pointwise_claim
 from bcast.sim.controllers import gamma
 from bcast.theory.verdicts import Verdict
@@ -34,6 +35,19 @@ def corrected_rhs(sample, e):
         return np.where(above, sat, sample.d)
 
 
+def exact_printed(pair, element):
+    """Eq. (15) at exact inputs: (gamma(d)_ij, e sgn(Delta J beta_ij^{-1}) if |Delta J| > e c / a else d_ij)."""
+    rhs = pair.e * pair.sat_sign(element) if pair.saturated else pair.d(element)
+    return pair.gamma(element), rhs
+
+
+def exact_corrected(pair, element):
+    """The elementwise split at exact inputs: saturated iff |Delta J| > e c |beta_ij| / a."""
+    beta = pair.beta[pair.index(element)]
+    above = gt(pair.abs_delta_J, pair.e * pair.c * abs(beta) / pair.a)
+    return pair.gamma(element), (pair.e * pair.sat_sign(element) if above else pair.d(element))
+
+
 def check(evidence) -> Verdict:
     """Eq. (15): gamma(d) = e sgn(Delta J xi_1^{-1}) if |Delta J| > e c / a, else d."""
     e = evidence.e
@@ -41,6 +55,7 @@ def check(evidence) -> Verdict:
         NAME, STATEMENT, evidence,
         printed=lambda s: (gamma(s.d, e), printed_rhs(s, e)),
         corrected_fn=lambda s: (gamma(s.d, e), corrected_rhs(s, e)),
+        exact_printed=exact_printed, exact_corrected=exact_corrected,
         proof_unit=symbolic.prove_eq15(True),
         proof_general=symbolic.prove_eq15(False, elementwise=True),
         corrected_statement="gamma(d)_ij = e sgn(Delta J beta_ij^{-1}) if |Delta J| > e c |beta_ij| / a, "

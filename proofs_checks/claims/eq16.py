@@ -17,6 +17,25 @@ STATEMENT = ("e sgn(Delta J xi_i1^(-1)(2k+1)) = e (c(2k+1)/c(2k+1)) (|Delta J|/|
              "xi_i1^(-1)(2k+1)) = e (c(2k+1)/|Delta J|) (Delta J / c(2k+1)) xi_i1^(-1)(2k+1) (eq. (16))")
 
 
+def exact_printed(pair, element):
+    """Eq. (16) at exact inputs: (e sgn(Delta J beta_ij^{-1}), (e c / |Delta J|) (Delta J / c) beta_ij^{-1})."""
+    beta = pair.beta[pair.index(element)]
+    rhs = (pair.e * pair.c / pair.abs_delta_J) * (pair.delta_J / pair.c) / beta
+    return pair.e * pair.sat_sign(element), rhs
+
+
+def exact_corrected(pair, element):
+    """The corrected eq. (16) at exact inputs: the scale e c / (|Delta J| |beta_ij^{-1}|)."""
+    beta = pair.beta[pair.index(element)]
+    scale = pair.e * pair.c / (pair.abs_delta_J * abs(1 / beta))
+    return pair.e * pair.sat_sign(element), scale * (pair.delta_J / pair.c) / beta
+
+
+def saturated_branch_exact(pair, element):
+    """Eq. (16)'s case |Delta J| > c e / a, decided at exact inputs."""
+    return pair.saturated
+
+
 def check(evidence) -> Verdict:
     """Eq. (16): e sgn(Delta J xi_1^{-1}) = e c/|Delta J| (Delta J / c) xi_1^{-1} (at |Delta J| > e c / a)."""
     e = evidence.e
@@ -40,6 +59,7 @@ def check(evidence) -> Verdict:
 
     return pointwise_claim(
         NAME, STATEMENT, evidence, printed=printed, corrected_fn=corrected_fn,
+        exact_printed=exact_printed, exact_corrected=exact_corrected, exact_mask=saturated_branch_exact,
         proof_unit=symbolic.prove_eq16(True), proof_general=symbolic.prove_eq16(False, elementwise=True),
         corrected_statement="e sgn(Delta J beta_ij^{-1}) = (e c / (|Delta J| |beta_ij^{-1}|)) (Delta J / c) beta_ij^{-1} "
         "for Delta J != 0",

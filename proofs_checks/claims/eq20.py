@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from bcast.proofs_checks.certify import lt, verification
 from bcast.proofs_checks.claims.common import (
-    BOUND_RTOL, Claim, c4_sub, corrected, element_witness, sampled, search, sum_a_closed_form,
+    BOUND_RTOL, Claim, c4_sub, certified_search, corrected, derived_sum_verification, element_witness, sampled,
+    sum_a_closed_form, sum_a_finite_for_ahat,
 )
 from bcast.theory.verdicts import Verdict
 
@@ -18,6 +20,17 @@ STATEMENT = ("from equations (13) and (18), e > 0, n > 0, delta_0 > 0 and omega_
              "sum_k c(2k) e / |Delta J| >= sum_k e (n delta_0 + c(2k) n^2 omega_0^2 / 2)^(-1) = oo w.p.1 (eq. (20))")
 
 
+def verify_reversed(pair, _element):
+    """ahat(2k) < c(2k) e / |Delta J| at exact inputs (eq. (20)'s first inequality reversed)."""
+    bound = pair.c_even * pair.e / pair.abs_delta_J
+    if not lt(pair.ahat, bound):
+        return None
+    branch = "eq. (13)'s 'otherwise' branch, ahat = a" if not pair.saturated else "saturated branch"
+    return verification(pair, f"ahat(2k) < c(2k) e / |Delta J| at this k ({branch}): the first inequality of "
+                        "eq. (20) read termwise, as the proof compares the sums", ahat=pair.ahat,
+                        rhs_c_e_over_abs_Delta_J=bound)
+
+
 def check(evidence) -> Verdict:
     """Eq. (20): sum ahat(2k) >= sum c e / |Delta J| >= sum e (n delta_0 + ...)^{-1} = oo."""
     samples, taylors, e = evidence.samples, evidence.taylors, evidence.e
@@ -25,10 +38,11 @@ def check(evidence) -> Verdict:
 
     def reversed_first(sample):
         with np.errstate(all="ignore"):
-            bound = sample.c * e / np.abs(sample.delta_J)
+            bound = sample.c_even * e / np.abs(sample.delta_J)
             return np.isfinite(sample.delta_J) & (sample.ahat * (1 + BOUND_RTOL) < bound)
 
-    found, checked, violated, counts = search(samples, reversed_first)
+    first = certified_search(samples, reversed_first, verify_reversed, evidence.exact)
+    found, checked, violated, counts = first.found, first.checked, first.violated, first.counts
     sum_a = c4_sub(c4, "sum_a_diverges")
     closed = sum_a_closed_form(gains)
     data = {"sampled": counts, "partial_sums": evidence.ahat_sums}
@@ -37,7 +51,6 @@ def check(evidence) -> Verdict:
         data["sum_j_a(2j)"] = closed[1]
     # Corrected lower bound, checked on the same samples.
     c_bad = c_total = 0
-    c_found = None
     for sample, taylor in zip(samples, taylors):
         with np.errstate(all="ignore"):
             l1 = np.abs(sample.beta).sum(axis=(1, 2))
@@ -47,10 +60,6 @@ def check(evidence) -> Verdict:
             bad = ok & (sample.ahat * (1 + BOUND_RTOL) < lower)
         c_total += int(ok.sum())
         c_bad += int(bad.sum())
-        if c_found is None and bad.any():
-            m = int(np.argmax(bad))
-            c_found = sample.row(m)
-            c_found["lower_bound"] = float(lower[m])
     sum_a_text = "unknown"
     if sum_a is not None:
         sum_a_text = f"C4's sum_a_diverges {sum_a.verdict}: {sum_a.detail}"
@@ -72,28 +81,40 @@ def check(evidence) -> Verdict:
            "c(2k+1) = c(2k) the proof uses is not established"),
         f"{c_bad} of {c_total} sampled pairs violate the lower bound"
         + ("" if all(t.rigorous for t in taylors) else " (omega_0' estimated, so a violation would not be proof)")
+        + (" in floating point (not re-verified: the bound is proved)" if c_bad else "")
         + f". Conclusion: {conclusion}",
-        witness=c_found,
     )
     parts = []
     witness = None
     verdict = "unknown"
     if found:
-        sample, m, _ = found
-        witness = element_witness(sample, m, None, c_e_over_abs_Delta_J=sample.c[m] * e / abs(sample.delta_J[m]))
+        sample, m, _, check_ = found
+        with np.errstate(all="ignore"):  # the float Delta J may be 0 where the exact one is not
+            bound = sample.c_even[m] * e / abs(sample.delta_J[m])
+        witness = element_witness(sample, m, None, c_e_over_abs_Delta_J=bound)
+        witness["verification"] = check_
         verdict = "fails"
         parts.append(f"the first inequality is reversed at unsaturated steps: ahat = min(a, c e/|Delta J|) <= "
-                     f"c e/|Delta J|, strictly when |Delta J| < c e / a ({violated} of {checked} sampled pairs)")
+                     f"c e/|Delta J|, strictly when |Delta J| < c e / a ({violated} of {checked} sampled pairs in "
+                     "floating point; the witness re-verified at exact inputs)")
+    elif violated:
+        parts.append(f"the first inequality: {first.float_note('are reversed')}")
     else:
         parts.append(f"the first inequality holds with equality at every one of {sampled(counts)} (all saturated)")
-    if sum_a is not None and sum_a.verdict == "fails":
+    a_pos = c4_sub(c4, "a_positive")
+    derived = sum_a_finite_for_ahat(c4)
+    if derived:
         verdict = "fails"
         bound = f" = {closed[0]:.6g}" if closed else ""
         parts.append(f"the conclusion sum ahat = oo is false: ahat <= a gives sum_k ahat(k) <= sum_k a(k){bound} < oo "
                      f"for every realisation (C4: {sum_a.detail})")
         if witness is None:
             witness = {"proof": "sum_k ahat(k) <= sum_k a(k) < oo", "sum_k_a(k)": closed[0] if closed else None,
-                       "c4_sum_a_diverges": sum_a.to_dict()}
+                       "c4_sum_a_diverges": sum_a.to_dict(),
+                       "verification": derived_sum_verification(*derived)}
+    elif sum_a is not None and sum_a.verdict == "fails":
+        parts.append(f"C4's sum a < oo ({sum_a.detail}), but ahat <= a needs a > 0, and C4's a_positive is "
+                     f"{getattr(a_pos, 'verdict', 'not reported')}")
     elif sum_a is not None and sum_a.verdict == "holds":
         parts.append("sum a = oo (C4); divergence of sum ahat then follows from the corrected lower bound under C2, "
                      "which a simulation cannot prove")
