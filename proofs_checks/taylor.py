@@ -26,6 +26,8 @@ SEGMENT_POINTS = (0.0, 0.5, 1.0)
 FD_RELATIVE_STEP = 1e-5
 #: Most rows whose Hessians are estimated (a strided subset beyond this).
 MAX_HESSIAN_ROWS = 4000
+#: Relative outward padding of the box of all segments (covers the float rounding of x + c beta).
+BOX_PAD = 2.0**-40
 
 
 @dataclass
@@ -132,7 +134,11 @@ def taylor_data(task, sample) -> TaylorData:
 
 
 def segment_box(samples):
-    """(lower, upper) of length nN containing every segment [x, x + c beta] of ``samples`` (None if empty)."""
+    """(lower, upper) of length nN containing every segment [x, x + c beta] of ``samples`` (None if empty).
+
+    Padded outward by :data:`BOX_PAD` (relative), so it also contains the exact segments
+    (the exact c(2k) and the exact sum, not their floats) that a re-verified witness uses.
+    """
     lows, highs = [], []
     for sample in samples:
         if len(sample) == 0:
@@ -146,7 +152,10 @@ def segment_box(samples):
             highs.append(both.max(axis=0))
     if not lows:
         return None
-    return np.min(lows, axis=0), np.max(highs, axis=0)
+    lower, upper = np.min(lows, axis=0), np.max(highs, axis=0)
+    # Padded outward so that the exact segments (exact c(2k), not its float) lie inside too.
+    pad = BOX_PAD * np.maximum(np.abs(lower), np.abs(upper)) + np.finfo(float).tiny
+    return lower - pad, upper + pad
 
 
 def box_omega(task, samples):
