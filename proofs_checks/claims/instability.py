@@ -12,13 +12,18 @@ The contrast -- the modified controller bounded on the same draws -- is a univer
 statement over realisations (C2) and is only sampled.  It is the sub-verdict
 ``modified_bounded`` in ``checks``, reported beside the claim: it never upgrades the
 verdict (so a ``holds`` may sit over an ``unknown`` contrast), but if the modified
-controller diverges, the paper's contrast (Figs. 4, 7) fails and so does the claim,
-with that witness.
+controller diverges on a Bernoulli realisation re-verified in interval arithmetic (the
+same re-run, with gamma), the paper's contrast (Figs. 4, 7) fails and so does the claim,
+with that witness.  A float-only divergence of the modified controller leaves the
+contrast ``unknown``.
 """
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 
+from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
 from bcast.proofs_checks.claims.common import Claim
 from bcast.sim.config import DEFAULT_BOUND
@@ -70,6 +75,22 @@ def _divergence_report(tr):
     return runs
 
 
+def _witness_run(tr, first):
+    """(run, k, the even draws beta(0..2(m-1)) that fix the run up to step k, witness dict) of a divergent run."""
+    k_div, r = int(first["divergence_step"]), int(first["run"])
+    m = (k_div + 1) // 2  # even draws beta(0), ..., beta(2(m-1)) fix the run up to step k_div
+    betas = tr.beta[r, :m]
+    witness = {"run": r, "k": k_div, "x(0)": to_jsonable(tr.x_even[r, 0]), "beta(2j), j < m": to_jsonable(betas)}
+    return r, k_div, m, betas, witness
+
+
+def _recheck(tr, task, gains, perturbation, r, k_div, betas, e=None):
+    """The interval re-run of a divergent Bernoulli run (None when the draws are not +-1 signs)."""
+    if getattr(perturbation, "name", None) != "bernoulli" or not np.isfinite(betas).all():
+        return None
+    return verify_divergence(task, gains, tr.x_even[r, 0], betas, k_div, tr.config.get("bound", DEFAULT_BOUND), e=e)
+
+
 def check(evidence) -> Verdict:
     """The instability claim on ``evidence.standard``, with ``evidence.modified`` as the contrast (module docstring)."""
     standard, modified, e = evidence.standard, evidence.modified, evidence.e
@@ -80,22 +101,49 @@ def check(evidence) -> Verdict:
     n_std = sum(r["diverged"] for r in std)
     n_mod = sum(r["diverged"] for r in mod)
     R = len(std)
-    contrast_check = Verdict(
-        "modified_bounded", "fails" if n_mod else "unknown", "simulation (same seed for both controllers)",
-        (f"diverged in {n_mod} of {R} runs" if n_mod else
-         f"bounded in {R} runs of {iters} steps (a sample; cannot prove boundedness for all k)"),
-        statement="the modified controller stays bounded on the same draws (for every realisation: C2)",
-    )
-    fields = dict(checks=(contrast_check,), statement=STATEMENT, data=data)
+    name = getattr(perturbation, "name", None)
+    mod_note = ""
     if n_mod:
-        w = next(r for r in mod if r["diverged"])
-        return Verdict(NAME, "fails", "simulation (same seed for both controllers)",
-                       f"the modified controller diverged in {n_mod} of {R} runs, so the paper's contrast "
-                       "(standard diverges, modified does not) fails", witness=w, **fields)
+        first_mod = next(r for r in mod if r["diverged"])
+        r_m, k_m, _, betas_m, w_mod = _witness_run(modified, first_mod)
+        mod_check = _recheck(modified, task, gains, perturbation, r_m, k_m, betas_m, e=e)
+        w_mod = {"modified_first_divergence": first_mod, **w_mod, "interval_check": mod_check}
+        if mod_check is not None and mod_check["verified"]:
+            contrast_check = Verdict(
+                "modified_bounded", "fails", "simulation, the divergent run re-verified in interval arithmetic",
+                f"diverged in {n_mod} of {R} runs; run {r_m} re-computed in {INTERVAL_PRECISION}-bit interval "
+                f"arithmetic leaves the bound at k = {k_m} (a Bernoulli pattern of positive probability)",
+                witness={**w_mod, "verification": mod_check},
+                statement="the modified controller stays bounded on the same draws (for every realisation: C2)")
+            return Verdict(NAME, "fails", "simulation, the modified controller's divergence re-verified in interval "
+                           "arithmetic",
+                           f"the modified controller diverged in {n_mod} of {R} runs, re-verified in interval "
+                           "arithmetic for one of positive probability, so the paper's contrast (standard diverges, "
+                           "modified does not) fails", witness={**w_mod, "verification": mod_check},
+                           checks=(contrast_check,), statement=STATEMENT, data=data)
+        reason = ("the perturbation is continuous, so a single realisation has probability 0"
+                  if name not in (None, "bernoulli") else
+                  (f"the interval re-check did not confirm it: {mod_check['reason']}" if mod_check is not None else
+                   "not re-checked in interval arithmetic"))
+        data["modified_divergence_candidate"] = w_mod
+        mod_note = (f"; the modified controller diverged in {n_mod} of {R} float runs, not a proof that the "
+                    f"contrast fails ({reason})")
+        contrast_check = Verdict(
+            "modified_bounded", "unknown", "simulation (same seed for both controllers)",
+            f"diverged in {n_mod} of {R} runs in floating point; not re-verified: {reason}",
+            statement="the modified controller stays bounded on the same draws (for every realisation: C2)")
+    else:
+        contrast_check = Verdict(
+            "modified_bounded", "unknown", "simulation (same seed for both controllers)",
+            f"bounded in {R} runs of {iters} steps (a sample; cannot prove boundedness for all k)",
+            statement="the modified controller stays bounded on the same draws (for every realisation: C2)",
+        )
+    fields = dict(checks=(contrast_check,), statement=STATEMENT, data=data)
     if not n_std:
         return Verdict(NAME, "unknown", "simulation (same seed for both controllers)",
                        f"neither controller diverged in {R} runs of {iters} steps; a sample cannot refute "
-                       "an existential claim, nor prove it", **fields)
+                       "an existential claim, nor prove it" if not n_mod else
+                       f"the standard controller did not diverge in {R} runs of {iters} steps{mod_note}", **fields)
     first = next(r for r in std if r["diverged"])
     steps = "; ".join(
         f"step k={h['k']}: max|x(k)| = {h['max_abs_x(2k)']:.3g}, |Delta J| = {h['abs_Delta_J']:.3g}, "
@@ -103,18 +151,12 @@ def check(evidence) -> Verdict:
     why = (f"d = a (Delta J/c) beta^-1 is unlimited in eq. (4): {steps}; the last with a = "
            f"{first.get('a', float('nan')):.3g}, c = {first.get('c', float('nan')):.3g}")
     contrast = (f"the modified controller on the same draws stayed bounded in {R} runs of {iters} steps, its "
-                f"deterministic step limited to ||gamma(d)||_inf <= e = {e:g} (a sample, not a proof: C2)")
-    k_div = int(first["divergence_step"])
-    r = int(first["run"])
-    m = (k_div + 1) // 2  # even draws beta(0), ..., beta(2(m-1)) fix the run up to step k_div
-    betas = standard.beta[r, :m]
-    witness = {"standard_first_divergence": first, "run": r, "k": k_div,
-               "x(0)": to_jsonable(standard.x_even[r, 0]), "beta(2j), j < m": to_jsonable(betas)}
-    name = getattr(perturbation, "name", None)
-    interval = None
-    if name == "bernoulli" and np.isfinite(betas).all():
-        interval = verify_standard_divergence(task, gains, standard.x_even[r, 0], betas, k_div,
-                                              standard.config.get("bound", DEFAULT_BOUND))
+                f"deterministic step limited to ||gamma(d)||_inf <= e = {e:g} (a sample, not a proof: C2)"
+                if not n_mod else mod_note.lstrip("; "))
+    r, k_div, m, betas, w = _witness_run(standard, first)
+    witness = {"standard_first_divergence": first, **w}
+    interval = _recheck(standard, task, gains, perturbation, r, k_div, betas)
+    if interval is not None:
         witness["interval_check"] = interval
     base = f"standard controller diverged in {n_std} of {R} runs (first at k = {k_div}; {why}); {contrast}"
     if interval is not None and interval["verified"]:
@@ -131,92 +173,79 @@ def check(evidence) -> Verdict:
               "open set of draws)" if name not in (None, "bernoulli") else
               (f"the interval re-check did not confirm it: {interval['reason']}" if interval is not None else
                "not re-checked in interval arithmetic"))
+    data["divergence_candidate"] = witness
     return Verdict(NAME, "unknown", "simulation (same seed for both controllers)",
-                   f"Claim: {INSTABILITY_CLAIM}. Observed: {base}. Not a proof: {reason}", witness=witness, **fields)
+                   f"Claim: {INSTABILITY_CLAIM}. Observed: {base}. Not a proof: {reason}", **fields)
 
 
 # ---------------------------------------------------------------- rigorous re-check of a witness
 
 
-def _iv_hull(*values):
-    from mpmath import iv
+def verify_divergence(task, gains, x0, betas, divergence_step, bound, e=None):
+    """Re-run the standard (eq. (4), ``e`` None) or modified (eq. (7)) controller in interval arithmetic.
 
-    parts = [iv.mpf(v) if not isinstance(v, type(iv.mpf(0))) else v for v in values]
-    return iv.mpf([min(p.a for p in parts), max(p.b for p in parts)])
-
-
-def _iv_gain(schedule, k):
-    """An interval containing schedule(k) for the exact printed numbers and their floats (paired power law or
-    constant), else None."""
-    from fractions import Fraction
-
-    from mpmath import iv
-
-    def number(key):
-        exact = getattr(schedule, "exact", {}).get(key)
-        as_float = iv.mpf(float(getattr(schedule, key)))
-        if isinstance(exact, Fraction):
-            return _iv_hull(as_float, iv.mpf(exact.numerator) / iv.mpf(exact.denominator))
-        return as_float
-
-    kind = getattr(schedule, "kind", None)
-    if kind == "paired-power-law":
-        base = iv.mpf(int(k) // 2 + 1) + number("shift")
-        return number("scale") / iv.exp(number("exponent") * iv.log(base))
-    if kind == "constant" and hasattr(schedule, "value"):
-        return iv.mpf(float(schedule.value))
-    return None
-
-
-def verify_standard_divergence(task, gains, x0, betas, divergence_step, bound):
-    """Re-run the standard controller (eqs. (3)-(4)) in interval arithmetic from x0 with the recorded beta(2j).
-
-    ``betas`` (m, N, n) are beta(0), beta(2), ...; returns ``{"verified": bool, "reason": str, ...}``:
-    verified when the enclosure of max_ij |x_ij(k)| at ``divergence_step`` lies entirely above ``bound``, so
-    the exact-arithmetic run (not just its floating-point image) leaves the bound there.
+    From ``x0`` with the recorded beta(2j) (``betas`` (m, N, n): beta(0), beta(2), ...), the gains
+    from their exact forms (:meth:`bcast.proofs_checks.certify.ExactModel.gain`) and e as its
+    decimal; returns ``{"verified": bool, "reason": str, ...}``: verified when the enclosure of
+    max_ij |x_ij(k)| at ``divergence_step`` lies entirely above ``bound``, so the exact-arithmetic
+    run (not just its floating-point image) leaves the bound there.
     """
-    from mpmath import iv
-
+    from bcast.proofs_checks.certify import ExactModel, Real, Undecided, clip, precision
     from bcast.theory.intervals import IntervalProgram, Unresolved
 
     K = int(divergence_step)
     betas = np.asarray(betas, dtype=float)
     if not np.all(np.abs(betas) == 1.0):
         return {"verified": False, "reason": "interval re-check implemented for beta_ij = +-1 only"}
-    program = IntervalProgram([task.expr], task.symbols)
-    old = iv.prec
-    iv.prec = INTERVAL_PRECISION
+    model = ExactModel(task, gains, 1.0 if e is None else e)
     try:
-        def cost(x):
-            return program.evaluate(x)[0]
+        program = IntervalProgram([task.expr], task.symbols)
+        with precision(INTERVAL_PRECISION):
+            def cost(x):
+                return program.evaluate(x)[0]
 
-        x = [iv.mpf(float(v)) for v in np.asarray(x0, dtype=float).ravel()]
-        y_stored, beta, c_beta = None, None, None
-        for k in range(K):
-            a_k, c_k = _iv_gain(gains.a, k), _iv_gain(gains.c, k)
-            if a_k is None or c_k is None:
-                return {"verified": False, "reason": "interval gains implemented for paired power laws only"}
-            if k % 2 == 0:
-                beta = betas[k // 2].ravel()
-                c_beta = [c_k * float(b) for b in beta]
-                y_stored = cost(x)
-                x = [xi + u for xi, u in zip(x, c_beta)]
-            else:
-                delta_J = cost(x) - y_stored
-                x = [xi - cb - a_k * (delta_J / c_k) / float(b) for xi, cb, b in zip(x, c_beta, beta)]
-        lower = max(min(abs(v.a), abs(v.b)) if not (v.a <= 0 <= v.b) else iv.mpf(0) for v in x)
-        lower = float(lower.a) if hasattr(lower, "a") else float(lower)
-        width = max(float(v.delta) for v in x)
-        verified = lower > bound
-        return {"verified": bool(verified), "k": K, "lower_bound_max_abs_x(k)": lower,
+            x = [Real.of(float(v)).interval for v in np.asarray(x0, dtype=float).ravel()]
+            y_stored, beta, c_beta = None, None, None
+            for k in range(K):
+                a_k, c_k = model.gain(gains.a, k).interval, model.gain(gains.c, k).interval
+                if k % 2 == 0:
+                    beta = betas[k // 2].ravel()
+                    c_beta = [c_k * float(b) for b in beta]
+                    y_stored = cost(x)
+                    x = [xi + u for xi, u in zip(x, c_beta)]
+                else:
+                    delta_J = cost(x) - y_stored
+                    d = [a_k * (delta_J / c_k) / float(b) for b in beta]
+                    if e is not None:
+                        d = [clip(Real(interval=v), model.e).interval for v in d]  # gamma(d), eq. (7)
+                    x = [xi - cb - dv for xi, cb, dv in zip(x, c_beta, d)]
+            magnitudes = []
+            for v in x:  # the least |x_ij(K)| over each enclosure, exact
+                lo, hi = Real(interval=v).bounds()
+                magnitudes.append(lo if lo > 0 else (-hi if hi < 0 else Fraction(0)))
+            exact_lower = max(magnitudes)
+            width = max(float(v.delta) for v in x)
+        verified = exact_lower > Fraction(float(bound))
+        lower = float(exact_lower)
+        controller = "standard (eq. (4))" if e is None else "modified (eq. (7))"
+        return {"verified": bool(verified), "method": f"outward-rounded interval arithmetic (mpmath.iv, "
+                f"{INTERVAL_PRECISION} bits): the run re-computed from x(0), the recorded signs and the exact gains",
+                "semantics": "the float run only found the signs; x(0), the signs beta(0..k-1), the gains' exact "
+                             "forms and e are the given inputs, and the exact run from them is enclosed",
+                "relation": "max_ij |x_ij(k)| > bound for every point of the enclosure",
+                "k": K, "controller": controller, "lower_bound_max_abs_x(k)": lower,
                 "largest_enclosure_width": width, "bound": float(bound), "precision_bits": INTERVAL_PRECISION,
+                "gains": "exact forms of the schedules (schedule.expr at each k)",
                 "reason": ("interval enclosure of max|x(k)| lies above the bound" if verified else
                            "the enclosure of max|x(k)| does not exceed the bound (the float run may have "
                            "diverged through overflow of J only)")}
-    except (Unresolved, ValueError, ZeroDivisionError, ArithmeticError, TypeError) as exc:
+    except (Unresolved, Undecided, ValueError, ZeroDivisionError, ArithmeticError, TypeError, InputError) as exc:
         return {"verified": False, "reason": f"interval evaluation unresolved: {exc}"}
-    finally:
-        iv.prec = old
+
+
+def verify_standard_divergence(task, gains, x0, betas, divergence_step, bound):
+    """:func:`verify_divergence` for the standard controller (eq. (4))."""
+    return verify_divergence(task, gains, x0, betas, divergence_step, bound)
 
 
 CLAIM = Claim(NAME, WHERE, STATEMENT, check)
