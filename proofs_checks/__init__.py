@@ -4,6 +4,8 @@
   trajectories equal to :mod:`bcast.sim.reference`'s, and drawn pairs;
 - :mod:`bcast.proofs_checks.symbolic`: exhaustive sympy case proofs of eqs. (12)-(16);
 - :mod:`bcast.proofs_checks.taylor`: delta_0 (eq. (17)) and omega_0 (C1) for eq. (18);
+- :mod:`bcast.proofs_checks.certify`: the re-verification of a float candidate at exact
+  inputs (exact Fractions or outward-rounded intervals) before any claim reports a witness;
 - :mod:`bcast.proofs_checks.evidence`: ``ProofEvidence``, the one evidence object
   every claim reads (its costly parts computed on first use);
 - :mod:`bcast.proofs_checks.claims`: one module per claim, ``CLAIMS`` (a registry of

@@ -11,8 +11,17 @@ Each module defines ``CLAIM = Claim(name, where, statement, check)``
   :func:`bcast.theory.conditions.check_c4`), a rigorous interval computation or a
   short argument from a definition, stated in ``detail``;
 - ``fails`` with a concrete witness (the step k, the state x(2k), beta(2k),
-  the numbers on both sides) or a proof of the negation;
-- ``unknown`` otherwise, saying what was sampled.
+  the numbers on both sides) or a proof of the negation.  Floats only search:
+  a float violation is a *candidate*, reported as a witness only after the
+  claim's two sides are evaluated again at the pair taken as exact inputs
+  (:mod:`bcast.proofs_checks.certify`; exact Fractions, or outward-rounded
+  intervals with disjoint enclosures), and the witness then carries that
+  re-verification as ``witness["verification"]``; a derived ``fails`` (from
+  C4's proofs) carries the derivation there;
+- ``unknown`` otherwise, saying what was sampled (a float candidate that could
+  not be verified is reported in ``data``, e.g. ``data["float_candidate"]``).
+  A claim with a proof (the case analyses, the definition of gamma) stays
+  ``holds`` when its float candidates turn out to be rounding artefacts.
 
 Where the printed claim fails, ``corrected`` is the corrected statement's own
 Verdict (``name + "_corrected"``, with ``statement``), checked on the same samples.

@@ -1,11 +1,13 @@
 """Fact (ii), last part: sum_k ahat(k) = oo w.p.1, against C4's closed form for sum a.
 
-ahat <= a, so sum a < oo refutes it for every realisation; otherwise the partial
+ahat <= a (for a > 0), so sum a < oo refutes it for every realisation; otherwise the partial
 sums along the trajectories are reported (a simulation cannot prove divergence).
 """
 from __future__ import annotations
 
-from bcast.proofs_checks.claims.common import Claim, c4_sub, sum_a_closed_form
+from bcast.proofs_checks.claims.common import (
+    Claim, c4_sub, derived_sum_verification, sum_a_closed_form, sum_a_finite_for_ahat,
+)
 from bcast.theory.verdicts import Verdict
 
 NAME = "ahat_sum_diverges"
@@ -28,17 +30,24 @@ def check(evidence) -> Verdict:
             data["tail_sum_j_a(2j)_after_horizon"] = closed[1] - last
     final = [r["sum_ahat"][-1] for r in sums["runs"]] if sums["runs"] else []
     ratios = [r["ratio"][-1] for r in sums["runs"]] if sums["runs"] else []
-    if sum_a is not None and sum_a.verdict == "fails":
+    derived = sum_a_finite_for_ahat(evidence.c4)
+    if derived:
         bound = f"{closed[1]:.6g} per pair (sum_k: {closed[0]:.6g})" if closed else "a finite value"
         return Verdict(
             NAME, "fails", "proof: ahat <= a and C4's closed form",
             f"sum_j ahat(2j) <= sum_j a(2j) = {bound} < oo for every realisation ({sum_a.detail}); simulated "
             f"partial sums sum_j ahat(2j) after {pairs} pairs: {', '.join(f'{v:.4g}' for v in final)}",
             witness={"proof": "sum ahat <= sum a < oo", "sum_j_a(2j)": closed[1] if closed else None,
-                     "sum_j_ahat(2j)_simulated": final},
+                     "sum_j_ahat(2j)_simulated": final, "verification": derived_sum_verification(*derived)},
             statement=STATEMENT, data=data)
-    what = (f"sum a = oo by C4 ({sum_a.detail})" if sum_a is not None and sum_a.verdict == "holds"
-            else "C4's sum a = oo is undecided")
+    if sum_a is not None and sum_a.verdict == "fails":
+        a_pos = c4_sub(evidence.c4, "a_positive")
+        what = (f"sum a < oo by C4 ({sum_a.detail}), but ahat <= a needs a > 0 and C4's a_positive is "
+                f"{getattr(a_pos, 'verdict', 'not reported')}")
+    elif sum_a is not None and sum_a.verdict == "holds":
+        what = f"sum a = oo by C4 ({sum_a.detail})"
+    else:
+        what = "C4's sum a = oo is undecided"
     return Verdict(
         NAME, "unknown", "partial sums along simulated trajectories",
         f"{what}; a simulation cannot prove divergence. After {pairs} pairs sum_j ahat(2j) = "
