@@ -7,6 +7,7 @@ hand-made sample gives it as ``samples=[sample]``.
 """
 import json
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -56,11 +57,12 @@ def test_saturation_bound_on_drawn_states(data, task, gains, e, perturbation):
     u_inf = np.abs(sample.u_odd).max(axis=-1)
     assert np.all(u_inf[np.isfinite(u_inf)] <= bound[np.isfinite(u_inf)] * (1 + 1e-12))
     result = _check("saturation_bound", task, gains, e, perturbation, samples=[sample])
-    assert result.verdict == ("holds" if np.isfinite(sample.d).all() else "fails")
+    assert result.verdict == "holds"  # a theorem for every real d; a non-finite float d is no counterexample
 
 
 @given(data=st.data(), task=proof_tasks(), gains=c4_gains())
-def test_saturation_bound_detects_an_unlimited_step(data, task, gains):
+def test_saturation_bound_reports_an_unlimited_simulated_step(data, task, gains):
+    """A simulator that does not saturate is a mismatch with eq. (7), reported in data, not a counterexample."""
     sample = data.draw(proof_step_samples(task, gains, 1.0, "bernoulli"))
     size = np.abs(sample.d).max()
     assume(np.isfinite(size) and size > 0)
@@ -68,8 +70,10 @@ def test_saturation_bound_detects_an_unlimited_step(data, task, gains):
     sample = step_sample(task, gains, e, sample.x, sample.beta, sample.k)
     sample.u_odd = -sample.c_even[:, None, None] * sample.beta - sample.d  # the standard step, unlimited
     result = _check("saturation_bound", task, gains, e, samples=[sample])
-    assert result.verdict == "fails"
-    w = result.witness
+    assert result.verdict == "holds" and "mismatch of the simulation" in result.detail
+    outputs = result.data["simulated_outputs"]
+    assert outputs["exceeding"] >= 1
+    w = outputs["first"]
     i, j = w["robot_i"] - 1, w["coordinate_j"] - 1
     assert abs(sample.d[w["row"], i, j]) > e
 
@@ -106,6 +110,7 @@ def test_eq13_fails_for_segmented_uniform_and_the_witness_reproduces(data, task,
     sample = step_sample(task, gains, e, draft.x, draft.beta, draft.k)
     result = _check("eq13", task, gains, e, "segmented-uniform", samples=[sample])
     assert result.verdict == "fails"
+    assert result.witness["verification"]["relation"].startswith("lhs != rhs")
     assert result.corrected.verdict == "holds" and result.corrected.name == "eq13_corrected"
     w = result.witness
     x, beta, k = np.array(w["x(2k)"]), np.array(w["beta(2k)"]), w["k"]
@@ -143,7 +148,8 @@ def test_eq15_eq16_fail_for_segmented_uniform(data, task, gains):
     assume(e is not None)
     seg = make_perturbation("segmented-uniform")
     sample = step_sample(task, gains, e, draft.x, draft.beta, draft.k)
-    assert _check("eq15", task, gains, e, seg, samples=[sample]).verdict == "fails"
+    r15 = _check("eq15", task, gains, e, seg, samples=[sample])
+    assert r15.verdict == "fails" and "verification" in r15.witness
     # All elements saturated: e below every |d_ij|, so eq. (16)'s branch |Delta J| > c e / a applies.
     e_small = 0.5 * float(np.abs(draft.d[0]).min())
     saturated = step_sample(task, gains, e_small, draft.x, draft.beta, draft.k)
@@ -178,7 +184,31 @@ def test_ahat_is_at_most_a(data, task, gains, e, perturbation):
     assert np.array_equal(ahat == a, unsaturated)
     result = _check("ahat_bounds", task, gains, e, perturbation, samples=[sample])
     assert result.corrected.verdict == "holds"
-    assert result.verdict == ("fails" if unsaturated.any() else "unknown")
+    # "fails" exactly when a float-unsaturated row is unsaturated in exact arithmetic too (sympy, 60 digits):
+    # where a huge J swamps Delta J in floats (role assignment's lam = 1e30 at N = 1), it is not.
+    rows = np.flatnonzero(ok & (sample.ahat == sample.a))
+    exactly = [_exactly_unsaturated(task, gains, e, sample, m) for m in rows]
+    assert result.verdict == ("fails" if any(exactly) else "unknown")
+    if result.verdict == "fails":
+        assert result.witness["verification"]["relation"].startswith("|Delta J| <= c e / a")
+
+
+def _exactly_unsaturated(task, gains, e, sample, m):
+    """|Delta J| <= c e / a at row m, from sympy at the exact inputs (independent of bcast.proofs_checks.certify)."""
+    import sympy
+
+    from bcast.theory.gains import step_symbol
+
+    def q(v):
+        return sympy.Rational(Fraction(float(v)))
+
+    k = int(sample.k[m])
+    c_even = gains.c.expr.xreplace({step_symbol(): sympy.Integer(k)})
+    at = dict(zip(task.symbols, map(q, sample.x[m].ravel())))
+    moved = {s: q(v) + c_even * q(b) for s, v, b in zip(task.symbols, sample.x[m].ravel(), sample.beta[m].ravel())}
+    delta = task.expr.xreplace(moved) - task.expr.xreplace(at)
+    a, c = (g.expr.xreplace({step_symbol(): sympy.Integer(k + 1)}) for g in (gains.a, gains.c))
+    return bool(sympy.N(abs(delta) - c * sympy.Rational(repr(e)) / a, 60) <= 0)
 
 
 # ---------------------------------------------------------------- eq. (18)
@@ -213,6 +243,7 @@ def test_printed_eq18_fails_when_the_gradient_is_aligned_with_beta(N, n, gains, 
     result = _check("eq18", task, gains, 1.0, samples=[sample])
     assert result.verdict == "fails"
     w = result.witness
+    assert w["verification"]["omega_0_sq_used"] == {"exact": str(4 * N * n), "approx": 4.0 * N * n}
     lhs = abs(float(task.cost(x + c * beta)[0] - task.cost(x)[0]))
     omega = 2.0 * math.sqrt(n * N)  # Frobenius norm of 2I, the reading most generous to eq. (18)
     rhs = c * n * w["delta_0"] + 0.5 * c * c * n * n * omega ** 2
@@ -243,6 +274,9 @@ def test_eq3a_fails_for_uniform_and_the_witness_reproduces():
     assert beta[0, 0] == 0.0
     delta_J = float(task.cost(x + c * beta) - task.cost(x))
     assert delta_J == pytest.approx(w["Delta_J"]) and delta_J != 0.0
+    check = w["verification"]  # |Delta J| bounded away from 0 on a box around beta, in intervals
+    enclosure = check["Delta_J_enclosure_on_B"]
+    assert enclosure["lower"] <= delta_J <= enclosure["upper"] and (enclosure["lower"] > 0 or enclosure["upper"] < 0)
 
 
 # ---------------------------------------------------------------- sums of ahat, C4'
@@ -449,6 +483,6 @@ def test_a_non_finite_witness_is_null_in_json():
     x = np.array([[[1.0], [np.nan]]])
     sample = step_sample(task, gains, 1.0, x, np.ones((1, 2, 1)), np.array([0]))
     result = _check("saturation_bound", task, gains, 1.0, samples=[sample])
-    assert result.verdict == "fails"
-    w = json.loads(result.to_json())["witness"]
+    assert result.verdict == "holds"  # a NaN state is no input of the claim: no witness
+    w = json.loads(result.to_json())["data"]["float_candidate"]
     assert w["x(2k)"] == [[1.0], [None]] and w["d_ij"] is None
