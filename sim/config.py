@@ -53,7 +53,12 @@ DEFAULTS = {
     "seed": 0,
     "bound": DEFAULT_BOUND,
     "radius": DEFAULT_RADIUS,
+    "backend": "auto",
 }
+
+#: The batched engine's backends: ``auto`` picks ``numba`` when numba imports and the
+#: configuration has a compiled kernel, else ``numpy`` (:func:`bcast.sim.engine.resolve_backend`).
+BACKENDS = ("auto", "numba", "numpy")
 
 EQ13_NOTE = (
     "ahat is eq. (13)'s value; it equals the gain actually applied only when "
@@ -119,6 +124,7 @@ class SimulationConfig:
     a_table: np.ndarray = field(repr=False)
     c_table: np.ndarray = field(repr=False)
     noise_sampler: Any = field(repr=False, default=None)
+    backend: str = DEFAULTS["backend"]
 
     @property
     def spec(self):
@@ -141,7 +147,9 @@ class SimulationConfig:
         """Run r's (perturbation, noise) generators (:func:`run_streams` with this config's key)."""
         return run_streams(self.seed, self.first_run + r, self.stream_key)
 
-    def to_dict(self, engine: str) -> dict:
+    def to_dict(self, engine: str, backend: str | None = None, backend_note: str | None = None) -> dict:
+        """The configuration as JSON; ``engine`` and ``backend`` say what ran (``backend_note``:
+        why ``auto`` did not pick the compiled backend)."""
         from bcast.theory.gains import gains_spec
 
         task = self.task
@@ -149,6 +157,7 @@ class SimulationConfig:
         targets = getattr(task, "targets", None)
         out = {
             "engine": engine,
+            "backend": backend,
             "task": {
                 "name": task.name,
                 "N": int(task.N),
@@ -178,6 +187,8 @@ class SimulationConfig:
             "position_steps": self.position_steps,
             "notes": [EQ13_NOTE] + ([self.spec.note] if self.spec.note else []),
         }
+        if backend_note:
+            out["backend_note"] = backend_note
         if self.stream_key or self.first_run:
             out["stream_key"] = list(self.stream_key)
             out["first_run"] = self.first_run
@@ -244,6 +255,7 @@ def make_config(
     progress=False,
     stream_key=(),
     first_run=0,
+    backend=DEFAULTS["backend"],
     **options,
 ) -> SimulationConfig:
     """Validate the keywords of both simulators into a :class:`SimulationConfig`.
@@ -273,6 +285,12 @@ def make_config(
     - ``record_positions``: False, ``"all"`` or a list of steps; ``record_cost`` /
       ``record_ahat``: keep the J and eq. (13) histories; ``progress``: a
       progress bar on stderr.
+    - ``backend``: the batched engine's backend, ``"auto"`` (default: the
+      compiled ``"numba"`` kernels when numba imports and the configuration has
+      a kernel, else ``"numpy"``), ``"numba"`` (an InputError saying why when it
+      cannot run) or ``"numpy"`` (the portable path).  Both follow the same
+      stream contract and agree to 1e-12; the result's config names the one that
+      ran.  The reference simulator has no backends (only ``"auto"``).
 
     A keyword the chosen controller, feedback or task would ignore (``e``
     without ``"modified"``, ``c_bar`` without ``"cdrm"``, ``q`` without
@@ -298,6 +316,8 @@ def make_config(
         if value is not None and name not in own:
             chosen = controller if name in _controller_keyword_names() else feedback_name
             raise InputError(f"{name} is used only by {_owner_text(name)}, not by {chosen!r}; drop it")
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     runs = _int_option("runs", runs, 1)
     iters = _int_option("iters", iters, 0)
     seed = _int_option("seed", seed, 0)
@@ -378,6 +398,7 @@ def make_config(
         a_table=a_table,
         c_table=c_table,
         noise_sampler=noise_sampler,
+        backend=backend,
     )
 
 

@@ -15,19 +15,32 @@ Per step k = 0..K (K = ``iters``):
 Randomness: run r draws from its own stream (:func:`bcast.sim.config.run_streams`),
 so run r's result does not depend on ``runs``.  Perturbations are drawn per run
 in chunks of even steps, ``perturbation.sample(rng_r, (chunk, N, n))``, which
-by the stream contract equals drawing step by step (what :mod:`bcast.sim.reference`
-does).  The same seed gives bit-identical output.
+by the stream contract (:mod:`bcast.theory.perturbations`) equals drawing step by
+step (what :mod:`bcast.sim.reference` does).  The same seed gives bit-identical output.
+
+Backends (``backend=`` of :func:`simulate`, ``--backend`` on the CLI):
+
+- ``numba``: :mod:`bcast.sim.compiled`, njit kernels parallel over runs, each run
+  rebuilding its streams inside the kernel (numba is imported only then);
+- ``numpy``: the loop below, batched numpy over (runs, N, n), the portable path;
+- ``auto`` (default): ``numba`` when numba imports and the configuration has a
+  compiled kernel (:func:`bcast.sim.compiled.unsupported`), else ``numpy``.  The
+  choice never depends on the sizes, so run r's result never depends on ``runs``.
+
+The result's ``config["backend"]`` names the backend that ran (and
+``config["backend_note"]`` why ``auto`` fell back to numpy).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from bcast.errors import InputError
 from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, simulator
 from bcast.sim.progress import ProgressBar
 from bcast.sim.metrics import assignment_success
 from bcast.sim.result import SimulationResult
 
-__all__ = ["simulate", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
+__all__ = ["simulate", "run_config", "resolve_backend", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
 
 #: Elements per state array in one block of runs (bounds the temporaries).
 BLOCK_ELEMENTS = 2**15
@@ -91,8 +104,45 @@ class _ColumnRecorder:
             self.out[self.rows, self.start:] = np.nan
 
 
+def compiled_backend():
+    """``(bcast.sim.compiled, None)``, or ``(None, why)`` when numba cannot be imported (one line)."""
+    try:
+        from bcast.sim import compiled
+    except ImportError as exc:  # numba missing or broken on this platform
+        return None, f"numba cannot be imported ({type(exc).__name__}: {exc})"
+    return compiled, None
+
+
+def resolve_backend(cfg) -> tuple[str, str | None]:
+    """(backend that runs ``cfg``, why ``auto`` chose numpy or None).  ``backend="numba"``
+    that cannot run is an InputError saying why, in one line."""
+    if cfg.backend == "numpy":
+        return "numpy", None
+    compiled, why = compiled_backend()
+    if compiled is not None:
+        why = compiled.unsupported(cfg)
+    if why is None:
+        return "numba", None
+    if cfg.backend == "numba":
+        raise InputError(f"backend 'numba' is unavailable: {why}; use backend 'numpy' or 'auto'")
+    return "numpy", why
+
+
 def run_config(cfg) -> SimulationResult:
-    """Run a validated :class:`bcast.sim.config.SimulationConfig` with the batched engine."""
+    """Run a validated :class:`bcast.sim.config.SimulationConfig` with the batched engine
+    on the backend :func:`resolve_backend` picks."""
+    backend, note = resolve_backend(cfg)
+    if backend == "numba":
+        compiled, _ = compiled_backend()
+        bar = ProgressBar(cfg.runs * (cfg.iters + 1)) if cfg.progress else None
+        result = compiled.run_config(cfg, bar)
+        if bar is not None:
+            bar.close()
+        return result
+    return _run_numpy(cfg, note)
+
+
+def _run_numpy(cfg, note=None) -> SimulationResult:
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     gains = _Gains(_Table(cfg.gains.a, cfg.a_table), _Table(cfg.gains.c, cfg.c_table))
@@ -130,7 +180,7 @@ def run_config(cfg) -> SimulationResult:
         success=success,
         saturation_fraction=out["saturation_fraction"],
         ahat=out["ahat"],
-        config=cfg.to_dict("batched"),
+        config=cfg.to_dict("batched", backend="numpy", backend_note=note),
     )
 
 

@@ -8,7 +8,10 @@ of Python exceptions.  Nothing here is shared with :mod:`bcast.sim.controllers`;
 only the configuration checks and the random streams are shared with
 :mod:`bcast.sim.engine` (:mod:`bcast.sim.config`), so that both see the same draws:
 
-- beta_i(k) is drawn robot by robot at even k, ``perturbation.sample(rng, (n,))``;
+- at even k the step's block beta(k) (N, n) is drawn once,
+  ``perturbation.sample(rng, (N, n))`` (the unit of the stream contract,
+  :mod:`bcast.theory.perturbations`: a fixed number of 64-bit words per step),
+  and robot i, in turn, takes its row beta_i(k);
 - the measurement noise (``feedback="noise"``) is one draw per step k < K.
 
 ``simulate`` takes exactly the keywords of :func:`bcast.sim.engine.simulate` and
@@ -20,6 +23,7 @@ import math
 
 import numpy as np
 
+from bcast.errors import InputError
 from bcast.sim.config import simulator
 from bcast.sim.metrics import assignment_success
 from bcast.sim.result import SimulationResult
@@ -27,6 +31,8 @@ from bcast.sim.result import SimulationResult
 
 def run_config(cfg) -> SimulationResult:
     """The literal simulation of a validated configuration (progress is never shown)."""
+    if cfg.backend != "auto":
+        raise InputError(f"the reference simulator has no backends; drop backend={cfg.backend!r}")
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     steps = cfg.position_steps
@@ -124,9 +130,11 @@ def _one_run(cfg, r):
         c_k = cfg.c_bar if cfg.controller == "cdrm" else float(np.asarray(cfg.gains.c(k)))
         c_k = f64(c_k)  # CDRM (reading): c(k) replaced by c_bar
         limited = False
+        if k % 2 == 0:
+            beta_step = cfg.perturbation.sample(beta_rng, (N, n))  # C5: beta(k), one block per step
         for i in range(N):
             if k % 2 == 0:
-                beta_i = cfg.perturbation.sample(beta_rng, (n,))  # C5: beta_i(k)
+                beta_i = beta_step[i]  # robot i's row of the step's draw
                 u_i = np.array([c_k * f64(beta_i[j]) for j in range(n)])  # eq. (4)/(7), k even
                 xi[i] = np.concatenate([beta_i, u_i, [y]])  # eq. (3), k even: [beta; c beta; y]
             else:

@@ -266,8 +266,11 @@ def perturbation_specs(draw):
     return name, {"a": a, "b": b}
 
 
-#: Shapes of one simulation step's draw, e.g. (N, n) or (runs, N, n).
-step_shapes = st.lists(st.integers(0, 5), min_size=0, max_size=3).map(tuple)
+#: Shapes of one step's block (N, n), small or spanning several 64-bit words (N n > 64).
+block_shapes = st.one_of(st.tuples(st.integers(0, 6), st.integers(0, 4)),
+                         st.tuples(st.integers(30, 70), st.integers(1, 3)))
+#: Shapes of a draw: one block (N, n), or a lead axis of blocks (R, N, n).
+step_shapes = st.one_of(block_shapes, st.tuples(st.integers(0, 3), block_shapes).map(lambda t: (t[0], *t[1])))
 
 # ---------------------------------------------------------------- conditions C1-C3
 
@@ -347,10 +350,10 @@ def keyword_values(keywords, fixed):
 
 
 @st.composite
-def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, **fixed):
+def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, feedback=None, perturbation=None, **fixed):
     """(task, simulate keywords): every registered controller and feedback with their keywords,
-    every perturbation, valid by construction (e, c_bar, q, sigma > 0).  ``controller`` and
-    keyword values (e.g. ``limit="euclidean"``) given here are fixed."""
+    every perturbation, valid by construction (e, c_bar, q, sigma > 0).  ``controller``,
+    ``feedback``, ``perturbation`` and keyword values (e.g. ``limit="euclidean"``) given here are fixed."""
     from bcast.sim.controllers import CONTROLLERS
     from bcast.sim.feedback import FEEDBACKS
     from bcast.theory.perturbations import PERTURBATION_NAMES
@@ -361,14 +364,15 @@ def sim_configs(draw, *, max_iters=40, max_runs=3, controller=None, **fixed):
     kwargs = {
         "controller": controller,
         "gains": draw(sim_gains()),
-        "perturbation": draw(st.sampled_from(PERTURBATION_NAMES)),
+        "perturbation": perturbation or draw(st.sampled_from(PERTURBATION_NAMES)),
         "runs": draw(st.integers(1, max_runs)),
         "iters": draw(st.integers(0, max_iters)),
         "seed": draw(st.integers(0, 2**32 - 1)),
         "threshold": draw(st.sampled_from((None, 1.0, 100.0))),
     }
     kwargs.update(draw(keyword_values(CONTROLLERS[controller].keywords, fixed)))
-    feedback = draw(st.sampled_from(("identity", *FEEDBACKS.names)))  # the paper's f twice as often
+    if feedback is None:
+        feedback = draw(st.sampled_from(("identity", *FEEDBACKS.names)))  # the paper's f twice as often
     kwargs["feedback"] = feedback
     kwargs.update(draw(keyword_values(FEEDBACKS[feedback].keywords, fixed)))
     return task, {key: value for key, value in kwargs.items() if value is not None}

@@ -12,6 +12,12 @@ from tests.tolerances import SAMPLE_MEAN_SIGMAS
 from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
 
 
+def _words_consumed(perturbation, shape):
+    """Words a draw of ``shape`` takes by the contract: a fixed number per (N, n) block."""
+    blocks = int(np.prod(shape[:-2], dtype=np.int64))
+    return blocks * perturbation.words_per_step(*shape[-2:])
+
+
 @given(S.perturbation_specs(), st.integers(0, 2**32 - 1), st.integers(0, 6), S.step_shapes)
 def test_chunked_draws_equal_step_by_step_draws_bit_for_bit(spec, seed, chunks, shape):
     name, params = spec
@@ -23,8 +29,35 @@ def test_chunked_draws_equal_step_by_step_draws_bit_for_bit(spec, seed, chunks, 
     assert chunked.dtype == np.float64
     stacked = np.stack(stepped) if stepped else np.empty((0, *shape))
     assert np.array_equal(chunked, stacked)
-    # both generators consumed the same doubles, so the next draws agree too
-    assert chunked_rng.random() == stepped_rng.random()
+    # both consumed exactly the contract's words, so the next words agree with a generator advanced by them
+    expected = np.random.default_rng(seed).bit_generator.advance(chunks * _words_consumed(perturbation, shape))
+    word = chunked_rng.bit_generator.random_raw()
+    assert word == stepped_rng.bit_generator.random_raw() == expected.random_raw()
+
+
+@given(S.perturbation_specs(), st.integers(0, 2**32 - 1), st.integers(0, 6), st.integers(0, 6), S.block_shapes)
+def test_any_split_of_the_steps_agrees(spec, seed, first, second, block):
+    """Steps drawn as (first, N, n) then (second, N, n) equal (first + second, N, n) at once:
+    a batch may be cut into chunks of steps anywhere (the engines' draw buffers)."""
+    name, params = spec
+    perturbation = make_perturbation(name, **params)
+    whole = perturbation.sample(np.random.default_rng(seed), (first + second, *block))
+    rng = np.random.default_rng(seed)
+    parts = np.concatenate([perturbation.sample(rng, (first, *block)), perturbation.sample(rng, (second, *block))])
+    assert np.array_equal(whole, parts)
+
+
+def test_bernoulli_signs_are_the_bits_of_raw_words():
+    """Contract item 4: sign e of a step is bit e % 64 (least significant first) of word e // 64; 1 -> +1."""
+    bernoulli = make_perturbation("bernoulli")
+    assert bernoulli.words_per_step(6, 2) == 1 and bernoulli.words_per_step(32, 2) == 1
+    assert bernoulli.words_per_step(65, 1) == 2 and bernoulli.words_per_step(0, 2) == 0
+    words = np.random.default_rng(5).bit_generator.random_raw(3 * 2)
+    beta = bernoulli.sample(np.random.default_rng(5), (3, 35, 2))  # 70 signs: 2 words per step
+    for step in range(3):
+        for e in range(70):
+            bit = (int(words[2 * step + e // 64]) >> (e % 64)) & 1
+            assert beta[step].reshape(-1)[e] == (1.0 if bit else -1.0)
 
 
 @given(S.perturbation_specs(), st.integers(0, 2**32 - 1))
@@ -41,8 +74,9 @@ def test_doubles_per_element_is_the_documented_layout():
     u = rng.random((5, 2))
     expected = np.where(u[:, 0] < 0.5, -1.0, 1.0) * (0.5 + 1.0 * u[:, 1])
     assert np.array_equal(make_perturbation("segmented-uniform").sample(np.random.default_rng(7), 5), expected)
-    u = np.random.default_rng(7).random(5)
-    assert np.array_equal(make_perturbation("bernoulli").sample(np.random.default_rng(7), 5), np.where(u < 0.5, -1.0, 1.0))
+    word = int(np.random.default_rng(7).bit_generator.random_raw())
+    expected = [1.0 if (word >> e) & 1 else -1.0 for e in range(5)]  # a 1-d shape is one block
+    assert make_perturbation("bernoulli").sample(np.random.default_rng(7), 5).tolist() == expected
 
 
 @given(S.perturbation_specs(), st.integers(0, 2**32 - 1))

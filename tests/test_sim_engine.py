@@ -64,16 +64,19 @@ CONTROLLER_CASES = _controller_cases()
 @pytest.mark.parametrize("which", sorted(CONTROLLER_CASES))
 @given(data=st.data())
 def test_engine_matches_reference(which, data):
+    """The numpy backend against the oracle (the compiled backend: tests/test_compiled.py)."""
     task, kwargs = data.draw(sim_configs(**CONTROLLER_CASES[which]))
-    a = engine.simulate(task, record_positions="all", **kwargs)
+    a = engine.simulate(task, record_positions="all", backend="numpy", **kwargs)
     b = reference.simulate(task, record_positions="all", **kwargs)
     _same_result(a, b)
     assert a.config["engine"] == "batched" and b.config["engine"] == "reference"
+    assert a.config["backend"] == "numpy" and b.config["backend"] is None
 
 
 @given(sim_configs(max_iters=30, max_runs=4))
 def test_run_does_not_depend_on_batch_or_blocking(case):
     task, kwargs = case
+    kwargs = {**kwargs, "backend": "numpy"}  # the numpy backend's blocks and draw chunks
     full = engine.simulate(task, record_positions="all", **kwargs)
     R = kwargs["runs"]
     # Run r alone (first r+1 runs) and with a tiny block / draw chunk (many chunk seams).

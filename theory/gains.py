@@ -24,12 +24,24 @@ from fractions import Fraction
 from typing import NamedTuple
 
 import numpy as np
-import sympy
 
 from bcast.errors import InputError
 
-#: The step symbol of expression schedules and of every ``.expr``.
-K = sympy.Symbol("k", integer=True, nonnegative=True)
+
+def __getattr__(name):
+    # ``K`` (the step symbol of expression schedules and of every ``.expr``) is built on
+    # first use, so that importing the gains (every simulation does) does not load sympy.
+    if name == "K":
+        import sympy
+
+        globals()["K"] = sympy.Symbol("k", integer=True, nonnegative=True)
+        return globals()["K"]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _step_symbol():
+    """The step symbol ``K`` (``k``, integer, nonnegative)."""
+    return __getattr__("K") if "K" not in globals() else globals()["K"]
 
 # Printed numbers of the paper (a0, av, ap, c0, cp), each as a dict.
 GAIN_KEYS = ("a0", "av", "ap", "c0", "cp")
@@ -91,6 +103,8 @@ def _decimal_fraction(name: str, text: str) -> Fraction:
 
 
 def _rational(value: Fraction) -> sympy.Rational:
+    import sympy
+
     return sympy.Rational(value.numerator, value.denominator)
 
 
@@ -131,8 +145,10 @@ class PairedPowerLaw:
 
     @property
     def expr(self) -> sympy.Expr:
+        import sympy
+
         scale, shift, exponent = (_rational(self.exact[key]) for key in ("scale", "shift", "exponent"))
-        return scale / (sympy.floor(K / 2) + 1 + shift) ** exponent
+        return scale / (sympy.floor(_step_symbol() / 2) + 1 + shift) ** exponent
 
     def __repr__(self):
         return f"PairedPowerLaw(scale={self.scale!r}, shift={self.shift!r}, exponent={self.exponent!r})"
@@ -180,6 +196,8 @@ class Constant:
 
 def rationalize(expr: sympy.Expr) -> sympy.Expr:
     """Replace each sympy Float by the exact decimal it prints as (0.95 -> 19/20)."""
+    import sympy
+
     floats = expr.atoms(sympy.Float)
     return expr.xreplace({f: sympy.Rational(str(f)) for f in floats}) if floats else expr
 
@@ -202,9 +220,10 @@ class ExpressionSchedule:
         if not isinstance(text, str):
             raise InputError(f"gain expression must be text, got {text!r}")
         self.text = text
-        self.expr = rationalize(parse_expression(text, {"k": K}))
+        k = _step_symbol()
+        self.expr = rationalize(parse_expression(text, {"k": k}))
         self.spec = {"expression": text}
-        self._compiled = compile_expression(self.expr, (K,))
+        self._compiled = compile_expression(self.expr, (k,))
 
     def __call__(self, k):
         k = np.asarray(k)

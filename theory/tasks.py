@@ -44,11 +44,11 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-import sympy
 
 from bcast.errors import InputError, require_positive
-from bcast.theory import codegen
-from bcast.theory.parser import parse_expression
+
+# sympy, bcast.theory.codegen and bcast.theory.parser are imported where they are used:
+# a simulation of a built-in task (hand-written numpy cost) never loads sympy.
 
 TASK_NAMES = ("consensus", "role-assignment", "role-assignment-as-printed")
 EXPRESSION_TASK = "expression"
@@ -92,6 +92,8 @@ LAYOUT_READING = "default layout of bcast.theory.tasks.default_layout (not from 
 
 def symbols_for(N: int, n: int) -> tuple[sympy.Symbol, ...]:
     """The robot-major symbols x_<i>_<d> (1-based, real) of an N-robot, n-dim task."""
+    import sympy
+
     return tuple(sympy.Symbol(f"x_{i}_{d}", real=True) for i in range(1, N + 1) for d in range(1, n + 1))
 
 
@@ -134,6 +136,8 @@ def _frozen(array: np.ndarray | None) -> np.ndarray | None:
 
 def _exact(value: float) -> sympy.Rational:
     """A float as the exact decimal it was written as (1e30 -> 10**30)."""
+    import sympy
+
     return sympy.Rational(repr(float(value)))
 
 
@@ -196,6 +200,10 @@ class Task:
 
         Refused with InputError beyond the limits of :meth:`require_symbolic`.
         """
+        import sympy
+
+        from bcast.theory.parser import parse_expression
+
         self.require_symbolic()
         if self.name == EXPRESSION_TASK:
             return parse_expression(self.params["expression"], {s.name: s for s in self.symbols})
@@ -216,16 +224,22 @@ class Task:
     @cached_property
     def symbolic_gradient(self) -> tuple[sympy.Expr, ...]:
         """dJ/dx_r as sympy expressions in :attr:`symbols` order, derived once per task."""
+        from bcast.theory import codegen
+
         return tuple(codegen.gradient_exprs(self.expr, self.symbols))
 
     @cached_property
     def symbolic_hessian(self) -> dict:
         """``{(r, c): d^2J/dx_r dx_c}`` for r <= c, nonzero entries only, derived once per task."""
+        from bcast.theory import codegen
+
         return codegen.sparse_hessian(self.symbolic_gradient, self.symbols)
 
     @cached_property
     def compiled(self) -> codegen.CompiledTask:
         """``expr`` compiled by :func:`bcast.theory.codegen.compile_task` (Hessian on first use)."""
+        from bcast.theory import codegen
+
         return codegen.compile_task(self.expr, self.symbols, self.N, self.n)
 
     # -- numeric -------------------------------------------------------------------
@@ -378,6 +392,8 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
             f"got N*n = {N}*{n} = {N * n}"
         )
     x0 = np.zeros((N, n)) if x0 is None else _array("x0", x0, N, n)
+    from bcast.theory.parser import parse_expression
+
     symbols = symbols_for(N, n)
     expr = parse_expression(text, {s.name: s for s in symbols})
     task = Task(

@@ -16,6 +16,7 @@ import numpy as np
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
 from bcast.cli.options import (
+    add_backend_option,
     add_controller_options,
     add_gain_options,
     add_perturbation_option,
@@ -60,6 +61,7 @@ def register(subparsers) -> None:
                         help=f"C2 simulation steps K (default {C2_DEFAULT_ITERS})")
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="C2 simulation seed (default 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    add_backend_option(parser)
     parser.set_defaults(func=run)
 
 
@@ -83,6 +85,7 @@ def _c2_evidence(args, task, gains, perturbation):
         iters=args.iters,
         seed=args.seed,
         record_ahat=False,
+        backend=args.backend,
         # every step's positions for max |x(k)|, unless that would be large (then final positions only)
         record_positions=args.runs * (args.iters + 1) * task.N * task.n <= C2_MAX_RECORDED,
         **options,

@@ -281,3 +281,13 @@ def defaulted_notes(config, given: dict) -> dict:
 
     context = DefaultContext(config.task, config.gains)
     return {kw.name: f"default: {kw.source(context)}" for kw in config.spec.keywords if kw.name not in given}
+
+
+def add_backend_option(parser) -> None:
+    """``--backend`` (auto, numba, numpy): the batched engine's backend (:func:`bcast.sim.engine.resolve_backend`)."""
+    from bcast.sim.config import BACKENDS, DEFAULTS
+
+    parser.add_argument("--backend", choices=BACKENDS, default=DEFAULTS["backend"],
+                        help=f"the engine's backend (default {DEFAULTS['backend']}): numba = compiled kernels, "
+                        "parallel over runs; numpy = the portable path; auto = numba when numba imports and the "
+                        "task has a compiled kernel, else numpy (the JSON config names the one that ran)")

@@ -19,6 +19,7 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.files import check_out_dir
 from bcast.cli.options import (
+    add_backend_option,
     add_controller_options,
     add_feedback_options,
     add_gain_options,
@@ -75,6 +76,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", metavar="DIR",
                    help="write histories.npz, cost.png (J at even k, every k faintly), paths.png (run 0) into DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_backend_option(p)
     p.set_defaults(func=run)
 
 
@@ -104,7 +106,7 @@ def run(args) -> int:
         task, controller=args.controller, gains=gains, feedback=args.feedback, perturbation=perturbation,
         runs=args.runs, iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius,
         bound=args.bound, record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),
-        progress=not (args.json or args.quiet), **options,
+        progress=not (args.json or args.quiet), backend=args.backend, **options,
     )
     result = run_config(config)
     if args.out:
