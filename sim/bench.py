@@ -1,56 +1,94 @@
 """``bcast bench``: speed and memory of the engine, measured within one run.
 
-Five measurements (medians of ``repeats``; ``quick`` shrinks the sizes, and
-then the targets, set for the full sizes, are not judged: the table says
-"(quick: not judged)" and the JSON keeps the verdicts with ``"judged": false``):
+Every throughput figure is a ratio against the plain scalar Python loop of
+:mod:`bcast.sim.plain_loop` (lists, ``random``, the equations written out; it
+shares no code with the engines and is tested to have the reference's
+convergence-time distribution), timed in the same run.  Each time is the median
+of ``repeats``.  ``quick`` shrinks the sizes; the targets are set for the full
+sizes, so a quick run is not judged (the table says so and the JSON keeps the
+verdicts with ``"judged": false``).
 
-(a) batch throughput: the batched engine on consensus (N=6, n=2, 4,000 steps,
-    10,000 runs) against a plain per-run loop -- the same engine called with
-    ``runs=1`` once per run (a per-run numpy loop), measured on a few runs and
-    extrapolated per run; the literal oracle :mod:`bcast.sim.reference` is timed too.
-    Target: ratio >= 100.
-(b) role assignment (Table 1 gains, modified controller, e = 0.5):
-    1,000 runs x 2,000 steps.  Target <= 5 s.
-(c) swarm: consensus with N = 10,000 robots, 10,000 steps, one run.  Target <= 10 s.
-(d) peak traced memory (tracemalloc) of 10,000 runs x 4,000 steps with the
-    cost history recorded.  Target <= 1 GiB.
-(e) ``bcast check`` wall time as a fresh process (imports included), for the
-    built-in role-assignment task (N=6, n=2; target <= 10 s) and consensus
-    (target <= 3 s).
+Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
+4,000 steps, the paper's gains, threshold 5):
+
+(a) the plain loop: seconds per run (every step simulated, as by the engines);
+(b) the engine alone, 10,000 runs, in this process after a warm-up call (the JIT
+    is loaded): ratio to the loop.  Target >= 700x.  The numpy backend is timed
+    too (an extra line), and the literal reference simulator (:mod:`bcast.sim.reference`),
+    as the ratio of the engine to it (clearly named: it is not the baseline);
+(c) the whole ``bcast simulate`` process for the same 10,000 runs, start-up,
+    imports and JIT-cache loading included, as a subprocess: ratio to the loop.
+    Target >= 300x.  The first of the process runs is also shown (it compiles
+    when numba's cache is cold);
+(d) ``bcast simulate`` start-up: a subprocess on a built-in task with 1 run and 0 steps;
+(e) role assignment (Table 1 gains, e = 0.5): 1,000 runs x 2,000 steps.  Target <= 1 s;
+(f) swarm: consensus with N = 10,000 robots, 10,000 steps, one run.  Target <= 3 s;
+(g) peak resident memory (ru_maxrss) of a subprocess simulating 10,000 runs x
+    4,000 steps with the cost history recorded.  Target <= 1 GiB;
+(h) ``bcast repro`` (full) as a subprocess.  Target <= 8 s;
+(i) ``bcast check`` wall time as a fresh process, for role assignment (target
+    <= 10 s) and consensus (target <= 3 s).
 """
 from __future__ import annotations
 
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
-import tracemalloc
 
 TARGETS = {
-    "throughput_ratio": 100.0,
-    "role_assignment_s": 5.0,
-    "swarm_s": 10.0,
+    "engine_ratio": 700.0,
+    "process_ratio": 300.0,
+    "role_assignment_s": 1.0,
+    "swarm_s": 3.0,
     "peak_memory_MiB": 1024.0,
+    "repro_full_s": 8.0,
     "check_role_assignment_s": 10.0,
     "check_consensus_s": 3.0,
 }
 
+_MEMORY_PROBE = """
+import resource, sys
+from bcast.sim.engine import simulate
+from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS
+from bcast.theory.tasks import make_task
+runs, iters = int(sys.argv[1]), int(sys.argv[2])
+simulate(make_task("consensus"), controller="modified", gains=CONSENSUS_GAINS, e=CONSENSUS_E, runs=runs,
+         iters=iters, threshold=5.0, record_cost=True, record_ahat=False)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # KiB on Linux
+"""
 
-def _check_command(task):
-    return [sys.executable, "-m", "bcast.cli", "check", "--task", task, "--json"]
+
+def _cli(*arguments):
+    return [sys.executable, "-m", "bcast.cli", *arguments]
 
 
-def _median_time(fn, repeats):
+def _simulate_command(runs, iters, backend="auto"):
+    return _cli("simulate", "--task", "consensus", "--controller", "modified", "--runs", str(runs),
+                "--iters", str(iters), "--threshold", "5", "--backend", backend, "--json", "--quiet")
+
+
+def _times(fn, repeats):
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return times
+
+
+def _median_time(fn, repeats):
+    return statistics.median(_times(fn, repeats))
+
+
+def _run(command):
+    subprocess.run(command, check=True, capture_output=True)
 
 
 def run_all(*, quick=False, repeats=3, stream=None) -> dict:
-    from bcast.sim import engine, reference
+    from bcast.sim import engine, plain_loop, reference
     from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
     from bcast.theory.tasks import make_task
 
@@ -64,7 +102,8 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
     sizes = {
         "batch_runs": 1000 if quick else 10_000,
         "batch_iters": 1000 if quick else 4000,
-        "loop_runs": 3 if quick else 5,
+        "loop_runs": 2 if quick else 5,
+        "numpy_runs": 200 if quick else 10_000,
         "reference_runs": 1 if quick else 2,
         "role_runs": 100 if quick else 1000,
         "role_iters": 500 if quick else 2000,
@@ -73,70 +112,87 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
         "memory_runs": 1000 if quick else 10_000,
         "memory_iters": 1000 if quick else 4000,
     }
-    common = dict(controller="modified", gains=cg, e=CONSENSUS_E, threshold=5.0)
-    out = {"quick": quick, "repeats": repeats, "sizes": sizes, "targets": TARGETS}
-
-    say("(a) batch throughput ...")
     R, K = sizes["batch_runs"], sizes["batch_iters"]
-    t_batch = _median_time(lambda: engine.simulate(consensus, runs=R, iters=K, seed=0, **common), repeats)
+    common = dict(controller="modified", gains=cg, e=CONSENSUS_E, threshold=5.0, record_cost=False,
+                  record_ahat=False)
+    out = {"quick": quick, "repeats": repeats, "sizes": sizes, "targets": TARGETS,
+           "backend": engine.simulate(consensus, iters=0).config["backend"]}
+
+    say("(a) the plain Python loop ...")
     L = sizes["loop_runs"]
+    x0, targets = consensus.x0.tolist(), consensus.targets.tolist()
     t_loop = _median_time(
-        lambda: [engine.simulate(consensus, runs=1, iters=K, seed=s, **common) for s in range(L)], repeats
-    )
+        lambda: plain_loop.consensus_runs(x0, targets, CONSENSUS_GAINS, CONSENSUS_E, K, 5.0, L), repeats) / L
+
+    say("(b) the engine alone ...")
+    engine.simulate(consensus, runs=2, iters=10, **common)  # load the JIT outside the timing
+    t_engine = _median_time(lambda: engine.simulate(consensus, runs=R, iters=K, seed=0, **common), repeats) / R
+    NR = sizes["numpy_runs"]
+    t_numpy = _median_time(lambda: engine.simulate(consensus, runs=NR, iters=K, seed=0, backend="numpy", **common),
+                           1 if not quick else repeats) / NR
     F = sizes["reference_runs"]
-    t_ref = _median_time(lambda: reference.simulate(consensus, runs=F, iters=K, seed=0, **common), repeats)
-    batch_rate = R / t_batch
-    loop_rate = L / t_loop
-    ref_rate = F / t_ref
+    t_ref = _median_time(lambda: reference.simulate(consensus, runs=F, iters=K, seed=0, **common), 1) / F
     out["throughput"] = {
-        "batched_runs_per_s": batch_rate,
-        "batched_seconds": t_batch,
-        "per_run_loop_runs_per_s": loop_rate,
-        "reference_runs_per_s": ref_rate,
-        "ratio_vs_per_run_loop": batch_rate / loop_rate,
-        "ratio_vs_reference": batch_rate / ref_rate,
+        "plain_loop_s_per_run": t_loop,
+        "engine_s_per_run": t_engine,
+        "engine_ratio": t_loop / t_engine,
+        "numpy_backend_s_per_run": t_numpy,
+        "numpy_backend_ratio": t_loop / t_numpy,
+        "reference_s_per_run": t_ref,
+        "engine_over_reference": t_ref / t_engine,
     }
 
-    say("(b) role assignment ...")
+    say("(c) the whole bcast simulate process ...")
+    command = _simulate_command(R, K)
+    process_times = _times(lambda: _run(command), repeats + 1)  # the first may compile (cold cache)
+    t_process = statistics.median(process_times[1:])
+    out["process"] = {"seconds": t_process, "first_seconds": process_times[0],
+                      "s_per_run": t_process / R, "ratio": t_loop * R / t_process}
+
+    say("(d) start-up ...")
+    out["startup"] = {
+        backend: {"seconds": _median_time(lambda: _run(_simulate_command(1, 0, backend)), repeats)}
+        for backend in ("auto", "numpy")
+    }
+
+    say("(e) role assignment ...")
     role = make_task("role-assignment")
     tg = paper_gains(**TABLE1_GAINS)
-    t_role = _median_time(
-        lambda: engine.simulate(role, controller="modified", gains=tg, e=TABLE1_E,
-                                runs=sizes["role_runs"], iters=sizes["role_iters"], seed=0),
-        repeats,
-    )
-    out["role_assignment"] = {"seconds": t_role}
+    role_kw = dict(controller="modified", gains=tg, e=TABLE1_E, runs=sizes["role_runs"], iters=sizes["role_iters"],
+                   seed=0, record_cost=False, record_ahat=False)
+    engine.simulate(role, **{**role_kw, "runs": 1, "iters": 2})
+    out["role_assignment"] = {"seconds": _median_time(lambda: engine.simulate(role, **role_kw), repeats)}
 
-    say("(c) swarm ...")
+    say("(f) swarm ...")
     swarm = make_task("consensus", N=sizes["swarm_N"], n=2)
-    t_swarm = _median_time(
-        lambda: engine.simulate(swarm, runs=1, iters=sizes["swarm_iters"], seed=0, **common), repeats
-    )
-    out["swarm"] = {"seconds": t_swarm}
+    out["swarm"] = {"seconds": _median_time(
+        lambda: engine.simulate(swarm, runs=1, iters=sizes["swarm_iters"], seed=0, **common), repeats)}
 
-    say("(d) peak memory ...")
-    tracemalloc.start()
-    try:
-        engine.simulate(consensus, runs=sizes["memory_runs"], iters=sizes["memory_iters"], seed=0, **common)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    out["memory"] = {"peak_MiB": peak / 2**20}
+    say("(g) peak memory ...")
+    done = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(sizes["memory_runs"]), str(sizes["memory_iters"])],
+                          check=True, capture_output=True, text=True)
+    out["memory"] = {"peak_MiB": int(done.stdout.split()[-1]) / 1024}
 
-    say("(e) bcast check ...")
+    say("(h) bcast repro ...")
+    with tempfile.TemporaryDirectory() as tmp:
+        target = os.path.join(tmp, "repro")
+        repro = _cli("repro", "--out", target, *(["--quick"] if quick else []))
+        out["repro"] = {"seconds": _median_time(lambda: _run(repro), 1 if quick else repeats),
+                        "preset": "quick" if quick else "full"}
+
+    say("(i) bcast check ...")
     out["check"] = {}
     for task_name in ("role-assignment", "consensus"):
-        command = _check_command(task_name)
-        out["check"][task_name] = {
-            "seconds": _median_time(lambda: subprocess.run(command, check=True, capture_output=True),
-                                    1 if quick else repeats)
-        }
+        check = _cli("check", "--task", task_name, "--json")
+        out["check"][task_name] = {"seconds": _median_time(lambda: _run(check), 1 if quick else repeats)}
 
     out["verdicts"] = {
-        "throughput_ratio": out["throughput"]["ratio_vs_per_run_loop"] >= TARGETS["throughput_ratio"],
-        "role_assignment_s": t_role <= TARGETS["role_assignment_s"],
-        "swarm_s": t_swarm <= TARGETS["swarm_s"],
+        "engine_ratio": out["throughput"]["engine_ratio"] >= TARGETS["engine_ratio"],
+        "process_ratio": out["process"]["ratio"] >= TARGETS["process_ratio"],
+        "role_assignment_s": out["role_assignment"]["seconds"] <= TARGETS["role_assignment_s"],
+        "swarm_s": out["swarm"]["seconds"] <= TARGETS["swarm_s"],
         "peak_memory_MiB": out["memory"]["peak_MiB"] <= TARGETS["peak_memory_MiB"],
+        "repro_full_s": out["repro"]["seconds"] <= TARGETS["repro_full_s"],
         "check_role_assignment_s": out["check"]["role-assignment"]["seconds"] <= TARGETS["check_role_assignment_s"],
         "check_consensus_s": out["check"]["consensus"]["seconds"] <= TARGETS["check_consensus_s"],
     }
@@ -148,7 +204,7 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
 
 
 def format_table(results: dict) -> str:
-    s, tp = results["sizes"], results["throughput"]
+    s, tp, pr = results["sizes"], results["throughput"], results["process"]
     v = results["verdicts"]
     judged = results.get("judged", not results["quick"])
 
@@ -157,26 +213,39 @@ def format_table(results: dict) -> str:
             return "(quick: not judged)"
         return "meets" if ok else "MISSES"
 
+    runs = f"{s['batch_runs']} runs x {s['batch_iters']} steps"
     rows = [
-        ("(a) batch throughput",
-         f"{tp['ratio_vs_per_run_loop']:.0f}x per-run loop "
-         f"({tp['batched_runs_per_s']:.0f} vs {tp['per_run_loop_runs_per_s']:.2f} runs/s; "
-         f"{tp['ratio_vs_reference']:.0f}x the reference)",
-         ">= 100x", mark(v["throughput_ratio"])),
-        ("(b) role assignment", f"{results['role_assignment']['seconds']:.2f} s "
-         f"({s['role_runs']} runs x {s['role_iters']} steps)", "<= 5 s", mark(v["role_assignment_s"])),
-        ("(c) swarm", f"{results['swarm']['seconds']:.2f} s (N={s['swarm_N']}, {s['swarm_iters']} steps)",
-         "<= 10 s", mark(v["swarm_s"])),
-        ("(d) peak memory", f"{results['memory']['peak_MiB']:.0f} MiB "
-         f"({s['memory_runs']} runs x {s['memory_iters']} steps)", "<= 1024 MiB", mark(v["peak_memory_MiB"])),
-        ("(e) bcast check role-assignment", f"{results['check']['role-assignment']['seconds']:.2f} s",
+        ("(a) plain Python loop (baseline)", f"{1e3 * tp['plain_loop_s_per_run']:.1f} ms per run", "", ""),
+        ("(b) engine alone", f"{tp['engine_ratio']:.0f}x the plain loop ({1e6 * tp['engine_s_per_run']:.1f} us per "
+         f"run, {results['backend']} backend, {runs})", ">= 700x", mark(v["engine_ratio"])),
+        ("    numpy backend", f"{tp['numpy_backend_ratio']:.0f}x the plain loop "
+         f"({1e6 * tp['numpy_backend_s_per_run']:.0f} us per run)", "", ""),
+        ("    engine vs reference simulator", f"{tp['engine_over_reference']:.0f}x the literal oracle "
+         f"({1e3 * tp['reference_s_per_run']:.0f} ms per run; not the baseline)", "", ""),
+        ("(c) whole bcast simulate process", f"{pr['ratio']:.0f}x the plain loop ({pr['seconds']:.2f} s for {runs}, "
+         f"start-up and JIT included; first run {pr['first_seconds']:.2f} s)", ">= 300x", mark(v["process_ratio"])),
+        ("(d) bcast simulate start-up", f"{results['startup']['auto']['seconds']:.2f} s (numba), "
+         f"{results['startup']['numpy']['seconds']:.2f} s (--backend numpy)", "", ""),
+        ("(e) role assignment", f"{results['role_assignment']['seconds']:.2f} s "
+         f"({s['role_runs']} runs x {s['role_iters']} steps)", "<= 1 s", mark(v["role_assignment_s"])),
+        ("(f) swarm", f"{results['swarm']['seconds']:.2f} s (N={s['swarm_N']}, {s['swarm_iters']} steps)",
+         "<= 3 s", mark(v["swarm_s"])),
+        ("(g) peak memory", f"{results['memory']['peak_MiB']:.0f} MiB resident "
+         f"({s['memory_runs']} runs x {s['memory_iters']} steps, cost history kept)", "<= 1024 MiB",
+         mark(v["peak_memory_MiB"])),
+        ("(h) bcast repro", f"{results['repro']['seconds']:.2f} s ({results['repro']['preset']})", "<= 8 s",
+         mark(v["repro_full_s"])),
+        ("(i) bcast check role-assignment", f"{results['check']['role-assignment']['seconds']:.2f} s",
          "<= 10 s", mark(v["check_role_assignment_s"])),
-        ("(e) bcast check consensus", f"{results['check']['consensus']['seconds']:.2f} s",
+        ("(i) bcast check consensus", f"{results['check']['consensus']['seconds']:.2f} s",
          "<= 3 s", mark(v["check_consensus_s"])),
     ]
     width = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = [f"bcast bench ({'quick' if results['quick'] else 'full'}, median of {results['repeats']})"]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, width)) for r in rows]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, width)).rstrip() for r in rows]
     if results.get("note"):
         lines.append("note: " + results["note"])
     return "\n".join(lines)
+
+
+__all__ = ["TARGETS", "format_table", "run_all"]

@@ -32,6 +32,8 @@ The result's ``config["backend"]`` names the backend that ran (and
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from bcast.errors import InputError
@@ -104,12 +106,24 @@ class _ColumnRecorder:
             self.out[self.rows, self.start:] = np.nan
 
 
+#: numba probes for BLAS by importing scipy.linalg.cython_blas when it first loads its
+#: lowering registries (about 0.3 s of start-up); the kernels use no BLAS, so that probe is
+#: skipped while they load (numba then checks again, and finds BLAS, wherever np.dot is compiled).
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
 def compiled_backend():
     """``(bcast.sim.compiled, None)``, or ``(None, why)`` when numba cannot be imported (one line)."""
+    skip_probe = _BLAS_PROBE not in sys.modules
+    if skip_probe:
+        sys.modules[_BLAS_PROBE] = None  # "import scipy.linalg.cython_blas" fails fast
     try:
         from bcast.sim import compiled
     except ImportError as exc:  # numba missing or broken on this platform
         return None, f"numba cannot be imported ({type(exc).__name__}: {exc})"
+    finally:
+        if skip_probe and sys.modules.get(_BLAS_PROBE, 0) is None:
+            del sys.modules[_BLAS_PROBE]
     return compiled, None
 
 

@@ -21,12 +21,13 @@ import math
 import random
 
 
-def consensus_run(x0, targets, gains, e, iters, threshold, seed, bound=1e8):
+def consensus_run(x0, targets, gains, e, iters, threshold, seed, bound=1e8, stop_at_convergence=False):
     """One run; returns (convergence time or -1, divergence step or -1, final J).
 
     ``x0``, ``targets``: lists of N lists of n floats; ``gains``: dict with a0, av,
     ap, c0, cp; ``e``: saturation level; ``threshold``: convergence level of J.
-    Every step k = 0..iters is simulated (no early stop: the engines do not stop either).
+    Every step k = 0..iters is simulated (the bench's timing: the engines do not stop
+    either), unless ``stop_at_convergence`` (the distribution test needs only the times).
     """
     rng = random.Random(seed)
     a0, av, ap, c0, cp = gains["a0"], gains["av"], gains["ap"], gains["c0"], gains["cp"]
@@ -54,6 +55,8 @@ def consensus_run(x0, targets, gains, e, iters, threshold, seed, bound=1e8):
                     return converged_at, k, J
         if converged_at < 0 and J <= threshold:
             converged_at = k
+            if stop_at_convergence:
+                break
         if k == iters:
             break
         y = J  # eq. (5), f = identity
@@ -90,10 +93,11 @@ def consensus_run(x0, targets, gains, e, iters, threshold, seed, bound=1e8):
     return converged_at, -1, J
 
 
-def consensus_runs(x0, targets, gains, e, iters, threshold, runs, seed=0):
+def consensus_runs(x0, targets, gains, e, iters, threshold, runs, seed=0, stop_at_convergence=False):
     """``runs`` independent runs (run r seeded with ``seed * 2**32 + r``): list of convergence times (-1: never)."""
     times = []
     for r in range(runs):
-        converged_at, _, _ = consensus_run(x0, targets, gains, e, iters, threshold, seed * 2**32 + r)
+        converged_at, _, _ = consensus_run(x0, targets, gains, e, iters, threshold, seed * 2**32 + r,
+                                           stop_at_convergence=stop_at_convergence)
         times.append(converged_at)
     return times

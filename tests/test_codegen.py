@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 import sympy
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -177,3 +177,87 @@ def test_floor_division_evaluates_on_integer_arrays():
     f = codegen.compile_expression(parse_expression("k//2 + 10*(k//3)", {"k": k}), (k,))
     ks = np.array([0, 1, 2, 3, 4, 5, 6, 7, 99, 10**6 + 1, 2**40 + 3, -1, -4, -5], dtype=np.int64)
     assert f(ks[:, None]).tolist() == [float(v // 2 + 10 * (v // 3)) for v in ks]
+
+
+# ---------------------------------------------------------------- every backend
+
+BACKEND_NAMES = codegen.BACKENDS.names
+
+
+@pytest.mark.parametrize("backend", BACKEND_NAMES)
+@settings(max_examples=20)  # each numba example compiles two functions
+@given(S.grammar_expressions(NAMES, smooth=True), points)
+def test_every_backend_matches_sympy_subs(backend, pair, point):
+    text, expr = pair
+    got = codegen.compile_expression(expr, SYMBOLS, backend=backend)(point.reshape(1, -1))[0]
+    expected = exact_value(expr, point).real
+    np.testing.assert_allclose(got, expected, rtol=0, atol=COMPILED_VS_SYMPY_RTOL * (1 + abs(expected)), err_msg=text)
+    vector = codegen.compile_vector([expr, 2 * expr, sympy.Integer(5)], SYMBOLS, backend=backend)(point.reshape(-1))
+    np.testing.assert_allclose(vector, [expected, 2 * expected, 5.0], rtol=0,
+                               atol=COMPILED_VS_SYMPY_RTOL * (1 + 2 * abs(expected)), err_msg=text)
+
+
+@pytest.mark.parametrize("backend", BACKEND_NAMES)
+def test_every_backend_gives_the_hand_derived_values(backend):
+    a, b = sympy.symbols("a b", real=True)
+    f = codegen.compile_expression(a - 2 * b, (a, b), backend=backend)
+    assert f(np.array([[1.0, 0.0], [0.0, 1.0]])).tolist() == [1.0, -2.0]
+    assert f(np.array([1.0, 1.0])).shape == ()
+    v = codegen.compile_vector([a, b, sympy.Integer(1)], (b, a), backend=backend)
+    assert v(np.array([[1.0, 2.0]])).tolist() == [[2.0, 1.0, 1.0]]
+    # J = 3 (x_1_1 - 2)^2 + sqrt(x_1_2^2 + 16) + floor(x_2_1) + |x_2_2| / x_1_2 at (4, 3, 2.5, -6): 12 + 5 + 2 + 2
+    expr = parse_expression("3*(x_1_1 - 2)**2 + sqrt(x_1_2**2 + 16) + floor(x_2_1) + Abs(x_2_2)/x_1_2", TABLE)
+    assert codegen.compile_expression(expr, SYMBOLS, backend=backend)(np.array([4.0, 3.0, 2.5, -6.0])) == 21.0
+    with pytest.raises(ValueError):
+        f(np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize("backend", BACKEND_NAMES)
+def test_every_backend_gives_inf_or_nan_without_warnings(backend):
+    import warnings
+
+    expr = parse_expression("exp(x_1_1) * x_1_2 + log(x_2_1) + sqrt(x_2_2) + 1/x_1_2", TABLE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        value = codegen.compile_expression(expr, SYMBOLS, backend=backend)(np.array([1e4, 0.0, -1.0, -1.0]))
+    assert not np.isfinite(value)
+
+
+@pytest.mark.parametrize("backend", BACKEND_NAMES)
+def test_every_backend_takes_integer_literals_beyond_int64_and_floor_division(backend):
+    expr = parse_expression("log(64000000000000000002)*(x_1_1 - 1)**2", TABLE)
+    np.testing.assert_allclose(codegen.compile_expression(expr, SYMBOLS, backend=backend)(np.full(4, 2.0)),
+                               np.log(6.4e19), rtol=1e-12)
+    k = sympy.Symbol("k", real=True)
+    f = codegen.compile_expression(parse_expression("k//2 + 10*(k//3)", {"k": k}), (k,), backend=backend)
+    ks = np.array([0, 1, 2, 3, 7, 99, 10**6 + 1, -1, -4, -5], dtype=np.int64)
+    assert f(ks[:, None]).tolist() == [float(v // 2 + 10 * (v // 3)) for v in ks]
+
+
+@settings(max_examples=20)
+@given(S.grammar_expressions(NAMES, smooth=True), batches)
+def test_numba_backend_equals_numpy_backend_to_rounding(pair, batch):
+    """Same cse, same symbol order: the backends differ only where numpy's vectorised math
+    functions round a last bit differently from libm's."""
+    text, expr = pair
+    flat = batch.reshape(batch.shape[0], -1)
+    fast = codegen.compile_expression(expr, SYMBOLS, backend="numba")(flat)
+    portable = codegen.compile_expression(expr, SYMBOLS)(flat)
+    np.testing.assert_allclose(fast, portable, rtol=0, atol=BATCH_VS_SINGLE_RTOL * 10 * (1 + np.abs(portable).max()),
+                               err_msg=text)
+
+
+def test_numba_source_is_the_cse_in_symbol_order():
+    expr = parse_expression("sqrt(x_1_1**2 + x_1_2**2) + exp(sqrt(x_1_1**2 + x_1_2**2))", TABLE)
+    source = codegen.numba_source([expr], SYMBOLS)
+    lines = source.splitlines()
+    assert lines[0] == "def f(_state):"
+    assert lines[1:5] == [f"    {s.name} = _state[{k}]" for k, s in enumerate(SYMBOLS)]
+    assert sum("math.sqrt" in line for line in lines) == 1  # the shared subexpression once
+
+
+def test_unknown_backend_is_refused():
+    from bcast.errors import InputError
+
+    with pytest.raises(InputError):
+        codegen.compile_expression(sympy.Integer(1), SYMBOLS, backend="cuda")

@@ -303,7 +303,10 @@ def test_instability_witness_recomputed_by_hand():
         x = x - a_odd * (delta_J / c_odd) / beta  # x(2k+2) = x(2k) + c beta - c beta - d, eq. (4)
     assert 2 * len(w["beta(2j), j < m"]) == w["k"]
     assert np.abs(x).max() > 1e8
-    assert w["interval_check"]["lower_bound_max_abs_x(k)"] == pytest.approx(np.abs(x).max(), rel=1e-6)
+    # the float recomputation lies in the interval enclosure (its lower end and width are printed)
+    check = w["interval_check"]
+    lower = check["lower_bound_max_abs_x(k)"]
+    assert lower <= np.abs(x).max() <= lower + check["largest_enclosure_width"]
 
 
 def test_instability_interval_check_refuses_a_bounded_run():

@@ -176,10 +176,15 @@ def test_bench_quick_json(capsys, monkeypatch):
     code, out, _ = _run(capsys, ["bench", "--quick", "--json"])
     assert code == 0
     data = json.loads(out)
-    assert set(data["verdicts"]) == {"throughput_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB",
-                                     "check_role_assignment_s", "check_consensus_s"}
+    assert set(data["verdicts"]) == set(bench.TARGETS) == {
+        "engine_ratio", "process_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB", "repro_full_s",
+        "check_role_assignment_s", "check_consensus_s"}
     assert all(entry["seconds"] > 0 for entry in data["check"].values())
-    assert data["throughput"]["ratio_vs_per_run_loop"] > 0 and data["memory"]["peak_MiB"] > 0
+    # every throughput figure is a ratio to the plain loop timed in the same run
+    tp = data["throughput"]
+    assert tp["engine_ratio"] == pytest.approx(tp["plain_loop_s_per_run"] / tp["engine_s_per_run"])
+    assert data["process"]["ratio"] > 0 and data["memory"]["peak_MiB"] > 0 and data["repro"]["seconds"] > 0
+    assert data["startup"]["auto"]["seconds"] > 0 and data["startup"]["numpy"]["seconds"] > 0
     # Quick sizes: the verdicts are kept for the record but not judged against the full-size targets.
     assert data["quick"] is True and data["judged"] is False
     assert all(isinstance(v, bool) for v in data["verdicts"].values())
@@ -190,12 +195,16 @@ def _bench_results(quick, ok):
     from bcast.sim.bench import TARGETS
 
     return {
-        "quick": quick, "repeats": 1, "judged": not quick, "targets": TARGETS,
-        "sizes": {"role_runs": 1, "role_iters": 1, "swarm_N": 1, "swarm_iters": 1, "memory_runs": 1,
-                  "memory_iters": 1},
-        "throughput": {"ratio_vs_per_run_loop": 1.0, "batched_runs_per_s": 1.0, "per_run_loop_runs_per_s": 1.0,
-                       "ratio_vs_reference": 1.0},
+        "quick": quick, "repeats": 1, "judged": not quick, "targets": TARGETS, "backend": "numba",
+        "sizes": {"batch_runs": 1, "batch_iters": 1, "role_runs": 1, "role_iters": 1, "swarm_N": 1, "swarm_iters": 1,
+                  "memory_runs": 1, "memory_iters": 1},
+        "throughput": {"plain_loop_s_per_run": 1.0, "engine_s_per_run": 1.0, "engine_ratio": 1.0,
+                       "numpy_backend_s_per_run": 1.0, "numpy_backend_ratio": 1.0, "reference_s_per_run": 1.0,
+                       "engine_over_reference": 1.0},
+        "process": {"seconds": 1.0, "first_seconds": 1.0, "s_per_run": 1.0, "ratio": 1.0},
+        "startup": {"auto": {"seconds": 1.0}, "numpy": {"seconds": 1.0}},
         "role_assignment": {"seconds": 1.0}, "swarm": {"seconds": 1.0}, "memory": {"peak_MiB": 1.0},
+        "repro": {"seconds": 1.0, "preset": "full"},
         "check": {"role-assignment": {"seconds": 1.0}, "consensus": {"seconds": 1.0}},
         "verdicts": {key: ok for key in TARGETS},
     }
@@ -207,10 +216,10 @@ def test_bench_table_judges_only_full_sizes(ok):
 
     quick = format_table(_bench_results(True, ok))
     assert "meets" not in quick and "MISSES" not in quick
-    assert quick.count("(quick: not judged)") == 6
+    assert quick.count("(quick: not judged)") == 8
     full = format_table(_bench_results(False, ok))
     assert "not judged" not in full
-    assert full.count("meets" if ok else "MISSES") == 6
+    assert full.count("meets" if ok else "MISSES") == 8
 
 
 def _summary(capsys, extra):

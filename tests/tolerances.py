@@ -91,3 +91,8 @@ REPRO_PAPER_PERCENT_ROUNDING = 0.005
 # found from the targets lies "within 3" of them; the check allows no slack
 # beyond that printed 3 (it is a claim in the report, not a fit).
 REPRO_MINIMISER_OFFSET_BOUND = 3.0
+
+# The plain Python loop of the bench vs the engine's convergence times (two-sample KS
+# test, 150 vs 400 runs, fixed seeds so the outcome is fixed): a level of 1e-3 leaves
+# the correct loop (p about 0.7 here) far inside, while the planted bugs give p < 1e-6.
+PLAIN_LOOP_KS_ALPHA = 1e-3

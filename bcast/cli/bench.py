@@ -11,8 +11,9 @@ def register(subparsers) -> None:
     b = subparsers.add_parser(
         "bench",
         help="measure engine speed and memory as ratios/medians within one run",
-        description="Batch throughput vs a per-run loop, role assignment, a 10,000-robot swarm, "
-        "and peak memory for 10,000 runs.",
+        description="Every throughput figure is a ratio to a plain scalar Python loop timed in the same run: "
+        "the engine alone and the whole bcast simulate process (start-up and JIT included), start-up time, "
+        "role assignment, a 10,000-robot swarm, peak memory for 10,000 runs, bcast repro and bcast check.",
     )
     b.add_argument("--quick", action="store_true",
                    help="small sizes (seconds, not minutes); the full-size targets are then not judged")

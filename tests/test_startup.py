@@ -1,0 +1,39 @@
+"""``bcast simulate`` on a built-in task imports only what it needs (start-up time, issue 12)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+_PROBE = """
+import json, sys
+from bcast.cli import main
+code = main({argv!r})
+print(json.dumps({{"code": code, "modules": sorted(m for m in ("sympy", "scipy", "numba", "matplotlib")
+                                                  if m in sys.modules)}}), file=sys.stderr)
+"""
+
+
+def _loaded(argv):
+    done = subprocess.run([sys.executable, "-c", _PROBE.format(argv=argv)], capture_output=True, text=True)
+    report = json.loads(done.stderr.strip().splitlines()[-1])
+    assert report["code"] == 0, done.stderr
+    return set(report["modules"])
+
+
+@pytest.mark.parametrize("task", ["consensus", "role-assignment"])
+def test_simulate_on_a_builtin_task_never_imports_sympy(task):
+    loaded = _loaded(["simulate", "--task", task, "--runs", "3", "--iters", "20", "--threshold", "5", "--json"])
+    assert "sympy" not in loaded and "matplotlib" not in loaded
+    assert "numba" in loaded  # auto: the compiled backend ran (numba's own import loads scipy, to check its version)
+
+
+def test_numba_is_imported_only_when_its_backend_runs():
+    loaded = _loaded(["simulate", "--task", "consensus", "--iters", "20", "--backend", "numpy", "--json"])
+    assert not loaded & {"numba", "sympy", "scipy", "matplotlib"}
+
+
+def test_a_user_expression_does_need_sympy():
+    """The probe can fail: an expression task parses and compiles through sympy."""
+    loaded = _loaded(["simulate", "--task-expr", "(x_1_1 - 1)**2", "--N", "1", "--n", "1", "--iters", "10", "--json"])
+    assert "sympy" in loaded
