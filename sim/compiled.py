@@ -149,6 +149,11 @@ KERNEL_COSTS = {
     "role-assignment": role_assignment_cost,
     "role-assignment-as-printed": role_assignment_as_printed_cost,
 }
+#: Costs the kernel calls directly (inlined) instead of through its function-pointer
+#: argument, by code (a pointer call costs about a fifth of a consensus step); the rest
+#: of :data:`KERNEL_COSTS` and the expression costs go through the pointer.
+CONSENSUS_CODE, ROLE_ASSIGNMENT_CODE = 1, 2
+INLINED_COSTS = {"consensus": CONSENSUS_CODE, "role-assignment": ROLE_ASSIGNMENT_CODE}
 #: Task family name -> ``params`` of its kernel cost, from the task.
 KERNEL_COST_PARAMS = {
     "consensus": lambda task: np.zeros(0),
@@ -175,7 +180,7 @@ KERNEL_CONTROLLERS = {
 
 # Layout of the kernel's integer and float options.
 (I_LIMIT, I_FEEDBACK, I_LAW, I_HAS_THRESHOLD, I_ITERS, I_K0, I_K1, I_DIMS, I_RECORD_COST, I_RECORD_AHAT,
- I_RECORD_POSITIONS, I_USE_C_BAR, I_NEEDS_NOISE) = range(13)
+ I_RECORD_POSITIONS, I_USE_C_BAR, I_NEEDS_NOISE, I_COST_CODE) = range(14)
 F_E, F_C_BAR, F_Q, F_SIGMA, F_BOUND, F_THRESHOLD, F_LAW_A, F_LAW_B = range(8)
 # Columns of the per-run status.
 S_ALIVE, S_DIVERGED_AT, S_CONVERGED_AT, S_SATURATED, S_ODD = range(5)
@@ -234,7 +239,7 @@ def _expression_cost(task):
 # ---------------------------------------------------------------- the kernel
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _feedback(code, J, z, q, sigma):
     """y = f(J), eq. (5)."""
     if code == FEEDBACK_IDENTITY:
@@ -272,7 +277,7 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
     limit, feedback, law = ints[I_LIMIT], ints[I_FEEDBACK], ints[I_LAW]
     has_threshold, K, k0, k1, n = ints[I_HAS_THRESHOLD], ints[I_ITERS], ints[I_K0], ints[I_K1], ints[I_DIMS]
     record_cost, record_ahat, record_positions = ints[I_RECORD_COST], ints[I_RECORD_AHAT], ints[I_RECORD_POSITIONS]
-    use_c_bar, needs_noise = ints[I_USE_C_BAR], ints[I_NEEDS_NOISE]
+    use_c_bar, needs_noise, cost_code = ints[I_USE_C_BAR], ints[I_NEEDS_NOISE], ints[I_COST_CODE]
     e, c_bar, q, sigma = floats[F_E], floats[F_C_BAR], floats[F_Q], floats[F_SIGMA]
     bound, threshold, law_a, law_b = floats[F_BOUND], floats[F_THRESHOLD], floats[F_LAW_A], floats[F_LAW_B]
     m = x.shape[1]
@@ -295,19 +300,26 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
         if status[r, S_ALIVE] == 0:
             continue
         beta = np.empty(m)
+        converged_at, saturated_steps, odd_steps = status[r, S_CONVERGED_AT], status[r, S_SATURATED], status[r, S_ODD]
+        x_inside = True  # max |x_ij(k)| <= bound and finite; checked while x(k) is computed, after the first step
+        for i in range(m):  # branch-free: NaN fails both comparisons
+            size = abs(xr[i])
+            x_inside &= (size <= bound) & (size < math.inf)
         for k in range(k0, k1):
-            J = cost(xr, targets, params)
-            inside = math.isfinite(J)
-            for i in range(m):  # branch-free: NaN fails both comparisons
-                size = abs(xr[i])
-                inside &= (size <= bound) & (size < math.inf)
-            bad = not inside
+            # the built-in costs called directly (inlined); any other through the function pointer
+            if cost_code == CONSENSUS_CODE:
+                J = consensus_cost(xr, targets, params)
+            elif cost_code == ROLE_ASSIGNMENT_CODE:
+                J = role_assignment_cost(xr, targets, params)
+            else:
+                J = cost(xr, targets, params)
+            bad = not (math.isfinite(J) and x_inside)
             if record_cost:
                 cost_out[r, k] = J
             if record_positions and position_index[k] >= 0:
                 positions_out[r, position_index[k], :] = xr
-            if has_threshold and status[r, S_CONVERGED_AT] < 0 and J <= threshold and not bad:
-                status[r, S_CONVERGED_AT] = k
+            if has_threshold and converged_at < 0 and J <= threshold and not bad:
+                converged_at = k
             if bad or k == K:
                 last_J[r] = J
                 status[r, S_ALIVE] = 0
@@ -321,6 +333,7 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
             z = cr.standard_normal(nstate) if needs_noise else 0.0
             y = _feedback(feedback, J, z, q, sigma)
             c = c_bar if use_c_bar else c_table[k]
+            x_inside = True
             if k % 2 == 0:  # eq. (4)/(7), even k: random movement; memory (beta, c beta, y), eq. (3)
                 cr.draw_step(bstate, law, law_a, law_b, beta)
                 for i in range(m):
@@ -328,6 +341,8 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
                     b1[i] = beta[i]
                     b2[i] = u
                     xr[i] += u
+                    size = abs(xr[i])
+                    x_inside &= (size <= bound) & (size < math.inf)
                 xi3[r] = y
                 continue
             a = a_table[k]  # odd k: u = -xi2 - gamma(d), d = a (Delta J / c) xi1^-1, eq. (8)
@@ -347,6 +362,8 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
                     for i in range(i0, i0 + n):
                         d = (1.0 / b1[i]) * scaled * a
                         xr[i] += -b2[i] - d * factor
+                        size = abs(xr[i])
+                        x_inside &= (size <= bound) & (size < math.inf)
             elif limit == LIMIT_ELEMENTWISE and law == cr.BERNOULLI:  # 1/beta = beta exactly for beta = +-1
                 for i in range(m):
                     d = b1[i] * scaled * a
@@ -354,6 +371,8 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
                     g = e if d > e else d
                     g = -e if d < -e else g
                     xr[i] += -b2[i] - g
+                    size = abs(xr[i])
+                    x_inside &= (size <= bound) & (size < math.inf)
             elif limit == LIMIT_ELEMENTWISE:  # gamma, eq. (7): clip to [-e, e] (NaN stays NaN)
                 for i in range(m):
                     d = (1.0 / b1[i]) * scaled * a
@@ -361,18 +380,24 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
                     g = e if d > e else d
                     g = -e if d < -e else g
                     xr[i] += -b2[i] - g
+                    size = abs(xr[i])
+                    x_inside &= (size <= bound) & (size < math.inf)
             else:
                 for i in range(m):
                     xr[i] += -b2[i] - (1.0 / b1[i]) * scaled * a
-            status[r, S_ODD] += 1
-            if saturated:
-                status[r, S_SATURATED] += 1
+                    size = abs(xr[i])
+                    x_inside &= (size <= bound) & (size < math.inf)
+            odd_steps += 1
+            saturated_steps += saturated
             if record_ahat:  # eq. (13)
                 if limit == LIMIT_NONE:
                     ahat_out[r, k // 2] = a
                 else:
                     size = abs(delta_J)
                     ahat_out[r, k // 2] = e * c / size if size > c * e / a else a
+        status[r, S_CONVERGED_AT] = converged_at
+        status[r, S_SATURATED] = saturated_steps
+        status[r, S_ODD] = odd_steps
 
 
 # ---------------------------------------------------------------- driver
@@ -382,7 +407,8 @@ def _options(cfg):
     limit, e, c_bar = KERNEL_CONTROLLERS[cfg.controller](cfg.options)
     fb = cfg.feedback
     law = cfg.perturbation
-    ints = np.zeros(13, dtype=np.int64)
+    ints = np.zeros(14, dtype=np.int64)
+    ints[I_COST_CODE] = INLINED_COSTS.get(task_family(cfg.task), 0)
     ints[I_LIMIT] = limit
     ints[I_FEEDBACK] = KERNEL_FEEDBACKS[fb.name]
     ints[I_LAW] = KERNEL_PERTURBATIONS[law.name]

@@ -8,7 +8,8 @@ needs no per-run Python work and no pre-drawn buffers:
   (numpy's hash mixing of the entropy words into a pool of four 32-bit words);
 - :func:`pcg64_seeded` is ``PCG64``'s seeding of its 128-bit state from those
   words, :func:`pcg64_next` its ``random_raw()`` (128-bit LCG step, XSL-RR output),
-  with the 128-bit arithmetic done in two 64-bit halves;
+  with the 128-bit state in two 64-bit halves (the high half of 64 x 64-bit
+  products from one widening multiply, an LLVM intrinsic);
 - :func:`next_double` is ``Generator.random()``: ``(w >> 11) * 2**-53``;
 - :func:`draw_step` draws one step's block (N n values) of a perturbation law, and
   :func:`ndtri` is scipy's (Cephes) inverse normal CDF, operation for operation,
@@ -23,7 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 u64 = np.uint64
 _M32 = u64(0xFFFFFFFF)
@@ -129,14 +132,32 @@ def seed_sequence_state(entropy):
     return out
 
 
+@intrinsic
+def _mulhi(typingctx, a, b):
+    """High 64 bits of the 128-bit product a * b (one widening multiply instruction)."""
+    signature = types.uint64(types.uint64, types.uint64)
+
+    def codegen(context, builder, sig, args):
+        wide = ir.IntType(128)
+        product = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+        return builder.trunc(builder.lshr(product, ir.Constant(wide, 64)), ir.IntType(64))
+
+    return signature, codegen
+
+
 @njit(**_OPTS)
-def _mulhi(a, b):
-    """High 64 bits of the 128-bit product a * b."""
+def mulhi_by_halves(a, b):
+    """:func:`_mulhi` in 32-bit halves (the test's independent check of the intrinsic)."""
     a0, a1 = a & _M32, a >> _S32
     b0, b1 = b & _M32, b >> _S32
     p00, p01, p10, p11 = a0 * b0, a0 * b1, a1 * b0, a1 * b1
     middle = (p00 >> _S32) + (p01 & _M32) + (p10 & _M32)
     return p11 + (p01 >> _S32) + (p10 >> _S32) + (middle >> _S32)
+
+
+@njit(**_OPTS)
+def mulhi(a, b):
+    return _mulhi(a, b)
 
 
 @njit(**_OPTS)

@@ -75,3 +75,10 @@ def test_ndtri_is_scipys_bit_for_bit():
     out = np.empty_like(u)
     many(u, out)
     assert np.array_equal(out, ndtri(u), equal_nan=True)
+
+
+@given(st.integers(0, 2**64 - 1), st.integers(0, 2**64 - 1))
+def test_the_widening_multiply_is_exact(a, b):
+    expected = (a * b) >> 64
+    assert int(cr.mulhi(np.uint64(a), np.uint64(b))) == expected
+    assert int(cr.mulhi_by_halves(np.uint64(a), np.uint64(b))) == expected
