@@ -180,7 +180,7 @@ def test_without_numba_everything_runs_on_numpy(monkeypatch):
     import bcast.sim
 
     # numba itself stays loaded (unloading a compiler segfaults); only a fresh import of it fails
-    for name in ("bcast.sim.compiled", "bcast.sim.compiled_random"):
+    for name in ("bcast.sim.compiled",):
         monkeypatch.delitem(sys.modules, name)
         monkeypatch.delattr(bcast.sim, name.rsplit(".", 1)[1])
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError

@@ -1,4 +1,4 @@
-"""The stream contract inside kernels (sim/compiled_random.py) against numpy's generators and scipy."""
+"""The stream contract inside kernels (sim/compiled.py) against numpy's generators and scipy."""
 import numpy as np
 import pytest
 from hypothesis import given
@@ -8,7 +8,7 @@ from bcast.sim.config import run_streams
 from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
 from tests import strategies as S
 
-cr = pytest.importorskip("bcast.sim.compiled_random")
+cr = pytest.importorskip("bcast.sim.compiled")
 numba = pytest.importorskip("numba")
 
 
