@@ -404,7 +404,7 @@ def _einsum_square_sum(x, p, start, stop):
     return lane0 + lane1
 
 
-@njit(COST_SIGNATURE, **_OPTS)
+@njit(**_OPTS)
 def consensus_cost(x, targets, params):
     """Eq. (21) (reading): J = sum_i ||x_i - p_i||^2, summed as the numpy cost's einsum does
     (so the backends agree bit for bit where numpy's einsum is the x86-64 baseline loop)."""
@@ -435,7 +435,7 @@ def _attraction(x, targets, N, n):
     return total
 
 
-@njit(COST_SIGNATURE, **_OPTS)
+@njit(**_OPTS)
 def role_assignment_cost(x, targets, params):
     """Eq. (6) (reading): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||; params (n, lam)."""
     n = int(params[0])
@@ -447,7 +447,7 @@ def role_assignment_cost(x, targets, params):
     return _attraction(x, targets, N, n) + params[1] / overlap
 
 
-@njit(COST_SIGNATURE, **_OPTS)
+@njit(**_OPTS)
 def role_assignment_as_printed_cost(x, targets, params):
     """Eq. (6) as printed: sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||; params (n, lam)."""
     n = int(params[0])
@@ -530,7 +530,9 @@ def kernel_cost(task):
     family = task_family(task)
     if family in KERNEL_COSTS:
         targets = np.array(task.targets, dtype=float).reshape(-1)  # a writable flat copy
-        return KERNEL_COSTS[family], targets, KERNEL_COST_PARAMS[family](task)
+        cost = KERNEL_COSTS[family]
+        cost.compile(COST_SIGNATURE)  # on first use only (loads from the cache): start-up pays for one cost
+        return cost, targets, KERNEL_COST_PARAMS[family](task)
     return _expression_cost(task), np.zeros(0), np.zeros(0)
 
 
