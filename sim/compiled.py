@@ -32,6 +32,7 @@ tests hold them to ``ENGINE_VS_REFERENCE_RTOL``.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from llvmlite import ir
@@ -368,6 +369,10 @@ def draw_step(state, law, a, b, out):
 STATE_ELEMENTS = 2**21
 #: Steps per kernel call when a progress bar is drawn between calls.
 PROGRESS_STEPS = 256
+#: One kernel launch at a time: numba's default (workqueue) threading layer must not be
+#: entered from two Python threads at once (e.g. a thread pool of simulations); each launch
+#: already uses every core.
+_LAUNCH = threading.Lock()
 
 
 # ---------------------------------------------------------------- built-in costs
@@ -786,9 +791,10 @@ def run_config(cfg, bar=None) -> SimulationResult:
         positions_out = positions[rows] if positions is not None else empty3
         for k0 in range(0, K + 1, chunk):
             ints[I_K0], ints[I_K1] = k0, min(K + 1, k0 + chunk)
-            advance(cost, targets, params, x0, ints, floats, cfg.a_table, cfg.c_table, prefix, run_keys,
-                    x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
-                    cost_out, ahat_out, position_index, positions_out)
+            with _LAUNCH:
+                advance(cost, targets, params, x0, ints, floats, cfg.a_table, cfg.c_table, prefix, run_keys,
+                        x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
+                        cost_out, ahat_out, position_index, positions_out)
             if bar is not None:
                 bar.update(r0 * (K + 1) + ints[I_K1] * B)
         final_x[rows] = x

@@ -205,3 +205,16 @@ def test_cli_backend_numba_without_numba_is_one_line_exit_2():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert '"backend": "numpy"' in done.stdout
+
+
+def test_simulations_from_several_threads_agree_with_one_at_a_time():
+    """A thread pool of simulations (a sweep) is safe: kernel launches are serialised."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    task = make_task("consensus")
+    kw = dict(runs=20, iters=300, threshold=5.0, backend="numba")
+    alone = [engine.simulate(task, seed=s, **kw) for s in range(4)]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda s: engine.simulate(task, seed=s, **kw), range(4)))
+    for a, b in zip(alone, together):
+        _same_result(a, b, exact=True)
