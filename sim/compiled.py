@@ -658,7 +658,14 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
             c = c_bar if use_c_bar else c_table[k]
             x_inside = True
             if k % 2 == 0:  # eq. (4)/(7), even k: random movement; memory (beta, c beta, y), eq. (3)
-                draw_step(bstate, law, law_a, law_b, beta)
+                if law == BERNOULLI:  # the signs straight from the words (contract item 4), no buffer
+                    word = _ZERO
+                    for i in range(m):
+                        if i % 64 == 0:
+                            word = pcg64_next(bstate)
+                        beta[i] = float((word >> u64(i % 64)) & _ONE) * 2.0 - 1.0
+                else:
+                    draw_step(bstate, law, law_a, law_b, beta)
                 for i in range(m):
                     u = c * beta[i]
                     b1[i] = beta[i]
@@ -687,9 +694,11 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
                         xr[i] += -b2[i] - d * factor
                         size = abs(xr[i])
                         x_inside &= (size <= bound) & (size < math.inf)
-            elif limit == LIMIT_ELEMENTWISE and law == BERNOULLI:  # 1/beta = beta exactly for beta = +-1
+            elif limit == LIMIT_ELEMENTWISE and law == BERNOULLI:
+                # beta = +-1: (1/beta) s a = ((+-1) s) a = +-(s a) exactly, one product per element
+                step = scaled * a
                 for i in range(m):
-                    d = b1[i] * scaled * a
+                    d = b1[i] * step
                     saturated |= abs(d) > e
                     g = e if d > e else d
                     g = -e if d < -e else g
@@ -703,6 +712,12 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
                     g = e if d > e else d
                     g = -e if d < -e else g
                     xr[i] += -b2[i] - g
+                    size = abs(xr[i])
+                    x_inside &= (size <= bound) & (size < math.inf)
+            elif law == BERNOULLI:  # as above: +-(s a) exactly
+                step = scaled * a
+                for i in range(m):
+                    xr[i] += -b2[i] - b1[i] * step
                     size = abs(xr[i])
                     x_inside &= (size <= bound) & (size < math.inf)
             else:
