@@ -4,30 +4,34 @@ Same system, same records, same streams as the numpy backend (eqs. (1)-(5),
 (7)-(8); the module docstring of :mod:`bcast.sim.engine` gives the step order
 and the divergence rule).  One kernel, :func:`advance`, moves a block of runs
 through a range of steps; ``prange`` spreads the runs over the cores, and each
-run rebuilds its own PCG64 streams inside the kernel
-(the stream contract in kernels, below), so there is no per-run Python work and no
-pre-drawn randomness: memory is the state (runs x N n, three arrays) and the
-records asked for.
+run rebuilds its own PCG64 streams inside the kernel (the stream contract in
+kernels, below), so there is no per-run Python work and no pre-drawn randomness:
+memory is the state (runs x N n, three arrays) and the records asked for.
 
 What is compiled where:
 
 - the task's cost J is a first-class function argument of the kernel with the
-  fixed signature :data:`COST_SIGNATURE` ``cost(x (N n,), targets (N, n), params) -> J``,
-  so the kernel compiles once and is cached (``cache=True``) for every task;
+  fixed signature :data:`COST_SIGNATURE` ``cost(x (N n,), targets (N n,), params) -> J``
+  (flat, robot-major), so the kernel compiles once and is cached (``cache=True``)
+  for every task; the costs in :data:`INLINED_COSTS` are called directly instead
+  (a pointer call costs about a fifth of a consensus step);
 - built-in task families have hand-written costs, :data:`KERNEL_COSTS`
   (family name -> njit cost, with :data:`KERNEL_COST_PARAMS` giving their
   ``params``); a user expression task gets its cost from
   :func:`bcast.theory.codegen.compile_expression` with ``backend="numba"``;
 - controllers, limits, feedbacks and perturbation laws are selected by codes:
   :data:`KERNEL_CONTROLLERS`, :data:`KERNEL_LIMITS`, :data:`KERNEL_FEEDBACKS`
-  and :data:`KERNEL_PERTURBATIONS`.  A registered
-  component without an entry has no kernel: :func:`unsupported` says so and the
-  ``auto`` backend uses numpy.
+  and :data:`KERNEL_PERTURBATIONS`.  A registered component without an entry has
+  no kernel: :func:`unsupported` says so and the ``auto`` backend uses numpy.
 
 Arithmetic follows the numpy backend operation for operation (d = ((1/xi1)
-(Delta J / c)) a, gamma = clip, the same eq. (13)), so the two agree to the last
-bit except where numpy sums in another order (the consensus cost's einsum); the
-tests hold them to ``ENGINE_VS_REFERENCE_RTOL``.
+(Delta J / c)) a, gamma = clip, the same eq. (13); the consensus cost sums in the
+order of numpy's einsum), so the two backends agree to the last bit; the tests
+require that, and the reference's ``ENGINE_VS_REFERENCE_RTOL`` where numpy's
+einsum sums in another order (another numpy build or CPU).
+
+numba's cache is keyed by the file that defines a kernel, so everything the kernel
+inlines lives in this one module (a change elsewhere would leave a stale kernel).
 """
 from __future__ import annotations
 
