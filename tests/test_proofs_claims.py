@@ -348,7 +348,12 @@ def test_instability_witness_recomputed_by_hand():
         x = x - a_odd * (delta_J / c_odd) / beta  # x(2k+2) = x(2k) + c beta - c beta - d, eq. (4)
     assert 2 * len(w["beta(2j), j < m"]) == w["k"]
     assert np.abs(x).max() > 1e8
-    assert w["interval_check"]["lower_bound_max_abs_x(k)"] == pytest.approx(np.abs(x).max(), rel=1e-6)
+    # The exact (interval) run leaves the bound too; the float recomputation is near its enclosure,
+    # not inside it: rounding errors grow with the blow-up (J ~ 1e40 at the last steps).
+    check = w["interval_check"]
+    lower = check["lower_bound_max_abs_x(k)"]
+    assert lower > 1e8 and check["verified"]
+    assert abs(np.abs(x).max() - lower) <= 1e-4 * lower
 
 
 def test_instability_interval_check_refuses_a_bounded_run():

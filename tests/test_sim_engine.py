@@ -64,16 +64,19 @@ CONTROLLER_CASES = _controller_cases()
 @pytest.mark.parametrize("which", sorted(CONTROLLER_CASES))
 @given(data=st.data())
 def test_engine_matches_reference(which, data):
+    """The numpy backend against the oracle (the compiled backend: tests/test_compiled.py)."""
     task, kwargs = data.draw(sim_configs(**CONTROLLER_CASES[which]))
-    a = engine.simulate(task, record_positions="all", **kwargs)
+    a = engine.simulate(task, record_positions="all", backend="numpy", **kwargs)
     b = reference.simulate(task, record_positions="all", **kwargs)
     _same_result(a, b)
     assert a.config["engine"] == "batched" and b.config["engine"] == "reference"
+    assert a.config["backend"] == "numpy" and b.config["backend"] is None
 
 
 @given(sim_configs(max_iters=30, max_runs=4))
 def test_run_does_not_depend_on_batch_or_blocking(case):
     task, kwargs = case
+    kwargs = {**kwargs, "backend": "numpy"}  # the numpy backend's blocks and draw chunks
     full = engine.simulate(task, record_positions="all", **kwargs)
     R = kwargs["runs"]
     # Run r alone (first r+1 runs) and with a tiny block / draw chunk (many chunk seams).
@@ -320,3 +323,14 @@ def test_help_documents_keywords_inputs_and_result(simulator):
         assert text in doc, text
     for line in SimulationResult.__doc__.strip().splitlines()[2:]:
         assert line.strip() in doc
+
+
+@pytest.mark.parametrize("name", ["consensus", "formation"])
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_long_states_do_not_depend_on_the_batch(name, backend):
+    """N*n beyond numpy's einsum buffer (8192): run r's J is the same alone and batched."""
+    task = make_task(name, N=4200, n=2)
+    batched = engine.simulate(task, runs=3, iters=12, seed=5, backend=backend)
+    for r in range(3):
+        alone = engine.simulate(task, runs=1, iters=12, seed=5, backend=backend, first_run=r)
+        np.testing.assert_array_equal(batched.cost[r], alone.cost[0])

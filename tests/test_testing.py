@@ -24,18 +24,19 @@ def test_assert_conditions_passes_and_fails_with_a_repro():
     assert_conditions("consensus", require=("C2",), allow_unknown=True)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("limit", ["elementwise", "euclidean"])
-def test_assert_saturation_bound_on_trajectories(limit):
-    out = assert_saturation_bound("role-assignment", limit=limit, runs=2, iters=60)
+def test_assert_saturation_bound_on_trajectories(limit, backend):
+    out = assert_saturation_bound("role-assignment", limit=limit, runs=2, iters=60, backend=backend)
     assert out["checked"] > 0 and 0 < out["largest_margin_used"] <= 1 + 1e-9
 
 
 def test_assert_saturation_bound_catches_a_missing_limit(monkeypatch):
     from bcast.sim.controllers import base
 
-    monkeypatch.setattr(base, "gamma", lambda d, e: d)  # a planted bug: gamma does not clip
+    monkeypatch.setattr(base, "gamma", lambda d, e: d)  # a planted bug in the numpy backend: gamma does not clip
     with pytest.raises(AssertionError) as info:
-        assert_saturation_bound("role-assignment", runs=1, iters=20)
+        assert_saturation_bound("role-assignment", runs=1, iters=20, backend="numpy")
     assert "exceeds its limit" in str(info.value) and "repro:" in str(info.value)
 
 

@@ -18,6 +18,7 @@ import sys
 
 from bcast.cli.options import (
     EXIT_CODES_HELP,
+    add_backend_option,
     add_controller_options,
     add_gain_options,
     add_perturbation_option,
@@ -70,6 +71,7 @@ def register(subparsers) -> None:
                         help=f"C2 simulation seed (default {C2_DEFAULTS['seed']})")
     add_require_options(parser, CONDITIONS.names, "condition")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    add_backend_option(parser)
     parser.set_defaults(func=run)
 
 

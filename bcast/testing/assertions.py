@@ -66,7 +66,7 @@ def _gains_text(gains):
 
 
 def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", runs=4, iters=200, seed=0,
-                            states=None, perturbation="bernoulli"):
+                            states=None, perturbation="bernoulli", backend="auto"):
     """Assert that every deterministic step of the modified controller is limited, eq. (7).
 
     Elementwise (the paper's gamma): ``|u_ij(2k+1)| <= c(2k) |beta_ij(2k)| + e``, since
@@ -89,6 +89,8 @@ def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", ru
         hypothesis), with fresh beta from ``perturbation`` and k = 0.
     perturbation : str, default "bernoulli"
         The law of beta_ij.
+    backend : str, default "auto"
+        The engine's backend for the trajectories (``auto``, ``numba``, ``numpy``).
 
     Returns
     -------
@@ -107,7 +109,7 @@ def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", ru
         from bcast.sim.engine import run_config
 
         config = make_config(task, controller="modified", gains=gains, e=e, limit=limit, runs=runs, iters=iters,
-                             seed=seed, perturbation=perturbation, record_positions="all")
+                             seed=seed, perturbation=perturbation, record_positions="all", backend=backend)
         x = run_config(config).positions  # (runs, K+1, N, n)
         pairs = (x.shape[1] - 1) // 2
         before, perturbed, after = x[:, 0:2 * pairs:2], x[:, 1:2 * pairs:2], x[:, 2:2 * pairs + 1:2]
@@ -130,7 +132,7 @@ def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", ru
             f"the deterministic step exceeds its limit at {where}: {float(size[where])!r} > e = {e!r} "
             f"({int(bad.sum())} of {int(finite.sum())} elements)"
             + _repro("bcast.testing.assert_saturation_bound", task=_task_text(task), gains=_gains_text(gains),
-                     e=e, limit=limit, runs=runs, iters=iters, seed=seed))
+                     e=e, limit=limit, runs=runs, iters=iters, seed=seed, backend=backend))
     used = float(np.max(size[finite]) / e) if finite.any() else 0.0
     return {"checked": int(finite.sum()), "largest_margin_used": used}
 

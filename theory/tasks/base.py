@@ -160,6 +160,20 @@ class TaskFamily(NamedTuple):
 # ------------------------------------------------------------------ layout and symbols
 
 
+#: Elements numpy's einsum sums per inner-loop call (its iterator's buffer).  A batched einsum over
+#: rows longer than this lets a buffer straddle two rows, so a row's rounding would depend on its
+#: place in the batch; :func:`row_square_sums` then sums row by row.
+EINSUM_BUFFER = 8192
+
+
+def row_square_sums(v: np.ndarray) -> np.ndarray:
+    """``sum_e v[..., e]**2`` per row, the same for a row wherever it sits in a batch (einsum's order)."""
+    if v.shape[-1] <= EINSUM_BUFFER or v.ndim == 1:
+        return np.einsum("...i,...i->...", v, v)
+    flat = v.reshape(-1, v.shape[-1])
+    return np.array([np.einsum("i,i->", row, row) for row in flat]).reshape(v.shape[:-1])
+
+
 def symbols_for(N: int, n: int) -> tuple[sympy.Symbol, ...]:
     """The robot-major symbols x_<i>_<d> (1-based, real) of an N-robot, n-dim task."""
     import sympy

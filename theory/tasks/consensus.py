@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS
-from bcast.theory.tasks.base import TaskFamily, exact_targets, robot_symbols, squared_distance
+from bcast.theory.tasks.base import TaskFamily, exact_targets, robot_symbols, row_square_sums, squared_distance
 
 
 def expr(task):
@@ -25,7 +25,7 @@ def cost(task, x):
     # einsum on the flattened difference: ~2x faster than a reduction over two
     # short trailing axes, and the same for every batch size.
     diff = (x - task.targets).reshape(x.shape[:-2] + (-1,))
-    return np.einsum("...i,...i->...", diff, diff)
+    return row_square_sums(diff)
 
 
 def gradient(task, x):

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS
-from bcast.theory.tasks.base import TaskFamily, exact_targets, robot_symbols, squared_distance
+from bcast.theory.tasks.base import TaskFamily, exact_targets, robot_symbols, row_square_sums, squared_distance
 
 #: a0 of formation's default gains: the consensus a0 = 2.2 over lambda_min(A) at N = 6, rounded.
 FORMATION_A0 = 15
@@ -69,8 +69,10 @@ def _parts(task, x):
 
 
 def cost(task, x):
-    anchor, offsets = _parts(task, x)
-    return (anchor * anchor).sum(-1) + (offsets * offsets).sum(axis=(-2, -1))
+    # One einsum over the error vector w = (e_1, e_i - e_1): the compiled kernel sums in its order.
+    w = x - task.targets
+    w[..., 1:, :] -= w[..., :1, :]
+    return row_square_sums(w.reshape(x.shape[:-2] + (-1,)))
 
 
 def gradient(task, x):
