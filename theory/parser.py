@@ -23,21 +23,45 @@ The sympy tree is built directly from ``sympy.Integer``, ``Rational``, ``Add``,
 ``Mul``, ``Pow``, ``floor`` (for ``//``) and the whitelisted function classes; the text is never passed
 to ``eval``, ``exec``, ``sympify``, ``parse_expr`` or ``S(str)``.
 
-Limits against resource exhaustion: :data:`MAX_LENGTH` characters,
-:data:`MAX_DEPTH` nesting (parentheses, unary signs, powers),
-:data:`MAX_NUMBER_DIGITS` mantissa digits and :data:`MAX_DECIMAL_EXPONENT` for the
-``e`` part of a literal, :data:`MAX_EXPONENT` for the magnitude of any numeric
-exponent after folding (so ``2**1000`` and ``2**64**64`` are refused), and
-:data:`MAX_RESULT_BITS` for any exact number the folding produces (so
-``((9**64)**64)**64`` is refused before it is computed).  Constants must be real:
-``sqrt(-1)``, ``log(-1)`` and ``(-8)**(1/3)`` are refused (J and the gains are
-real-valued).
+Limits against resource exhaustion, each a named constant, checked on the text and
+on every node as it is built, i.e. on the *folded* result (sympy folds
+``(x**64)**64`` to ``x**4096`` and ``(1e70*x)**64`` to ``10**4480*x**64``):
+
+- on the text: :data:`MAX_LENGTH` characters, :data:`MAX_DEPTH` nesting
+  (parentheses, unary signs, powers), :data:`MAX_NUMBER_DIGITS` mantissa digits
+  and :data:`MAX_DECIMAL_EXPONENT` for the ``e`` part of a literal;
+- on the folded result: :data:`MAX_EXPONENT` for the magnitude of any numeric
+  exponent, :data:`MAX_DEGREE` for the total degree of any polynomial part,
+  :data:`MAX_RESULT_BITS` for the numerator and denominator of any exact number
+  (checked before a literal power is computed, so ``((9**64)**64)**64`` is
+  refused cheaply), :data:`MAX_MAGNITUDE_BITS` for the size of any constant
+  (``1e308*x`` is refused: derivatives and sums of such numbers would overflow
+  floats), :data:`MAX_NODES` for the size of the tree and
+  :data:`MAX_EXPANDED_TERMS` for the number of monomials its polynomial
+  expansion could have (``(x_1_1 + ... + x_8_1)**64`` is refused);
+- the whole parse runs within the ambient budget's ``parse`` step
+  (:mod:`bcast.theory.budget`).
+
+Constants are decided exactly (:mod:`bcast.theory.constants`), never by a
+float: each constant node must be provably real (``sqrt(-1)``, ``log(-1)``,
+``(-8)**(1/3)`` and ``sqrt(atan(1e300) - pi/2)`` are refused: J and the gains
+are real-valued) and provably nonzero or provably zero.  A provably zero
+constant becomes the exact 0 (``sin(1)**2 + cos(1)**2 - 1`` parses to 0, so
+``x_1_1/(sin(1)**2 + cos(1)**2 - 1)`` is a division by zero), and so does a
+sum of terms whose constant coefficients of one symbolic part cancel
+(``sin(1)**2*x_1_1 + cos(1)**2*x_1_1 - x_1_1`` parses to 0).  ``floor`` of a
+constant is folded to its exact integer from a rigorous enclosure
+(``floor(exp(1e10))`` is refused as too large instead of being evaluated to
+4e9 digits).  A constant that cannot be decided within
+:data:`bcast.theory.constants.MAX_PRECISION_BITS` bits and an exact proof is
+refused.
 
 Every rejection raises :class:`bcast.errors.InputError` with one line naming the
 offending token or part and its 0-based character position.
 """
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping
 from typing import NamedTuple
@@ -45,13 +69,30 @@ from typing import NamedTuple
 import sympy
 
 from bcast.errors import InputError
+from bcast.theory import constants
+from bcast.theory.budget import Timeout, time_limit
 
+#: Characters of the text.
 MAX_LENGTH = 2000
+#: Nesting of parentheses, unary signs and powers.
 MAX_DEPTH = 50
+#: |numeric exponent| of any power, after folding (``(x**64)**64 = x**4096`` is refused).
 MAX_EXPONENT = 64
+#: Total degree of any polynomial part of the folded result (``x**64*y**64`` has 128).
+MAX_DEGREE = 128
+#: Mantissa digits of a literal.
 MAX_NUMBER_DIGITS = 60
+#: |decimal exponent| of a literal (``1e330``).
 MAX_DECIMAL_EXPONENT = 330
-MAX_RESULT_BITS = 1200  # a little above float range (2**1024), so folding stays cheap
+#: Bits of the numerator and of the denominator of any exact number (about 361 digits).
+MAX_RESULT_BITS = 1200
+#: |constant| <= 2**MAX_MAGNITUDE_BITS (about 1.3e154) for every constant of the folded result, so
+#: Hessian entries and their sums stay far inside float range (2**1024).
+MAX_MAGNITUDE_BITS = 512
+#: Nodes of the folded expression tree.
+MAX_NODES = 20000
+#: Monomials the polynomial expansion of any part could have (``(x_1_1+...+x_400_1)**2`` has 80,200).
+MAX_EXPANDED_TERMS = 100_000
 
 FUNCTIONS: Mapping[str, object] = {
     "sqrt": sympy.sqrt,
@@ -144,9 +185,11 @@ def _number(token: Token) -> sympy.Rational:
         )
     scale = exponent - len(fraction)
     value = int(digits)
-    if scale >= 0:
-        return sympy.Integer(value * 10**scale)
-    return sympy.Rational(value, 10**-scale)
+    number = sympy.Integer(value * 10**scale) if scale >= 0 else sympy.Rational(value, 10**-scale)
+    if abs(number.p) > (number.q << MAX_MAGNITUDE_BITS):
+        raise InputError(f"number '{token.text}' at position {token.pos} exceeds the limit 2**{MAX_MAGNITUDE_BITS} "
+                         "(about 1.3e154)")
+    return number
 
 
 def _exact_bits(value: sympy.Expr) -> int:
@@ -155,13 +198,29 @@ def _exact_bits(value: sympy.Expr) -> int:
     return 0
 
 
-def _is_real_number(value: sympy.Expr) -> bool:
-    """A constant is accepted only when it is real (``sqrt(-1)``, ``log(-1)`` are refused)."""
-    real = value.is_extended_real
-    if real is None:  # undecided by the assumptions: decide from a 30-digit evaluation
-        number = value.evalf(30)
-        real = number.is_extended_real if number.is_Number else None
-    return real is True
+def _shown(value: sympy.Expr, width: int = 40) -> str:
+    text = sympy.sstr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _multisets(items: int, size: int) -> int:
+    """C(items + size - 1, size): the monomials of (a_1 + ... + a_items)**size, capped just above the limit."""
+    if items <= 1 or size <= 0:
+        return 1
+    count = 1
+    for j in range(1, size + 1):
+        count = count * (items + j - 1) // j
+        if count > MAX_EXPANDED_TERMS:
+            return MAX_EXPANDED_TERMS + 1
+    return count
+
+
+class _Shape(NamedTuple):
+    """What the limits read off a node: tree size, polynomial degree, monomials of its expansion."""
+
+    size: int
+    degree: int
+    terms: int
 
 
 class _Parser:
@@ -171,6 +230,8 @@ class _Parser:
         self.depth = 0
         self.symbols = symbols
         self.functions = functions
+        self.shapes: dict = {}  # node -> _Shape
+        self.decided: dict = {}  # constant node -> its exact value (itself, or 0)
 
     # -- token helpers -------------------------------------------------------------
     @property
@@ -204,15 +265,138 @@ class _Parser:
     def leave(self) -> None:
         self.depth -= 1
 
-    @staticmethod
-    def checked(value: sympy.Expr, token: Token, what: str) -> sympy.Expr:
+    # -- limits and exact constants ---------------------------------------------
+    def checked(self, value: sympy.Expr, token: Token, what: str) -> sympy.Expr:
+        """``value`` within every limit, its constants decided; a proven-zero constant becomes 0."""
         if value in _UNDEFINED:
             raise InputError(f"{what} is undefined (division by zero or similar) at position {token.pos}")
-        if _exact_bits(value) > MAX_RESULT_BITS:
-            raise InputError(f"{what} at position {token.pos} gives a number larger than {MAX_RESULT_BITS} bits")
-        if value.is_number and not _is_real_number(value):
-            raise InputError(f"{what} at position {token.pos} is not a real number ({sympy.sstr(value)[:40]})")
+        if value.is_Add and not value.is_number:
+            value = self.cancel_zero_coefficients(value, token, what)
+        if value.is_number and not value.is_Rational:
+            value = self.constant(value, token, what)
+        self.shape(value, token, what)
         return value
+
+    def constant(self, value: sympy.Expr, token: Token, what: str) -> sympy.Expr:
+        """A constant node, decided: real, within the size limit, and exactly 0 if it is 0."""
+        if value in self.decided:
+            return self.decided[value]
+        try:
+            decision = constants.decide(value)
+        except constants.NotReal:
+            raise InputError(f"{what} at position {token.pos} is not a real number ({_shown(value)})") from None
+        except constants.TooLarge as reason:
+            raise InputError(f"{what} at position {token.pos} gives a number too large to evaluate "
+                             f"({reason}; limit 2**{MAX_MAGNITUDE_BITS})") from None
+        except constants.Undecided as reason:
+            raise InputError(f"{what} at position {token.pos}: cannot decide the constant {_shown(value)} exactly "
+                             f"({reason})") from None
+        if decision.sign != 0 and constants.magnitude_bits(decision.enclosure) > MAX_MAGNITUDE_BITS:
+            raise InputError(f"{what} at position {token.pos} gives a number larger than 2**{MAX_MAGNITUDE_BITS} "
+                             f"(about 1.3e154): {_shown(value)}")
+        self.decided[value] = decision.value
+        return decision.value
+
+    def cancel_zero_coefficients(self, value: sympy.Expr, token: Token, what: str) -> sympy.Expr:
+        """Drop the terms whose constant coefficients of one symbolic part sum to a proven 0.
+
+        sympy combines only numeric coefficients: ``sin(1)**2*x + cos(1)**2*x - x`` stays
+        three terms although it is 0, and a checker would then see a nonzero gradient.
+        """
+        groups: dict = {}
+        symbols = tuple(value.free_symbols)
+        for term in value.args:
+            coefficient, rest = term.as_independent(*symbols, as_Add=False)
+            groups.setdefault(rest, []).append(coefficient)
+        dropped = []
+        for rest, coefficients in groups.items():
+            if len(coefficients) < 2 or all(c.is_Rational for c in coefficients):
+                continue
+            total = sympy.Add(*coefficients)
+            part = "the constant part" if rest == 1 else f"the coefficient of {_shown(rest, 20)}"
+            if total.is_number and self.constant(total, token, f"{part} of {what}") == 0:
+                dropped.append(rest)
+        if not dropped:
+            return value
+        return sympy.Add(*[term for term in value.args
+                           if term.as_independent(*symbols, as_Add=False)[1] not in dropped])
+
+    def shape(self, node: sympy.Expr, token: Token, what: str) -> _Shape:
+        """The node's size, degree and expansion size, each within its limit (memoised per subtree)."""
+        known = self.shapes.get(node)
+        if known is not None:
+            return known
+        where = f"{what} at position {token.pos}"
+        if node.is_Rational:
+            if _exact_bits(node) > MAX_RESULT_BITS:
+                raise InputError(f"{where} gives a number larger than {MAX_RESULT_BITS} bits")
+            if abs(node.p) > (abs(node.q) << MAX_MAGNITUDE_BITS):
+                raise InputError(f"{where} gives a number larger than 2**{MAX_MAGNITUDE_BITS} (about 1.3e154): "
+                                 f"{_shown(node)}")
+            result = _Shape(1, 0, 1)
+        elif node.is_Atom:
+            result = _Shape(1, 1 if node.is_Symbol else 0, 1)
+        else:
+            if node.is_number and not node.is_Rational and node not in self.decided:
+                self.constant(node, token, what)  # a constant sympy built inside a larger node
+            parts = [self.shape(arg, token, what) for arg in node.args]
+            size = 1 + sum(part.size for part in parts)
+            degree, terms = 0, 1
+            if node.is_Add:
+                degree = max(part.degree for part in parts)
+                terms = min(sum(part.terms for part in parts), MAX_EXPANDED_TERMS + 1)
+            elif node.is_Mul:
+                degree = sum(part.degree for part in parts)
+                terms = math.prod(part.terms for part in parts) if all(
+                    part.terms <= MAX_EXPANDED_TERMS for part in parts) else MAX_EXPANDED_TERMS + 1
+                terms = min(terms, MAX_EXPANDED_TERMS + 1)
+            elif node.is_Pow:
+                base, exponent = parts
+                if node.exp.is_Number and abs(node.exp) > MAX_EXPONENT:
+                    raise InputError(f"{where}: exponent {_shown(node.exp)} after folding exceeds the limit "
+                                     f"{MAX_EXPONENT} ({_shown(node)})")
+                if node.exp.is_Integer:
+                    power = abs(int(node.exp))
+                    degree = power * base.degree
+                    expanded = _multisets(base.terms, power)
+                    if expanded > MAX_EXPANDED_TERMS:
+                        raise InputError(f"{where}: {_shown(node)} would expand to more than {MAX_EXPANDED_TERMS} "
+                                         "terms")
+                    terms = expanded if node.exp > 0 else 1
+            if degree > MAX_DEGREE:
+                raise InputError(f"{where}: total degree {degree} exceeds the limit {MAX_DEGREE}")
+            if terms > MAX_EXPANDED_TERMS:
+                raise InputError(f"{where} would expand to more than {MAX_EXPANDED_TERMS} terms")
+            if size > MAX_NODES:
+                raise InputError(f"{where}: the expression has more than {MAX_NODES} nodes")
+            result = _Shape(size, degree, terms)
+        self.shapes[node] = result
+        return result
+
+    def floor(self, argument: sympy.Expr, token: Token, what: str) -> sympy.Expr:
+        """``floor(argument)``; of a constant, the exact integer from a rigorous enclosure (never sympy's
+        evaluation, which computes every digit of ``floor(exp(1e10))``)."""
+        if not argument.is_number:
+            return self.checked(sympy.floor(argument), token, what)
+        from mpmath import mp
+
+        if argument.is_Rational:
+            return sympy.Integer(argument.p // argument.q)
+        enclosure = None
+        for prec in constants.PRECISIONS:
+            try:
+                enclosure = constants.enclose(argument, prec)
+            except constants.Undecided:
+                continue
+            low, high = (mp.floor(end) for end in constants.endpoints(enclosure))
+            if low == high:
+                return self.checked(sympy.Integer(int(low)), token, what)
+        if enclosure is not None:
+            nearest = sympy.Integer(int(mp.nint(constants.endpoints(enclosure)[0])))
+            if self.constant(argument - nearest, token, what) == 0:
+                return nearest
+        raise InputError(f"{what} at position {token.pos}: cannot decide floor({_shown(argument)}) exactly (the "
+                         "value is too close to an integer)")
 
     # -- grammar ---------------------------------------------------------------------
     def parse(self) -> sympy.Expr:
@@ -230,8 +414,7 @@ class _Parser:
         while self.at_op("+", "-"):
             op = self.advance()
             right = self.term()
-            terms.append(right if op.text == "+" else -right)
-            self.checked(terms[-1], op, f"'{op.text}'")
+            terms.append(self.checked(right if op.text == "+" else -right, op, f"'{op.text}'"))
         if len(terms) == 1:
             return terms[0]
         return self.checked(sympy.Add(*terms), self.tokens[self.index - 1], "sum")
@@ -247,7 +430,7 @@ class _Parser:
                 right = self.checked(sympy.Pow(right, -1), op, f"'{op.text}'")
             value = self.checked(sympy.Mul(value, right), op, f"'{op.text}'")
             if op.text == "//":
-                value = self.checked(sympy.floor(value), op, "'//'")
+                value = self.floor(value, op, "'//'")
         return value
 
     def unary(self) -> sympy.Expr:
@@ -325,7 +508,10 @@ class _Parser:
                 raise InputError(f"unbalanced parenthesis '(' at position {open_paren.pos}")
             raise self.unexpected("')'")
         self.advance()
-        return self.checked(self.functions[name.text](argument), name, f"{name.text}(...)")
+        function = self.functions[name.text]
+        if function is sympy.floor:
+            return self.floor(argument, name, f"{name.text}(...)")
+        return self.checked(function(argument), name, f"{name.text}(...)")
 
     def known_names(self) -> str:
         names = list(self.symbols)
@@ -345,13 +531,23 @@ def parse_expression(
 
     See the module docstring for the grammar and limits.  Raises
     :class:`~bcast.errors.InputError` with a one-line message naming the offending
-    token and its position.
+    token and its position; also when the parse runs out of the ambient budget's
+    ``parse`` step (:func:`bcast.theory.budget.use_budget`).
     """
     if not isinstance(text, str):
         raise InputError(f"expression must be text, got {type(text).__name__}")
     if len(text) > MAX_LENGTH:
         raise InputError(f"expression longer than {MAX_LENGTH} characters ({len(text)})")
-    value = _Parser(text, symbols, functions).parse()
+    try:
+        with time_limit(step="parse") as limit:
+            value = _Parser(text, symbols, functions).parse()
+    except Timeout as timeout:
+        if timeout.token is not limit:
+            raise
+        raise InputError(f"the expression could not be parsed within its budget ({timeout.reason}); simplify it, "
+                         "or raise the budget (--budget SECONDS)") from None
+    except RecursionError:
+        raise InputError("the expression is nested too deeply to parse") from None
     if value.has(*_UNDEFINED):
         raise InputError("expression is undefined (it contains a division by zero or an infinity)")
     return value

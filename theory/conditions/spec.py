@@ -53,5 +53,13 @@ class Condition:
             raise ValueError(f"condition {self.name}: unknown inputs {unknown}; choose among {INPUTS}")
 
     def run(self, inputs: Mapping[str, object]) -> Verdict:
-        """The verdict of ``check`` given only the inputs it needs (``inputs`` may hold more)."""
-        return self.check(**{need: inputs[need] for need in self.needs})
+        """The verdict of ``check`` given only the inputs it needs (``inputs`` may hold more).
+
+        Runs within the ambient budget's ``condition`` limit
+        (:func:`~bcast.theory.conditions.sympy_guard.within_budget`): a check that runs
+        out gives ``unknown`` naming the step and the budget, never a hang.
+        """
+        from bcast.theory.conditions.sympy_guard import within_budget
+
+        arguments = {need: inputs[need] for need in self.needs}
+        return within_budget(self.name, lambda: self.check(**arguments))

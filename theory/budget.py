@@ -1,0 +1,405 @@
+"""Time and precision budgets for every symbolic step, read from one ambient context.
+
+A :class:`Budget` holds one limit per step kind (:data:`STEPS`): ``parse``,
+``simplify``, ``solve``, ``derivative``, ``interval`` (bisection), ``series``,
+``sympy`` (any other sympy call) and ``condition`` (one condition of Theorem 1
+as a whole), plus ``precision_bits``, the largest working precision any sympy
+``evalf`` may use.  The budget in force is ambient: :func:`use_budget` sets it
+for a block (a :class:`contextvars.ContextVar`, so threads and asyncio tasks
+each see their own), :func:`current_budget` reads it, and every
+:func:`time_limit` called without an explicit number of seconds takes its
+step's limit from it.  ``bcast check --budget SECONDS`` (and ``bcast proofs``)
+run under :func:`budget_for` ``(SECONDS)``.
+
+:func:`time_limit` raises :class:`Timeout` when its block runs past its
+seconds.  It nests: an inner limit never extends an outer one, and a Timeout
+names the limit that ran out (``token``), so an inner handler lets an outer
+budget's Timeout pass.  Timeout derives from BaseException, so the many
+``except Exception`` blocks inside sympy cannot swallow it.
+
+How a runaway step is stopped:
+
+- on the main thread, by SIGALRM (``setitimer``): the handler raises between two
+  bytecodes of whatever Python code runs;
+- on any other thread (signals reach only the main thread), by a watchdog
+  thread that raises the Timeout in the limited thread
+  (``PyThreadState_SetAsyncExc``, CPython), also between two bytecodes.
+
+Neither interrupts one long call into C.  Such calls are kept short by bounding
+their inputs instead: the parser refuses exact numbers beyond
+``MAX_RESULT_BITS`` and constants beyond ``MAX_MAGNITUDE_BITS``
+(:mod:`bcast.theory.parser`), and :func:`cap_precision` makes every sympy
+``evalf`` beyond ``precision_bits`` raise ``PrecisionExhausted`` (sympy's own
+"cannot evaluate" signal) instead of computing, e.g., ``floor(exp(exp(20)))``
+to 7e8 bits in one big-integer multiplication.  With those bounds the longest
+single C call seen is a few milliseconds, so a Timeout arrives within a few
+milliseconds of its deadline (tests/test_budget.py measures it).
+
+This module imports nothing from the rest of bcast except the foundation, and
+sympy only when :func:`cap_precision` is called.
+"""
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import math
+import signal
+import sys
+import threading
+import time
+from typing import NamedTuple
+
+__all__ = [
+    "Budget",
+    "DEFAULT_BUDGET",
+    "DEFAULT_STEP_SECONDS",
+    "STEPS",
+    "Timeout",
+    "budget_for",
+    "cap_precision",
+    "current_budget",
+    "step_of_frame",
+    "time_limit",
+    "use_budget",
+]
+
+#: Seconds of one symbolic step by default; ``--budget SECONDS`` scales every limit by SECONDS / this.
+DEFAULT_STEP_SECONDS = 10.0
+
+
+class Budget(NamedTuple):
+    """Per-step limits (seconds) and the precision cap (bits) of the symbolic work.
+
+    Attributes
+    ----------
+    parse : float
+        Parsing one expression, including the exact decisions on its constants.
+    simplify, solve, derivative, interval, series : float
+        One sympy simplification, equation solve, derivative, interval bisection,
+        series/limit test.
+    sympy : float
+        Any other guarded sympy call (a :func:`time_limit` without a named step).
+    condition : float
+        One condition of Theorem 1 as a whole (all its steps together).
+    precision_bits : int
+        The largest working precision of any sympy ``evalf`` (:func:`cap_precision`).
+    """
+
+    parse: float = DEFAULT_STEP_SECONDS / 2
+    simplify: float = DEFAULT_STEP_SECONDS
+    solve: float = DEFAULT_STEP_SECONDS
+    derivative: float = DEFAULT_STEP_SECONDS
+    interval: float = DEFAULT_STEP_SECONDS
+    series: float = DEFAULT_STEP_SECONDS
+    sympy: float = DEFAULT_STEP_SECONDS
+    condition: float = 3 * DEFAULT_STEP_SECONDS
+    precision_bits: int = 4096
+
+    def seconds(self, step: str) -> float:
+        """The limit of ``step`` (a name of :data:`STEPS`; anything else counts as ``sympy``)."""
+        return float(getattr(self, step)) if step in STEPS else float(self.sympy)
+
+    def scaled(self, factor: float) -> "Budget":
+        """Every time limit multiplied by ``factor`` (the precision cap unchanged)."""
+        return self._replace(**{step: getattr(self, step) * factor for step in STEPS})
+
+    def describe(self) -> dict:
+        """The limits as a JSON-friendly dict."""
+        return dict(self._asdict())
+
+
+#: The step kinds of a :class:`Budget`, each with its own time limit.
+STEPS = ("parse", "simplify", "solve", "derivative", "interval", "series", "sympy", "condition")
+
+#: The limits used when no budget is set.
+DEFAULT_BUDGET = Budget()
+
+_CURRENT: contextvars.ContextVar[Budget] = contextvars.ContextVar("bcast_budget", default=DEFAULT_BUDGET)
+
+
+def current_budget() -> Budget:
+    """The budget in force (:data:`DEFAULT_BUDGET` unless :func:`use_budget` set one)."""
+    return _CURRENT.get()
+
+
+@contextlib.contextmanager
+def use_budget(budget: Budget):
+    """Run the block under ``budget`` (restored afterwards, also on errors)."""
+    if not isinstance(budget, Budget):
+        raise TypeError(f"expected a Budget, got {type(budget).__name__}")
+    token = _CURRENT.set(budget)
+    try:
+        yield budget
+    finally:
+        _CURRENT.reset(token)
+
+
+def budget_for(seconds: float) -> Budget:
+    """The budget of ``--budget SECONDS``: every step gets SECONDS (parse half, a condition three times).
+
+    Raises ValueError unless ``seconds`` is finite and > 0 (the CLI turns it into one line).
+    """
+    seconds = float(seconds)
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"a budget must be a finite number of seconds > 0, got {seconds!r}")
+    return DEFAULT_BUDGET.scaled(seconds / DEFAULT_STEP_SECONDS)
+
+
+# ---------------------------------------------------------------- which step ran out
+
+# sympy entry points, by the step kind they belong to (the outermost sympy frame names the step).
+_STEP_OF_FUNCTION = {
+    "simplify": "simplify", "trigsimp": "simplify", "nsimplify": "simplify", "radsimp": "simplify",
+    "factor": "simplify", "cancel": "simplify", "together": "simplify", "expand": "simplify",
+    "minimal_polynomial": "simplify",
+    "solve": "solve", "linsolve": "solve", "nonlinsolve": "solve", "solveset": "solve", "roots": "solve",
+    "real_roots": "solve", "nroots": "solve", "count_roots": "solve", "intervals": "solve",
+    "diff": "derivative", "gradient_exprs": "derivative", "sparse_hessian": "derivative",
+    "differentiate_program": "derivative", "doit": "derivative",
+    "limit": "series", "is_convergent": "series", "summation": "series", "series": "series",
+    "interval_bounds": "interval",
+    "parse_expression": "parse",
+}
+
+
+def step_of_frame(frame) -> str:
+    """The step a frame stack is in: the outermost sympy entry point (or bcast helper) that has a step kind.
+
+    Used to name the step in "unknown (budget: solve exhausted 10 s)" when the limit that ran
+    out was set around a larger block (a whole condition).
+    """
+    found = None
+    while frame is not None:
+        module = frame.f_globals.get("__name__", "")
+        name = frame.f_code.co_name
+        if (module.startswith("sympy") or module.startswith("bcast")) and name in _STEP_OF_FUNCTION:
+            found = name  # keep walking outwards: the outermost entry point is the step
+        frame = frame.f_back
+    return found or "sympy"
+
+
+# ---------------------------------------------------------------- nested time limits
+
+
+class Timeout(BaseException):
+    """A :func:`time_limit` ran out.
+
+    Attributes: ``step`` (the limit's step kind), ``seconds`` (its length), ``label``
+    (what the limit was set around, e.g. ``"C3"``, or None), ``token`` (the limit
+    itself, so a handler can tell its own Timeout from an outer one's) and ``where``
+    (the step the code was in, :func:`step_of_frame`).  ``reason`` and ``str()`` are
+    ``"budget: solve exhausted 10 s"`` or, for a labelled limit,
+    ``"budget: C3 exhausted 30 s (in solve)"``.
+    """
+
+    def __init__(self, limit: "_Limit", where: str):
+        super().__init__(limit.step, limit.seconds)
+        self.step, self.seconds, self.label, self.token, self.where = (
+            limit.step, limit.seconds, limit.label, limit, where)
+
+    @property
+    def reason(self) -> str:
+        if self.label:
+            return f"budget: {self.label} exhausted {self.seconds:g} s (in {self.where})"
+        return f"budget: {self.where} exhausted {self.seconds:g} s"
+
+    def __str__(self) -> str:
+        return self.reason
+
+
+class _Limit:
+    """One active limit: its deadline (time.monotonic), step kind, seconds, label and thread."""
+
+    __slots__ = ("deadline", "step", "seconds", "label", "thread", "expired", "active")
+
+    def __init__(self, deadline: float, step: str, seconds: float, label: str | None):
+        self.deadline, self.step, self.seconds, self.label = deadline, step, seconds, label
+        self.thread = threading.get_ident()
+        self.expired = False
+        self.active = True
+
+
+_STATE = threading.local()  # per thread: .limits, the active limits, outermost first
+
+
+def _limits() -> list:
+    limits = getattr(_STATE, "limits", None)
+    if limits is None:
+        limits = _STATE.limits = []
+    return limits
+
+
+def _where(limit: _Limit, frame) -> str:
+    named = limit.step in STEPS and limit.step not in ("sympy", "condition") and not limit.label
+    return limit.step if named else step_of_frame(frame)
+
+
+def _expired_limit(limits, now):
+    """The earliest-deadline limit that has passed (outermost on ties), or None."""
+    due = [limit for limit in limits if not limit.expired and limit.deadline <= now]
+    return min(due, key=lambda limit: limit.deadline) if due else None
+
+
+# -- main thread: SIGALRM
+
+
+def _on_alarm(signum, frame):
+    limits = _limits()
+    limit = _expired_limit(limits, time.monotonic())
+    if limit is None:  # an early wake-up: arm again for the rest
+        _arm(limits)
+        return
+    limit.expired = True
+    raise Timeout(limit, _where(limit, frame))
+
+
+def _arm(limits) -> None:
+    """Point the timer at the earliest pending deadline, or disarm it."""
+    pending = [limit.deadline for limit in limits if not limit.expired]
+    if not pending:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        return
+    signal.setitimer(signal.ITIMER_REAL, max(min(pending) - time.monotonic(), 1e-4))
+
+
+# -- other threads: a watchdog thread raises the Timeout asynchronously in the limited thread
+
+_PENDING: dict = {}  # thread ident -> the limit whose Timeout is being delivered to it
+_WATCH_LOCK = threading.Condition()
+_WATCHED: list = []  # active limits of non-main threads
+_WATCHDOG: list = []  # the watchdog thread, once started
+
+
+class _AsyncTimeout(Timeout):
+    """The Timeout delivered into a non-main thread (PyThreadState_SetAsyncExc instantiates it there)."""
+
+    def __init__(self):
+        limit = _PENDING.pop(threading.get_ident(), None)
+        if limit is None:  # pragma: no cover - delivered after its limit ended: cleared by time_limit
+            limit = _Limit(time.monotonic(), "sympy", 0.0, None)
+        super().__init__(limit, _where(limit, sys._getframe(1)))
+
+
+def _async_raise(thread_ident: int) -> bool:
+    try:
+        import ctypes
+
+        set_async = ctypes.pythonapi.PyThreadState_SetAsyncExc
+    except (ImportError, AttributeError):  # pragma: no cover - not CPython
+        return False
+    exception = None if thread_ident < 0 else _AsyncTimeout
+    ident = abs(thread_ident)
+    return set_async(ctypes.c_ulong(ident), None if exception is None else ctypes.py_object(exception)) == 1
+
+
+def _watch() -> None:
+    with _WATCH_LOCK:
+        while True:
+            now = time.monotonic()
+            due = [limit for limit in _WATCHED if limit.active and not limit.expired and limit.deadline <= now]
+            for limit in due:
+                # the outermost due limit of its thread first (an outer budget ends the inner one too)
+                if _PENDING.get(limit.thread) is None:
+                    limit.expired = True
+                    _PENDING[limit.thread] = limit
+                    _async_raise(limit.thread)
+            pending = [limit.deadline for limit in _WATCHED if limit.active and not limit.expired]
+            _WATCH_LOCK.wait(timeout=None if not pending else max(min(pending) - now, 1e-3))
+
+
+def _watch_start(limit: _Limit) -> None:
+    with _WATCH_LOCK:
+        if not _WATCHDOG:
+            thread = threading.Thread(target=_watch, name="bcast-budget-watchdog", daemon=True)
+            _WATCHDOG.append(thread)
+            thread.start()
+        _WATCHED.append(limit)
+        _WATCH_LOCK.notify()
+
+
+def _watch_stop(limit: _Limit) -> None:
+    with _WATCH_LOCK:
+        limit.active = False
+        _WATCHED.remove(limit)
+        if _PENDING.get(limit.thread) is limit:  # raised but not yet delivered: cancel it
+            _PENDING.pop(limit.thread)
+            _async_raise(-limit.thread)
+
+
+def _signals_usable() -> bool:
+    return hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float | None = None, *, step: str = "sympy", label: str | None = None):
+    """Raise :class:`Timeout` if the block runs past ``seconds`` (default: the ambient budget's ``step``).
+
+    Yields the limit: ``except Timeout as t: if t.token is limit: ...`` tells this
+    limit's Timeout from an outer one's.  ``label`` names what the limit is set
+    around (e.g. ``"C3"``) in the Timeout's reason.  Works on any thread (see the
+    module docstring); nested limits never extend outer ones.
+    """
+    if seconds is None:
+        seconds = current_budget().seconds(step)
+    seconds = float(seconds)
+    cap_precision()
+    limits = _limits()
+    limit = _Limit(time.monotonic() + max(seconds, 0.0), step, seconds, label)
+    use_signals = _signals_usable()
+    outermost = not limits
+    previous_handler = None
+    if use_signals and outermost:
+        previous_handler = signal.signal(signal.SIGALRM, _on_alarm)
+    limits.append(limit)
+    try:
+        if use_signals:
+            _arm(limits)
+        else:
+            _watch_start(limit)
+        yield limit
+    finally:
+        limits.remove(limit)
+        if use_signals:
+            if outermost:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(signal.SIGALRM, previous_handler)
+            else:
+                _arm(limits)
+        else:
+            _watch_stop(limit)
+
+
+# ---------------------------------------------------------------- bounded precision
+
+_CAPPED = False
+
+
+def cap_precision() -> None:
+    """Make sympy's ``evalf`` refuse working precisions above the budget's ``precision_bits``.
+
+    sympy evaluates ``floor``/``ceiling`` of a constant at a precision as large as the
+    number's magnitude in bits (``floor(exp(1e10))`` asks for 1.4e10 bits, in single
+    big-integer operations no signal can interrupt).  Past the cap, evalf raises
+    ``PrecisionExhausted``, which sympy treats as "cannot evaluate" (the floor stays
+    unevaluated).  Installed once, when sympy is loaded; a no-op before that.
+    """
+    global _CAPPED
+    if _CAPPED or "sympy" not in sys.modules:
+        return
+    import sympy.core.evalf as evalf_module
+
+    original = evalf_module.evalf
+    exhausted = evalf_module.PrecisionExhausted
+
+    def capped_evalf(x, prec, options):
+        if prec > _CURRENT.get().precision_bits:
+            raise exhausted(f"precision {prec} bits exceeds the budget's {_CURRENT.get().precision_bits} bits")
+        return original(x, prec, options)
+
+    capped_evalf.__wrapped__ = original
+    evalf_module.evalf = capped_evalf
+    for name in ("sympy.polys.polytools", "sympy.polys.numberfields.galois_resolvents"):
+        module = sys.modules.get(name)
+        if module is not None and getattr(module, "evalf", None) is original:
+            module.evalf = capped_evalf
+    _CAPPED = True
