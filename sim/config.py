@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -42,6 +42,17 @@ DEFAULT_BOUND = 1e8
 DEFAULT_RADIUS = 2.0
 #: Refuse configurations whose recorded histories would exceed this size.
 MAX_RECORD_BYTES = 768 * 2**20
+#: Refuse configurations whose estimated peak memory (results, records, gain tables, the
+#: engine's working arrays, the JSON summary) exceeds this size (:func:`estimate_simulation`).
+MAX_SIMULATION_BYTES = 2 * 2**30
+#: Refuse configurations whose work -- runs x (iters + 1) x the elements one cost evaluation of
+#: one state touches (N*n, or N*N*n for eq. (6)'s pairs) -- exceeds this (about an hour at
+#: :data:`WORK_PER_SECOND`).
+MAX_SIMULATION_WORK = 2**38
+#: Elements per second the batched numpy engine handles on the 2-core reference machine
+#: (bench (a): 1526 runs/s x 4001 steps x 12 coordinates ~ 7e7), rounded down: only for the
+#: time shown in a refusal.
+WORK_PER_SECOND = 5e7
 
 #: The simulation defaults, the same from Python and the CLI.
 DEFAULTS = {
@@ -184,6 +195,88 @@ class SimulationConfig:
         return to_jsonable(out)
 
 
+class Estimate(NamedTuple):
+    """Upfront resources of a simulation: peak ``bytes``, ``work`` (elements touched), and the parts of the bytes."""
+
+    bytes: int
+    work: int
+    parts: dict
+
+    @property
+    def seconds(self) -> float:
+        """The work at :data:`WORK_PER_SECOND` (an order of magnitude, not a promise)."""
+        return self.work / WORK_PER_SECOND
+
+
+def state_work(task) -> int:
+    """Elements one evaluation of J at one state touches: the family's ``state_work(N, n)``, else N*n."""
+    rule = getattr(getattr(task, "family", None), "state_work", None)
+    return int(rule(task.N, task.n)) if rule is not None else int(task.N * task.n)
+
+
+def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0, record_cost: bool = True,
+                        record_ahat: bool = True) -> Estimate:
+    """Peak memory and work of a simulation, before anything is allocated (cheap: arithmetic only).
+
+    Bytes, as allocated by :func:`make_config` and the batched engine:
+
+    - ``results``: final positions (runs, N, n) and five per-run arrays;
+    - ``records``: the histories asked for (positions at ``position_steps`` steps, J, ahat);
+    - ``gains``: the a(k), c(k) tables of make_config and the engine's lookup lists
+      (40 bytes per step each);
+    - ``working``: one block of runs (state, memory, update and two perturbation
+      buffers, each at most 64 MiB) and the cost's temporaries (four arrays of
+      ``state_work`` elements per run of the block);
+    - ``summary``: the per-run lists of the JSON summary (300 bytes per run).
+    """
+    R, K, m = int(runs), int(iters), int(task.N * task.n)
+    work_per_state = state_work(task)
+    block = max(1, min(R, 2**15 // max(1, m)))
+    draw_chunk = max(1, min(512, (64 * 2**20) // (8 * block * m)))
+    parts = {
+        "results": R * (8 * m + 42),
+        "records": 8 * R * (position_steps * m + ((K + 1) if record_cost else 0) + ((K // 2) if record_ahat else 0)),
+        "gains": 2 * 48 * K,
+        "working": 8 * block * (12 * m + 4 * work_per_state) + 2 * 8 * draw_chunk * block * m,
+        "summary": 300 * R,
+    }
+    return Estimate(sum(parts.values()), R * (K + 1) * work_per_state, parts)
+
+
+def _mib(count: float) -> str:
+    for unit, size in (("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30)):
+        if count >= size:
+            return f"{count / size:.3g} {unit}"
+    return f"{count / 2**20:.0f} MiB"
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("years", 365 * 86400), ("days", 86400), ("hours", 3600), ("minutes", 60)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.3g} s"
+
+
+def check_simulation_size(task, *, runs: int, iters: int, position_steps: int = 0, record_cost: bool = True,
+                          record_ahat: bool = True, what: str = "the simulation") -> Estimate:
+    """:func:`estimate_simulation`, or InputError (one line naming the limit) beyond the limits."""
+    estimate = estimate_simulation(task, runs=runs, iters=iters, position_steps=position_steps,
+                                   record_cost=record_cost, record_ahat=record_ahat)
+    sizes = f"runs={runs}, iters={iters}, N={task.N}, n={task.n}"
+    if estimate.bytes > MAX_SIMULATION_BYTES:
+        largest = max(estimate.parts, key=estimate.parts.get)
+        raise InputError(
+            f"{what} would need about {_mib(estimate.bytes)} of memory ({sizes}; most for {largest}), over the "
+            f"limit {_mib(MAX_SIMULATION_BYTES)}; use fewer runs (--runs) or steps (--iters), or a smaller N (--N)")
+    if estimate.work > MAX_SIMULATION_WORK:
+        pairs = " x N (eq. (6)'s pairs)" if state_work(task) > task.N * task.n else ""
+        raise InputError(
+            f"{what} would touch {estimate.work:.3g} state elements (runs x (iters+1) x N x n{pairs}; {sizes}), "
+            f"about {_duration(estimate.seconds)}, over the limit {MAX_SIMULATION_WORK:.3g}; use fewer runs (--runs) "
+            "or steps (--iters), or a smaller N (--N)")
+    return estimate
+
+
 def _int_option(name, value, minimum):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
@@ -207,6 +300,18 @@ def _gain_table(name, schedule, iters, positive):
         need = "> 0" if positive else ">= 0"
         raise InputError(f"{name}(k) must be finite and {need}; {name}({j}) = {table[j]!r}")
     return table
+
+
+def _position_count(record_positions, iters) -> int:
+    """How many position steps ``record_positions`` asks for, without building them (an upper bound)."""
+    if record_positions is None or record_positions is False:
+        return 0
+    if record_positions is True or (isinstance(record_positions, str) and record_positions == "all"):
+        return iters + 1
+    try:
+        return min(len(record_positions), iters + 1)
+    except TypeError:
+        return 0  # not a sized collection: _position_steps refuses or counts it
 
 
 def _position_steps(record_positions, iters):
@@ -306,6 +411,9 @@ def make_config(
         stream_key = tuple(_int_option("stream_key entry", v, 0) for v in stream_key)
     except TypeError:
         raise InputError(f"stream_key must be a tuple of non-negative integers, got {stream_key!r}") from None
+    # Sizes first: refuse before the gain tables, records or results are allocated.
+    check_simulation_size(task, runs=runs, iters=iters, position_steps=_position_count(record_positions, iters),
+                          record_cost=record_cost, record_ahat=record_ahat)
     from bcast.theory.gains import as_gains, paper_gains
 
     gains = paper_gains(**task.family.default_gains) if gains is None else as_gains(gains)

@@ -13,8 +13,9 @@ def assignment_success(positions, targets, radius) -> np.ndarray:
     """Each target has exactly one robot within ``radius``: positions (..., N, n) -> bool (...).
 
     A state with a non-finite coordinate is never a success.  Dense distances in
-    blocks of states for small N; a k-d tree per state for large N (so N = 10,000
-    stays within memory).
+    blocks of states for small N; for large N a k-d tree per state, asked for the two
+    nearest robots of each target (so N = 10,000 stays within memory and N = 5,000,000
+    takes seconds, not minutes).
     """
     x = np.asarray(positions, dtype=float)
     p = np.asarray(targets, dtype=float)
@@ -32,7 +33,13 @@ def assignment_success(positions, targets, radius) -> np.ndarray:
         return ok.reshape(batch)
     from scipy.spatial import cKDTree
 
+    # Exactly one robot within radius <=> the nearest is within it and the second nearest is not:
+    # two nearest neighbours per target, O(N log N) however crowded the targets are (counting
+    # every robot in each ball costs O(N^2) when many robots crowd one target).
+    # compact_nodes=False: with shrunk cells, queries far from robots on a curve (the default layout's
+    # arc) took 100 s for N = 1e6; with plain cells 0.4 s, and no slower on uniform or clustered robots.
+    reach = np.nextafter(radius, np.inf)  # the tree's upper bound is strict; "within" includes the radius
     for r in live:
-        counts = cKDTree(flat[r]).query_ball_point(p, radius, return_length=True)
-        ok[r] = bool((counts == 1).all())
+        distances, _ = cKDTree(flat[r], compact_nodes=False).query(p, k=2, distance_upper_bound=reach)
+        ok[r] = bool(np.all(distances[:, 0] <= radius) and not np.any(distances[:, 1] <= radius))
     return ok.reshape(batch)

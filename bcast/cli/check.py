@@ -17,7 +17,9 @@ import numpy as np
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
 from bcast.cli.options import (
+    add_budget_option,
     add_controller_options,
+    budget_from_args,
     add_gain_options,
     add_perturbation_option,
     add_task_options,
@@ -60,6 +62,7 @@ def register(subparsers) -> None:
     parser.add_argument("--iters", type=positive_int, default=C2_DEFAULT_ITERS,
                         help=f"C2 simulation steps K (default {C2_DEFAULT_ITERS})")
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="C2 simulation seed (default 0)")
+    add_budget_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     parser.set_defaults(func=run)
 
@@ -146,6 +149,13 @@ def _domain(box, m: int) -> str:
 
 
 def run(args) -> int:
+    from bcast.theory.budget import use_budget
+
+    with use_budget(budget_from_args(args)):
+        return _run(args)
+
+
+def _run(args) -> int:
     from bcast.theory.conditions import check_all, normalise_box
 
     task = task_from_args(args)

@@ -75,6 +75,27 @@ def positive_float(text: str) -> float:
     return value
 
 
+def add_budget_option(parser: argparse.ArgumentParser) -> None:
+    """``--budget SECONDS``: the time budget of every symbolic step (bcast.theory.budget)."""
+    from bcast.theory.budget import DEFAULT_BUDGET, DEFAULT_STEP_SECONDS
+
+    parser.add_argument(
+        "--budget", metavar="SECONDS", type=positive_float, default=None,
+        help=f"time budget of each symbolic step (simplify, solve, derivative, interval bisection, series test; "
+        f"default {DEFAULT_STEP_SECONDS:g} s); parsing an expression gets half of it and each condition as a whole "
+        f"{DEFAULT_BUDGET.condition / DEFAULT_STEP_SECONDS:g} times it.  A step that runs out gives 'unknown "
+        "(budget: ...)', never a hang",
+    )
+
+
+def budget_from_args(args):
+    """The :class:`bcast.theory.budget.Budget` of ``--budget`` (the default budget when not given)."""
+    from bcast.theory.budget import DEFAULT_BUDGET, budget_for
+
+    seconds = getattr(args, "budget", None)
+    return DEFAULT_BUDGET if seconds is None else budget_for(seconds)
+
+
 def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) -> None:
     from bcast.theory.tasks import TASK_NAMES
 

@@ -14,7 +14,9 @@ import json
 import textwrap
 
 from bcast.cli.options import (
+    add_budget_option,
     add_gain_options,
+    budget_from_args,
     add_perturbation_option,
     add_task_options,
     gains_from_args,
@@ -46,11 +48,19 @@ def register(subparsers) -> None:
     p.add_argument("--runs", type=positive_int, default=4, help="simulated runs (default 4)")
     p.add_argument("--iters", type=positive_int, default=2000, help="steps K per run (default 2000)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the random streams (default 0)")
+    add_budget_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from bcast.theory.budget import use_budget
+
+    with use_budget(budget_from_args(args)):
+        return _run(args)
+
+
+def _run(args) -> int:
     from bcast.proofs_checks.run import check_proofs, to_json
 
     task = task_from_args(args)

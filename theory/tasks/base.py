@@ -119,6 +119,9 @@ class TaskFamily(NamedTuple):
         Largest N whose symbolic J is built (None: only :data:`MAX_EXPRESSION_SYMBOLS` applies).
     symbolic_growth : str
         How the symbolic J grows with N, for the refusal message (``"{N2}"`` is N^2).
+    state_work : callable or None
+        ``state_work(N, n)``: the elements one evaluation of ``cost`` at one state touches,
+        for the simulator's upfront size estimate (None: N*n).
     """
 
     name: str
@@ -137,6 +140,7 @@ class TaskFamily(NamedTuple):
     constant_hessian: Callable[["Task"], Array | None] | None = None
     max_symbolic_N: int | None = None
     symbolic_growth: str = ""
+    state_work: Callable[[int, int], int] | None = None
 
     def resolve_params(self, given: Mapping[str, Any]) -> dict:
         """``given`` keywords (None = not given) validated, with the defaults filled in.

@@ -85,6 +85,7 @@ _SHARED = dict(
     parameters=(LAM,),
     max_symbolic_N=MAX_SYMBOLIC_ROLE_N,
     symbolic_growth="products over N^2 = {N2} pairs",
+    state_work=lambda N, n: N * N * n,  # the N^2 robot/target and robot/robot distances of eq. (6)
 )
 
 FAMILY = TaskFamily(
