@@ -1,20 +1,19 @@
 """``reproduce(out, quick=..., seed=...)``: every numerical result of the paper.
 
 Writes ``report.md``, ``tables.json`` and ``fig4.png`` .. ``fig9.png`` into
-``out``.  The files are built in a temporary directory next to ``out`` and
-only then moved into place, one ``os.replace`` per file with ``report.md``
-last, so a failed or interrupted run leaves an existing report untouched.
+``out``.  ``out`` is checked before computing, and the files are published
+together by :class:`bcast.files.StagedOutput` (report.md last), so a failed or
+interrupted run leaves an existing report untouched.
 """
 from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 import time
 
 import numpy as np
 
+from bcast import files
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
 from bcast.paper_repro import experiments, figures, report
@@ -23,24 +22,18 @@ from bcast.paper_repro.paper_numbers import TABLE1
 
 REPORT = "report.md"
 TABLES = "tables.json"
+#: Every file reproduce writes, in publishing order (report.md last).
+FILES = (*(f"fig{i}.png" for i in range(4, 10)), TABLES, REPORT)
 
 
 def check_out_dir(out) -> str:
-    """The absolute output directory; InputError when it cannot be one."""
-    if not isinstance(out, (str, os.PathLike)) or not str(out).strip():
-        raise InputError(f"--out must be a directory path, got {out!r}")
-    path = os.path.abspath(os.fspath(out))
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise InputError(f"--out {out} exists and is not a directory")
-    parent = os.path.dirname(path)
-    existing = parent
-    while not os.path.exists(existing):
-        existing = os.path.dirname(existing)
-    if not os.path.isdir(existing):
-        raise InputError(f"--out {out}: {existing} is not a directory")
-    if not os.access(existing, os.W_OK | os.X_OK) or (os.path.isdir(path) and not os.access(path, os.W_OK)):
-        raise InputError(f"--out {out} is not writable")
-    return path
+    """The absolute output directory for :data:`FILES`; InputError (one line) when it cannot be one.
+
+    :func:`bcast.files.check_out_dir`: refuses a dangling symlink, a file in place of the
+    directory, a directory (or anything but a regular file) where one of the files goes,
+    and an unwritable directory or parent -- before anything is computed.
+    """
+    return files.check_out_dir(out, FILES)
 
 
 def compute(config: ReproConfig, log=None) -> dict:
@@ -126,7 +119,7 @@ def write_outputs(directory: str, results, config) -> list[str]:
 
 
 def publish(staging: str, out: str, names) -> None:
-    """Move the staged files into out, one os.replace each, report.md last."""
+    """Move the staged files into out, report.md last (:class:`bcast.files.StagedOutput` does it for reproduce)."""
     os.makedirs(out, exist_ok=True)
     ordered = [name for name in names if name != REPORT] + [REPORT]
     for name in ordered:
@@ -134,19 +127,23 @@ def publish(staging: str, out: str, names) -> None:
 
 
 def reproduce(out, *, quick: bool = False, seed: int = 0, log=None) -> dict:
-    """Regenerate the paper's numerical results into ``out``; returns the results."""
+    """Regenerate the paper's numerical results into ``out``; returns the results.
+
+    ``out`` is checked before anything is computed (:func:`check_out_dir`); the files are
+    written into a staging directory beside it and published together
+    (:class:`bcast.files.StagedOutput`: a new directory appears at once, into an existing
+    one report.md moves last), so a failed or interrupted run leaves ``out`` as it was, and
+    a killed run's staging directory is removed by the next run.
+    """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"--seed must be a non-negative integer, got {seed!r}")
-    path = check_out_dir(out)
+    check_out_dir(out)
     config = ReproConfig.make(quick=bool(quick), seed=int(seed))
-    parent = os.path.dirname(path)
-    os.makedirs(parent, exist_ok=True)
-    staging = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.tmp-", dir=parent)
-    try:
-        with np.errstate(all="ignore"):
-            results = compute(config, log)
+    with np.errstate(all="ignore"):
+        results = compute(config, log)
+    with files.StagedOutput(out, FILES) as staging:
         names = write_outputs(staging, results, config)
-        publish(staging, path, names)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        unexpected = set(names) - set(FILES)
+        if unexpected:  # a programming error: FILES must list every file
+            raise RuntimeError(f"reproduce wrote undeclared files {sorted(unexpected)}")
     return results

@@ -48,7 +48,40 @@ DRAWN_SPREAD = 0.1
 #: The parts computed on first use (or given to the constructor).
 LAZY_PARTS = ("modified", "standard", "samples", "taylors", "c4", "omega_box", "ahat_sums", "states", "rng")
 
-__all__ = ["ProofEvidence", "ahat_partial_sums", "DRAWN_STATES", "DRAWN_K_FACTOR", "DRAWN_SPREAD", "LAZY_PARTS"]
+__all__ = ["ProofEvidence", "ahat_partial_sums", "estimate_proof_bytes", "DRAWN_STATES", "DRAWN_K_FACTOR",
+           "DRAWN_SPREAD", "LAZY_PARTS"]
+
+
+def estimate_proof_bytes(task, runs: int, iters: int) -> int:
+    """Peak memory of the evidence, before anything is allocated (arithmetic only).
+
+    Two traces (modified and standard), each about 7 arrays of (runs, iters//2, N, n) with
+    its perturbations; the flat samples of the trajectory and the drawn pairs (6 such
+    arrays); the Taylor data's finite-difference Hessians ((N n)^2 per row, at most
+    ``MAX_HESSIAN_ROWS`` rows, 4 temporaries) unless the Hessian is constant in closed
+    form; the simulation's own results and gain tables.
+    """
+    from bcast.proofs_checks.taylor import MAX_HESSIAN_ROWS
+
+    m = task.N * task.n
+    pairs = runs * (iters // 2) + DRAWN_STATES
+    closed_form = getattr(task.family, "constant_hessian", None) is not None and task.family.name != "expression"
+    hessians = 0 if closed_form else 4 * 8 * m * m * min(pairs, MAX_HESSIAN_ROWS)
+    return 8 * m * (2 * 7 + 6) * pairs + 16 * runs * (iters + 1) * 2 + 2 * 48 * iters + hessians
+
+
+def _check_proof_size(task, runs: int, iters: int) -> None:
+    from bcast.sim.config import MAX_SIMULATION_BYTES, MAX_SIMULATION_WORK, state_work
+
+    size = estimate_proof_bytes(task, runs, iters)
+    shown = f"runs={runs}, iters={iters}, N={task.N}, n={task.n}"
+    if size > MAX_SIMULATION_BYTES:
+        raise InputError(f"the proof checks would need about {size / 2**30:.3g} GiB of memory ({shown}), over the "
+                         f"limit {MAX_SIMULATION_BYTES / 2**30:.3g} GiB; use fewer runs (--runs) or steps (--iters)")
+    work = 2 * runs * (iters + 1) * state_work(task)
+    if work > MAX_SIMULATION_WORK:
+        raise InputError(f"the proof checks would touch {work:.3g} state elements ({shown}), over the limit "
+                         f"{MAX_SIMULATION_WORK:.3g}; use fewer runs (--runs) or steps (--iters)")
 
 
 def _perturbation(perturbation):
@@ -108,6 +141,8 @@ class ProofEvidence:
         self.perturbation = _perturbation(perturbation)
         if iters < 2:
             raise InputError(f"iters must be >= 2 (one pair of steps) for the proof checks, got {iters}")
+        if not given.keys() & {"modified", "standard", "samples"}:
+            _check_proof_size(task, int(runs), int(iters))  # before any trace is allocated
         self.runs, self.iters, self.seed = runs, iters, seed
         self.__dict__.update(given)  # pre-fills the cached properties
 

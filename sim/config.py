@@ -225,21 +225,29 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
     - ``gains``: the a(k), c(k) tables of make_config and the engine's lookup lists
       (40 bytes per step each);
     - ``working``: one block of runs (state, memory, update and two perturbation
-      buffers, each at most 64 MiB) and the cost's temporaries (four arrays of
-      ``state_work`` elements per run of the block);
-    - ``summary``: the per-run lists of the JSON summary (300 bytes per run).
+      buffers, each at most 64 MiB, and the runs' random streams) and the cost's
+      temporaries (four arrays of ``state_work`` elements per run of the block);
+    - ``success``: the role-success distances (blocks of 2**20 robot/target pairs);
+    - ``summary``: the per-run lists of the JSON summary (300 bytes per run);
+    - ``margin``: an eighth on top, for temporaries not itemised.
+
+    Checked against tracemalloc's peak in tests/test_resource_limits.py (bench (d),
+    10,000 runs x 4,000 steps: 656 MiB measured, 711 MiB estimated).
     """
     R, K, m = int(runs), int(iters), int(task.N * task.n)
     work_per_state = state_work(task)
     block = max(1, min(R, 2**15 // max(1, m)))
     draw_chunk = max(1, min(512, (64 * 2**20) // (8 * block * m)))
+    targets = getattr(task, "targets", None) is not None
     parts = {
         "results": R * (8 * m + 42),
         "records": 8 * R * (position_steps * m + ((K + 1) if record_cost else 0) + ((K // 2) if record_ahat else 0)),
         "gains": 2 * 48 * K,
-        "working": 8 * block * (12 * m + 4 * work_per_state) + 2 * 8 * draw_chunk * block * m,
+        "working": 8 * block * (12 * m + 4 * work_per_state) + 2 * 8 * draw_chunk * block * m + 2048 * block,
+        "success": (4 * 8 * 2**20 + 256 * m) if targets else 0,
         "summary": 300 * R,
     }
+    parts["margin"] = sum(parts.values()) // 8  # temporaries not itemised (measured: within 1/8)
     return Estimate(sum(parts.values()), R * (K + 1) * work_per_state, parts)
 
 

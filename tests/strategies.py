@@ -181,6 +181,43 @@ def hostile_text(names):
     return st.builds(insert, grammar_expressions(names).map(lambda t: t[0]), fragments, st.integers(0, 10**6))
 
 
+# ---------------------------------------------------------------- hostile expressions (budgets, issue 10)
+
+
+def _hostile_pieces(names):
+    """Texts inside the grammar that stress the limits: towers, nested exp/floor, huge and hidden numbers."""
+    x = st.sampled_from(list(names))
+    small = st.integers(2, 64)
+    decade = st.integers(1, 330)
+    constant = st.sampled_from(["1", "2", "0.5", "pi", "E", "sqrt(2)"])
+    tower = st.builds(lambda v, es: "(" * len(es) + v + "".join(f"**{e})" for e in es),
+                      x, st.lists(small, min_size=1, max_size=5))
+    nested = st.builds(lambda inner, depth, v: ("floor(exp(" * depth) + inner + "))" * depth + f" + {v}",
+                       st.sampled_from(["1e10", "1e300", "10", "3", "pi*1e100", "-1e300"]), st.integers(1, 3), x)
+    symbolic_nested = st.builds(lambda v, f: f.format(v), x, st.sampled_from(
+        ["floor(exp(floor(exp({0}))))", "exp(exp(exp({0})))", "floor({0})**64", "Abs(floor({0}*1e100))"]))
+    huge = st.builds(lambda d, v, p: f"1e{d}*{v}**{p}", decade, x, small) | st.builds(
+        lambda v, d, p: f"({v}*1e{d})**{p}", x, decade, small)
+    hidden_zero = st.builds(lambda v, c, form: form.format(v=v, c=c), x, constant, st.sampled_from([
+        "{v}/(sin({c})**2 + cos({c})**2 - 1)",
+        "sin({c})**2*{v} + cos({c})**2*{v} - {v}",
+        "{v}**2 + sqrt(atan(1e150) - pi/2)",
+        "{v}**2*(sqrt(2)*sqrt(3) - sqrt(6)) + {v}",
+        "{v}/(sqrt(2) + sqrt(3) - sqrt(5 + 2*sqrt(6)))",
+        "{v}**2 + log(tanh(5000))",
+        "{v}**2 + floor(1 - exp(-1e100))",
+    ]))
+    product = st.builds(lambda v, count: "*".join(f"({v}-{i})" for i in range(1, count + 1)), x, st.integers(8, 14))
+    wide = st.builds(lambda p: "(" + " + ".join(names) + f")**{p}", small)
+    return st.one_of(tower, nested, symbolic_nested, huge, hidden_zero, product, wide)
+
+
+def hostile_expressions(names):
+    """Expression text built from :func:`_hostile_pieces`, alone or joined by + and *: valid grammar, hostile sizes."""
+    piece = _hostile_pieces(names)
+    return st.one_of(piece, st.builds(lambda a, op, b: f"({a}) {op} ({b})", piece, st.sampled_from("+*"), piece))
+
+
 def separated_points(N, n, count, *, avoid=None, cell=10.0, jitter=3.0):
     """Arrays (count * N, n), to split into ``count`` groups of N, of well separated points.
 

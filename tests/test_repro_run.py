@@ -157,6 +157,7 @@ def test_report_is_moved_into_place_last(quick, tmp_path, monkeypatch):
         real_replace(src, dst)
 
     monkeypatch.setattr(run.os, "replace", recording_replace)
+    (tmp_path / "out").mkdir()  # into an existing directory the files move one by one (a new one: one rename)
     run.reproduce(tmp_path / "out", quick=True, seed=0)
     assert moved[-1] == "report.md" and set(moved) == {"report.md", "tables.json", *FIGURES}
 

@@ -36,6 +36,7 @@ __all__ = [
     "Decision",
     "enclose",
     "endpoints",
+    "integer_ends",
     "decide",
     "magnitude_bits",
 ]
@@ -79,6 +80,15 @@ def endpoints(x):
 
     low, high = x._mpi_
     return mp.make_mpf(low), mp.make_mpf(high)
+
+
+def integer_ends(x, *, ceiling: bool = False) -> tuple[int, int]:
+    """floor (or ceiling) of both ends as exact Python ints (mp.floor would round to mp.prec)."""
+    from mpmath.libmp import round_ceiling, round_floor, to_int
+
+    rounding = round_ceiling if ceiling else round_floor
+    low, high = x._mpi_
+    return to_int(low, rounding), to_int(high, rounding)
 
 
 def enclose(expr: sympy.Expr, prec: int):
@@ -170,10 +180,7 @@ def _node(node, memo):
             return -x
         return iv.mpf([0, max(-x.a, x.b)])
     if isinstance(node, (sympy.floor, sympy.ceiling)):
-        from mpmath import mp
-
-        rounding = mp.floor if isinstance(node, sympy.floor) else mp.ceil
-        low, high = (rounding(end) for end in endpoints(x))
+        low, high = integer_ends(x, ceiling=isinstance(node, sympy.ceiling))
         if low == high:
             return iv.mpf(low)
         raise Undecided(f"{type(node).__name__} jumps inside the enclosure of {sympy.sstr(arg)[:60]}")

@@ -378,8 +378,6 @@ class _Parser:
         evaluation, which computes every digit of ``floor(exp(1e10))``)."""
         if not argument.is_number:
             return self.checked(sympy.floor(argument), token, what)
-        from mpmath import mp
-
         if argument.is_Rational:
             return sympy.Integer(argument.p // argument.q)
         enclosure = None
@@ -388,11 +386,11 @@ class _Parser:
                 enclosure = constants.enclose(argument, prec)
             except constants.Undecided:
                 continue
-            low, high = (mp.floor(end) for end in constants.endpoints(enclosure))
+            low, high = constants.integer_ends(enclosure)
             if low == high:
-                return self.checked(sympy.Integer(int(low)), token, what)
+                return self.checked(sympy.Integer(low), token, what)
         if enclosure is not None:
-            nearest = sympy.Integer(int(mp.nint(constants.endpoints(enclosure)[0])))
+            nearest = sympy.Integer(constants.integer_ends(enclosure)[1])
             if self.constant(argument - nearest, token, what) == 0:
                 return nearest
         raise InputError(f"{what} at position {token.pos}: cannot decide floor({_shown(argument)}) exactly (the "

@@ -4,7 +4,11 @@ from __future__ import annotations
 import json
 import sys
 
-from bcast.cli.options import positive_int
+from bcast.cli.options import positive_int, require_memory
+
+#: Peak memory of ``bench --quick`` and of the full bench, rounded up from the measured peak
+#: resident sizes (165 MiB and 717 MiB on the 2-core reference machine): checked upfront.
+BENCH_PEAK_BYTES = {True: 256 * 2**20, False: 1024 * 2**20}
 
 
 def register(subparsers) -> None:
@@ -22,6 +26,8 @@ def register(subparsers) -> None:
 
 
 def run_bench(args) -> int:
+    require_memory(BENCH_PEAK_BYTES[bool(args.quick)], "bcast bench" + (" --quick" if args.quick else ""),
+                   "free some memory" + ("" if args.quick else ", or run bench --quick"))
     from bcast.sim.bench import format_table, run_all
 
     results = run_all(quick=args.quick, repeats=args.repeats, stream=None if args.json else sys.stderr)

@@ -96,6 +96,30 @@ def budget_from_args(args):
     return DEFAULT_BUDGET if seconds is None else budget_for(seconds)
 
 
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def require_memory(needed: int, what: str, advice: str) -> None:
+    """InputError (one line) when ``needed`` bytes exceed the memory available now; silent where unknown.
+
+    For the fixed-size commands (bench, repro), whose every simulation is also inside
+    bcast.sim.config's limits: they are refused upfront on a machine that cannot hold them.
+    """
+    available = available_memory()
+    if available is not None and needed > available:
+        raise InputError(f"{what} needs about {needed / 2**20:.0f} MiB of memory, but only "
+                         f"{available / 2**20:.0f} MiB are available; {advice}")
+
+
 def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) -> None:
     from bcast.theory.tasks import TASK_NAMES
 

@@ -9,7 +9,11 @@ from __future__ import annotations
 import sys
 import time
 
-from bcast.cli.options import nonnegative_int
+from bcast.cli.options import nonnegative_int, require_memory
+
+#: Peak memory of ``repro --quick`` and of the full reproduction, rounded up from the measured
+#: peak resident sizes (190 MiB and 353 MiB on the 2-core reference machine): checked upfront.
+REPRO_PEAK_BYTES = {True: 256 * 2**20, False: 512 * 2**20}
 
 
 def register(subparsers) -> None:
@@ -31,7 +35,9 @@ def run(args) -> int:
     from bcast.paper_repro.paper_numbers import CONTROLLERS
     from bcast.paper_repro.run import check_out_dir, reproduce
 
-    check_out_dir(args.out)  # fail fast on a bad --out, before any computing
+    check_out_dir(args.out)  # the whole destination, before any computing
+    require_memory(REPRO_PEAK_BYTES[bool(args.quick)], "bcast repro" + (" --quick" if args.quick else ""),
+                   "free some memory" + ("" if args.quick else ", or run repro --quick"))
 
     def log(message):
         print(f"bcast repro: {message}", file=sys.stderr)
