@@ -387,6 +387,11 @@ def make_config(
       ``record_ahat``: keep the J and eq. (13) histories; ``progress``: a
       progress bar on stderr.
 
+    Sizes are checked first, before any table, record or result is allocated: an
+    InputError (one line naming the limit) when :func:`estimate_simulation` exceeds
+    :data:`MAX_SIMULATION_BYTES` of memory or :data:`MAX_SIMULATION_WORK` state
+    elements (:func:`check_simulation_size`).
+
     A keyword the chosen controller, feedback or task would ignore (``e``
     without ``"modified"``, ``c_bar`` without ``"cdrm"``, ``q`` without
     ``"quantize"``, ``radius`` without targets, ...) is an InputError, not

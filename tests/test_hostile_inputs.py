@@ -10,7 +10,9 @@ import faulthandler
 import json
 import sys
 import time
+import warnings
 
+import numpy as np
 import pytest
 import sympy
 from hypothesis import given, settings
@@ -38,7 +40,8 @@ def run_case(text):
     start = time.monotonic()
     faulthandler.dump_traceback_later(HARD_STOP, exit=True, file=sys.stderr)
     try:
-        with use_budget(BUDGET):
+        with use_budget(BUDGET), warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")  # as bcast check does: numeric warnings are data, never output
             try:
                 task = task_from_expression(text, N=1, n=2)
             except InputError as error:

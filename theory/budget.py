@@ -31,9 +31,10 @@ their inputs instead: the parser refuses exact numbers beyond
 (:mod:`bcast.theory.parser`), and :func:`cap_precision` makes every sympy
 ``evalf`` beyond ``precision_bits`` raise ``PrecisionExhausted`` (sympy's own
 "cannot evaluate" signal) instead of computing, e.g., ``floor(exp(exp(20)))``
-to 7e8 bits in one big-integer multiplication.  With those bounds the longest
-single C call seen is a few milliseconds, so a Timeout arrives within a few
-milliseconds of its deadline (tests/test_budget.py measures it).
+to 7e8 bits in one big-integer multiplication.  With those bounds a Timeout
+arrived within 5 ms of its deadline in every case measured (conditions of long
+products, nested exponentials, degree-64 polynomials); tests/test_budget.py
+checks 0.5 s on a loaded machine.
 
 This module imports nothing from the rest of bcast except the foundation, and
 sympy only when :func:`cap_precision` is called.
@@ -163,7 +164,8 @@ _STEP_OF_FUNCTION = {
 
 
 def step_of_frame(frame) -> str:
-    """The step a frame stack is in: the outermost sympy entry point (or bcast helper) that has a step kind.
+    """The step a frame stack is in: the kind of its outermost sympy entry point (or bcast helper) that
+    has one, with the function when it is not the kind's name (``"solve (real_roots)"``).
 
     Used to name the step in "unknown (budget: solve exhausted 10 s)" when the limit that ran
     out was set around a larger block (a whole condition).
@@ -175,7 +177,10 @@ def step_of_frame(frame) -> str:
         if (module.startswith("sympy") or module.startswith("bcast")) and name in _STEP_OF_FUNCTION:
             found = name  # keep walking outwards: the outermost entry point is the step
         frame = frame.f_back
-    return found or "sympy"
+    if found is None:
+        return "sympy"
+    kind = _STEP_OF_FUNCTION[found]
+    return kind if kind == found else f"{kind} ({found})"
 
 
 # ---------------------------------------------------------------- nested time limits

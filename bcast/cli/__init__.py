@@ -7,10 +7,8 @@ module of :mod:`bcast.cli` listed in :data:`SUBCOMMAND_MODULES`, with a
 subcommand module that fails to import is an internal error (exit 1, one
 line), never a quietly missing subcommand.
 """
-from __future__ import annotations
-
-import os
-import signal
+import _signal  # the C module: ``signal`` builds its enums first, milliseconds of an unguarded window
+import os  # already loaded by the interpreter's site
 import sys
 
 
@@ -20,12 +18,14 @@ def _interrupted_while_starting(signum, frame):  # pragma: no cover - exercised 
 
 
 # Ctrl-C while the command is still importing ends quietly, like Ctrl-C later on; only when
-# this process is the bcast command (importing bcast.cli from Python changes nothing).
+# this process is the bcast command (importing bcast.cli from Python changes nothing).  Nothing
+# is imported before the handler is in place: the annotations below need no __future__ import.
 _AS_COMMAND = os.path.basename(sys.argv[0] if sys.argv else "") in ("bcast", "__main__.py") and (
-    signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+    _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler)
 if _AS_COMMAND:
-    signal.signal(signal.SIGINT, _interrupted_while_starting)
+    _signal.signal(_signal.SIGINT, _interrupted_while_starting)
 
+import signal  # noqa: E402
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import warnings  # noqa: E402
@@ -65,10 +65,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_SIGINT_SEEN = []  # set by _interrupt: Ctrl-C arrived, whatever exception it became
+
+
+def _interrupt(signum, frame):
+    _SIGINT_SEEN.append(signum)
+    raise KeyboardInterrupt
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether Ctrl-C caused ``exc``: it arrived (an import in C turns it into an ImportError with no
+    trace of it, e.g. numpy's "PyCapsule_Import could not import module datetime"), or a
+    KeyboardInterrupt is in the chain of causes."""
+    if _SIGINT_SEEN:
+        return True
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if _AS_COMMAND:
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on: KeyboardInterrupt below
+        signal.signal(signal.SIGINT, _interrupt)  # from here on: KeyboardInterrupt below
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -88,6 +111,10 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 128 + signal.SIGPIPE
     except Exception as exc:  # a bug, not bad input: still one line, unless debugging
+        if _interrupted(exc):
+            # Ctrl-C while a C extension was loading: numpy re-raises it as an ImportError
+            print("bcast: interrupted", file=sys.stderr)
+            return 130
         if os.environ.get("BCAST_DEBUG"):
             raise
         message = " ".join(str(exc).split())[:300]

@@ -59,7 +59,6 @@ def within_budget(name: str, check):
     except Timeout as timeout:
         if timeout.token is not limit:
             raise
-        detail = (f"unknown ({timeout.reason}); raise the budget (bcast check --budget SECONDS) "
-                  "for a longer attempt")
+        detail = f"unknown ({timeout.reason}); raise the budget (--budget SECONDS) for a longer attempt"
         return Verdict(name, "unknown", "budget", detail,
                        data={"budget": {"step": timeout.where, "seconds": seconds, "limit": "condition"}})
