@@ -71,13 +71,13 @@ def estimate_proof_bytes(task, runs: int, iters: int) -> int:
 
 
 def _check_proof_size(task, runs: int, iters: int) -> None:
-    from bcast.sim.config import MAX_SIMULATION_BYTES, MAX_SIMULATION_WORK, state_work
+    from bcast.sim.config import MAX_SIMULATION_BYTES, MAX_SIMULATION_WORK, format_bytes, state_work
 
     size = estimate_proof_bytes(task, runs, iters)
     shown = f"runs={runs}, iters={iters}, N={task.N}, n={task.n}"
     if size > MAX_SIMULATION_BYTES:
-        raise InputError(f"the proof checks would need about {size / 2**30:.3g} GiB of memory ({shown}), over the "
-                         f"limit {MAX_SIMULATION_BYTES / 2**30:.3g} GiB; use fewer runs (--runs) or steps (--iters)")
+        raise InputError(f"the proof checks would need about {format_bytes(size)} of memory ({shown}), over the "
+                         f"limit {format_bytes(MAX_SIMULATION_BYTES)}; use fewer runs (--runs) or steps (--iters)")
     work = 2 * runs * (iters + 1) * state_work(task)
     if work > MAX_SIMULATION_WORK:
         raise InputError(f"the proof checks would touch {work:.3g} state elements ({shown}), over the limit "

@@ -251,7 +251,8 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
     return Estimate(sum(parts.values()), R * (K + 1) * work_per_state, parts)
 
 
-def _mib(count: float) -> str:
+def format_bytes(count: float) -> str:
+    """A byte count as MiB, GiB, TiB or PiB (for refusal messages)."""
     for unit, size in (("PiB", 2**50), ("TiB", 2**40), ("GiB", 2**30)):
         if count >= size:
             return f"{count / size:.3g} {unit}"
@@ -274,8 +275,9 @@ def check_simulation_size(task, *, runs: int, iters: int, position_steps: int = 
     if estimate.bytes > MAX_SIMULATION_BYTES:
         largest = max(estimate.parts, key=estimate.parts.get)
         raise InputError(
-            f"{what} would need about {_mib(estimate.bytes)} of memory ({sizes}; most for {largest}), over the "
-            f"limit {_mib(MAX_SIMULATION_BYTES)}; use fewer runs (--runs) or steps (--iters), or a smaller N (--N)")
+            f"{what} would need about {format_bytes(estimate.bytes)} of memory ({sizes}; most for {largest}), "
+            f"over the limit {format_bytes(MAX_SIMULATION_BYTES)}; use fewer runs (--runs) or steps (--iters), "
+            "or a smaller N (--N)")
     if estimate.work > MAX_SIMULATION_WORK:
         pairs = " x N (eq. (6)'s pairs)" if state_work(task) > task.N * task.n else ""
         raise InputError(
