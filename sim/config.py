@@ -227,12 +227,17 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
     - ``working``: one block of runs (state, memory, update and two perturbation
       buffers, each at most 64 MiB, and the runs' random streams) and the cost's
       temporaries (four arrays of ``state_work`` elements per run of the block);
-    - ``success``: the role-success distances (blocks of 2**20 robot/target pairs);
+    - ``success``: the role-success distances (blocks of 2**20 robot/target pairs), or
+      the k-d tree and its two-neighbour query for large N (measured 59 bytes per robot
+      traced, plus the tree's own nodes);
     - ``summary``: the per-run lists of the JSON summary (300 bytes per run);
-    - ``margin``: an eighth on top, for temporaries not itemised.
+    - ``margin``: a sixth on top, for temporaries not itemised.
+
+    The peak counts the larger of ``working`` and ``success`` only (the loop's arrays are
+    freed before the success count).
 
     Checked against tracemalloc's peak in tests/test_resource_limits.py (bench (d),
-    10,000 runs x 4,000 steps: 656 MiB measured, 711 MiB estimated).
+    10,000 runs x 4,000 steps: 656 MiB measured, 700 MiB estimated; consensus at N = 5e6: 650 MiB measured, 1691 MiB estimated).
     """
     R, K, m = int(runs), int(iters), int(task.N * task.n)
     work_per_state = state_work(task)
@@ -244,11 +249,13 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
         "records": 8 * R * (position_steps * m + ((K + 1) if record_cost else 0) + ((K // 2) if record_ahat else 0)),
         "gains": 2 * 48 * K,
         "working": 8 * block * (12 * m + 4 * work_per_state) + 2 * 8 * draw_chunk * block * m + 2048 * block,
-        "success": (4 * 8 * 2**20 + 256 * m) if targets else 0,
+        "success": (4 * 8 * 2**20 + 128 * task.N + 16 * m) if targets else 0,
         "summary": 300 * R,
     }
-    parts["margin"] = sum(parts.values()) // 8  # temporaries not itemised (measured: within 1/8)
-    return Estimate(sum(parts.values()), R * (K + 1) * work_per_state, parts)
+    # the loop's working arrays are freed before the success count: the larger of the two is live
+    peak = sum(parts.values()) - min(parts["working"], parts["success"])
+    parts["margin"] = peak // 6  # temporaries not itemised (measured: within 1/8)
+    return Estimate(peak + parts["margin"], R * (K + 1) * work_per_state, parts)
 
 
 def format_bytes(count: float) -> str:
