@@ -237,7 +237,8 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
     freed before the success count).
 
     Checked against tracemalloc's peak in tests/test_resource_limits.py (bench (d),
-    10,000 runs x 4,000 steps: 656 MiB measured, 700 MiB estimated; consensus at N = 5e6: 650 MiB measured, 1691 MiB estimated).
+    10,000 runs x 4,000 steps: 656 MiB measured, 700 MiB estimated; consensus at N = 5e6:
+    650 MiB measured, 1691 MiB estimated).
     """
     R, K, m = int(runs), int(iters), int(task.N * task.n)
     work_per_state = state_work(task)
