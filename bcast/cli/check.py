@@ -13,17 +13,18 @@ With ``--require``, one line per unmet condition (with its witness) comes first.
 """
 from __future__ import annotations
 
-import json
 import sys
 
 from bcast.cli.options import (
     EXIT_CODES_HELP,
     add_backend_option,
+    add_budget_option,
     add_controller_options,
     add_gain_options,
     add_perturbation_option,
     add_require_options,
     add_task_options,
+    budget_from_args,
     component_options_from_args,
     gains_from_args,
     gains_note,
@@ -70,6 +71,7 @@ def register(subparsers) -> None:
     parser.add_argument("--seed", type=nonnegative_int, default=C2_DEFAULTS["seed"],
                         help=f"C2 simulation seed (default {C2_DEFAULTS['seed']})")
     add_require_options(parser, CONDITIONS.names, "condition")
+    add_budget_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     add_backend_option(parser)
     parser.set_defaults(func=run)
@@ -109,10 +111,17 @@ def _c2(args) -> dict | None:
             raise InputError(f"{given} needs --c2-controller")
         return None
     return {"controller": args.c2_controller, "runs": args.runs, "iters": args.iters, "seed": args.seed,
-            **options}
+            "backend": args.backend, **options}
 
 
 def run(args) -> int:
+    from bcast.theory.budget import use_budget
+
+    with use_budget(budget_from_args(args)):
+        return _run(args)
+
+
+def _run(args) -> int:
     from bcast.api import check
     from bcast.theory.conditions import CONDITIONS
 

@@ -106,6 +106,51 @@ def positive_float(text: str) -> float:
     return value
 
 
+def add_budget_option(parser: argparse.ArgumentParser) -> None:
+    """``--budget SECONDS``: the time budget of every symbolic step (bcast.theory.budget)."""
+    from bcast.theory.budget import DEFAULT_BUDGET, DEFAULT_STEP_SECONDS
+
+    parser.add_argument(
+        "--budget", metavar="SECONDS", type=positive_float, default=None,
+        help=f"time budget of each symbolic step (simplify, solve, derivative, interval bisection, series test; "
+        f"default {DEFAULT_STEP_SECONDS:g} s); parsing an expression gets half of it and each condition as a whole "
+        f"{DEFAULT_BUDGET.condition / DEFAULT_STEP_SECONDS:g} times it.  A step that runs out gives 'unknown "
+        "(budget: ...)', never a hang",
+    )
+
+
+def budget_from_args(args):
+    """The :class:`bcast.theory.budget.Budget` of ``--budget`` (the default budget when not given)."""
+    from bcast.theory.budget import DEFAULT_BUDGET, budget_for
+
+    seconds = getattr(args, "budget", None)
+    return DEFAULT_BUDGET if seconds is None else budget_for(seconds)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def require_memory(needed: int, what: str, advice: str) -> None:
+    """InputError (one line) when ``needed`` bytes exceed the memory available now; silent where unknown.
+
+    For the fixed-size commands (bench, repro), whose every simulation is also inside
+    bcast.sim.config's limits: they are refused upfront on a machine that cannot hold them.
+    """
+    available = available_memory()
+    if available is not None and needed > available:
+        raise InputError(f"{what} needs about {needed / 2**20:.0f} MiB of memory, but only "
+                         f"{available / 2**20:.0f} MiB are available; {advice}")
+
+
 def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) -> None:
     from bcast.theory.tasks import TASK_NAMES
 
