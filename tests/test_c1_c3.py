@@ -210,8 +210,11 @@ def test_c3_consensus_holds_with_eigenvalues_2():
 
 
 def test_c3_degenerate_critical_point_is_never_claimed_nonsingular():
+    # the paper's sufficient condition fails (a singular Hessian), yet C3 holds by Lyapunov's direct method
     result = check_c3(expr_task("x_1_1**4 + x_1_2**2", N=1, n=2))
-    assert result.verdict in ("fails", "unknown")
+    assert result.verdict == "holds"
+    assert sub(result, "asymptotically_stable").verdict == "holds"
+    assert "Lyapunov's direct method" in sub(result, "asymptotically_stable").detail
     nonsingular = sub(result, "hessian_nonsingular")
     assert nonsingular.verdict == "fails"
     assert 0.0 in nonsingular.witness["eigenvalues"]
@@ -231,7 +234,8 @@ def test_c3_exact_failures(text, n):
 
 
 def test_c3_numerical_search_is_never_holds():
-    result = check_c3(expr_task("cos(x_1_1) + x_1_2**2", N=1, n=2))
+    # not polynomial, not separable, not convex: only the numerical search applies
+    result = check_c3(expr_task("cos(x_1_1) + x_1_2**2 + x_1_1*x_1_2/10", N=1, n=2))
     assert result.verdict == "unknown"
     assert "starts" in result.detail
 
@@ -289,7 +293,10 @@ def test_c3_continuum_fails_only_at_the_least_critical_value():
     result = check_c3(expr_task("(x_1_1**2 + x_1_2**2)*(x_1_1**2 + x_1_2**2 - 1)", 1, 2))
     assert result.verdict == "fails"
     assert result.witness["J_on_continuum"] == -0.25
-    assert result.witness["free"] == ["x_1_1"]
+    assert result.witness["kind"] == "hypersurface"
+    assert result.witness["critical_set"] == "2*x_1_1**2 + 2*x_1_2**2 - 1 = 0"
+    x, y = (float(v) for v in result.witness["point_on_continuum"])
+    assert abs(2 * x * x + 2 * y * y - 1) < 1e-15
 
 
 def test_c1_constant_hessian_omega_0_is_rounded_up():

@@ -7,6 +7,7 @@ else raises :class:`Unresolved`, so an enclosure is never silently wrong.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from functools import reduce
 
@@ -14,7 +15,18 @@ import numpy as np
 import sympy
 from mpmath import iv, mp, mpf
 
-__all__ = ["IntervalProgram", "Unresolved", "interval_bounds", "interval_number", "upper_float"]
+__all__ = ["IntervalProgram", "Unresolved", "enclose_constant", "interval_precision", "interval_bounds", "interval_number", "upper_float"]
+
+
+@contextlib.contextmanager
+def interval_precision(bits: int):
+    """Run the enclosed interval evaluations at ``bits`` bits (mpmath.iv has no workprec)."""
+    previous = iv.prec
+    iv.prec = max(int(bits), previous)
+    try:
+        yield
+    finally:
+        iv.prec = previous
 
 
 class Unresolved(Exception):
@@ -99,6 +111,8 @@ class IntervalProgram:
     def _node(self, node, env):
         if node.is_Number or node.is_NumberSymbol:
             return interval_number(node)
+        if isinstance(node, sympy.CRootOf):
+            return _root_enclosure(node)
         args = [self._eval(arg, env) for arg in node.args] if not node.is_Pow else None
         if node.is_Add:
             return reduce(lambda a, b: a + b, args)
@@ -156,6 +170,26 @@ class IntervalProgram:
                 return iv.mpf(lo if isinstance(node, sympy.floor) else lo + 1)
             raise Unresolved(f"{type(node).__name__} jumps inside the enclosure")
         raise Unresolved(f"no interval rule for {type(node).__name__}")
+
+
+def _root_enclosure(root) -> "iv.mpf":
+    """A real algebraic root (CRootOf) enclosed by its exact isolating interval, refined to iv.prec bits."""
+    if not root.is_real:
+        raise Unresolved(f"complex root {root}")
+    tolerance = sympy.Rational(1, 2 ** (iv.prec + 8))
+    centre = root.eval_rational(dx=tolerance, n=max(15, iv.prec // 3))  # |root - centre| <= tolerance
+    return iv.mpf([interval_number(centre - tolerance).a, interval_number(centre + tolerance).b])
+
+
+def enclose_constant(value) -> "iv.mpf":
+    """A rigorous enclosure of a real sympy constant at the current ``iv.prec``.
+
+    Evaluated operation by operation by :class:`IntervalProgram` (rationals, pi, E,
+    algebraic roots by their exact isolating intervals); raises :class:`Unresolved`
+    when an operation leaves its smooth domain or a part has no interval rule.
+    """
+    (box,) = IntervalProgram([sympy.sympify(value)], []).evaluate([])
+    return box
 
 
 def upper_float(value) -> float:

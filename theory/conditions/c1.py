@@ -306,8 +306,13 @@ def check_c1(task, box=None) -> Verdict:
     verified along a sequence approaching them; on a box, interval arithmetic
     (mpmath.iv) over a bisection of the box gives a rigorous omega_0.
     """
+    from bcast.theory.conditions.sums import c1_from_terms
+
     m = task.N * task.n
     box = normalise_box(box, m)
+    structured = c1_from_terms(task, box)
+    if structured is not None:
+        return structured
     if is_polynomial(task.expr, task.symbols):
         return _c1_polynomial(task, box)
     return _c1_general(task, box)

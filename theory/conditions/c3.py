@@ -1,424 +1,470 @@
 """Theorem 1's C3: x* is an asymptotically stable equilibrium of the gradient flow z' = -nabla J(z).
 
-The paper's sufficient condition ("the Hessian must be nonsingular at each x
-with nabla J(x) = 0") is reported as the sub-check ``hessian_nonsingular``.
-Sub-checks of the exact path: ``critical_points_found``, ``gradient_zero``,
-``hessian_nonsingular``, ``minimiser_positive_definite``, ``minimiser_global``;
-the numerical search reports ``critical_points_found``, ``gradient_zero``,
-``minimiser_positive_definite`` (or ``minimiser_differentiable`` at a cone).
+x* is the paper's optimal solution (a global minimiser of J).  Methods, tried in
+order; every "holds" and "fails" rests on exact or rigorous facts only:
+
+1. **sum-structured tasks** (a family's ``terms``, any N; :mod:`.sums`): an
+   exact sparse LDL^T solve of the quadratic J;
+2. **sum of powers of PSD forms centred at one point** (:mod:`.forms`):
+   J - J* = sum_k c_k q_k(x - x*)^(e_k) >= 0, only x* is critical (Euler's
+   identity), V = J - J* is a strict Lyapunov function (Lyapunov's direct
+   method) -- or, with an exponent <= 1/2, J has a cone at its unique minimiser
+   (exact one-sided derivatives): "fails";
+3. **polynomial J**: the exact real critical set (:func:`.critical.real_zeros`,
+   complete or not used); J values compared exactly; the Hessian at the least-J
+   points classified by an exact LDL^T; Lyapunov's indirect method (positive
+   definite Hessian) or direct method (J proved coercive, so the least critical
+   level is J's minimum and, the critical set being finite, each point at that
+   level is an isolated strict minimiser);
+4. **separable periodic J** (:mod:`.periodic`): sympy's complete periodic
+   families of critical points per coordinate;
+5. **strongly convex J**: a rigorous interval enclosure of the Hessian on all of
+   R^{nN} whose Gershgorin discs lie in (0, oo): J has exactly one critical
+   point, its global minimiser, with a positive definite Hessian;
+6. otherwise a numerical search (:mod:`.c3_search`): "unknown", with evidence.
+
+Sub-checks (as applicable): ``critical_points_found``, ``gradient_zero``,
+``hessian_nonsingular`` (the paper's sufficient condition, reported, not
+required), ``minimiser_positive_definite``, ``asymptotically_stable`` (the
+Lyapunov argument), ``minimiser_global``; ``minimiser_differentiable`` at a cone.
 """
 from __future__ import annotations
-
-import math
-import time
 
 import numpy as np
 import sympy
 
-from bcast.theory import codegen
-from bcast.theory.conditions.common import SEED, floats, fmt, is_polynomial, point_text
-from bcast.theory.conditions.singular import singular_bases, zero_point
+from bcast.theory.conditions.c3_search import minimise, numeric_search
+from bcast.theory.conditions.coercive import coercivity
+from bcast.theory.conditions.common import fmt, is_polynomial, point_text, simplified_task
+from bcast.theory.conditions.critical import real_zeros
+from bcast.theory.conditions.exact import compare, definiteness, is_zero, nonsingular
+from bcast.theory.conditions.forms import form_sum
+from bcast.theory.conditions.onesided import kink_at
+from bcast.theory.conditions.periodic import c3_periodic
 from bcast.theory.conditions.spec import Condition
+from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.verdicts import Verdict
 
 __all__ = ["check_c3", "CONDITION"]
 
-_C3_TIME_BUDGET = 20.0  # seconds: safety cap on the numerical search (normally never reached)
-_MAX_ITERATIONS = 300  # BFGS iterations per start of the search for minimisers
-_STATIONARY = 1e-4  # |grad of the scaled objective| * max(1, |x|) below which a local minimiser counts as found
+#: Largest N*n for which C3 reports the float eigenvalues of the exact Hessian (information only).
+EIGENVALUE_REPORT_LIMIT = 400
 
 
-def _exact_eigen_summary(matrix: sympy.Matrix):
-    """(eigenvalues as floats, positive_definite, singular, exact) for a constant symmetric matrix."""
-    m = matrix.shape[0]
-    if matrix.is_diagonal():
-        diag = [matrix[k, k] for k in range(m)]
-        return [float(d) for d in diag], all(d > 0 for d in diag), any(d == 0 for d in diag), True
-    numeric = np.linalg.eigvalsh(np.array(matrix.evalf(), dtype=float))
-    if m <= 12:
-        singular = matrix.det() == 0
-        pd = bool(matrix.is_positive_definite)
-        return [float(v) for v in numeric], pd, singular, True
-    return [float(v) for v in numeric], bool(numeric.min() > 0), False, False
+def _floats(values):
+    return [float(sympy.N(v, 30)) if isinstance(v, sympy.Basic) else float(v) for v in values]
 
 
-def _critical_points_exact(task):
-    """Exact real critical points of a polynomial J: (points, continuum_witness) or None (not attempted)."""
-    expr, symbols = task.expr, list(task.symbols)
-    gradient = list(task.symbolic_gradient)
-    degrees = [sympy.Poly(g, *symbols).total_degree() if g != 0 else 0 for g in gradient]
-    if max(degrees, default=0) <= 1:
-        solutions = sympy.linsolve(gradient, symbols)
-        solutions = list(solutions)
-        if not solutions:
-            return [], None
-        (solution,) = solutions
-        free = sorted(set().union(*[v.free_symbols for v in solution]), key=str)
-        if free:
-            a = [v.xreplace({f: 0 for f in free}) for v in solution]
-            b = [v.xreplace({f: 1 for f in free}) for v in solution]
-            return [a], {"critical_set": [sympy.sstr(v) for v in solution], "free": [str(f) for f in free],
-                         "point_a": [float(v) for v in a], "point_b": [float(v) for v in b]}
-        return [list(solution)], None
-    if len(symbols) == 1:  # univariate: exact real roots, complete
-        roots = sympy.Poly(gradient[0], symbols[0]).real_roots()
-        return [[r] for r in dict.fromkeys(roots)], None
-    if len(symbols) > 2 or max(degrees) > 4:
+def _eigenvalues(matrix):
+    """Float eigenvalues of an exact symmetric matrix: information only, never a decision."""
+    if len(matrix) > EIGENVALUE_REPORT_LIMIT:
         return None
-    try:
-        solutions = sympy.solve(gradient, symbols, dict=True)
-    except (NotImplementedError, ValueError, TypeError):
-        return None
-    points, continua = [], []
-    for solution in solutions:
-        if len(solution) < len(symbols) or any(v.free_symbols for v in solution.values()):
-            missing = [s for s in symbols if s not in solution]  # the family's free parameters
-            # A real point of the family (free variables at 0): else it may be a complex-only family.
-            at_zero = [sympy.sympify(solution.get(s, s)).xreplace({f: sympy.Integer(0) for f in missing}) for s in symbols]
-            if not all(v.is_real for v in at_zero):
-                return None
-            continua.append({"critical_set": {str(k): sympy.sstr(v) for k, v in solution.items()},
-                             "free": [str(s) for s in missing], "exact_point": at_zero})
-            continue
-        values = [solution[s] for s in symbols]
-        real = [v.is_real for v in values]
-        if all(real):
-            points.append(values)
-        elif any(r is None for r in real):
-            return None  # realness undecided: leave it to the numerical search
-    if continua:
-        # Exact only when the least critical value is taken on a continuum (and at no isolated
-        # critical point): then every candidate x* has other equilibria arbitrarily close.
-        # Otherwise (an isolated critical point as low as any continuum) leave it to the search.
-        def value(point):
-            return sympy.simplify(expr.xreplace(dict(zip(symbols, point))))
-
-        lowest = min(continua, key=lambda c: float(sympy.N(value(c["exact_point"]))))
-        level = value(lowest["exact_point"])
-        if all((level - value(p)).is_negative is True for p in points):
-            witness = {k: v for k, v in lowest.items() if k != "exact_point"}
-            witness["point_on_continuum"] = [float(v) for v in lowest["exact_point"]]
-            witness["J_on_continuum"] = float(sympy.N(level))
-            return points, witness
-        return None
-    return points, None
+    array = np.array([[float(sympy.N(v, 20)) if isinstance(v, sympy.Basic) else float(v) for v in row]
+                      for row in matrix], dtype=float)
+    if array.size and np.allclose(array, np.diag(np.diag(array)), rtol=0, atol=0):
+        return [float(v) for v in np.diag(array)]
+    return [float(v) for v in np.linalg.eigvalsh(array)]
 
 
-def _c3_exact(task, found) -> Verdict:
-    expr, symbols = task.expr, list(task.symbols)
-    points, continuum = found
-    method = "exact: sympy solve of nabla J = 0 (polynomial J)"
-    if continuum is not None:
-        witness = continuum
-        level = continuum.get("J_on_continuum")
-        detail = ("the critical points form a continuum (free " + ", ".join(continuum["free"])
-                  + ("" if level is None else f"; the least critical value J = {fmt(level)} is taken on it")
-                  + "): every candidate x* has other equilibria of z' = -nabla J(z) arbitrarily close, "
-                  "so none is asymptotically stable")
-        checks = (Verdict("critical_points_found", "fails", method, detail, witness=witness),)
-        return Verdict("C3", "fails", method, detail, checks=checks, witness=witness)
-    if not points:
-        detail = "nabla J = 0 has no real solution: the gradient flow has no equilibrium x*"
-        checks = (Verdict("critical_points_found", "fails", method, detail),)
-        return Verdict("C3", "fails", method, detail, checks=checks)
-    entries = task.symbolic_hessian
-    m = len(symbols)
+def _eig_text(eigenvalues):
+    if not eigenvalues:
+        return "n/a"
+    return ", ".join(fmt(v) for v in sorted(set(round(v, 12) for v in eigenvalues)))
 
-    def hessian_at(point):
-        values = dict(zip(symbols, point))
-        H = sympy.zeros(m, m)
-        for (r, c), e in entries.items():
-            H[r, c] = H[c, r] = sympy.nsimplify(e.xreplace(values)) if e.free_symbols else e
-        return H
 
-    costs = [expr.xreplace(dict(zip(symbols, p))) for p in points]
-    best = min(range(len(points)), key=lambda k: float(sympy.N(costs[k])))
-    x_star = points[best]
-    grad_values = [sympy.simplify(g.xreplace(dict(zip(symbols, x_star)))) for g in task.symbolic_gradient]
-    eig, pd, singular, exact = _exact_eigen_summary(hessian_at(x_star))
-    star = [float(sympy.N(v)) for v in x_star]
-    info = {"x_star": star, "J_at_x_star": float(sympy.N(costs[best])), "hessian_eigenvalues": eig,
-            "critical_points": [[float(sympy.N(v)) for v in p] for p in points]}
+def _hessian_at(task, point):
+    values = dict(zip(task.symbols, point))
+    m = len(task.symbols)
+    H = [[sympy.Integer(0)] * m for _ in range(m)]
+    for (r, c), e in task.symbolic_hessian.items():
+        value = sympy.expand(e.xreplace(values)) if e.free_symbols else e
+        H[r][c] = H[c][r] = value
+    return H
+
+
+def _definiteness_verdict(definite, eigenvalues, star) -> Verdict:
+    method = "exact LDL^T (Sylvester's law of inertia)"
+    text = _eig_text(eigenvalues)
+    if definite.kind == "positive definite":
+        return Verdict("minimiser_positive_definite", "holds", method,
+                       f"Hessian at x* positive definite (exact pivots > 0; float eigenvalues {text}): "
+                       "-nabla^2 J(x*) is Hurwitz (Lyapunov's indirect method)",
+                       data={"pivots": [sympy.sstr(p) for p in definite.pivots]})
+    if definite.kind == "not positive semidefinite":
+        witness = {"x_star": star, "v": [sympy.sstr(v) for v in definite.negative_vector],
+                   "vHv": sympy.sstr(definite.negative_value)}
+        return Verdict("minimiser_positive_definite", "fails", method,
+                       f"v^T H v = {sympy.sstr(definite.negative_value)} < 0 exactly for v = "
+                       f"({', '.join(sympy.sstr(v) for v in definite.negative_vector)}): a saddle, not a minimum",
+                       witness=witness)
+    if definite.kind == "positive semidefinite":
+        return Verdict("minimiser_positive_definite", "unknown", method,
+                       f"Hessian at x* positive semidefinite and singular (null vector "
+                       f"({', '.join(sympy.sstr(v) for v in definite.null_vector)})): the second-order test is "
+                       "inconclusive")
+    return Verdict("minimiser_positive_definite", "unknown", method, "the signs of the pivots were not decided")
+
+
+def _nonsingular_verdict(H, eigenvalues, star) -> Verdict:
+    decided = nonsingular(H)
+    text = _eig_text(eigenvalues)
+    if decided is None:
+        return Verdict("hessian_nonsingular", "unknown", "exact determinant", "the determinant's sign was not "
+                       "decided; the paper's sufficient condition")
+    if decided:
+        return Verdict("hessian_nonsingular", "holds", "exact determinant",
+                       f"Hessian at x* is nonsingular (eigenvalues {text}); the paper's sufficient condition")
+    return Verdict("hessian_nonsingular", "fails", "exact determinant",
+                   f"Hessian at x* is singular (det = 0 exactly; eigenvalues {text}); the paper's sufficient "
+                   "condition -- not necessary: C3 can still hold", witness={"x_star": star, "eigenvalues": eigenvalues})
+
+
+def _global_verdict(task, coercive) -> Verdict:
+    name, method = "minimiser_global", "exact: coercivity of J"
+    if coercive is not None:
+        return Verdict(name, "holds", coercive.method,
+                       "J is coercive, so its minimum is attained at a critical point: the least-J critical points "
+                       "are its global minimisers", data={"certificate": coercive.certificate})
+    expr, symbols = task.expr, task.symbols
+    if is_polynomial(expr, symbols):
+        degree = sympy.Poly(expr, *symbols).total_degree()
+        if degree % 2:
+            return Verdict(name, "unknown", "exact: degree of the polynomial J",
+                           f"J has odd degree {degree}, so it is unbounded below: the least-J critical point is "
+                           "only a local minimiser, and J has no minimiser (the paper's optimal solution x*)")
+    return Verdict(name, "unknown", method, "J is not proven coercive: the least-J critical point is not proven to "
+                   "be the minimiser of J (the paper's optimal solution x*)")
+
+
+# ------------------------------------------------------------------ 2. sums of PSD forms
+
+
+def _c3_forms(task, forms) -> Verdict:
+    symbols = list(task.symbols)
+    method = ("exact: J - J* is a sum of powers (or increasing functions) of PSD quadratic forms in x - x* "
+              "(Lyapunov's direct method)")
+    star = _floats(forms.x_star)
+    certificate = forms.certificate(symbols)
+    data = {"x_star": star, "J_at_x_star": float(sympy.N(forms.J_star, 30)), "critical_points": [star],
+            "certificate": certificate}
+    unique = Verdict("minimiser_global", "holds", method,
+                     "J - J* >= 0 with equality only at x* (the sum of the forms is positive definite, exact "
+                     "pivots): x* is the unique global minimiser")
+    if not forms.differentiable:
+        cones = forms.cone_terms
+        directions = []
+        for term in cones:
+            directions += [[1 if k == r else 0 for k in range(len(symbols))] for r in range(len(symbols))
+                           if term.matrix[r][r] != 0]
+        kink = kink_at(task.expr, symbols, forms.x_star, directions[:3])
+        if kink is None:
+            detail = (f"x* ({point_text(task, star)}) is the unique global minimiser, but a term with exponent <= 1/2 "
+                      f"({cones[0].text}) makes J not differentiable there; the one-sided derivatives were not decided")
+            return Verdict("C3", "unknown", method, detail, checks=(unique,), data=data)
+        witness = {**kink.certificate(), "structure": certificate}
+        detail = (f"x* ({point_text(task, star)}) is the unique global minimiser, and J has a cone there "
+                  f"(term {cones[0].text}): D+(d) = {sympy.sstr(kink.plus)}, D+(-d) = {sympy.sstr(kink.minus)} "
+                  f"along d = ({', '.join(sympy.sstr(v) for v in kink.direction)}), exactly; so nabla J(x*) does not "
+                  "exist and x* is not an equilibrium of z' = -nabla J(z)")
+        differentiable = Verdict("minimiser_differentiable", "fails", "exact one-sided derivatives", detail,
+                                 witness=witness)
+        return Verdict("C3", "fails", method + "; exact one-sided derivatives at x*", detail,
+                       checks=(unique, differentiable), witness=witness, data=data)
     found = Verdict("critical_points_found", "holds", method,
-                 f"{len(points)} real critical point(s), all of nabla J = 0; x* = the one with least J "
-                 f"({point_text(task, star)})")
-    zero = Verdict("gradient_zero", "holds" if all(g == 0 for g in grad_values) else "fails",
-                "exact substitution", "nabla J(x*) = 0 exactly" if all(g == 0 for g in grad_values)
-                else "nabla J(x*) != 0")
-    eig_text = ", ".join(fmt(v) for v in sorted(set(round(v, 12) for v in eig)))
-    how = "exact" if exact else "floating-point eigenvalues"
-    nonsingular = Verdict("hessian_nonsingular", "fails" if singular else ("holds" if exact else "unknown"), how,
-                       f"Hessian at x* is {'singular' if singular else 'nonsingular'} (eigenvalues {eig_text}); "
-                       "the paper's sufficient condition", witness={"x_star": star, "eigenvalues": eig}
-                       if singular else None)
-    if pd and exact:
-        positive = Verdict("minimiser_positive_definite", "holds", how, f"Hessian at x* positive definite "
-                        f"(eigenvalues {eig_text}): -nabla^2 J(x*) is Hurwitz, x* is asymptotically stable "
-                        "(Lyapunov's indirect method)")
-    elif min(eig) < 0 and exact:
-        positive = Verdict("minimiser_positive_definite", "fails", how,
-                        f"Hessian at x* has a negative eigenvalue ({fmt(min(eig))}): x* is an unstable equilibrium",
-                        witness={"x_star": star, "eigenvalues": eig})
-    else:
-        positive = Verdict("minimiser_positive_definite", "unknown", how,
-                        f"Hessian at x* positive semidefinite with eigenvalue 0 (eigenvalues {eig_text}): the "
-                        "second-order test is inconclusive for asymptotic stability")
-    minimal = _global_minimum_check(expr, symbols, linear=continuum is None and _gradient_is_linear(expr, symbols),
-                                    pd=pd and exact)
-    checks = (found, zero, nonsingular, positive, minimal)
-    if any(c.verdict == "fails" for c in (found, zero, positive)):
-        verdict = "fails"
-        detail = next(c.detail for c in (found, zero, positive) if c.verdict == "fails")
-    elif all(c.verdict == "holds" for c in checks):
-        verdict = "holds"
-        detail = (f"unique minimal critical point x* ({point_text(task, star)}), Hessian eigenvalues {eig_text} "
-                  "> 0: asymptotically stable for z' = -nabla J(z)")
-        if len(points) > 1:
-            detail = f"{len(points)} critical points; least-J " + detail[7:]
-    else:
-        verdict = "unknown"
-        cause = next(c for c in (positive, nonsingular, minimal) if c.verdict != "holds")
-        detail = "x* = " + point_text(task, star) + ": " + cause.detail
-    return Verdict("C3", verdict, method, detail, checks=checks, data=info)
+                    "x* is the only critical point: <nabla J(x), x - x*> = 2 (x - x*)^T A (x - x*) + "
+                    "sum_k 2 c_k e_k q_k^(e_k) > 0 for x != x* (Euler's identity)")
+    zero = Verdict("gradient_zero", "holds", "exact: structure", "nabla J(x*) = 0 (every term is stationary at x*)")
+    stable = Verdict("asymptotically_stable", "holds", method,
+                     "V = J - J* > 0 for x != x* and dV/dt = -||nabla J||^2 < 0 for x != x*: x* is (globally) "
+                     "asymptotically stable for z' = -nabla J(z) (Lyapunov's direct method)")
+    checks = [found, zero]
+    twice = all(term.hessian_factor is not None for term in forms.terms)
+    if twice:
+        m = len(symbols)
+        H = [[sympy.expand(2 * forms.quadratic[r][c] + sum(2 * t.hessian_factor * t.matrix[r][c] for t in forms.terms))
+              for c in range(m)] for r in range(m)]
+        eigenvalues = _eigenvalues(H)
+        data["hessian_eigenvalues"] = eigenvalues
+        checks += [_nonsingular_verdict(H, eigenvalues, star),
+                   _definiteness_verdict(definiteness(H), eigenvalues, star)]
+    checks += [stable, unique]
+    detail = (f"unique critical point x* ({point_text(task, star)}), the unique global minimiser "
+              f"(J* = {sympy.sstr(forms.J_star)}): asymptotically stable for z' = -nabla J(z) by Lyapunov's direct "
+              "method with V = J - J*")
+    if twice and data["hessian_eigenvalues"] and min(data["hessian_eigenvalues"]) > 0 and \
+            checks[3].verdict == "holds":
+        detail = (f"unique minimal critical point x* ({point_text(task, star)}), Hessian eigenvalues "
+                  f"{_eig_text(data['hessian_eigenvalues'])} > 0: asymptotically stable for z' = -nabla J(z)")
+    return Verdict("C3", "holds", method, detail, checks=tuple(checks), data=data)
 
 
-def _gradient_is_linear(expr, symbols) -> bool:
-    return sympy.Poly(expr, *symbols).total_degree() <= 2
+# ------------------------------------------------------------------ 3. polynomial J
 
 
-def _top_form_positive_definite(poly, symbols):
-    """True/False/None: is the leading homogeneous form of ``poly`` > 0 away from 0 (exact, <= 2 variables)."""
-    degree = poly.total_degree()
-    if degree % 2:
-        return False
-    used = [s for s in symbols if poly.degree(s) > 0]
-    top = sympy.Add(*[coef * sympy.Mul(*[s**e for s, e in zip(symbols, monom)])
-                      for monom, coef in poly.terms() if sum(monom) == degree])
-    if len(used) == 1:
-        return bool(top.xreplace({used[0]: 1}) > 0) if len(symbols) == 1 else None
-    if len(symbols) != 2 or len(used) != 2:
+def _level(expr, symbols, point):
+    return sympy.expand(expr.xreplace(dict(zip(symbols, point))))
+
+
+def _continuum_level(expr, symbols, continuum):
+    """The exact constant value of J on a continuum, or None if J is not proved constant on it."""
+    if continuum.kind == "family":
+        value = sympy.expand(expr.xreplace(continuum.parametrization))
+        return value if not (value.free_symbols & set(symbols)) else None
+    level = _level(expr, symbols, continuum.point)
+    remainder, _ = guarded(lambda: sympy.reduced(sympy.expand(expr - level), [continuum.polynomial], *symbols)[1])
+    return level if remainder is not None and sympy.expand(remainder) == 0 else None
+
+
+def _least(values):
+    """Indices of the least values (exact ties), or None if a comparison is undecided."""
+    best = [0]
+    for k in range(1, len(values)):
+        sign = compare(values[k], values[best[0]])
+        if sign is None:
+            return None
+        if sign < 0:
+            best = [k]
+        elif sign == 0:
+            best.append(k)
+    return best
+
+
+def _c3_polynomial(task) -> Verdict | None:
+    expr, symbols = task.expr, list(task.symbols)
+    zeros = real_zeros(list(task.symbolic_gradient), symbols)
+    if not zeros.complete:
         return None
-    x, y = symbols
-    t = sympy.Dummy("t")
-    on_lines = top.xreplace({x: 1, y: 0}) > 0 and top.xreplace({x: 0, y: 1}) > 0
-    dehomogenised = sympy.Poly(top.xreplace({x: t, y: 1}), t)
-    return bool(on_lines and dehomogenised.count_roots() == 0)
-
-
-def _separable_coercive(poly, symbols):
-    """True when J = sum_i p_i(x_i) with every p_i of even degree >= 2 and positive leading coefficient."""
-    if any(sum(1 for e in monom if e) > 1 for monom in poly.monoms()):
-        return False
-    for k, s in enumerate(symbols):
-        terms = [(monom[k], coef) for monom, coef in poly.terms() if monom[k] > 0]
-        if not terms:
-            return False
-        degree, lead = max(terms)
-        if degree % 2 or lead <= 0:
-            return False
-    return True
-
-
-def _global_minimum_check(expr, symbols, *, linear: bool, pd: bool) -> Verdict:
-    """Is the least-J critical point the minimiser x* of J (the paper's "optimal solution")?
-
-    Exact arguments only: a quadratic J with positive definite Hessian is strictly
-    convex; a coercive polynomial (positive definite leading form, or a sum of
-    univariate even-degree polynomials with positive leading coefficients)
-    attains its minimum at a critical point, so the least-J point of a complete
-    list of critical points is a global minimiser.
-    """
-    name, method = "minimiser_global", "exact: degree and leading form of the polynomial J"
-    if linear:
-        if pd:
-            return Verdict(name, "holds", method, "J is quadratic with positive definite Hessian: strictly convex, "
-                        "x* is its unique global minimiser")
-        return Verdict(name, "unknown", method, "J is quadratic without a positive definite Hessian")
-    poly = sympy.Poly(expr, *symbols)
-    if poly.total_degree() % 2:
-        return Verdict(name, "unknown", method, f"J has odd degree {poly.total_degree()}, so it is unbounded below: "
-                    "x* is only a local minimiser, and J has no minimiser (the paper's optimal solution x*)")
-    if _separable_coercive(poly, symbols) or _top_form_positive_definite(poly, symbols):
-        return Verdict(name, "holds", method, "J is coercive (positive definite leading form or separable with "
-                    "even-degree, positive-leading parts), so its minimum is attained at a critical point: "
-                    "the least-J critical point is a global minimiser")
-    return Verdict(name, "unknown", method, "J is not proven coercive: the least-J critical point is a strict local "
-                "minimiser, but it is not proven to be the minimiser of J (the paper's optimal solution x*)")
-
-
-def _fd_hessian(task, x, step):
-    m = x.size
-    eye = np.eye(m)
-    X = np.concatenate([x + step * eye, x - step * eye]).reshape(2 * m, task.N, task.n)
-    with np.errstate(all="ignore"):
-        G = np.asarray(task.gradient(X), dtype=float).reshape(2, m, m)
-        H = (G[0] - G[1]) / (2 * step)
-    return 0.5 * (H + H.T)
-
-
-def _kink_at(task, bases, x, compiled_bases, rng):
-    """If x lies on a branch set {u = 0} where J has a cone, the snapped point and one-sided slopes; else None."""
-    symbols = task.symbols
-    scale = max(1.0, float(np.max(np.abs(x))))
-    for (u, kind), value in zip(bases, compiled_bases):
-        if kind != "branch":
-            continue
-        if abs(float(value(x[None, :])[0])) > (1e-6 * scale) ** 2:
-            continue
-        found = zero_point(u, symbols, x, None)
-        if found is None:
-            continue
-        x_s, exact = found
-        J0 = float(np.asarray(task.cost(x_s.reshape(task.N, task.n))))
-        if not math.isfinite(J0):
-            continue
-        h = 1e-7 * scale
-        coords = [k for k, s in enumerate(symbols) if s in u.free_symbols]
-        slopes = []
-        for _ in range(4):
-            d = np.zeros(x.size)
-            d[coords] = rng.standard_normal(len(coords))
-            d /= np.linalg.norm(d)
-            X = np.stack([x_s + h * d, x_s - h * d]).reshape(2, task.N, task.n)
-            Jp, Jm = (float(v) for v in np.asarray(task.cost(X)))
-            slopes.append(((Jp - J0) / h, (Jm - J0) / h))
-        gap = min(a + b for a, b in slopes)  # D+(d) + D+(-d); 0 for a differentiable J
-        level = max(abs(a) + abs(b) for a, b in slopes)
-        cone = all(a > 0 and b > 0 for a, b in slopes)  # J rises both ways: a local minimum on the cone
-        if cone and gap > 1e-3 * level:
-            return {"singular_set": f"{sympy.sstr(u)} = 0", "point": floats(x_s), "point_exact": exact, "J": J0,
-                    "one_sided_slopes": [[float(a), float(b)] for a, b in slopes], "step": h,
-                    "min_slope_sum": float(gap)}
-    return None
-
-
-def _start_count(m: int) -> int:
-    """Deterministic number of starts for m variables: many for small problems, few for large."""
-    return 64 if m <= 4 else 24 if m <= 8 else 8 if m <= 16 else 4
-
-
-def _c3_numeric(task, budget=_C3_TIME_BUDGET) -> Verdict:
-    from scipy.optimize import minimize
-
-    start_time = time.perf_counter()
-    N, n, m = task.N, task.n, task.N * task.n
-    rng = np.random.default_rng(SEED)
-    x0 = np.asarray(task.x0, float).ravel()
-    spread = max(1.0, float(np.ptp(x0)) / 2)
-    centre = x0.mean() if task.targets is None else np.asarray(task.targets, float).mean()
-    count = _start_count(m)
-    starts = [x0] + [centre + spread * rng.standard_normal(m) for _ in range(count - 1)]
-    with np.errstate(all="ignore"):
-        start_costs = np.asarray(task.cost(np.array(starts).reshape(-1, N, n)), dtype=float)
-    use_log = bool(np.all(start_costs[np.isfinite(start_costs)] > 0))
-    level = max(1.0, float(np.nanmax(np.abs(start_costs[np.isfinite(start_costs)]), initial=1.0)))
-
-    def objective(z):
-        x = z.reshape(N, n)
-        with np.errstate(all="ignore"):
-            J = float(np.asarray(task.cost(x)))
-            g = np.asarray(task.gradient(x), dtype=float).ravel()
-        if not (math.isfinite(J) and np.all(np.isfinite(g))) or (use_log and J <= 0):
-            return np.inf, np.zeros(m)
-        return (math.log(J), g / J) if use_log else (J / level, g / level)
-
-    minimisers, tried, capped = [], 0, False
-    for start in starts:
-        if tried >= 2 and time.perf_counter() - start_time > budget:
-            capped = True  # a safety cap only: the start count is fixed, so output is reproducible
-            break
-        if not math.isfinite(objective(start)[0]):
-            continue
-        tried += 1
-        # BFGS: pure numpy (L-BFGS-B's Fortran core is slow here under load, ~ms per iteration)
-        result = minimize(objective, start, jac=True, method="BFGS", options={"maxiter": _MAX_ITERATIONS})
-        if math.isfinite(result.fun):
-            stationarity = float(np.linalg.norm(result.jac)) * max(1.0, float(np.linalg.norm(result.x)))
-            minimisers.append((float(result.fun), result.x, stationarity))
-    scale_text = "log J" if use_log else "J / |J(start)|"
-    method = f"numerical: BFGS on {scale_text} from {tried} deterministic starts (seed {SEED})"
-    bases = singular_bases(task.expr, task.symbols)
-    branch = [(u, kind) for u, kind in bases if kind == "branch"]
-    compiled = [codegen.compile_expression(u, task.symbols) for u, kind in branch]
-    kink_rng = np.random.default_rng(SEED + 1)
-    minimisers.sort(key=lambda item: item[0])
-    distinct = []
-    for value, x, stationarity in minimisers:
-        if any(np.linalg.norm(x - y) <= 1e-3 * max(1.0, np.linalg.norm(y)) for _, y, _ in distinct):
-            continue
-        kink = _kink_at(task, branch, x, compiled, kink_rng) if branch else None
-        if kink is not None or stationarity <= _STATIONARY:
-            distinct.append((value, x, kink))
-    if not distinct:
-        detail = (f"no converged local minimiser found from {tried} starts (J may be unbounded below or "
-                  "undefined along the way)")
-        return Verdict("C3", "unknown", method, detail,
-                           checks=(Verdict("critical_points_found", "unknown", method, detail),))
-    reports, kinks = [], 0
-    for value, x, kink in distinct:
-        J = float(np.asarray(task.cost(x.reshape(N, n))))
-        g = np.asarray(task.gradient(x.reshape(N, n)), dtype=float).ravel()
-        entry = {"point": floats(x), "J": J, "gradient_norm": float(np.linalg.norm(g))}
-        if kink is not None:
-            kinks += 1
-            entry["kink"] = kink
-        else:
-            H = _fd_hessian(task, x, 1e-5 * max(1.0, float(np.max(np.abs(x)))))
-            entry["hessian_eigenvalues"] = floats(np.linalg.eigvalsh(H)) if np.all(np.isfinite(H)) else None
-        reports.append(entry)
-    best = reports[0]
-    data = {"starts": tried, "time_cap_hit": capped, "minimisers": reports}
-    found = Verdict("critical_points_found", "unknown", method,
-                 f"found {len(distinct)} distinct local minimiser(s) from {tried} starts (numerical)")
-    if "kink" in best:
-        kink = best["kink"]
-        detail = (f"the least-J local minimiser found (J = {fmt(best['J'])}, {kinks} of {len(distinct)} found lie "
-                  f"on such sets) sits on {kink['singular_set']}, where J has a cone and is not differentiable "
-                  f"(one-sided slopes D+(d) + D+(-d) >= {fmt(kink['min_slope_sum'])} != 0): x* is not an "
-                  "equilibrium of z' = -nabla J(z), so it cannot be asymptotically stable (minimiser found by "
-                  "sampling, non-differentiability verified at the exact point)")
-        differentiable = Verdict("minimiser_differentiable", "fails",
-                              "one-sided differences of J at the snapped point", detail, witness=kink)
-        checks = (found, differentiable)
-        return Verdict("C3", "fails", method + "; cone test at the minimiser", detail, checks=checks,
-                           witness=kink, data=data)
-    eig = best.get("hessian_eigenvalues")
-    grad_rel = best["gradient_norm"] / max(1.0, abs(best["J"]))
-    zero = Verdict("gradient_zero", "unknown", "numerical", f"||nabla J|| = {fmt(best['gradient_norm'])} at the "
-                "least-J minimiser found (floating point)")
-    if eig is None:
-        detail = "Hessian not finite at the least-J minimiser found"
-        positive = Verdict("minimiser_positive_definite", "unknown", "central differences", detail)
+    method = zeros.method
+    points, continua = list(zeros.points), list(zeros.continua)
+    if not points and not continua:
+        detail = "nabla J = 0 has no real solution: the gradient flow has no equilibrium x*"
+        return Verdict("C3", "fails", method, detail, checks=(Verdict("critical_points_found", "fails", method,
+                                                                       detail),))
+    point_levels = [_level(expr, symbols, p) for p in points]
+    continuum_levels = [_continuum_level(expr, symbols, c) for c in continua]
+    critical_floats = [_floats(p) for p in points]
+    data = {"critical_points": critical_floats,
+            "critical_points_exact": [[sympy.sstr(v) for v in p] for p in points],
+            "continua": [{"set": c.description, "point": [sympy.sstr(v) for v in c.point]} for c in continua]}
+    if any(level is None for level in continuum_levels):
+        detail = "the critical points include a continuum on which J is not proved constant; not decided"
+        return Verdict("C3", "unknown", method, detail, checks=(Verdict("critical_points_found", "holds", method,
+                                                                          detail),), data=data)
+    levels = point_levels + continuum_levels
+    least = _least(levels)
+    if least is None:
+        return Verdict("C3", "unknown", method, "the least critical value was not decided exactly", data=data)
+    on_continuum = [k - len(points) for k in least if k >= len(points)]
+    at_points = [k for k in least if k < len(points)]
+    if on_continuum and at_points:
+        detail = ("the least critical value is taken both on a continuum and at isolated critical points: "
+                  "not decided")
+        return Verdict("C3", "unknown", method, detail, data=data)
+    if on_continuum:
+        continuum = continua[on_continuum[0]]
+        level = continuum_levels[on_continuum[0]]
+        witness = {"critical_set": continuum.description, "free": list(continuum.free),
+                   "kind": continuum.kind, "point_on_continuum": _floats(continuum.point),
+                   "point_on_continuum_exact": [sympy.sstr(v) for v in continuum.point],
+                   "J_on_continuum": float(sympy.N(level, 30)), "J_on_continuum_exact": sympy.sstr(level),
+                   "isolated_critical_levels": [sympy.sstr(v) for v in point_levels]}
+        detail = (f"the critical points form a real continuum ({continuum.description}; exact point "
+                  f"{point_text(task, _floats(continuum.point))}) on which J = {sympy.sstr(level)}, the least "
+                  "critical value (every isolated critical point lies strictly higher, exactly): every candidate x* "
+                  "has other equilibria of z' = -nabla J(z) arbitrarily close, so none is asymptotically stable")
+        checks = (Verdict("critical_points_found", "fails", method, detail, witness=witness),)
+        return Verdict("C3", "fails", method, detail, checks=checks, witness=witness, data=data)
+    coercive = coercivity(expr, symbols)
+    classes = []
+    for k in at_points:
+        H = _hessian_at(task, points[k])
+        classes.append((k, H, definiteness(H)))
+    x_index, H, definite = classes[0]
+    x_star = points[x_index]
+    star = critical_floats[x_index]
+    eigenvalues = _eigenvalues(H)
+    data.update({"x_star": star, "x_star_exact": [sympy.sstr(v) for v in x_star],
+                 "J_at_x_star": float(sympy.N(point_levels[x_index], 30)),
+                 "J_at_x_star_exact": sympy.sstr(point_levels[x_index]), "hessian_eigenvalues": eigenvalues,
+                 "least_level_points": len(at_points)})
+    found = Verdict("critical_points_found", "holds", method,
+                    f"{len(points)} real critical point(s), the complete real solution set of nabla J = 0"
+                    + (f" (and {len(continua)} continuum/continua at higher levels)" if continua else "")
+                    + f"; x* = the one with least J, compared exactly ({point_text(task, star)})")
+    gradient = [is_zero(g.xreplace(dict(zip(symbols, x_star)))) for g in task.symbolic_gradient]
+    if all(g is True for g in gradient):
+        zero = Verdict("gradient_zero", "holds", "exact substitution", "nabla J(x*) = 0 exactly")
+    elif any(g is False for g in gradient):
+        zero = Verdict("gradient_zero", "fails", "exact substitution", "nabla J(x*) != 0 (exact)")
     else:
-        lam_min, lam_max = min(eig), max(eig)
-        text = "positive definite" if lam_min > 1e-8 * max(1.0, abs(lam_max)) else (
-            "near-singular" if lam_min > -1e-8 * max(1.0, abs(lam_max)) else "indefinite")
-        detail = f"numerical Hessian at the least-J minimiser {text} (eigenvalues {fmt(lam_min)} .. {fmt(lam_max)})"
-        positive = Verdict("minimiser_positive_definite", "unknown", "central differences (numerical)", detail)
-    pd_count = sum(bool(r.get("hessian_eigenvalues")) and min(r["hessian_eigenvalues"]) > 0 for r in reports)
-    detail = (f"found {len(distinct)} local minimiser(s) from {tried} starts"
-              + (", all with positive definite numerical Hessian" if pd_count == len(reports) else
-                 f", {pd_count} of them with positive definite numerical Hessian")
-              + f"; least J = {fmt(best['J'])}, relative ||nabla J|| = {fmt(grad_rel)}; numerical evidence "
-              "only, not a proof")
-    return Verdict("C3", "unknown", method, detail, checks=(found, zero, positive), data=data)
+        zero = Verdict("gradient_zero", "unknown", "exact substitution", "nabla J(x*) = 0 not decided exactly")
+    nonsingular_check = _nonsingular_verdict(H, eigenvalues, star)
+    positive = _definiteness_verdict(definite, eigenvalues, star)
+    minimal = _global_verdict(task, coercive)
+    kinds = [c[2].kind for c in classes]
+    if coercive is not None:
+        stable = Verdict("asymptotically_stable", "holds", "Lyapunov's direct method (exact)",
+                         "J is coercive and its real critical set is finite and complete, so the least critical value "
+                         "J* is J's minimum and every point at that level is an isolated strict minimiser: "
+                         "V = J - J* > 0 and dV/dt = -||nabla J||^2 < 0 near x* (x* != other critical points)")
+        if "not positive semidefinite" in kinds:
+            stable = Verdict("asymptotically_stable", "unknown", "exact", "a least-level point has an indefinite "
+                             "Hessian although J is coercive: inconsistent, not decided")
+    elif all(kind == "positive definite" for kind in kinds):
+        stable = Verdict("asymptotically_stable", "holds", "Lyapunov's indirect method (exact)",
+                         "positive definite Hessian at every least-J critical point")
+    elif all(kind == "not positive semidefinite" for kind in kinds):
+        stable = Verdict("asymptotically_stable", "fails", "exact LDL^T",
+                         "every critical point at the least critical value is a saddle (exact negative direction); "
+                         "a global minimiser would be such a point with a positive semidefinite Hessian, so J has no "
+                         "minimiser: there is no optimal x*", witness=positive.witness)
+    else:
+        stable = Verdict("asymptotically_stable", "unknown", "exact LDL^T",
+                         "the second-order test is inconclusive and J is not proven coercive")
+    checks = (found, zero, nonsingular_check, positive, stable, minimal)
+    many = f" ({len(at_points)} global minimisers with the same J, exactly: x* is not unique; each is asymptotically " \
+           "stable)" if len(at_points) > 1 else ""
+    if zero.verdict == "fails":  # the solver returned a non-critical point: never a verdict on J
+        return Verdict("C3", "unknown", method, "internal inconsistency: " + zero.detail, checks=checks, data=data)
+    if stable.verdict == "fails":
+        return Verdict("C3", "fails", method, stable.detail, checks=checks, witness=positive.witness, data=data)
+    if stable.verdict == "holds" and minimal.verdict == "holds" and zero.verdict == "holds":
+        if definite.kind == "positive definite":
+            detail = (f"unique minimal critical point x* ({point_text(task, star)}), Hessian eigenvalues "
+                      f"{_eig_text(eigenvalues)} > 0: asymptotically stable for z' = -nabla J(z)")
+            if len(points) > 1:
+                detail = f"{len(points)} critical points; least-J " + detail[7:]
+        else:
+            detail = (f"x* ({point_text(task, star)}) is an isolated strict global minimiser (J coercive, finite "
+                      "exact critical set): asymptotically stable by Lyapunov's direct method with V = J - J*")
+        return Verdict("C3", "holds", f"{method}; {stable.method}", detail + many, checks=checks, data=data)
+    cause = next(c for c in (stable, minimal) if c.verdict != "holds")
+    return Verdict("C3", "unknown", method, "x* = " + point_text(task, star) + ": " + cause.detail, checks=checks,
+                   data=data)
+
+
+# ------------------------------------------------------------------ 5. strongly convex J
+
+
+def _interval_hessian_whole_space(task):
+    """Interval enclosures of the Hessian entries on [-oo, oo]^m (dict (r, c) -> iv), or None."""
+    from bcast.theory.intervals import IntervalProgram, Unresolved
+
+    m = len(task.symbols)
+    if sympy.count_ops(task.expr) > 400:
+        return None
+    hessian = task.symbolic_hessian
+    keys = sorted(hessian)
+    try:
+        values = IntervalProgram([hessian[k] for k in keys], task.symbols)(np.full(m, -np.inf), np.full(m, np.inf))
+    except Unresolved:
+        return None
+    return dict(zip(keys, values))
+
+
+def _c3_strongly_convex(task) -> Verdict | None:
+    from fractions import Fraction
+
+    m = len(task.symbols)
+    entries = _interval_hessian_whole_space(task)
+    if entries is None:
+        return None
+    # Gershgorin on the interval matrix: lambda_min(H(x)) >= min_r (lo H_rr - sum_{c != r} max |H_rc|) for all x.
+    margins = []
+    for r in range(m):
+        diagonal = entries.get((r, r))
+        if diagonal is None:
+            return None
+        margin = Fraction(float(diagonal.a))
+        for (a, b), value in entries.items():
+            if a != b and r in (a, b):
+                margin -= Fraction(max(abs(float(value.a)), abs(float(value.b))))
+        margins.append(margin)
+    mu = min(margins)
+    # float() of the interval endpoints rounds to nearest: keep a margin of a few ulps
+    if not mu > Fraction(1, 10**12) * (1 + max(abs(float(v.b)) for v in entries.values())):
+        return None
+    minimisers, tried, _, search = minimise(task)
+    approx = [float(v) for v in minimisers[0][1]] if minimisers else None
+    method = "rigorous interval arithmetic (mpmath.iv) on the Hessian over R^{nN}: Gershgorin discs in (0, oo)"
+    certificate = {"mu_lower_bound": float(mu),
+                   "hessian_enclosures": {f"{r + 1},{c + 1}": [float(v.a), float(v.b)] for (r, c), v in
+                                          sorted(entries.items())}}
+    where = f" (located numerically near {point_text(task, approx)})" if approx else ""
+    detail = (f"J is strongly convex on R^{{nN}} (lambda_min(nabla^2 J(x)) >= mu = {fmt(float(mu))} > 0 for every x, "
+              f"rigorous): it has exactly one critical point x*{where}, its unique global minimiser, with a positive "
+              "definite Hessian: asymptotically stable (Lyapunov's indirect method)")
+    checks = (
+        Verdict("critical_points_found", "holds", method, "a strongly convex C^2 function has exactly one critical "
+                "point"),
+        Verdict("minimiser_positive_definite", "holds", method, f"nabla^2 J >= mu I with mu = {fmt(float(mu))} > 0 "
+                "everywhere"),
+        Verdict("asymptotically_stable", "holds", "Lyapunov's indirect method", "positive definite Hessian at x*"),
+        Verdict("minimiser_global", "holds", method, "strongly convex: coercive, unique minimiser"),
+    )
+    data = {"x_star_approx": approx, "x_star_located_by": search if approx else None, "certificate": certificate}
+    return Verdict("C3", "holds", method, detail, checks=checks, data=data)
+
+
+# ------------------------------------------------------------------ dispatch
 
 
 def check_c3(task) -> Verdict:
     """C3: x* is an asymptotically stable equilibrium of z' = -nabla J(z).
 
-    Exact for polynomial J whose gradient system sympy can solve (linear gradients
-    always; up to 3 variables otherwise): ``holds`` when the least-J critical point
-    has a positive definite Hessian; ``fails`` for a continuum of critical points,
-    no critical point, or an unstable x*.  Otherwise multi-start minimisation
-    (deterministic, time-bounded) gives ``unknown``, or ``fails`` when the best
-    minimiser found lies on a cone of J (not differentiable, so not an equilibrium).
+    Methods in the order of the module docstring; the first that decides (or, for
+    polynomial J with a complete exact critical set, reports) gives the verdict.
     """
-    if is_polynomial(task.expr, task.symbols):
-        found = _critical_points_exact(task)
-        if found is not None:
-            return _c3_exact(task, found)
-    return _c3_numeric(task)
+    from bcast.theory.conditions.sums import c3_from_terms
+
+    structured = c3_from_terms(task)
+    if structured is not None:
+        return structured
+    task, note = simplified_task(task)
+    result = _check_c3_symbolic(task)
+    if note:
+        result = result.with_changes(detail=f"{note}; {result.detail}", data={**result.data, "simplified": note})
+    return result
+
+
+def _check_c3_symbolic(task) -> Verdict:
+    expr, symbols = task.expr, task.symbols
+    absent = [s for s in symbols if s not in expr.free_symbols]
+    if absent:
+        return _c3_absent(task, absent)
+    forms = form_sum(expr, symbols)
+    if forms is not None:
+        return _c3_forms(task, forms)
+    reason = ""
+    if is_polynomial(expr, symbols):
+        exact = _attempt(_c3_polynomial, task)
+        if isinstance(exact, Verdict):
+            return exact
+        reason = "the exact real critical set of the polynomial was not decided" + (f" ({exact})" if exact else "")
+    for method in (c3_periodic, _c3_strongly_convex):
+        decided = _attempt(method, task)
+        if isinstance(decided, Verdict):
+            return decided
+    return numeric_search(task, reason=reason)
+
+
+def _attempt(method, task):
+    """A method's Verdict, None (not applicable) or the text of the sympy error that stopped it."""
+    try:
+        return method(task)
+    except Exception as error:  # noqa: BLE001 - a sympy failure makes the method inconclusive, never a verdict
+        return f"{type(error).__name__}: {' '.join(str(error).split())[:120]}"
+
+
+def _c3_absent(task, absent) -> Verdict:
+    names = ", ".join(str(s) for s in absent)
+    detail = (f"J does not depend on {names}: every critical point x lies on the line x + t e of critical points "
+              f"(e the direction of {absent[0]}), so no equilibrium of z' = -nabla J(z) is isolated, none is "
+              "asymptotically stable")
+    witness = {"absent_variables": [str(s) for s in absent]}
+    return Verdict("C3", "fails", "exact: J is constant along a coordinate", detail,
+                   checks=(Verdict("critical_points_found", "fails", "exact", detail, witness=witness),),
+                   witness=witness)
 
 
 CONDITION = Condition(

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SEED", "fmt", "floats", "point_text", "is_polynomial"]
+__all__ = ["SEED", "fmt", "floats", "point_text", "is_polynomial", "with_expression", "simplified_task"]
 
 #: Fixed seed of every sampled search in C1 and C3, so each verdict is reproducible.
 SEED = 20240501
@@ -28,3 +28,34 @@ def point_text(task, point) -> str:
 def is_polynomial(expr, symbols) -> bool:
     """Whether ``expr`` is a polynomial in ``symbols`` (the exact paths of C1 and C3)."""
     return bool(expr.is_polynomial(*symbols))
+
+
+#: Largest operation count of a non-polynomial J that sympy's simplify is tried on.
+SIMPLIFY_MAX_OPS = 80
+
+
+def with_expression(task, expr):
+    """A copy of ``task`` whose symbolic J is ``expr`` (an exact identity of the task's J): derivatives re-derived."""
+    import copy
+
+    twin = copy.copy(task)
+    for cached in ("symbolic_gradient", "symbolic_hessian", "compiled"):
+        twin.__dict__.pop(cached, None)
+    twin.__dict__["expr"] = expr
+    return twin
+
+
+def simplified_task(task):
+    """``(task, note)``: when sympy's simplify rewrites a non-polynomial J exactly into a polynomial, the task
+    with that polynomial (so the exact polynomial methods apply) and a note saying so; else ``(task, "")``."""
+    import sympy
+
+    from bcast.theory.conditions.sympy_guard import guarded
+
+    expr, symbols = task.expr, task.symbols
+    if is_polynomial(expr, symbols) or sympy.count_ops(expr) > SIMPLIFY_MAX_OPS:
+        return task, ""
+    simple, _ = guarded(sympy.simplify, expr)
+    if simple is None or not is_polynomial(simple, symbols):
+        return task, ""
+    return with_expression(task, sympy.expand(simple)), f"J = {sympy.sstr(sympy.expand(simple))[:80]} exactly (sympy simplify)"

@@ -81,6 +81,23 @@ class Parameter(NamedTuple):
     help: str
 
 
+class QuadraticTerm(NamedTuple):
+    """One term of a sum-structured J (the ``terms`` hook of :class:`TaskFamily`):
+
+        weight * || sum_k coefficients[k] * x_{robots[k]} - offset ||^2
+
+    ``robots`` are 0-based robot indices (one or two for consensus and formation),
+    ``coefficients`` small integers, ``offset`` a length-n vector (Fractions, or
+    floats read as the decimals they print as, like :func:`exact`), ``weight`` a
+    positive integer.  The sum of a task's terms is exactly its J.
+    """
+
+    robots: tuple[int, ...]
+    coefficients: tuple[int, ...]
+    offset: tuple
+    weight: int = 1
+
+
 class TaskFamily(NamedTuple):
     """One kind of task: everything that differs between tasks, in one place.
 
@@ -117,6 +134,11 @@ class TaskFamily(NamedTuple):
         constant, else None.  None here: the family's Hessian is never constant.
     max_symbolic_N : int or None
         Largest N whose symbolic J is built (None: only :data:`MAX_EXPRESSION_SYMBOLS` applies).
+    terms : callable or None
+        ``terms(task) -> tuple of QuadraticTerm`` whose sum is exactly J: the structure
+        ``bcast check`` exploits at any N (C1 from the sparse constant Hessian, C3 from an
+        exact sparse solve; :mod:`bcast.theory.conditions.sums`).  None: J is not declared
+        a sum of such terms, and the symbolic limits apply.
     symbolic_growth : str
         How the symbolic J grows with N, for the refusal message (``"{N2}"`` is N^2).
     """
@@ -137,6 +159,7 @@ class TaskFamily(NamedTuple):
     constant_hessian: Callable[["Task"], Array | None] | None = None
     max_symbolic_N: int | None = None
     symbolic_growth: str = ""
+    terms: Callable[["Task"], tuple[QuadraticTerm, ...]] | None = None
 
     def resolve_params(self, given: Mapping[str, Any]) -> dict:
         """``given`` keywords (None = not given) validated, with the defaults filled in.

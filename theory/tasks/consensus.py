@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS
-from bcast.theory.tasks.base import TaskFamily, exact_targets, robot_symbols, squared_distance
+from bcast.theory.tasks.base import QuadraticTerm, TaskFamily, exact_targets, robot_symbols, squared_distance
 
 
 def expr(task):
@@ -39,6 +39,11 @@ def hessian(task, x):
     return out
 
 
+def terms(task):
+    """J as a sum of one term per robot: ||x_i - p_i||^2."""
+    return tuple(QuadraticTerm((i,), (1,), tuple(task.targets[i])) for i in range(task.N))
+
+
 def constant_hessian(task):
     """2I, exactly."""
     return 2.0 * np.eye(task.N * task.n)
@@ -57,4 +62,5 @@ FAMILY = TaskFamily(
     gradient=gradient,
     hessian=hessian,
     constant_hessian=constant_hessian,
+    terms=terms,
 )

@@ -33,10 +33,12 @@ mode (lambda_min ~ 1/(N + 1)) is slower; pass --gains for such runs.
 """
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS
-from bcast.theory.tasks.base import TaskFamily, exact_targets, robot_symbols, squared_distance
+from bcast.theory.tasks.base import QuadraticTerm, TaskFamily, exact_targets, robot_symbols, squared_distance
 
 #: a0 of formation's default gains: the consensus a0 = 2.2 over lambda_min(A) at N = 6, rounded.
 FORMATION_A0 = 15
@@ -81,6 +83,17 @@ def gradient(task, x):
     return out
 
 
+def terms(task):
+    """J as a sum: the anchor ||x_1 - p_1||^2 and one term ||x_i - x_1 - (p_i - p_1)||^2 per robot i >= 2.
+
+    The offsets p_i - p_1 are exact differences of the targets' decimals (as in ``expr``).
+    """
+    p = [[Fraction(repr(float(v))) for v in row] for row in task.targets]
+    anchor = QuadraticTerm((0,), (1,), tuple(p[0]))
+    offsets = tuple(QuadraticTerm((i, 0), (1, -1), tuple(a - b for a, b in zip(p[i], p[0]))) for i in range(1, task.N))
+    return (anchor,) + offsets
+
+
 def constant_hessian(task):
     """H = 2 A (x) I_n, robot-major, exactly (small integers)."""
     return 2.0 * np.kron(coupling(task.N), np.eye(task.n))
@@ -110,4 +123,5 @@ FAMILY = TaskFamily(
     gradient=gradient,
     hessian=hessian,
     constant_hessian=constant_hessian,
+    terms=terms,
 )
