@@ -65,8 +65,22 @@ def test_c1_role_assignment_fails_on_whole_space_with_growing_witness():
 def test_c1_role_assignment_table1_never_holds_without_box():
     result = check_c1(make_task("role-assignment"))
     assert result.verdict == "fails"
-    kinds = {w["kind"] for w in sub(result, "twice_differentiable").witness["sequences"]}
-    assert "singularity" in kinds
+    witnesses = sub(result, "twice_differentiable").witness["sequences"]
+    assert {w["kind"] for w in witnesses} <= {"undefined", "kink", "blow-up"}
+    task = make_task("role-assignment")
+    for witness in witnesses:  # every certificate re-checks independently of the checker
+        import sympy
+
+        point = [sympy.Rational(v) for v in witness["singular_point_exact"]]
+        value = task.expr.xreplace(dict(zip(task.symbols, point)))
+        if witness["kind"] == "undefined":
+            assert value.has(sympy.zoo, sympy.nan) or not value.is_finite
+        if witness["kind"] == "kink":
+            d = [sympy.Rational(v) for v in witness["certificate"]["direction"]]
+            t = sympy.Rational(1, 10**12)
+            plus = (task.expr.xreplace({s: p + t * e for s, p, e in zip(task.symbols, point, d)}) - value) / t
+            minus = (task.expr.xreplace({s: p - t * e for s, p, e in zip(task.symbols, point, d)}) - value) / t
+            assert float(sympy.N(plus + minus, 40)) > 1e-3 * max(1.0, abs(float(sympy.N(plus, 40))))
 
 
 def test_c1_role_assignment_on_box_away_from_singularities_is_a_sound_bound():
@@ -163,13 +177,15 @@ def test_c2_without_evidence_is_unknown():
     assert "not of J alone" in result.detail
 
 
-def test_c2_evidence_divergence_fails_and_bounded_is_unknown():
+def test_c2_evidence_is_never_decisive():
+    # crossing the simulator's divergence bound is not sup ||x(k)|| = oo: C2 stays unknown, evidence stated
     diverged = {"controller": "standard", "runs": 3, "iters": 100, "diverged": [False, True, True],
-                "divergence_step": [-1, 7, 9], "max_abs_state": 1e9}
+                "divergence_step": [-1, 7, 9], "max_abs_state": 1e9, "bound": 1e8}
     result = check_c2(diverged)
-    assert result.verdict == "fails"
-    assert result.detail.startswith("run 1 diverged at step 7")
-    assert result.witness["run"] == 1 and result.witness["step"] == 7
+    assert result.verdict == "unknown"
+    assert result.detail.startswith("left |x| <= 1e+08 by step 9 in 2 of 3 runs (first: run 1 at step 7)")
+    assert result.witness is None
+    assert result.data["runs_left_bound"] == [1, 2] and result.data["steps_left_bound"] == [7, 9]
     bounded = dict(diverged, diverged=[False] * 3, divergence_step=[-1] * 3, max_abs_state=90.0)
     result = check_c2(bounded)
     assert result.verdict == "unknown"
@@ -186,9 +202,9 @@ def test_c2_evidence_from_real_simulations():
     assert evidence["runs"] == 2 and evidence["iters"] == 60
     if any(evidence["diverged"]):
         result = check_c2(evidence)
-        assert result.verdict == "fails"
-        r = result.witness["run"]
-        assert result.witness["step"] == int(standard.divergence_step[r])
+        assert result.verdict == "unknown"
+        r = result.data["runs_left_bound"][0]
+        assert result.data["steps_left_bound"][0] == int(standard.divergence_step[r])
     modified = simulate(task, controller="modified", gains=gains, e=0.5, runs=2, iters=60, seed=0,
                         record_positions=True)
     evidence = c2_evidence_from_simulation(modified)

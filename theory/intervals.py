@@ -74,7 +74,11 @@ class IntervalProgram:
     caller subdivides).  Infinite enclosures raise as well.
     """
 
-    def __init__(self, exprs, symbols):
+    def __init__(self, exprs, symbols, *, closed=False, unbounded=False):
+        # closed=True: also enclose u^p (p > 0) for u >= 0 touching 0 -- the value of a continuous
+        # function, for value bounds only (it is not smooth there, so never for C1's smoothness proofs)
+        self.closed = closed
+        self.unbounded = unbounded  # accept infinite enclosures (e.g. a lower bound of 1 + x^2 on R)
         self.symbols = tuple(symbols)
         self.replacements, self.outputs = sympy.cse(list(exprs), order="none")
 
@@ -103,7 +107,7 @@ class IntervalProgram:
         if node in env:
             return env[node]
         value = self._node(node, env)
-        if not (math.isfinite(float(value.a)) and math.isfinite(float(value.b))):
+        if not self.unbounded and not (math.isfinite(float(value.a)) and math.isfinite(float(value.b))):
             raise Unresolved(f"unbounded enclosure of {sympy.sstr(node)[:60]}")
         env[node] = value
         return value
@@ -126,6 +130,10 @@ class IntervalProgram:
                     raise Unresolved("pole: base of a negative power contains 0")
                 return base ** int(exponent)
             if not base.a > 0:
+                if self.closed and base.a >= 0 and exponent.is_Rational and exponent > 0:
+                    power = float(exponent)
+                    top = _monotone(lambda v: v ** mpf(power), iv.mpf([base.b, base.b]))
+                    return iv.mpf([0, top.b])
                 raise Unresolved("branch: base of a fractional power not bounded away from 0")
             if exponent == sympy.Rational(1, 2):
                 return iv.sqrt(base)

@@ -4,22 +4,30 @@ One module per condition, each ending with its ``CONDITION`` spec
 (:class:`~bcast.theory.conditions.spec.Condition`: name, title, needs, check):
 
 - :mod:`~bcast.theory.conditions.c1`: J is C^2 with bounded Hessian (on R^{nN} or a box);
-- :mod:`~bcast.theory.conditions.c2`: ||x(k)|| < inf (closed loop; simulation evidence can only refute it);
+- :mod:`~bcast.theory.conditions.c2`: ||x(k)|| < inf (closed loop; simulation evidence is reported, never decisive);
 - :mod:`~bcast.theory.conditions.c3`: x* is an asymptotically stable equilibrium of z' = -nabla J(z);
 - :mod:`~bcast.theory.conditions.c4`: the gain schedules a(k), c(k);
 - :mod:`~bcast.theory.conditions.c5`: the perturbation law of beta.
 
-Shared helpers: :mod:`.boxes` (C1's domain), :mod:`.common` (seed, formatting),
-:mod:`.singular` (the singular-set search), :mod:`.sympy_guard` (time limit
-for sympy calls).
+Shared helpers: :mod:`.boxes` (C1's domain), :mod:`.common` (seed, formatting,
+exact simplification), :mod:`.singular` (the singular-set search),
+:mod:`.sympy_guard` (time limit for sympy calls); the exact machinery:
+:mod:`.exact` (signs, comparisons, LDL^T definiteness), :mod:`.critical` (real
+critical sets), :mod:`.forms` and :mod:`.coercive` (Lyapunov's direct method),
+:mod:`.onesided` (kinks), :mod:`.c1_witness` (certified C1 counterexamples),
+:mod:`.hessian_terms` (Hessian bounds on R^{nN}), :mod:`.periodic` (periodic
+families), :mod:`.sums` (sum-structured tasks at swarm size), :mod:`.series`
+(C4's asymptotic comparisons); :mod:`.c3_search` is C3's numerical search.
 
 :data:`CONDITIONS` is the one list of the conditions: a new condition is one
 module plus one entry there.  :func:`check_all` runs them in order, passing
 each check only the inputs its spec ``needs``.
 
 Verdicts (CONTRIBUTING.md): ``holds`` only with a proof (exact symbolic fact,
-rigorous interval bound, exhaustive argument); samples alone give ``unknown``;
-a counterexample found -- even by sampling -- gives ``fails`` with a witness.
+rigorous interval bound, exhaustive argument); ``fails`` only with a witness
+re-verified exactly (sympy, rationals) or rigorously (outward-rounded
+intervals) -- floating point may search for a witness, never decide; samples
+alone give ``unknown``, saying what was seen.
 """
 from __future__ import annotations
 

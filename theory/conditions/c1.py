@@ -17,8 +17,10 @@ import numpy as np
 import sympy
 
 from bcast.theory.conditions.boxes import domain_text, normalise_box
-from bcast.theory.conditions.common import SEED, fmt, is_polynomial, point_text
-from bcast.theory.conditions.singular import infinity_witness, singular_bases, singular_search
+from bcast.theory.conditions.common import SEED, fmt, is_polynomial, point_text, simplified_task
+from bcast.theory.conditions.c1_witness import verified_growth_witness, verified_singular_witness
+from bcast.theory.conditions.hessian_terms import whole_space_bound
+from bcast.theory.conditions.singular import infinity_witness, singular_bases
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
 from bcast.theory.verdicts import Verdict, combine
@@ -176,18 +178,61 @@ def _only_entire(expr) -> bool:
 
 
 def _witness_text(task, witness) -> str:
-    if witness["kind"] == "undefined":
-        where = point_text(task, witness["points"][0])
-        return f"J is not real-valued next to {witness['singular_set']} (NaN at {where})"
-    if witness["kind"] == "growth at infinity":
-        return ("Hessian max |entry| grows along t v: "
-                + ", ".join(fmt(h) for h in witness["hessian_max_abs_entry"]) + " at |x| = "
-                + ", ".join(fmt(t) for t in witness["t"]))
-    value = witness["J_at_singular_point"]
-    value = value if isinstance(value, str) else fmt(value)
-    return (f"at {witness['singular_set']} (e.g. {point_text(task, witness['singular_point'])}, J = {value}) "
-            "the Hessian blows up: max |entry| = " + ", ".join(fmt(h) for h in witness["hessian_max_abs_entry"])
-            + " at distance t = " + ", ".join(fmt(t) for t in witness["t"]))
+    where = point_text(task, witness["singular_point"]) if "singular_point" in witness else ""
+    kind = witness["kind"]
+    if kind == "undefined":
+        return (f"J is not a finite real number at {where} on {witness['singular_set']} (exact: J = "
+                f"{witness['J_at_singular_point'][:60]})")
+    if kind == "kink":
+        certificate = witness["certificate"]
+        return (f"J has a kink at {where} on {witness['singular_set']}: exact one-sided derivatives "
+                f"D+(d) = {certificate['D_plus_d'][:40]}, D+(-d) = {certificate['D_plus_minus_d'][:40]} along "
+                f"d = ({', '.join(certificate['direction'])}), whose sum is not 0, so J is not differentiable there")
+    if kind == "blow-up":
+        certificate = witness["certificate"]
+        return (f"approaching {where} on {witness['singular_set']}, {certificate['limit']}, confirmed by interval "
+                "enclosures")
+    certificate = witness["certificate"]
+    return (f"{certificate['limit']} along v = ({', '.join(witness['exact_direction'])}), confirmed by interval "
+            f"enclosures at t = 2^10, 2^30")
+
+
+def _verified_singular(task, bases, box, rng):
+    """Certified singular witnesses (:mod:`.c1_witness`), at most one per kind of base (pole, branch)."""
+    found, seen = [], set()
+    for u, kind in bases[:40]:
+        if kind in seen:
+            continue
+        witness = verified_singular_witness(task, u, kind, box, rng)
+        if witness is not None:
+            found.append(witness)
+            seen.add(kind)
+        if len(seen) == 2:
+            break
+    return found
+
+
+def _smooth_everywhere(task, bases):
+    """(True, reason) when J is C^infinity on R^{nN}: analytic functions only, every singular base bounded away from 0."""
+    from bcast.theory.intervals import IntervalProgram, Unresolved
+
+    expr, symbols = task.expr, task.symbols
+    if _nonsmooth_names(expr):
+        return False, ""
+    if not all(isinstance(f, _ENTIRE + (sympy.log,)) for f in expr.atoms(sympy.Function)):
+        return False, ""
+    if not bases:
+        return True, "J is a composition of C^infinity functions (polynomials, exp, sin, cos, atan, tanh)"
+    m = len(symbols)
+    for u, kind in bases:
+        try:
+            (box,) = IntervalProgram([u], symbols, unbounded=True)(np.full(m, -np.inf), np.full(m, np.inf))
+        except Unresolved:
+            return False, ""
+        if not (box.a > 0 or (kind == "pole" and box.b < 0)):
+            return False, ""
+    return True, (f"J is C^infinity on R^{{nN}}: every base of a fractional or negative power and every log argument "
+                  f"({len(bases)}) is bounded away from 0 on R^{{nN}} (interval arithmetic)")
 
 
 def _c1_general(task, box) -> Verdict:
@@ -196,57 +241,65 @@ def _c1_general(task, box) -> Verdict:
     bases = singular_bases(expr, symbols)
     nonsmooth = _nonsmooth_names(expr)
     domain = domain_text(box)
-    singular = singular_search(task, bases, box, rng)
+    singular = _verified_singular(task, bases, box, rng)
+    method = "singular set from the expression structure; the failure certified exactly (see the witness)"
     if singular:
-        smooth = Verdict(
-            "twice_differentiable",
-            "fails",
-            "singular set from the expression structure, blow-up verified along a sequence",
-            "; ".join(_witness_text(task, w) for w in singular),
-            witness={"sequences": singular},
-        )
-        bounded = Verdict(
-            "hessian_bounded",
-            "fails",
-            "Hessian along a sequence approaching the singular set",
-            f"no omega_0 on {domain}: " + _witness_text(task, singular[0]),
-            witness=singular[0],
-        )
-        checks = [smooth, bounded]
-        if box is None:
-            far = infinity_witness(task, rng)
-            if far is not None:
-                checks.append(Verdict("hessian_bounded_at_infinity", "fails", "Hessian along t v, t -> infinity",
-                                   _witness_text(task, far), witness=far))
-        return _c1_result(tuple(checks), f"J is not C^2 with bounded Hessian on {domain}: "
+        smooth = Verdict("twice_differentiable", "fails", method,
+                         "; ".join(_witness_text(task, w) for w in singular), witness={"sequences": singular})
+        bounded = Verdict("hessian_bounded", "fails", method,
+                          f"no omega_0 on {domain}: " + _witness_text(task, singular[0]), witness=singular[0])
+        return _c1_result((smooth, bounded), f"J is not C^2 with bounded Hessian on {domain}: "
                           + _witness_text(task, singular[0]), witness=singular[0], domain=domain)
     if box is not None:
         return _c1_box(task, box)
-    if not bases and not nonsmooth and _only_entire(expr):
-        smooth = Verdict("twice_differentiable", "holds", "exact: expression structure",
-                      "J is a composition of C^infinity functions (polynomials, exp, sin, cos, atan, tanh)")
+    is_smooth, reason = _smooth_everywhere(task, bases)
+    if is_smooth:
+        smooth = Verdict("twice_differentiable", "holds", "exact: expression structure" if not bases else
+                         "expression structure and interval arithmetic", reason)
     else:
         what = [f"{len(bases)} singular base(s) such as {sympy.sstr(bases[0][0])[:60]} = 0" if bases else ""]
         what += [f"non-smooth functions {', '.join(nonsmooth)}" if nonsmooth else ""]
+        what = [w for w in what if w] or ["functions without a smoothness rule"]
         smooth = Verdict("twice_differentiable", "unknown", "expression structure",
-                      "C^2 in doubt: " + "; ".join(w for w in what if w) + "; no singular point located")
+                         "C^2 in doubt: " + "; ".join(what) + "; no certified singular point")
     if smooth.verdict == "holds":
         whole = _interval_on_whole_space(task)
+        if whole is None:
+            found = whole_space_bound(expr, symbols)
+            if found is not None:
+                whole = (found[0], "rigorous per-term Hessian bounds on R^{nN} (compact core by interval bisection, "
+                         "tails by the substitution u = c +- 1/y)", found[1])
         if whole is not None:
-            omega_0, method = whole
-            norm = "spectral norm, bounded by the max absolute row sum of interval bounds on the entries"
-            bounded = Verdict("hessian_bounded", "holds", method,
-                           f"on R^{{nN}}: ||nabla^2 J||_2 <= omega_0 = {fmt(omega_0)}", data={"omega_0": omega_0})
-            return _c1_result((smooth, bounded), f"J is C^infinity with omega_0 = {fmt(omega_0)} on R^{{nN}} "
-                              f"({norm})", omega_0=omega_0, norm=norm)
-    far = infinity_witness(task, rng)
-    if far is not None:
-        bounded = Verdict("hessian_bounded", "fails", "Hessian along t v, t -> infinity (sampled)",
-                       "no omega_0 on R^{nN}: " + _witness_text(task, far), witness=far)
-        return _c1_result((smooth, bounded), bounded.detail, witness=far)
+            omega_0, how = whole[0], whole[1]
+            norm = ("spectral norm, bounded by the max absolute row sum of interval bounds on the entries"
+                    if len(whole) == 2 else "spectral norm, bounded by the sum of per-term spectral-norm bounds")
+            data = {"omega_0": omega_0}
+            if len(whole) == 3:
+                data["certificate"] = {"terms": whole[2]}
+            bounded = Verdict("hessian_bounded", "holds", how,
+                              f"on R^{{nN}}: ||nabla^2 J||_2 <= omega_0 = {fmt(omega_0)}", data=data)
+            result = _c1_result((smooth, bounded), f"J is C^infinity with omega_0 = {fmt(omega_0)} on R^{{nN}} "
+                                f"({norm})", omega_0=omega_0, norm=norm)
+            if "certificate" in data:
+                result = result.with_changes(data={**result.data, "certificate": data["certificate"]})
+            return result
+    candidate = infinity_witness(task, rng)
+    if candidate is not None:
+        far = verified_growth_witness(task, candidate)
+        if far is not None:
+            bounded = Verdict("hessian_bounded", "fails", "Hessian entry along t v, t -> oo: sympy limit, confirmed "
+                              "by interval enclosures", "no omega_0 on R^{nN}: " + _witness_text(task, far),
+                              witness=far)
+            return _c1_result((smooth, bounded), bounded.detail, witness=far)
+        seen = ("Hessian max |entry| sampled along t v (floating point): "
+                + ", ".join(fmt(h) for h in candidate["hessian_max_abs_entry"]) + " at |x| = "
+                + ", ".join(fmt(t) for t in candidate["t"]) + "; the growth was not certified (no exact limit)")
+        bounded = Verdict("hessian_bounded", "unknown", "sampled growth, not certified", seen,
+                          data={"sampled": candidate})
+        return _c1_result((smooth, bounded), seen)
     bounded = Verdict("hessian_bounded", "unknown", "sampled growth along 6 directions",
-                   "no Hessian growth found along 6 sampled directions to |x| ~ 1000 |x0|; boundedness on R^{nN} "
-                   "not proven (give --box for a rigorous interval bound)")
+                      "no Hessian growth found along 6 sampled directions to |x| ~ 1000 |x0|; boundedness on R^{nN} "
+                      "not proven (give --box for a rigorous interval bound)")
     return _c1_result((smooth, bounded), bounded.detail)
 
 
@@ -299,12 +352,18 @@ def check_c1(task, box=None) -> Verdict:
     ``(lower, upper)`` arrays of length N*n.  ``omega_0`` (in ``data``) bounds the
     spectral norm of the Hessian.
 
-    Methods: a constant Hessian is exact; a polynomial Hessian of positive degree
-    is unbounded on R^{nN} (exact witness along t v) and bounded on a box (interval
-    arithmetic); otherwise singular sets are read from the expression (bases of
-    negative/fractional powers, log arguments) and a blow-up of the Hessian is
-    verified along a sequence approaching them; on a box, interval arithmetic
-    (mpmath.iv) over a bisection of the box gives a rigorous omega_0.
+    Methods: a sum-structured task (a family with ``terms``) has an exact sparse
+    constant Hessian (:mod:`.sums`, any N); a J that sympy simplifies exactly to a
+    polynomial is checked as that polynomial; a constant Hessian is exact; a
+    polynomial Hessian of positive degree is unbounded on R^{nN} (exact witness
+    along t v) and bounded on a box (interval arithmetic).  Otherwise singular sets
+    are read from the expression (bases of negative/fractional powers, log and Abs
+    arguments) and a failure there is reported only when certified
+    (:mod:`.c1_witness`: J undefined at an exact point, an exact kink, or a
+    verified limit of the Hessian); on a box, interval arithmetic (mpmath.iv) over
+    a bisection gives a rigorous omega_0; on R^{nN}, one interval evaluation or
+    per-term bounds (:mod:`.hessian_terms`); growth at infinity is reported only
+    when a limit certifies it.
     """
     from bcast.theory.conditions.sums import c1_from_terms
 
@@ -313,9 +372,14 @@ def check_c1(task, box=None) -> Verdict:
     structured = c1_from_terms(task, box)
     if structured is not None:
         return structured
+    task, note = simplified_task(task)
     if is_polynomial(task.expr, task.symbols):
-        return _c1_polynomial(task, box)
-    return _c1_general(task, box)
+        result = _c1_polynomial(task, box)
+    else:
+        result = _c1_general(task, box)
+    if note:
+        result = result.with_changes(detail=f"{note}; {result.detail}", data={**result.data, "simplified": note})
+    return result
 
 
 CONDITION = Condition(

@@ -1,7 +1,11 @@
 """Theorem 1's C2: ||x(k)|| < inf for all k -- a property of the closed loop, not of J.
 
-Simulation evidence can only refute it: a diverged run gives ``fails`` with the
-run and step as witness; bounded runs give ``unknown``.  The evidence is a plain
+A finite simulation proves neither sup_k ||x(k)|| < oo nor its failure: a run that
+crosses the simulator's divergence bound has left a ball, not reached infinity
+(a run started at 2e8 with bound 1e8 "diverges" at step 0).  So simulation
+evidence always gives ``unknown``, stated plainly ("left |x| <= 1e+08 by step 4
+in 20 of 20 runs"); ``fails`` would need a proof of unboundedness, which no
+method here provides.  The evidence is a plain
 dict whose keys :func:`check_c2` documents; :func:`bcast.evidence.c2_evidence_from_simulation`
 builds it from a simulation (the layer above theory and sim).
 """
@@ -39,9 +43,9 @@ def check_c2(c2_evidence=None) -> Verdict:
     Returns
     -------
     Verdict
-        ``fails`` with the first diverged run and its step as ``witness``;
-        otherwise ``unknown`` saying what was sampled (samples cannot prove C2
-        for all k).  ``data`` repeats the evidence's summary keys.
+        Always ``unknown`` (samples cannot prove or refute C2 for all k), with the
+        evidence in words and in ``data`` (the runs that left the bound, their
+        steps, the evidence's summary keys).
     """
     if c2_evidence is None:
         return Verdict(
@@ -60,14 +64,18 @@ def check_c2(c2_evidence=None) -> Verdict:
     controller = evidence.get("controller")
     method = f"simulation ({controller} controller, {runs} runs of {iters} steps)"
     data = {key: evidence.get(key) for key in ("controller", "runs", "iters", "seed", "max_abs_state",
-                                               "max_abs_state_over")}
+                                               "max_abs_state_over", "bound")}
     if diverged.any():
-        r = int(np.flatnonzero(diverged)[0])
-        k = int(steps[r]) if r < steps.size else -1
-        witness = {"run": r, "step": k, "controller": controller, "seed": evidence.get("seed"),
-                   "iters": iters, "bound": evidence.get("bound"), "diverged_runs": int(diverged.sum())}
-        detail = f"run {r} diverged at step {k} ({int(diverged.sum())} of {runs} runs diverged)"
-        return Verdict("C2", "fails", method, detail, witness=witness, data=data)
+        left = np.flatnonzero(diverged)
+        left_steps = [int(steps[r]) for r in left if r < steps.size]
+        bound = evidence.get("bound")
+        bound_text = fmt(bound) if isinstance(bound, (int, float)) else "the divergence bound"
+        data.update({"runs_left_bound": [int(r) for r in left], "steps_left_bound": left_steps})
+        latest = max(left_steps, default=-1)
+        detail = (f"left |x| <= {bound_text} by step {latest} in {left.size} of {runs} runs (first: run {int(left[0])} "
+                  f"at step {left_steps[0] if left_steps else -1}); a finite simulation cannot show "
+                  "sup_k ||x(k)|| = oo, so C2 is not refuted")
+        return Verdict("C2", "unknown", method, detail, data=data)
     biggest = evidence.get("max_abs_state")
     over = evidence.get("max_abs_state_over")
     detail = (f"bounded in {runs} runs of {iters} steps (max |x| = "

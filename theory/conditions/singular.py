@@ -73,7 +73,7 @@ def singular_bases(expr, symbols) -> list:
 
     ``pole``: u is the base of a negative power (J or a derivative blows up at u = 0);
     ``branch``: u is the base of a fractional power or a log argument (not smooth at
-    u = 0, undefined below).  Poles first, small bases first.
+    u = 0, undefined below), or the argument of Abs (a kink).  Poles first, small bases first.
     """
     wanted = set(symbols)
     found = {}
@@ -92,6 +92,9 @@ def singular_bases(expr, symbols) -> list:
         found.setdefault(function.args[0], "branch")
     for function in expr.atoms(sympy.tan):
         found.setdefault(sympy.cos(function.args[0]), "pole")
+    for function in expr.atoms(sympy.Abs):
+        if function.args[0].free_symbols & wanted:
+            found.setdefault(function.args[0], "branch")  # the kink of Abs
     return sorted(found.items(), key=lambda item: (item[1] != "pole", sympy.count_ops(item[0]), sympy.sstr(item[0])))
 
 

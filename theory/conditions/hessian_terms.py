@@ -1,0 +1,249 @@
+"""A rigorous bound on ||nabla^2 J||_2 over all of R^{nN}, term by term: C1 beyond polynomials.
+
+J is split into its sum's terms T_t; ||nabla^2 J||_2 <= sum_t ||nabla^2 T_t||_2
+(triangle inequality), and each term is bounded by the first rule that applies:
+
+1. a polynomial of degree <= 2: its constant Hessian, exactly (max row sum);
+2. an interval enclosure (mpmath.iv) of its Hessian on [-oo, oo]^{nN} (e.g. sin(x_1));
+3. T = g(l(x)) with l linear, l(x) = a . x + b: nabla^2 T = g''(l) a a^T, so
+   ||nabla^2 T||_2 <= sup_u |g''(u)| ||a||^2;
+4. T = g(P(x)) with P = P* + (x - x*)^T M (x - x*), M positive semidefinite:
+   nabla^2 T = g'(P) 2 M + g''(P) nabla P nabla P^T and |nabla P|^2 <= 4 ||M|| (P - P*),
+   so ||nabla^2 T||_2 <= 2 ||M|| (sup_{u >= P*} |g'(u)| + 2 sup_{u >= P*} |g''(u)| (u - P*)).
+
+The univariate suprema are rigorous: interval bisection on a compact core
+[c - R, c + R], and on each tail the compactifying substitution u = c +- 1/y,
+y in (0, 1/R], simplified by sympy (an exact identity for y > 0) and enclosed on
+[0, 1/R] by bisection; a tail whose simplified form is not continuous at y = 0
+stays unresolved, and the whole bound is then not claimed.
+"""
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+import sympy
+
+from bcast.theory.conditions.sympy_guard import guarded
+from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds
+
+__all__ = ["whole_space_bound", "univariate_sup"]
+
+_U = sympy.Dummy("u", real=True)
+_Y = sympy.Symbol("y", positive=True)
+#: Half-width of the compact core of the univariate suprema.
+CORE_RADIUS = 8
+_BUDGET = 256
+
+
+def _sup_on(expr, variable, lo, hi, pieces=64) -> float | None:
+    """A rigorous upper bound of |expr| on [lo, hi]: ``pieces`` equal sub-intervals, each bisected where unresolved."""
+    program = IntervalProgram([expr], [variable], closed=True)
+    edges = np.linspace(float(lo), float(hi), pieces + 1)
+    best = 0.0
+    for a, b in zip(edges[:-1], edges[1:]):
+        bounds, _, _ = interval_bounds(program, [a], [b], budget=_BUDGET)
+        if bounds is None:
+            return None
+        best = max(best, float(bounds[0]))
+    return best
+
+
+def univariate_sup(g, lower=None, centre=0):
+    """A rigorous bound on sup |g(u)| over u >= lower (None: all of R), or None (see the module docstring)."""
+    g = sympy.sympify(g)
+    if lower is None:
+        try:
+            (box,) = IntervalProgram([g], [_U])(np.array([-np.inf]), np.array([np.inf]))
+            return math.nextafter(max(abs(float(box.a)), abs(float(box.b))), math.inf)
+        except Unresolved:
+            pass
+    anchor = centre if lower is None else lower
+    start = anchor - CORE_RADIUS if lower is None else anchor
+    best = _sup_on(g, _U, start, anchor + CORE_RADIUS)
+    if best is None:
+        return None
+    for sign in ([1, -1] if lower is None else [1]):
+        # u = anchor + sign / y, y in (0, 1/R]: the tail |u - anchor| >= R, compactified
+        substituted, _ = guarded(lambda: sympy.simplify(g.xreplace({_U: anchor + sign / _Y})))
+        if substituted is None:
+            return None
+        bound = _sup_on(substituted, _Y, 0.0, 1.0 / CORE_RADIUS, pieces=16)
+        if bound is None:
+            return None
+        best = max(best, bound)
+    return math.nextafter(best, math.inf)
+
+
+def _linear_form(P, symbols):
+    """(a, b) with P = a . x + b, exact, or None."""
+    if not P.is_polynomial(*symbols) or sympy.Poly(P, *symbols).total_degree() > 1:
+        return None
+    a = [sympy.diff(P, s) for s in symbols]
+    return a, sympy.expand(P - sum(ai * s for ai, s in zip(a, symbols)))
+
+
+def _maximal_polynomials(term, symbols):
+    wanted, found = set(symbols), []
+
+    def visit(node):
+        if not (node.free_symbols & wanted):
+            return
+        if node.is_polynomial(*symbols):
+            found.append(node)
+            return
+        for arg in node.args:
+            visit(arg)
+
+    visit(term)
+    return found
+
+
+def _composed(term, symbols):
+    """(kind, P, g, data): term = g(P) with P linear ('linear', data a) or a PSD quadratic ('quadratic'), else None."""
+    polys = _maximal_polynomials(term, symbols)
+    if not polys:
+        return None
+    forms = [_linear_form(p, symbols) for p in polys]
+    if all(f is not None for f in forms):
+        a0 = forms[0][0]
+        pivot = next(k for k, v in enumerate(a0) if v != 0)
+        replacements = {}
+        for p, (a, b) in zip(polys, forms):
+            ratio = a[pivot] / a0[pivot]
+            if any(sympy.expand(ai - ratio * bi) != 0 for ai, bi in zip(a, a0)):
+                return None
+            replacements[p] = ratio * _U + b
+        g = term.xreplace(replacements)
+        if g.free_symbols & set(symbols):
+            return None
+        return "linear", a0, g
+    expanded = {sympy.expand(p) for p in polys}
+    if len(expanded) != 1:
+        return None
+    (P,) = expanded
+    if sympy.Poly(P, *symbols).total_degree() != 2:
+        return None
+    g = term.xreplace({p: _U for p in polys})
+    if g.free_symbols & set(symbols):
+        return None
+    return "quadratic", P, g
+
+
+def _rank_one(P, symbols):
+    """(alpha, L, beta) with P = alpha L^2 + beta exactly, L linear (beta = P's critical value), else None."""
+    solutions = list(sympy.linsolve([sympy.diff(P, s) for s in symbols], list(symbols)))
+    if not solutions:
+        return None
+    centre = [sympy.sympify(v).xreplace({f: 0 for f in sympy.sympify(v).free_symbols}) for v in solutions[0]]
+    beta = sympy.expand(P.xreplace(dict(zip(symbols, centre))))
+    factored = sympy.factor(sympy.expand(P - beta))
+    coefficient, rest = factored.as_coeff_Mul()
+    base, exponent = rest.as_base_exp()
+    if exponent == 2 and _linear_form(base, symbols) is not None:
+        return coefficient, base, beta
+    return None
+
+
+def _matrix_norm_bound(M) -> Fraction | None:
+    rows = []
+    for row in M:
+        total = Fraction(0)
+        for v in row:
+            if not v.is_Rational:
+                return None
+            total += abs(Fraction(int(v.p), int(v.q)))
+        rows.append(total)
+    return max(rows, default=Fraction(0))
+
+
+def _term_bound(term, symbols):
+    """(spectral-norm bound of the term's Hessian as a float, rule) or None."""
+    from bcast.theory.conditions.exact import definiteness
+
+    m = len(symbols)
+    if term.is_polynomial(*symbols) and sympy.Poly(term, *symbols).total_degree() <= 2:
+        H = [[sympy.diff(term, a, b) for b in symbols] for a in symbols]
+        bound = _matrix_norm_bound(H)
+        return (float(bound) if bound is not None else None), "constant Hessian (exact)"
+    gradient = [sympy.diff(term, s) for s in symbols]
+    entries = [sympy.diff(gradient[r], symbols[c]) for r in range(m) for c in range(r, m)]
+    try:
+        values = IntervalProgram(entries, symbols)(np.full(m, -np.inf), np.full(m, np.inf))
+        rows = [0.0] * m
+        k = 0
+        for r in range(m):
+            for c in range(r, m):
+                bound = max(abs(float(values[k].a)), abs(float(values[k].b)))
+                rows[r] += bound
+                if c != r:
+                    rows[c] += bound
+                k += 1
+        return math.nextafter(max(rows), math.inf), "interval enclosure of the term's Hessian on R^{nN}"
+    except Unresolved:
+        pass
+    composed = _composed(term, symbols)
+    if composed is None:
+        return None
+    kind, P, g = composed
+    if kind == "linear":
+        a = P
+        second = univariate_sup(sympy.diff(g, _U, 2))
+        if second is None:
+            return None
+        norm = sum(float(v) ** 2 for v in a) if all(v.is_Rational for v in a) else None
+        if norm is None:
+            return None
+        return math.nextafter(second * norm * (1 + 1e-15), math.inf), "g''(l) a a^T: sup |g''| on R (intervals)"
+    rank_one = _rank_one(P, symbols)
+    if rank_one is not None:  # P = alpha L^2 + beta: T = g~(L) with g~(v) = g(alpha v^2 + beta), rule 3
+        alpha, L, beta = rank_one
+        a, _ = _linear_form(L, symbols)
+        second = univariate_sup(sympy.diff(g.xreplace({_U: alpha * _U**2 + beta}), _U, 2))
+        if second is not None and all(v.is_Rational for v in a):
+            norm = sum(float(v) ** 2 for v in a)
+            return math.nextafter(second * norm * (1 + 1e-15), math.inf), \
+                "g(alpha L^2 + beta), L linear: sup |d^2/dL^2| on R (intervals)"
+    hessian = [[sympy.diff(P, x, z) / 2 for z in symbols] for x in symbols]
+    if not definiteness(hessian).positive_semidefinite:
+        return None
+    solutions = list(sympy.linsolve([sympy.diff(P, s) for s in symbols], list(symbols)))
+    if not solutions:
+        return None
+    centre = [sympy.sympify(v).xreplace({f: 0 for f in sympy.sympify(v).free_symbols}) for v in solutions[0]]
+    level = sympy.expand(P.xreplace(dict(zip(symbols, centre))))
+    if not level.is_Rational:
+        return None
+    norm = _matrix_norm_bound(hessian)
+    first = univariate_sup(sympy.diff(g, _U), lower=level)
+    second = univariate_sup(sympy.diff(g, _U, 2) * (_U - level), lower=level)
+    if norm is None or first is None or second is None:
+        return None
+    bound = 2 * float(norm) * (first + 2 * second)
+    return math.nextafter(bound * (1 + 1e-15), math.inf), "g(P), P a PSD quadratic: sups of g', g'' (u - P*) (intervals)"
+
+
+def whole_space_bound(expr, symbols):
+    """(omega_0, [per-term rules]) bounding ||nabla^2 J||_2 on all of R^{nN}, rigorously; or None."""
+    symbols = list(symbols)
+    total, rules = 0.0, []
+    quadratic = sympy.Integer(0)
+    for term in sympy.Add.make_args(sympy.sympify(expr)):
+        if not (term.free_symbols & set(symbols)):
+            continue
+        if term.is_polynomial(*symbols) and sympy.Poly(term, *symbols).total_degree() <= 2:
+            quadratic += term  # the quadratic part's Hessians add exactly
+            continue
+        found, _ = guarded(_term_bound, term, symbols)
+        if found is None or found[0] is None:
+            return None
+        total = math.nextafter(total + found[0], math.inf)
+        rules.append({"term": sympy.sstr(term)[:80], "bound": found[0], "rule": found[1]})
+    if quadratic != 0:
+        bound, rule = _term_bound(quadratic, symbols)
+        if bound is None:
+            return None
+        total = math.nextafter(total + bound, math.inf)
+        rules.append({"term": sympy.sstr(quadratic)[:80], "bound": bound, "rule": rule})
+    return total, rules
