@@ -137,16 +137,19 @@ def test_unpaired_expression_fails_pairing_with_a_witness():
 @pytest.mark.parametrize(
     "text, truth",
     [
-        # sum_j 1/((j+2) log(j+2)) diverges, sum_j 1/((j+2) log(j+2)^2) converges; p = 1 in
-        # both, so the p-series comparison is inconclusive: unknown is right, a wrong verdict is not
+        # sum_j 1/((j+2) log(j+2)) diverges, sum_j 1/((j+2) log(j+2)^2) converges; p = 1 in both,
+        # so only the log exponent q decides (Bertrand): q = 1 diverges, q = 2 converges
         ("1/((floor(k/2)+2)*log(floor(k/2)+2))", "holds"),
         ("1/((floor(k/2)+2)*log(floor(k/2)+2)**2)", "fails"),
+        ("log(floor(k/2)+2)/(floor(k/2)+1)", "holds"),  # p = 1, q = -1
+        ("log(floor(k/2)+2)**3/(floor(k/2)+1)**1.5", "fails"),  # p = 1.5: converges despite the logs
     ],
 )
-def test_series_verdicts_are_never_wrong_at_p_equal_one(text, truth):
+def test_series_at_p_equal_one_are_settled_by_the_log_exponent(text, truth):
     result = check_c4(G.Gains(G.ExpressionSchedule(text), G.PairedPowerLaw(1, 0, 0.2)))
     series = next(check for check in result.checks if check.name == "sum_a_diverges")
-    assert series.verdict in (truth, "unknown")
+    assert series.verdict == truth
+    assert "Bertrand" in series.detail
     assert "partial_sums" in series.data
 
 

@@ -12,10 +12,14 @@ sum_a_diverges, sum_c_diverges, sum_a_over_c_sq_converges``.
   2(ap - cp) > 1.  A sum over all k of a paired schedule is twice the sum
   over j = k//2, so it converges exactly when the j-series does.
 - Expression schedules are decided symbolically: the series over k is split
-  into its even and odd parts (k = 2j, 2j + 1, so floor(k/2) becomes j), and
-  a series verdict needs two independent methods to agree -- sympy's
-  ``Sum.is_convergent`` and a limit comparison with a p-series.  Anything
-  else is "unknown", with numerical partial sums as evidence only.
+  into its even and odd parts (k = 2j, 2j + 1, so floor(k/2) becomes j); a
+  series is decided by exact asymptotic comparison with a Bertrand series
+  sum_j j^-p (log j)^-q (:mod:`.series`: sympy limits for p, q and the
+  comparison ratio), which covers power laws, products of powers and logs, and
+  1/((k//2+2) log(k//2+2)); sympy's ``Sum.is_convergent`` (known to answer
+  wrongly at times) is consulted only as a check -- a disagreement gives
+  "unknown".  Anything else is "unknown", with numerical partial sums as
+  evidence only.
 """
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ from fractions import Fraction
 import numpy as np
 import sympy
 
+from bcast.theory.conditions.series import bertrand_comparison
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.gains import K, rationalize
@@ -254,29 +259,6 @@ def _symbolic_to_zero(name, expr):
     return Verdict(check, "unknown", "sympy limit", f"could not decide the limit of {name}(k) ({error})")
 
 
-def _p_series_comparison(term, nonnegative: bool):
-    """Limit comparison with j^-p: True (converges), False (diverges) or None, with the reason."""
-    logarithm, error = guarded(lambda: sympy.limit(-sympy.log(sympy.Abs(term)) / sympy.log(_J), _J, sympy.oo))
-    if logarithm is None:
-        return None, f"limit of -log|t|/log j failed ({error})"
-    if logarithm == sympy.oo:
-        return True, "terms decay faster than any power of j"
-    if not (logarithm.is_number and logarithm.is_real):
-        return None, f"-log|t|/log j -> {logarithm}, not a definite number"
-    if logarithm.is_infinite:
-        return (False, "terms grow faster than any power") if nonnegative else (None, "terms grow; sign unknown")
-    if logarithm > 1:
-        return True, f"|terms| <= j^-q eventually for every q < p = {logarithm}, p > 1"
-    if not nonnegative:
-        return None, f"p = {logarithm} <= 1 but the terms are not proved nonnegative"
-    if logarithm < 1:
-        return False, f"terms >= j^-q eventually for every q > p = {logarithm}, p < 1"
-    ratio, error = guarded(lambda: sympy.limit(term * _J, _J, sympy.oo))
-    if ratio is not None and ratio.is_number and (ratio == sympy.oo or ratio.is_positive):
-        return False, f"p = 1 and j*t -> {ratio} > 0: harmonic comparison, diverges"
-    return None, f"p = 1 and j*t -> {ratio if ratio is not None else error}: inconclusive"
-
-
 def _symbolic_series(check, term_expr, terms, *, want_divergence: bool, nonnegative: bool, finite: bool):
     """Sum over k >= 0 of ``term_expr``; verdict only when both methods agree.
 
@@ -308,21 +290,24 @@ def _series_verdict(check, term_expr, terms, *, want_divergence: bool, nonnegati
         return Verdict(check, "unknown", "two methods", f"could not simplify the series' terms ({error})", data=evidence)
     sympy_answer, sympy_error = guarded(lambda: sympy.Sum(term, (_J, 0, sympy.oo)).is_convergent())
     sympy_answer = {sympy.true: True, sympy.false: False}.get(sympy_answer, None)
-    comparison, comparison_reason = _p_series_comparison(term, nonnegative)
-    methods = "sympy Sum.is_convergent and p-series limit comparison"
+    comparison, comparison_reason, exponents = bertrand_comparison(term, _J, nonnegative=nonnegative)
+    methods = "asymptotic comparison with Bertrand series (sympy limits), checked against sympy Sum.is_convergent"
     evidence.update(
         {
             "term_over_j": str(term),
             "sympy_is_convergent": sympy_answer if sympy_answer is not None else f"undecided ({sympy_error})",
-            "p_series_comparison": comparison_reason,
+            "bertrand_comparison": comparison_reason,
+            "exponents": exponents,
         }
     )
     summary = (
-        f"sum_j ({term}): sympy says {'converges' if sympy_answer else 'diverges' if sympy_answer is False else 'undecided'}"
-        f"; comparison: {comparison_reason}"
+        f"sum_j ({term}): comparison: {comparison_reason}; sympy's is_convergent says "
+        f"{'converges' if sympy_answer else 'diverges' if sympy_answer is False else 'undecided'}"
     )
-    if sympy_answer is None or comparison is None or sympy_answer != comparison:
-        return Verdict(check, "unknown", methods, f"methods do not agree or are undecided: {summary}", data=evidence)
+    if comparison is None:
+        return Verdict(check, "unknown", methods, f"the comparison is undecided: {summary}", data=evidence)
+    if sympy_answer is not None and sympy_answer != comparison:
+        return Verdict(check, "unknown", methods, f"the two methods disagree: {summary}", data=evidence)
     converges = comparison
     if want_divergence:
         if converges:
