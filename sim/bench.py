@@ -17,6 +17,9 @@ then the targets, set for the full sizes, are not judged: the table says
 (e) ``bcast check`` wall time as a fresh process (imports included), for the
     built-in role-assignment task (N=6, n=2; target <= 10 s) and consensus
     (target <= 3 s).
+(f) ``bcast check`` of the sum-structured swarm tasks consensus and formation
+    at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
+    :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
 """
 from __future__ import annotations
 
@@ -132,6 +135,9 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
                                     1 if quick else repeats)
         }
 
+    from bcast.theory.conditions.sums import swarm_check_bench  # (f): bcast check at N = 1000, n = 2
+    out["check_swarm"] = swarm_check_bench(1 if quick else repeats)
+
     out["verdicts"] = {
         "throughput_ratio": out["throughput"]["ratio_vs_per_run_loop"] >= TARGETS["throughput_ratio"],
         "role_assignment_s": t_role <= TARGETS["role_assignment_s"],
@@ -174,6 +180,8 @@ def format_table(results: dict) -> str:
         ("(e) bcast check consensus", f"{results['check']['consensus']['seconds']:.2f} s",
          "<= 3 s", mark(v["check_consensus_s"])),
     ]
+    from bcast.theory.conditions.sums import swarm_check_rows
+    rows += swarm_check_rows(results)
     width = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = [f"bcast bench ({'quick' if results['quick'] else 'full'}, median of {results['repeats']})"]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, width)) for r in rows]

@@ -146,10 +146,10 @@ def _domain(box, m: int) -> str:
 
 
 def run(args) -> int:
-    from bcast.theory.conditions import check_all, normalise_box
+    from bcast.theory.conditions import check_all, normalise_box, require_checkable
 
     task = task_from_args(args)
-    task.require_symbolic()  # before any simulation: C1/C3 build J symbolically
+    require_checkable(task)  # before any simulation: C1/C3 need J symbolically, or as a sum of terms
     gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)
     box = normalise_box(args.box, task.N * task.n)

@@ -40,6 +40,7 @@ from bcast.theory.conditions.c3 import check_c3
 from bcast.theory.conditions.c4 import check_c4
 from bcast.theory.conditions.c5 import check_c5
 from bcast.theory.conditions.spec import INPUTS, Condition
+from bcast.theory.conditions.sums import require_checkable
 from bcast.theory.verdicts import Verdict
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "check_c4",
     "check_c5",
     "normalise_box",
+    "require_checkable",
 ]
 
 #: Theorem 1's conditions, in the paper's order.

@@ -5,7 +5,10 @@ exact real roots of f_i'; its minimum exists when f_i has even degree and a
 positive leading coefficient) or periodic with an exact period T (``sympy.periodicity``,
 confirmed by simplifying f_i(x + T) - f_i(x) to 0), whose critical points are
 sympy's ``solveset`` of f_i' = 0 on one period [0, T) -- accepted only as a
-finite set, so the critical set is the complete periodic family {c + k T}.  The
+finite set that interval bisection certifies complete on [0, T] (every piece of
+the period either has an enclosure of f_i' excluding 0, or holds exactly one of
+the points with an enclosure of f_i'' excluding 0), so the critical set is the
+complete periodic family {c + k T}.  The
 values of f_i at the critical points are compared exactly; the minimisers of J
 are the products of the coordinates' minimisers.
 
@@ -17,6 +20,7 @@ global minimisers: x* is not unique, and C3 holds for each of them.
 """
 from __future__ import annotations
 
+import numpy as np
 import sympy
 
 from bcast.theory.conditions.common import fmt
@@ -61,10 +65,57 @@ def _coordinate(f, x):
     if not isinstance(found, sympy.FiniteSet) or not found:
         return None
     points = sorted(found, key=lambda v: float(v))
+    if not _certified_complete(derivative, x, points, period):
+        return None
     values, _ = guarded(lambda: [sympy.simplify(f.xreplace({x: p})) for p in points])
     if values is None:
         return None
     return "periodic", list(zip(points, values)), period
+
+
+def _certified_complete(derivative, x, points, period, budget=4096) -> bool:
+    """Rigorously: f' has no zero on [0, T] other than ``points`` (interval bisection, mpmath.iv).
+
+    A piece is cleared when the enclosure of f' excludes 0, or when it meets exactly
+    one listed point and the enclosure of f'' on the hull of both excludes 0 (f'
+    strictly monotone there: the point is its only zero).  Any piece left after the budget means "not certified".
+    """
+    from bcast.theory.intervals import IntervalProgram, Unresolved, enclose_constant
+
+    program = IntervalProgram([derivative, sympy.diff(derivative, x)], [x])
+    try:
+        # the points of [0, T) and the copy at T of a point at 0
+        copies = list(points) + ([period] if any(p == 0 for p in points) else [])
+        enclosures = [enclose_constant(p) for p in copies]
+        top = float(enclose_constant(period).b)
+    except (Unresolved, ValueError, TypeError):
+        return False
+    queue, evaluated = [(0.0, top)], 0
+    while queue:
+        lo, hi = queue.pop()
+        evaluated += 1
+        if evaluated > budget or not hi > lo:
+            return False
+        try:
+            first, _ = program(np.array([lo]), np.array([hi]))
+        except Unresolved:
+            first = None
+        if first is not None and (first.a > 0 or first.b < 0):
+            continue
+        touching = [e for e in enclosures if not (e.b < lo or e.a > hi)]
+        if len(touching) == 1:
+            # f'' of one sign on the hull of the piece and the point: f' is monotone there, its one zero is the point's
+            hull_lo, hull_hi = min(lo, float(touching[0].a)), max(hi, float(touching[0].b))
+            try:
+                _, curvature = program(np.array([np.nextafter(hull_lo, -np.inf)]),
+                                       np.array([np.nextafter(hull_hi, np.inf)]))
+                if curvature.a > 0 or curvature.b < 0:
+                    continue
+            except Unresolved:
+                pass
+        middle = (lo + hi) / 2
+        queue += [(lo, middle), (middle, hi)]
+    return True
 
 
 def c3_periodic(task) -> Verdict | None:
@@ -111,9 +162,12 @@ def c3_periodic(task) -> Verdict | None:
     data = {"x_star": star, "x_star_exact": [sympy.sstr(v) for v in x_star],
             "J_at_x_star": float(sympy.N(J_star, 30)), "J_at_x_star_exact": sympy.sstr(J_star),
             "x_star_unique": False, "certificate": {"families": families}}
-    detail = (f"J is separable with a periodic part: its critical points are the exact periodic families "
-              f"{'; '.join(f['variable'] + ': ' + ', '.join(f['critical_points_per_period']) + (' + ' + f['period'] + ' k' if f['period'] else '') for f in families)}; "
-              f"the global minimisers (J* = {sympy.sstr(J_star)} = {fmt(float(sympy.N(J_star)))}) are infinitely many "
+    described = "; ".join(
+        f"{f['variable']} in {{{', '.join(f['critical_points_per_period'])}}}" + (f" + {f['period']} Z" if f["period"] else "")
+        for f in families)
+    value = sympy.sstr(J_star) + ("" if J_star.is_Rational else f" = {fmt(float(sympy.N(J_star)))}")
+    detail = (f"J is separable with a periodic part: its critical points are exactly {described}; "
+              f"the global minimisers (J* = {value}) are infinitely many "
               "isolated strict minimisers, each asymptotically stable (Lyapunov's direct method with V = J - J*): "
               "x* is not unique, C3 holds for each choice")
     checks = (

@@ -31,7 +31,7 @@ from bcast.theory.conditions.common import fmt, point_text
 from bcast.theory.verdicts import Verdict
 
 __all__ = ["SumStructure", "structure", "require_checkable", "c1_from_terms", "c3_from_terms",
-           "sparse_ldl_solve", "time_swarm_check"]
+           "sparse_ldl_solve", "time_swarm_check", "swarm_check_bench", "swarm_check_rows", "SWARM_CHECK"]
 
 #: Largest N*n whose float Hessian eigenvalues C3 reports (information only).
 EIGENVALUE_REPORT_LIMIT = 400
@@ -213,9 +213,10 @@ def c3_from_terms(task) -> Verdict | None:
                             "x_star_exact": [[str(v) for v in row] for row in x] if found.N <= 50 else None}}
     if eigenvalues is not None:
         data["hessian_eigenvalues"] = eigenvalues
-    text = "2" if eigenvalues and len(set(eigenvalues)) == 1 and eigenvalues[0] == 2.0 else \
-        (", ".join(fmt(v) for v in sorted(set(round(v, 12) for v in eigenvalues))) if eigenvalues else
-         f"> 0 (least LDL^T pivot of A: {fmt(float(least_pivot))})")
+    if eigenvalues:
+        text = "Hessian eigenvalues " + ", ".join(fmt(v) for v in sorted(set(round(v, 12) for v in eigenvalues)))
+    else:
+        text = f"Hessian positive definite (least exact LDL^T pivot of A: {fmt(float(least_pivot))})"
     checks = (
         Verdict("critical_points_found", "holds", method,
                 f"the unique real critical point: A x_d = g_d for each of the {found.n} coordinates, solved exactly "
@@ -232,19 +233,19 @@ def c3_from_terms(task) -> Verdict | None:
     if not residual_zero:
         return Verdict("C3", "unknown", method, "the exact solve did not re-verify", checks=checks, data=data)
     where = point_text(task, star) if found.N <= 10 else f"{found.N} robots, J* = {fmt(float(J_star))}"
-    detail = (f"unique minimal critical point x* ({where}), Hessian eigenvalues {text} > 0: asymptotically stable "
-              "for z' = -nabla J(z)")
+    detail = (f"unique minimal critical point x* ({where}), {text}{' > 0' if eigenvalues else ''}: "
+              "asymptotically stable for z' = -nabla J(z)")
     return Verdict("C3", "holds", method, detail, checks=checks, data=data)
 
 
 # ------------------------------------------------------------------ bench
 
+#: ``bcast bench``'s swarm-check row: ``bcast check --task T --N 1000 --n 2`` for consensus and formation.
+SWARM_CHECK = {"N": 1000, "n": 2, "tasks": ("consensus", "formation"), "target_s": 10.0}
+
 
 def time_swarm_check(N: int = 1000, n: int = 2, tasks=("consensus", "formation"), repeats: int = 1) -> dict:
-    """Wall time of ``bcast check --task T --N N --n n --json`` as a fresh process, per task (median of repeats).
-
-    The measurement behind ``bcast bench``'s swarm-check row (target: <= 10 s each at N = 1000, n = 2).
-    """
+    """Wall time of ``bcast check --task T --N N --n n --json`` as a fresh process, per task (median of repeats)."""
     import statistics
     import subprocess
     import sys
@@ -260,3 +261,20 @@ def time_swarm_check(N: int = 1000, n: int = 2, tasks=("consensus", "formation")
             times.append(time.perf_counter() - start)
         out[name] = statistics.median(times)
     return out
+
+
+def swarm_check_bench(repeats: int = 1) -> dict:
+    """The measurement behind ``bcast bench``'s swarm-check row (same sizes in quick and full runs: it is cheap)."""
+    seconds = time_swarm_check(SWARM_CHECK["N"], SWARM_CHECK["n"], SWARM_CHECK["tasks"], repeats)
+    return {**SWARM_CHECK, "seconds": seconds, "meets": all(t <= SWARM_CHECK["target_s"] for t in seconds.values())}
+
+
+def swarm_check_rows(results: dict) -> list:
+    """The bench table's row(s) for :func:`swarm_check_bench`'s entry ``results["check_swarm"]`` (none if absent)."""
+    entry = results.get("check_swarm")
+    if not entry:
+        return []
+    judged = results.get("judged", not results.get("quick"))
+    mark = ("meets" if entry["meets"] else "MISSES") if judged else "(quick: not judged)"
+    times = ", ".join(f"{name} {t:.2f} s" for name, t in entry["seconds"].items())
+    return [(f"(f) bcast check swarm N={entry['N']}, n={entry['n']}", times, f"<= {entry['target_s']:g} s", mark)]
