@@ -7,6 +7,8 @@ your section only.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from hypothesis import strategies as st
 
@@ -286,6 +288,131 @@ def diagonal_quadratics(draw, max_vars=4):
     names = [f"x_{i}_{d}" for i in range(1, N + 1) for d in range(1, n + 1)]
     text = " + ".join(f"{w}*({x} - ({c}))**2" for w, x, c in zip(weights, names, centres))
     return text, N, n, weights, centres
+
+
+class KnownTask(NamedTuple):
+    """A generated J whose truth is known by construction (:func:`pd_quadratic_plus_even_powers`, ...).
+
+    ``expr`` is the sympy J over ``symbols`` (robot-major x_<i>_<d>); ``text`` prints it for
+    the parser; ``centre`` is the known minimiser (or None); ``N``, ``n`` the task's shape.
+    """
+
+    text: str
+    expr: object
+    symbols: tuple
+    N: int
+    n: int
+    centre: tuple | None
+
+
+def _known_symbols(N, n):
+    return tuple(sympy.Symbol(f"x_{i}_{d}", real=True) for i in range(1, N + 1) for d in range(1, n + 1))
+
+
+@st.composite
+def _shape(draw, max_vars=3):
+    N = draw(st.integers(1, 2))
+    n = draw(st.integers(1, max(1, max_vars // N)))
+    return N, n
+
+
+@st.composite
+def _integer_pd_matrix(draw, m):
+    """A = L L^T + D with small integer L (unit lower triangular) and D >= 1: positive definite, exact."""
+    L = sympy.eye(m)
+    for r in range(m):
+        for c in range(r):
+            L[r, c] = draw(st.integers(-2, 2))
+    D = sympy.diag(*draw(st.lists(st.integers(1, 4), min_size=m, max_size=m)))
+    return L * D * L.T
+
+
+@st.composite
+def pd_quadratic_plus_even_powers(draw, max_vars=3, expanded=None):
+    """J = (x - c)^T A (x - c) + sum_k w_k (a_k . (x - c))^(2 e_k), A positive definite (small integers),
+    w_k >= 1, e_k in {1, 2}: J - J(c) > 0 for x != c, so c is the unique critical point and a strict
+    global minimiser; C3 holds there and must never fail.  ``expanded`` prints J expanded (a plain
+    polynomial for the exact polynomial path) instead of as a sum of powers; None: drawn."""
+    N, n = draw(_shape(max_vars))
+    m = N * n
+    symbols = _known_symbols(N, n)
+    A = draw(_integer_pd_matrix(m))
+    centre = tuple(sympy.Rational(draw(st.integers(-6, 6)), draw(st.sampled_from([1, 2]))) for _ in range(m))
+    e = sympy.Matrix([s - c for s, c in zip(symbols, centre)])
+    expr = (e.T * A * e)[0, 0]
+    for _ in range(draw(st.integers(0, 2))):
+        a = draw(st.lists(st.integers(-2, 2), min_size=m, max_size=m))
+        a[draw(st.integers(0, m - 1))] = draw(st.sampled_from([-1, 1, 2]))  # a nonzero form by construction
+        form = sum(ai * ei for ai, ei in zip(a, e))
+        expr += draw(st.integers(1, 3)) * form ** (2 * draw(st.integers(1, 2)))
+    if draw(st.booleans()) if expanded is None else expanded:
+        expr = sympy.expand(expr)
+    return KnownTask(sympy.sstr(expr), expr, symbols, N, n, centre)
+
+
+@st.composite
+def indefinite_quadratics(draw, max_vars=3):
+    """J = (x - c)^T S (x - c) + b with S = U diag(d) U^T, U unimodular, d with a negative entry:
+    c is a saddle or a maximum (or S is singular: a continuum), J has no minimiser, so C3 must never hold."""
+    N, n = draw(_shape(max_vars))
+    m = N * n
+    symbols = _known_symbols(N, n)
+    U = sympy.eye(m)
+    for r in range(m):
+        for c in range(r):
+            U[r, c] = draw(st.integers(-2, 2))
+    d = draw(st.lists(st.integers(-3, 3), min_size=m, max_size=m))
+    d[draw(st.integers(0, m - 1))] = -draw(st.integers(1, 3))
+    S = U * sympy.diag(*d) * U.T
+    centre = tuple(sympy.Integer(draw(st.integers(-5, 5))) for _ in range(m))
+    e = sympy.Matrix([s - c for s, c in zip(symbols, centre)])
+    expr = sympy.expand((e.T * S * e)[0, 0] + draw(st.integers(-5, 5)))
+    return KnownTask(sympy.sstr(expr), expr, symbols, N, n, None)
+
+
+@st.composite
+def cubic_or_higher_polynomials(draw, max_vars=3):
+    """A polynomial of total degree 3..5 with small integer coefficients: its Hessian has a nonconstant
+    polynomial entry, unbounded on R^{nN}, so C1 on R^{nN} must never hold."""
+    N, n = draw(_shape(max_vars))
+    symbols = _known_symbols(N, n)
+    degree = draw(st.integers(3, 5))
+    lead = sympy.Mul(*[symbols[draw(st.integers(0, len(symbols) - 1))] for _ in range(degree)])
+    expr = draw(st.integers(1, 3)) * (-1) ** draw(st.integers(0, 1)) * lead
+    for _ in range(draw(st.integers(0, 3))):
+        k = draw(st.integers(0, 2))
+        monomial = sympy.Mul(*[symbols[draw(st.integers(0, len(symbols) - 1))] for _ in range(k)])
+        expr += draw(st.integers(-3, 3)) * monomial
+    expr = sympy.expand(expr)
+    return KnownTask(sympy.sstr(expr), expr, symbols, N, n, None)
+
+
+@st.composite
+def integer_symmetric_matrices(draw, max_size=4):
+    """Small symmetric integer matrices (lists of rows), often singular or indefinite."""
+    m = draw(st.integers(1, max_size))
+    entries = {}
+    for r in range(m):
+        for c in range(r, m):
+            entries[r, c] = entries[c, r] = draw(st.integers(-3, 3))
+    return [[entries[r, c] for c in range(m)] for r in range(m)]
+
+
+@st.composite
+def separable_root_polynomials(draw, max_vars=2):
+    """(J, symbols, roots): J = sum_i p_i(x_i) with p_i' = prod_k (x_i - r_ik) (distinct rational roots):
+    its real critical set is exactly the product of the root sets."""
+    m = draw(st.integers(1, max_vars))
+    symbols = _known_symbols(1, m)
+    t = sympy.Dummy("t")
+    expr, roots = sympy.Integer(0), []
+    for s in symbols:
+        rs = sorted(set(draw(st.lists(st.integers(-4, 4).map(lambda v: sympy.Rational(v, 2)), min_size=1,
+                                      max_size=3))))
+        roots.append(rs)
+        derivative = sympy.Mul(*[(t - r) for r in rs])
+        expr += sympy.integrate(derivative, t).xreplace({t: s})
+    return expr, symbols, roots
 
 
 # ---------------------------------------------------------------- task families

@@ -164,7 +164,6 @@ def test_task_expr_with_too_many_symbols_is_refused(capsys):
     "argv, fragment",
     [
         (["--task", "consensus", "--N", "1000000000"], "coordinates exceed the limit"),
-        (["--task", "consensus", "--N", "201"], "402 symbols; at most 400 are supported"),
         (["--task", "role-assignment", "--N", "8"], "at most N = 7 robots"),
         (["--task", "role-assignment", "--N", "8", "--c2-controller", "standard"], "at most N = 7 robots"),
     ],

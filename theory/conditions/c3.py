@@ -69,7 +69,7 @@ def _eigenvalues(matrix):
 def _eig_text(eigenvalues):
     if not eigenvalues:
         return "n/a"
-    return ", ".join(fmt(v) for v in sorted(set(round(v, 12) for v in eigenvalues)))
+    return ", ".join(dict.fromkeys(fmt(v) for v in sorted(eigenvalues)))
 
 
 def _hessian_at(task, point):

@@ -214,7 +214,7 @@ def c3_from_terms(task) -> Verdict | None:
     if eigenvalues is not None:
         data["hessian_eigenvalues"] = eigenvalues
     if eigenvalues:
-        text = "Hessian eigenvalues " + ", ".join(fmt(v) for v in sorted(set(round(v, 12) for v in eigenvalues)))
+        text = "Hessian eigenvalues " + ", ".join(dict.fromkeys(fmt(v) for v in sorted(eigenvalues)))
     else:
         text = f"Hessian positive definite (least exact LDL^T pivot of A: {fmt(float(least_pivot))})"
     checks = (
