@@ -1,9 +1,15 @@
 """Rigorous interval enclosures (mpmath.iv) of sympy expressions over boxes.
 
 Used wherever a verdict needs a *proof* that a quantity is bounded on a box:
-C1's omega_0 (bcast.theory.conditions) and the re-verification of witnesses in
-proofs_checks.  Every operation is evaluated only where it is smooth; anything
-else raises :class:`Unresolved`, so an enclosure is never silently wrong.
+C1's omega_0 (bcast.theory.conditions), the re-verification of witnesses in
+proofs_checks, the exact signs of :mod:`bcast.theory.conditions.exact`
+(:func:`enclose_constant`, real algebraic numbers by their isolating intervals).
+Every operation is evaluated only where it is smooth; anything else raises
+:class:`Unresolved`, so an enclosure is never silently wrong.  Two opt-in
+relaxations, for value bounds only: ``closed=True`` encloses u^p (p > 0) on a
+base touching 0 (continuous there, not smooth), ``unbounded=True`` accepts
+infinite enclosures (a lower bound of 1 + x^2 on R).  :func:`interval_precision`
+sets the working precision (mpmath.iv has no ``workprec``).
 """
 from __future__ import annotations
 

@@ -56,13 +56,22 @@ def _floats(values):
 
 
 def _eigenvalues(matrix):
-    """Float eigenvalues of an exact symmetric matrix: information only, never a decision."""
+    """Eigenvalues of an exact symmetric matrix as floats: information only, never a decision.
+
+    Exact (sympy's eigenvalues, then rounded) up to 3 x 3 with rational entries, so an exactly
+    singular Hessian reports 0 and never a rounding residue such as -2.2e-16; numpy beyond.
+    """
     if len(matrix) > EIGENVALUE_REPORT_LIMIT:
         return None
     array = np.array([[float(sympy.N(v, 20)) if isinstance(v, sympy.Basic) else float(v) for v in row]
                       for row in matrix], dtype=float)
     if array.size and np.allclose(array, np.diag(np.diag(array)), rtol=0, atol=0):
         return [float(v) for v in np.diag(array)]
+    if len(matrix) <= 3 and all(isinstance(v, (int, sympy.Rational)) or getattr(v, "is_Rational", False)
+                                for row in matrix for v in row):
+        exact, _ = guarded(lambda: sympy.Matrix(matrix).eigenvals(multiple=True))
+        if exact is not None:
+            return sorted(float(sympy.re(sympy.N(v, 30))) for v in exact)
     return [float(v) for v in np.linalg.eigvalsh(array)]
 
 

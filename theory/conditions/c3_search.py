@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 
 import numpy as np
 import sympy
@@ -123,7 +124,9 @@ def minimise(task, budget=_C3_TIME_BUDGET):
             continue
         tried += 1
         # BFGS: pure numpy (L-BFGS-B's Fortran core is slow here under load, ~ms per iteration)
-        result = minimize(objective, start, jac=True, method="BFGS", options={"maxiter": _MAX_ITERATIONS})
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # overflow along a diverging line search is data
+            result = minimize(objective, start, jac=True, method="BFGS", options={"maxiter": _MAX_ITERATIONS})
         if math.isfinite(result.fun):
             stationarity = float(np.linalg.norm(result.jac)) * max(1.0, float(np.linalg.norm(result.x)))
             minimisers.append((float(result.fun), result.x, stationarity))
@@ -135,6 +138,12 @@ def minimise(task, budget=_C3_TIME_BUDGET):
 
 def numeric_search(task, budget=_C3_TIME_BUDGET, *, reason: str = "") -> Verdict:
     """C3 from the numerical search: always "unknown", with what was found (see the module docstring)."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # overflow far out is data for a search, never output
+        return _numeric_search(task, budget, reason)
+
+
+def _numeric_search(task, budget, reason) -> Verdict:
     N, n = task.N, task.n
     minimisers, tried, capped, method = minimise(task, budget)
     bases = singular_bases(task.expr, task.symbols)

@@ -67,7 +67,11 @@ def bertrand_comparison(term, j, *, nonnegative: bool):
         return converges, f"p = 1 and j |t| decays {how}: {'converges' if converges else 'diverges'}", data
     ratio, error = _limit(magnitude * j**p * sympy.log(j) ** q, j)
     data["L"] = sympy.sstr(ratio) if ratio is not None else f"undecided ({error})"
-    series = f"sum j^-{sympy.sstr(p)}" + (f" (log j)^-{sympy.sstr(q)}" if q != 0 else "")
+    def power(value):
+        text = sympy.sstr(value)
+        return text if value.is_Integer else f"({text})"
+
+    series = f"sum j^-{power(p)}" + (f" (log j)^-{power(q)}" if q != 0 else "")
     if ratio is not None and ratio.is_finite and ratio.is_positive:
         verdict = "converges" if converges else "diverges"
         return converges, (f"limit comparison with the Bertrand series {series} ({_exponent('p', p)}, "
