@@ -30,15 +30,18 @@ from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds
 
 __all__ = ["whole_space_bound", "univariate_sup"]
 
-_U = sympy.Dummy("u", real=True)
+_U = sympy.Symbol("u", real=True)  # J uses only x_<i>_<d>, so "u" cannot clash
 _Y = sympy.Symbol("y", positive=True)
 #: Half-width of the compact core of the univariate suprema.
 CORE_RADIUS = 8
 _BUDGET = 256
 
 
-def _sup_on(expr, variable, lo, hi, pieces=64) -> float | None:
-    """A rigorous upper bound of |expr| on [lo, hi]: ``pieces`` equal sub-intervals, each bisected where unresolved."""
+def _sup_on(expr, variable, lo, hi, pieces=64, record=None) -> float | None:
+    """A rigorous upper bound of |expr| on [lo, hi]: ``pieces`` equal sub-intervals, each bisected where unresolved.
+
+    ``record`` (a list) receives ``[a, b, bound]`` per piece: the box partition of the certificate.
+    """
     program = IntervalProgram([expr], [variable], closed=True)
     edges = np.linspace(float(lo), float(hi), pieces + 1)
     best = 0.0
@@ -47,32 +50,49 @@ def _sup_on(expr, variable, lo, hi, pieces=64) -> float | None:
         if bounds is None:
             return None
         best = max(best, float(bounds[0]))
+        if record is not None:
+            record.append([float(a), float(b), float(bounds[0])])
     return best
 
 
-def univariate_sup(g, lower=None, centre=0):
-    """A rigorous bound on sup |g(u)| over u >= lower (None: all of R), or None (see the module docstring)."""
+def univariate_sup(g, lower=None, centre=0, record=None):
+    """A rigorous bound on sup |g(u)| over u >= lower (None: all of R), or None (see the module docstring).
+
+    ``record`` (a list) receives the certificate: each region's function, substitution and
+    box partition with its interval bounds, so the bound can be re-checked piece by piece.
+    """
     g = sympy.sympify(g)
     if lower is None:
         try:
             (box,) = IntervalProgram([g], [_U])(np.array([-np.inf]), np.array([np.inf]))
+            if record is not None:
+                record.append({"function": sympy.sstr(g), "region": "(-oo, oo)", "enclosure": [float(box.a), float(box.b)]})
             return math.nextafter(max(abs(float(box.a)), abs(float(box.b))), math.inf)
         except Unresolved:
             pass
     anchor = centre if lower is None else lower
     start = anchor - CORE_RADIUS if lower is None else anchor
-    best = _sup_on(g, _U, start, anchor + CORE_RADIUS)
+    pieces = []
+    best = _sup_on(g, _U, start, anchor + CORE_RADIUS, record=pieces)
     if best is None:
         return None
+    regions = [{"function": sympy.sstr(g), "variable": "u", "region": f"[{float(start):g}, {float(anchor) + CORE_RADIUS:g}]",
+                "pieces": pieces}]
     for sign in ([1, -1] if lower is None else [1]):
         # u = anchor + sign / y, y in (0, 1/R]: the tail |u - anchor| >= R, compactified
         substituted, _ = guarded(lambda: sympy.simplify(g.xreplace({_U: anchor + sign / _Y})))
         if substituted is None:
             return None
-        bound = _sup_on(substituted, _Y, 0.0, 1.0 / CORE_RADIUS, pieces=16)
+        pieces = []
+        bound = _sup_on(substituted, _Y, 0.0, 1.0 / CORE_RADIUS, pieces=16, record=pieces)
         if bound is None:
             return None
         best = max(best, bound)
+        regions.append({"function": sympy.sstr(substituted), "variable": "y",
+                        "substitution": f"u = {sympy.sstr(anchor)} {'+' if sign > 0 else '-'} 1/y",
+                        "region": f"y in (0, {1 / CORE_RADIUS:g}]", "pieces": pieces})
+    if record is not None:
+        record.extend(regions)
     return math.nextafter(best, math.inf)
 
 
@@ -158,8 +178,8 @@ def _matrix_norm_bound(M) -> Fraction | None:
     return max(rows, default=Fraction(0))
 
 
-def _term_bound(term, symbols):
-    """(spectral-norm bound of the term's Hessian as a float, rule) or None."""
+def _term_bound(term, symbols, record=None):
+    """(spectral-norm bound of the term's Hessian as a float, rule) or None; ``record`` gets the certificate."""
     from bcast.theory.conditions.exact import definiteness
 
     m = len(symbols)
@@ -189,7 +209,7 @@ def _term_bound(term, symbols):
     kind, P, g = composed
     if kind == "linear":
         a = P
-        second = univariate_sup(sympy.diff(g, _U, 2))
+        second = univariate_sup(sympy.diff(g, _U, 2), record=record)
         if second is None:
             return None
         norm = sum(float(v) ** 2 for v in a) if all(v.is_Rational for v in a) else None
@@ -200,8 +220,11 @@ def _term_bound(term, symbols):
     if rank_one is not None:  # P = alpha L^2 + beta: T = g~(L) with g~(v) = g(alpha v^2 + beta), rule 3
         alpha, L, beta = rank_one
         a, _ = _linear_form(L, symbols)
-        second = univariate_sup(sympy.diff(g.xreplace({_U: alpha * _U**2 + beta}), _U, 2))
+        regions = []
+        second = univariate_sup(sympy.diff(g.xreplace({_U: alpha * _U**2 + beta}), _U, 2), record=regions)
         if second is not None and all(v.is_Rational for v in a):
+            if record is not None:
+                record.extend(regions)
             norm = sum(float(v) ** 2 for v in a)
             return math.nextafter(second * norm * (1 + 1e-15), math.inf), \
                 "g(alpha L^2 + beta), L linear: sup |d^2/dL^2| on R (intervals)"
@@ -216,8 +239,8 @@ def _term_bound(term, symbols):
     if not level.is_Rational:
         return None
     norm = _matrix_norm_bound(hessian)
-    first = univariate_sup(sympy.diff(g, _U), lower=level)
-    second = univariate_sup(sympy.diff(g, _U, 2) * (_U - level), lower=level)
+    first = univariate_sup(sympy.diff(g, _U), lower=level, record=record)
+    second = univariate_sup(sympy.diff(g, _U, 2) * (_U - level), lower=level, record=record)
     if norm is None or first is None or second is None:
         return None
     bound = 2 * float(norm) * (first + 2 * second)
@@ -235,11 +258,12 @@ def whole_space_bound(expr, symbols):
         if term.is_polynomial(*symbols) and sympy.Poly(term, *symbols).total_degree() <= 2:
             quadratic += term  # the quadratic part's Hessians add exactly
             continue
-        found, _ = guarded(_term_bound, term, symbols)
+        record = []
+        found, _ = guarded(_term_bound, term, symbols, record)
         if found is None or found[0] is None:
             return None
         total = math.nextafter(total + found[0], math.inf)
-        rules.append({"term": sympy.sstr(term)[:80], "bound": found[0], "rule": found[1]})
+        rules.append({"term": sympy.sstr(term)[:80], "bound": found[0], "rule": found[1], "regions": record})
     if quadratic != 0:
         bound, rule = _term_bound(quadratic, symbols)
         if bound is None:
