@@ -46,9 +46,9 @@ def _nonnegative_quadratic(q, symbols) -> bool:
     hessian = [[sympy.diff(q, a, b) for b in symbols] for a in symbols]
     if not definiteness(hessian).positive_semidefinite:
         return False
-    solutions = list(sympy.linsolve([sympy.diff(q, s) for s in symbols], list(symbols)))
+    solutions, _ = guarded(lambda: list(sympy.linsolve([sympy.diff(q, s) for s in symbols], list(symbols))))
     if not solutions:
-        return False  # unbounded below along a null direction with a linear part
+        return False  # unbounded below along a null direction with a linear part (or not decided)
     (centre,) = solutions
     free = set().union(*[sympy.sympify(v).free_symbols for v in centre])
     value = q.xreplace(dict(zip(symbols, centre))).xreplace({f: 0 for f in free})
@@ -160,7 +160,10 @@ def _separable_coercive(poly, symbols):
 def coercivity(expr, symbols) -> Coercivity | None:
     """A proof that J is coercive on R^m, or None (see the module docstring)."""
     symbols = list(symbols)
-    found, _ = guarded(_via_minorant, expr, symbols)
+    try:  # not one guarded call around it: its sign decisions are guarded inside (a nested guard cancels)
+        found = _via_minorant(expr, symbols)
+    except Exception:  # noqa: BLE001 - a sympy failure makes the method inconclusive
+        found = None
     if found is not None:
         return found
     if expr.is_polynomial(*symbols):

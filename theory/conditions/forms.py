@@ -199,14 +199,14 @@ def _increasing_at(g, level):
     """c g'(level) when g' > 0 on (level, oo) (sympy's assumptions, exact) and g' is finite at level; else None."""
     v = sympy.Symbol("v", positive=True)
     slope = sympy.diff(g, _U)
-    beyond = sympy.simplify(slope.xreplace({_U: level + v}))
-    if beyond.is_positive is not True:
+    beyond, _ = guarded(lambda: sympy.simplify(slope.xreplace({_U: level + v})).is_positive)
+    if beyond is not True:
         return None
-    at = sympy.simplify(slope.xreplace({_U: level}))
-    if not (at.is_number and at.is_finite and at.is_nonnegative):
+    at, _ = guarded(lambda: sympy.simplify(slope.xreplace({_U: level})))
+    if at is None or not (at.is_number and at.is_finite and at.is_nonnegative):
         return None
-    second = sympy.simplify(sympy.diff(g, _U, 2).xreplace({_U: level}))
-    return at if (second.is_number and second.is_finite) else None
+    second, _ = guarded(lambda: sympy.simplify(sympy.diff(g, _U, 2).xreplace({_U: level})))
+    return at if (second is not None and second.is_number and second.is_finite) else None
 
 
 def _form_sum(expr, symbols) -> FormSum | None:
@@ -259,6 +259,12 @@ def _form_sum(expr, symbols) -> FormSum | None:
 
 
 def form_sum(expr, symbols) -> FormSum | None:
-    """The decomposition of the module docstring, exact, or None (not of that form, or sympy gave up)."""
-    found, _ = guarded(_form_sum, expr, symbols)
-    return found
+    """The decomposition of the module docstring, exact, or None (not of that form, or sympy gave up).
+
+    Not wrapped in one ``guarded`` call: its slow steps (signs, simplifications) are guarded
+    one by one, and a guard inside a guard would cancel the outer time limit.
+    """
+    try:
+        return _form_sum(expr, symbols)
+    except Exception:  # noqa: BLE001 - a sympy failure makes the method inconclusive
+        return None

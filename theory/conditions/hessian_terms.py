@@ -259,7 +259,10 @@ def whole_space_bound(expr, symbols):
             quadratic += term  # the quadratic part's Hessians add exactly
             continue
         record = []
-        found, _ = guarded(_term_bound, term, symbols, record)
+        try:  # its slow sympy steps are guarded inside (a guard around them would cancel theirs)
+            found = _term_bound(term, symbols, record)
+        except Exception:  # noqa: BLE001 - a sympy failure makes the bound inconclusive
+            found = None
         if found is None or found[0] is None:
             return None
         total = math.nextafter(total + found[0], math.inf)
