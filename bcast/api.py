@@ -324,11 +324,11 @@ def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None) -> C
     """
     import warnings
 
-    from bcast.theory.conditions import check_all, normalise_box
+    from bcast.theory.conditions import check_all, normalise_box, require_checkable
     from bcast.theory.perturbations import make_perturbation
 
     task = _as_task(task)
-    task.require_symbolic()  # before any simulation: C1/C3 build J symbolically
+    require_checkable(task)  # before any simulation: C1/C3 need J symbolically, or as a sum of terms
     defaulted = gains is None
     gains = _gains_or_default(gains, task)
     perturbation = make_perturbation(perturbation) if isinstance(perturbation, str) else perturbation

@@ -28,6 +28,9 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 (h) ``bcast repro`` (full) as a subprocess.  Target <= 8 s;
 (i) ``bcast check`` wall time as a fresh process, for role assignment (target
     <= 10 s) and consensus (target <= 3 s).
+(j) ``bcast check`` of the sum-structured swarm tasks consensus and formation
+    at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
+    :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
 """
 from __future__ import annotations
 
@@ -186,6 +189,9 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
         check = _cli("check", "--task", task_name, "--json")
         out["check"][task_name] = {"seconds": _median_time(lambda: _run(check), 1 if quick else repeats)}
 
+    from bcast.theory.conditions.sums import swarm_check_bench  # (j): bcast check at N = 1000, n = 2
+    out["check_swarm"] = swarm_check_bench(1 if quick else repeats)
+
     out["verdicts"] = {
         "engine_ratio": out["throughput"]["engine_ratio"] >= TARGETS["engine_ratio"],
         "process_ratio": out["process"]["ratio"] >= TARGETS["process_ratio"],
@@ -240,6 +246,8 @@ def format_table(results: dict) -> str:
         ("(i) bcast check consensus", f"{results['check']['consensus']['seconds']:.2f} s",
          "<= 3 s", mark(v["check_consensus_s"])),
     ]
+    from bcast.theory.conditions.sums import swarm_check_rows
+    rows += swarm_check_rows(results)
     width = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = [f"bcast bench ({'quick' if results['quick'] else 'full'}, median of {results['repeats']})"]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, width)).rstrip() for r in rows]

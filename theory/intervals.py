@@ -1,12 +1,19 @@
 """Rigorous interval enclosures (mpmath.iv) of sympy expressions over boxes.
 
 Used wherever a verdict needs a *proof* that a quantity is bounded on a box:
-C1's omega_0 (bcast.theory.conditions) and the re-verification of witnesses in
-proofs_checks.  Every operation is evaluated only where it is smooth; anything
-else raises :class:`Unresolved`, so an enclosure is never silently wrong.
+C1's omega_0 (bcast.theory.conditions), the re-verification of witnesses in
+proofs_checks, the exact signs of :mod:`bcast.theory.conditions.exact`
+(:func:`enclose_constant`, real algebraic numbers by their isolating intervals).
+Every operation is evaluated only where it is smooth; anything else raises
+:class:`Unresolved`, so an enclosure is never silently wrong.  Two opt-in
+relaxations, for value bounds only: ``closed=True`` encloses u^p (p > 0) on a
+base touching 0 (continuous there, not smooth), ``unbounded=True`` accepts
+infinite enclosures (a lower bound of 1 + x^2 on R).  :func:`interval_precision`
+sets the working precision (mpmath.iv has no ``workprec``).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from functools import reduce
 
@@ -14,7 +21,18 @@ import numpy as np
 import sympy
 from mpmath import iv, mp, mpf
 
-__all__ = ["IntervalProgram", "Unresolved", "interval_bounds", "interval_number", "upper_float"]
+__all__ = ["IntervalProgram", "Unresolved", "enclose_constant", "interval_precision", "interval_bounds", "interval_number", "upper_float"]
+
+
+@contextlib.contextmanager
+def interval_precision(bits: int):
+    """Run the enclosed interval evaluations at ``bits`` bits (mpmath.iv has no workprec)."""
+    previous = iv.prec
+    iv.prec = max(int(bits), previous)
+    try:
+        yield
+    finally:
+        iv.prec = previous
 
 
 class Unresolved(Exception):
@@ -62,7 +80,11 @@ class IntervalProgram:
     caller subdivides).  Infinite enclosures raise as well.
     """
 
-    def __init__(self, exprs, symbols):
+    def __init__(self, exprs, symbols, *, closed=False, unbounded=False):
+        # closed=True: also enclose u^p (p > 0) for u >= 0 touching 0 -- the value of a continuous
+        # function, for value bounds only (it is not smooth there, so never for C1's smoothness proofs)
+        self.closed = closed
+        self.unbounded = unbounded  # accept infinite enclosures (e.g. a lower bound of 1 + x^2 on R)
         self.symbols = tuple(symbols)
         self.replacements, self.outputs = sympy.cse(list(exprs), order="none")
 
@@ -91,7 +113,7 @@ class IntervalProgram:
         if node in env:
             return env[node]
         value = self._node(node, env)
-        if not (math.isfinite(float(value.a)) and math.isfinite(float(value.b))):
+        if not self.unbounded and not (math.isfinite(float(value.a)) and math.isfinite(float(value.b))):
             raise Unresolved(f"unbounded enclosure of {sympy.sstr(node)[:60]}")
         env[node] = value
         return value
@@ -99,6 +121,8 @@ class IntervalProgram:
     def _node(self, node, env):
         if node.is_Number or node.is_NumberSymbol:
             return interval_number(node)
+        if isinstance(node, sympy.CRootOf):
+            return _root_enclosure(node)
         args = [self._eval(arg, env) for arg in node.args] if not node.is_Pow else None
         if node.is_Add:
             return reduce(lambda a, b: a + b, args)
@@ -112,6 +136,10 @@ class IntervalProgram:
                     raise Unresolved("pole: base of a negative power contains 0")
                 return base ** int(exponent)
             if not base.a > 0:
+                if self.closed and base.a >= 0 and exponent.is_Rational and exponent > 0:
+                    power = float(exponent)
+                    top = _monotone(lambda v: v ** mpf(power), iv.mpf([base.b, base.b]))
+                    return iv.mpf([0, top.b])
                 raise Unresolved("branch: base of a fractional power not bounded away from 0")
             if exponent == sympy.Rational(1, 2):
                 return iv.sqrt(base)
@@ -156,6 +184,26 @@ class IntervalProgram:
                 return iv.mpf(lo if isinstance(node, sympy.floor) else lo + 1)
             raise Unresolved(f"{type(node).__name__} jumps inside the enclosure")
         raise Unresolved(f"no interval rule for {type(node).__name__}")
+
+
+def _root_enclosure(root) -> "iv.mpf":
+    """A real algebraic root (CRootOf) enclosed by its exact isolating interval, refined to iv.prec bits."""
+    if not root.is_real:
+        raise Unresolved(f"complex root {root}")
+    tolerance = sympy.Rational(1, 2 ** (iv.prec + 8))
+    centre = root.eval_rational(dx=tolerance, n=max(15, iv.prec // 3))  # |root - centre| <= tolerance
+    return iv.mpf([interval_number(centre - tolerance).a, interval_number(centre + tolerance).b])
+
+
+def enclose_constant(value) -> "iv.mpf":
+    """A rigorous enclosure of a real sympy constant at the current ``iv.prec``.
+
+    Evaluated operation by operation by :class:`IntervalProgram` (rationals, pi, E,
+    algebraic roots by their exact isolating intervals); raises :class:`Unresolved`
+    when an operation leaves its smooth domain or a part has no interval rule.
+    """
+    (box,) = IntervalProgram([sympy.sympify(value)], []).evaluate([])
+    return box
 
 
 def upper_float(value) -> float:
