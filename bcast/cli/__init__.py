@@ -26,6 +26,7 @@ SUBCOMMAND_MODULES = (
     "bcast.cli.bench",
     "bcast.cli.proofs",
     "bcast.cli.repro",
+    "bcast.cli.sweep",
 )
 
 

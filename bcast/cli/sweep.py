@@ -1,0 +1,266 @@
+"""``bcast sweep``: a grid (or a file) of gain sets x runs, with C4 from theory and convergence statistics.
+
+Prints a readable table (``--json``: one JSON object; ``--csv``: the CSV table)
+and with ``--out DIR`` writes ``sweep.csv``, ``sweep.json`` and ``heatmap.png``
+there (published together), keeping the finished chunks in ``DIR/chunks/`` so
+that an interrupted sweep re-run with the same arguments computes only what is
+missing.  The execution options (``--workers``, ``--scheduler``, ``--cache``,
+``--chunk-runs``) are shared with ``bcast design``.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+
+from bcast.cli.options import (
+    add_controller_options,
+    add_feedback_options,
+    add_perturbation_option,
+    add_task_options,
+    component_options_from_args,
+    finite_float,
+    nonnegative_int,
+    positive_int,
+    task_from_args,
+)
+from bcast.errors import InputError
+
+OUT_FILES = ("heatmap.png", "sweep.csv", "sweep.json")
+STORE_DIR = "chunks"
+
+GRID_HELP = (
+    "axes, comma-separated: KEY=START:STOP:COUNT (COUNT values, both ends included) or KEY=V1|V2|...; "
+    "keys a0, av, ap, c0, cp (a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp), e, limit, c_bar, controller, "
+    "perturbation; e.g. 'ap=0.6:1.0:9,cp=0.05:0.4:8'. Cells are numbered row-major over the axes in the fixed "
+    "order controller, perturbation, e, limit, c_bar, gains (file), a0, av, ap, c0, cp (last fastest), whatever "
+    "the order written; cell c's run r draws from SeedSequence(seed, spawn_key=(c, r))"
+)
+GAIN_SETS_HELP = (
+    "gain sets from a file, one axis 'gains': JSON, a list of objects {\"name\": ..., \"a0\": ..., \"av\": ..., "
+    "\"ap\": ..., \"c0\": ..., \"cp\": ...} (or {\"gain_sets\": [...]}), or CSV with a header row of those "
+    "columns; keys left out come from --fixed, then the task's own gains"
+)
+
+
+def add_execution_options(parser) -> None:
+    """--workers / --scheduler, --cache, --chunk-runs (sweep and design)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, default=1,
+                       help="local processes (default 1: in this process; standard-library process pool above 1)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the chunks on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
+                       "(needs pip install -e '.[dask]'); results are bit-identical to local runs")
+    parser.add_argument("--cache", metavar="DIR",
+                        help=f"keep finished chunks in DIR (default: OUT/{STORE_DIR} with --out, none without); "
+                        "a re-run with the same arguments computes only the missing chunks")
+    parser.add_argument("--chunk-runs", type=positive_int, default=None, metavar="R",
+                        help="runs per chunk (default: the rule aiming at ~0.3 s per chunk, see bcast.sim.sweep)")
+
+
+def store_from_args(args, out_files):
+    """The chunk store of --cache / --out (checked and created before anything runs), or None."""
+    from bcast.files import check_out_dir
+    from bcast.sim.sweep import ChunkStore
+
+    if args.out:
+        check_out_dir(args.out, out_files)
+    if args.cache:
+        root, option = check_out_dir(args.cache, option="--cache"), "--cache"
+    elif args.out:
+        root, option = check_out_dir(os.path.join(args.out, STORE_DIR), option="--out"), "--out"
+    else:
+        return None
+    try:
+        os.makedirs(root, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{option}: cannot create {root!r}: {exc.strerror or exc}") from None
+    return ChunkStore(root)
+
+
+@contextlib.contextmanager
+def client_from_args(args):
+    """A Dask client for --scheduler (closed afterwards), or None."""
+    if not args.scheduler:
+        yield None
+        return
+    from bcast.sim.sweep import connect
+
+    client = connect(args.scheduler)
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def show_progress(args) -> bool:
+    """tqdm's bar on stderr, only on a terminal and without --quiet."""
+    return not args.quiet and sys.stderr.isatty()
+
+
+def register(subparsers) -> None:
+    from bcast.sim.sweep_figures import METRICS
+
+    p = subparsers.add_parser(
+        "sweep",
+        help="many gain sets x many runs: C4 verdicts, divergence, convergence times, a heatmap",
+        description="Sweep gain sets (a grid or a file), optionally e, controllers and perturbations, on one task. "
+        "Per cell: C4's verdict from bcast.theory and its margin 2(ap - cp) - 1, the diverged and converged "
+        "fractions (Clopper-Pearson 95%% intervals), the median convergence time (order-statistic 95%% interval) "
+        "and the mean (t interval) over the converged runs, and the median final J. Chunks of about 0.3 s run "
+        "locally, in --workers processes or on a Dask cluster (--scheduler); results are bit-identical either way.",
+    )
+    p.add_argument("--grid", metavar="SPEC", help=GRID_HELP)
+    p.add_argument("--gain-sets", metavar="FILE", help=GAIN_SETS_HELP)
+    p.add_argument("--fixed", metavar="a0=..,av=..", help="gain values held fixed (keys a0, av, ap, c0, cp); "
+                   "a key neither swept nor fixed takes the task's own value (the paper's)")
+    add_task_options(p)
+    add_controller_options(p, default=None, purpose="the local controller when it is not a --grid axis "
+                           "(default modified)")
+    add_feedback_options(p)
+    add_perturbation_option(p)
+    p.set_defaults(perturbation=None)
+    p.add_argument("--runs", type=positive_int, default=20, help="runs per cell (default 20)")
+    p.add_argument("--iters", type=nonnegative_int, default=2000, help="steps K per run (default 2000)")
+    p.add_argument("--threshold", type=finite_float, default=None,
+                   help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); without it "
+                   "no convergence columns")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
+    p.add_argument("--bound", type=float, default=None, help="a run diverges when max|x| exceeds this (default 1e8)")
+    add_execution_options(p)
+    p.add_argument("--out", metavar="DIR", help="write sweep.csv, sweep.json and heatmap.png into DIR "
+                   f"(and keep finished chunks in DIR/{STORE_DIR})")
+    p.add_argument("--heatmap", metavar="X,Y", help="the two swept axes of the heatmap (default: the two with "
+                   "the most values); one panel per value of the other swept axes")
+    p.add_argument("--metric", choices=tuple(METRICS), default=None,
+                   help="the heatmap's colour (default median_time with --threshold, else diverged_fraction)")
+    p.add_argument("--no-heatmap", action="store_true", help="do not draw heatmap.png")
+    shown = p.add_mutually_exclusive_group()
+    shown.add_argument("--json", action="store_true", help="print one JSON object (inputs, methods, cells)")
+    shown.add_argument("--csv", action="store_true", help="print the CSV table")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def sweep_from_args(args):
+    from bcast.sim.sweep import make_sweep
+
+    task = task_from_args(args)
+    if args.bound is not None and not args.bound > 0:
+        raise InputError(f"--bound must be > 0, got {args.bound!r}")
+    return make_sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
+                      perturbation=args.perturbation, runs=args.runs, iters=args.iters, threshold=args.threshold,
+                      seed=args.seed, bound=args.bound, feedback=args.feedback, chunk_runs=args.chunk_runs,
+                      **component_options_from_args(args))
+
+
+def run(args) -> int:
+    from bcast.sim.sweep import run_sweep
+    from bcast.sim.sweep_figures import check_heatmap, choose_axes
+
+    if args.grid is not None and not args.grid.strip():
+        raise InputError("--grid is empty; expected KEY=START:STOP:COUNT or KEY=V1|V2, comma-separated")
+    spec = sweep_from_args(args)
+    draw = bool(args.out) and not args.no_heatmap and bool(spec.axes)  # no swept axis: nothing to map
+    metric = args.metric or ("median_time" if spec.threshold is not None else "diverged_fraction")
+    x = y = None
+    if draw:
+        x, y = choose_axes(spec, args.heatmap)
+        check_heatmap(spec, x, y, metric)
+    elif args.heatmap or args.metric:
+        raise InputError("--heatmap and --metric need --out (and no --no-heatmap)")
+    store = store_from_args(args, OUT_FILES)
+    with client_from_args(args) as client:
+        result = run_sweep(spec, workers=args.workers, client=client, store=store, progress=show_progress(args))
+    if args.out:
+        write_outputs(result, args.out, draw=draw, x=x, y=y, metric=metric)
+    if args.json:
+        print(json.dumps(result.to_dict(), allow_nan=False))
+    elif args.csv:
+        sys.stdout.write(result.csv_text())
+    else:
+        print(summary_text(result, out=args.out, files=OUT_FILES if draw else OUT_FILES[1:]))
+    return 0
+
+
+def write_outputs(result, out, *, draw, x, y, metric) -> None:
+    from bcast.files import StagedOutput
+    from bcast.sim.sweep_figures import heatmap
+
+    files = OUT_FILES if draw else OUT_FILES[1:]
+    with StagedOutput(out, files) as staging:
+        if draw:
+            with open(os.path.join(staging, "heatmap.png"), "wb") as handle:
+                heatmap(result, handle, x=x, y=y, metric=metric)
+        with open(os.path.join(staging, "sweep.csv"), "w", encoding="utf-8", newline="") as handle:
+            handle.write(result.csv_text())
+        with open(os.path.join(staging, "sweep.json"), "w", encoding="utf-8") as handle:
+            json.dump(result.to_dict(), handle, allow_nan=False, indent=1)
+            handle.write("\n")
+
+
+def _num(value, digits=4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.{digits}g}"
+
+
+def _interval(centre, lo, hi, digits=4) -> str:
+    if centre is None:
+        return "-"
+    if lo is None:
+        return f"{_num(centre, digits)} [n/a]"
+    return f"{_num(centre, digits)} [{_num(lo, digits)}, {_num(hi, digits)}]"
+
+
+def summary_text(result, *, out=None, files=OUT_FILES) -> str:
+    """The readable table of ``bcast sweep``."""
+    from bcast.sim import stats
+    from bcast.sim.sweep_grid import decimal_text
+
+    spec = result.spec
+    task = spec.task
+    ex = result.execution
+    axes = [axis.name for axis in spec.axes]
+    thr = f", convergence: J <= {spec.threshold:g}" if spec.threshold is not None else ", no --threshold"
+    lines = [
+        f"sweep: task {task.name} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
+        + (f" ({' x '.join(f'{len(a.values)} {a.name}' for a in spec.axes)})" if spec.axes else "")
+        + f", {spec.runs} runs per cell, {spec.iters} steps{thr}, seed {spec.seed}",
+    ]
+    lines += [f"note: {note}" for note in spec.notes]
+    lines.append(f"chunks: {ex['chunks']} (model estimate {spec.estimated_seconds:.1f} core-s); computed "
+                 f"{ex['computed']}, from the store {ex['from_store']}; {ex['seconds']:.1f} s ({ex['executor']})")
+    header = ["cell", *axes, "C4", "margin", "diverged", "converged", "median time [95%]", "mean time [95%]",
+              "final J"]
+    table = [header]
+    for row in result.rows():
+        coords = dict(spec.cells[row["cell"]].coords)
+        conv = "-" if row["converged"] is None else f"{row['converged']}/{row['runs']}"
+        table.append([str(row["cell"]), *(coords[a] for a in axes), row["c4"], decimal_text(row["c4_margin"]),
+                      f"{row['diverged']}/{row['runs']}", conv,
+                      _interval(row["median_time"], row["median_lo"], row["median_hi"]),
+                      _interval(row["mean_time"], row["mean_lo"], row["mean_hi"]), _num(row["final_J_median"], 3)])
+    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
+    lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip() for r in table]
+    first = spec.cells[0] if spec.cells else None
+    if first is not None:
+        fixed = [f"{k}={decimal_text(v)}" for k, v in zip(("a0", "av", "ap", "c0", "cp"), first.gains)
+                 if k not in axes and "gains" not in axes]
+        opts = sorted({f"{k}={v}" for options, _ in spec.resolved for k, v in options if k not in axes})
+        lines.append(f"fixed: controller {first.controller if 'controller' not in axes else '(swept)'}"
+                     + (f", {', '.join(opts)}" if opts else "")
+                     + (f", perturbation {first.perturbation}" if "perturbation" not in axes else "")
+                     + (f"; gains {', '.join(fixed)}" if fixed else ""))
+    lines.append(f"median: {stats.METHODS['median']}; mean: {stats.METHODS['mean']}; both over the converged runs")
+    lines.append("C4 from bcast.theory (closed-form p-series rules); margin = 2(ap - cp) - 1, exact: "
+                 "sum (a/c)^2 < oo iff margin > 0")
+    if out:
+        lines.append(f"wrote {', '.join(files)} to {out}")
+    return "\n".join(lines)
+
+
+__all__ = ["register", "run", "summary_text", "add_execution_options", "store_from_args", "client_from_args"]

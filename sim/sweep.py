@@ -1,0 +1,857 @@
+"""``bcast sweep``: many gain sets (cells) x many runs, in chunks, locally or on a Dask cluster.
+
+A sweep is a :class:`SweepSpec` (:func:`make_sweep` validates every input
+before anything runs) executed by :func:`run_sweep` into a :class:`SweepResult`
+whose :meth:`~SweepResult.rows` are the per-cell table.  The cells and their
+numbering are :mod:`bcast.sim.sweep_grid`'s.
+
+Random streams.  Cell c's run r is run r of ``make_config(..., stream_key=(c,),
+first_run=r)``, i.e. it draws from ``SeedSequence(seed, spawn_key=(c, r))``
+(:func:`bcast.sim.config.run_streams`), whatever the chunking, the number of
+workers or the scheduler.  ``streams="common"`` (used by ``bcast design``)
+gives every cell the same streams, ``spawn_key=(*stream_base, r)``: common
+random numbers, so cells are compared on the same perturbation draws.
+
+Chunks (:func:`plan_chunks`).  The work is cut into chunks of (consecutive
+cells) x (a range of runs), each meant to take about :data:`CHUNK_TARGET_SECONDS`
+(0.1-1 s).  The rule uses a fixed model of the engine's cost, measured on a
+2-core machine (never the current machine's speed, so the same arguments always
+give the same chunks and the same store keys):
+
+    seconds(cells, runs) = cells * iters * (STEP_SECONDS + runs * N * n * w * ELEMENT_SECONDS)
+
+with w = N for the role-assignment tasks (their J multiplies over all targets)
+and w = 1 otherwise.  Runs per chunk: the most that fit in the target (at least
+1, at most the cell's runs), then evened out over the pieces.  When a whole
+cell takes less than :data:`CHUNK_MIN_SECONDS`, a chunk holds as many
+consecutive cells as fit in the target.  Steps are never split, so with very
+long runs (iters above ~ 20,000) one run alone can exceed 1 s.
+``chunk_runs`` overrides the rule (and so the store keys).
+
+Execution.  Chunks run in this process by default, in a local process pool with
+``workers > 1`` (``concurrent.futures.ProcessPoolExecutor``), or on an existing
+Dask cluster with ``client`` (a ``distributed.Client``; Dask is the optional
+extra ``pip install -e '.[dask]'`` and is imported only then).  A chunk's result
+is a pure function of its inputs, and chunks are assembled by position, so the
+result is bit-identical whatever runs them.
+
+Store (:class:`ChunkStore`).  Each finished chunk is written to
+``DIR/<key[:2]>/<key>.npz`` (atomically) under the SHA-256 of its *key text*
+(:func:`chunk_key`): canonical JSON of the format version
+:data:`SWEEP_FORMAT`, a digest of the simulation code (the ``.py`` files of
+``bcast.sim`` and ``bcast.theory``, all but figures, statistics and checks applied after
+assembly: :data:`NOT_IN_CODE_DIGEST`), the engine, the task (name, N, n, params,
+reading, SHA-256 of x0 and of the targets), the feedback, iters, seed,
+threshold, bound, radius, the run range (first run and count) and, per cell,
+its stream key (the cell index), controller and resolved keywords,
+perturbation and parameters, and exact gains.  The key text is stored in the
+file and compared on reading.  A re-run with the same arguments loads the
+stored chunks and computes only the missing ones; the result is identical to
+an uninterrupted run.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+import zipfile
+from dataclasses import dataclass, field
+from fractions import Fraction
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+
+from bcast.errors import InputError
+from bcast.jsonio import to_jsonable
+from bcast.sim import stats
+from bcast.sim.sweep_grid import GAIN_KEYS, MAX_CELLS, Axis, Cell, build_cells, cell_count, decimal_text, parse_fixed, \
+    parse_grid, read_gain_sets
+
+#: Version of the chunk files and of their key text; bump it when either changes.
+SWEEP_FORMAT = 1
+#: Cost model of the engine (seconds), measured on a 2-core machine: per step, and per run x element x step.
+STEP_SECONDS = 40e-6
+ELEMENT_SECONDS = 25e-9
+#: A chunk aims at this many seconds; cells cheaper than CHUNK_MIN_SECONDS are grouped.
+CHUNK_TARGET_SECONDS = 0.3
+CHUNK_MIN_SECONDS = 0.1
+#: Refused above these sizes (one-line InputError naming the limit).
+MAX_TOTAL_RUNS = 10_000_000
+MAX_CORE_HOURS = 1000.0
+MAX_CHUNKS = 200_000
+STREAMS = ("cell", "common")
+
+CELL_ORDER = ("row-major over the swept axes in the canonical order controller, perturbation, controller "
+              "keywords, gains (file), a0, av, ap, c0, cp; the last varies fastest")
+
+
+# ---------------------------------------------------------------- task recipes (picklable)
+
+
+class TaskRecipe(NamedTuple):
+    """How to rebuild a task in a worker: a built-in by name, or an expression, with its arrays."""
+
+    kind: str  # "builtin" or "expression"
+    name: str  # the task name, or the expression text
+    N: int
+    n: int
+    x0: tuple | None  # None: the default layout
+    targets: tuple | None
+    lam: float | None
+
+
+def _as_tuple(array) -> tuple:
+    return tuple(tuple(float(v) for v in row) for row in np.asarray(array, dtype=float))
+
+
+def task_recipe(task) -> TaskRecipe:
+    """The recipe of a task built by ``make_task`` or ``task_from_expression`` (checked by rebuilding it)."""
+    from bcast.theory.tasks import EXPRESSION_TASK, TASK_NAMES, default_layout
+
+    if task.name == EXPRESSION_TASK and "expression" in (task.params or {}):
+        recipe = TaskRecipe("expression", task.params["expression"], task.N, task.n, _as_tuple(task.x0), None, None)
+    elif task.name in TASK_NAMES:
+        x0, targets = default_layout(task.N, task.n)
+        recipe = TaskRecipe(
+            "builtin", task.name, task.N, task.n,
+            None if np.array_equal(task.x0, x0) else _as_tuple(task.x0),
+            None if np.array_equal(task.targets, targets) else _as_tuple(task.targets),
+            (task.params or {}).get("lam"),
+        )
+    else:
+        raise InputError(f"a sweep needs a task from make_task or task_from_expression, got {task.name!r}")
+    rebuilt = build_task(recipe)
+    same = (np.array_equal(rebuilt.x0, task.x0) and rebuilt.reading == task.reading
+            and rebuilt.params == task.params
+            and (rebuilt.targets is None) == (task.targets is None)
+            and (task.targets is None or np.array_equal(rebuilt.targets, task.targets)))
+    if not same:
+        raise InputError("this task cannot be rebuilt from its name and arrays; a sweep cannot ship it to workers")
+    return recipe
+
+
+@lru_cache(maxsize=16)
+def build_task(recipe: TaskRecipe):
+    """The task of ``recipe`` (cached per process: workers rebuild it once)."""
+    from bcast.theory.tasks import make_task, task_from_expression
+
+    if recipe.kind == "expression":
+        return task_from_expression(recipe.name, N=recipe.N, n=recipe.n, x0=recipe.x0)
+    return make_task(recipe.name, N=recipe.N, n=recipe.n, x0=recipe.x0, targets=recipe.targets, lam=recipe.lam)
+
+
+def _digest(array) -> str | None:
+    if array is None:
+        return None
+    return hashlib.sha256(np.ascontiguousarray(array, dtype="<f8").tobytes()).hexdigest()
+
+
+def task_key(task) -> dict:
+    """The task's part of a chunk key: what determines its J and start."""
+    return {"name": task.name, "N": int(task.N), "n": int(task.n), "params": dict(task.params or {}),
+            "reading": task.reading, "x0_sha256": _digest(task.x0),
+            "targets_sha256": _digest(getattr(task, "targets", None))}
+
+
+#: Modules that never change a chunk's numbers (figures, statistics and checks applied after
+#: the chunks are assembled); every other module of bcast.sim and bcast.theory is in the digest,
+#: so a new module counts by default.
+NOT_IN_CODE_DIGEST = frozenset({
+    "bcast.sim/bench.py", "bcast.sim/design.py", "bcast.sim/outputs.py", "bcast.sim/reference.py",
+    "bcast.sim/stats.py", "bcast.sim/sweep_figures.py", "bcast.theory/conditions.py",
+    "bcast.theory/conditions_gains.py", "bcast.theory/intervals.py", "bcast.theory/verdicts.py",
+})
+
+
+@lru_cache(maxsize=1)
+def code_digest() -> str:
+    """SHA-256 over the ``.py`` files of bcast.sim and bcast.theory (path and bytes; all but
+    :data:`NOT_IN_CODE_DIGEST`), and bcast's version."""
+    import bcast
+    import bcast.sim
+    import bcast.theory
+
+    digest = hashlib.sha256(f"bcast {bcast.__version__}\n".encode())
+    for package in (bcast.sim, bcast.theory):
+        root = os.path.dirname(package.__file__)
+        files = sorted(os.path.relpath(os.path.join(d, f), root) for d, _, names in os.walk(root)
+                       for f in names if f.endswith(".py"))
+        for rel in files:
+            if f"{package.__name__}/{rel}" in NOT_IN_CODE_DIGEST:
+                continue
+            digest.update(f"{package.__name__}/{rel}\n".encode())
+            with open(os.path.join(root, rel), "rb") as handle:
+                digest.update(handle.read())
+    return digest.hexdigest()
+
+
+# ---------------------------------------------------------------- the work of one chunk (runs in a worker)
+
+
+class CellJob(NamedTuple):
+    """One cell's settings inside a chunk (all picklable)."""
+
+    stream_key: tuple
+    gains: tuple  # Fractions, GAIN_KEYS order
+    controller: str
+    options: tuple  # resolved (name, value) pairs
+    perturbation: str
+
+
+class ChunkJob(NamedTuple):
+    """Everything a worker needs to compute one chunk."""
+
+    task: TaskRecipe
+    cells: tuple
+    feedback: str
+    feedback_options: tuple
+    first_run: int
+    runs: int
+    iters: int
+    threshold: float | None
+    seed: int
+    bound: float
+
+
+#: Per-run arrays of a chunk (and of a result), with their dtypes.
+FIELDS = {"convergence_time": np.int64, "divergence_step": np.int64, "final_cost": np.float64,
+          "saturation_fraction": np.float64, "success": np.int8}
+
+
+def run_chunk(job: ChunkJob) -> dict:
+    """Simulate one chunk: ``{field: array (cells, runs)}`` (:data:`FIELDS`; success is -1 without targets)."""
+    from bcast.sim.config import make_config
+    from bcast.sim.engine import run_config
+    from bcast.theory.gains import paper_gains
+
+    task = build_task(job.task)
+    out = {name: np.empty((len(job.cells), job.runs), dtype=dtype) for name, dtype in FIELDS.items()}
+    for i, cell in enumerate(job.cells):
+        cfg = make_config(
+            task, controller=cell.controller, gains=paper_gains(*cell.gains), feedback=job.feedback,
+            perturbation=cell.perturbation, runs=job.runs, iters=job.iters, seed=job.seed,
+            threshold=job.threshold, bound=job.bound, record_cost=False, record_ahat=False,
+            stream_key=cell.stream_key, first_run=job.first_run, **dict(cell.options), **dict(job.feedback_options),
+        )
+        result = run_config(cfg)
+        out["convergence_time"][i] = -1 if result.convergence_time is None else result.convergence_time
+        out["divergence_step"][i] = result.divergence_step
+        out["final_cost"][i] = result.final_cost
+        out["saturation_fraction"][i] = result.saturation_fraction
+        out["success"][i] = -1 if result.success is None else result.success.astype(np.int8)
+    return out
+
+
+# ---------------------------------------------------------------- the specification
+
+
+class Chunk(NamedTuple):
+    """Cells ``[cell_start, cell_stop)`` x runs ``[run_start, run_stop)``, and its estimated seconds."""
+
+    cell_start: int
+    cell_stop: int
+    run_start: int
+    run_stop: int
+    seconds: float
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep (build it with :func:`make_sweep`)."""
+
+    task: object
+    recipe: TaskRecipe
+    axes: tuple
+    cells: tuple
+    resolved: tuple  # per cell: (resolved options pairs, perturbation params dict)
+    runs: int
+    iters: int
+    threshold: float | None
+    seed: int
+    bound: float
+    radius: float | None
+    feedback: str
+    feedback_options: tuple
+    streams: str = "cell"
+    stream_base: tuple = ()
+    first_run: int = 0
+    chunk_runs: int | None = None
+    notes: tuple = ()
+    chunks: tuple = field(default=(), repr=False)
+
+    def stream_key(self, cell: int) -> tuple:
+        """The stream key of cell ``cell`` (module docstring)."""
+        return (*self.stream_base, cell) if self.streams == "cell" else tuple(self.stream_base)
+
+    def cell_job(self, c: int) -> CellJob:
+        cell = self.cells[c]
+        return CellJob(self.stream_key(c), cell.gains, cell.controller, self.resolved[c][0], cell.perturbation)
+
+    def job(self, chunk: Chunk) -> ChunkJob:
+        return ChunkJob(self.recipe, tuple(self.cell_job(c) for c in range(chunk.cell_start, chunk.cell_stop)),
+                        self.feedback, self.feedback_options, chunk.run_start, chunk.run_stop - chunk.run_start,
+                        self.iters, self.threshold, self.seed, self.bound)
+
+    @property
+    def estimated_seconds(self) -> float:
+        return float(sum(chunk.seconds for chunk in self.chunks))
+
+    def describe(self) -> dict:
+        """The sweep's inputs, JSON-able."""
+        from bcast.sim.controllers import CONTROLLERS
+
+        return to_jsonable({
+            "task": {**task_key(self.task), "description": getattr(self.task, "description", "")},
+            "axes": [{"name": a.name, "values": list(a.labels)} for a in self.axes],
+            "cells": len(self.cells),
+            "cell_order": CELL_ORDER,
+            "runs_per_cell": self.runs,
+            "first_run": self.first_run,
+            "iters": self.iters,
+            "threshold": self.threshold,
+            "seed": self.seed,
+            "bound": self.bound,
+            "radius": self.radius,
+            "feedback": {"name": self.feedback, **dict(self.feedback_options)},
+            "streams": self.streams_text(),
+            "chunks": {"count": len(self.chunks), "estimated_core_seconds": round(self.estimated_seconds, 3),
+                       "rule": CHUNK_RULE if self.chunk_runs is None else f"chunk_runs = {self.chunk_runs}"},
+            "controllers": {name: CONTROLLERS[name].note for name in sorted({c.controller for c in self.cells})
+                            if CONTROLLERS[name].note},
+            "notes": list(self.notes),
+        })
+
+    def streams_text(self) -> str:
+        base = ", ".join(str(v) for v in self.stream_base)
+        base = f"{base}, " if base else ""
+        if self.streams == "cell":
+            return f"cell c, run r: SeedSequence(seed, spawn_key=({base}c, r))"
+        return f"every cell, run r: SeedSequence(seed, spawn_key=({base}r)) (common random numbers)"
+
+
+CHUNK_RULE = (f"runs per chunk = most that fit in {CHUNK_TARGET_SECONDS} s by the model iters*({STEP_SECONDS:g} + "
+              f"runs*N*n*w*{ELEMENT_SECONDS:g}) s (w = N for role assignment, else 1), evened out; cells cheaper "
+              f"than {CHUNK_MIN_SECONDS} s grouped up to {CHUNK_TARGET_SECONDS} s")
+
+
+def _element_weight(task) -> int:
+    return int(task.N) if str(task.name).startswith("role-assignment") else 1
+
+
+def cell_seconds(task, iters: int, runs: int) -> float:
+    """The cost model's seconds for one cell of ``runs`` runs (module docstring)."""
+    return iters * (STEP_SECONDS + runs * task.N * task.n * _element_weight(task) * ELEMENT_SECONDS)
+
+
+def plan_chunks(task, n_cells: int, runs: int, iters: int, first_run: int = 0,
+                chunk_runs: int | None = None, max_chunks: int | None = None) -> tuple:
+    """The chunks of a sweep (module docstring): cell-group-major, run ranges within.
+
+    More than ``max_chunks`` chunks is an InputError (raised before they are built).
+    """
+    per_run = iters * task.N * task.n * _element_weight(task) * ELEMENT_SECONDS
+    fixed = iters * STEP_SECONDS
+    if chunk_runs is not None:
+        per = max(1, min(runs, int(chunk_runs)))
+    else:
+        per = int((CHUNK_TARGET_SECONDS - fixed) / per_run) if per_run > 0 else runs
+        per = max(1, min(runs, per))
+    pieces = -(-runs // per)
+    per = -(-runs // pieces)
+    ranges = [(first_run + i * per, first_run + min(runs, (i + 1) * per)) for i in range(pieces)]
+    group = 1
+    whole = cell_seconds(task, iters, runs)
+    if pieces == 1 and chunk_runs is None and whole < CHUNK_MIN_SECONDS:
+        group = max(1, int(CHUNK_TARGET_SECONDS / max(whole, 1e-9)))
+    count = -(-n_cells // group) * pieces
+    if max_chunks is not None and count > max_chunks:
+        raise InputError(f"the sweep would be cut into {count:,} chunks (limit {max_chunks:,}); "
+                         "use fewer cells or runs, or larger --chunk-runs")
+    chunks = []
+    for start in range(0, n_cells, group):
+        stop = min(n_cells, start + group)
+        for r0, r1 in ranges:
+            chunks.append(Chunk(start, stop, r0, r1, (stop - start) * cell_seconds(task, iters, r1 - r0)))
+    return tuple(chunks)
+
+
+def check_size(task, n_cells: int, runs: int, iters: int) -> float:
+    """Refuse absurd sweeps before anything runs; returns the estimated core-seconds."""
+    total_runs = n_cells * runs
+    if total_runs > MAX_TOTAL_RUNS:
+        raise InputError(f"the sweep has {n_cells} cells x {runs} runs = {total_runs:,} runs; "
+                         f"the limit is {MAX_TOTAL_RUNS:,} runs")
+    seconds = n_cells * cell_seconds(task, iters, runs)
+    if seconds > MAX_CORE_HOURS * 3600:
+        raise InputError(f"the sweep would take about {seconds / 3600:,.0f} core-hours ({n_cells} cells x {runs} runs "
+                         f"x {iters} iters, N*n = {task.N * task.n}); the limit is {MAX_CORE_HOURS:,.0f} core-hours")
+    return seconds
+
+
+def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, perturbation=None,
+               runs=20, iters=2000, threshold=None, seed=0, bound=None, feedback="identity",
+               streams="cell", stream_base=(), first_run=0, chunk_runs=None, **options) -> SweepSpec:
+    """Validate a sweep: cells, every cell's configuration, its size; see the module docstring.
+
+    ``grid``: grid text or a list of :class:`~bcast.sim.sweep_grid.Axis`;
+    ``gain_sets``: a file path, an Axis named ``gains``, or a list of dicts
+    (``{"a0": .., "name": ..}``); ``fixed``: ``--fixed`` text or ``{key: value}``;
+    ``controller``, ``perturbation``: the values when they are not axes (defaults:
+    modified, bernoulli); ``options``: fixed controller and feedback keywords
+    (``e=0.5``, ``sigma=0.1``).  The rest as for ``bcast.sim.config.make_config``.
+    """
+    from bcast.sim.config import DEFAULT_BOUND, DEFAULTS, component_keywords, make_config
+    from bcast.sim.controllers import CONTROLLERS
+
+    if streams not in STREAMS:
+        raise InputError(f"streams must be one of {', '.join(STREAMS)}, got {streams!r}")
+    axes = list(parse_grid(grid) if isinstance(grid, str) else (grid or []))
+    if gain_sets is not None:
+        axes.append(_gain_set_axis(gain_sets))
+    if isinstance(fixed, str) or fixed is None:
+        fixed = parse_fixed(fixed)
+    else:
+        fixed = parse_fixed(",".join(f"{k}={v}" for k, v in fixed.items())) if fixed else {}
+    known = component_keywords()
+    for name in options:
+        if name not in known:
+            raise InputError(f"unknown keyword {name!r}; a sweep takes {', '.join(known)}")
+    feedback_names = {kw.name for spec in _feedbacks().values() for kw in spec.keywords}
+    controller_options = {k: v for k, v in options.items() if k not in feedback_names and v is not None}
+    feedback_options = tuple(sorted((k, v) for k, v in options.items() if k in feedback_names and v is not None))
+    defaults = dict(task.family.default_gains)
+    missing = [k for k in GAIN_KEYS if k not in fixed and not any(a.name == k for a in axes)
+               and not any(a.name == "gains" and all(k in v for v in a.values) for a in axes)]
+    notes = (f"{', '.join(missing)} from the task's own gains ({task.family.gains_source})",) if missing else ()
+    n_cells = cell_count(axes)
+    if n_cells > MAX_CELLS:
+        sizes = " x ".join(f"{len(a.values)} {a.name}" for a in axes)
+        raise InputError(f"the sweep has {n_cells:,} cells ({sizes}); the limit is {MAX_CELLS:,} cells")
+    runs = _whole("runs", runs, 1)
+    iters = _whole("iters", iters, 0)
+    seed = _whole("seed", seed, 0)
+    first_run = _whole("first_run", first_run, 0)
+    if chunk_runs is not None:
+        chunk_runs = _whole("chunk_runs", chunk_runs, 1)
+    check_size(task, n_cells, runs, iters)
+    cells = build_cells(axes, fixed=fixed, defaults=defaults,
+                        controller=DEFAULTS["controller"] if controller is None else controller,
+                        perturbation=DEFAULTS["perturbation"] if perturbation is None else perturbation,
+                        options=controller_options)
+    bound = DEFAULT_BOUND if bound is None else bound
+    # Every distinct (controller, keywords, perturbation) is validated once, by make_config itself;
+    # each cell's keywords are then resolved with its own gains (a default may depend on them: CDRM's c_bar).
+    params_by_combo, resolved, radius = {}, [], None
+    for cell in cells:
+        combo = (cell.controller, cell.options, cell.perturbation)
+        if combo not in params_by_combo:
+            CONTROLLERS[cell.controller]  # one-line InputError naming the choices
+            cfg = make_config(task, controller=cell.controller, feedback=feedback, perturbation=cell.perturbation,
+                              runs=1, iters=0, seed=seed, threshold=threshold, bound=bound, record_cost=False,
+                              record_ahat=False, **dict(cell.options), **dict(feedback_options))
+            params_by_combo[combo] = dict(getattr(cfg.perturbation, "params", {}) or {})
+            threshold, bound, radius = cfg.threshold, cfg.bound, cfg.radius
+        resolved.append((resolve_options(task, cell), params_by_combo[combo]))
+    chunks = plan_chunks(task, len(cells), runs, iters, first_run, chunk_runs, max_chunks=MAX_CHUNKS)
+    return SweepSpec(task=task, recipe=task_recipe(task), axes=tuple(axes), cells=tuple(cells),
+                     resolved=tuple(resolved), runs=runs, iters=iters, threshold=threshold, seed=seed, bound=bound,
+                     radius=radius, feedback=feedback, feedback_options=feedback_options, streams=streams,
+                     stream_base=tuple(int(v) for v in stream_base), first_run=first_run, chunk_runs=chunk_runs,
+                     notes=notes, chunks=chunks)
+
+
+def resolve_options(task, cell) -> tuple:
+    """The cell's controller keywords with their defaults filled in for its own gains, as make_config does."""
+    from bcast.sim.controllers import CONTROLLERS, DefaultContext
+    from bcast.theory.gains import paper_gains
+
+    given = dict(cell.options)
+    spec = CONTROLLERS[cell.controller]
+    context = None
+    values = {}
+    for kw in spec.keywords:
+        if given.get(kw.name) is not None:
+            values[kw.name] = kw.parse(given[kw.name])
+        else:
+            context = context or DefaultContext(task, paper_gains(*cell.gains))
+            values[kw.name] = kw.parse(kw.default(context))
+    return tuple(sorted(values.items()))
+
+
+def _feedbacks():
+    from bcast.sim.feedback import FEEDBACKS
+
+    return FEEDBACKS
+
+
+def _whole(name, value, minimum) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _gain_set_axis(gain_sets) -> Axis:
+    from bcast.sim.sweep_grid import _gain_set
+
+    if isinstance(gain_sets, Axis):
+        return gain_sets
+    if isinstance(gain_sets, (str, os.PathLike)):
+        return read_gain_sets(gain_sets)
+    values, labels = [], []
+    for i, entry in enumerate(gain_sets):
+        name, gains = _gain_set(dict(entry), f"gain set {i}")
+        values.append(gains)
+        labels.append(name if name is not None else f"set{i}")
+    if not values:
+        raise InputError("gain_sets is empty")
+    if len(set(labels)) != len(labels):
+        raise InputError("two gain sets share a name")
+    return Axis("gains", tuple(values), tuple(labels))
+
+
+# ---------------------------------------------------------------- keys and the store
+
+
+def chunk_key(spec: SweepSpec, chunk: Chunk) -> tuple[str, str]:
+    """``(sha256 hex, key text)`` of a chunk (module docstring)."""
+    return ChunkKeys(spec)(chunk)
+
+
+class ChunkKeys:
+    """The chunk keys of one sweep; the parts shared by its chunks are built once."""
+
+    def __init__(self, spec: SweepSpec):
+        self.spec = spec
+        self.common = {"format": SWEEP_FORMAT, "code": code_digest(), "engine": "batched",
+                       "task": task_key(spec.task), "feedback": {"name": spec.feedback, **dict(spec.feedback_options)},
+                       "iters": spec.iters, "seed": spec.seed, "threshold": spec.threshold, "bound": spec.bound,
+                       "radius": spec.radius}
+        self.cells = {}
+
+    def cell(self, c: int) -> dict:
+        if c not in self.cells:
+            cell, (options, params) = self.spec.cells[c], self.spec.resolved[c]
+            self.cells[c] = {"stream_key": list(self.spec.stream_key(c)), "controller": cell.controller,
+                             "options": dict(options), "perturbation": {"name": cell.perturbation, "params": params},
+                             "gains": {k: decimal_text(v) for k, v in zip(GAIN_KEYS, cell.gains)}}
+        return self.cells[c]
+
+    def __call__(self, chunk: Chunk) -> tuple[str, str]:
+        payload = {**self.common, "first_run": chunk.run_start, "runs": chunk.run_stop - chunk.run_start,
+                   "cells": [self.cell(c) for c in range(chunk.cell_start, chunk.cell_stop)]}
+        text = json.dumps(to_jsonable(payload), sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode()).hexdigest(), text
+
+
+class ChunkStore:
+    """Finished chunks on disk: ``root/<key[:2]>/<key>.npz`` with the key text inside (module docstring)."""
+
+    def __init__(self, root):
+        self.root = os.path.abspath(os.fspath(root))
+
+    def path(self, key: str) -> str:
+        return os.path.join(self.root, key[:2], key + ".npz")
+
+    def get(self, key: str, text: str) -> dict | None:
+        """The stored arrays, or None when absent, unreadable or stored under another key text."""
+        path = self.path(key)
+        if not os.path.isfile(path):
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if str(data["key"]) != text:
+                    return None
+                return {name: data[name].astype(dtype, copy=False) for name, dtype in FIELDS.items()}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+            return None  # a damaged file is recomputed
+
+    def put(self, key: str, text: str, arrays: dict) -> None:
+        from bcast.files import atomic_write
+
+        os.makedirs(os.path.dirname(self.path(key)), exist_ok=True)
+        atomic_write(self.path(key), lambda handle: np.savez(handle, key=np.array(text), **arrays))
+
+    def count(self) -> int:
+        """How many chunk files the store holds."""
+        total = 0
+        for _, _, names in os.walk(self.root):
+            total += sum(1 for name in names if name.endswith(".npz") and not name.startswith("."))
+        return total
+
+
+# ---------------------------------------------------------------- execution
+
+
+def connect(address: str, timeout: float = 10.0):
+    """A ``distributed.Client`` for the scheduler at ``address``; InputError if Dask is missing or unreachable.
+
+    A ``tcp://`` address is first probed with a plain socket, so an unreachable scheduler is one
+    line at once (and no half-built Client is left to time out on its own).
+    """
+    import socket
+
+    try:
+        from distributed import Client
+        from distributed.comm.addressing import parse_address, parse_host_port
+        from distributed.comm.registry import backends
+    except ImportError:
+        raise InputError("--scheduler needs Dask's distributed: pip install -e '.[dask]'") from None
+    try:
+        scheme, location = parse_address(address)
+        if scheme not in backends:
+            raise ValueError(f"unknown scheme {scheme!r}; known: {', '.join(sorted(backends))}")
+        host, port = parse_host_port(location, default_port=8786) if scheme == "tcp" else (None, None)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"--scheduler {address!r} is not a Dask scheduler address "
+                         f"({' '.join(str(exc).split())[:120]}); e.g. tcp://10.0.0.5:8786") from None
+    if scheme == "tcp":
+        try:
+            socket.create_connection((host, port), timeout=min(timeout, 5.0)).close()
+        except OSError as exc:
+            raise InputError(f"cannot reach the Dask scheduler at {address!r}: "
+                             f"{exc.strerror or type(exc).__name__}") from None
+    try:
+        return Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        reason = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(f"cannot reach the Dask scheduler at {address!r}: {reason}") from None
+
+
+def _run_local(jobs):
+    for index, job in jobs:
+        yield index, run_chunk(job)
+
+
+def _run_processes(jobs, workers: int):
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
+        pending = {pool.submit(run_chunk, job): index for index, job in jobs}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield pending.pop(future), future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_dask(jobs, client, keys):
+    from distributed import as_completed
+
+    jobs = list(jobs)
+    futures = client.map(run_chunk, [job for _, job in jobs], key=[f"bcast-chunk-{keys[i]}-{i}" for i, _ in jobs],
+                         pure=False)
+    index_of = {future.key: index for future, (index, _) in zip(futures, jobs)}
+    try:
+        for future, arrays in as_completed(futures, with_results=True, loop=client.loop):
+            yield index_of[future.key], arrays
+    finally:
+        client.cancel(futures)
+
+
+def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkStore | None = None,
+              progress: bool = False) -> "SweepResult":
+    """Compute every chunk not in ``store`` (in this process, a process pool, or on ``client``) and assemble them."""
+    started = time.perf_counter()
+    C, R = len(spec.cells), spec.runs
+    arrays = {name: np.empty((C, R), dtype=dtype) for name, dtype in FIELDS.items()}
+    keyer = ChunkKeys(spec)
+    keys = [keyer(chunk) for chunk in spec.chunks]
+    todo, loaded = [], 0
+
+    def place(index, values):
+        chunk = spec.chunks[index]
+        rows = slice(chunk.cell_start, chunk.cell_stop)
+        runs = slice(chunk.run_start - spec.first_run, chunk.run_stop - spec.first_run)
+        for name in FIELDS:
+            arrays[name][rows, runs] = values[name]
+
+    for index, (key, text) in enumerate(keys):
+        values = None if store is None else store.get(key, text)
+        if values is None:
+            todo.append((index, spec.job(spec.chunks[index])))
+        else:
+            place(index, values)
+            loaded += 1
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=C * R, unit="run", desc="sweep", dynamic_ncols=True, leave=False)
+        bar.update(C * R - sum(_chunk_runs(spec.chunks[i]) for i, _ in todo))  # the stored chunks
+    if client is not None:
+        results, how = _run_dask(todo, client, [key for key, _ in keys]), "dask"
+    elif workers > 1:
+        how = f"{workers} local processes"
+        results = _run_processes(todo, workers) if len(todo) > 1 else _run_local(todo)
+    else:
+        results, how = _run_local(todo), "in-process"
+    try:
+        for index, values in results:
+            place(index, values)
+            if store is not None:
+                store.put(*keys[index], values)
+            if bar is not None:
+                bar.update(_chunk_runs(spec.chunks[index]))
+    finally:
+        results.close()  # stops a pool or cancels Dask futures when interrupted
+        if bar is not None:
+            bar.close()
+    execution = {"chunks": len(keys), "from_store": loaded, "computed": len(todo), "executor": how,
+                 "seconds": round(time.perf_counter() - started, 3),
+                 "store": None if store is None else store.root}
+    return SweepResult(spec, arrays, execution)
+
+
+def _chunk_runs(chunk: Chunk) -> int:
+    return (chunk.cell_stop - chunk.cell_start) * (chunk.run_stop - chunk.run_start)
+
+
+# ---------------------------------------------------------------- C4 of a cell
+
+
+@lru_cache(maxsize=4096)
+def c4_of(gains: tuple):
+    """``check_c4`` of Table 1-form gains (five Fractions, GAIN_KEYS order); cached."""
+    from bcast.theory.conditions import check_c4
+    from bcast.theory.gains import paper_gains
+
+    return check_c4(paper_gains(*gains))
+
+
+def c4_margin(gains: tuple) -> Fraction:
+    """2(ap - cp) - 1, exactly: sum (a/c)^2 < oo iff it is > 0 (C4's ratio condition for power laws)."""
+    values = dict(zip(GAIN_KEYS, gains))
+    return 2 * (values["ap"] - values["cp"]) - 1
+
+
+def verdict_dict(verdict) -> dict:
+    """A C4 verdict as JSON (the Verdict type's to_dict, or the legacy CheckResult's to_json)."""
+    if hasattr(verdict, "to_dict"):
+        return verdict.to_dict()
+    return to_jsonable({"name": verdict.name, **verdict.to_json()})
+
+
+def failing_checks(verdict) -> list[str]:
+    """Names of the sub-checks that do not hold."""
+    return [sub.name for sub in verdict.checks if sub.verdict != "holds"]
+
+
+# ---------------------------------------------------------------- the result
+
+
+@dataclass
+class SweepResult:
+    """Per-run arrays (cells, runs) of :data:`FIELDS` and how they were computed (``execution``)."""
+
+    spec: SweepSpec
+    arrays: dict
+    execution: dict
+
+    def cell_summary(self, c: int) -> dict:
+        """One cell's figures (see :data:`bcast.sim.stats.METHODS` for the intervals)."""
+        spec = self.spec
+        times = self.arrays["convergence_time"][c]
+        diverged = self.arrays["divergence_step"][c] >= 0
+        runs = int(times.size)
+        out = {"runs": runs, "diverged": int(diverged.sum())}
+        out["diverged_fraction"] = out["diverged"] / runs
+        out["diverged_lo"], out["diverged_hi"] = stats.proportion_interval(out["diverged"], runs)
+        if spec.threshold is None:
+            for name in ("converged", "converged_fraction", "converged_lo", "converged_hi", "median_time",
+                         "median_lo", "median_hi", "mean_time", "mean_lo", "mean_hi"):
+                out[name] = None
+        else:
+            done = times[times >= 0]
+            out["converged"] = int(done.size)
+            out["converged_fraction"] = done.size / runs
+            out["converged_lo"], out["converged_hi"] = stats.proportion_interval(int(done.size), runs)
+            out["median_time"] = stats.median(done)
+            out["median_lo"], out["median_hi"] = stats.median_interval(done) or (None, None)
+            out["mean_time"] = float(done.mean()) if done.size else None
+            out["mean_lo"], out["mean_hi"] = stats.mean_interval(done) or (None, None)
+        final = self.arrays["final_cost"][c][~diverged]
+        final = final[np.isfinite(final)]
+        out["final_J_median"] = stats.median(final)
+        success = self.arrays["success"][c]
+        if (success >= 0).all():
+            out["success"] = int(success.sum())
+            out["success_fraction"] = out["success"] / runs
+        return out
+
+    def rows(self) -> list[dict]:
+        """The table: one dict per cell, in cell order (columns in :meth:`columns`)."""
+        spec = self.spec
+        option_names = _option_names(spec)
+        file_axis = next((a for a in spec.axes if a.name == "gains"), None)
+        out = []
+        for c, cell in enumerate(spec.cells):
+            options = dict(spec.resolved[c][0])
+            row = {"cell": c, "controller": cell.controller}
+            row.update({name: options.get(name) for name in option_names})
+            row["perturbation"] = cell.perturbation
+            if file_axis is not None:
+                row["gain_set"] = dict(cell.coords)["gains"]
+            row.update({k: v for k, v in zip(GAIN_KEYS, cell.gains)})
+            verdict = c4_of(cell.gains)
+            row["c4"] = verdict.verdict
+            row["c4_margin"] = c4_margin(cell.gains)
+            row["c4_failing"] = " ".join(failing_checks(verdict))
+            row.update(self.cell_summary(c))
+            out.append(row)
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-able: the inputs, the interval methods, one entry per cell, and the execution."""
+        cells = []
+        for row in self.rows():
+            entry = {k: (float(v) if isinstance(v, Fraction) else v) for k, v in row.items()}
+            entry["c4_failing"] = row["c4_failing"].split() if row["c4_failing"] else []
+            entry["coords"] = dict(self.spec.cells[row["cell"]].coords)
+            cells.append(entry)
+        return to_jsonable({"sweep": self.spec.describe(), "methods": {**stats.METHODS, "over": (
+            "convergence times over the converged runs (counts given); final J median over the runs that did "
+            "not diverge; C4 from bcast.theory (closed-form p-series rules), c4_margin = 2(ap - cp) - 1 exactly")},
+            "cells": cells, "execution": self.execution})
+
+    def csv_text(self) -> str:
+        """The table as CSV: exact decimals for gains and margins, shortest repr for floats, empty for none."""
+        import csv
+        import io
+
+        rows = self.rows()
+        handle = io.StringIO()
+        writer = csv.writer(handle, lineterminator="\n")
+        if rows:
+            writer.writerow(list(rows[0]))
+            for row in rows:
+                writer.writerow([_csv_value(v) for v in row.values()])
+        return handle.getvalue()
+
+
+def _option_names(spec) -> list:
+    names = []
+    for options, _ in spec.resolved:
+        for name, _ in options:
+            if name not in names:
+                names.append(name)
+    return names
+
+
+def _csv_value(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, Fraction):
+        return decimal_text(value)
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf" if value < 0 else "nan")
+    return str(value)
+
+
+__all__ = ["CHUNK_RULE", "CELL_ORDER", "ChunkStore", "SweepResult", "SweepSpec", "SWEEP_FORMAT", "c4_margin",
+           "c4_of", "check_size", "chunk_key", "code_digest", "connect", "make_sweep", "plan_chunks", "run_chunk",
+           "run_sweep", "task_recipe"]
