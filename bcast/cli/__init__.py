@@ -27,6 +27,7 @@ SUBCOMMAND_MODULES = (
     "bcast.cli.proofs",
     "bcast.cli.repro",
     "bcast.cli.sweep",
+    "bcast.cli.design",
 )
 
 
