@@ -25,7 +25,7 @@ and w = 1 otherwise.  Runs per chunk: the most that fit in the target (at least
 1, at most the cell's runs), then evened out over the pieces.  When a whole
 cell takes less than :data:`CHUNK_MIN_SECONDS`, a chunk holds as many
 consecutive cells as fit in the target.  Steps are never split, so with very
-long runs (iters above ~ 20,000) one run alone can exceed 1 s.
+long runs (iters above ~ 25,000) one run alone can exceed 1 s.
 ``chunk_runs`` overrides the rule (and so the store keys).
 
 Execution.  Chunks run in this process by default, in a local process pool with
@@ -48,6 +48,12 @@ perturbation and parameters, and exact gains.  The key text is stored in the
 file and compared on reading.  A re-run with the same arguments loads the
 stored chunks and computes only the missing ones; the result is identical to
 an uninterrupted run.
+
+Limits (one-line InputError naming the limit, before anything runs):
+:data:`~bcast.sim.sweep_grid.MAX_CELLS` cells, :data:`MAX_TOTAL_RUNS` runs,
+:data:`MAX_CORE_HOURS` core-hours by the cost model, :data:`MAX_CHUNKS` chunks.
+Per-cell figures and their intervals: :meth:`SweepResult.cell_summary` and
+:mod:`bcast.sim.stats`.
 """
 from __future__ import annotations
 

@@ -366,3 +366,15 @@ def test_only_sweep_and_design_with_a_scheduler_import_dask():
                           env={**os.environ, "MPLBACKEND": "Agg"})
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_default_that_depends_on_the_gains_follows_each_cell():
+    """CDRM's c_bar defaults to c(0) = c0: per cell, not the task's."""
+    spec = make_sweep(SMALL, grid="c0=0.5|2", controller="cdrm", runs=6, iters=50, threshold=1.0)
+    assert [dict(options)["c_bar"] for options, _ in spec.resolved] == [0.5, 2.0]
+    result = run_sweep(spec)
+    for c, c0 in enumerate((0.5, 2.0)):
+        cfg = make_config(SMALL, controller="cdrm", gains=paper_gains(*spec.cells[c].gains), runs=6, iters=50,
+                          threshold=1.0, stream_key=(c,))
+        assert cfg.c_bar == c0
+        assert np.array_equal(run_config(cfg).final_cost, result.arrays["final_cost"][c])

@@ -41,10 +41,10 @@ def register(subparsers) -> None:
         description="Search a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp over 0 < cp, 1/2 + cp < ap <= 1 "
         "(C4 holds by construction), with a0, c0, av calibrated as Spall recommends (section 7.5: a0 from the "
         "first deterministic step's target size and gradient-estimate samples at x0, c0 from the measurement "
-        "noise or 1%% of the state scale, av a tenth of the iterations): a coarse grid, then successive halving "
+        "noise or 1% of the state scale, av a tenth of the iterations): a coarse grid, then successive halving "
         "on common random numbers, within a budget of runs. Reports the best set with its C4 proof, and its "
         "median convergence time beside the task's own gains (the paper's) and Spall's usual 0.602/0.101 "
-        "schedule on the same fresh runs. " + NEVER_NOTE.replace("%", "%%"),
+        "schedule on the same fresh runs. " + NEVER_NOTE,
     )
     add_task_options(p)
     add_controller_options(p, default=DEFAULTS["controller"])

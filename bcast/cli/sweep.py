@@ -29,6 +29,8 @@ from bcast.errors import InputError
 
 OUT_FILES = ("heatmap.png", "sweep.csv", "sweep.json")
 STORE_DIR = "chunks"
+#: Above this many estimated core-seconds the size is said before the sweep starts.
+LONG_SECONDS = 60.0
 
 GRID_HELP = (
     "axes, comma-separated: KEY=START:STOP:COUNT (COUNT values, both ends included) or KEY=V1|V2|...; "
@@ -107,7 +109,7 @@ def register(subparsers) -> None:
         help="many gain sets x many runs: C4 verdicts, divergence, convergence times, a heatmap",
         description="Sweep gain sets (a grid or a file), optionally e, controllers and perturbations, on one task. "
         "Per cell: C4's verdict from bcast.theory and its margin 2(ap - cp) - 1, the diverged and converged "
-        "fractions (Clopper-Pearson 95%% intervals), the median convergence time (order-statistic 95%% interval) "
+        "fractions (Clopper-Pearson 95% intervals), the median convergence time (order-statistic 95% interval) "
         "and the mean (t interval) over the converged runs, and the median final J. Chunks of about 0.3 s run "
         "locally, in --workers processes or on a Dask cluster (--scheduler); results are bit-identical either way.",
     )
@@ -171,6 +173,9 @@ def run(args) -> int:
     elif args.heatmap or args.metric:
         raise InputError("--heatmap and --metric need --out (and no --no-heatmap)")
     store = store_from_args(args, OUT_FILES)
+    if not args.quiet and spec.estimated_seconds > LONG_SECONDS:
+        print(f"bcast sweep: {len(spec.cells)} cells x {spec.runs} runs in {len(spec.chunks)} chunks, about "
+              f"{spec.estimated_seconds / 60:.0f} core-minutes by the chunk model", file=sys.stderr)
     with client_from_args(args) as client:
         result = run_sweep(spec, workers=args.workers, client=client, store=store, progress=show_progress(args))
     if args.out:
