@@ -184,11 +184,11 @@ class Candidate(NamedTuple):
 
 
 def _decimals(option: str, values) -> list:
-    from bcast.sim.sweep_grid import _exact_decimal
+    from bcast.sim.sweep_grid import exact_decimal
 
     if isinstance(values, str):
         values = [v.strip() for v in values.split(",")]
-    out = [_exact_decimal(option, str(v)) for v in values]
+    out = [exact_decimal(option, str(v)) for v in values]
     if not out:
         raise InputError(f"{option} is empty")
     if len(set(out)) != len(out):
@@ -412,9 +412,9 @@ def design(task, *, threshold, budget=DEFAULT_BUDGET, iters=2000, seed=0, contro
     for option, values in (("--a-scales", a_mult), ("--c-scales", c_mult)):
         if any(v <= 0 for v in values):
             raise InputError(f"{option}: every multiplier must be > 0")
-    from bcast.sim.sweep_grid import _exact_decimal
+    from bcast.sim.sweep_grid import exact_decimal
 
-    margin = _exact_decimal("--min-margin", str(min_margin))
+    margin = exact_decimal("--min-margin", str(min_margin))
     if margin < 0:
         raise InputError(f"--min-margin must be >= 0, got {min_margin}")
     pairs, dropped = exponent_pairs(ap_values, cp_values, margin)

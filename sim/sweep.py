@@ -73,7 +73,7 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
 from bcast.sim import stats
-from bcast.sim.sweep_grid import GAIN_KEYS, MAX_CELLS, Axis, Cell, build_cells, cell_count, decimal_text, parse_fixed, \
+from bcast.sim.sweep_grid import GAIN_KEYS, MAX_CELLS, Axis, build_cells, cell_count, decimal_text, parse_fixed, \
     parse_grid, read_gain_sets
 
 #: Version of the chunk files and of their key text; bump it when either changes.
@@ -500,7 +500,7 @@ def _whole(name, value, minimum) -> int:
 
 
 def _gain_set_axis(gain_sets) -> Axis:
-    from bcast.sim.sweep_grid import _gain_set
+    from bcast.sim.sweep_grid import gain_set_entry
 
     if isinstance(gain_sets, Axis):
         return gain_sets
@@ -508,7 +508,7 @@ def _gain_set_axis(gain_sets) -> Axis:
         return read_gain_sets(gain_sets)
     values, labels = [], []
     for i, entry in enumerate(gain_sets):
-        name, gains = _gain_set(dict(entry), f"gain set {i}")
+        name, gains = gain_set_entry(dict(entry), f"gain set {i}")
         values.append(gains)
         labels.append(name if name is not None else f"set{i}")
     if not values:

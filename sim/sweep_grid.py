@@ -130,7 +130,8 @@ def decimal_text(value: Fraction) -> str:
     return ("-" if value < 0 else "") + text
 
 
-def _exact_decimal(option: str, text: str) -> Fraction:
+def exact_decimal(option: str, text: str) -> Fraction:
+    """A typed decimal as an exact Fraction; InputError naming ``option`` otherwise."""
     from bcast.theory.gains import exact_number
 
     try:
@@ -139,7 +140,7 @@ def _exact_decimal(option: str, text: str) -> Fraction:
         raise InputError(f"{option}: expected a decimal number, got {text!r}") from None
 
 
-def _round_significant(value: Fraction) -> Fraction:
+def round_significant(value: Fraction) -> Fraction:
     """``value`` itself when it is a decimal of at most SIGNIFICANT_DIGITS digits, else rounded to one."""
     if value == 0:
         return value
@@ -187,8 +188,8 @@ def _range_values(key: str, spec: str, where: str) -> list[Fraction]:
     parts = spec.split(":")
     if len(parts) != 3:
         raise InputError(f"{where}: {key}={spec!r}: a range is START:STOP:COUNT, e.g. {key}=0.6:1.0:9")
-    start = _exact_decimal(f"{where}: {key} start", parts[0].strip())
-    stop = _exact_decimal(f"{where}: {key} stop", parts[1].strip())
+    start = exact_decimal(f"{where}: {key} start", parts[0].strip())
+    stop = exact_decimal(f"{where}: {key} stop", parts[1].strip())
     try:
         count = int(parts[2].strip())
     except ValueError:
@@ -206,7 +207,7 @@ def _range_values(key: str, spec: str, where: str) -> list[Fraction]:
     if start == stop:
         raise InputError(f"{where}: {key}={spec}: START = STOP gives {count} equal values; use {key}={parts[0].strip()}")
     step = (stop - start) / (count - 1)
-    return [_round_significant(start + i * step) for i in range(count)]
+    return [round_significant(start + i * step) for i in range(count)]
 
 
 def _numeric_key(key: str) -> bool:
@@ -236,7 +237,7 @@ def _axis_from_text(key: str, spec: str, where: str) -> Axis:
         if len(raw) > MAX_AXIS_VALUES:
             raise InputError(f"{where}: {key} has {len(raw)} values (limit {MAX_AXIS_VALUES} per axis)")
         if _numeric_key(key):
-            raw = [_exact_decimal(f"{where}: {key}", part) for part in raw]
+            raw = [exact_decimal(f"{where}: {key}", part) for part in raw]
     if key in GAIN_KEYS:
         values = [_gain_value(key, v, where) for v in raw]
         labels = [decimal_text(v) for v in values]
@@ -293,14 +294,15 @@ def parse_fixed(text: str | None, *, where: str = "--fixed") -> dict:
             raise InputError(f"{where}: unknown key {key!r}; expected one of {', '.join(GAIN_KEYS)}{hint}")
         if key in out:
             raise InputError(f"{where}: {key} is given twice")
-        out[key] = _gain_value(key, _exact_decimal(f"{where}: {key}", raw), where)
+        out[key] = _gain_value(key, exact_decimal(f"{where}: {key}", raw), where)
     return out
 
 
 # ---------------------------------------------------------------- gain-set files
 
 
-def _gain_set(entry: dict, where: str) -> tuple[str | None, dict]:
+def gain_set_entry(entry: dict, where: str) -> tuple[str | None, dict]:
+    """(name or None, {gain key: Fraction}) of one gain set of a file or list; InputError naming ``where``."""
     name, values = None, {}
     for key, raw in entry.items():
         if key == "name":
@@ -315,7 +317,7 @@ def _gain_set(entry: dict, where: str) -> tuple[str | None, dict]:
         text = raw.strip() if isinstance(raw, str) else repr(raw)
         if isinstance(raw, float) and not math.isfinite(raw):
             raise InputError(f"{where}: {key} must be finite, got {raw!r}")
-        values[key] = _gain_value(key, _exact_decimal(f"{where}: {key}", text), where)
+        values[key] = _gain_value(key, exact_decimal(f"{where}: {key}", text), where)
     return name, values
 
 
@@ -364,7 +366,7 @@ def read_gain_sets(path, *, option: str = "--gain-sets") -> Axis:
         raise InputError(f"{option}: {len(entries)} gain sets (limit {MAX_AXIS_VALUES})")
     values, labels = [], []
     for i, (where, entry) in enumerate(entries):
-        name, gains = _gain_set(entry, where)
+        name, gains = gain_set_entry(entry, where)
         values.append(gains)
         labels.append(name if name is not None else f"set{i}")
     if len(set(labels)) != len(labels):
@@ -429,4 +431,5 @@ def build_cells(axes, *, fixed: dict, defaults: dict, controller: str, perturbat
 
 
 __all__ = ["Axis", "Cell", "GAIN_KEYS", "MAX_AXIS_VALUES", "MAX_CELLS", "axis_order", "build_cells", "cell_count",
-           "decimal_text", "ordered_axes", "parse_fixed", "parse_grid", "read_gain_sets"]
+           "decimal_text", "exact_decimal", "gain_set_entry", "ordered_axes", "parse_fixed", "parse_grid",
+           "read_gain_sets", "round_significant"]
