@@ -84,8 +84,13 @@ def test_a_subcommand_module_that_fails_to_import_is_an_internal_error(monkeypat
 
 def test_the_wheel_holds_only_bcast_and_runs(tmp_path):
     """A non-editable install: build the wheel, check its top-level names, import from it."""
+    had_build = (ROOT / "build").exists()
     built = subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps",
                             "-q", "-w", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    if not had_build:  # setuptools stages the wheel in the source tree's build/
+        import shutil
+
+        shutil.rmtree(ROOT / "build", ignore_errors=True)
     assert built.returncode == 0, built.stderr
     (wheel,) = tmp_path.glob("bcast-*.whl")
     with zipfile.ZipFile(wheel) as archive:

@@ -41,6 +41,8 @@ SUBCOMMAND_MODULES = (
     "bcast.cli.bench",
     "bcast.cli.proofs",
     "bcast.cli.repro",
+    "bcast.cli.sweep",
+    "bcast.cli.design",
 )
 
 
