@@ -540,39 +540,54 @@ def table3(config: ReproConfig, tasks: dict) -> dict:
 # ---------------------------------------------------------------- Conditions and proofs
 
 
-def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None) -> dict:
+#: The task each printed gain set is used with in the paper: Table 1's and Table 2's rows on role
+#: assignment (Figs 4-7, Table 2), the consensus gains on consensus (the paragraph after eq. (21)).
+TASK_OF_GAIN_SET = {"table1": ROLE_TASK, **{f"table2-row{i}": ROLE_TASK for i in range(1, 6)},
+                    "consensus": CONSENSUS_TASK}
+#: Inputs that differ between the gain sets of one task: conditions needing them are run per gain set.
+PER_GAIN_SET = frozenset({"gains", "c2_evidence"})
+
+
+def shared_conditions(tasks: dict) -> dict:
+    """``{task name: {condition: Verdict}}`` for the conditions that need neither the gains nor the
+    C2 evidence (C1, C3, C5: the costly symbolic ones), once per task of :data:`TASK_OF_GAIN_SET`."""
+    from bcast.theory.conditions import CONDITIONS
+
+    out = {}
+    for name in dict.fromkeys(TASK_OF_GAIN_SET.values()):
+        inputs = {"task": tasks[name], "box": None, "perturbation": bernoulli()}
+        out[name] = {key: condition.run(inputs) for key, condition in CONDITIONS.items()
+                     if not PER_GAIN_SET & set(condition.needs)}
+    return out
+
+
+def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None, shared: dict | None = None) -> dict:
     """Theorem 1's conditions (bcast.theory.conditions.CONDITIONS) for every printed gain set.
 
     Role assignment (overlap reading) for Table 1 and Table 2's rows, consensus
-    for the consensus gains.  C2 gets the modified controller's simulation
-    evidence for that gain set (``c2_evidence[name]``, from
-    ``bcast.evidence.c2_evidence_from_simulation``).  ``check_all`` runs once per
-    task; the other sets of the same task reuse the verdicts of the conditions
-    that need neither the gains nor the C2 evidence, and rerun the others (what
-    check_all would do).
+    for the consensus gains (:data:`TASK_OF_GAIN_SET`).  C2 gets the modified
+    controller's simulation evidence for that gain set (``c2_evidence[name]``, from
+    ``bcast.evidence.c2_evidence_from_simulation``).  The conditions that need
+    neither the gains nor the C2 evidence are checked once per task
+    (:func:`shared_conditions`, or ``shared`` when it was computed elsewhere, e.g.
+    in parallel); the others per gain set -- what check_all does for each.
 
     Per gain set: ``{"task", "gains", "conditions": {"C1": ..., "C5": ...}}``, each
     condition exactly ``Verdict.to_dict()``, the shape of
     ``bcast check --json``'s condition entries.
     """
-    from bcast.theory.conditions import CONDITIONS, check_all
+    from bcast.theory.conditions import CONDITIONS
     from bcast.theory.gains import PAPER_GAIN_SETS
 
-    per_gain_set = {"gains", "c2_evidence"}
+    shared = shared_conditions(tasks) if shared is None else shared
     c2_evidence = c2_evidence or {}
-    out, by_task = {}, {}
+    out = {}
     for name, values in PAPER_GAIN_SETS.items():
-        task = tasks[CONSENSUS_TASK if name == "consensus" else ROLE_TASK]
-        gains = gains_of(values)
-        evidence = c2_evidence.get(name)
-        if task.name not in by_task:
-            results = check_all(task, gains, bernoulli(), c2_evidence=evidence)
-            by_task[task.name] = results
-        else:
-            shared = by_task[task.name]
-            inputs = {"task": task, "box": None, "gains": gains, "perturbation": bernoulli(), "c2_evidence": evidence}
-            results = {key: condition.run(inputs) if per_gain_set & set(condition.needs) else shared[key]
-                       for key, condition in CONDITIONS.items()}
+        task = tasks[TASK_OF_GAIN_SET[name]]
+        inputs = {"task": task, "box": None, "gains": gains_of(values), "perturbation": bernoulli(),
+                  "c2_evidence": c2_evidence.get(name)}
+        results = {key: condition.run(inputs) if PER_GAIN_SET & set(condition.needs) else shared[task.name][key]
+                   for key, condition in CONDITIONS.items()}
         out[name] = {"task": task.name, "gains": dict(values),
                      "conditions": {key: result.to_dict() for key, result in results.items()}}
     return out

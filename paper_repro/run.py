@@ -46,30 +46,68 @@ def check_out_dir(out) -> str:
     return files.check_out_dir(out, FILES)
 
 
+def background_work(config: ReproConfig) -> tuple[dict, dict, dict]:
+    """The symbolic work that needs no simulation result: the shared conditions (C1, C3, C5 per task)
+    and the proof checks.  Returns (shared conditions, proofs, timings); runs in a worker process."""
+    tasks = experiments.make_tasks()
+    timings = {}
+    start = time.perf_counter()
+    shared = experiments.shared_conditions(tasks)
+    timings["conditions (C1, C3, C5 per task)"] = time.perf_counter() - start
+    start = time.perf_counter()
+    proofs = experiments.proofs(config, tasks)
+    timings["proof checks"] = time.perf_counter() - start
+    return shared, proofs, timings
+
+
+def _start_background(config):
+    """The background work on a second core (a spawned process: forking after the compiled kernels
+    started their threads is unsafe), or None when no process can be started (then it runs inline)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    try:
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        return pool, pool.submit(background_work, config)
+    except (OSError, NotImplementedError, PermissionError):  # e.g. no /dev/shm: the same work, inline
+        return None, None
+
+
 def compute(config: ReproConfig, log=None) -> dict:
-    """Run every experiment; plain data (arrays only inside ``figure_data``)."""
+    """Run every experiment; plain data (arrays only inside ``figure_data``).
+
+    The symbolic checks that need no simulation (:func:`background_work`) run in a worker
+    process while the simulations run here; every result is a deterministic function of the
+    config, so the outcome is the same as running them one after the other.
+    """
     log = log or (lambda message: None)
     tasks = experiments.make_tasks()
     results = {"seeds": config.seeds()}
+    pool, pending = _start_background(config)
     steps = (
         ("role-assignment figures (4-7)", "role", experiments.role_assignment_figures),
         ("consensus figures (8-9)", "consensus", experiments.consensus_figures),
         ("Table 2", "table2", experiments.table2),
         ("Table 3", "table3", experiments.table3),
-        ("conditions C1-C5", "conditions", experiments.conditions),
-        ("proof checks", "proofs", experiments.proofs),
         ("reading sensitivity", "reading_sensitivity", experiments.reading_sensitivity),
     )
     timings = {}
-    for label, key, fn in steps:
-        start = time.perf_counter()
-        if key == "conditions":
-            results[key] = fn(config, tasks, _collect_c2_evidence(results))
-        else:
+    try:
+        for label, key, fn in steps:
+            start = time.perf_counter()
             results[key] = fn(config, tasks)
-        timings[key] = time.perf_counter() - start
-        log(f"{label}: {timings[key]:.1f} s")
-    results["timings"] = timings
+            timings[key] = time.perf_counter() - start
+            log(f"{label}: {timings[key]:.1f} s")
+        start = time.perf_counter()
+        shared, results["proofs"], background = pending.result() if pending is not None else background_work(config)
+        for label, seconds in background.items():
+            log(f"{label}: {seconds:.1f} s" + (" (in parallel)" if pending is not None else ""))
+        results["conditions"] = experiments.conditions(config, tasks, _collect_c2_evidence(results), shared)
+        timings["conditions and proofs (after the simulations)"] = time.perf_counter() - start
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    results["timings"] = {**timings, **background}
     results["figure_data"] = {"role": results.pop("role"), "consensus": results.pop("consensus")}
     results["figure_sentences"] = report.figure_sentences(**results["figure_data"])
     return results
