@@ -20,7 +20,7 @@ from bcast.theory.perturbations import make_perturbation
 from bcast.theory.tasks import make_task, task_from_expression
 from bcast.theory.verdicts import Verdict
 
-from tests.strategies import diagonal_quadratics
+from bcast.testing.strategies import diagonal_quadratics
 from tests.tolerances import INTERVAL_BOUND_SLACK
 
 

@@ -17,7 +17,7 @@ import scipy.integrate
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests import strategies as S
+from bcast.testing import strategies as S
 from tests.tolerances import INVERSE_MOMENT_QUAD_RTOL, SUM_A_ZETA_RTOL
 from bcast.theory import gains as G
 from bcast.theory.conditions import check_c4, check_c5

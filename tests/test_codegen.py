@@ -6,7 +6,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from tests import strategies as S
+from bcast.testing import strategies as S
 from tests.tolerances import BATCH_VS_SINGLE_RTOL, COMPILED_VS_SYMPY_RTOL, FD_RTOL, FD_STEP
 from bcast.theory import codegen
 from bcast.theory.parser import parse_expression

@@ -15,7 +15,7 @@ from bcast.sim.feedback import FEEDBACKS
 from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
 from bcast.theory.perturbations import PERTURBATION_NAMES
 from bcast.theory.tasks import TASK_NAMES, make_task, task_from_expression
-from tests.strategies import sim_configs
+from bcast.testing.strategies import sim_configs
 from tests.test_sim_engine import CONTROLLER_CASES, _same_result
 
 compiled = pytest.importorskip("bcast.sim.compiled")

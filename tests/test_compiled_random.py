@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from bcast.sim.config import run_streams
 from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
-from tests import strategies as S
+from bcast.testing import strategies as S
 
 cr = pytest.importorskip("bcast.sim.compiled")
 numba = pytest.importorskip("numba")

@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from bcast.errors import InputError
-from tests import strategies as S
+from bcast.testing import strategies as S
 from tests.tolerances import EXPRESSION_VS_POWER_LAW_RTOL
 from bcast.theory import gains as G
 

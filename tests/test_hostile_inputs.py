@@ -26,7 +26,7 @@ from bcast.theory.gains import paper_gains
 from bcast.theory.parser import MAX_EXPONENT, parse_expression
 from bcast.theory.perturbations import make_perturbation
 from bcast.theory.tasks import task_from_expression
-from tests import strategies as S
+from bcast.testing import strategies as S
 
 NAMES = ("x_1_1", "x_1_2")
 SYMBOLS = {name: sympy.Symbol(name, real=True) for name in NAMES}

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 import bcast.theory.parser as parser_module
 from bcast.errors import InputError
-from tests import strategies as S
+from bcast.testing import strategies as S
 from bcast.theory.parser import MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, parse_expression
 
 NAMES = ("x_1_1", "x_1_2", "x_2_1", "x_2_2")

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from bcast.errors import InputError
-from tests import strategies as S
+from bcast.testing import strategies as S
 from tests.tolerances import SAMPLE_MEAN_SIGMAS
 from bcast.theory.perturbations import PERTURBATION_NAMES, make_perturbation
 

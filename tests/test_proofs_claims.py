@@ -23,7 +23,7 @@ from bcast.proofs_checks.evidence import ProofEvidence
 from bcast.proofs_checks.run import check_proofs
 from bcast.proofs_checks.trace import step_sample, trace
 from bcast.sim.controllers import effective_gain, gamma
-from tests.strategies import c4_gains, proof_step_samples, proof_tasks, saturation_levels
+from bcast.testing.strategies import c4_gains, proof_step_samples, proof_tasks, saturation_levels
 from tests.tolerances import PROOF_IDENTITY_RTOL
 from bcast.theory.verdicts import Verdict
 from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from bcast.paper_repro import stats
 from bcast.paper_repro.config import CostRule, ReproConfig
-from tests.strategies import cost_curves
+from bcast.testing.strategies import cost_curves
 
 K = 2000
 NEVER = -1

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from bcast.paper_repro import paper_numbers, stats
-from tests.strategies import convergence_times
+from bcast.testing.strategies import convergence_times
 from tests.tolerances import REPRO_MINIMISER_OFFSET_BOUND, REPRO_PAPER_PERCENT_ROUNDING
 
 

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from bcast.sim import engine, reference
-from tests.strategies import sim_configs
+from bcast.testing.strategies import sim_configs
 from tests.tolerances import ENGINE_VS_REFERENCE_ATOL_SCALE, ENGINE_VS_REFERENCE_RTOL, GAMMA_FROM_POSITIONS_ULPS
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
 from bcast.theory.tasks import make_task

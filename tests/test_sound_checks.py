@@ -20,7 +20,7 @@ from bcast.theory.conditions.critical import real_zeros
 from bcast.theory.conditions.exact import compare, definiteness, exact_sign, quadratic_form
 from bcast.theory.gains import ExpressionSchedule, Gains, PairedPowerLaw
 from bcast.theory.tasks import make_task, task_from_expression
-from tests.strategies import (
+from bcast.testing.strategies import (
     cubic_or_higher_polynomials,
     indefinite_quadratics,
     integer_symmetric_matrices,

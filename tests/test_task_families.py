@@ -19,7 +19,7 @@ from bcast.errors import InputError
 from bcast.theory import tasks as T
 from bcast.theory.codegen import compile_expression, compile_task
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, PAPER_GAIN_SETS, TABLE1_E, gains_spec_string, parse_gains
-from tests import strategies as S
+from bcast.testing import strategies as S
 from tests.tolerances import BUILTIN_VS_COMPILED_RTOL, CLOSED_FORM_VS_EXACT_RTOL
 
 FAMILIES = list(T.FAMILIES.values())

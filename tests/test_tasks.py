@@ -12,7 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from bcast.errors import InputError
-from tests import strategies as S
+from bcast.testing import strategies as S
 from tests.tolerances import BATCH_VS_SINGLE_RTOL, FD_RTOL, FD_STEP
 from bcast.theory import tasks as T
 

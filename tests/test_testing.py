@@ -93,3 +93,49 @@ def test_the_plugin_is_installed_as_a_pytest11_entry_point():
 
     points = [p for p in metadata.entry_points(group="pytest11") if p.name == "bcast"]
     assert points and points[0].value == "bcast.testing.plugin"
+
+
+def test_every_c4_sub_check_has_a_breaking_strategy():
+    """A new C4 sub-check needs an entry in bcast.testing.strategies.C4_BREAKERS."""
+    from bcast.testing.strategies import C4_BREAKERS
+    from bcast.theory.conditions import check_c4
+    from bcast.theory.gains import CONSENSUS_GAINS, paper_gains
+
+    names = [sub.name for sub in check_c4(paper_gains(**CONSENSUS_GAINS)).checks]
+    assert sorted(names) == sorted(C4_BREAKERS)
+
+
+@pytest.mark.parametrize("sub_check", sorted(__import__("bcast.testing.strategies", fromlist=["C4_BREAKERS"])
+                                              .C4_BREAKERS))
+@settings(max_examples=8)
+@given(data=st.data())
+def test_c4_breaking_gains_break_their_sub_check(sub_check, data):
+    from bcast.testing.strategies import c4_breaking_gains
+    from bcast.theory.conditions import check_c4
+
+    gains = data.draw(c4_breaking_gains(sub_check))
+    verdict = check_c4(gains)
+    assert verdict.sub(sub_check).verdict == "fails", verdict.sub(sub_check).detail
+    assert verdict.verdict == "fails"
+
+
+@settings(max_examples=10)
+@given(data=st.data())
+def test_c4_gains_meet_c4(data):
+    from bcast.testing.strategies import c4_gains
+    from bcast.theory.conditions import check_c4
+
+    assert check_c4(data.draw(c4_gains())).verdict == "holds"
+
+
+@settings(max_examples=10)
+@given(data=st.data())
+def test_state_batches_and_perturbations_are_valid(data):
+    from bcast.testing.strategies import perturbations, state_batches
+    from bcast.theory.tasks import make_task
+
+    task = make_task("consensus")
+    x = data.draw(state_batches(task))
+    assert x.ndim == 3 and x.shape[1:] == (task.N, task.n) and np.isfinite(x).all()
+    law = data.draw(perturbations())
+    assert law.sample(np.random.default_rng(0), (2, 3)).shape == (2, 3)

@@ -1,9 +1,30 @@
-"""All hypothesis strategies of the suite, in one module.
+"""Hypothesis strategies for property tests of broadcast control, valid by construction.
 
-Each strategy builds valid inputs by construction (gains that meet C4, states
-away from singular points, expressions inside the parser's grammar, ...), so
-tests never filter their way to validity.  Sections are owned by topic; add to
-your section only.
+Every strategy builds valid inputs directly (gains that meet C4, states away
+from singular points, expressions inside the parser's grammar, ...), so tests
+never filter their way to validity.  bcast's own suite uses exactly these; use
+them in yours (``pip install 'bcast[test]'``)::
+
+    from hypothesis import given
+    from bcast.testing import strategies as S
+
+    @given(S.c4_gains())
+    def test_my_schedule_family(gains): ...
+
+The ones meant for users' tests:
+
+- :func:`c4_gains`: paired power-law gains that meet C4 (eq. (4)'s a(k), c(k));
+- :func:`c4_breaking_gains`: gains that break one named C4 sub-condition
+  (:data:`C4_BREAKERS` lists them: a new sub-check needs an entry);
+- :func:`perturbations`: a law of beta_ij (``bcast.theory.perturbations``);
+- :func:`pd_quadratic_plus_even_powers`, :func:`indefinite_quadratics`,
+  :func:`cubic_or_higher_polynomials`: tasks whose truth is known (C3 holds /
+  never holds, C1 never holds on R^{nN});
+- :func:`state_batches`: batches of states (runs, N, n) for a task;
+- :func:`sim_configs`: (task, simulate keywords) over every registered
+  controller, feedback and perturbation.
+
+The rest serve bcast's own tests; sections are grouped by topic.
 """
 from __future__ import annotations
 
@@ -297,7 +318,9 @@ def fraction_text(value: Fraction) -> str:
 @st.composite
 def perturbation_specs(draw):
     """(name, params) accepted by make_perturbation; segmented-uniform gets 0 < a < b."""
-    name = draw(st.sampled_from(("bernoulli", "segmented-uniform", "uniform", "normal")))
+    from bcast.theory.perturbations import PERTURBATION_NAMES
+
+    name = draw(st.sampled_from(PERTURBATION_NAMES))
     if name != "segmented-uniform" or draw(st.booleans()):
         return name, {}
     a = draw(st.floats(0.01, 10.0))
@@ -595,6 +618,72 @@ def c4_gains(draw):
     av = draw(decimal_fractions(Fraction(0), Fraction(500), Fraction(1)))
     c0 = draw(decimal_fractions(Fraction(1, 100), Fraction(3), Fraction(1, 100)))
     return paper_gains(a0, av, ap, c0, cp)
+
+
+def _power_law_gains(a0, av, ap, c0, cp):
+    from bcast.theory.gains import paper_gains
+
+    return paper_gains(a0, av, ap, c0, cp)
+
+
+#: For each C4 sub-check (``check_c4(gains).checks``), a strategy of gains that break it: (a0, av, ap, c0, cp)
+#: of Table 1's power-law form, or schedules of their own where that form cannot break it.
+C4_BREAKERS = {
+    # a(2j) != a(2j+1): a schedule in k itself, not in k//2
+    "a_paired": st.sampled_from(("1/(k+2)", "1/(k+2)**0.9", "2/(k+3)")).map(
+        lambda text: _expression_gains(text, "0.1/(k//2+1)**0.2")),
+    "c_paired": st.sampled_from(("1/(k+2)**0.2", "0.1/(k+1)**0.3")).map(
+        lambda text: _expression_gains("1/(k//2+2)**0.9", text)),
+    "a_positive": st.tuples(decimal_fractions(Fraction(-5), Fraction(-1, 10), Fraction(1, 10))).map(
+        lambda t: _power_law_gains(t[0], 10, Fraction(9, 10), Fraction(1, 10), Fraction(1, 5))),
+    "c_positive": st.tuples(decimal_fractions(Fraction(-5), Fraction(-1, 10), Fraction(1, 10))).map(
+        lambda t: _power_law_gains(1, 10, Fraction(9, 10), t[0], Fraction(1, 5))),
+    "a_to_zero": decimal_fractions(Fraction(-1), Fraction(0)).map(
+        lambda ap: _power_law_gains(1, 10, ap, Fraction(1, 10), Fraction(1, 5))),
+    "c_to_zero": decimal_fractions(Fraction(-1), Fraction(0)).map(
+        lambda cp: _power_law_gains(1, 10, Fraction(9, 10), Fraction(1, 10), cp)),
+    "sum_a_diverges": decimal_fractions(Fraction(21, 20), Fraction(3)).map(
+        lambda ap: _power_law_gains(1, 10, ap, Fraction(1, 10), Fraction(1, 5))),
+    "sum_c_diverges": decimal_fractions(Fraction(21, 20), Fraction(3)).map(
+        lambda cp: _power_law_gains(1, 10, cp + Fraction(3, 5), Fraction(1, 10), cp)),
+    "sum_a_over_c_sq_converges": st.tuples(decimal_fractions(Fraction(1, 20), Fraction(1)),
+                                           decimal_fractions(Fraction(0), Fraction(1, 2))).map(
+        lambda t: _power_law_gains(1, 10, t[0], Fraction(1, 10), max(Fraction(1, 20), t[0] - t[1]))),
+}
+
+
+def _expression_gains(a_text, c_text):
+    from bcast.theory.gains import ExpressionSchedule, Gains
+
+    return Gains(ExpressionSchedule(a_text), ExpressionSchedule(c_text))
+
+
+def c4_breaking_gains(sub_check: str | None = None):
+    """Gains that break the C4 sub-check ``sub_check`` (any of :data:`C4_BREAKERS` when None)."""
+    if sub_check is None:
+        return st.sampled_from(sorted(C4_BREAKERS)).flatmap(lambda name: C4_BREAKERS[name])
+    return C4_BREAKERS[sub_check]
+
+
+def perturbations():
+    """A law of beta_ij: ``make_perturbation(name, **params)`` for every registered name."""
+    from bcast.theory.perturbations import make_perturbation
+
+    return perturbation_specs().map(lambda spec: make_perturbation(spec[0], **spec[1]))
+
+
+@st.composite
+def state_batches(draw, task, *, max_runs=4, spread=10.0):
+    """States (runs, N, n) around ``task.x0``, within ``spread`` of it in every coordinate."""
+    runs = draw(st.integers(1, max_runs))
+    offsets = draw(hnp_arrays((runs, task.N, task.n), -spread, spread))
+    return np.asarray(task.x0, dtype=float) + offsets
+
+
+def hnp_arrays(shape, low, high):
+    from hypothesis.extra import numpy as hnp
+
+    return hnp.arrays(np.float64, shape, elements=st.floats(low, high, allow_nan=False, allow_infinity=False))
 
 
 @st.composite
