@@ -4,7 +4,7 @@ Every experiment calls :func:`bcast.sim.engine.simulate` (the batched engine) wi
 the paper's printed parameters; the outputs are JSON-friendly dicts plus, for
 the figures, the arrays to plot.  Nothing here looks at the paper's outcome.
 
-Readings used (READING.md), named in the report: Table 1's garbled layout,
+Readings used (docs/readings.md), named in the report: Table 1's garbled layout,
 the overlap term ``||x_i - x_j||`` of eq. (6), consensus ``J = sum_i
 ||x_i - p_i||^2`` (eq. (21)), k/2 as integer division with gains held on odd
 k, memory held at odd steps (eq. (3)), and CDRM as constant-length random
@@ -329,7 +329,7 @@ PRINTED_ROLE_TASK = "role-assignment-as-printed"
 
 def c_bar_alternatives(gain_values: dict, iters: int) -> dict:
     """CDRM's constant c_bar: ours (c0) and two other constants (an interpretation;
-    READING.md leaves c_bar a parameter).  Label -> value."""
+    docs/readings.md leaves c_bar a parameter).  Label -> value."""
     c_final = float(np.asarray(gains_of(gain_values).c(iters), dtype=float))
     c0 = float(gain_values["c0"])
     return {"c0": c0, "c(K)": c_final, "c0/10": c0 / 10.0}
@@ -360,7 +360,7 @@ class Alternative(NamedTuple):
 def _c_bar_alternative(label: str) -> Alternative:
     return Alternative(
         name=f"cdrm-c_bar={label}", kind="interpretation", label=f"CDRM's c_bar = {label}",
-        note="CDRM is not defined in the paper; its constant c_bar is ours to choose (READING.md): ours is c0, "
+        note="CDRM is not defined in the paper; its constant c_bar is ours to choose (docs/readings.md): ours is c0, "
         "c(K) is the gain schedule's c at k = K, c0/10 a smaller constant",
         controllers=("cdrm",), runs=lambda config: config.sensitivity_runs,
         options=lambda e, values, iters: {"c_bar": c_bar_alternatives(values, iters)[label]})
@@ -371,7 +371,7 @@ ALTERNATIVES = Registry("alternative", [
     Alternative(
         name="overlap-as-printed", kind="reading", label="eq. (6)'s overlap term as printed",
         note="lambda / prod_{i<j} ||x_i - p_j||, which never involves p_1 and does not keep two robots apart, "
-        "in place of our ||x_i - x_j|| (READING.md)",
+        "in place of our ||x_i - x_j|| (docs/readings.md)",
         controllers=CONTROLLERS, runs=lambda config: config.sensitivity_runs, task=PRINTED_ROLE_TASK),
     _c_bar_alternative("c(K)"),
     _c_bar_alternative("c0/10"),

@@ -255,7 +255,7 @@ def fig5(x0, targets) -> Figure:
     labels = [t for ax in fig.axes for t in ax.get_legend_handles_labels()[1]]
     fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=MIN_FONT)
     _title(fig, "Fig 5: initial positions and targets (Table 1)",
-           "no run: Table 1's numbers under the layout reading (READING.md); robots numbered from the right")
+           "no run: Table 1's numbers under the layout reading (docs/readings.md); robots numbered from the right")
     return fig
 
 

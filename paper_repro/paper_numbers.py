@@ -1,14 +1,14 @@
 """The paper's printed numbers, each with where it is printed.
 
 Source: ``shared/paper/broadcast-control-norm-limited-update.txt`` (the text
-extracted from the paper's PDF) and its reading notes ``READING.md``.  These
+extracted from the paper's PDF) and its reading notes ``docs/readings.md``.  These
 are the values the reproduction puts beside ours; nothing here is fitted to
 our simulation.  Gain sets are taken from :mod:`bcast.theory.gains`, which holds
 the same printed numbers, so that the two cannot drift apart (a test checks).
 """
 from __future__ import annotations
 
-# Table 1 (reading: the garbled layout, READING.md "Table 1"): N=6, n=2,
+# Table 1 (reading: the garbled layout, docs/readings.md "Table 1"): N=6, n=2,
 # lambda=1e30, x(0), targets, beta = +-1 w.p. 1/2, gains, and e=0.5 from the
 # "Numerical simulation" section's first paragraph.
 TABLE1 = {

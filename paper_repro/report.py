@@ -18,20 +18,20 @@ NAMES = {name: spec.label for name, spec in CONTROLLER_SPECS.items()}
 READINGS = (
     ("Table 1 layout", "the extracted Table 1 is garbled: its 24 numbers are read as x(0) = (90,60), (80,80), "
      "(60,90), (40,90), (20,80), (10,60) and targets p = (50,80), (40,60), (60,60), (30,40), (50,40), (70,40), "
-     "stacked robot by robot (READING.md)"),
+     "stacked robot by robot (docs/readings.md: table-1-layout)"),
     ("overlap term", "eq. (6)'s overlap term is read as lambda / prod_{i<j} ||x_i - x_j|| (robot-to-robot), "
-     "not the printed ||x_i - p_j||, because only a robot-to-robot distance keeps robots apart (READING.md)"),
+     "not the printed ||x_i - p_j||, because only a robot-to-robot distance keeps robots apart (docs/readings.md: overlap-term)"),
     ("consensus cost", "eq. (21) is printed for one robot; read as J(x) = sum_i ||x_i - p_i||^2, robot i to "
-     "target i (READING.md)"),
+     "target i (docs/readings.md: consensus-cost)"),
     ("CDRM", "the paper does not define CDRM (its ref. 12); read as: the random (even-k) movement has constant "
      "length c_bar beta with c_bar = c0 of the gain set, the deterministic (odd-k) movement is the standard "
-     "eq. (4) with c = c_bar; a(k) unchanged. This is an interpretation (READING.md)"),
+     "eq. (4) with c = c_bar; a(k) unchanged. This is an interpretation (docs/readings.md: cdrm)"),
     ("k/2", "k/2 in a(k), c(k) is integer division: a(k) = a0/(k//2 + 1 + av)^ap, c(k) = c0/(k//2 + 1)^cp, "
-     "held on odd k (Table 1, READING.md)"),
+     "held on odd k (Table 1; docs/readings.md: integer-k-over-2)"),
     ("memory at odd steps", "eq. (3)'s odd branch re-stores the memory: xi_i = (beta, c beta, y) of the last "
      "even step is held through the odd step"),
     ("Delta J", "Delta J = y(k) - xi_i3 = J(x(k-1) + c beta) - J(x(k-1)): all robots perturb at once and one "
-     "global difference is broadcast (READING.md)"),
+     "global difference is broadcast (docs/readings.md: delta-j)"),
     ("e", "gamma saturates each element at e; e = 0.5 for role assignment (Table 1 section), e = 1 for consensus"),
     ("norm limit", "the Notation and eqs. (7)-(8) define gamma elementwise, and that is what we run; the title and "
      "abstract speak of 'limiting the norm of the update vector', read most naturally as a Euclidean-norm limit "

@@ -388,7 +388,7 @@ def make_config(
       e.g. the string ``"consensus"``, is an InputError.
     - ``controller``: a name in ``bcast.sim.controllers.CONTROLLERS`` (default
       ``"modified"``, eqs. (7)-(8); ``"standard"`` is eq. (4); ``"cdrm"`` an
-      interpretation, READING.md).  Its own keywords are passed flat, e.g.
+      interpretation, docs/readings.md).  Its own keywords are passed flat, e.g.
       ``e=0.5`` and ``limit="euclidean"`` for the modified controller or
       ``c_bar=6`` for CDRM (see "Controller and feedback keywords" below).
     - ``gains``: ``Gains(a, c)`` (schedules a(k), c(k) of eq. (4)/(8)), a text

@@ -309,7 +309,7 @@ def test_floor_paired_expression_gains_hold():
 
 
 def test_floor_division_gains_give_the_same_c4_verdicts_as_floor_and_the_power_law():
-    # Table 1's gains written three ways: k//2 (READING.md's integer division), floor(k/2),
+    # Table 1's gains written three ways: k//2 (docs/readings.md's integer division), floor(k/2),
     # and the closed-form PairedPowerLaw; the checker must not tell them apart.
     slashes = G.Gains(G.ExpressionSchedule("2.1/(k//2+151)**1.55"), G.ExpressionSchedule("6/(k//2+1)**0.86"))
     floors = G.Gains(G.ExpressionSchedule("2.1/(floor(k/2)+151)**1.55"),

@@ -20,3 +20,16 @@ def test_ci_runs_the_readme_test_command():
 def test_readme_main_command_installs_and_runs_repro():
     main = next(c for c in readme_commands() if "bcast repro" in c)
     assert "pip install" in main
+
+
+def test_every_reading_cited_is_in_docs_readings():
+    """Outputs cite readings as 'docs/readings.md: <name>'; each name is a section of that file."""
+    names = set(re.findall(r"^## ([a-z0-9-]+):", (ROOT / "docs" / "readings.md").read_text(), flags=re.M))
+    cited = set()
+    for path in ROOT.rglob("*.py"):
+        if ".venv" in path.parts or "build" in path.parts:
+            continue
+        cited |= set(re.findall(r"docs/readings\.md: ([a-z0-9-]+)", path.read_text()))
+    assert cited and cited <= names, f"cited but not in docs/readings.md: {sorted(cited - names)}"
+    old = "READING" + ".md"  # the project's own docs are cited, not the shared notes
+    assert not [p for p in ROOT.rglob("*.py") if ".venv" not in p.parts and old in p.read_text()]

@@ -12,7 +12,7 @@ Power laws also carry ``exact``: their parameters as :class:`fractions.Fraction`
 read from the decimal the user typed (or the shortest repr of a float), so the
 C4 rules compare exponents exactly (``2*(0.95 - 0.45) == 1`` exactly).
 
-Table 1's gains (reading, READING.md): a(k) = a0/(k/2 + 1 + av)^ap on even k,
+Table 1's gains (reading, docs/readings.md): a(k) = a0/(k/2 + 1 + av)^ap on even k,
 held on odd k, with k/2 integer division; c(k) = c0/(k/2 + 1)^cp likewise.
 That is ``PairedPowerLaw(a0, av, ap)`` and ``PairedPowerLaw(c0, 0, cp)``.
 

@@ -9,7 +9,7 @@ unary minus, so ``-x**2 == -(x**2)`` and ``2**-1`` is allowed)::
     power   := primary ("**" unary)?
     primary := NUMBER | NAME | FUNCTION "(" expr ")" | "(" expr ")"
 
-``a // b`` is floor division (Python's, and READING.md's integer division ``k/2``
+``a // b`` is floor division (Python's, and docs/readings.md's integer division ``k/2``
 for even k): it becomes ``sympy.floor(a/b)``, left-associative at the level of
 ``*`` and ``/`` (``a*b//c == floor(a*b/c)``, ``a//b//c == floor(floor(a/b)/c)``).
 

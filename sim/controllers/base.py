@@ -102,7 +102,7 @@ def gamma(d, e):
 
 
 def saturate(e: float) -> Limit:
-    """gamma of eq. (7): elementwise ``sign(d) min(|d|, e)`` (READING.md)."""
+    """gamma of eq. (7): elementwise ``sign(d) min(|d|, e)`` (docs/readings.md)."""
     e = require_positive("e", e)
 
     def apply(d):

@@ -1,4 +1,4 @@
-"""CDRM, constant-distance random movement (the paper's ref. 12): an interpretation (READING.md).
+"""CDRM, constant-distance random movement (the paper's ref. 12): an interpretation (docs/readings.md).
 
 The paper does not define CDRM.  Reading: the random (even-k) movement has the
 constant length c_bar (c(k) replaced by c_bar), and the deterministic (odd-k) step
@@ -12,7 +12,7 @@ from bcast.errors import require_positive
 from bcast.sim.controllers.base import ControllerSpec, Keyword, identity, local_controller
 
 READING = (
-    "CDRM is an interpretation (READING.md): the random movement has constant "
+    "CDRM is an interpretation (docs/readings.md: cdrm): the random movement has constant "
     "length c_bar (c(k) replaced by c_bar), the deterministic step is the "
     "standard eq. (4) with that c_bar"
 )
@@ -37,7 +37,7 @@ def _c_zero(context):
 SPEC = ControllerSpec(
     name="cdrm",
     label="CDRM",
-    help="constant-distance random movement (an interpretation, READING.md): random steps of constant "
+    help="constant-distance random movement (an interpretation, docs/readings.md: cdrm): random steps of constant "
     "length c_bar, standard deterministic step",
     keywords=(
         Keyword("c_bar", "CDRM's constant length of the random movement (> 0; an interpretation)",

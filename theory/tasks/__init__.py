@@ -7,10 +7,10 @@ see :class:`~bcast.theory.tasks.base.TaskFamily`).  :data:`FAMILIES` lists the
 built-ins; a new family is one module plus one line in that list.  Built-ins, with
 ``p_j`` the target of robot j and ``||.||`` Euclidean:
 
-- ``consensus`` (:mod:`.consensus`), eq. (21) in the reading of READING.md:
+- ``consensus`` (:mod:`.consensus`), eq. (21) in the reading of docs/readings.md:
   J = sum_i ||x_i - p_i||^2;
 - ``role-assignment`` (:mod:`.role_assignment`), eq. (6) with the overlap-term reading
-  of READING.md: J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||;
+  of docs/readings.md: J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||;
 - ``role-assignment-as-printed`` (:mod:`.role_assignment`), eq. (6) as printed:
   J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||;
 - ``formation`` (:mod:`.formation`, not in the paper), offsets from robot 1:
@@ -19,7 +19,7 @@ built-ins; a new family is one module plus one line in that list.  Built-ins, wi
 The user's own J (``--task-expr``) is the ``expression`` family
 (:mod:`.expression`, :func:`task_from_expression`), not a named built-in.
 
-Defaults: Table 1 in the reading of READING.md (:data:`TABLE1_X0`,
+Defaults: Table 1 in the reading of docs/readings.md (:data:`TABLE1_X0`,
 :data:`TABLE1_TARGETS`, :data:`TABLE1_LAMBDA` = 1e30, N = 6, n = 2); any other N, n
 gets :func:`default_layout`.  Importing this package, building a built-in task and
 evaluating its closed forms does not import sympy.

@@ -5,7 +5,7 @@ A task is a cost J over the stacked robot positions x = [x_1^T ... x_N^T]^T (sha
 :class:`TaskFamily` (one module per family, listed by :data:`bcast.theory.tasks.FAMILIES`);
 :class:`Task` only dispatches to it, so no code branches on a task's name.
 
-Default layout (:func:`default_layout`): Table 1 in the reading of READING.md
+Default layout (:func:`default_layout`): Table 1 in the reading of docs/readings.md
 (:data:`TABLE1_X0`, :data:`TABLE1_TARGETS`, N = 6, n = 2); for any other N or n a
 deterministic layout:
 
@@ -59,7 +59,7 @@ TABLE1_n = 2
 TABLE1_X0 = ((90, 60), (80, 80), (60, 90), (40, 90), (20, 80), (10, 60))
 TABLE1_TARGETS = ((50, 80), (40, 60), (60, 60), (30, 40), (50, 40), (70, 40))
 
-TABLE1_READING = "Table 1 positions in the reading of READING.md"
+TABLE1_READING = "Table 1 positions as read in docs/readings.md: table-1-layout"
 LAYOUT_READING = "default layout of bcast.theory.tasks.default_layout (not from the paper)"
 
 Array = np.ndarray
@@ -108,7 +108,7 @@ class TaskFamily(NamedTuple):
     description : str
         One line: the cost, citing the paper's equation number (or saying it is not the paper's).
     reading : str or None
-        The READING.md reading the family follows; None when it follows none.
+        The docs/readings.md reading the family follows; None when it follows none.
     expr : callable
         ``expr(task) -> sympy.Expr``: J over ``task.symbols`` (imports sympy itself).
     default_gains : mapping

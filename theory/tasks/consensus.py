@@ -1,6 +1,6 @@
-"""Consensus, eq. (21) in the reading of READING.md: J = sum_i ||x_i - p_i||^2.
+"""Consensus, eq. (21) in the reading of docs/readings.md: J = sum_i ||x_i - p_i||^2.
 
-The paper prints eq. (21) for one robot; READING.md reads it as the sum over
+The paper prints eq. (21) for one robot; docs/readings.md reads it as the sum over
 robots, robot i going to its own target p_i.  The closed forms are 2(x - p) and
 the constant Hessian 2I, so consensus works at any N (N = 10,000 is cheap).
 Defaults: the paper's consensus gains and e = 1 (the paragraph after eq. (21)).
@@ -52,7 +52,7 @@ def constant_hessian(task):
 FAMILY = TaskFamily(
     name="consensus",
     description="consensus, eq. (21): J = sum_i ||x_i - p_i||^2",
-    reading="eq. (21) read as J = sum_i ||x_i - p_i||^2 (READING.md)",
+    reading="eq. (21) read as J = sum_i ||x_i - p_i||^2 (docs/readings.md: consensus-cost)",
     expr=expr,
     default_gains=CONSENSUS_GAINS,
     default_e=CONSENSUS_E,

@@ -1,6 +1,6 @@
 """Role assignment, eq. (6), in its two readings of the overlap term.
 
-- ``role-assignment`` (READING.md's reading):
+- ``role-assignment`` (docs/readings.md's reading):
   J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||
   (a robot-to-robot distance, which is what keeps robots apart);
 - ``role-assignment-as-printed`` (eq. (6) literally):
@@ -60,7 +60,7 @@ def _cost(task, x, robots_apart: bool):
 
 
 def expr_robots_apart(task):
-    """Eq. (6) with the overlap term lam / prod_{i<j} ||x_i - x_j|| (READING.md)."""
+    """Eq. (6) with the overlap term lam / prod_{i<j} ||x_i - x_j|| (docs/readings.md)."""
     return _expr(task, True)
 
 
@@ -91,7 +91,7 @@ _SHARED = dict(
 FAMILY = TaskFamily(
     name="role-assignment",
     description="role assignment, eq. (6): J = sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||",
-    reading="eq. (6) with the overlap term read as lam / prod_{i<j} ||x_i - x_j|| (READING.md)",
+    reading="eq. (6) with the overlap term read as lam / prod_{i<j} ||x_i - x_j|| (docs/readings.md: overlap-term)",
     expr=expr_robots_apart,
     cost=cost_robots_apart,
     **_SHARED,
