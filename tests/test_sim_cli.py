@@ -191,6 +191,10 @@ def test_bench_quick_json(capsys, monkeypatch):
     # Quick sizes: the verdicts are kept for the record but not judged against the full-size targets.
     assert data["quick"] is True and data["judged"] is False
     assert all(isinstance(v, bool) for v in data["verdicts"].values())
+    from bcast import schemas
+
+    errors = list(schemas.validator("bench").iter_errors(data))
+    assert not errors, [f"{list(e.absolute_path)}: {e.message}" for e in errors[:3]]
 
 
 def _bench_results(quick, ok):
