@@ -16,11 +16,15 @@ value that existed must be equal.
 
 Each case is a ``bcast`` command line run in-process through ``bcast.cli.main``;
 ``repro`` cases store the written ``tables.json``.  ``compare`` prints every
-differing JSON path and exits 1 when any case differs.  The stored snapshots in
-``tests/golden/`` were recorded before the namespace-and-registries change
-(issue 8); ``tests/test_golden_outputs.py`` compares the cheap cases on every run,
-and this script compares all of them.  When a later change alters an output on
-purpose, re-record and say why in the commit.
+differing JSON path and exits 1 when any case differs.  ``tests/golden/`` holds
+the current snapshots (``tests/test_golden_outputs.py`` compares the cheap cases
+on every run; this script compares all of them); when a change alters an output
+on purpose, re-record and say why in the commit.  ``tests/golden/pre-issue-8/``
+holds the snapshots recorded before the namespace-and-registries change: at the
+commit that finished that change (324f91e), ``compare tests/golden/pre-issue-8
+--verdict-layout`` showed only the intended differences; later issues changed the
+outputs on purpose (the Bernoulli stream contract, certified verdicts, Table 2's
+grading), so they no longer compare at HEAD.
 """
 from __future__ import annotations
 
