@@ -140,7 +140,21 @@ def _witness_text(verdict) -> str:
             if sub.verdict == verdict.verdict and sub.witness is not None:
                 return _witness_text(sub)
         return ""
-    return "; witness: " + " ".join(json.dumps(witness, default=str).split())[:240]
+    text = " ".join(json.dumps(witness, default=str).split())
+    return "; witness: " + (text if len(text) <= 160 else text[:157] + "...")
+
+
+def _reason(verdict) -> str:
+    """A failed verdict's reason: its first failing sub-check's, when its own detail only lists them."""
+    failing = [sub for sub in verdict.checks if sub.verdict == "fails"]
+    if failing and verdict.detail.startswith("fails:"):
+        return f"{failing[0].name}: {failing[0].detail}"
+    return verdict.detail
+
+
+def _short(text: str, width: int = 200) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 class VerdictReport:
@@ -191,8 +205,8 @@ class VerdictReport:
     def gate_lines(self, names=(), *, allow_unknown: bool = False) -> list[str]:
         """One line per required verdict that is not met, naming it and its witness."""
         failed, unknown = self.offending(names, allow_unknown=allow_unknown)
-        lines = [f"{v.name} fails: {' '.join(v.detail.split())[:300]}{_witness_text(v)}" for v in failed]
-        lines += [f"{v.name} unknown: {' '.join(v.detail.split())[:300]}" for v in unknown]
+        lines = [f"{v.name} fails: {_short(_reason(v))}{_witness_text(v)}" for v in failed]
+        lines += [f"{v.name} unknown: {_short(v.detail)}" for v in unknown]
         return lines
 
     def exit_code(self, names=(), *, allow_unknown: bool = False) -> int:

@@ -6,7 +6,8 @@
 A ``console`` block is a sequence of ``$ command`` lines, each followed by the
 output it prints (stdout, then stderr, as a terminal shows them).  The commands
 run in order, in one fresh temporary directory, with ``MPLBACKEND=Agg`` and
-``COLUMNS=100``; lines are compared with trailing white space removed.  Blocks
+``COLUMNS=100``, stdout and stderr interleaved as on a terminal; lines are compared with
+trailing white space removed.  Blocks
 whose output depends on the machine (timings) are written as ``text`` blocks
 and are not run.  ``tests/test_readme.py`` runs ``check``.
 """
@@ -54,10 +55,10 @@ def commands(block: str) -> list[tuple[list[str], str, list[str]]]:
 def run(command: str, cwd: str) -> list[str]:
     env = {**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "100", "PYTHONHASHSEED": "0"}
     env.pop("HYPOTHESIS_PROFILE", None)
-    done = subprocess.run(command, shell=True, cwd=cwd, capture_output=True, text=True, env=env, timeout=900,
-                          executable="/bin/bash")
-    text = done.stdout + done.stderr
-    return [line.rstrip() for line in text.rstrip("\n").splitlines()]
+    # stdout and stderr through one pipe, in the order a terminal shows them
+    done = subprocess.run(["/bin/bash", "-c", "{ " + command + "\n} 2>&1"], cwd=cwd, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, env=env, timeout=900)
+    return [line.rstrip() for line in done.stdout.rstrip("\n").splitlines()]
 
 
 def _shown(lines):

@@ -1,5 +1,9 @@
 """The README's two set-up commands stay true: CI runs the same test command."""
+import doctest
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,3 +37,29 @@ def test_every_reading_cited_is_in_docs_readings():
     assert cited and cited <= names, f"cited but not in docs/readings.md: {sorted(cited - names)}"
     old = "READING" + ".md"  # the project's own docs are cited, not the shared notes
     assert not [p for p in ROOT.rglob("*.py") if ".venv" not in p.parts and old in p.read_text()]
+
+
+def test_console_examples_print_what_the_readme_shows():
+    """Every ```console block, run for real (scripts/readme_examples.py), prints what README.md shows."""
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "readme_examples.py"), "check"],
+                          capture_output=True, text=True, timeout=1200)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+
+
+def test_the_python_session_is_a_doctest(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the session writes consensus.npz
+    failures, tried = doctest.testfile(str(ROOT / "README.md"), module_relative=False, verbose=False,
+                                       optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert tried >= 8 and failures == 0
+
+
+def test_the_ci_test_file_runs_as_written(tmp_path):
+    text = (ROOT / "README.md").read_text()
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if b.startswith("# test_")]
+    name = block.splitlines()[0].removeprefix("# ").strip()
+    (tmp_path / name).write_text(block)
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", name], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=900,
+                          env={**os.environ, "HYPOTHESIS_PROFILE": "bcast-ci", "MPLBACKEND": "Agg"})
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert " passed" in done.stdout and "failed" not in done.stdout

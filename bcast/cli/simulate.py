@@ -198,7 +198,8 @@ def summary_text(result, gains_note=None, notes=None) -> str:
         lines.append(f"saturation active on {100 * sat.mean():.1f}% of deterministic steps (mean over runs)")
     finite = result.final_cost[np.isfinite(result.final_cost)]
     if finite.size:
-        lines.append(f"final J: median {np.median(finite):.6g} (over {finite.size} runs with finite J)")
+        lines.append(f"final J: median {np.median(finite):.6g} (over {finite.size} "
+                     f"run{'s' if finite.size != 1 else ''} with finite J)")
     if spec.note:
         lines.append("note: " + spec.note)
     return "\n".join(lines)

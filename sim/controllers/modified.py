@@ -33,7 +33,7 @@ SPEC = ControllerSpec(
     keywords=(
         Keyword("e", "saturation level e of gamma, eq. (7) (> 0)", lambda v: require_positive("e", v),
                 _task_default_e, "the task's: the paper's 1 for consensus, Table 1's 0.5 for role assignment",
-                cli_type=float, metavar="E", default_source=lambda context: context.task.family.defaults_source),
+                cli_type=float, metavar="E", default_source=lambda context: "the task's"),
         Keyword("limit", "how the deterministic step is limited: " + "; ".join(
                     f"{spec.name} = {spec.help}" for spec in LIMITS.values()),
                 _limit, lambda context: "elementwise", "elementwise (the paper's)", cli_type=str,

@@ -161,7 +161,7 @@ def check_c5(perturbation) -> Verdict:
     if built_in:
         iid = Verdict(
             "iid", "holds", "construction",
-            "every beta_ij(k) is the same fixed transform of its own fresh rng.random doubles "
+            "every beta_ij(k) is the same fixed transform of its own fresh raw 64-bit words "
             "(stream contract, never reused), independent of x(k): one law, independent draws",
         )
     else:

@@ -269,9 +269,17 @@ def _families(polys, symbols, depth) -> RealZeros | None:
             points.append(tuple(sympy.expand(re.xreplace(substitution)) for re, _ in parts))
     if not _covered(polys, symbols, defining):
         return None
-    points = list(dict.fromkeys(points))
+    # sympy may list a point of a family again on its own (the order of the symbols decides): not isolated
+    points = [p for p in dict.fromkeys(points) if not any(_on_family(p, symbols, c) for c in continua)]
     return RealZeros(tuple(points), tuple(continua), True,
                      "exact: sympy's families, real points by their imaginary parts, coverage by radical membership")
+
+
+def _on_family(point, symbols, continuum) -> bool:
+    """Whether the exact ``point`` lies on the family ``continuum`` (its free coordinates are its parameters)."""
+    substitution = {s: v for s, v in zip(symbols, point) if str(s) in continuum.free}
+    return all(sympy.expand(continuum.parametrization[s].xreplace(substitution) - v) == 0
+               for s, v in zip(symbols, point))
 
 
 def _real_point_on(p, symbols):
