@@ -262,7 +262,7 @@ def test_simulate_summary_names_the_gains_and_e_in_force(capsys):
     assert "e=1.0 (default: the task's)" in out
     out = _summary(capsys, ["--task", "role-assignment", "--controller", "modified", "--iters", "10"])
     assert "gains: a0=2.1,av=150,ap=1.55,c0=6,cp=0.86 (default: Table 1's)" in out
-    assert "e=0.5 (default: Table 1's)" in out
+    assert "e=0.5 (default: the task's)" in out and "(default: Table 1's)" in out
     # each family's phrase, read from the family: formation's and the user expression's are bcast's
     out = _summary(capsys, ["--task", "formation", "--controller", "modified", "--iters", "10"])
     assert "gains: a0=15,av=450,ap=0.95,c0=0.26,cp=0.16 (default: bcast's default for formation" in out
