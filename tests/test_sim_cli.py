@@ -269,7 +269,7 @@ def test_simulate_summary_names_the_gains_and_e_in_force(capsys):
     assert "e=1.0 (default: the task's)" in out and "bcast's default for formation" in out and "not from the paper" in out
     out = _summary(capsys, ["--task-expr", "x_1_1**2", "--controller", "modified", "--iters", "10"])
     assert "gains: a0=0.5,av=10,ap=0.9,c0=0.1,cp=0.2 (default: bcast's default for expression tasks" in out
-    assert "e=0.5 (default: bcast's default for expression tasks" in out
+    assert "e=0.5 (default: the task's)" in out
     # Given values are printed without a default label.
     out = _summary(capsys, ["--task", "consensus", "--controller", "modified", "--e", "0.25", "--iters", "10",
                             "--gains", "a0=1,av=2,ap=0.9,c0=0.5,cp=0.2"])
