@@ -51,6 +51,7 @@ from itertools import product
 from typing import NamedTuple
 
 from bcast.errors import InputError
+from bcast.theory.gains import decimal_text  # noqa: F401 (re-exported: the sweep's cell text)
 
 #: Gain keys of Table 1's form, in their canonical order.
 GAIN_KEYS = ("a0", "av", "ap", "c0", "cp")
@@ -112,22 +113,6 @@ class Cell(NamedTuple):
 
 
 # ---------------------------------------------------------------- numbers
-
-
-def decimal_text(value: Fraction) -> str:
-    """A Fraction that is a terminating decimal as its exact decimal text (``0.65``, ``450``); else ``n/d``."""
-    value = Fraction(value)
-    denominator, twos, fives = value.denominator, 0, 0
-    while denominator % 2 == 0:
-        denominator, twos = denominator // 2, twos + 1
-    while denominator % 5 == 0:
-        denominator, fives = denominator // 5, fives + 1
-    if denominator != 1:
-        return f"{value.numerator}/{value.denominator}"
-    digits = max(twos, fives)
-    scaled = str(abs(value.numerator) * (10**digits // value.denominator)).rjust(digits + 1, "0")
-    text = scaled if digits == 0 else f"{scaled[:-digits]}.{scaled[-digits:]}"
-    return ("-" if value < 0 else "") + text
 
 
 def exact_decimal(option: str, text: str) -> Fraction:

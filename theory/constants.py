@@ -126,7 +126,9 @@ def _node(node, memo):
     if node is sympy.E:
         return iv.e
     if node.is_Float:
-        return iv.mpf(node._mpf_)
+        from mpmath import mpf
+
+        return iv.mpf(mpf(node._mpf_))  # the binary number the Float is, exactly
     if node.free_symbols:
         raise ValueError(f"not a constant: {sympy.sstr(node)[:60]}")
     if node.has(sympy.I) or node in (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):

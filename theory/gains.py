@@ -100,6 +100,22 @@ _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d{1,3})?$")
 _MAX_NUMBER_CHARS = 40  # typed numbers only; bounds the exact Fraction's size
 
 
+def decimal_text(value) -> str:
+    """A Fraction as its exact decimal text when it terminates (``0.65``, ``450``); else ``n/d``."""
+    value = Fraction(value)
+    denominator, twos, fives = value.denominator, 0, 0
+    while denominator % 2 == 0:
+        denominator, twos = denominator // 2, twos + 1
+    while denominator % 5 == 0:
+        denominator, fives = denominator // 5, fives + 1
+    if denominator != 1:
+        return f"{value.numerator}/{value.denominator}"
+    digits = max(twos, fives)
+    scaled = str(abs(value.numerator) * (10**digits // value.denominator)).rjust(digits + 1, "0")
+    text = scaled if digits == 0 else f"{scaled[:-digits]}.{scaled[-digits:]}"
+    return ("-" if value < 0 else "") + text
+
+
 def _decimal_fraction(name: str, text: str) -> Fraction:
     """A typed decimal (``"1.55"``, ``"2e-3"``) as an exact Fraction; finite, short."""
     if len(text) > _MAX_NUMBER_CHARS or not _NUMBER.match(text):

@@ -40,22 +40,35 @@ class Unresolved(Exception):
 
 
 def interval_number(value) -> "iv.mpf":
-    if value.is_Integer:
-        return iv.mpf(int(value))
-    if value.is_Rational:
-        return iv.mpf(int(value.p)) / iv.mpf(int(value.q))
-    if value is sympy.pi:
-        return iv.pi
-    if value is sympy.E:
-        return iv.e
-    if value.is_Float:
-        return iv.mpf(mpf(value._mpf_))
-    number = complex(value.evalf(30))
-    if number.imag != 0:
-        raise Unresolved(f"complex constant {value}")
-    centre = mpf(number.real)
-    pad = abs(centre) * mpf(2) ** -45 + mpf(2) ** -1000
-    return iv.mpf([centre - pad, centre + pad])
+    """A rigorous enclosure of the real constant ``value`` at the current ``iv.prec``
+    (:func:`bcast.theory.constants.enclose`); :class:`Unresolved` when it cannot be enclosed."""
+    from bcast.theory import constants
+
+    if isinstance(value, sympy.CRootOf) and value.is_real:
+        return _algebraic_root(value)
+    try:
+        return constants.enclose(value, iv.prec)
+    except (constants.NotReal, constants.Undecided, constants.TooLarge, ValueError) as exc:
+        raise Unresolved(f"constant {sympy.sstr(value)[:60]}: {exc}") from None
+
+
+def _algebraic_root(root) -> "iv.mpf":
+    """A real root of a polynomial by its exact isolating interval, refined to the working precision."""
+    from fractions import Fraction
+
+    def exact(q):  # sympy's ground rationals (python or flint)
+        return Fraction(int(getattr(q, "numerator", getattr(q, "p", q))), int(getattr(q, "denominator", getattr(q, "q", 1))))
+
+    interval = root._get_interval()
+    width = Fraction(1, 2 ** iv.prec) * max(1, abs(exact(interval.a)))
+    for _ in range(4 * iv.prec):
+        if exact(interval.b) - exact(interval.a) <= width:
+            break
+        interval = interval.refine()
+    a, b = exact(interval.a), exact(interval.b)
+    low = iv.mpf(a.numerator) / iv.mpf(a.denominator)
+    high = iv.mpf(b.numerator) / iv.mpf(b.denominator)
+    return iv.mpf([low.a, high.b])
 
 
 def _monotone(function, x) -> "iv.mpf":

@@ -57,15 +57,10 @@ def finite_rows(sample) -> np.ndarray:
         return np.isfinite(sample.delta_J) & np.isfinite(sample.d).all(axis=(1, 2)) & np.isfinite(sample.x).all(axis=(1, 2))
 
 
-def search(samples, violation):
-    """First violation over ``samples`` (trajectory first): ``violation(sample) -> bool (M,) or (M, N, n)``.
-
-    Returns (witness_or_None, checked_rows, violated_rows, per-source counts); the witness is
-    ``(sample, row, (i, j) or None)``.
-    """
-    found = None
-    checked = violated = 0
-    counts = {}
+def _scan(samples, violation):
+    """The float search over ``samples``: ([(sample, bad, rows)] for the non-empty ones, checked rows,
+    violated rows, per-source counts); ``bad`` is ``violation(sample)``, ``rows`` its per-row any."""
+    scanned, checked, violated, counts = [], 0, 0, {}
     for sample in samples:
         if len(sample) == 0:
             counts[sample.source] = {"checked": 0, "violated": 0}
@@ -76,14 +71,26 @@ def search(samples, violation):
         checked += len(sample)
         violated += int(rows.sum())
         counts[sample.source] = {"checked": len(sample), "violated": int(rows.sum())}
-        if found is None and rows.any():
+        scanned.append((sample, bad, rows))
+    return scanned, checked, violated, counts
+
+
+def search(samples, violation):
+    """First violation over ``samples`` (trajectory first): ``violation(sample) -> bool (M,) or (M, N, n)``.
+
+    Returns (witness_or_None, checked_rows, violated_rows, per-source counts); the witness is
+    ``(sample, row, (i, j) or None)``.
+    """
+    scanned, checked, violated, counts = _scan(samples, violation)
+    for sample, bad, rows in scanned:
+        if rows.any():
             m = int(np.argmax(rows))
             element = None
             if bad.ndim == 3:
                 i, j = np.unravel_index(int(np.argmax(bad[m])), bad[m].shape)
                 element = (int(i), int(j))
-            found = (sample, m, element)
-    return found, checked, violated, counts
+            return (sample, m, element), checked, violated, counts
+    return None, checked, violated, counts
 
 
 class Certified(NamedTuple):
@@ -132,18 +139,8 @@ def certified_search(samples, violation, verify, model, limit=MAX_CANDIDATES) ->
     decide.  Candidates go row by row (trajectory first), every flagged element of a row in order.
     """
     candidates = []
-    checked = violated = 0
-    counts = {}
-    for sample in samples:
-        if len(sample) == 0:
-            counts[sample.source] = {"checked": 0, "violated": 0}
-            continue
-        with np.errstate(all="ignore"):
-            bad = np.asarray(violation(sample), dtype=bool)
-        rows = bad if bad.ndim == 1 else bad.any(axis=(1, 2))
-        checked += len(sample)
-        violated += int(rows.sum())
-        counts[sample.source] = {"checked": len(sample), "violated": int(rows.sum())}
+    scanned, checked, violated, counts = _scan(samples, violation)
+    for sample, bad, rows in scanned:
         mine = []  # up to ``limit`` candidates per sample, so drawn pairs get their turn
         for m in np.flatnonzero(rows)[:limit]:
             elements = [None] if bad.ndim == 1 else [(int(i), int(j)) for i, j in np.argwhere(bad[m])]

@@ -27,7 +27,7 @@ from bcast.theory.conditions.boxes import in_box
 from bcast.theory.conditions.common import floats
 from bcast.theory.conditions.exact import exact_sign
 from bcast.theory.conditions.onesided import kink_at
-from bcast.theory.conditions.singular import FD_REL_STEP, fd_hessian_max, linear_parts
+from bcast.theory.conditions.singular import FD_REL_STEP, approach, fd_hessian_max, linear_parts
 from bcast.theory.conditions.sympy_guard import guarded
 
 __all__ = ["exact_zero_point", "verified_singular_witness", "verified_growth_witness", "undefined_value"]
@@ -112,23 +112,17 @@ def _verified_limit(h, point, near, far):
 
 def _illustration(task, x_s, box, rng):
     """An approach sequence x_s + t d with float Hessian magnitudes (illustration only), or None."""
-    m = x_s.size
     scale = max(1.0, float(np.max(np.abs(x_s))))
     ts = scale * 10.0 ** -np.arange(2, 6)
-    for _ in range(8):
-        d = rng.standard_normal(m)
-        if box is not None:
-            centre = (box[0] + box[1]) / 2
-            d = np.abs(d) * np.where(centre >= x_s, 1.0, -1.0)
-        d /= np.linalg.norm(d)
-        points = x_s + ts[:, None] * d
-        if all(in_box(p, box) for p in points):
-            hmax = fd_hessian_max(task, (points, ts * FD_REL_STEP))
-            return {"direction": floats(d), "t": floats(ts), "points": [floats(p) for p in points],
-                    "hessian_max_abs_entry": floats(hmax),
-                    "hessian_method": "central differences of the compiled gradient, step 1e-3 t (illustration "
-                                      "only; the proof is the certificate)"}
-    return None
+    found = approach(task, x_s, box, rng, ts)
+    if found is None:
+        return None
+    points, d = found
+    hmax = fd_hessian_max(task, (points, ts * FD_REL_STEP))
+    return {"direction": floats(d), "t": floats(ts), "points": [floats(p) for p in points],
+            "hessian_max_abs_entry": floats(hmax),
+            "hessian_method": "central differences of the compiled gradient, step 1e-3 t (illustration "
+                              "only; the proof is the certificate)"}
 
 
 def verified_singular_witness(task, u, kind, box, rng):

@@ -31,7 +31,7 @@ import sympy
 from bcast.theory.conditions.series import bertrand_comparison
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
-from bcast.theory.gains import K, rationalize
+from bcast.theory.gains import K, decimal_text, rationalize
 from bcast.theory.verdicts import Verdict, combine
 
 __all__ = ["check_c4", "CONDITION"]
@@ -57,18 +57,8 @@ def _power_law(schedule):
 
 def _exact_text(value: Fraction) -> str:
     """Exact text: the decimal when it terminates (1.55), else n/d in parentheses."""
-    denominator, twos, fives = value.denominator, 0, 0
-    while denominator % 2 == 0:
-        denominator, twos = denominator // 2, twos + 1
-    while denominator % 5 == 0:
-        denominator, fives = denominator // 5, fives + 1
-    if denominator != 1:
-        return f"({value.numerator}/{value.denominator})"
-    digits = max(twos, fives)
-    scaled = abs(value.numerator) * (10**digits // value.denominator)
-    text = str(scaled).rjust(digits + 1, "0")
-    text = text if digits == 0 else f"{text[:-digits]}.{text[-digits:]}"
-    return ("-" if value < 0 else "") + text
+    text = decimal_text(value)
+    return f"({text})" if "/" in text else text
 
 
 def _partial_sums(terms) -> dict:

@@ -160,7 +160,7 @@ def zero_point(u, symbols, reference, box):
     return None
 
 
-def _approach(task, x_s, box, rng, ts):
+def approach(task, x_s, box, rng, ts):
     """Points x_s + t d (t in ts) inside the box, with d a unit direction; or None."""
     m = x_s.size
     for _ in range(8):
@@ -187,10 +187,10 @@ def singularity_witness(task, u, kind, box, rng):
     x_s, exact = found
     scale = max(1.0, float(np.max(np.abs(x_s))))
     ts = scale * 10.0 ** -np.arange(2, 6)
-    approach = _approach(task, x_s, box, rng, ts)
-    if approach is None:
+    found = approach(task, x_s, box, rng, ts)
+    if found is None:
         return None
-    points, d = approach
+    points, d = found
     with np.errstate(all="ignore"):
         costs = np.asarray(task.cost(points.reshape(-1, task.N, task.n)), dtype=float)
         cost_at = float(np.asarray(task.cost(x_s.reshape(task.N, task.n))))
