@@ -282,33 +282,34 @@ def add_controller_options(parser, *, option: str = "--controller", default=None
 
     ``default=None`` makes the option optional with no controller chosen (``bcast check``'s C2 evidence).
     """
-    from bcast.sim.config import component_keywords
     from bcast.sim.controllers import CONTROLLERS
 
     names = "; ".join(f"{spec.name} = {spec.help}" for spec in CONTROLLERS.values())
     shown = f" (default {default})" if default is not None else ""
     parser.add_argument(option, dest=dest, choices=CONTROLLERS.names, default=default,
                         help=f"{purpose}{shown}: {names}")
+    _add_keywords(parser, CONTROLLERS, "controller")
+
+
+def _add_keywords(parser, registry, kind: str) -> None:
+    """Each keyword of the components in ``registry`` once, as ``--name``, with its owners named in its help."""
+    from bcast.sim.config import component_keywords
+
     for name, (keyword, owners) in component_keywords().items():
-        if owners[0] in CONTROLLERS:
+        if owners[0] in registry:
             parser.add_argument(keyword.option, dest=name, type=_cli_type(keyword), choices=keyword.choices,
-                                metavar=keyword.metavar, default=None,
-                                help=_keyword_help(keyword, owners, "controller"))
+                                metavar=keyword.metavar, default=None, help=_keyword_help(keyword, owners, kind))
 
 
 def add_feedback_options(parser) -> None:
     """``--feedback`` with the registered f of eq. (5), and each feedback's keywords once."""
-    from bcast.sim.config import DEFAULTS, component_keywords
+    from bcast.sim.config import DEFAULTS
     from bcast.sim.feedback import FEEDBACKS
 
     names = "; ".join(f"{spec.name}: {spec.help}" for spec in FEEDBACKS.values())
     parser.add_argument("--feedback", choices=FEEDBACKS.names, default=DEFAULTS["feedback"],
                         help=f"the global controller's f of eq. (5) (default {DEFAULTS['feedback']}): {names}")
-    for name, (keyword, owners) in component_keywords().items():
-        if owners[0] in FEEDBACKS:
-            parser.add_argument(keyword.option, dest=name, type=_cli_type(keyword), choices=keyword.choices,
-                                metavar=keyword.metavar, default=None,
-                                help=_keyword_help(keyword, owners, "feedback"))
+    _add_keywords(parser, FEEDBACKS, "feedback")
 
 
 def component_options_from_args(args) -> dict:
