@@ -195,9 +195,34 @@ def _mulhi(typingctx, a, b):
     return signature, codegen
 
 
-@njit(**_OPTS)
+@intrinsic
+def _u(typingctx, index):
+    """An int64 index as uint64, unchanged: numba then adds no negative-index wraparound
+    (a select per access, which also keeps LLVM from vectorizing the lane loops)."""
+    signature = types.uint64(types.int64)
+
+    def codegen(context, builder, sig, args):
+        return args[0]
+
+    return signature, codegen
+
+
+@intrinsic
+def _borrowed(typingctx, array):
+    """``array`` without its reference count (meminfo and parent NULL): numba increfs and decrefs
+    an array (an atomic instruction each) wherever an inlined helper receives it, hundreds per
+    step; on a borrowed array those vanish.  The owner must outlive every use (a caller's array)."""
+
+    def codegen(context, builder, sig, args):
+        value = builder.insert_value(args[0], ir.Constant(args[0].type.elements[0], None), 0)
+        return builder.insert_value(value, ir.Constant(args[0].type.elements[1], None), 1)
+
+    return array(array), codegen
+
+
+@njit(inline="always", **_OPTS)
 def mulhi_by_halves(a, b):
-    """:func:`_mulhi` in 32-bit halves (the test's independent check of the intrinsic)."""
+    """:func:`_mulhi` in 32-bit halves (for lanes: it vectorizes; and the test's check of the intrinsic)."""
     a0, a1 = a & _M32, a >> _S32
     b0, b1 = b & _M32, b >> _S32
     p00, p01, p10, p11 = a0 * b0, a0 * b1, a1 * b0, a1 * b1
@@ -233,20 +258,48 @@ def pcg64_seeded(words):
     return state_hi, state_lo, inc_hi, inc_lo
 
 
-@njit(**_OPTS)
-def pcg64_next(state):
-    """``random_raw()``: advance ``state`` (uint64 array [hi, lo, inc_hi, inc_lo]) in place, return the word."""
-    hi, lo = _pcg_step(state[0], state[1], state[2], state[3])
-    state[0], state[1] = hi, lo
+@njit(inline="always", **_OPTS)
+def _pcg64_next_row(states, r):
+    """:func:`pcg64_next` of row r of ``states`` (runs x 4): no array view per draw."""
+    hi, lo = _pcg_step(states[r, 0], states[r, 1], states[r, 2], states[r, 3])
+    states[r, 0], states[r, 1] = hi, lo
     x = hi ^ lo
     rot = hi >> u64(58)
     return (x >> rot) | (x << ((u64(64) - rot) & u64(63)))
 
 
+@njit(inline="always", **_OPTS)
+def _pcg64_next_lanes(states, L, words):
+    """:func:`pcg64_next` of L generators side by side: ``states`` holds their (hi, lo, inc_hi,
+    inc_lo) as four rows of L; words[g] = lane g's next word.  The high product in 32-bit halves
+    (:func:`mulhi_by_halves`, which vectorizes; the 128-bit one does not), the same numbers."""
+    for g in range(L):
+        hi, lo = states[_u(g)], states[_u(L + g)]
+        low = lo * _PCG_MULT_LO
+        high = mulhi_by_halves(lo, _PCG_MULT_LO) + hi * _PCG_MULT_LO + lo * _PCG_MULT_HI
+        lo = low + states[_u(3 * L + g)]
+        hi = high + states[_u(2 * L + g)] + (_ONE if lo < low else _ZERO)
+        states[_u(g)], states[_u(L + g)] = hi, lo
+        x = hi ^ lo
+        rot = hi >> u64(58)
+        words[_u(g)] = (x >> rot) | (x << ((u64(64) - rot) & u64(63)))
+
+
+@njit(inline="always", **_OPTS)
+def _next_double_row(states, r):
+    return float(_pcg64_next_row(states, r) >> u64(11)) * _DOUBLE_UNIT
+
+
+@njit(**_OPTS)
+def pcg64_next(state):
+    """``random_raw()``: advance ``state`` (uint64 array [hi, lo, inc_hi, inc_lo]) in place, return the word."""
+    return _pcg64_next_row(state.reshape((1, 4)), 0)
+
+
 @njit(**_OPTS)
 def next_double(state):
     """``Generator.random()``: one word as a double on the grid k 2**-53, k < 2**53."""
-    return float(pcg64_next(state) >> u64(11)) * _DOUBLE_UNIT
+    return _next_double_row(state.reshape((1, 4)), 0)
 
 
 @njit(**_OPTS)
@@ -341,33 +394,49 @@ def ndtri(y0):
     return -x if negate else x
 
 
+@njit(inline="always", **_OPTS)
+def _standard_normal_row(states, r):
+    u = _next_double_row(states, r)
+    return ndtri(u if u > 0.0 else 2.0**-54)
+
+
 @njit(**_OPTS)
 def standard_normal(state):
     """The ``normal`` law's draw: ``ndtri(u)`` with u = 0 mapped to 2**-54."""
-    u = next_double(state)
-    return ndtri(u if u > 0.0 else 2.0**-54)
+    return _standard_normal_row(state.reshape((1, 4)), 0)
+
+
+@njit(inline="always", **_OPTS)
+def _sign(word, e):
+    """Bit e % 64 of ``word`` as a sign, branch-free: bit 1 -> +1, 0 -> -1."""
+    return float((word >> u64(e % 64)) & _ONE) * 2.0 - 1.0
+
+
+@njit(**_OPTS)
+def _draw_step_row(states, r, law, a, b, out, start, stride, m):
+    """:func:`draw_step` from row r of ``states`` into ``out[start + e stride]``, e < m."""
+    if law == BERNOULLI:
+        word = _ZERO
+        for e in range(m):
+            if e % 64 == 0:
+                word = _pcg64_next_row(states, r)
+            out[_u(start + e * stride)] = _sign(word, e)
+    elif law == SEGMENTED_UNIFORM:
+        for e in range(m):
+            sign = -1.0 if _next_double_row(states, r) < 0.5 else 1.0
+            out[_u(start + e * stride)] = sign * (a + (b - a) * _next_double_row(states, r))
+    elif law == UNIFORM:
+        for e in range(m):
+            out[_u(start + e * stride)] = (2.0 * _next_double_row(states, r) - 1.0) + 2.0**-53
+    else:
+        for e in range(m):
+            out[_u(start + e * stride)] = _standard_normal_row(states, r)
 
 
 @njit(**_OPTS)
 def draw_step(state, law, a, b, out):
     """One step's block of a perturbation law into ``out`` (m,), robot-major (contract item 3)."""
-    m = out.size
-    if law == BERNOULLI:
-        word = _ZERO
-        for e in range(m):
-            if e % 64 == 0:
-                word = pcg64_next(state)
-            out[e] = float((word >> u64(e % 64)) & _ONE) * 2.0 - 1.0  # branch-free: bit 1 -> +1, 0 -> -1
-    elif law == SEGMENTED_UNIFORM:
-        for e in range(m):
-            sign = -1.0 if next_double(state) < 0.5 else 1.0
-            out[e] = sign * (a + (b - a) * next_double(state))
-    elif law == UNIFORM:
-        for e in range(m):
-            out[e] = (2.0 * next_double(state) - 1.0) + 2.0**-53
-    else:
-        for e in range(m):
-            out[e] = standard_normal(state)
+    _draw_step_row(state.reshape((1, 4)), 0, law, a, b, out, 0, 1, out.size)
 
 #: Elements per state array in one block of runs (bounds the state's memory).
 STATE_ELEMENTS = 2**21
@@ -385,122 +454,175 @@ _LAUNCH = threading.Lock()
 #: Elements numpy's einsum sums per inner-loop call (its iterator's buffer size).
 EINSUM_BUFFER = 8192
 
+# The built-in costs are written once, over lanes (the kernel's layout: element e of lane g at
+# ``xs[e L + g]``, see :func:`advance`): ``_<name>_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)``
+# sets J[g] for the L lanes, with w0..w3 scratch of L values.  Every lane gets the same operations
+# in the same order as the one-run cost; the public ``<name>_cost(x, targets, params)`` is the
+# lane code with one lane.
+
 
 @njit(inline="always", **_OPTS)
-def _square(x, p, e):
-    diff = x[e] - p[e]
-    return diff * diff
-
-
-@njit(**_OPTS)
-def _einsum_square_sum(x, p, start, stop):
-    """sum of (x_e - p_e)^2 over e in [start, stop), in the order of numpy's einsum inner loop
-    on x86-64 (baseline SSE: two lanes, a 4x unrolled multiply-add, then the lanes added)."""
-    lane0 = 0.0
-    lane1 = 0.0
+def _einsum_square_sum(xs, L, p, start, stop, lane0, lane1, J):
+    """J[g] += sum of (x_e - p_e)^2 over e in [start, stop), in the order of numpy's einsum inner
+    loop on x86-64 (baseline SSE: two lanes, a 4x unrolled multiply-add, then the lanes added):
+    per block of 8, lane0 = s_e + (s_e+2 + (s_e+4 + (s_e+6 + lane0))), lane1 the odd e."""
+    for g in range(L):
+        lane0[_u(g)] = 0.0
+        lane1[_u(g)] = 0.0
     e = start
     while stop - e >= 8:
-        lane0 = _square(x, p, e) + (_square(x, p, e + 2) + (
-            _square(x, p, e + 4) + (_square(x, p, e + 6) + lane0)))
-        lane1 = _square(x, p, e + 1) + (_square(x, p, e + 3) + (
-            _square(x, p, e + 5) + (_square(x, p, e + 7) + lane1)))
+        p0, p1, p2, p3, p4, p5, p6, p7 = p[e], p[e + 1], p[e + 2], p[e + 3], p[e + 4], p[e + 5], p[e + 6], p[e + 7]
+        for g in range(L):
+            d0, d2 = xs[_u(e * L + g)] - p0, xs[_u((e + 2) * L + g)] - p2
+            d4, d6 = xs[_u((e + 4) * L + g)] - p4, xs[_u((e + 6) * L + g)] - p6
+            lane0[_u(g)] = d0 * d0 + (d2 * d2 + (d4 * d4 + (d6 * d6 + lane0[_u(g)])))
+            d1, d3 = xs[_u((e + 1) * L + g)] - p1, xs[_u((e + 3) * L + g)] - p3
+            d5, d7 = xs[_u((e + 5) * L + g)] - p5, xs[_u((e + 7) * L + g)] - p7
+            lane1[_u(g)] = d1 * d1 + (d3 * d3 + (d5 * d5 + (d7 * d7 + lane1[_u(g)])))
         e += 8
     while e < stop:
-        lane0 = _square(x, p, e) + lane0
+        for g in range(L):
+            d0 = xs[_u(e * L + g)] - p[e]
+            lane0[_u(g)] = d0 * d0 + lane0[_u(g)]
         if e + 1 < stop:
-            lane1 = _square(x, p, e + 1) + lane1
+            for g in range(L):
+                d1 = xs[_u((e + 1) * L + g)] - p[e + 1]
+                lane1[_u(g)] = d1 * d1 + lane1[_u(g)]
         e += 2
-    return lane0 + lane1
+    for g in range(L):
+        J[_u(g)] = J[_u(g)] + (lane0[_u(g)] + lane1[_u(g)])
+
+
+@njit(inline="always", **_OPTS)
+def _consensus_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J):
+    for g in range(L):
+        J[_u(g)] = 0.0
+    for start in range(0, m, EINSUM_BUFFER):
+        _einsum_square_sum(xs, L, targets, start, min(m, start + EINSUM_BUFFER), w0, w1, J)
+
+
+@njit(inline="always", **_OPTS)
+def _one_lane(x):
+    """Scratch and result arrays for a cost on one run (one lane)."""
+    return np.empty(1), np.empty(1), np.empty(1), np.empty(1), np.empty(1)
 
 
 @njit(**_OPTS)
 def consensus_cost(x, targets, params):
     """Eq. (21) (reading): J = sum_i ||x_i - p_i||^2, summed as the numpy cost's einsum does
     (so the backends agree bit for bit where numpy's einsum is the x86-64 baseline loop)."""
-    total = 0.0
-    for start in range(0, x.size, EINSUM_BUFFER):
-        total = total + _einsum_square_sum(x, targets, start, min(x.size, start + EINSUM_BUFFER))
-    return total
+    w0, w1, w2, w3, J = _one_lane(x)
+    _consensus_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J)
+    return J[0]
 
 
-@njit(**_OPTS)
-def _distance(x, i, point, j, n):
-    """||x_i - point_j|| over flat robot-major arrays."""
-    total = 0.0
+@njit(inline="always", **_OPTS)
+def _distances(xs, L, i, point, point_is_x, j, n, total, dist):
+    """dist[g] = ||x_i - point_j|| of lane g (point: the lanes' x when ``point_is_x``, else the
+    flat robot-major ``point``), the squares summed over the n coordinates in order."""
+    for g in range(L):
+        total[_u(g)] = 0.0
     for d in range(n):
-        diff = x[i * n + d] - point[j * n + d]
-        total += diff * diff
-    return math.sqrt(total)
+        e = i * n + d
+        f = j * n + d
+        for g in range(L):
+            other = xs[_u(f * L + g)] if point_is_x else point[_u(f)]
+            diff = xs[_u(e * L + g)] - other
+            total[_u(g)] += diff * diff
+    for g in range(L):
+        dist[_u(g)] = math.sqrt(total[_u(g)])
 
 
 @njit(**_OPTS)
-def _attraction(x, targets, N, n):
-    total = 0.0
+def _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, as_printed):
+    """Eq. (6): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - q_j||, q = x (the reading)
+    or q = p (``as_printed``); params (n, lam).  w0: the overlap product, then the attraction's
+    running sum; w1: one robot's product; w2, w3: a distance."""
+    n = int(params[0])
+    N = m // n
+    for g in range(L):
+        w0[_u(g)] = 1.0
     for i in range(N):
-        product = 1.0
+        for j in range(i + 1, N):
+            _distances(xs, L, i, xs if not as_printed else targets, not as_printed, j, n, w2, w3)
+            for g in range(L):
+                w0[_u(g)] *= w3[_u(g)]
+    for g in range(L):
+        J[_u(g)] = params[1] / w0[_u(g)]  # the repulsion; the attraction is added to it below
+        w0[_u(g)] = 0.0
+    for i in range(N):
+        for g in range(L):
+            w1[_u(g)] = 1.0
         for j in range(N):
-            product *= _distance(x, i, targets, j, n)
-        total += product
-    return total
+            _distances(xs, L, i, targets, False, j, n, w2, w3)
+            for g in range(L):
+                w1[_u(g)] *= w3[_u(g)]
+        for g in range(L):
+            w0[_u(g)] += w1[_u(g)]
+    for g in range(L):
+        J[_u(g)] = w0[_u(g)] + J[_u(g)]
 
 
 @njit(**_OPTS)
 def role_assignment_cost(x, targets, params):
     """Eq. (6) (reading): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||; params (n, lam)."""
-    n = int(params[0])
-    N = x.size // n
-    overlap = 1.0
-    for i in range(N):
-        for j in range(i + 1, N):
-            overlap *= _distance(x, i, x, j, n)
-    return _attraction(x, targets, N, n) + params[1] / overlap
+    w0, w1, w2, w3, J = _one_lane(x)
+    _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J, False)
+    return J[0]
 
 
 @njit(**_OPTS)
 def role_assignment_as_printed_cost(x, targets, params):
     """Eq. (6) as printed: sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||; params (n, lam)."""
-    n = int(params[0])
-    N = x.size // n
-    overlap = 1.0
-    for i in range(N):
-        for j in range(i + 1, N):
-            overlap *= _distance(x, i, targets, j, n)
-    return _attraction(x, targets, N, n) + params[1] / overlap
+    w0, w1, w2, w3, J = _one_lane(x)
+    _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J, True)
+    return J[0]
 
 
 @njit(inline="always", **_OPTS)
-def _offset_square(x, p, e, n):
+def _offset_square(xs, L, g, p, e, n):
     """w_e^2 of formation's error vector w = (x_1 - p_1, (x_i - p_i) - (x_1 - p_1)), e in robot-major order."""
-    diff = x[e] - p[e]
+    diff = xs[_u(e * L + g)] - p[_u(e)]
     if e >= n:
-        diff = diff - (x[e % n] - p[e % n])
+        diff = diff - (xs[_u((e % n) * L + g)] - p[_u(e % n)])
     return diff * diff
 
 
 @njit(**_OPTS)
-def formation_cost(x, targets, params):
+def _formation_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J):
     """Formation: ||x_1 - p_1||^2 + sum_{i>=2} ||x_i - x_1 - (p_i - p_1)||^2 (offsets from robot 1),
     summed as the numpy cost's einsum over w does (see :func:`_einsum_square_sum`); params (n,)."""
     n = int(params[0])
-    total = 0.0
-    for start in range(0, x.size, EINSUM_BUFFER):
-        stop = min(x.size, start + EINSUM_BUFFER)
-        lane0 = 0.0
-        lane1 = 0.0
+    for g in range(L):
+        J[_u(g)] = 0.0
+    for start in range(0, m, EINSUM_BUFFER):
+        stop = min(m, start + EINSUM_BUFFER)
+        for g in range(L):
+            w0[_u(g)] = 0.0
+            w1[_u(g)] = 0.0
         e = start
-        while stop - e >= 8:
-            lane0 = _offset_square(x, targets, e, n) + (_offset_square(x, targets, e + 2, n) + (
-                _offset_square(x, targets, e + 4, n) + (_offset_square(x, targets, e + 6, n) + lane0)))
-            lane1 = _offset_square(x, targets, e + 1, n) + (_offset_square(x, targets, e + 3, n) + (
-                _offset_square(x, targets, e + 5, n) + (_offset_square(x, targets, e + 7, n) + lane1)))
-            e += 8
         while e < stop:
-            lane0 = _offset_square(x, targets, e, n) + lane0
-            if e + 1 < stop:
-                lane1 = _offset_square(x, targets, e + 1, n) + lane1
-            e += 2
-        total = total + (lane0 + lane1)
-    return total
+            # a block of 8: w0 = s_e + (s_e+2 + (s_e+4 + (s_e+6 + w0))), i.e. the pairs last to first;
+            # the tail: pair by pair, first to last (w1 only where e + 1 < stop)
+            pairs = 4 if stop - e >= 8 else 1
+            for pair in range(pairs - 1, -1, -1):
+                f = e + 2 * pair
+                for g in range(L):
+                    w0[_u(g)] = _offset_square(xs, L, g, targets, f, n) + w0[_u(g)]
+                if f + 1 < stop:
+                    for g in range(L):
+                        w1[_u(g)] = _offset_square(xs, L, g, targets, f + 1, n) + w1[_u(g)]
+            e += 2 * pairs
+        for g in range(L):
+            J[_u(g)] = J[_u(g)] + (w0[_u(g)] + w1[_u(g)])
+
+
+@njit(**_OPTS)
+def formation_cost(x, targets, params):
+    """Formation: ||x_1 - p_1||^2 + sum_{i>=2} ||x_i - x_1 - (p_i - p_1)||^2 (offsets from robot 1); params (n,)."""
+    w0, w1, w2, w3, J = _one_lane(x)
+    _formation_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J)
+    return J[0]
 
 
 #: Task family name -> hand-written kernel cost (signature :data:`COST_SIGNATURE`).
@@ -513,8 +635,9 @@ KERNEL_COSTS = {
 #: Costs the kernel calls directly (inlined) instead of through its function-pointer
 #: argument, by code (a pointer call costs about a fifth of a consensus step); the rest
 #: of :data:`KERNEL_COSTS` and the expression costs go through the pointer.
-CONSENSUS_CODE, ROLE_ASSIGNMENT_CODE = 1, 2
-INLINED_COSTS = {"consensus": CONSENSUS_CODE, "role-assignment": ROLE_ASSIGNMENT_CODE}
+CONSENSUS_CODE, ROLE_ASSIGNMENT_CODE, ROLE_ASSIGNMENT_AS_PRINTED_CODE, FORMATION_CODE = 1, 2, 3, 4
+INLINED_COSTS = {"consensus": CONSENSUS_CODE, "role-assignment": ROLE_ASSIGNMENT_CODE,
+                 "role-assignment-as-printed": ROLE_ASSIGNMENT_AS_PRINTED_CODE, "formation": FORMATION_CODE}
 #: Task family name -> ``params`` of its kernel cost, from the task.
 KERNEL_COST_PARAMS = {
     "consensus": lambda task: np.zeros(0),
@@ -542,7 +665,7 @@ KERNEL_CONTROLLERS = {
 
 # Layout of the kernel's integer and float options.
 (I_LIMIT, I_FEEDBACK, I_LAW, I_HAS_THRESHOLD, I_ITERS, I_K0, I_K1, I_DIMS, I_RECORD_COST, I_RECORD_AHAT,
- I_RECORD_POSITIONS, I_USE_C_BAR, I_NEEDS_NOISE, I_COST_CODE) = range(14)
+ I_RECORD_POSITIONS, I_USE_C_BAR, I_NEEDS_NOISE, I_COST_CODE, I_LANES) = range(15)
 F_E, F_C_BAR, F_Q, F_SIGMA, F_BOUND, F_THRESHOLD, F_LAW_A, F_LAW_B = range(8)
 # Columns of the per-run status.
 S_ALIVE, S_DIVERGED_AT, S_CONVERGED_AT, S_SATURATED, S_ODD = range(5)
@@ -615,6 +738,18 @@ def _feedback(code, J, z, q, sigma):
     return J + sigma * z
 
 
+#: Runs one thread advances side by side, step by step ("lanes").  One run is a serial chain
+#: (cost, y, Delta J / c, d, gamma, x, cost, ...) of a few operations per coordinate, so a core
+#: running it alone waits on latencies; lanes hold the same coordinate of L runs next to each
+#: other and every operation is a loop over the lanes, which LLVM turns into vector instructions.
+#: Each lane's operations are the run's own, in the run's order: no result depends on L.
+LANES = 64
+#: At most this many state values (m L) per lane group and array: the group's state stays in
+#: the cache, and a big swarm runs with few lanes (memory: 3 arrays of this size per thread).
+LANE_ELEMENTS = 2**14
+#: Largest finite double: |x| <= it is |x| < inf, the bound check when the bound is inf.
+_MAX_DOUBLE = np.finfo(np.float64).max
+
 _KERNEL_SIGNATURE = types.void(
     _COST_TYPE, types.float64[::1], types.float64[::1], types.float64[::1],  # cost, targets, params, x0
     types.int64[::1], types.float64[::1], types.float64[::1], types.float64[::1],  # ints, floats, a, c
@@ -623,6 +758,285 @@ _KERNEL_SIGNATURE = types.void(
     types.uint64[:, ::1], types.uint64[:, ::1], types.int64[:, ::1], types.float64[::1],  # streams, status, J
     types.float64[:, ::1], types.float64[:, ::1], types.int64[::1], types.float64[:, :, ::1],  # records
 )
+
+
+@njit(inline="always", **_OPTS)
+def _lane_costs(code, cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live):
+    """J[g] = J(x) of each lane: the built-in costs over the lanes, any other through the
+    function pointer, one live lane at a time (its coordinates gathered into ``column``)."""
+    if code == CONSENSUS_CODE:
+        _consensus_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
+    elif code == ROLE_ASSIGNMENT_CODE:
+        _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, False)
+    elif code == ROLE_ASSIGNMENT_AS_PRINTED_CODE:
+        _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, True)
+    elif code == FORMATION_CODE:
+        _formation_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
+    else:
+        for g in range(L):
+            if live[g]:
+                for i in range(m):
+                    column[i] = xs[_u(i * L + g)]
+                J[g] = cost(column, targets, params)
+
+
+@njit(**_OPTS)
+def _store_lane(g, r, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
+                bernoulli, streams, beta_state):
+    """Lane g's state and counters (and Bernoulli: its beta stream) back into run r's rows."""
+    if bernoulli:
+        for s in range(4):
+            beta_state[r, s] = streams[s * L + g]
+    for i in range(m):
+        x[r, i] = xs[_u(i * L + g)]
+        xi1[r, i] = b1[_u(i * L + g)]
+        xi2[r, i] = b2[_u(i * L + g)]
+    xi3[r] = y3[g]
+    status[r, S_CONVERGED_AT] = conv[g]
+    status[r, S_SATURATED] = nsat[g]
+    status[r, S_ODD] = nodd[g]
+
+
+@njit(**_OPTS)
+def _advance_lanes(r0, L, cost, targets, params, x0, ints, floats, a_table, c_table, prefix, run_keys,
+                   x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
+                   cost_out, ahat_out, position_index, positions_out):
+    """:func:`advance` for runs r0 .. r0 + L - 1 as L lanes: the runs' start at step 0, and the
+    lanes' arrays for :func:`_run_lanes` (its own function: the parallel loop stays small, and
+    numba compiles it in seconds)."""
+    m, needs_noise = x.shape[1], ints[I_NEEDS_NOISE]
+    if ints[I_K0] == 0:
+        for r in range(r0, r0 + L):
+            x[r, :] = x0
+            xi1[r, :] = 1.0
+            xi2[r, :] = 0.0
+            xi3[r] = 0.0
+            stream_state(prefix, run_keys[r], False, beta_state[r])
+            if needs_noise:
+                stream_state(prefix, run_keys[r], True, noise_state[r])
+            status[r, S_ALIVE] = 1
+            status[r, S_DIVERGED_AT] = -1
+            status[r, S_CONVERGED_AT] = -1
+            status[r, S_SATURATED] = 0
+            status[r, S_ODD] = 0
+    _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, xi1, xi2, xi3, beta_state,
+               noise_state, status, last_J, cost_out, ahat_out, position_index, positions_out,
+               np.empty(3 * m * L + 9 * L), np.empty(6 * L, np.int64), np.zeros(5 * L, np.uint64), np.empty(m))
+
+
+@njit(**_OPTS)
+def _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, xi1, xi2, xi3, beta_state,
+               noise_state, status, last_J, cost_out, ahat_out, position_index, positions_out,
+               work, counts, words, column):
+    """The steps of :func:`_advance_lanes` (which owns the lanes' arrays ``work``, ``counts``,
+    ``words`` and ``column``), on borrowed arrays."""
+    targets, params, ints, floats = _borrowed(targets), _borrowed(params), _borrowed(ints), _borrowed(floats)
+    a_table, c_table, x, xi1, xi2 = _borrowed(a_table), _borrowed(c_table), _borrowed(x), _borrowed(xi1), _borrowed(xi2)
+    xi3, beta_state, noise_state, status = _borrowed(xi3), _borrowed(beta_state), _borrowed(noise_state), _borrowed(status)
+    last_J, cost_out, ahat_out = _borrowed(last_J), _borrowed(cost_out), _borrowed(ahat_out)
+    position_index, positions_out = _borrowed(position_index), _borrowed(positions_out)
+    work, counts, words, column = _borrowed(work), _borrowed(counts), _borrowed(words), _borrowed(column)
+    limit, feedback, law = ints[I_LIMIT], ints[I_FEEDBACK], ints[I_LAW]
+    has_threshold, K, k0, k1, n = ints[I_HAS_THRESHOLD], ints[I_ITERS], ints[I_K0], ints[I_K1], ints[I_DIMS]
+    record_cost, record_ahat, record_positions = ints[I_RECORD_COST], ints[I_RECORD_AHAT], ints[I_RECORD_POSITIONS]
+    use_c_bar, needs_noise, cost_code = ints[I_USE_C_BAR], ints[I_NEEDS_NOISE], ints[I_COST_CODE]
+    e, c_bar, q, sigma = floats[F_E], floats[F_C_BAR], floats[F_Q], floats[F_SIGMA]
+    bound, threshold, law_a, law_b = floats[F_BOUND], floats[F_THRESHOLD], floats[F_LAW_A], floats[F_LAW_B]
+    m = x.shape[1]
+    lim = _MAX_DOUBLE if bound == math.inf else bound  # |x| <= lim: |x| <= bound and |x| < inf (NaN fails)
+    ml = m * L
+    xs, b1, b2 = work[:ml], work[ml:2 * ml], work[2 * ml:3 * ml]  # x, xi1, xi2 of the lanes
+    lane = work[3 * ml:]  # one value per lane from here on, slot s at s L .. s L + L - 1
+    y3, J, y, t, dJ = lane[:L], lane[L:2 * L], lane[2 * L:3 * L], lane[3 * L:4 * L], lane[4 * L:5 * L]
+    w0, w1, w2, w3 = lane[5 * L:6 * L], lane[6 * L:7 * L], lane[7 * L:8 * L], lane[8 * L:9 * L]  # costs' scratch
+    inside, live, sat = counts[:L], counts[L:2 * L], counts[2 * L:3 * L]
+    conv, nsat, nodd = counts[3 * L:4 * L], counts[4 * L:5 * L], counts[5 * L:6 * L]
+    streams = words[L:]  # Bernoulli: the lanes' beta streams, 4 rows of L (:func:`_pcg64_next_lanes`)
+    words = words[:L]
+    bernoulli = law == BERNOULLI
+    for g in range(L):
+        r = r0 + g
+        y3[g] = xi3[r]
+        live[g] = status[r, S_ALIVE]
+        conv[g] = status[r, S_CONVERGED_AT]
+        nsat[g] = status[r, S_SATURATED]
+        nodd[g] = status[r, S_ODD]
+        inside[g] = 1
+        for i in range(m):
+            xs[_u(i * L + g)] = x[r, i]
+            b1[_u(i * L + g)] = xi1[r, i]
+            b2[_u(i * L + g)] = xi2[r, i]
+            inside[g] &= np.int64(abs(x[r, i]) <= lim)
+        if bernoulli:
+            for s in range(4):
+                streams[_u(s * L + g)] = beta_state[r, s]
+    n_live = 0
+    for g in range(L):
+        n_live += live[g]
+    for k in range(k0, k1):
+        if n_live == 0:
+            break
+        _lane_costs(cost_code, cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live)
+        # inside[g] from here: lane g has not diverged at k (x and J finite, max |x_ij| <= bound)
+        diverging = 0  # live lanes that have
+        for g in range(L):
+            inside[_u(g)] &= np.int64(abs(J[_u(g)]) < math.inf)
+            diverging |= live[_u(g)] & (inside[_u(g)] ^ 1)
+        if has_threshold:
+            for g in range(L):
+                hit = (live[_u(g)] & inside[_u(g)]) != 0 and conv[_u(g)] < 0 and J[_u(g)] <= threshold
+                conv[_u(g)] = k if hit else conv[_u(g)]
+        if record_cost:
+            for g in range(L):
+                if live[g]:
+                    cost_out[r0 + g, k] = J[g]
+        if record_positions and position_index[k] >= 0:
+            for g in range(L):
+                if live[g]:
+                    for i in range(m):
+                        positions_out[r0 + g, position_index[k], i] = xs[_u(i * L + g)]
+        if diverging or k == K:
+            for g in range(L):
+                bad = inside[g] == 0
+                if live[g] and (bad or k == K):
+                    r = r0 + g
+                    last_J[r] = J[g]
+                    status[r, S_ALIVE] = 0
+                    if bad:
+                        status[r, S_DIVERGED_AT] = k
+                        if record_cost:
+                            cost_out[r, k + 1:] = math.nan
+                        if record_ahat:
+                            ahat_out[r, k // 2:] = math.nan
+                    _store_lane(g, r, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
+                                bernoulli, streams, beta_state)
+                    live[g] = 0
+                    n_live -= 1
+            if n_live == 0:
+                break
+        if needs_noise:  # y = f(J), eq. (5)
+            for g in range(L):
+                z = _standard_normal_row(noise_state, r0 + g) if live[g] else 0.0
+                y[g] = _feedback(feedback, J[g], z, q, sigma)
+        elif feedback == FEEDBACK_IDENTITY:
+            for g in range(L):
+                y[_u(g)] = J[_u(g)]
+        else:
+            for g in range(L):
+                y[_u(g)] = _feedback(feedback, J[_u(g)], 0.0, q, sigma)
+        c = c_bar if use_c_bar else c_table[k]
+        for g in range(L):
+            inside[_u(g)] = 1
+        if k % 2 == 0:  # eq. (4)/(7), even k: random movement; memory (beta, c beta, y), eq. (3)
+            if bernoulli:  # the signs straight from the words (contract item 4), 64 per word
+                for i64 in range(0, m, 64):
+                    _pcg64_next_lanes(streams, L, words)
+                    for i in range(i64, min(m, i64 + 64)):
+                        for g in range(L):
+                            j = _u(i * L + g)
+                            beta = _sign(words[_u(g)], i)
+                            b1[j] = beta
+                            u = c * beta
+                            b2[j] = u
+                            xn = xs[j] + u
+                            xs[j] = xn
+                            inside[_u(g)] &= np.int64(abs(xn) <= lim)
+            else:
+                for g in range(L):
+                    if live[g]:
+                        _draw_step_row(beta_state, r0 + g, law, law_a, law_b, b1, g, L, m)
+                for i in range(m):
+                    for g in range(L):
+                        j = _u(i * L + g)
+                        u = c * b1[j]
+                        b2[j] = u
+                        xn = xs[j] + u
+                        xs[j] = xn
+                        inside[_u(g)] &= np.int64(abs(xn) <= lim)
+            for g in range(L):
+                y3[_u(g)] = y[_u(g)]
+            continue
+        a = a_table[k]  # odd k: u = -xi2 - gamma(d), d = a (Delta J / c) xi1^-1, eq. (8)
+        for g in range(L):
+            dJ[_u(g)] = y[_u(g)] - y3[_u(g)]
+            t[_u(g)] = dJ[_u(g)] / c
+            sat[_u(g)] = 0
+        if limit == LIMIT_EUCLIDEAN:
+            for i0 in range(0, m, n):
+                for g in range(L):
+                    w0[_u(g)] = 0.0
+                for i in range(i0, i0 + n):
+                    for g in range(L):
+                        d = (1.0 / b1[_u(i * L + g)]) * t[_u(g)] * a
+                        w0[_u(g)] += d * d
+                for g in range(L):
+                    norm = math.sqrt(w0[_u(g)])
+                    over = norm > e
+                    sat[_u(g)] |= np.int64(over)
+                    w1[_u(g)] = e / norm if over else 1.0
+                for i in range(i0, i0 + n):
+                    for g in range(L):
+                        j = _u(i * L + g)
+                        d = (1.0 / b1[j]) * t[_u(g)] * a
+                        xn = xs[j] + (-b2[j] - d * w1[_u(g)])
+                        xs[j] = xn
+                        inside[_u(g)] &= np.int64(abs(xn) <= lim)
+        elif limit == LIMIT_ELEMENTWISE and bernoulli:
+            # beta = +-1: (1/beta) s a = ((+-1) s) a = +-(s a) exactly, one product per element
+            for g in range(L):
+                w1[_u(g)] = t[_u(g)] * a
+            for i in range(m):
+                for g in range(L):
+                    j = _u(i * L + g)
+                    d = b1[j] * w1[_u(g)]
+                    sat[_u(g)] |= np.int64(abs(d) > e)
+                    gd = e if d > e else d
+                    gd = -e if d < -e else gd
+                    xn = xs[j] + (-b2[j] - gd)
+                    xs[j] = xn
+                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
+        elif limit == LIMIT_ELEMENTWISE:  # gamma, eq. (7): clip to [-e, e] (NaN stays NaN)
+            for i in range(m):
+                for g in range(L):
+                    j = _u(i * L + g)
+                    d = (1.0 / b1[j]) * t[_u(g)] * a
+                    sat[_u(g)] |= np.int64(abs(d) > e)
+                    gd = e if d > e else d
+                    gd = -e if d < -e else gd
+                    xn = xs[j] + (-b2[j] - gd)
+                    xs[j] = xn
+                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
+        elif bernoulli:  # as above: +-(s a) exactly
+            for g in range(L):
+                w1[_u(g)] = t[_u(g)] * a
+            for i in range(m):
+                for g in range(L):
+                    j = _u(i * L + g)
+                    xn = xs[j] + (-b2[j] - b1[j] * w1[_u(g)])
+                    xs[j] = xn
+                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
+        else:
+            for i in range(m):
+                for g in range(L):
+                    j = _u(i * L + g)
+                    xn = xs[j] + (-b2[j] - (1.0 / b1[j]) * t[_u(g)] * a)
+                    xs[j] = xn
+                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
+        for g in range(L):
+            nodd[_u(g)] += 1
+            nsat[_u(g)] += sat[_u(g)]
+        if record_ahat:  # eq. (13)
+            for g in range(L):
+                if live[g]:
+                    if limit == LIMIT_NONE:
+                        ahat_out[r0 + g, k // 2] = a
+                    else:
+                        size = abs(dJ[g])
+                        ahat_out[r0 + g, k // 2] = e * c / size if size > c * e / a else a
+    for g in range(L):
+        if live[g]:
+            _store_lane(g, r0 + g, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
+                        bernoulli, streams, beta_state)
 
 
 @njit(_KERNEL_SIGNATURE, parallel=True, **_OPTS)
@@ -637,146 +1051,18 @@ def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, r
     at k); the records; y = f(J) (eq. (5)); even k: u = c(k) beta(k) and the
     memory (beta, u, y) (eq. (3)); odd k: u = -xi2 - gamma(d), d of eq. (8), and
     eq. (13)'s ahat; x(k+1) = x(k) + u (eq. (1)).
+
+    ``prange`` runs over groups of ``ints[I_LANES]`` runs (:data:`LANES`), each group
+    advanced step by step as lanes: element i of lane g (run r0 + g) at ``i L + g`` of
+    the group's arrays, loaded from the run rows at the start and stored back when a
+    run stops and at the end.  A stopped lane goes on computing, unread.
     """
-    limit, feedback, law = ints[I_LIMIT], ints[I_FEEDBACK], ints[I_LAW]
-    has_threshold, K, k0, k1, n = ints[I_HAS_THRESHOLD], ints[I_ITERS], ints[I_K0], ints[I_K1], ints[I_DIMS]
-    record_cost, record_ahat, record_positions = ints[I_RECORD_COST], ints[I_RECORD_AHAT], ints[I_RECORD_POSITIONS]
-    use_c_bar, needs_noise, cost_code = ints[I_USE_C_BAR], ints[I_NEEDS_NOISE], ints[I_COST_CODE]
-    e, c_bar, q, sigma = floats[F_E], floats[F_C_BAR], floats[F_Q], floats[F_SIGMA]
-    bound, threshold, law_a, law_b = floats[F_BOUND], floats[F_THRESHOLD], floats[F_LAW_A], floats[F_LAW_B]
-    m = x.shape[1]
-    for r in prange(x.shape[0]):
-        xr, b1, b2 = x[r], xi1[r], xi2[r]
-        bstate, nstate = beta_state[r], noise_state[r]
-        if k0 == 0:
-            xr[:] = x0
-            b1[:] = 1.0
-            b2[:] = 0.0
-            xi3[r] = 0.0
-            stream_state(prefix, run_keys[r], False, bstate)
-            if needs_noise:
-                stream_state(prefix, run_keys[r], True, nstate)
-            status[r, S_ALIVE] = 1
-            status[r, S_DIVERGED_AT] = -1
-            status[r, S_CONVERGED_AT] = -1
-            status[r, S_SATURATED] = 0
-            status[r, S_ODD] = 0
-        if status[r, S_ALIVE] == 0:
-            continue
-        beta = np.empty(m)
-        converged_at, saturated_steps, odd_steps = status[r, S_CONVERGED_AT], status[r, S_SATURATED], status[r, S_ODD]
-        x_inside = True  # max |x_ij(k)| <= bound and finite; checked while x(k) is computed, after the first step
-        for i in range(m):  # branch-free: NaN fails both comparisons
-            size = abs(xr[i])
-            x_inside &= (size <= bound) & (size < math.inf)
-        for k in range(k0, k1):
-            # the built-in costs called directly (inlined); any other through the function pointer
-            if cost_code == CONSENSUS_CODE:
-                J = consensus_cost(xr, targets, params)
-            elif cost_code == ROLE_ASSIGNMENT_CODE:
-                J = role_assignment_cost(xr, targets, params)
-            else:
-                J = cost(xr, targets, params)
-            bad = not (math.isfinite(J) and x_inside)
-            if record_cost:
-                cost_out[r, k] = J
-            if record_positions and position_index[k] >= 0:
-                positions_out[r, position_index[k], :] = xr
-            if has_threshold and converged_at < 0 and J <= threshold and not bad:
-                converged_at = k
-            if bad or k == K:
-                last_J[r] = J
-                status[r, S_ALIVE] = 0
-                if bad:
-                    status[r, S_DIVERGED_AT] = k
-                    if record_cost:
-                        cost_out[r, k + 1:] = math.nan
-                    if record_ahat:
-                        ahat_out[r, k // 2:] = math.nan
-                break
-            z = standard_normal(nstate) if needs_noise else 0.0
-            y = _feedback(feedback, J, z, q, sigma)
-            c = c_bar if use_c_bar else c_table[k]
-            x_inside = True
-            if k % 2 == 0:  # eq. (4)/(7), even k: random movement; memory (beta, c beta, y), eq. (3)
-                if law == BERNOULLI:  # the signs straight from the words (contract item 4), no buffer
-                    word = _ZERO
-                    for i in range(m):
-                        if i % 64 == 0:
-                            word = pcg64_next(bstate)
-                        beta[i] = float((word >> u64(i % 64)) & _ONE) * 2.0 - 1.0
-                else:
-                    draw_step(bstate, law, law_a, law_b, beta)
-                for i in range(m):
-                    u = c * beta[i]
-                    b1[i] = beta[i]
-                    b2[i] = u
-                    xr[i] += u
-                    size = abs(xr[i])
-                    x_inside &= (size <= bound) & (size < math.inf)
-                xi3[r] = y
-                continue
-            a = a_table[k]  # odd k: u = -xi2 - gamma(d), d = a (Delta J / c) xi1^-1, eq. (8)
-            delta_J = y - xi3[r]
-            scaled = delta_J / c
-            saturated = False
-            if limit == LIMIT_EUCLIDEAN:
-                for i0 in range(0, m, n):
-                    norm_sq = 0.0
-                    for i in range(i0, i0 + n):
-                        d = (1.0 / b1[i]) * scaled * a
-                        norm_sq += d * d
-                    norm = math.sqrt(norm_sq)
-                    over = norm > e
-                    saturated |= over
-                    factor = e / norm if over else 1.0
-                    for i in range(i0, i0 + n):
-                        d = (1.0 / b1[i]) * scaled * a
-                        xr[i] += -b2[i] - d * factor
-                        size = abs(xr[i])
-                        x_inside &= (size <= bound) & (size < math.inf)
-            elif limit == LIMIT_ELEMENTWISE and law == BERNOULLI:
-                # beta = +-1: (1/beta) s a = ((+-1) s) a = +-(s a) exactly, one product per element
-                step = scaled * a
-                for i in range(m):
-                    d = b1[i] * step
-                    saturated |= abs(d) > e
-                    g = e if d > e else d
-                    g = -e if d < -e else g
-                    xr[i] += -b2[i] - g
-                    size = abs(xr[i])
-                    x_inside &= (size <= bound) & (size < math.inf)
-            elif limit == LIMIT_ELEMENTWISE:  # gamma, eq. (7): clip to [-e, e] (NaN stays NaN)
-                for i in range(m):
-                    d = (1.0 / b1[i]) * scaled * a
-                    saturated |= abs(d) > e
-                    g = e if d > e else d
-                    g = -e if d < -e else g
-                    xr[i] += -b2[i] - g
-                    size = abs(xr[i])
-                    x_inside &= (size <= bound) & (size < math.inf)
-            elif law == BERNOULLI:  # as above: +-(s a) exactly
-                step = scaled * a
-                for i in range(m):
-                    xr[i] += -b2[i] - b1[i] * step
-                    size = abs(xr[i])
-                    x_inside &= (size <= bound) & (size < math.inf)
-            else:
-                for i in range(m):
-                    xr[i] += -b2[i] - (1.0 / b1[i]) * scaled * a
-                    size = abs(xr[i])
-                    x_inside &= (size <= bound) & (size < math.inf)
-            odd_steps += 1
-            saturated_steps += saturated
-            if record_ahat:  # eq. (13)
-                if limit == LIMIT_NONE:
-                    ahat_out[r, k // 2] = a
-                else:
-                    size = abs(delta_J)
-                    ahat_out[r, k // 2] = e * c / size if size > c * e / a else a
-        status[r, S_CONVERGED_AT] = converged_at
-        status[r, S_SATURATED] = saturated_steps
-        status[r, S_ODD] = odd_steps
+    lanes, B = ints[I_LANES], x.shape[0]
+    for group in prange((B + lanes - 1) // lanes):
+        r0 = group * lanes
+        _advance_lanes(r0, min(lanes, B - r0), cost, targets, params, x0, ints, floats, a_table, c_table,
+                       prefix, run_keys, x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
+                       cost_out, ahat_out, position_index, positions_out)
 
 
 # ---------------------------------------------------------------- driver
@@ -786,7 +1072,7 @@ def _options(cfg):
     limit, e, c_bar = KERNEL_CONTROLLERS[cfg.controller](cfg.options)
     fb = cfg.feedback
     law = cfg.perturbation
-    ints = np.zeros(14, dtype=np.int64)
+    ints = np.zeros(15, dtype=np.int64)
     ints[I_COST_CODE] = INLINED_COSTS.get(task_family(cfg.task), 0)
     ints[I_LIMIT] = limit
     ints[I_FEEDBACK] = KERNEL_FEEDBACKS[fb.name]
@@ -799,6 +1085,7 @@ def _options(cfg):
     ints[I_RECORD_POSITIONS] = cfg.position_steps is not None
     ints[I_USE_C_BAR] = not math.isnan(c_bar)
     ints[I_NEEDS_NOISE] = fb.needs_noise
+    ints[I_LANES] = max(1, min(LANES, LANE_ELEMENTS // max(1, cfg.task.N * cfg.task.n)))
     floats = np.array([
         e, c_bar, math.nan if fb.q is None else fb.q, math.nan if fb.sigma is None else fb.sigma, cfg.bound,
         math.nan if cfg.threshold is None else cfg.threshold,

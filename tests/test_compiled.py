@@ -63,24 +63,26 @@ def test_compiled_matches_numpy_and_reference(which, data):
 
 
 @settings(max_examples=30)
-@given(sim_configs(max_iters=30, max_runs=4), st.integers(1, 3), st.integers(1, 7))
-def test_run_does_not_depend_on_batch_blocks_or_step_chunks(case, block, chunk):
+@given(sim_configs(max_iters=30, max_runs=4), st.integers(1, 3), st.integers(1, 7), st.integers(1, 3))
+def test_run_does_not_depend_on_batch_blocks_step_chunks_or_lanes(case, block, chunk, lanes):
     task, kwargs = case
     kwargs = {**kwargs, "backend": "numba"}
     full = engine.simulate(task, record_positions="all", **kwargs)
     alone = engine.simulate(task, record_positions="all", **{**kwargs, "runs": 1})
     for name in ("cost", "positions", "ahat"):
         assert np.array_equal(getattr(full, name)[:1], getattr(alone, name), equal_nan=True), name
-    old = compiled.STATE_ELEMENTS, compiled.PROGRESS_STEPS
+    old = compiled.STATE_ELEMENTS, compiled.PROGRESS_STEPS, compiled.LANES
     try:
-        # blocks of `block` runs, and a kernel call every `chunk` steps (what a progress bar does)
+        # blocks of `block` runs, a kernel call every `chunk` steps (what a progress bar does),
+        # and groups of `lanes` runs advanced side by side
         compiled.STATE_ELEMENTS, compiled.PROGRESS_STEPS = block * task.N * task.n, chunk
+        compiled.LANES = lanes
         from bcast.sim.config import make_config
 
         cfg = make_config(task, record_positions="all", **kwargs)
         seams = compiled.run_config(cfg, bar=_SilentBar())
     finally:
-        compiled.STATE_ELEMENTS, compiled.PROGRESS_STEPS = old
+        compiled.STATE_ELEMENTS, compiled.PROGRESS_STEPS, compiled.LANES = old
     _same_result(full, seams, exact=True)
 
 
