@@ -548,29 +548,55 @@ TASK_OF_GAIN_SET = {"table1": ROLE_TASK, **{f"table2-row{i}": ROLE_TASK for i in
 PER_GAIN_SET = frozenset({"gains", "c2_evidence"})
 
 
-def shared_conditions(tasks: dict) -> dict:
-    """``{task name: {condition: Verdict}}`` for the conditions that need neither the gains nor the
-    C2 evidence (C1, C3, C5: the costly symbolic ones), once per task of :data:`TASK_OF_GAIN_SET`."""
+def condition_jobs() -> list[tuple[str, str]]:
+    """The (scope, condition) checks that need no simulation result, costliest first.
+
+    A condition that needs none of :data:`PER_GAIN_SET` is checked once per task (scope: the
+    task's name, :data:`TASK_OF_GAIN_SET`'s values); one that needs the gains but not the C2
+    evidence once per gain set (scope: the gain set's name).  Each is a deterministic function of
+    its scope, so they can run in any process and any order (:func:`run_condition_job`).
+    """
+    from bcast.theory.conditions import CONDITIONS
+    from bcast.theory.gains import PAPER_GAIN_SETS
+
+    jobs = []
+    for key, condition in CONDITIONS.items():
+        needs = set(condition.needs)
+        if "c2_evidence" in needs:
+            continue
+        scopes = PAPER_GAIN_SETS if "gains" in needs else dict.fromkeys(TASK_OF_GAIN_SET.values())
+        jobs += [(scope, key) for scope in scopes]
+    return jobs
+
+
+def _condition_inputs(tasks: dict, scope: str, c2_evidence=None) -> dict:
+    """The inputs of a condition for a task name or a gain set name (see :func:`condition_jobs`)."""
+    from bcast.theory.gains import PAPER_GAIN_SETS
+
+    if scope in PAPER_GAIN_SETS:
+        return {"task": tasks[TASK_OF_GAIN_SET[scope]], "box": None, "gains": gains_of(PAPER_GAIN_SETS[scope]),
+                "perturbation": bernoulli(), "c2_evidence": c2_evidence}
+    return {"task": tasks[scope], "box": None, "perturbation": bernoulli()}
+
+
+def run_condition_job(tasks: dict, scope: str, key: str):
+    """The Verdict of condition ``key`` for ``scope`` (one entry of :func:`condition_jobs`)."""
     from bcast.theory.conditions import CONDITIONS
 
-    out = {}
-    for name in dict.fromkeys(TASK_OF_GAIN_SET.values()):
-        inputs = {"task": tasks[name], "box": None, "perturbation": bernoulli()}
-        out[name] = {key: condition.run(inputs) for key, condition in CONDITIONS.items()
-                     if not PER_GAIN_SET & set(condition.needs)}
-    return out
+    return CONDITIONS[key].run(_condition_inputs(tasks, scope))
 
 
-def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None, shared: dict | None = None) -> dict:
+def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None,
+               precomputed: dict | None = None) -> dict:
     """Theorem 1's conditions (bcast.theory.conditions.CONDITIONS) for every printed gain set.
 
     Role assignment (overlap reading) for Table 1 and Table 2's rows, consensus
     for the consensus gains (:data:`TASK_OF_GAIN_SET`).  C2 gets the modified
     controller's simulation evidence for that gain set (``c2_evidence[name]``, from
-    ``bcast.evidence.c2_evidence_from_simulation``).  The conditions that need
-    neither the gains nor the C2 evidence are checked once per task
-    (:func:`shared_conditions`, or ``shared`` when it was computed elsewhere, e.g.
-    in parallel); the others per gain set -- what check_all does for each.
+    ``bcast.evidence.c2_evidence_from_simulation``).  The checks of :func:`condition_jobs`
+    (those that need no C2 evidence, the costly symbolic ones among them) are taken from
+    ``precomputed`` ({(scope, condition): Verdict}, e.g. computed in parallel) or run here;
+    a condition needing neither the gains nor the evidence is checked once per task.
 
     Per gain set: ``{"task", "gains", "conditions": {"C1": ..., "C5": ...}}``, each
     condition exactly ``Verdict.to_dict()``, the shape of
@@ -579,35 +605,46 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
     from bcast.theory.conditions import CONDITIONS
     from bcast.theory.gains import PAPER_GAIN_SETS
 
-    shared = shared_conditions(tasks) if shared is None else shared
+    done = dict(precomputed or {})
+    for scope, key in condition_jobs():
+        if (scope, key) not in done:
+            done[scope, key] = run_condition_job(tasks, scope, key)
     c2_evidence = c2_evidence or {}
     out = {}
     for name, values in PAPER_GAIN_SETS.items():
         task = tasks[TASK_OF_GAIN_SET[name]]
-        inputs = {"task": task, "box": None, "gains": gains_of(values), "perturbation": bernoulli(),
-                  "c2_evidence": c2_evidence.get(name)}
-        results = {key: condition.run(inputs) if PER_GAIN_SET & set(condition.needs) else shared[task.name][key]
-                   for key, condition in CONDITIONS.items()}
+        results = {}
+        for key, condition in CONDITIONS.items():
+            if "c2_evidence" in condition.needs:
+                results[key] = condition.run(_condition_inputs(tasks, name, c2_evidence.get(name)))
+            else:
+                results[key] = done[(name if "gains" in condition.needs else task.name), key]
         out[name] = {"task": task.name, "gains": dict(values),
                      "conditions": {key: result.to_dict() for key, result in results.items()}}
     return out
 
 
-def proofs(config: ReproConfig, tasks: dict) -> dict:
-    """bcast.proofs_checks.run.check_proofs for the paper's two tasks."""
+#: The cases :func:`proofs` checks, costliest first: {label: (task name, printed numbers with gains and e)}.
+PROOF_CASES = {
+    "role-assignment (Table 1 gains, e=0.5)": (ROLE_TASK, TABLE1),
+    "consensus (consensus gains, e=1)": (CONSENSUS_TASK, CONSENSUS),
+}
+
+
+def proof_case(config: ReproConfig, tasks: dict, label: str) -> dict:
+    """{claim: its Verdict.to_dict() without ``data``} of bcast.proofs_checks.run.check_proofs for
+    the case ``label`` of :data:`PROOF_CASES`."""
     from bcast.proofs_checks.run import check_proofs
 
-    seed = config.seeds()["proofs"]
-    cases = {
-        "role-assignment (Table 1 gains, e=0.5)": (tasks[ROLE_TASK], TABLE1["gains"], TABLE1["e"]),
-        "consensus (consensus gains, e=1)": (tasks[CONSENSUS_TASK], CONSENSUS["gains"], CONSENSUS["e"]),
-    }
-    out = {}
-    for label, (task, values, e) in cases.items():
-        claims = check_proofs(task, gains_of(values), e, bernoulli(), runs=config.proofs_runs,
-                              iters=config.proofs_iters, seed=seed)
-        out[label] = {name: _claim_json(claim) for name, claim in claims.items()}
-    return out
+    task_name, printed = PROOF_CASES[label]
+    claims = check_proofs(tasks[task_name], gains_of(printed["gains"]), printed["e"], bernoulli(), runs=config.proofs_runs,
+                          iters=config.proofs_iters, seed=config.seeds()["proofs"])
+    return {name: _claim_json(claim) for name, claim in claims.items()}
+
+
+def proofs(config: ReproConfig, tasks: dict) -> dict:
+    """bcast.proofs_checks.run.check_proofs for the paper's two tasks (:data:`PROOF_CASES`)."""
+    return {label: proof_case(config, tasks, label) for label in PROOF_CASES}
 
 
 def _claim_json(claim) -> dict:

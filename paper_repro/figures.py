@@ -14,6 +14,7 @@ with a note saying how close they are.  :func:`make_figures` builds the
 """
 from __future__ import annotations
 
+import io
 import os
 
 import numpy as np
@@ -49,9 +50,10 @@ def label(controller: str) -> str:
     return CONTROLLER_SPECS[controller].label
 
 
-def _save(fig: Figure, path: str) -> None:
+def _save(fig: Figure, target) -> None:
+    """Save as PNG to a path or a binary file object."""
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
+    fig.savefig(target, format="png", dpi=DPI, metadata={"Software": None})
 
 
 def _new_figure(size) -> Figure:
@@ -332,10 +334,23 @@ def make_figures(role: dict, consensus: dict, x0, targets, rule) -> dict:
     }
 
 
-def draw_all(out_dir: str, role: dict, consensus: dict, x0, targets, rule) -> dict:
-    """Write fig4..fig9.png into out_dir; returns {figure: file name}."""
-    names = {}
+def render_all(role: dict, consensus: dict, x0, targets, rule) -> dict:
+    """{"fig4": PNG bytes, ..., "fig9": ...}: :func:`make_figures` rendered, nothing written."""
+    rendered = {}
     for name, fig in make_figures(role, consensus, x0, targets, rule).items():
+        buffer = io.BytesIO()
+        _save(fig, buffer)
+        rendered[name] = buffer.getvalue()
+    return rendered
+
+
+def draw_all(out_dir: str, role: dict, consensus: dict, x0, targets, rule, rendered: dict | None = None) -> dict:
+    """Write fig4..fig9.png into out_dir (``rendered``: :func:`render_all`'s bytes, if already
+    drawn); returns {figure: file name}."""
+    rendered = render_all(role, consensus, x0, targets, rule) if rendered is None else rendered
+    names = {}
+    for name, png in rendered.items():
         names[name] = f"{name}.png"
-        _save(fig, os.path.join(out_dir, names[name]))
+        with open(os.path.join(out_dir, names[name]), "wb") as handle:
+            handle.write(png)
     return names

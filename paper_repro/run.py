@@ -7,6 +7,7 @@ interrupted run leaves an existing report untouched.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -17,6 +18,7 @@ from bcast import files
 from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
 from bcast.paper_repro import experiments, figures, report
+from bcast.sim import engine
 from bcast.paper_repro.config import CHOICES, ReproConfig
 from bcast.paper_repro.paper_numbers import TABLE1
 
@@ -46,44 +48,132 @@ def check_out_dir(out) -> str:
     return files.check_out_dir(out, FILES)
 
 
-def background_work(config: ReproConfig) -> tuple[dict, dict, dict]:
-    """The symbolic work that needs no simulation result: the shared conditions (C1, C3, C5 per task)
-    and the proof checks.  Returns (shared conditions, proofs, timings); runs in a worker process."""
-    tasks = experiments.make_tasks()
-    timings = {}
-    start = time.perf_counter()
-    shared = experiments.shared_conditions(tasks)
-    timings["conditions (C1, C3, C5 per task)"] = time.perf_counter() - start
-    start = time.perf_counter()
-    proofs = experiments.proofs(config, tasks)
-    timings["proof checks"] = time.perf_counter() - start
-    return shared, proofs, timings
+def symbolic_jobs() -> list[tuple]:
+    """The symbolic work that needs no simulation result, costliest first: ("proofs", label) per
+    case of :data:`experiments.PROOF_CASES`, then ("condition", scope, key) per
+    :func:`experiments.condition_jobs`."""
+    return [("proofs", label) for label in experiments.PROOF_CASES] + \
+        [("condition", scope, key) for scope, key in experiments.condition_jobs()]
 
 
-def _start_background(config):
-    """The background work on a second core (a spawned process: forking after the compiled kernels
-    started their threads is unsafe), or None when no process can be started (then it runs inline)."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+@functools.cache
+def _process_tasks() -> dict:
+    """The tasks, once per worker process (their derivatives are then derived once)."""
+    return experiments.make_tasks()
 
-    try:
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-        return pool, pool.submit(background_work, config)
-    except (OSError, NotImplementedError, PermissionError):  # e.g. no /dev/shm: the same work, inline
-        return None, None
+
+def run_symbolic_job(config: ReproConfig, job: tuple, tasks: dict | None = None):
+    """One entry of :func:`symbolic_jobs`: a proofs dict or a condition's Verdict (a deterministic
+    function of the job, in whichever process it runs)."""
+    tasks = _process_tasks() if tasks is None else tasks
+    if job[0] == "proofs":
+        return experiments.proof_case(config, tasks, job[1])
+    return experiments.run_condition_job(tasks, job[1], job[2])
+
+
+def _serve(connection, config: ReproConfig) -> None:
+    """The worker process: run each job received, send back ("ok", result) or ("error", text)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to report; it ends us
+    while (job := connection.recv()) is not None:
+        try:
+            connection.send(("ok", run_symbolic_job(config, job)))
+        except Exception as exc:  # the parent runs the job itself and reports what goes wrong there
+            connection.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+class _SymbolicWork:
+    """:func:`symbolic_jobs` on a second core while this process simulates.
+
+    One spawned worker process (forking after the compiled kernels started their threads is
+    unsafe) is fed the jobs one at a time from the costly end by a thread of this process;
+    :meth:`finish` runs here, from the cheap end, every job not yet handed out, so the two
+    processes meet in the middle.  A job the worker cannot do (it failed, or the worker could
+    not start or died) also runs here.  The idle worker is then terminated: its interpreter's
+    teardown would only delay the exit.
+    """
+
+    def __init__(self, config: ReproConfig):
+        import collections
+        import multiprocessing
+        import threading
+
+        self.config, self.lock, self.results, self.handed_back = config, threading.Lock(), {}, []
+        self.waiting = collections.deque(symbolic_jobs())
+        self.jobs = tuple(self.waiting)
+        self.process = self.feeder = None
+        try:
+            context = multiprocessing.get_context("spawn")
+            self.connection, theirs = context.Pipe()
+            self.process = context.Process(target=_serve, args=(theirs, config), daemon=True,
+                                           name="bcast-repro-symbolic")
+            self.process.start()
+            theirs.close()
+        except (OSError, NotImplementedError, PermissionError):  # e.g. no /dev/shm: all of it here
+            self.process = None
+            return
+        self.feeder = threading.Thread(target=self._feed, daemon=True, name="bcast-repro-feeder")
+        self.feeder.start()
+
+    def _take(self, costliest: bool):
+        with self.lock:
+            if not self.waiting:
+                return None
+            return self.waiting.popleft() if costliest else self.waiting.pop()
+
+    def _feed(self) -> None:
+        from multiprocessing.connection import wait
+
+        job = None
+        try:
+            while (job := self._take(costliest=True)) is not None:
+                self.connection.send(job)
+                if self.connection not in wait([self.connection, self.process.sentinel]):
+                    raise EOFError  # the worker died without answering
+                status, value = self.connection.recv()
+                if status == "ok":
+                    self.results[job] = value
+                else:
+                    self.handed_back.append(job)  # this process runs it (and reports its error)
+                job = None
+        except (OSError, EOFError, ValueError):  # the worker is gone: this process does the rest
+            if job is not None:
+                self.handed_back.append(job)
+
+    def finish(self, tasks: dict) -> tuple[dict, int]:
+        """{job: result} for every job, and how many ran in the worker."""
+        done = {}
+        while (job := self._take(costliest=False)) is not None:
+            done[job] = run_symbolic_job(self.config, job, tasks)
+        if self.feeder is not None:
+            self.feeder.join()  # the worker's last job
+        for job in self.handed_back:
+            done[job] = run_symbolic_job(self.config, job, tasks)
+        done.update(self.results)
+        return {job: done[job] for job in self.jobs}, len(self.results)
+
+    def close(self) -> None:
+        if self.process is not None:
+            self.process.terminate()  # idle (or interrupted): nothing of it is still wanted
+            self.process.join()
+            self.process = None
+            self.connection.close()
 
 
 def compute(config: ReproConfig, log=None) -> dict:
-    """Run every experiment; plain data (arrays only inside ``figure_data``).
+    """Run every experiment; plain data (arrays only inside ``figure_data``, PNG bytes in
+    ``figure_png``).
 
-    The symbolic checks that need no simulation (:func:`background_work`) run in a worker
-    process while the simulations run here; every result is a deterministic function of the
-    config, so the outcome is the same as running them one after the other.
+    The symbolic checks that need no simulation (:func:`symbolic_jobs`) run in a worker process
+    while the simulations run and the figures are drawn here (:class:`_SymbolicWork`); every
+    result is a deterministic function of the config, so the outcome is the same as running
+    them one after the other.
     """
     log = log or (lambda message: None)
     tasks = experiments.make_tasks()
     results = {"seeds": config.seeds()}
-    pool, pending = _start_background(config)
+    symbolic = _SymbolicWork(config)
     steps = (
         ("role-assignment figures (4-7)", "role", experiments.role_assignment_figures),
         ("consensus figures (8-9)", "consensus", experiments.consensus_figures),
@@ -92,22 +182,32 @@ def compute(config: ReproConfig, log=None) -> dict:
         ("reading sensitivity", "reading_sensitivity", experiments.reading_sensitivity),
     )
     timings = {}
-    try:
-        for label, key, fn in steps:
-            start = time.perf_counter()
-            results[key] = fn(config, tasks)
-            timings[key] = time.perf_counter() - start
-            log(f"{label}: {timings[key]:.1f} s")
+
+    def timed(label, key, fn):
         start = time.perf_counter()
-        shared, results["proofs"], background = pending.result() if pending is not None else background_work(config)
-        for label, seconds in background.items():
-            log(f"{label}: {seconds:.1f} s" + (" (in parallel)" if pending is not None else ""))
-        results["conditions"] = experiments.conditions(config, tasks, _collect_c2_evidence(results), shared)
-        timings["conditions and proofs (after the simulations)"] = time.perf_counter() - start
+        value = fn()
+        timings[key] = time.perf_counter() - start
+        log(f"{label}: {timings[key]:.1f} s")
+        return value
+
+    try:
+        with engine.kernel_threads(1 if symbolic.process is not None else os.cpu_count() or 1):
+            for label, key, fn in steps:
+                results[key] = timed(label, key, lambda: fn(config, tasks))
+        results["figure_png"] = timed("drawing fig4-fig9", "figures", lambda: figures.render_all(
+            results["role"], results["consensus"], TABLE1["x0"], TABLE1["targets"], config.cost_rule))
+        start = time.perf_counter()
+        done, in_worker = symbolic.finish(tasks)
+        timings["symbolic checks (after the simulations)"] = time.perf_counter() - start
+        log(f"symbolic checks (conditions, proofs): {len(done)} jobs, {in_worker} of them in a worker "
+            f"process alongside the above; {timings['symbolic checks (after the simulations)']:.1f} s after it")
     finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
-    results["timings"] = {**timings, **background}
+        symbolic.close()
+    precomputed = {job[1:]: value for job, value in done.items() if job[0] == "condition"}
+    results["proofs"] = {label: done["proofs", label] for label in experiments.PROOF_CASES}
+    results["conditions"] = timed("conditions per gain set", "conditions", lambda: experiments.conditions(
+        config, tasks, _collect_c2_evidence(results), precomputed))
+    results["timings"] = timings
     results["figure_data"] = {"role": results.pop("role"), "consensus": results.pop("consensus")}
     results["figure_sentences"] = report.figure_sentences(**results["figure_data"])
     return results
@@ -157,7 +257,7 @@ def tables_json(results, config) -> dict:
 def write_outputs(directory: str, results, config) -> list[str]:
     """Write every file into directory; returns the file names (report.md last)."""
     figure_files = figures.draw_all(directory, results["figure_data"]["role"], results["figure_data"]["consensus"],
-                                    TABLE1["x0"], TABLE1["targets"], config.cost_rule)
+                                    TABLE1["x0"], TABLE1["targets"], config.cost_rule, results.get("figure_png"))
     with open(os.path.join(directory, TABLES), "w", encoding="utf-8") as handle:
         json.dump(tables_json(results, config), handle, indent=2, allow_nan=False)
         handle.write("\n")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats as scipy_stats
+from scipy.special import stdtrit  # Student's t quantile; scipy.stats.t.ppf calls it, without scipy.stats' import
 
 NOT_CONVERGED = -1
 
@@ -44,7 +44,7 @@ def mean_ci(values, level: float = 0.95) -> list[float] | None:
     values = np.asarray(values, dtype=float)
     if values.size < 2:
         return None
-    half = scipy_stats.t.ppf(0.5 + level / 2, values.size - 1) * values.std(ddof=1) / math.sqrt(values.size)
+    half = stdtrit(values.size - 1, 0.5 + level / 2) * values.std(ddof=1) / math.sqrt(values.size)
     m = float(values.mean())
     return [m - float(half), m + float(half)]
 

@@ -32,6 +32,7 @@ The result's ``config["backend"]`` names the backend that ran (and
 """
 from __future__ import annotations
 
+import contextlib
 import sys
 
 import numpy as np
@@ -125,6 +126,25 @@ def compiled_backend():
         if skip_probe and sys.modules.get(_BLAS_PROBE, 0) is None:
             del sys.modules[_BLAS_PROBE]
     return compiled, None
+
+
+@contextlib.contextmanager
+def kernel_threads(count: int):
+    """Inside the block, the compiled kernels run on at most ``count`` threads (numba's
+    thread mask; nothing to do without numba).  For a caller that keeps the other cores
+    busy: the kernels split runs evenly over their threads, so a shared core slows them all."""
+    compiled, _ = compiled_backend()
+    if compiled is None:
+        yield
+        return
+    import numba
+
+    previous = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(count, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
 
 
 def resolve_backend(cfg) -> tuple[str, str | None]:

@@ -61,7 +61,9 @@ def test_a_step_that_runs_out_is_unknown_naming_step_and_budget():
 
 def test_an_unnamed_step_is_named_from_the_sympy_call_that_ran_out():
     x = sympy.Symbol("x")
-    slow = sympy.prod([x - i for i in range(1, 13)]).diff(x)  # sympy's solve takes over a minute
+    # sympy's solve of this degree-19 polynomial takes about 3 s (0.5 s at degree 11, which is
+    # too close to the 0.3 s budget on a loaded machine), ten times the budget
+    slow = sympy.prod([x - i for i in range(1, 21)]).diff(x)
     with B.use_budget(B.budget_for(0.3)):
         value, reason = guarded(lambda: sympy.solve(slow, x))
     assert value is None and reason == "budget: solve exhausted 0.3 s"

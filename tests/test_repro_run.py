@@ -165,14 +165,55 @@ def test_same_seed_gives_identical_tables(quick, tmp_path, monkeypatch):
     reused from the first run (their determinism is their owners' to test, and
     bcast.theory.conditions' C3 search has a wall-clock budget)."""
     first = quick["results"]
+
+    class ReusedSymbolicWork:
+        process = None
+
+        def __init__(self, config):
+            pass
+
+        def finish(self, tasks):
+            return {("proofs", label): copy.deepcopy(value) for label, value in first["proofs"].items()}, 0
+
+        def close(self):
+            pass
+
     monkeypatch.setattr(experiments, "conditions", lambda *args, **kwargs: copy.deepcopy(first["conditions"]))
-    monkeypatch.setattr(experiments, "proofs", lambda *args, **kwargs: copy.deepcopy(first["proofs"]))
+    monkeypatch.setattr(run, "_SymbolicWork", ReusedSymbolicWork)
     # The reading sensitivity has its own determinism test (the costliest step, rerun in part there).
     monkeypatch.setattr(experiments, "reading_sensitivity",
                         lambda *args, **kwargs: copy.deepcopy(first["reading_sensitivity"]))
     run.reproduce(tmp_path / "again", quick=True, seed=0)
     assert (tmp_path / "again" / "tables.json").read_text() == (quick["out"] / "tables.json").read_text()
     assert (tmp_path / "again" / "report.md").read_text() == quick["report"]
+
+
+#: Cheap jobs of every kind (run.symbolic_jobs), for the tests of the worker process.
+CHEAP_JOBS = [("proofs", "consensus (consensus gains, e=1)"), ("condition", "consensus", "C1"),
+              ("condition", "table1", "C4"), ("condition", "consensus", "C5"), ("condition", "table2-row2", "C4")]
+
+
+def _as_dicts(done):
+    return {job: value if job[0] == "proofs" else value.to_dict() for job, value in done.items()}
+
+
+@pytest.mark.parametrize("worker", ["alive", "killed at once"])
+def test_symbolic_jobs_give_the_same_results_in_the_worker_or_here(worker, monkeypatch):
+    """The worker process and this one share the jobs; a dead worker's jobs run here; same results."""
+    monkeypatch.setattr(run, "symbolic_jobs", lambda: list(CHEAP_JOBS))
+    config, tasks = ReproConfig.make(quick=True, seed=0), experiments.make_tasks()
+    inline = {job: run.run_symbolic_job(config, job, tasks) for job in CHEAP_JOBS}
+    work = run._SymbolicWork(config)
+    try:
+        assert work.process is not None, "no worker process could be started"
+        if worker == "killed at once":
+            work.process.kill()
+        done, in_worker = work.finish(tasks)
+    finally:
+        work.close()
+    assert list(done) == CHEAP_JOBS and 0 <= in_worker <= len(CHEAP_JOBS)
+    assert _as_dicts(done) == _as_dicts(inline)
+    assert work.process is None
 
 
 def test_failed_run_leaves_existing_report_untouched(quick, tmp_path, monkeypatch):
