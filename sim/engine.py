@@ -113,8 +113,33 @@ class _ColumnRecorder:
 _BLAS_PROBE = "scipy.linalg.cython_blas"
 
 
+#: What a terminal is told before the kernels compile (the first import of bcast.sim.compiled).
+COMPILING_NOTE = "bcast: compiling the numba kernels (first use only, about 20 s; cached afterwards)"
+
+
+def _kernel_cache_missing() -> bool:
+    """Whether numba has no cache of the compiled kernel yet, so that importing
+    :mod:`bcast.sim.compiled` compiles it (False when it cannot tell)."""
+    import glob
+    import importlib.util
+    import os
+
+    spec = importlib.util.find_spec("bcast.sim.compiled")
+    if spec is None or not spec.origin:
+        return False
+    override = os.environ.get("NUMBA_CACHE_DIR")
+    in_tree = os.path.join(os.path.dirname(spec.origin), "__pycache__")
+    if not override and os.path.isdir(in_tree) and not os.access(in_tree, os.W_OK):
+        return False  # numba then caches in a user-wide directory that only numba knows
+    root = override or in_tree
+    return not glob.glob(os.path.join(glob.escape(root), "**", "compiled.advance-*.nbi"), recursive=True)
+
+
 def compiled_backend():
     """``(bcast.sim.compiled, None)``, or ``(None, why)`` when numba cannot be imported (one line)."""
+    if "bcast.sim.compiled" not in sys.modules and sys.stderr is not None and sys.stderr.isatty() \
+            and _kernel_cache_missing():
+        print(COMPILING_NOTE, file=sys.stderr, flush=True)
     skip_probe = _BLAS_PROBE not in sys.modules
     if skip_probe:
         sys.modules[_BLAS_PROBE] = None  # "import scipy.linalg.cython_blas" fails fast

@@ -220,3 +220,29 @@ def test_simulations_from_several_threads_agree_with_one_at_a_time():
         together = list(pool.map(lambda s: engine.simulate(task, seed=s, **kw), range(4)))
     for a, b in zip(alone, together):
         _same_result(a, b, exact=True)
+
+
+def test_a_cold_kernel_cache_is_detected_for_the_terminal_note(tmp_path, monkeypatch):
+    """The first import compiles for about 20 s: a terminal is told (engine.COMPILING_NOTE), once."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert engine._kernel_cache_missing()
+    index = tmp_path / "work" / "main" / "sim" / "compiled.advance-1051.py311.nbi"
+    index.parent.mkdir(parents=True)
+    index.write_bytes(b"")
+    assert not engine._kernel_cache_missing()
+
+
+def test_no_compiling_note_once_the_kernels_are_imported(monkeypatch, capsys):
+    class Terminal:
+        def isatty(self):
+            return True
+
+        def write(self, text):
+            raise AssertionError(f"unexpected note {text!r}")
+
+        def flush(self):
+            pass
+
+    monkeypatch.setattr(engine, "_kernel_cache_missing", lambda: True)
+    monkeypatch.setattr("sys.stderr", Terminal())
+    assert engine.compiled_backend()[0] is compiled  # already imported: nothing to compile, no note
