@@ -199,8 +199,8 @@ def compute(config: ReproConfig, log=None) -> dict:
         start = time.perf_counter()
         done, in_worker = symbolic.finish(tasks)
         timings["symbolic checks (after the simulations)"] = time.perf_counter() - start
-        log(f"symbolic checks (conditions, proofs): {len(done)} jobs, {in_worker} of them in a worker "
-            f"process alongside the above; {timings['symbolic checks (after the simulations)']:.1f} s after it")
+        log(f"symbolic checks (conditions, proofs): {len(done)} jobs, {in_worker} of them run meanwhile in a "
+            f"worker process; {timings['symbolic checks (after the simulations)']:.1f} s more here")
     finally:
         symbolic.close()
     precomputed = {job[1:]: value for job, value in done.items() if job[0] == "condition"}
