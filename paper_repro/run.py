@@ -161,6 +161,19 @@ class _SymbolicWork:
             self.connection.close()
 
 
+#: The simulation steps of :func:`compute`, in order: (label, results key, experiments function).
+SIMULATION_STEPS = (
+    ("role-assignment figures (4-7)", "role", "role_assignment_figures"),
+    ("consensus figures (8-9)", "consensus", "consensus_figures"),
+    ("Table 2", "table2", "table2"),
+    ("Table 3", "table3", "table3"),
+    ("reading sensitivity", "reading_sensitivity", "reading_sensitivity"),
+)
+#: How many times :func:`compute` calls ``log``, once per finished step: the simulation steps,
+#: then the figures, the symbolic checks and the conditions per gain set.
+LOGGED_STEPS = len(SIMULATION_STEPS) + 3
+
+
 def compute(config: ReproConfig, log=None) -> dict:
     """Run every experiment; plain data (arrays only inside ``figure_data``, PNG bytes in
     ``figure_png``).
@@ -174,13 +187,6 @@ def compute(config: ReproConfig, log=None) -> dict:
     tasks = experiments.make_tasks()
     results = {"seeds": config.seeds()}
     symbolic = _SymbolicWork(config)
-    steps = (
-        ("role-assignment figures (4-7)", "role", experiments.role_assignment_figures),
-        ("consensus figures (8-9)", "consensus", experiments.consensus_figures),
-        ("Table 2", "table2", experiments.table2),
-        ("Table 3", "table3", experiments.table3),
-        ("reading sensitivity", "reading_sensitivity", experiments.reading_sensitivity),
-    )
     timings = {}
 
     def timed(label, key, fn):
@@ -192,8 +198,8 @@ def compute(config: ReproConfig, log=None) -> dict:
 
     try:
         with engine.kernel_threads(1 if symbolic.process is not None else os.cpu_count() or 1):
-            for label, key, fn in steps:
-                results[key] = timed(label, key, lambda: fn(config, tasks))
+            for label, key, name in SIMULATION_STEPS:
+                results[key] = timed(label, key, lambda: getattr(experiments, name)(config, tasks))
         results["figure_png"] = timed("drawing fig4-fig9", "figures", lambda: figures.render_all(
             results["role"], results["consensus"], TABLE1["x0"], TABLE1["targets"], config.cost_rule))
         start = time.perf_counter()

@@ -90,15 +90,21 @@ def _run(command):
     subprocess.run(command, check=True, capture_output=True)
 
 
-def run_all(*, quick=False, repeats=3, stream=None) -> dict:
+#: The measurements of :func:`run_all`, (a) to (j): it announces each as it starts.
+STEPS = 10
+
+
+def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     from bcast.sim import engine, plain_loop, reference
     from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS, TABLE1_E, TABLE1_GAINS, paper_gains
     from bcast.theory.tasks import make_task
 
-    def say(text):
-        if stream is not None:
-            stream.write(text + "\n")
-            stream.flush()
+    started = []
+
+    def say(text):  # a step starts: the bar shows the steps done before it
+        if progress is not None:
+            progress(text, done=len(started))
+        started.append(text)
 
     consensus = make_task("consensus", N=6, n=2)
     cg = paper_gains(**CONSENSUS_GAINS)
@@ -189,7 +195,8 @@ def run_all(*, quick=False, repeats=3, stream=None) -> dict:
         check = _cli("check", "--task", task_name, "--json")
         out["check"][task_name] = {"seconds": _median_time(lambda: _run(check), 1 if quick else repeats)}
 
-    from bcast.theory.conditions.sums import swarm_check_bench  # (j): bcast check at N = 1000, n = 2
+    say("(j) bcast check on swarms ...")
+    from bcast.theory.conditions.sums import swarm_check_bench  # bcast check at N = 1000, n = 2
     out["check_swarm"] = swarm_check_bench(1 if quick else repeats)
 
     out["verdicts"] = {

@@ -1,9 +1,10 @@
 """Progress bars for long jobs, drawn by tqdm, and only on a terminal.
 
 CI logs and pipes never see carriage-return lines: when the stream is not a
-TTY the bar is disabled.  One small interface for every job (``simulate``,
-``bench``, ``repro``, ``sweep``): ``ProgressBar(total, label)``,
-``update(done)`` with the absolute amount done, ``close()``.
+TTY the bar is disabled.  Two small interfaces: ``ProgressBar(total, label)``, ``update(done)`` with the
+absolute amount done, ``close()`` (``simulate``, ``sweep``); and
+:class:`StepProgress`, a job of a known number of named steps (``repro``,
+``bench``), whose step lines are printed either way, above the bar on a terminal.
 """
 from __future__ import annotations
 
@@ -38,3 +39,41 @@ class ProgressBar:
 
     def close(self) -> None:
         self._bar.close()
+
+
+class StepProgress:
+    """A job of ``total`` named steps: ``progress(message, done)`` prints the step's line and moves
+    the bar to ``done`` steps (default: one more than before).
+
+    On a terminal the lines are printed above a tqdm bar (``tqdm.write``), elsewhere as plain
+    lines; ``lines=False`` keeps only the bar (e.g. when stdout carries JSON, the lines are
+    still not needed).  Use it as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, total: int, label: str, stream=None, lines: bool = True):
+        from tqdm import tqdm
+
+        self._stream = sys.stderr if stream is None else stream
+        self._lines, self._done = lines, 0
+        self._bar = tqdm(total=max(1, int(total)), desc=label, file=self._stream, leave=False, mininterval=0,
+                         disable=not on_terminal(self._stream), dynamic_ncols=True, unit="step")  # few steps: draw each
+
+    def __call__(self, message: str, done: int | None = None) -> None:
+        if self._lines:
+            if self._bar.disable:
+                print(message, file=self._stream, flush=True)
+            else:
+                self._bar.write(message, file=self._stream)
+        done = self._done + 1 if done is None else int(done)
+        if done > self._done:
+            self._bar.update(min(done, self._bar.total) - self._done)
+            self._done = min(done, self._bar.total)
+
+    def close(self) -> None:
+        self._bar.close()
+
+    def __enter__(self) -> "StepProgress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

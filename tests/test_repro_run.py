@@ -25,9 +25,14 @@ FIGURES = [f"fig{i}.png" for i in range(4, 10)]
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro") / "out"
-    results = run.reproduce(out, quick=True, seed=0)
+    log = []
+    results = run.reproduce(out, quick=True, seed=0, log=log.append)
     tables = json.loads((out / "tables.json").read_text())
-    return {"out": out, "results": results, "tables": tables, "report": (out / "report.md").read_text()}
+    return {"out": out, "results": results, "tables": tables, "report": (out / "report.md").read_text(), "log": log}
+
+
+def test_every_step_is_logged_once_so_the_bar_ends_full(quick):
+    assert len(quick["log"]) == run.LOGGED_STEPS, quick["log"]
 
 
 def test_writes_report_tables_and_figures(quick):

@@ -165,6 +165,25 @@ def test_simulate_progress_bar_on_a_terminal_only(capsys, monkeypatch):
     json.loads(_run(capsys, ["simulate", "--task", "consensus", "--iters", "300", "--json"])[1])
 
 
+def test_step_progress_prints_lines_and_draws_a_bar_on_a_terminal_only(monkeypatch):
+    import io
+
+    from bcast.sim import progress
+
+    stream = io.StringIO()
+    with progress.StepProgress(2, "job", stream=stream) as steps:
+        steps("step one done")
+        steps("step two done")
+    assert stream.getvalue() == "step one done\nstep two done\n"  # not a terminal: the lines, no bar
+    monkeypatch.setattr(progress, "on_terminal", lambda stream=None: True)
+    for lines in (True, False):
+        stream = io.StringIO()
+        with progress.StepProgress(2, "job", stream=stream, lines=lines) as steps:
+            steps("step one done")
+        text = stream.getvalue()
+        assert "job:" in text and "1/2" in text and ("step one done" in text) == lines
+
+
 def test_bench_quick_json(capsys, monkeypatch):
     from bcast.sim import bench
 
@@ -174,10 +193,16 @@ def test_bench_quick_json(capsys, monkeypatch):
         return real(**{**kwargs, "repeats": 1})
 
     monkeypatch.setattr(bench, "run_all", tiny)
+    from bcast.sim import progress
+
+    announced = []
+    monkeypatch.setattr(progress.StepProgress, "__call__", lambda self, message, done=None: announced.append(
+        (message, done)))
     # The quick sizes still take a few seconds; the numbers are not asserted (speed is
     # measured by the bench, never by timed tests), only the report's shape.
     code, out, _ = _run(capsys, ["bench", "--quick", "--json"])
     assert code == 0
+    assert [done for _, done in announced] == list(range(bench.STEPS)), announced  # the bar's steps are right
     data = json.loads(out)
     assert set(data["verdicts"]) == set(bench.TARGETS) == {
         "engine_ratio", "process_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB", "repro_full_s",

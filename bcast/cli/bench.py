@@ -33,9 +33,11 @@ def register(subparsers) -> None:
 def run_bench(args) -> int:
     require_memory(BENCH_PEAK_BYTES[bool(args.quick)], "bcast bench" + (" --quick" if args.quick else ""),
                    "free some memory" + ("" if args.quick else ", or run bench --quick"))
-    from bcast.sim.bench import format_table, run_all
+    from bcast.sim.bench import STEPS, format_table, run_all
+    from bcast.sim.progress import StepProgress
 
-    results = run_all(quick=args.quick, repeats=args.repeats, stream=None if args.json else sys.stderr)
+    with StepProgress(STEPS, "bench", lines=not args.json) as progress:  # a bar only on a terminal
+        results = run_all(quick=args.quick, repeats=args.repeats, progress=progress)
     if args.json:
         print(json.dumps(results))
     else:

@@ -6,7 +6,6 @@ gives an identical tables.json.
 """
 from __future__ import annotations
 
-import sys
 import time
 
 from bcast.cli.options import nonnegative_int, require_memory
@@ -37,17 +36,17 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from bcast.paper_repro.report import table2_counts
-    from bcast.paper_repro.run import check_out_dir, reproduce
+    from bcast.paper_repro.run import LOGGED_STEPS, check_out_dir, reproduce
+    from bcast.sim.progress import StepProgress
 
     check_out_dir(args.out)  # the whole destination, before any computing
     require_memory(REPRO_PEAK_BYTES[bool(args.quick)], "bcast repro" + (" --quick" if args.quick else ""),
                    "free some memory" + ("" if args.quick else ", or run repro --quick"))
 
-    def log(message):
-        print(f"bcast repro: {message}", file=sys.stderr)
-
     start = time.perf_counter()
-    results = reproduce(args.out, quick=args.quick, seed=args.seed, log=log)
+    with StepProgress(LOGGED_STEPS, "repro") as progress:  # a bar only on a terminal
+        results = reproduce(args.out, quick=args.quick, seed=args.seed,
+                            log=lambda message: progress(f"bcast repro: {message}"))
     counts = table2_counts(results["table2"])
     print(f"wrote {args.out}/report.md, tables.json, fig4-fig9.png in {time.perf_counter() - start:.1f} s; "
           f"Table 2: {counts['cost_curve']} of {counts['cells']} cells agree with the paper by the cost curve "
