@@ -7,6 +7,7 @@ interrupted run leaves an existing report untouched.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import os
@@ -197,7 +198,7 @@ def compute(config: ReproConfig, log=None) -> dict:
         return value
 
     try:
-        with engine.kernel_threads(1 if symbolic.process is not None else os.cpu_count() or 1):
+        with engine.kernel_threads(1) if symbolic.process is not None else contextlib.nullcontext():
             for label, key, name in SIMULATION_STEPS:
                 results[key] = timed(label, key, lambda: getattr(experiments, name)(config, tasks))
         results["figure_png"] = timed("drawing fig4-fig9", "figures", lambda: figures.render_all(
