@@ -13,11 +13,11 @@ What is compiled where:
 - the task's cost J is a first-class function argument of the kernel with the
   fixed signature :data:`COST_SIGNATURE` ``cost(x (N n,), targets (N n,), params) -> J``
   (flat, robot-major), so the kernel compiles once and is cached (``cache=True``)
-  for every task; the costs in :data:`INLINED_COSTS` are called directly instead
-  (a pointer call costs about a fifth of a consensus step);
+  for every task;
 - built-in task families have hand-written costs, :data:`KERNEL_COSTS`
-  (family name -> njit cost, with :data:`KERNEL_COST_PARAMS` giving their
-  ``params``); a user expression task gets its cost from
+  (family name -> :class:`KernelCost`: code, one-run cost and ``params``), which
+  the kernel calls directly over its lanes instead (a pointer call costs about a
+  fifth of a consensus step); a user expression task gets its cost from
   :func:`bcast.theory.codegen.compile_expression` with ``backend="numba"``;
 - controllers, limits, feedbacks and perturbation laws are selected by codes:
   :data:`KERNEL_CONTROLLERS`, :data:`KERNEL_LIMITS`, :data:`KERNEL_FEEDBACKS`
@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import threading
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from llvmlite import ir
@@ -48,7 +49,7 @@ from bcast.sim.result import SimulationResult
 
 #: The signature every kernel cost has: ``cost(x, targets, params) -> J``, ``x`` the flat
 #: robot-major state (N n,), ``targets`` flat the same way (or empty), ``params`` the family's
-#: numbers (:data:`KERNEL_COST_PARAMS`).
+#: numbers (:attr:`KernelCost.params`).
 COST_SIGNATURE = types.float64(types.float64[::1], types.float64[::1], types.float64[::1])
 _COST_TYPE = types.FunctionType(COST_SIGNATURE)
 _OPTS = dict(cache=True, nogil=True, error_model="numpy")
@@ -400,12 +401,6 @@ def _standard_normal_row(states, r):
     return ndtri(u if u > 0.0 else 2.0**-54)
 
 
-@njit(**_OPTS)
-def standard_normal(state):
-    """The ``normal`` law's draw: ``ndtri(u)`` with u = 0 mapped to 2**-54."""
-    return _standard_normal_row(state.reshape((1, 4)), 0)
-
-
 @njit(inline="always", **_OPTS)
 def _sign(word, e):
     """Bit e % 64 of ``word`` as a sign, branch-free: bit 1 -> +1, 0 -> -1."""
@@ -502,7 +497,7 @@ def _consensus_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J):
 
 
 @njit(inline="always", **_OPTS)
-def _one_lane(x):
+def _one_lane():
     """Scratch and result arrays for a cost on one run (one lane)."""
     return np.empty(1), np.empty(1), np.empty(1), np.empty(1), np.empty(1)
 
@@ -511,7 +506,7 @@ def _one_lane(x):
 def consensus_cost(x, targets, params):
     """Eq. (21) (reading): J = sum_i ||x_i - p_i||^2, summed as the numpy cost's einsum does
     (so the backends agree bit for bit where numpy's einsum is the x86-64 baseline loop)."""
-    w0, w1, w2, w3, J = _one_lane(x)
+    w0, w1, w2, w3, J = _one_lane()
     _consensus_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J)
     return J[0]
 
@@ -566,7 +561,7 @@ def _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, as_prin
 @njit(**_OPTS)
 def role_assignment_cost(x, targets, params):
     """Eq. (6) (reading): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||; params (n, lam)."""
-    w0, w1, w2, w3, J = _one_lane(x)
+    w0, w1, w2, w3, J = _one_lane()
     _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J, False)
     return J[0]
 
@@ -574,7 +569,7 @@ def role_assignment_cost(x, targets, params):
 @njit(**_OPTS)
 def role_assignment_as_printed_cost(x, targets, params):
     """Eq. (6) as printed: sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||; params (n, lam)."""
-    w0, w1, w2, w3, J = _one_lane(x)
+    w0, w1, w2, w3, J = _one_lane()
     _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J, True)
     return J[0]
 
@@ -620,30 +615,31 @@ def _formation_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J):
 @njit(**_OPTS)
 def formation_cost(x, targets, params):
     """Formation: ||x_1 - p_1||^2 + sum_{i>=2} ||x_i - x_1 - (p_i - p_1)||^2 (offsets from robot 1); params (n,)."""
-    w0, w1, w2, w3, J = _one_lane(x)
+    w0, w1, w2, w3, J = _one_lane()
     _formation_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J)
     return J[0]
 
 
-#: Task family name -> hand-written kernel cost (signature :data:`COST_SIGNATURE`).
-KERNEL_COSTS = {
-    "consensus": consensus_cost,
-    "role-assignment": role_assignment_cost,
-    "role-assignment-as-printed": role_assignment_as_printed_cost,
-    "formation": formation_cost,
-}
-#: Costs the kernel calls directly (inlined) instead of through its function-pointer
-#: argument, by code (a pointer call costs about a fifth of a consensus step); the rest
-#: of :data:`KERNEL_COSTS` and the expression costs go through the pointer.
+class KernelCost(NamedTuple):
+    """A built-in family's cost in the kernel: its ``code`` (the kernel calls that cost inlined,
+    over its lanes: a pointer call costs about a fifth of a consensus step), the one-run njit
+    ``cost`` (signature :data:`COST_SIGNATURE`; the kernel's function-pointer argument, unused
+    for these), and ``params(task)``, the numbers it reads."""
+
+    code: int
+    cost: Any
+    params: Callable
+
+
 CONSENSUS_CODE, ROLE_ASSIGNMENT_CODE, ROLE_ASSIGNMENT_AS_PRINTED_CODE, FORMATION_CODE = 1, 2, 3, 4
-INLINED_COSTS = {"consensus": CONSENSUS_CODE, "role-assignment": ROLE_ASSIGNMENT_CODE,
-                 "role-assignment-as-printed": ROLE_ASSIGNMENT_AS_PRINTED_CODE, "formation": FORMATION_CODE}
-#: Task family name -> ``params`` of its kernel cost, from the task.
-KERNEL_COST_PARAMS = {
-    "consensus": lambda task: np.zeros(0),
-    "role-assignment": lambda task: np.array([float(task.n), float(task.params["lam"])]),
-    "role-assignment-as-printed": lambda task: np.array([float(task.n), float(task.params["lam"])]),
-    "formation": lambda task: np.array([float(task.n)]),
+#: Task family name -> its :class:`KernelCost`; an expression task's cost (code 0) goes through the pointer.
+KERNEL_COSTS = {
+    "consensus": KernelCost(CONSENSUS_CODE, consensus_cost, lambda task: np.zeros(0)),
+    "role-assignment": KernelCost(ROLE_ASSIGNMENT_CODE, role_assignment_cost,
+                                  lambda task: np.array([float(task.n), float(task.params["lam"])])),
+    "role-assignment-as-printed": KernelCost(ROLE_ASSIGNMENT_AS_PRINTED_CODE, role_assignment_as_printed_cost,
+                                             lambda task: np.array([float(task.n), float(task.params["lam"])])),
+    "formation": KernelCost(FORMATION_CODE, formation_cost, lambda task: np.array([float(task.n)])),
 }
 
 # ---------------------------------------------------------------- components
@@ -699,9 +695,9 @@ def kernel_cost(task):
     family = task_family(task)
     if family in KERNEL_COSTS:
         targets = np.array(task.targets, dtype=float).reshape(-1)  # a writable flat copy
-        cost = KERNEL_COSTS[family]
-        cost.compile(COST_SIGNATURE)  # on first use only (loads from the cache): start-up pays for one cost
-        return cost, targets, KERNEL_COST_PARAMS[family](task)
+        entry = KERNEL_COSTS[family]
+        entry.cost.compile(COST_SIGNATURE)  # on first use only (loads from the cache): start-up pays for one cost
+        return entry.cost, targets, entry.params(task)
     return _expression_cost(task), np.zeros(0), np.zeros(0)
 
 
@@ -758,6 +754,21 @@ _KERNEL_SIGNATURE = types.void(
     types.uint64[:, ::1], types.uint64[:, ::1], types.int64[:, ::1], types.float64[::1],  # streams, status, J
     types.float64[:, ::1], types.float64[:, ::1], types.int64[::1], types.float64[:, :, ::1],  # records
 )
+
+
+@njit(inline="always", **_OPTS)
+def _gamma(d, e):
+    """Eq. (7)'s elementwise gamma: d clipped to [-e, e] (NaN stays NaN)."""
+    clipped = e if d > e else d
+    return -e if d < -e else clipped
+
+
+@njit(inline="always", **_OPTS)
+def _move(xs, inside, j, g, u, lim):
+    """x(k+1) = x(k) + u at element j (eq. (1)); lane g stays inside while |x_j| <= lim."""
+    xn = xs[j] + u
+    xs[j] = xn
+    inside[g] &= np.int64(abs(xn) <= lim)
 
 
 @njit(inline="always", **_OPTS)
@@ -938,9 +949,7 @@ def _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, 
                             b1[j] = beta
                             u = c * beta
                             b2[j] = u
-                            xn = xs[j] + u
-                            xs[j] = xn
-                            inside[_u(g)] &= np.int64(abs(xn) <= lim)
+                            _move(xs, inside, j, _u(g), u, lim)
             else:
                 for g in range(L):
                     if live[g]:
@@ -950,9 +959,7 @@ def _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, 
                         j = _u(i * L + g)
                         u = c * b1[j]
                         b2[j] = u
-                        xn = xs[j] + u
-                        xs[j] = xn
-                        inside[_u(g)] &= np.int64(abs(xn) <= lim)
+                        _move(xs, inside, j, _u(g), u, lim)
             for g in range(L):
                 y3[_u(g)] = y[_u(g)]
             continue
@@ -978,10 +985,8 @@ def _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, 
                     for g in range(L):
                         j = _u(i * L + g)
                         d = (1.0 / b1[j]) * t[_u(g)] * a
-                        xn = xs[j] + (-b2[j] - d * w1[_u(g)])
-                        xs[j] = xn
-                        inside[_u(g)] &= np.int64(abs(xn) <= lim)
-        elif limit == LIMIT_ELEMENTWISE and bernoulli:
+                        _move(xs, inside, j, _u(g), -b2[j] - d * w1[_u(g)], lim)
+        elif bernoulli:
             # beta = +-1: (1/beta) s a = ((+-1) s) a = +-(s a) exactly, one product per element
             for g in range(L):
                 w1[_u(g)] = t[_u(g)] * a
@@ -989,39 +994,19 @@ def _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, 
                 for g in range(L):
                     j = _u(i * L + g)
                     d = b1[j] * w1[_u(g)]
-                    sat[_u(g)] |= np.int64(abs(d) > e)
-                    gd = e if d > e else d
-                    gd = -e if d < -e else gd
-                    xn = xs[j] + (-b2[j] - gd)
-                    xs[j] = xn
-                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
-        elif limit == LIMIT_ELEMENTWISE:  # gamma, eq. (7): clip to [-e, e] (NaN stays NaN)
-            for i in range(m):
-                for g in range(L):
-                    j = _u(i * L + g)
-                    d = (1.0 / b1[j]) * t[_u(g)] * a
-                    sat[_u(g)] |= np.int64(abs(d) > e)
-                    gd = e if d > e else d
-                    gd = -e if d < -e else gd
-                    xn = xs[j] + (-b2[j] - gd)
-                    xs[j] = xn
-                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
-        elif bernoulli:  # as above: +-(s a) exactly
-            for g in range(L):
-                w1[_u(g)] = t[_u(g)] * a
-            for i in range(m):
-                for g in range(L):
-                    j = _u(i * L + g)
-                    xn = xs[j] + (-b2[j] - b1[j] * w1[_u(g)])
-                    xs[j] = xn
-                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
+                    if limit == LIMIT_ELEMENTWISE:
+                        sat[_u(g)] |= np.int64(abs(d) > e)
+                        d = _gamma(d, e)
+                    _move(xs, inside, j, _u(g), -b2[j] - d, lim)
         else:
             for i in range(m):
                 for g in range(L):
                     j = _u(i * L + g)
-                    xn = xs[j] + (-b2[j] - (1.0 / b1[j]) * t[_u(g)] * a)
-                    xs[j] = xn
-                    inside[_u(g)] &= np.int64(abs(xn) <= lim)
+                    d = (1.0 / b1[j]) * t[_u(g)] * a
+                    if limit == LIMIT_ELEMENTWISE:
+                        sat[_u(g)] |= np.int64(abs(d) > e)
+                        d = _gamma(d, e)
+                    _move(xs, inside, j, _u(g), -b2[j] - d, lim)
         for g in range(L):
             nodd[_u(g)] += 1
             nsat[_u(g)] += sat[_u(g)]
@@ -1073,7 +1058,8 @@ def _options(cfg):
     fb = cfg.feedback
     law = cfg.perturbation
     ints = np.zeros(15, dtype=np.int64)
-    ints[I_COST_CODE] = INLINED_COSTS.get(task_family(cfg.task), 0)
+    built_in = KERNEL_COSTS.get(task_family(cfg.task))
+    ints[I_COST_CODE] = 0 if built_in is None else built_in.code
     ints[I_LIMIT] = limit
     ints[I_FEEDBACK] = KERNEL_FEEDBACKS[fb.name]
     ints[I_LAW] = KERNEL_PERTURBATIONS[law.name]

@@ -80,12 +80,11 @@ EQ13_NOTE = (
 def component_keywords() -> dict:
     """``{keyword name: (Keyword, [owner names])}`` over every registered controller and feedback."""
     out: dict = {}
-    for kind, registry in (("controller", CONTROLLERS), ("feedback", FEEDBACKS)):
+    for registry in (CONTROLLERS, FEEDBACKS):
         for spec in registry.values():
             for kw in spec.keywords:
-                entry = out.setdefault(kw.name, (kw, kind, []))
-                entry[2].append(spec.name)
-    return {name: (kw, owners) for name, (kw, kind, owners) in out.items()}
+                out.setdefault(kw.name, (kw, []))[1].append(spec.name)
+    return out
 
 
 def _owner_text(name: str) -> str:
@@ -219,6 +218,15 @@ class Estimate(NamedTuple):
         return self.work / WORK_PER_SECOND
 
 
+#: The numpy engine's blocks (:mod:`bcast.sim.engine`), counted by :func:`estimate_simulation`:
+#: elements per state array in one block of runs (bounds the temporaries),
+BLOCK_ELEMENTS = 2**15
+#: bytes of pre-drawn perturbations held per block,
+DRAW_BUFFER_BYTES = 64 * 2**20
+#: and most even steps drawn at once.
+MAX_DRAW_CHUNK = 512
+
+
 def state_work(task) -> int:
     """Elements one evaluation of J at one state touches: the family's ``state_work(N, n)``, else N*n."""
     rule = getattr(getattr(task, "family", None), "state_work", None)
@@ -253,8 +261,8 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
     """
     R, K, m = int(runs), int(iters), int(task.N * task.n)
     work_per_state = state_work(task)
-    block = max(1, min(R, 2**15 // max(1, m)))
-    draw_chunk = max(1, min(512, (64 * 2**20) // (8 * block * m)))
+    block = max(1, min(R, BLOCK_ELEMENTS // max(1, m)))
+    draw_chunk = max(1, min(MAX_DRAW_CHUNK, DRAW_BUFFER_BYTES // (8 * block * m)))
     targets = getattr(task, "targets", None) is not None
     parts = {
         "results": R * (8 * m + 42),

@@ -242,7 +242,7 @@ def task_set(task) -> Candidate:
 # ---------------------------------------------------------------- scores
 
 
-def censored_times(times, iters: int) -> np.ndarray:
+def censored_times(times) -> np.ndarray:
     """Convergence times as floats with never (-1) as +inf."""
     times = np.asarray(times)
     return np.where(times >= 0, times, np.inf).astype(float)
@@ -250,14 +250,14 @@ def censored_times(times, iters: int) -> np.ndarray:
 
 def score(times, iters: int) -> tuple:
     """(median over all runs with never = inf, mean with never = iters + 1): lower is better."""
-    all_runs = censored_times(times, iters)
+    all_runs = censored_times(times)
     return stats.median(all_runs), float(np.where(np.isfinite(all_runs), all_runs, iters + 1).mean())
 
 
 def figures(times, divergence_step, final_cost, iters: int) -> dict:
     """The reported figures of one gain set's runs (intervals: :data:`bcast.sim.stats.METHODS`)."""
     times = np.asarray(times)
-    all_runs = censored_times(times, iters)
+    all_runs = censored_times(times)
     done = times[times >= 0].astype(float)
     diverged = np.asarray(divergence_step) >= 0
     final = np.asarray(final_cost)[~diverged]
@@ -480,7 +480,7 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
              "candidates": len(kept) + len(excluded),
              "excluded_by_c4": [{"name": c.name, "c4": c4_of(c.gains).verdict} for c in excluded]}
     budget_info = {"run_budget": run_budget, "used": used, "search": used - 3 * final_runs, "final_runs_per_set": final_runs,
-                   "paired": _paired(paired, iters)}
+                   "paired": _paired(paired)}
     execution = {**chunk_stats, "seconds": round(time.perf_counter() - started, 2),
                  "executor": result.execution["executor"]}
     return DesignResult(task, settings, calibration, space, rungs, best, comparison, budget_info, execution)
@@ -502,9 +502,9 @@ def _count(total: dict, execution: dict) -> None:
         total[key] += execution[key]
 
 
-def _paired(times, iters) -> dict:
+def _paired(times) -> dict:
     """On the same final-evaluation runs: how often the design converged strictly earlier than each other set."""
-    t = censored_times(times, iters)
+    t = censored_times(times)
     out = {}
     for c, name in ((1, "task"), (2, "spall")):
         out[f"design_earlier_than_{name}"] = int((t[0] < t[c]).sum())

@@ -38,19 +38,14 @@ import sys
 import numpy as np
 
 from bcast.errors import InputError
-from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, simulator
+# the block sizes live beside the estimate that counts them
+from bcast.sim.config import BLOCK_ELEMENTS, DEFAULT_BOUND, DEFAULT_RADIUS, DRAW_BUFFER_BYTES, MAX_DRAW_CHUNK, simulator
 from bcast.sim.progress import ProgressBar
 from bcast.sim.metrics import assignment_success
 from bcast.sim.result import SimulationResult
 
 __all__ = ["simulate", "run_config", "resolve_backend", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
 
-#: Elements per state array in one block of runs (bounds the temporaries).
-BLOCK_ELEMENTS = 2**15
-#: Bytes of pre-drawn perturbations held per block.
-DRAW_BUFFER_BYTES = 64 * 2**20
-#: Most even steps drawn at once.
-MAX_DRAW_CHUNK = 512
 #: Steps of cost / ahat buffered before writing them (runs-major) to the result.
 RECORD_CHUNK = 256
 

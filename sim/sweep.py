@@ -18,10 +18,11 @@ cells) x (a range of runs), each meant to take about :data:`CHUNK_TARGET_SECONDS
 2-core machine (never the current machine's speed, so the same arguments always
 give the same chunks and the same store keys):
 
-    seconds(cells, runs) = cells * iters * (STEP_SECONDS + runs * N * n * w * ELEMENT_SECONDS)
+    seconds(cells, runs) = cells * iters * (STEP_SECONDS + runs * W * ELEMENT_SECONDS)
 
-with w = N for the role-assignment tasks (their J multiplies over all targets)
-and w = 1 otherwise.  Runs per chunk: the most that fit in the target (at least
+with W = :func:`bcast.sim.config.state_work`, the elements one evaluation of J
+touches (N n, and N N n for role assignment, whose J multiplies over all
+targets).  Runs per chunk: the most that fit in the target (at least
 1, at most the cell's runs), then evened out over the pieces.  When a whole
 cell takes less than :data:`CHUNK_MIN_SECONDS`, a chunk holds as many
 consecutive cells as fit in the target.  Steps are never split, so with very
@@ -73,6 +74,7 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
 from bcast.sim import stats
+from bcast.sim.config import state_work
 from bcast.sim.sweep_grid import GAIN_KEYS, MAX_CELLS, Axis, build_cells, cell_count, decimal_text, parse_fixed, \
     parse_grid, read_gain_sets
 
@@ -339,17 +341,14 @@ class SweepSpec:
 
 
 CHUNK_RULE = (f"runs per chunk = most that fit in {CHUNK_TARGET_SECONDS} s by the model iters*({STEP_SECONDS:g} + "
-              f"runs*N*n*w*{ELEMENT_SECONDS:g}) s (w = N for role assignment, else 1), evened out; cells cheaper "
+              f"runs*W*{ELEMENT_SECONDS:g}) s (W = the elements one J evaluation touches: N*n, N*N*n for role "
+              f"assignment), evened out; cells cheaper "
               f"than {CHUNK_MIN_SECONDS} s grouped up to {CHUNK_TARGET_SECONDS} s")
-
-
-def _element_weight(task) -> int:
-    return int(task.N) if str(task.name).startswith("role-assignment") else 1
 
 
 def cell_seconds(task, iters: int, runs: int) -> float:
     """The cost model's seconds for one cell of ``runs`` runs (module docstring)."""
-    return iters * (STEP_SECONDS + runs * task.N * task.n * _element_weight(task) * ELEMENT_SECONDS)
+    return iters * (STEP_SECONDS + runs * state_work(task) * ELEMENT_SECONDS)
 
 
 def plan_chunks(task, n_cells: int, runs: int, iters: int, first_run: int = 0,
@@ -358,7 +357,7 @@ def plan_chunks(task, n_cells: int, runs: int, iters: int, first_run: int = 0,
 
     More than ``max_chunks`` chunks is an InputError (raised before they are built).
     """
-    per_run = iters * task.N * task.n * _element_weight(task) * ELEMENT_SECONDS
+    per_run = iters * state_work(task) * ELEMENT_SECONDS
     fixed = iters * STEP_SECONDS
     if chunk_runs is not None:
         per = max(1, min(runs, int(chunk_runs)))

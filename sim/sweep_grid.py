@@ -162,10 +162,6 @@ def _keyword_value(kw, raw, where: str):
         raise InputError(f"{where}: {exc}") from None
 
 
-def _known_keys() -> str:
-    return ", ".join(axis_order())
-
-
 # ---------------------------------------------------------------- grid text
 
 

@@ -142,7 +142,7 @@ def test_kernel_registries_cover_every_registered_component():
     assert set(LIMITS.names) == set(compiled.KERNEL_LIMITS)
     assert set(FEEDBACKS.names) == set(compiled.KERNEL_FEEDBACKS)
     assert set(PERTURBATION_NAMES) == set(compiled.KERNEL_PERTURBATIONS)
-    assert set(TASK_NAMES) == set(compiled.KERNEL_COSTS) == set(compiled.KERNEL_COST_PARAMS)
+    assert set(TASK_NAMES) == set(compiled.KERNEL_COSTS)
 
 
 def test_auto_uses_numba_and_says_so():
