@@ -212,7 +212,10 @@ def test_eq20_first_inequality_artefact_and_real_violation():
     assert result.verdict != "fails" and "rounding artefacts" in result.detail
     _, real = _swamped(-0.25)  # ahat = a = 1 < c e / |Delta J| = 2
     result = _check("eq20", task, UNIT_GAINS, 1.0, samples=[real])
-    check = _assert_verified(result)
+    # the proof's termwise step fails, certified; the printed inequality of (infinite) sums is not refuted
+    assert result.verdict == "unknown", result.detail
+    termwise = next(sub for sub in result.checks if sub.name == "termwise_first_inequality")
+    check = _assert_verified(termwise)
     assert check["ahat"]["exact"] == "1" and check["rhs_c_e_over_abs_Delta_J"]["exact"] == "2"
 
 

@@ -1,7 +1,10 @@
 """Eq. (20): sum ahat(2k) >= sum c e / |Delta J| >= sum e (n delta_0 + c n^2 omega_0^2 / 2)^{-1} = oo.
 
-The first inequality is reversed at unsaturated steps (ahat = min(a, c e / |Delta J|));
-the conclusion fails outright when sum a < oo (C4), since ahat <= a.
+The proof compares the sums term by term, and that step is false at unsaturated steps
+(ahat = min(a, c e / |Delta J|) < c e / |Delta J|): a failing sub-check with a re-verified
+witness.  The printed inequality is one of infinite sums, though, which both sides being
+infinite satisfies, so a termwise reversal alone leaves the claim ``unknown``; the claim
+fails outright when sum a < oo (C4), since ahat <= a.
 """
 from __future__ import annotations
 
@@ -84,19 +87,21 @@ def check(evidence) -> Verdict:
         + (" in floating point (not re-verified: the bound is proved)" if c_bad else "")
         + f". Conclusion: {conclusion}",
     )
-    parts = []
+    parts, checks = [], []
     witness = None
     verdict = "unknown"
     if found:
         sample, m, _, check_ = found
         with np.errstate(all="ignore"):  # the float Delta J may be 0 where the exact one is not
             bound = sample.c_even[m] * e / abs(sample.delta_J[m])
-        witness = element_witness(sample, m, None, c_e_over_abs_Delta_J=bound)
-        witness["verification"] = check_
-        verdict = "fails"
-        parts.append(f"the first inequality is reversed at unsaturated steps: ahat = min(a, c e/|Delta J|) <= "
-                     f"c e/|Delta J|, strictly when |Delta J| < c e / a ({violated} of {checked} sampled pairs in "
-                     "floating point; the witness re-verified at exact inputs)")
+        termwise = element_witness(sample, m, None, c_e_over_abs_Delta_J=bound)
+        termwise["verification"] = check_
+        text = (f"the proof's termwise step ahat(2k) >= c e/|Delta J| is false at unsaturated steps: ahat = "
+                f"min(a, c e/|Delta J|) < c e/|Delta J| when |Delta J| < c e / a ({violated} of {checked} sampled "
+                "pairs in floating point; the witness re-verified at exact inputs)")
+        checks.append(Verdict("termwise_first_inequality", "fails", "counterexample, re-verified at exact inputs",
+                              text, witness=termwise))
+        parts.append(text + "; the sums themselves may both be infinite, so that alone does not refute eq. (20)")
     elif violated:
         parts.append(f"the first inequality: {first.float_note('are reversed')}")
     else:
@@ -108,10 +113,8 @@ def check(evidence) -> Verdict:
         bound = f" = {closed[0]:.6g}" if closed else ""
         parts.append(f"the conclusion sum ahat = oo is false: ahat <= a gives sum_k ahat(k) <= sum_k a(k){bound} < oo "
                      f"for every realisation (C4: {sum_a.detail})")
-        if witness is None:
-            witness = {"proof": "sum_k ahat(k) <= sum_k a(k) < oo", "sum_k_a(k)": closed[0] if closed else None,
-                       "c4_sum_a_diverges": sum_a.to_dict(),
-                       "verification": derived_sum_verification(*derived)}
+        witness = {"proof": "sum_k ahat(k) <= sum_k a(k) < oo", "sum_k_a(k)": closed[0] if closed else None,
+                   "c4_sum_a_diverges": sum_a.to_dict(), "verification": derived_sum_verification(*derived)}
     elif sum_a is not None and sum_a.verdict == "fails":
         parts.append(f"C4's sum a < oo ({sum_a.detail}), but ahat <= a needs a > 0, and C4's a_positive is "
                      f"{getattr(a_pos, 'verdict', 'not reported')}")
@@ -120,8 +123,8 @@ def check(evidence) -> Verdict:
                      "which a simulation cannot prove")
     if not found and verdict != "fails":
         parts.append("eq. (19), used for the second inequality, is checked separately")
-    return Verdict(NAME, verdict, "counterexample / closed form (C4)", "; ".join(parts),
-                   witness=witness, corrected=fixed, statement=STATEMENT, data=data)
+    return Verdict(NAME, verdict, "closed form (C4); the proof's termwise step by counterexample", "; ".join(parts),
+                   checks=tuple(checks), witness=witness, corrected=fixed, statement=STATEMENT, data=data)
 
 
 CLAIM = Claim(NAME, WHERE, STATEMENT, check)
