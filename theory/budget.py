@@ -104,10 +104,6 @@ class Budget(NamedTuple):
         """Every time limit multiplied by ``factor`` (the precision cap unchanged)."""
         return self._replace(**{step: getattr(self, step) * factor for step in STEPS})
 
-    def describe(self) -> dict:
-        """The limits as a JSON-friendly dict."""
-        return dict(self._asdict())
-
 
 #: The step kinds of a :class:`Budget`, each with its own time limit.
 STEPS = ("parse", "simplify", "solve", "derivative", "interval", "series", "sympy", "condition")

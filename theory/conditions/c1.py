@@ -172,11 +172,6 @@ def _nonsmooth_names(expr) -> list:
     return sorted({type(a).__name__ for a in expr.atoms(*_NONSMOOTH)})
 
 
-def _only_entire(expr) -> bool:
-    functions = expr.atoms(sympy.Function)
-    return all(isinstance(f, _ENTIRE) for f in functions)
-
-
 def _witness_text(task, witness) -> str:
     where = point_text(task, witness["singular_point"]) if "singular_point" in witness else ""
     kind = witness["kind"]

@@ -28,6 +28,7 @@ from fractions import Fraction
 import numpy as np
 import sympy
 
+from bcast.theory.conditions.exact import exact_sign
 from bcast.theory.conditions.series import bertrand_comparison
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
@@ -185,7 +186,7 @@ def _symbolic_paired(name, expr, schedule):
     for k0 in candidates[:20]:
         k0 = int(k0)
         exact, _ = guarded(lambda: _exact_value(expr, k0) - _exact_value(expr, k0 + 1))
-        if exact is not None and exact.is_zero is False:
+        if exact is not None and exact_sign(exact) in (-1, 1):  # decided exactly or rigorously, never by evalf
             return Verdict(
                 check, "fails", method, f"{name}({k0}) != {name}({k0 + 1}) (exact)",
                 witness={"k": k0, f"{name}(k)": str(_exact_value(expr, k0)), f"{name}(k+1)": str(_exact_value(expr, k0 + 1))},
@@ -209,7 +210,7 @@ def _symbolic_positive(name, expr, schedule):
     for k0 in candidates[:20]:
         k0 = int(k0)
         exact, _ = guarded(_exact_value, expr, k0)
-        if exact is not None and (exact.is_positive is False or exact.has(sympy.zoo, sympy.nan)):
+        if exact is not None and (exact.has(sympy.zoo, sympy.nan) or exact_sign(exact) in (-1, 0)):
             return Verdict(
                 check, "fails", "exact evaluation", f"{name}({k0}) = {exact} is not > 0",
                 witness={"k": k0, "value": str(exact)},
@@ -239,7 +240,7 @@ def _symbolic_to_zero(name, expr):
         if all(value == 0 for value in limits):
             return Verdict(check, "holds", "sympy limit", f"{name}(2j) -> 0 and {name}(2j+1) -> 0 as j -> oo")
         for value in limits:
-            if value.is_number and value.is_finite is not None and (value.is_infinite or value.is_zero is False):
+            if value.is_number and value.is_finite is not None and (value.is_infinite or exact_sign(value) in (-1, 1)):
                 if not value.has(sympy.AccumBounds):
                     return Verdict(
                         check, "fails", "sympy limit", f"a parity subsequence of {name}(k) tends to {value}, not 0",

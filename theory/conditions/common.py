@@ -39,7 +39,7 @@ def with_expression(task, expr):
     import copy
 
     twin = copy.copy(task)
-    for cached in ("symbolic_gradient", "symbolic_hessian", "compiled"):
+    for cached in ("symbolic_gradient", "symbolic_hessian", "compiled", "_simplified"):
         twin.__dict__.pop(cached, None)
     twin.__dict__["expr"] = expr
     return twin
@@ -52,10 +52,19 @@ def simplified_task(task):
 
     from bcast.theory.conditions.sympy_guard import guarded
 
+    known = task.__dict__.get("_simplified")  # C1 and C3 both ask: simplify J once per task
+    if known is not None:
+        return known
     expr, symbols = task.expr, task.symbols
     if is_polynomial(expr, symbols) or sympy.count_ops(expr) > SIMPLIFY_MAX_OPS:
         return task, ""
     simple, _ = guarded(sympy.simplify, expr)
-    if simple is None or not is_polynomial(simple, symbols):
+    if simple is None:  # out of budget: not remembered, a larger budget may succeed
         return task, ""
-    return with_expression(task, sympy.expand(simple)), f"J = {sympy.sstr(sympy.expand(simple))[:80]} exactly (sympy simplify)"
+    if not is_polynomial(simple, symbols):
+        result = (task, "")
+    else:
+        result = (with_expression(task, sympy.expand(simple)),
+                  f"J = {sympy.sstr(sympy.expand(simple))[:80]} exactly (sympy simplify)")
+    task.__dict__["_simplified"] = result  # a frozen dataclass: the cache goes where cached_property's do
+    return result

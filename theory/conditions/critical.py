@@ -28,6 +28,7 @@ Anything else leaves ``complete=False`` (the caller then says "unknown").
 """
 from __future__ import annotations
 
+import functools
 import itertools
 from typing import NamedTuple
 
@@ -132,12 +133,19 @@ def _shape_position(basis, symbols, u):
     return solved, sympy.Poly(univariate[0], u)
 
 
+@functools.lru_cache(maxsize=16)
+def _lex_basis(polys: tuple, order: tuple):
+    """The lex Groebner basis of ``polys`` for the variable ``order`` (cached: :func:`real_zeros`
+    and :func:`_radical_generators` ask for the same one)."""
+    return sympy.groebner(list(polys), *order, order="lex")
+
+
 def _radical_generators(polys, symbols):
     """``polys`` plus the square-free part of each variable's eliminant (Seidenberg: a radical ideal, same zeros)."""
     extra = []
     for s in symbols:
         others = [t for t in symbols if t != s]
-        basis, _ = guarded(lambda: sympy.groebner(polys, *others, s, order="lex"))
+        basis, _ = guarded(lambda: _lex_basis(tuple(polys), (*others, s)))
         if basis is None:
             return None
         univariate = [e for e in basis.exprs if e.free_symbols <= {s}]
@@ -367,7 +375,7 @@ def real_zeros(polys, symbols, *, depth: int = 0) -> RealZeros:
     if max(degrees) <= 1:
         result, error = guarded(_linear, polys, symbols)
         return result if result is not None else INCOMPLETE(error)
-    basis, error = guarded(lambda: sympy.groebner(polys, *symbols, order="lex"))
+    basis, error = guarded(lambda: _lex_basis(tuple(polys), tuple(symbols)))
     if basis is None:
         return INCOMPLETE(f"Groebner basis: {error}")
     if list(basis.exprs) == [1]:
@@ -383,17 +391,3 @@ def real_zeros(polys, symbols, *, depth: int = 0) -> RealZeros:
     if found is not None:
         return found
     return INCOMPLETE("the real zero set was not decided exactly (no certified decomposition)")
-
-
-def is_real_point(point) -> bool | None:
-    """True when every coordinate is exactly real (rationals, real roots and polynomials in them)."""
-    for v in point:
-        if v.is_Rational:
-            continue
-        re, im = sympy.expand_complex(v).as_real_imag()
-        sign = exact_sign(im)
-        if sign is None:
-            return None
-        if sign != 0:
-            return False
-    return True

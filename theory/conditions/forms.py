@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import sympy
 
-from bcast.theory.conditions.exact import Definiteness, definiteness
+from bcast.theory.conditions.exact import Definiteness, definiteness, exact_sign
 from bcast.theory.conditions.sympy_guard import guarded
 
 __all__ = ["FormTerm", "FormSum", "form_sum"]
@@ -203,7 +203,7 @@ def _increasing_at(g, level):
     if beyond is not True:
         return None
     at, _ = guarded(lambda: sympy.simplify(slope.xreplace({_U: level})))
-    if at is None or not (at.is_number and at.is_finite and at.is_nonnegative):
+    if at is None or not (at.is_number and at.is_finite and exact_sign(at) in (0, 1)):
         return None
     second, _ = guarded(lambda: sympy.simplify(sympy.diff(g, _U, 2).xreplace({_U: level})))
     return at if (second is not None and second.is_number and second.is_finite) else None

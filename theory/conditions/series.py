@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import sympy
 
+from bcast.theory.conditions.exact import exact_sign
 from bcast.theory.conditions.sympy_guard import guarded
 
 __all__ = ["bertrand_comparison"]
@@ -72,7 +73,7 @@ def bertrand_comparison(term, j, *, nonnegative: bool):
         return text if value.is_Integer else f"({text})"
 
     series = f"sum j^-{power(p)}" + (f" (log j)^-{power(q)}" if q != 0 else "")
-    if ratio is not None and ratio.is_finite and ratio.is_positive:
+    if ratio is not None and ratio.is_finite and exact_sign(ratio) == 1:  # L > 0 decided rigorously
         verdict = "converges" if converges else "diverges"
         return converges, (f"limit comparison with the Bertrand series {series} ({_exponent('p', p)}, "
                            f"{_exponent('q', q)}): |t| j^p (log j)^q -> L = {sympy.sstr(ratio)} in (0, oo); "

@@ -2,16 +2,15 @@
 
 The singular sets of J are read from its expression (:func:`singular_bases`:
 bases of negative or fractional powers, log arguments, poles of tan); a point
-on such a set is located exactly where possible (:func:`zero_point`), and a
-blow-up of the Hessian is verified along a sequence approaching it
-(:func:`singularity_witness`) or along a ray to infinity
-(:func:`infinity_witness`).  The Hessian along the sequences comes from central
+on such a set is located where possible (:func:`zero_point`; the certified
+witnesses are :mod:`bcast.theory.conditions.c1_witness`'s), and the Hessian's
+growth is searched along a sequence approaching it (:func:`approach`) or along a
+ray to infinity (:func:`infinity_witness`).  The Hessian along the sequences comes from central
 differences of the compiled gradient (:func:`fd_hessian_max`); growth means a
 factor :data:`GROWTH_RATIO` per step of the sequence (:func:`grows`).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import sympy
@@ -27,9 +26,7 @@ __all__ = [
     "singular_bases",
     "linear_parts",
     "zero_point",
-    "singularity_witness",
     "infinity_witness",
-    "singular_search",
 ]
 
 GROWTH_RATIO = 3.0  # a Hessian "grows" when it gains at least this factor per decade of t
@@ -175,47 +172,6 @@ def approach(task, x_s, box, rng, ts):
     return None
 
 
-def singularity_witness(task, u, kind, box, rng):
-    """A verified blow-up of the Hessian approaching {u = 0}, as a witness dict, or None."""
-    symbols = task.symbols
-    reference = np.asarray(task.x0, float).ravel()
-    if box is not None:
-        reference = np.clip(reference, box[0], box[1])
-    found = zero_point(u, symbols, reference, box)
-    if found is None:
-        return None
-    x_s, exact = found
-    scale = max(1.0, float(np.max(np.abs(x_s))))
-    ts = scale * 10.0 ** -np.arange(2, 6)
-    found = approach(task, x_s, box, rng, ts)
-    if found is None:
-        return None
-    points, d = found
-    with np.errstate(all="ignore"):
-        costs = np.asarray(task.cost(points.reshape(-1, task.N, task.n)), dtype=float)
-        cost_at = float(np.asarray(task.cost(x_s.reshape(task.N, task.n))))
-    hmax = fd_hessian_max(task, (points, ts * FD_REL_STEP))
-    witness = {
-        "kind": "singularity",
-        "singular_set": f"{sympy.sstr(u)} = 0",
-        "singular_point": floats(x_s),
-        "singular_point_exact": exact,
-        "J_at_singular_point": cost_at if math.isfinite(cost_at) else str(cost_at),
-        "direction": floats(d),
-        "t": floats(ts),
-        "points": [floats(p) for p in points],
-        "J": floats(costs),
-        "hessian_max_abs_entry": floats(hmax),
-        "hessian_method": "central differences of the compiled gradient, step 1e-3 t",
-    }
-    if np.any(np.isnan(costs)):
-        witness["kind"] = "undefined"
-        return witness
-    if np.all(np.isfinite(costs)) and grows(hmax):
-        return witness
-    return None
-
-
 def infinity_witness(task, rng):
     """Hessian growth along t v, t = 10, 100, 1000 (scaled by |x0|), as a witness dict, or None."""
     m = task.N * task.n
@@ -240,17 +196,3 @@ def infinity_witness(task, rng):
                 "hessian_method": "central differences of the compiled gradient, step 1e-6 |x|",
             }
     return None
-
-
-def singular_search(task, bases, box, rng):
-    """Verified singular witnesses, at most one per kind (pole, branch)."""
-    witnesses = {}
-    for u, kind in bases[:40]:
-        if kind in witnesses:
-            continue
-        witness = singularity_witness(task, u, kind, box, rng)
-        if witness is not None:
-            witnesses[kind] = witness
-        if len(witnesses) == 2:
-            break
-    return list(witnesses.values())

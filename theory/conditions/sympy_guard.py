@@ -18,13 +18,9 @@ caller only says which step it runs:
 """
 from __future__ import annotations
 
-from bcast.theory.budget import DEFAULT_STEP_SECONDS, STEPS, Timeout, current_budget, time_limit
+from bcast.theory.budget import STEPS, Timeout, current_budget, time_limit
 
-__all__ = ["SYMPY_TIMEOUT", "STEPS", "Timeout", "time_limit", "guarded", "within_budget"]
-
-#: Seconds a guarded sympy step may take under the default budget (each step kind has its own
-#: limit in :class:`bcast.theory.budget.Budget`; this is the default of every one of them).
-SYMPY_TIMEOUT = DEFAULT_STEP_SECONDS
+__all__ = ["STEPS", "Timeout", "time_limit", "guarded", "within_budget"]
 
 
 def guarded(function, *args, step: str = "sympy"):
