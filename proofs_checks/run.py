@@ -9,18 +9,17 @@ from __future__ import annotations
 from bcast.proofs_checks.claims import CLAIMS
 from bcast.proofs_checks.evidence import ProofEvidence
 
-__all__ = ["check_proofs", "to_json"]
+__all__ = ["PROOF_DEFAULTS", "check_proofs"]
+
+#: The simulated evidence's size and seed when not given (``bcast proofs`` and ``bcast.proofs`` read it).
+PROOF_DEFAULTS = {"runs": 4, "iters": 2000, "seed": 0}
 
 
-def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000, seed=0) -> dict:
+def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=PROOF_DEFAULTS["runs"],
+                 iters=PROOF_DEFAULTS["iters"], seed=PROOF_DEFAULTS["seed"]) -> dict:
     """``{claim name: Verdict}`` for every claim of :data:`bcast.proofs_checks.claims.CLAIMS`, in its order.
 
     Bad input (e <= 0, iters < 2, bad gains or perturbation) raises :class:`bcast.errors.InputError`.
     """
     evidence = ProofEvidence(task, gains, e, perturbation, runs=runs, iters=iters, seed=seed)
     return {claim.name: claim.check(evidence) for claim in CLAIMS.values()}
-
-
-def to_json(results: dict) -> dict:
-    """The CLI's JSON object: ``{"claims": {name: Verdict.to_dict()}}``."""
-    return {"claims": {name: result.to_dict() for name, result in results.items()}}

@@ -14,7 +14,14 @@ def _parser_with(func):
     return parser
 
 
-@pytest.mark.parametrize("argv", [["no-such-command"], ["check", "--no-such-flag"], []])
+@pytest.mark.parametrize("argv", [
+    ["no-such-command"], ["check", "--no-such-flag"], [],
+    # options that mean nothing without another are refused, never ignored
+    ["check", "--task", "consensus", "--runs", "5"], ["check", "--task", "consensus", "--backend", "numpy"],
+    ["proofs", "--task", "consensus", "--controller", "modified"],  # Theorem 1 has one controller
+    ["simulate", "--task", "consensus", "--bound", "nan"], ["simulate", "--task", "consensus", "--bound", "0"],
+    ["sweep", "--task", "consensus", "--grid", "ap=0.6:1.0:2", "--bound", "-1"],
+])
 def test_bad_usage_is_one_line_and_exit_2(capsys, argv):
     assert cli.main(argv) == 2
     out, err = capsys.readouterr()

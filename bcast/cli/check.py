@@ -64,16 +64,14 @@ def register(subparsers) -> None:
     )
     add_controller_options(parser, option="--c2-controller", dest="c2_controller",
                            purpose="gather C2 evidence by simulating this controller (without it C2 is unknown)")
-    parser.add_argument("--runs", type=positive_int, default=C2_DEFAULTS["runs"],
-                        help=f"C2 simulation runs (default {C2_DEFAULTS['runs']})")
-    parser.add_argument("--iters", type=positive_int, default=C2_DEFAULTS["iters"],
-                        help=f"C2 simulation steps K (default {C2_DEFAULTS['iters']})")
-    parser.add_argument("--seed", type=nonnegative_int, default=C2_DEFAULTS["seed"],
-                        help=f"C2 simulation seed (default {C2_DEFAULTS['seed']})")
+    # None unless given: they need --c2-controller, and their defaults live in bcast.api.C2_DEFAULTS
+    parser.add_argument("--runs", type=positive_int, help=f"C2 simulation runs (default {C2_DEFAULTS['runs']})")
+    parser.add_argument("--iters", type=positive_int, help=f"C2 simulation steps K (default {C2_DEFAULTS['iters']})")
+    parser.add_argument("--seed", type=nonnegative_int, help=f"C2 simulation seed (default {C2_DEFAULTS['seed']})")
     add_require_options(parser, CONDITIONS.names, "condition")
     add_budget_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    add_backend_option(parser)
+    add_backend_option(parser, unset_default=True)
     parser.set_defaults(func=run)
 
 
@@ -104,14 +102,15 @@ def _table(report: dict) -> str:
 
 def _c2(args) -> dict | None:
     """The C2 simulation keywords of --c2-controller and its options (None without it)."""
-    options = component_options_from_args(args)
+    simulation = {name: getattr(args, name) for name in ("runs", "iters", "seed", "backend")
+                  if getattr(args, name) is not None}
+    options = {**simulation, **component_options_from_args(args)}
     if args.c2_controller is None:
         if options:
             given = ", ".join("--" + name.replace("_", "-") for name in options)
             raise InputError(f"{given} needs --c2-controller")
         return None
-    return {"controller": args.c2_controller, "runs": args.runs, "iters": args.iters, "seed": args.seed,
-            "backend": args.backend, **options}
+    return {"controller": args.c2_controller, **options}
 
 
 def run(args) -> int:

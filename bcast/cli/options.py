@@ -105,6 +105,27 @@ def positive_float(text: str) -> float:
     return value
 
 
+def positive_bound(text: str) -> float:
+    """A divergence bound: a number > 0, or inf (never diverge on size)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0 (or inf), got {text!r}") from None
+    if not value > 0:  # refuses nan too
+        raise argparse.ArgumentTypeError(f"expected a number > 0 (or inf), got {text!r}")
+    return value
+
+
+def add_bound_option(parser: argparse.ArgumentParser, default) -> None:
+    """``--bound B``: a run diverges when max |x_ij| exceeds B; ``default`` the option's value when not given
+    (the engine's bound, or None where the callee fills it in)."""
+    from bcast.sim.config import DEFAULTS
+
+    parser.add_argument("--bound", type=positive_bound, default=default,
+                        help=f"a run diverges at the first k with max |x_ij(k)| > BOUND or a non-finite J "
+                        f"(default {DEFAULTS['bound']:g}; inf: only non-finite values)")
+
+
 def add_budget_option(parser: argparse.ArgumentParser) -> None:
     """``--budget SECONDS``: the time budget of every symbolic step (bcast.theory.budget)."""
     from bcast.theory.budget import DEFAULT_BUDGET, DEFAULT_STEP_SECONDS
@@ -328,11 +349,15 @@ def defaulted_notes(config, given: dict) -> dict:
     return {kw.name: f"default: {kw.source(context)}" for kw in config.spec.keywords if kw.name not in given}
 
 
-def add_backend_option(parser) -> None:
-    """``--backend`` (auto, numba, numpy): the batched engine's backend (:func:`bcast.sim.engine.resolve_backend`)."""
+def add_backend_option(parser, *, unset_default: bool = False) -> None:
+    """``--backend`` (auto, numba, numpy): the batched engine's backend (:func:`bcast.sim.engine.resolve_backend`).
+
+    ``unset_default``: the option's value is None unless given (its help still names the default), for a
+    command that must tell whether it was given.
+    """
     from bcast.sim.config import BACKENDS, DEFAULTS
 
-    parser.add_argument("--backend", choices=BACKENDS, default=DEFAULTS["backend"],
+    parser.add_argument("--backend", choices=BACKENDS, default=None if unset_default else DEFAULTS["backend"],
                         help=f"the engine's backend (default {DEFAULTS['backend']}): numba = compiled kernels, "
                         "parallel over runs; numpy = the portable path; auto = numba when numba imports and the "
                         "task has a compiled kernel, else numpy (the JSON config names the one that ran)")

@@ -40,6 +40,8 @@ HELP = "check each claim of the proof of Theorem 1 (eqs. (13)-(20), (3A)) on tra
 
 def register(subparsers) -> None:
     from bcast.proofs_checks.claims import CLAIMS
+    from bcast.proofs_checks.run import PROOF_DEFAULTS
+    from bcast.theory.tasks import FAMILIES
 
     p = subparsers.add_parser(
         "proofs",
@@ -49,16 +51,19 @@ def register(subparsers) -> None:
         epilog=EXIT_CODES_HELP,
     )
     add_task_options(p)
-    p.add_argument("--controller", choices=("modified",), default="modified",
-                   help="the controller of Theorem 1 (eqs. (3), (7), (8)); the standard one is run for 'instability'")
     add_gain_options(p)
+    defaults = ", ".join(f"{family.name} {family.default_e:g}" for family in FAMILIES.values()
+                         if family.default_e is not None)
     p.add_argument("--e", type=positive_float, default=None,
-                   help="saturation level e of gamma, eq. (7) (default: the task's; the paper's 1 for consensus, "
-                   "Table 1's 0.5 for role assignment)")
+                   help=f"saturation level e of gamma, eq. (7), of Theorem 1's modified controller (the standard "
+                   f"one is run for 'instability'); default: the task's ({defaults})")
     add_perturbation_option(p)
-    p.add_argument("--runs", type=positive_int, default=4, help="simulated runs (default 4)")
-    p.add_argument("--iters", type=positive_int, default=2000, help="steps K per run (default 2000)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="seed of the random streams (default 0)")
+    p.add_argument("--runs", type=positive_int, default=PROOF_DEFAULTS["runs"],
+                   help=f"simulated runs (default {PROOF_DEFAULTS['runs']})")
+    p.add_argument("--iters", type=positive_int, default=PROOF_DEFAULTS["iters"],
+                   help=f"steps K per run (default {PROOF_DEFAULTS['iters']})")
+    p.add_argument("--seed", type=nonnegative_int, default=PROOF_DEFAULTS["seed"],
+                   help=f"seed of the random streams (default {PROOF_DEFAULTS['seed']})")
     add_require_options(p, CLAIMS.names, "claim")
     add_budget_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")

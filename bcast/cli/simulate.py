@@ -17,6 +17,7 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.files import check_out_dir
 from bcast.cli.options import (
+    add_bound_option,
     add_backend_option,
     add_controller_options,
     add_feedback_options,
@@ -70,8 +71,7 @@ def register(subparsers) -> None:
     p.add_argument("--radius", type=finite_float, default=None,
                    help=f"role-assignment success radius (default {DEFAULT_RADIUS}); only for tasks with "
                    "targets (refused for --task-expr)")
-    p.add_argument("--bound", type=float, default=DEFAULT_BOUND,
-                   help=f"a run diverges when max|x| exceeds this (default {DEFAULT_BOUND:g})")
+    add_bound_option(p, DEFAULT_BOUND)
     p.add_argument("--json", action="store_true",
                    help="print one JSON summary object (stats.std is the sample std, ddof=1; null below 2 "
                    "converged runs)")
@@ -86,8 +86,6 @@ def run(args) -> int:
     from bcast.sim.config import MAX_RECORD_BYTES, make_config
     from bcast.sim.engine import run_config
 
-    if args.bound is not None and np.isnan(args.bound):
-        raise InputError("--bound must be a number, got nan")
     task = task_from_args(args)
     gains = gains_from_args(args, task)
     perturbation = perturbation_from_args(args)

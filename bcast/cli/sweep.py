@@ -15,6 +15,7 @@ import os
 import sys
 
 from bcast.cli.options import (
+    add_bound_option,
     add_controller_options,
     add_feedback_options,
     add_perturbation_option,
@@ -133,7 +134,7 @@ def register(subparsers) -> None:
                    help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); without it "
                    "no convergence columns")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
-    p.add_argument("--bound", type=float, default=None, help="a run diverges when max|x| exceeds this (default 1e8)")
+    add_bound_option(p, None)
     add_execution_options(p)
     p.add_argument("--out", metavar="DIR", help="write sweep.csv, sweep.json and heatmap.png into DIR "
                    f"(and keep finished chunks in DIR/{STORE_DIR})")
@@ -153,8 +154,6 @@ def sweep_from_args(args):
     from bcast.sim.sweep import make_sweep
 
     task = task_from_args(args)
-    if args.bound is not None and not args.bound > 0:
-        raise InputError(f"--bound must be > 0, got {args.bound!r}")
     return make_sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
                       perturbation=args.perturbation, runs=args.runs, iters=args.iters, threshold=args.threshold,
                       seed=args.seed, bound=args.bound, feedback=args.feedback, chunk_runs=args.chunk_runs,
@@ -165,8 +164,6 @@ def run(args) -> int:
     from bcast.sim.sweep import run_sweep
     from bcast.sim.sweep_figures import check_heatmap, choose_axes
 
-    if args.grid is not None and not args.grid.strip():
-        raise InputError("--grid is empty; expected KEY=START:STOP:COUNT or KEY=V1|V2, comma-separated")
     spec = sweep_from_args(args)
     draw = bool(args.out) and not args.no_heatmap and bool(spec.axes)  # no swept axis: nothing to map
     metric = args.metric or ("median_time" if spec.threshold is not None else "diverged_fraction")
