@@ -51,6 +51,19 @@ TARGETS = {
     "check_role_assignment_s": 10.0,
     "check_consensus_s": 3.0,
 }
+#: The targets that are floors (ratios); every other one is a ceiling.
+AT_LEAST = frozenset({"engine_ratio", "process_ratio"})
+
+
+def meets(key: str, measured: float) -> bool:
+    """Whether ``measured`` meets ``TARGETS[key]`` (a floor for :data:`AT_LEAST`, else a ceiling)."""
+    return measured >= TARGETS[key] if key in AT_LEAST else measured <= TARGETS[key]
+
+
+def target_text(key: str) -> str:
+    """The target as the table shows it: the comparison, the number and its unit (x, s or MiB)."""
+    unit = "x" if key in AT_LEAST else " " + key.rsplit("_", 1)[1]
+    return f"{'>=' if key in AT_LEAST else '<='} {TARGETS[key]:g}{unit}"
 
 _MEMORY_PROBE = """
 import resource, sys
@@ -199,16 +212,17 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     from bcast.theory.conditions.sums import swarm_check_bench  # bcast check at N = 1000, n = 2
     out["check_swarm"] = swarm_check_bench(1 if quick else repeats)
 
-    out["verdicts"] = {
-        "engine_ratio": out["throughput"]["engine_ratio"] >= TARGETS["engine_ratio"],
-        "process_ratio": out["process"]["ratio"] >= TARGETS["process_ratio"],
-        "role_assignment_s": out["role_assignment"]["seconds"] <= TARGETS["role_assignment_s"],
-        "swarm_s": out["swarm"]["seconds"] <= TARGETS["swarm_s"],
-        "peak_memory_MiB": out["memory"]["peak_MiB"] <= TARGETS["peak_memory_MiB"],
-        "repro_full_s": out["repro"]["seconds"] <= TARGETS["repro_full_s"],
-        "check_role_assignment_s": out["check"]["role-assignment"]["seconds"] <= TARGETS["check_role_assignment_s"],
-        "check_consensus_s": out["check"]["consensus"]["seconds"] <= TARGETS["check_consensus_s"],
+    measured = {
+        "engine_ratio": out["throughput"]["engine_ratio"],
+        "process_ratio": out["process"]["ratio"],
+        "role_assignment_s": out["role_assignment"]["seconds"],
+        "swarm_s": out["swarm"]["seconds"],
+        "peak_memory_MiB": out["memory"]["peak_MiB"],
+        "repro_full_s": out["repro"]["seconds"],
+        "check_role_assignment_s": out["check"]["role-assignment"]["seconds"],
+        "check_consensus_s": out["check"]["consensus"]["seconds"],
     }
+    out["verdicts"] = {key: meets(key, value) for key, value in measured.items()}
     # The targets are set for the full sizes: a quick run's verdicts are kept for the record, not judged.
     out["judged"] = not quick
     if quick:
@@ -230,28 +244,28 @@ def format_table(results: dict) -> str:
     rows = [
         ("(a) plain Python loop (baseline)", f"{1e3 * tp['plain_loop_s_per_run']:.1f} ms per run", "", ""),
         ("(b) engine alone", f"{tp['engine_ratio']:.0f}x the plain loop ({1e6 * tp['engine_s_per_run']:.1f} us per "
-         f"run, {results['backend']} backend, {runs})", ">= 700x", mark(v["engine_ratio"])),
+         f"run, {results['backend']} backend, {runs})", target_text("engine_ratio"), mark(v["engine_ratio"])),
         ("    numpy backend", f"{tp['numpy_backend_ratio']:.0f}x the plain loop "
          f"({1e6 * tp['numpy_backend_s_per_run']:.0f} us per run)", "", ""),
         ("    engine vs reference simulator", f"{tp['engine_over_reference']:.0f}x the literal oracle "
          f"({1e3 * tp['reference_s_per_run']:.0f} ms per run; not the baseline)", "", ""),
         ("(c) whole bcast simulate process", f"{pr['ratio']:.0f}x the plain loop ({pr['seconds']:.2f} s for {runs}, "
-         f"start-up and JIT included; first run {pr['first_seconds']:.2f} s)", ">= 300x", mark(v["process_ratio"])),
+         f"start-up and JIT included; first run {pr['first_seconds']:.2f} s)", target_text("process_ratio"), mark(v["process_ratio"])),
         ("(d) bcast simulate start-up", f"{results['startup']['auto']['seconds']:.2f} s (numba), "
          f"{results['startup']['numpy']['seconds']:.2f} s (--backend numpy)", "", ""),
         ("(e) role assignment", f"{results['role_assignment']['seconds']:.2f} s "
-         f"({s['role_runs']} runs x {s['role_iters']} steps)", "<= 1 s", mark(v["role_assignment_s"])),
+         f"({s['role_runs']} runs x {s['role_iters']} steps)", target_text("role_assignment_s"), mark(v["role_assignment_s"])),
         ("(f) swarm", f"{results['swarm']['seconds']:.2f} s (N={s['swarm_N']}, {s['swarm_iters']} steps)",
-         "<= 3 s", mark(v["swarm_s"])),
+         target_text("swarm_s"), mark(v["swarm_s"])),
         ("(g) peak memory", f"{results['memory']['peak_MiB']:.0f} MiB resident "
-         f"({s['memory_runs']} runs x {s['memory_iters']} steps, cost history kept)", "<= 1024 MiB",
+         f"({s['memory_runs']} runs x {s['memory_iters']} steps, cost history kept)", target_text("peak_memory_MiB"),
          mark(v["peak_memory_MiB"])),
-        ("(h) bcast repro", f"{results['repro']['seconds']:.2f} s ({results['repro']['preset']})", "<= 8 s",
+        ("(h) bcast repro", f"{results['repro']['seconds']:.2f} s ({results['repro']['preset']})", target_text("repro_full_s"),
          mark(v["repro_full_s"])),
         ("(i) bcast check role-assignment", f"{results['check']['role-assignment']['seconds']:.2f} s",
-         "<= 10 s", mark(v["check_role_assignment_s"])),
+         target_text("check_role_assignment_s"), mark(v["check_role_assignment_s"])),
         ("(i) bcast check consensus", f"{results['check']['consensus']['seconds']:.2f} s",
-         "<= 3 s", mark(v["check_consensus_s"])),
+         target_text("check_consensus_s"), mark(v["check_consensus_s"])),
     ]
     from bcast.theory.conditions.sums import swarm_check_rows
     rows += swarm_check_rows(results)

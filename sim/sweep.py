@@ -75,7 +75,7 @@ from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
 from bcast.sim import stats
 from bcast.sim.config import state_work
-from bcast.sim.sweep_grid import GAIN_KEYS, MAX_CELLS, Axis, build_cells, cell_count, decimal_text, parse_fixed, \
+from bcast.sim.sweep_grid import GAIN_KEYS, Axis, build_cells, check_cell_count, decimal_text, parse_fixed, \
     parse_grid, read_gain_sets
 
 #: Version of the chunk files and of their key text; bump it when either changes.
@@ -431,10 +431,7 @@ def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, 
     missing = [k for k in GAIN_KEYS if k not in fixed and not any(a.name == k for a in axes)
                and not any(a.name == "gains" and all(k in v for v in a.values) for a in axes)]
     notes = (f"{', '.join(missing)} from the task's own gains ({task.family.defaults_source})",) if missing else ()
-    n_cells = cell_count(axes)
-    if n_cells > MAX_CELLS:
-        sizes = " x ".join(f"{len(a.values)} {a.name}" for a in axes)
-        raise InputError(f"the sweep has {n_cells:,} cells ({sizes}); the limit is {MAX_CELLS:,} cells")
+    n_cells = check_cell_count(axes)
     runs = _whole("runs", runs, 1)
     iters = _whole("iters", iters, 0)
     seed = _whole("seed", seed, 0)
@@ -697,11 +694,12 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
             place(index, values)
             loaded += 1
     bar = None
-    if progress:
-        from tqdm import tqdm
+    if progress:  # drawn only on a terminal (bcast.sim.progress)
+        from bcast.sim.progress import ProgressBar
 
-        bar = tqdm(total=C * R, unit="run", desc="sweep", dynamic_ncols=True, leave=False)
-        bar.update(C * R - sum(_chunk_runs(spec.chunks[i]) for i, _ in todo))  # the stored chunks
+        bar = ProgressBar(C * R, "sweep", delay=0.0)
+        done = C * R - sum(_chunk_runs(spec.chunks[i]) for i, _ in todo)  # the stored chunks
+        bar.update(done)
     if client is not None:
         results, how = _run_dask(todo, client, [key for key, _ in keys]), "dask"
     elif workers > 1:
@@ -715,7 +713,8 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
             if store is not None:
                 store.put(*keys[index], values)
             if bar is not None:
-                bar.update(_chunk_runs(spec.chunks[index]))
+                done += _chunk_runs(spec.chunks[index])
+                bar.update(done)
     finally:
         results.close()  # stops a pool or cancels Dask futures when interrupted
         if bar is not None:

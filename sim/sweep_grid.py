@@ -372,6 +372,15 @@ def ordered_axes(axes) -> list[Axis]:
     return sorted(axes, key=lambda axis: order.index(axis.name))
 
 
+def check_cell_count(axes) -> int:
+    """The number of cells of ``axes``; more than :data:`MAX_CELLS` is an InputError naming the axes' sizes."""
+    count = cell_count(axes)
+    if count > MAX_CELLS:
+        sizes = " x ".join(f"{len(a.values)} {a.name}" for a in axes)
+        raise InputError(f"the sweep has {count:,} cells ({sizes}); the limit is {MAX_CELLS:,} cells")
+    return count
+
+
 def build_cells(axes, *, fixed: dict, defaults: dict, controller: str, perturbation: str,
                 options: dict) -> list[Cell]:
     """Every cell, numbered in the canonical row-major order (module docstring).
@@ -381,10 +390,7 @@ def build_cells(axes, *, fixed: dict, defaults: dict, controller: str, perturbat
     ``perturbation``, ``options``: the values when they are not axes.
     """
     axes = ordered_axes(axes)
-    count = cell_count(axes)
-    if count > MAX_CELLS:
-        sizes = " x ".join(f"{len(a.values)} {a.name}" for a in axes)
-        raise InputError(f"the sweep has {count} cells ({sizes}); the limit is {MAX_CELLS} cells")
+    check_cell_count(axes)
     names = {axis.name for axis in axes}
     file_keys = set()
     for axis in axes:
@@ -412,5 +418,5 @@ def build_cells(axes, *, fixed: dict, defaults: dict, controller: str, perturbat
 
 
 __all__ = ["Axis", "Cell", "GAIN_KEYS", "MAX_AXIS_VALUES", "MAX_CELLS", "axis_order", "build_cells", "cell_count",
-           "decimal_text", "exact_decimal", "gain_set_entry", "ordered_axes", "parse_fixed", "parse_grid",
+           "check_cell_count", "decimal_text", "exact_decimal", "gain_set_entry", "ordered_axes", "parse_fixed", "parse_grid",
            "read_gain_sets", "round_significant"]

@@ -97,11 +97,6 @@ def client_from_args(args):
         client.close()
 
 
-def show_progress(args) -> bool:
-    """tqdm's bar on stderr, only on a terminal and without --quiet."""
-    return not args.quiet and sys.stderr.isatty()
-
-
 NAME = "sweep"
 HELP = "many gain sets x many runs: C4 verdicts, divergence, convergence times, a heatmap"
 
@@ -178,7 +173,7 @@ def run(args) -> int:
         print(f"bcast sweep: {len(spec.cells)} cells x {spec.runs} runs in {len(spec.chunks)} chunks, about "
               f"{spec.estimated_seconds / 60:.0f} core-minutes by the chunk model", file=sys.stderr)
     with client_from_args(args) as client:
-        result = run_sweep(spec, workers=args.workers, client=client, store=store, progress=show_progress(args))
+        result = run_sweep(spec, workers=args.workers, client=client, store=store, progress=not args.quiet)
     if args.out:
         write_outputs(result, args.out, draw=draw, x=x, y=y, metric=metric)
     if args.json:
