@@ -694,9 +694,9 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
             place(index, values)
             loaded += 1
     bar = None
-    if progress:  # drawn only on a terminal (bcast.sim.progress)
-        from bcast.sim.progress import ProgressBar
+    from bcast.sim.progress import ProgressBar, on_terminal
 
+    if progress and on_terminal():  # off a terminal not even tqdm is imported
         bar = ProgressBar(C * R, "sweep", delay=0.0)
         done = C * R - sum(_chunk_runs(spec.chunks[i]) for i, _ in todo)  # the stored chunks
         bar.update(done)

@@ -23,7 +23,7 @@ from bcast.cli.options import (
     positive_int,
     task_from_args,
 )
-from bcast.cli.sweep import add_execution_options, client_from_args, show_progress, store_from_args
+from bcast.cli.sweep import add_execution_options, client_from_args, store_from_args
 
 OUT_FILES = ("design.png", "design.json")
 
@@ -93,7 +93,7 @@ def run(args) -> int:
                         controller=args.controller, perturbation=args.perturbation, feedback=args.feedback,
                         first_step=args.first_step, ap=args.ap, cp=args.cp, a_scales=args.a_scales,
                         c_scales=args.c_scales, min_margin=args.min_margin, workers=args.workers, client=client,
-                        store=store, progress=show_progress(args), chunk_runs=args.chunk_runs,
+                        store=store, progress=not args.quiet, chunk_runs=args.chunk_runs,
                         **component_options_from_args(args))
     if args.out:
         write_outputs(result, args.out)
