@@ -51,26 +51,29 @@ class StepProgress:
     """
 
     def __init__(self, total: int, label: str, stream=None, lines: bool = True):
-        from tqdm import tqdm
-
         self._stream = sys.stderr if stream is None else stream
-        self._lines, self._done = lines, 0
-        self._bar = tqdm(total=max(1, int(total)), desc=label, file=self._stream, leave=False, mininterval=0,
-                         disable=not on_terminal(self._stream), dynamic_ncols=True, unit="step")  # few steps: draw each
+        self._lines, self._done, self._total, self._bar = lines, 0, max(1, int(total)), None
+        if on_terminal(self._stream):  # off a terminal tqdm is not even imported
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self._total, desc=label, file=self._stream, leave=False, mininterval=0,
+                             dynamic_ncols=True, unit="step")  # few steps: draw each
 
     def __call__(self, message: str, done: int | None = None) -> None:
         if self._lines:
-            if self._bar.disable:
+            if self._bar is None:
                 print(message, file=self._stream, flush=True)
             else:
                 self._bar.write(message, file=self._stream)
-        done = self._done + 1 if done is None else int(done)
+        done = min(self._total, self._done + 1 if done is None else int(done))
         if done > self._done:
-            self._bar.update(min(done, self._bar.total) - self._done)
-            self._done = min(done, self._bar.total)
+            if self._bar is not None:
+                self._bar.update(done - self._done)
+            self._done = done
 
     def close(self) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
     def __enter__(self) -> "StepProgress":
         return self
