@@ -37,7 +37,7 @@ from mpmath import iv, libmp
 
 from bcast.errors import InputError
 
-__all__ = ["PRECISION", "SEMANTICS", "Undecided", "Real", "lt", "le", "gt", "ge", "differ", "minimum", "maximum",
+__all__ = ["PRECISION", "SEMANTICS", "Undecided", "Real", "lt", "le", "gt", "differ", "minimum", "maximum",
            "clip", "sqrt", "hull", "precision", "ExactModel", "ExactPair", "verification"]
 
 #: Working precision (bits) of the interval enclosures.
@@ -222,10 +222,6 @@ def le(a, b) -> bool:
 
 def gt(a, b) -> bool:
     return compare(a, b) > 0
-
-
-def ge(a, b) -> bool:
-    return compare(a, b) >= 0
 
 
 def differ(a, b) -> bool:

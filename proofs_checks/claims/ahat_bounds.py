@@ -5,7 +5,7 @@ import numpy as np
 
 from bcast.proofs_checks.certify import gt, le, lt, verification
 from bcast.proofs_checks.claims.common import (
-    BOUND_RTOL, Claim, c4_sub, certified_search, corrected, element_witness, sampled,
+    BOUND_RTOL, Claim, certified_search, corrected, element_witness, sampled,
 )
 from bcast.theory.verdicts import Verdict
 
@@ -48,7 +48,7 @@ def check(evidence) -> Verdict:
     weak_search = certified_search(samples, weak, verify_weak, model)
     checked, w_found = printed.checked, weak_search.found
     nonfinite = sum(int((~np.isfinite(s.delta_J)).sum()) for s in samples)
-    positive = [getattr(c4_sub(evidence.c4, name), "verdict", "not reported") for name in ("a_positive", "c_positive")]
+    positive = [getattr(evidence.c4.sub(name), "verdict", "not reported") for name in ("a_positive", "c_positive")]
     proved = positive == ["holds", "holds"]
     fixed = corrected(
         NAME,

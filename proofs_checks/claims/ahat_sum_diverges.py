@@ -6,7 +6,7 @@ sums along the trajectories are reported (a simulation cannot prove divergence).
 from __future__ import annotations
 
 from bcast.proofs_checks.claims.common import (
-    Claim, c4_sub, derived_sum_verification, sum_a_closed_form, sum_a_finite_for_ahat,
+    Claim, derived_sum_verification, sum_a_closed_form, sum_a_finite_for_ahat,
 )
 from bcast.theory.verdicts import Verdict
 
@@ -19,7 +19,7 @@ def check(evidence) -> Verdict:
     """Partial sums of ahat along the trajectories against sum a (C4)."""
     sums = evidence.ahat_sums
     pairs = evidence.modified.pairs
-    sum_a = c4_sub(evidence.c4, "sum_a_diverges")
+    sum_a = evidence.c4.sub("sum_a_diverges")
     closed = sum_a_closed_form(evidence.gains)
     data = {"partial_sums": sums}
     if closed:
@@ -41,7 +41,7 @@ def check(evidence) -> Verdict:
                      "sum_j_ahat(2j)_simulated": final, "verification": derived_sum_verification(*derived)},
             statement=STATEMENT, data=data)
     if sum_a is not None and sum_a.verdict == "fails":
-        a_pos = c4_sub(evidence.c4, "a_positive")
+        a_pos = evidence.c4.sub("a_positive")
         what = (f"sum a < oo by C4 ({sum_a.detail}), but ahat <= a needs a > 0 and C4's a_positive is "
                 f"{getattr(a_pos, 'verdict', 'not reported')}")
     elif sum_a is not None and sum_a.verdict == "holds":

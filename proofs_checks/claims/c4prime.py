@@ -7,7 +7,7 @@ the witness), and sum ahat <= sum a < oo needs C4's a_positive as well as its su
 """
 from __future__ import annotations
 
-from bcast.proofs_checks.claims.common import Claim, c4_sub, derived_sum_verification, sum_a_finite_for_ahat
+from bcast.proofs_checks.claims.common import Claim, derived_sum_verification, sum_a_finite_for_ahat
 from bcast.theory.verdicts import Verdict
 
 NAME = "C4prime"
@@ -30,7 +30,7 @@ def check(evidence) -> Verdict:
     c4 = evidence.c4
 
     def sub(name):
-        s = c4_sub(c4, name)
+        s = c4.sub(name)
         return (s.verdict, s.detail) if s is not None else ("unknown", "not reported by check_c4")
 
     subs = []
@@ -57,14 +57,14 @@ def check(evidence) -> Verdict:
     c_pair, _ = sub("c_paired")
     cp = "holds" if (c_pair, c_pos) == ("holds", "holds") else ("fails" if "fails" in (c_pair, c_pos) else "unknown")
     add("c_paired_positive", cp, "C4's c_paired, c_positive", f"C4: c_paired {c_pair}, c_positive {c_pos}",
-        witness=_same_statement(c4_sub(c4, "c_paired"), c4_sub(c4, "c_positive")) if cp == "fails" else None)
+        witness=_same_statement(c4.sub("c_paired"), c4.sub("c_positive")) if cp == "fails" else None)
     a0, a0_d = sub("a_to_zero")
     add("ahat_to_zero", "holds" if a0 == "holds" and bounded else "unknown", "0 < ahat <= a and C4's a_to_zero",
         "0 < ahat <= a and a -> 0 (C4)" if a0 == "holds" and bounded
         else (f"a -> 0 is {a0} ({a0_d}); ahat <= a alone decides nothing" if bounded else needs))
     c0, c0_d = sub("c_to_zero")
     add("c_to_zero", c0, "C4's c_to_zero", c0_d,
-        witness=_same_statement(c4_sub(c4, "c_to_zero")) if c0 == "fails" else None)
+        witness=_same_statement(c4.sub("c_to_zero")) if c0 == "fails" else None)
     r, r_d = sub("sum_a_over_c_sq_converges")
     add("sum_ahat_sq_over_c_sq_converges", "holds" if r == "holds" and bounded else "unknown",
         "ahat <= a and C4's sum_a_over_c_sq_converges",

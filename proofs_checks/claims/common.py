@@ -15,7 +15,7 @@ from bcast.theory.verdicts import Verdict
 
 __all__ = ["Claim", "EQUALITY_RTOL", "BOUND_RTOL", "MAX_CANDIDATES", "corrected", "finite_rows", "search",
            "certified_search", "Certified", "equality_verifier", "element_witness", "without_float_candidate",
-           "sampled", "is_unit", "rel_diff", "inv", "col", "pointwise_claim", "c4_sub", "derived_sum_verification",
+           "sampled", "is_unit", "rel_diff", "inv", "col", "pointwise_claim", "derived_sum_verification",
            "sum_a_finite_for_ahat", "sum_a_closed_form"]
 
 #: Two float evaluations of the same real number through a handful of
@@ -295,14 +295,6 @@ def pointwise_claim(name, statement, evidence, *, printed, corrected_fn, exact_p
 # ---------------------------------------------------------------- C4 and the sums of a
 
 
-def c4_sub(c4, name):
-    """C4's sub-check ``name``, or None."""
-    for sub in getattr(c4, "checks", ()):
-        if sub.name == name:
-            return sub
-    return None
-
-
 def derived_sum_verification(sum_a, a_positive) -> dict:
     """The ``verification`` of "sum ahat < oo": derived from C4's proved sum a < oo and a > 0.
 
@@ -319,7 +311,7 @@ def derived_sum_verification(sum_a, a_positive) -> dict:
 
 def sum_a_finite_for_ahat(c4):
     """(C4's sum_a_diverges, a_positive) when sum ahat < oo follows (sum a < oo and a > 0), else None."""
-    sum_a, a_positive = c4_sub(c4, "sum_a_diverges"), c4_sub(c4, "a_positive")
+    sum_a, a_positive = c4.sub("sum_a_diverges"), c4.sub("a_positive")
     if getattr(sum_a, "verdict", None) == "fails" and getattr(a_positive, "verdict", None) == "holds":
         return sum_a, a_positive
     return None

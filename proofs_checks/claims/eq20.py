@@ -12,7 +12,7 @@ import numpy as np
 
 from bcast.proofs_checks.certify import lt, verification
 from bcast.proofs_checks.claims.common import (
-    BOUND_RTOL, Claim, c4_sub, certified_search, corrected, derived_sum_verification, element_witness, sampled,
+    BOUND_RTOL, Claim, certified_search, corrected, derived_sum_verification, element_witness, sampled,
     sum_a_closed_form, sum_a_finite_for_ahat,
 )
 from bcast.theory.verdicts import Verdict
@@ -46,7 +46,7 @@ def check(evidence) -> Verdict:
 
     first = certified_search(samples, reversed_first, verify_reversed, evidence.exact)
     found, checked, violated, counts = first.found, first.checked, first.violated, first.counts
-    sum_a = c4_sub(c4, "sum_a_diverges")
+    sum_a = c4.sub("sum_a_diverges")
     closed = sum_a_closed_form(gains)
     data = {"sampled": counts, "partial_sums": evidence.ahat_sums}
     if closed:
@@ -69,7 +69,7 @@ def check(evidence) -> Verdict:
     conclusion = ("sum ahat = oo iff sum a = oo on realisations where sup_k delta_0(k) and sup_k omega_0'(k) are "
                   "finite (C2 and C1 on a neighbourhood of the trajectory, neither of which a simulation proves); "
                   + sum_a_text)
-    c_pair = c4_sub(c4, "c_paired")
+    c_pair = c4.sub("c_paired")
     paired = c_pair is not None and c_pair.verdict == "holds"
     fixed = corrected(
         NAME,
@@ -106,7 +106,7 @@ def check(evidence) -> Verdict:
         parts.append(f"the first inequality: {first.float_note('are reversed')}")
     else:
         parts.append(f"the first inequality holds with equality at every one of {sampled(counts)} (all saturated)")
-    a_pos = c4_sub(c4, "a_positive")
+    a_pos = c4.sub("a_positive")
     derived = sum_a_finite_for_ahat(c4)
     if derived:
         verdict = "fails"
