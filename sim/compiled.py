@@ -44,7 +44,6 @@ from llvmlite import ir
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
-from bcast.sim.metrics import assignment_success
 from bcast.sim.result import SimulationResult
 
 #: The signature every kernel cost has: ``cost(x, targets, params) -> J``, ``x`` the flat
@@ -1127,26 +1126,13 @@ def run_config(cfg, bar=None) -> SimulationResult:
             if bar is not None:
                 bar.update(r0 * (K + 1) + ints[I_K1] * B)
         final_x[rows] = x
-    divergence_step = status_all[:, S_DIVERGED_AT].copy()
-    diverged = divergence_step >= 0
     odd = status_all[:, S_ODD]
     with np.errstate(all="ignore"):
         saturation = np.where(odd > 0, status_all[:, S_SATURATED] / np.maximum(odd, 1), np.nan)
-    final_positions = final_x.reshape(R, N, n)
-    targets_of_task = getattr(task, "targets", None)
-    success = (None if targets_of_task is None
-               else assignment_success(final_positions, targets_of_task, cfg.radius) & ~diverged)
-    return SimulationResult(
-        cost=cost_all,
-        positions=None if positions is None else positions.reshape(R, steps.size, N, n),
-        position_steps=steps,
-        final_positions=final_positions,
-        final_cost=final_J,
-        convergence_time=status_all[:, S_CONVERGED_AT].copy() if cfg.threshold is not None else None,
-        diverged=diverged,
-        divergence_step=divergence_step,
-        success=success,
-        saturation_fraction=saturation,
-        ahat=ahat_all,
-        config=cfg.to_dict("batched", backend="numba"),
+    return SimulationResult.from_runs(
+        cfg, cfg.to_dict("batched", backend="numba"),
+        cost=cost_all, positions=None if positions is None else positions.reshape(R, steps.size, N, n),
+        position_steps=steps, final_positions=final_x.reshape(R, N, n), final_cost=final_J,
+        convergence_time=status_all[:, S_CONVERGED_AT].copy(), divergence_step=status_all[:, S_DIVERGED_AT].copy(),
+        saturation_fraction=saturation, ahat=ahat_all,
     )

@@ -41,7 +41,6 @@ from bcast.errors import InputError
 # the block sizes live beside the estimate that counts them
 from bcast.sim.config import BLOCK_ELEMENTS, DEFAULT_BOUND, DEFAULT_RADIUS, DRAW_BUFFER_BYTES, MAX_DRAW_CHUNK, simulator
 from bcast.sim.progress import ProgressBar
-from bcast.sim.metrics import assignment_success
 from bcast.sim.result import SimulationResult
 
 __all__ = ["simulate", "run_config", "resolve_backend", "DEFAULT_BOUND", "DEFAULT_RADIUS", "SimulationResult"]
@@ -219,22 +218,11 @@ def _run_numpy(cfg, note=None) -> SimulationResult:
             _run_block(cfg, ctrl, slice(r0, min(R, r0 + block)), out, bar)
     if bar is not None:
         bar.close()
-    diverged = out["divergence_step"] >= 0
-    targets = getattr(task, "targets", None)
-    success = None if targets is None else assignment_success(out["final_positions"], targets, cfg.radius) & ~diverged
-    return SimulationResult(
-        cost=out["cost"],
-        positions=out["positions"],
-        position_steps=steps,
-        final_positions=out["final_positions"],
-        final_cost=out["final_cost"],
-        convergence_time=out["convergence_time"] if cfg.threshold is not None else None,
-        diverged=diverged,
-        divergence_step=out["divergence_step"],
-        success=success,
-        saturation_fraction=out["saturation_fraction"],
-        ahat=out["ahat"],
-        config=cfg.to_dict("batched", backend="numpy", backend_note=note),
+    return SimulationResult.from_runs(
+        cfg, cfg.to_dict("batched", backend="numpy", backend_note=note),
+        cost=out["cost"], positions=out["positions"], position_steps=steps, final_positions=out["final_positions"],
+        final_cost=out["final_cost"], convergence_time=out["convergence_time"],
+        divergence_step=out["divergence_step"], saturation_fraction=out["saturation_fraction"], ahat=out["ahat"],
     )
 
 

@@ -6,7 +6,9 @@ holds its memory xi_i explicitly as a vector of length 2n+1,
 scalars so that overflow and division by zero give inf/NaN (as data) instead
 of Python exceptions.  Nothing here is shared with :mod:`bcast.sim.controllers`;
 only the configuration checks and the random streams are shared with
-:mod:`bcast.sim.engine` (:mod:`bcast.sim.config`), so that both see the same draws:
+:mod:`bcast.sim.engine` (:mod:`bcast.sim.config`), so that both see the same draws,
+and the assembly of the result from the runs' arrays
+(:meth:`bcast.sim.result.SimulationResult.from_runs`, the success count among it):
 
 - at even k the step's block beta(k) (N, n) is drawn once,
   ``perturbation.sample(rng, (N, n))`` (the unit of the stream contract,
@@ -25,7 +27,6 @@ import numpy as np
 
 from bcast.errors import InputError
 from bcast.sim.config import simulator
-from bcast.sim.metrics import assignment_success
 from bcast.sim.result import SimulationResult
 
 
@@ -61,21 +62,10 @@ def run_config(cfg) -> SimulationResult:
             divergence_step[r] = run["divergence_step"]
             if run["odd_steps"]:
                 saturation_fraction[r] = run["saturated_steps"] / run["odd_steps"]
-    diverged = divergence_step >= 0
-    targets = getattr(task, "targets", None)
-    return SimulationResult(
-        cost=cost,
-        positions=positions,
-        position_steps=steps,
-        final_positions=final_positions,
-        final_cost=final_cost,
-        convergence_time=convergence_time if cfg.threshold is not None else None,
-        diverged=diverged,
-        divergence_step=divergence_step,
-        success=None if targets is None else assignment_success(final_positions, targets, cfg.radius) & ~diverged,
-        saturation_fraction=saturation_fraction,
-        ahat=ahat,
-        config=cfg.to_dict("reference"),
+    return SimulationResult.from_runs(
+        cfg, cfg.to_dict("reference"), cost=cost, positions=positions, position_steps=steps,
+        final_positions=final_positions, final_cost=final_cost, convergence_time=convergence_time,
+        divergence_step=divergence_step, saturation_fraction=saturation_fraction, ahat=ahat,
     )
 
 

@@ -63,6 +63,21 @@ class SimulationResult:
     OPTIONAL = ("cost", "positions", "position_steps", "convergence_time", "success", "ahat")
     REQUIRED = ("final_positions", "final_cost", "diverged", "divergence_step", "saturation_fraction")
 
+    @classmethod
+    def from_runs(cls, cfg, config: dict, *, final_positions, divergence_step, convergence_time, **arrays):
+        """The result of a simulator's arrays for ``cfg`` (a SimulationConfig): ``diverged`` from
+        ``divergence_step``, ``success`` from the final positions (tasks with targets; False when
+        diverged), ``convergence_time`` kept only when ``cfg.threshold`` was given; ``arrays`` the
+        other fields (cost, positions, position_steps, final_cost, saturation_fraction, ahat)."""
+        from bcast.sim.metrics import assignment_success
+
+        diverged = divergence_step >= 0
+        targets = getattr(cfg.task, "targets", None)
+        success = None if targets is None else assignment_success(final_positions, targets, cfg.radius) & ~diverged
+        return cls(final_positions=final_positions, divergence_step=divergence_step, diverged=diverged,
+                   convergence_time=convergence_time if cfg.threshold is not None else None, success=success,
+                   config=config, **arrays)
+
     def save(self, path) -> None:
         """Write every field to ``path`` (a file name or a binary file object) as a compressed npz.
 
