@@ -24,6 +24,7 @@ import numpy as np
 from bcast.evidence import c2_evidence_from_simulation
 from bcast.paper_repro import stats
 from bcast.registry import Registry
+from bcast.sim.config import DEFAULTS
 from bcast.sim.metrics import assignment_success
 from bcast.paper_repro.config import ReproConfig
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, TABLE1, TABLE2, TABLE3
@@ -35,8 +36,8 @@ CONSENSUS_TASK = "consensus"
 OUTCOMES = ("converge", "diverge", "no-convergence")
 # Plurality ties are resolved toward the less favourable outcome.
 TIE_ORDER = ("diverge", "no-convergence", "converge")
-# Table 2's two criteria: the paper's (the cost curve, config.CostRule) and ours before issue 14
-# (the role assignment: each target exactly one robot within r at the final step).
+# Table 2's two criteria: the paper's (the cost curve, config.CostRule) and our earlier criterion:
+# the role assignment (each target exactly one robot within r at the final step).
 CRITERIA = ("cost_curve", "role_assignment")
 # Success radii reported beside the primary one: the engine's default (2) and
 # a looser 8 (< 10, half the closest target spacing, so discs never overlap).
@@ -100,14 +101,19 @@ def crowded_target(positions: np.ndarray, targets: np.ndarray, radius: float) ->
     return ((dist <= radius).sum(axis=-2) >= 2).any(axis=-1)
 
 
-def robots_coincide(positions: np.ndarray) -> np.ndarray:
-    """Finite positions with two robots at exactly the same point; (..., N, n) -> (...)."""
+def robots_coincide(positions: np.ndarray, bound: float) -> np.ndarray:
+    """Two robots at exactly the same point while every coordinate is within the divergence
+    bound (max |x_ij| <= bound); (..., N, n) -> (...).
+
+    Beyond the bound the float spacing can exceed the robots' offsets (at |x| ~ 1e23 it is
+    ~1e7), so equal coordinates there are rounding, not a collision, and are not counted."""
     x = np.asarray(positions, dtype=float)
     with np.errstate(all="ignore"):
         same = (x[..., :, None, :] == x[..., None, :, :]).all(axis=-1)
+        within = np.abs(x).max(axis=(-1, -2)) <= bound  # False for NaN
     N = x.shape[-2]
     same &= ~np.eye(N, dtype=bool)
-    return same.any(axis=(-1, -2)) & np.isfinite(x).all(axis=(-1, -2))
+    return same.any(axis=(-1, -2)) & within
 
 
 def first_lasting_success(success: np.ndarray) -> int | None:
@@ -179,6 +185,7 @@ def cell_summary(result, task, config: ReproConfig) -> dict:
     steps = np.asarray(result.divergence_step)[diverged]
     bounded_cost = np.asarray(result.final_cost)[~diverged]
     ran = result.config
+    bound = float(DEFAULTS["bound"] if ran.get("bound") is None else ran["bound"])
     return {
         "runs": int(diverged.size),
         "cost_curve": {
@@ -199,9 +206,10 @@ def cell_summary(result, task, config: ReproConfig) -> dict:
             "fraction_crowded": float(np.mean(crowded_target(result.final_positions, task.targets, radius)
                                               & ~diverged)),
         },
-        # Diverged runs whose last positions are finite with two robots on the same point: J is
-        # infinite through the overlap term (a collision), not because the positions blew up.
-        "fraction_diverged_robots_coincide": float(np.mean(diverged & robots_coincide(result.final_positions))),
+        # Diverged runs whose last positions are within the divergence bound with two robots on the
+        # same point: J is infinite through the overlap term (a collision), not because the positions
+        # blew up (beyond the bound, equal floats are rounding: robots_coincide).
+        "fraction_diverged_robots_coincide": float(np.mean(diverged & robots_coincide(result.final_positions, bound))),
         "median_divergence_step": float(np.median(steps)) if steps.size else None,
         "median_saturation_fraction": _median_or_none(np.asarray(result.saturation_fraction)[~diverged]),
         "median_final_cost_ratio": (float(np.median(bounded_cost) / reference_cost(task))
@@ -441,10 +449,12 @@ def reading_sensitivity(config: ReproConfig, tasks: dict) -> dict:
 
     Each alternative changes one reading or parameter and keeps everything else;
     both criteria are reported.  Role-assignment cells use one recorded seed for
-    every cell (common random numbers) and ``alt.runs(config)`` runs per cell;
-    the Table 3 cells use Table 3's seed, so their runs are paired with ours.
-    The cells an alternative does not change are ours (Fig 7's and Table 2's),
-    not recomputed.
+    every cell (common random numbers between the alternatives) and
+    ``alt.runs(config)`` runs per cell; they are not paired with ours (Fig 7's
+    and Table 2's cells have their own seeds and more runs), which the report
+    says.  The Table 3 cells use Table 3's seed, so their runs are paired with
+    ours.  The cells an alternative does not change are ours (Fig 7's and
+    Table 2's), not recomputed.
     """
     from bcast.theory.tasks import make_task
 
@@ -624,7 +634,8 @@ def conditions(config: ReproConfig, tasks: dict, c2_evidence: dict | None = None
     return out
 
 
-#: The cases :func:`proofs` checks, costliest first: {label: (task name, printed numbers with gains and e)}.
+#: The cases :func:`proof_case` checks, costliest first (``bcast repro`` runs one symbolic job per case,
+#: :func:`bcast.paper_repro.run.symbolic_jobs`): {label: (task name, printed numbers with gains and e)}.
 PROOF_CASES = {
     "role-assignment (Table 1 gains, e=0.5)": (ROLE_TASK, TABLE1),
     "consensus (consensus gains, e=1)": (CONSENSUS_TASK, CONSENSUS),
@@ -640,11 +651,6 @@ def proof_case(config: ReproConfig, tasks: dict, label: str) -> dict:
     claims = check_proofs(tasks[task_name], gains_of(printed["gains"]), printed["e"], bernoulli(), runs=config.proofs_runs,
                           iters=config.proofs_iters, seed=config.seeds()["proofs"])
     return {name: _claim_json(claim) for name, claim in claims.items()}
-
-
-def proofs(config: ReproConfig, tasks: dict) -> dict:
-    """bcast.proofs_checks.run.check_proofs for the paper's two tasks (:data:`PROOF_CASES`)."""
-    return {label: proof_case(config, tasks, label) for label in PROOF_CASES}
 
 
 def _claim_json(claim) -> dict:

@@ -51,6 +51,18 @@ def fmt(value, digits=1):
     return f"{value:.{digits}f}"
 
 
+def fmt_share(value):
+    """A fraction of steps as a percentage: 0.983 -> '98.3%'; more digits where one would round a
+    share strictly between 0 and 1 to 0% or 100% (0.9995 -> '99.95%'), then '<0.001%' / '>99.999%'."""
+    if value is None:
+        return "n/a"
+    for digits in (1, 2, 3):
+        text = f"{100 * value:.{digits}f}"
+        if not (0 < value < 1) or 0 < float(text) < 100:
+            return f"{text}%"
+    return "<0.001%" if value < 0.5 else ">99.999%"
+
+
 def fmt_interval(interval, digits=1):
     if interval is None:
         return "n/a"
@@ -146,7 +158,8 @@ def figure_sentences(role, consensus) -> dict:
                  f"{fmt(role_many['fractions']['converge'], 2)} reach the role assignment within r = "
                  f"{role['radius']:g} at k = {role['iters']}, {fmt(role_many['fractions']['no-convergence'], 2)} "
                  f"stay bounded without it, {fmt(role_many['fractions']['diverge'], 2)} diverge; the limit is active "
-                 f"in a median {fmt(many['median_saturation_fraction'], 2)} of the deterministic steps.")
+                 f"in {fmt_share(many['median_saturation_fraction'])} of the deterministic steps (median over the "
+                 "bounded runs).")
     paper_begin = FIG7["modified_begins_at"]
     if mod["success"]:
         begin = mod["success_from_step"]
@@ -196,23 +209,67 @@ def figure_sentences(role, consensus) -> dict:
     paper_times = FIG9["convergence_time"]
     ours_text = ", ".join(f"{NAMES[c]} {fmt(times[c])}" for c in CONTROLLERS)
     paper_text = ", ".join(f"{NAMES[c]} ~{paper_times[c]}" for c in CONTROLLERS)
-    order_ours = _order(times)
-    order_paper = _order(paper_times)
+    verdict, how = _order_comparison(times, paper_times)
+    word = {"agrees": "agrees", "partly disagrees": "**partly disagrees**", "disagrees": "**disagrees**"}[verdict]
     out["fig9"] = (
-        f"Paper (one run each, first k with J <= 5): {paper_text}, i.e. {order_paper}. Ours (one run, seed "
-        f"{consensus['seed']}): {ours_text}, i.e. {order_ours}; the order "
-        f"{'agrees' if order_ours == order_paper else '**disagrees**'} (single runs vary: see Table 3 for "
-        "the spread)."
+        f"Paper (one run each, first k with J <= 5): {paper_text}, i.e. {_order(paper_times)}. Ours (one run, seed "
+        f"{consensus['seed']}): {ours_text}, i.e. {_order(times)}; the order {word}{': ' + how if how else ''} "
+        "(single runs vary: see Table 3 for the spread)."
     )
     return out
 
 
 def _order(times: dict) -> str:
+    """The controllers from fastest to slowest: '<' between different times, '=' between equal ones."""
     known = {c: t for c, t in times.items() if t is not None}
     ranked = sorted(known, key=lambda c: known[c])
-    text = " < ".join(NAMES[c] for c in ranked)
+    text = NAMES[ranked[0]] if ranked else ""
+    for before, c in zip(ranked, ranked[1:]):
+        text += f" {'=' if known[c] == known[before] else '<'} {NAMES[c]}"
     missing = [NAMES[c] for c in times if times[c] is None]
     return text + (f" (never: {', '.join(missing)})" if missing else "")
+
+
+def _relation(t_a, t_b) -> str | None:
+    """'<', '=' or '>' between two times (None = never, slower than any time); None when neither has one."""
+    if t_a is None and t_b is None:
+        return None
+    if t_a is None or t_b is None:
+        return ">" if t_a is None else "<"
+    return "<" if t_a < t_b else ("=" if t_a == t_b else ">")
+
+
+def _order_comparison(ours: dict, paper: dict) -> tuple[str, str]:
+    """(verdict, reasons) comparing our order of the controllers with the paper's, pair by pair.
+
+    'agrees': every pair in the same relation (<, = or >); 'partly disagrees': no pair reversed,
+    but some pair tied (or unresolved) in one and strict in the other; 'disagrees': some pair reversed."""
+    reversed_, tied, untied, unresolved = [], [], [], []
+    names = [c for c in paper if c in ours]
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            mine, theirs = _relation(ours[a], ours[b]), _relation(paper[a], paper[b])
+            first, second = (a, b) if theirs in ("<", "=") else (b, a)
+            paper_text = f"{NAMES[first]} {'=' if theirs == '=' else '<'} {NAMES[second]}"
+            if mine == theirs:
+                continue
+            if mine is None:
+                unresolved.append(f"in ours neither {NAMES[a]} nor {NAMES[b]} reaches J <= 5 (no order), where the "
+                                  f"paper has {paper_text}")
+            elif mine == "=":
+                tied.append(f"ties {NAMES[a]} = {NAMES[b]} where the paper has {paper_text}")
+            elif theirs == "=":
+                untied.append(f"has {_pair(ours, a, b)} where the paper has {paper_text}")
+            else:
+                reversed_.append(f"has {_pair(ours, a, b)} where the paper has {paper_text}")
+    reasons = [f"ours {text}" for text in reversed_ + tied + untied] + unresolved
+    verdict = "disagrees" if reversed_ else ("partly disagrees" if reasons else "agrees")
+    return verdict, "; ".join(reasons)
+
+
+def _pair(times, a, b) -> str:
+    first, second = (a, b) if _relation(times[a], times[b]) == "<" else (b, a)
+    return f"{NAMES[first]} < {NAMES[second]}"
 
 
 FIGURE_TITLES = {
@@ -258,9 +315,9 @@ def table2_section(results, config) -> list[str]:
         "",
         "The paper's Table 2 grades the 'Evolution of cost function' (Converge / Diverge), so each cell is graded "
         f"by the **cost curve** (the paper's criterion; config.CostRule, fixed before it was run), per run at K = "
-        f"{config.iters_role}: {rule_text(config)}. Beside it, the **role-assignment** criterion (the cell as this "
-        f"report graded it before): converge = at k = {config.iters_role} every target has exactly one robot "
-        f"within r = {config.radius:g}. e = {TABLE1['e']} from Table 1 for every row; CDRM c_bar = c0 of the row "
+        f"{config.iters_role}: {rule_text(config)}. Beside it, the **role-assignment** criterion (our earlier "
+        f"criterion: converge = at k = {config.iters_role} every target has exactly one robot within r = "
+        f"{config.radius:g}). e = {TABLE1['e']} from Table 1 for every row; CDRM c_bar = c0 of the row "
         f"(reading). A cell is the most frequent outcome over {config.table2_runs} runs, a tie going to the less "
         "favourable (diverge, then no-convergence, then converge). The paper does not say how many runs its cells "
         f"rest on. **{counts['cost_curve']} of {counts['cells']} cells agree with the paper by the cost curve; "
@@ -326,7 +383,8 @@ def _rule_sensitivity(rows, config, role, longer) -> list[str]:
         f"the factor F varied at K = {config.iters_role} and the horizon K varied at F = {config.cost_rule.factor:g} "
         "(the same runs graded at an earlier K"
         + (f"; K = {long_k} is the reading-sensitivity section's K = {long_k} alternative, {config.variant_runs} runs "
-           f"per cell, seed {config.seeds()['reading_sensitivity']}" if longer else "")
+           f"per cell, seed {config.seeds()['reading_sensitivity']}: other runs than the other columns, not paired "
+           "with them" if longer else "")
         + f"). {' and '.join(NAMES[c] for c in others)} diverge in a fraction {_span(diverge, 2)} of their Table 2 "
         f"runs; {anywhere}.",
         "",
@@ -376,11 +434,20 @@ def _role_note(rows) -> str | None:
     loose_fractions = [cell["role_assignment"]["converge_by_radius"][loose] for cell in cells]
     return (
         f"**Role-assignment criterion.** In {len(missed)} of {len(rows)} rows the modified controller's most "
-        "frequent outcome is bounded without every target holding exactly one robot. The limit is active in a "
-        f"median {_span(saturation, 2)} of the deterministic steps, so the update is nearly always the fixed-length "
-        "step e sign(d), which does not shrink as a(k) decays: the robots keep moving around the targets. J falls "
+        "frequent outcome is bounded without every target holding exactly one robot. The limit is active in "
+        f"{_span(saturation, write=fmt_share)} of the deterministic steps (median over each row's bounded runs), so "
+        "the update is nearly always the fixed-length step e sign(d), which does not shrink as a(k) decays: the robots keep moving around the targets. J falls "
         f"from J(x(0)) to a median {_span(ratios, 2)} x J(p); with a looser radius r = {loose}, "
         f"{_span(loose_fractions, 2)} of the runs count as a role assignment.")
+
+
+def _ours_seed(results, which) -> str:
+    """The seed of our Fig 7 many runs ('fig7') or of Table 2 ('table2'), as recorded."""
+    if which == "fig7":
+        seed = ((results.get("figure_data") or {}).get("role") or {}).get("seed")
+    else:
+        seed = (results["table2"][0] if results["table2"] else {}).get("seed")
+    return fmt(seed) if seed is not None else "n/a"
 
 
 def _ours_cells(results) -> dict:
@@ -429,13 +496,16 @@ def reading_sensitivity_section(results, config) -> list[str]:
         "",
         "Each alternative changes one reading or one parameter and keeps everything else; it is a labelled "
         "alternative, never a replacement: every other section runs ours. Both criteria of Table 2 are given. "
-        f"Role-assignment cells use seed {sens['seed']} for every cell (common random numbers) and fewer runs than "
-        "Table 2; the cells an alternative does not change, and the 'ours' cells, are Fig 7's many runs (Table 1's "
-        "gains) and Table 2's, not recomputed. Table 3 cells use Table 3's seed, so their runs are paired with "
-        "ours.",
+        f"Role-assignment cells use seed {sens['seed']} for every cell (common random numbers: the alternatives "
+        "share their beta draws with each other) and fewer runs than Table 2; the cells an alternative does not "
+        f"change, and the 'ours' cells, are Fig 7's many runs (Table 1's gains, seed {_ours_seed(results, 'fig7')}) "
+        f"and Table 2's (seed {_ours_seed(results, 'table2')}), not recomputed. So an alternative's role-assignment "
+        "runs are **not paired** with ours (other seeds, other beta draws, fewer runs): part of a changed verdict or "
+        "fraction may be sampling noise. Table 3 cells use Table 3's seed, so their runs are paired with ours.",
         "",
-        "| alternative | what changes | cells (runs each, K) | cost-curve verdict changed | agree with the paper: "
-        "cost curve (ours) | role assignment changed | agree: role assignment (ours) |",
+        "| alternative | what changes | cells (runs each, K) | cost-curve verdict changed vs ours (unpaired) "
+        "| agree with the paper: cost curve (ours) | role assignment changed vs ours (unpaired) "
+        "| agree: role assignment (ours) |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for alt in sens["alternatives"]:
@@ -449,11 +519,16 @@ def reading_sensitivity_section(results, config) -> list[str]:
     lines += [
         "",
         "Per cell: the cost-curve verdict (fractions converge / diverge), and the role-assignment verdict (fraction "
-        f"converge within r = {sens['radius']:g}); a verdict other than the paper's is in bold.",
+        f"converge within r = {sens['radius']:g}); a verdict other than the paper's is in bold. *Limited steps*: "
+        "the share of deterministic steps in which the limit is active (median over the cell's bounded runs). "
+        "*Diverged by a collision*: the fraction of runs that diverged with two robots on exactly the same point while every "
+        f"coordinate was still within the divergence bound (max |x_ij| <= {fmt(_bound(sens))}); a run that "
+        "diverged by exceeding the bound is not counted, since beyond it the float spacing exceeds the robots' "
+        "offsets and equal coordinates can be rounding.",
         "",
         "| alternative | gain set | controller | paper | ours: cost curve | ours: role | alternative: cost curve "
-        "| alternative: role | crowded target | median limited steps | median divergence step "
-        "| diverged with two robots on one point |",
+        "| alternative: role | crowded target | limited steps, % (median over runs) | median divergence step "
+        "| diverged by a collision |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for alt in sens["alternatives"]:
@@ -467,11 +542,21 @@ def reading_sensitivity_section(results, config) -> list[str]:
                     f"| {_cell_text(base, paper) if base else 'n/a'} | {_role_text(base, paper) if base else 'n/a'} "
                     f"| {_cell_text(cell, paper)} | {_role_text(cell, paper)} "
                     f"| {fmt(cell['role_assignment']['fraction_crowded'], 2)} "
-                    f"| {fmt(cell['median_saturation_fraction'], 2)} | {fmt(cell['median_divergence_step'], 0)} "
+                    f"| {fmt_share(cell['median_saturation_fraction'])} | {fmt(cell['median_divergence_step'], 0)} "
                     f"| {fmt(cell['fraction_diverged_robots_coincide'], 2)} |")
     collisions = _collision_note(sens)
     lines += ([""] + [collisions] if collisions else []) + [""] + _table3_alternatives(sens, results, config) + [""]
     return lines
+
+
+def _bound(sens):
+    """The divergence bound the reading-sensitivity runs used (the engine's default when not recorded)."""
+    from bcast.sim.config import DEFAULTS
+
+    bounds = {row["cells"][c]["ran"].get("bound") for alt in sens["alternatives"] for row in alt["rows"]
+              for c in alt["controllers"]}
+    bounds.discard(None)
+    return bounds.pop() if len(bounds) == 1 else DEFAULTS["bound"]
 
 
 def _collision_note(sens) -> str | None:
@@ -485,10 +570,13 @@ def _collision_note(sens) -> str | None:
                       f"{fmt(row['cells'][c]['fraction_diverged_robots_coincide'], 2)} of the runs"
                       for alt, row, c in found)
     saturation = [row["cells"][c]["median_saturation_fraction"] for _, row, c in found]
-    return (f"**Limited controller, diverged runs.** In {len(found)} cells some runs of a controller with a limited "
-            f"step end 'diverged' with finite positions and two robots on exactly the same point ({cells}): J is "
-            "infinite there through the overlap term lambda / prod ||x_i - x_j||, a collision rather than a blow-up. "
-            f"Likely reason: the limit is active in a median {_span(saturation, 2)} of their deterministic steps, so "
+    return (f"**Limited controller, diverged runs.** In {len(found)} {'cell' if len(found) == 1 else 'cells'} some "
+            "runs of a controller with a limited step end 'diverged' with every coordinate still within the "
+            f"divergence bound (max |x_ij| <= {fmt(_bound(sens))}) and two robots on exactly the same point "
+            f"({cells}): J is infinite there through the overlap term lambda / prod ||x_i - x_j||, a collision "
+            "rather than a blow-up. Likely reason: the limit is active in "
+            f"{_span(saturation, write=fmt_share)} of the deterministic steps (median over the "
+            f"{'cell' + chr(39) + 's' if len(found) == 1 else 'cells' + chr(39)} bounded runs), so "
             "with beta_ij = +-1 every element of d has the same size and a limited pair of steps moves each "
             "coordinate by +-e; robots that start on integer positions (Table 1) then stay on a lattice of spacing e, "
             "where two of them can land on the same point.")
@@ -505,7 +593,7 @@ def _table3_alternatives(sens, results, config) -> list[str]:
         f"{TABLE3['modified']['mean']}, Standard {TABLE3['standard']['mean']}.",
         "",
         "| alternative | e, limit | runs | not converged | mean [95% CI] | paper's 945.7 in CI | std | min | max "
-        "| median limited steps | vs our Standard mean |",
+        "| limited steps, % (median over runs) | vs our Standard mean |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for alt in with_t3:
@@ -516,7 +604,7 @@ def _table3_alternatives(sens, results, config) -> list[str]:
             f"| {alt['label']} | e = {fmt(alt['table3']['e'], 2)}, {alt['table3']['limit']} | {s['runs']} "
             f"| {s['not_converged']} | {fmt(s['mean'])} {fmt_interval(s['ci95'])} "
             f"| {yes_no(s['paper_mean_inside_ci95'])} | {fmt(s['std'])} | {fmt(s['min'])} | {fmt(s['max'])} "
-            f"| {fmt(s['median_saturation_fraction'], 2)} | {_faster(versus)} |")
+            f"| {fmt_share(s['median_saturation_fraction'])} | {_faster(versus)} |")
     # An alternative that only changes K: Table 3 has its own K, so say what K does there.
     longer = [alt for alt in sens["alternatives"] if not alt["table3"] and alt["iters"] != config.iters_role]
     for alt in longer:
@@ -579,10 +667,10 @@ def table3_section(t3) -> list[str]:
     lines += [
         "",
         f"**The 32% claim.** Paper: 1 - {TABLE3['modified']['mean']}/{TABLE3['standard']['mean']} = "
-        f"{100 * imp['paper']:.1f}% faster (modified vs standard mean). Ours: {fmt_pct(imp['runs10'])} over the "
-        f"10 runs, {fmt_pct(large.get('value'))} over {runs} runs with 95% bootstrap CI "
-        f"[{fmt_pct((large.get('ci95') or [None])[0])}, {fmt_pct((large.get('ci95') or [None, None])[1])}]; the "
-        f"paper's value is {yes_no(imp['paper_inside_ci95'])} our CI.",
+        f"{100 * imp['paper']:.1f}%, i.e. modified {_faster(imp['paper'])} than standard (mean convergence time). "
+        f"Ours: modified {_faster(imp['runs10'])} over the 10 runs, {_faster(large.get('value'))} over {runs} runs "
+        f"(95% bootstrap CI of 1 - mean ratio: {_faster_ci(large.get('ci95'))}); the paper's value is "
+        f"{yes_no(imp['paper_inside_ci95'])} our CI.",
         "",
     ]
     return lines
@@ -594,8 +682,11 @@ def _faster(value):
     return f"{100 * value:.1f}% faster" if value >= 0 else f"{-100 * value:.1f}% slower"
 
 
-def fmt_pct(value):
-    return "n/a" if value is None else f"{100 * value:.1f}%"
+def _faster_ci(interval):
+    """A CI of 1 - mean ratio in the words of :func:`_faster`: 'from 16.3% slower to 8.6% slower'."""
+    if not interval or interval[0] is None or interval[1] is None:
+        return "n/a"
+    return f"from {_faster(interval[0])} to {_faster(interval[1])}"
 
 
 def conditions_section(cond) -> list[str]:
@@ -603,7 +694,8 @@ def conditions_section(cond) -> list[str]:
 
     names = CONDITIONS.names
     lines = [
-        f"## Theorem 1's conditions {names[0]}-{names[-1]} (bcast.theory.conditions.check_all)",
+        f"## Theorem 1's conditions {names[0]}-{names[-1]} (bcast.theory.conditions.CONDITIONS via "
+        "bcast.paper_repro.experiments.conditions)",
         "",
         "Role-assignment task (overlap reading) for Table 1 and the Table 2 rows, consensus task for the consensus "
         "gains; Bernoulli ±1 perturbation. 'holds' only with a proof; sampled evidence alone gives 'unknown'.",
@@ -622,11 +714,15 @@ def conditions_section(cond) -> list[str]:
 
 
 def explain(verdict: dict) -> str:
-    """A condition's detail; a bare 'fails: <names>' summary is replaced by the failing sub-checks' details."""
-    failing = [f"{sub['name']}: {sub['detail']}" for sub in verdict.get("checks", []) if sub["verdict"] == "fails"]
-    if failing and verdict["detail"].startswith("fails:"):
-        return "; ".join(failing)
-    return verdict["detail"]
+    """A condition's or proof claim's detail; a bare '<verdict>: <names>' summary ('fails: ...',
+    'unknown: ...') is replaced by the details of the sub-checks with that verdict."""
+    detail = verdict.get("detail") or ""
+    if verdict.get("verdict") in ("fails", "unknown") and detail.startswith(f"{verdict['verdict']}:"):
+        named = [f"{sub['name']}: {sub['detail']}" for sub in verdict.get("checks") or []
+                 if sub["verdict"] == verdict["verdict"]]
+        if named:
+            return "; ".join(named)
+    return detail
 
 
 def _grouped_details(cond, wanted):
@@ -665,7 +761,7 @@ def proofs_section(proofs) -> list[str]:
         for name, claim in claims.items():
             corrected = claim.get("corrected")
             fixed = f"{_cell(corrected.get('statement'))} ({corrected.get('verdict')})" if corrected else ""
-            lines.append(f"| {name} | {_verdict_cell(claim.get('verdict'))} | {_cell(claim.get('detail', ''))} "
+            lines.append(f"| {name} | {_verdict_cell(claim.get('verdict'))} | {_cell(explain(claim))} "
                          f"| {fixed} |")
         lines.append("")
     return lines
@@ -679,7 +775,7 @@ FIGURE_REASONS = {
     "fig7": "the same as Table 2's cells graded by the cost curve (see Table 2 and its rule's sensitivity).",
     "fig9": "one run per controller; our single-run times spread with a std of {std} steps (Table 3, "
             "modified); ordered by our Table 3 means the controllers read {means_order}, which {means_verdict} "
-            "the paper's Fig 9 order.",
+            "the paper's Fig 9 order{means_how}.",
 }
 
 
@@ -704,7 +800,7 @@ def discrepancies(results) -> list[str]:
                 failed.setdefault(claim_name, []).append((label, claim))
     for claim_name, cases in failed.items():
         # One entry per claim; the evidence differs per task, so each task keeps its own detail.
-        evidence = "; ".join(f"for {label}: {claim.get('detail')}" for label, claim in cases)
+        evidence = "; ".join(f"for {label}: {explain(claim)}" for label, claim in cases)
         corrected = cases[0][1].get("corrected")
         fix = (f" Corrected: {corrected.get('statement')} ({corrected.get('verdict')})." if corrected else "")
         items.append(f"Proof claim '{claim_name}' fails ({len(cases)} of {len(results['proofs'])} tasks) "
@@ -717,9 +813,11 @@ def discrepancies(results) -> list[str]:
                 reason = reason.replace("{std}", fmt(std, 1) if std is not None else "n/a")
                 large = ((results.get("table3") or {}).get("runs1000") or {})
                 means = {c: (large.get(c) or {}).get("mean") for c in CONTROLLERS}
-                same = _order(means) == _order(FIG9["convergence_time"])
-                reason = reason.replace("{means_order}", _order(means)).replace(
-                    "{means_verdict}", "matches" if same else "does not match")
+                verdict, how = _order_comparison(means, FIG9["convergence_time"])
+                words = {"agrees": "matches", "partly disagrees": "does not confirm",
+                         "disagrees": "does not match"}[verdict]
+                reason = (reason.replace("{means_order}", _order(means)).replace("{means_verdict}", words)
+                          .replace("{means_how}", f" ({how})" if how else ""))
             items.append(f"{sentence_name}: {sentence}" + (f" Likely reason: {reason}" if reason else ""))
     groups = {}
     for row in results["table2"]:
@@ -757,10 +855,9 @@ def discrepancies(results) -> list[str]:
         large = imp["runs1000"]
         items.append(
             f"The paper's 32% improvement of modified over standard (1 - 945.7/1390.7) is not reproduced: ours is "
-            f"{_faster(large['value'])} (95% CI of 1 - mean ratio [{fmt_pct(large['ci95'][0])}, "
-            f"{fmt_pct(large['ci95'][1])}]). The paper attributes its gain to the limit e; in our runs the limit is "
-            f"active in a median {fmt(t3['runs1000']['modified'].get('median_saturation_fraction'), 2)} of the "
-            "modified controller's deterministic steps (by definition the long ones, |d| > e); clipping them "
+            f"{_faster(large['value'])} (95% CI of 1 - mean ratio: {_faster_ci(large['ci95'])}). The paper attributes its gain to the limit e; in our runs the limit is "
+            f"active in {fmt_share(t3['runs1000']['modified'].get('median_saturation_fraction'))} of the "
+            "modified controller's deterministic steps (median over runs; by definition the long ones, |d| > e); clipping them "
             "can only shorten those steps, and the modified runs are the slower ones. The paper's 32% rests on its "
             "slow, widely spread standard runs (std 357.5)." + _alternatives_vs_standard(results))
     return items
@@ -809,12 +906,14 @@ def _table2_reason(rows, controller) -> str:
     return "See the fractions: the outcome depends on the random draws."
 
 
-def _span(values, digits):
+def _span(values, digits=2, write=None):
+    """'lo-hi' of the values (one value when they are equal), each by ``write`` (default fmt(v, digits))."""
+    write = write or (lambda v: fmt(v, digits))
     values = [v for v in values if v is not None]
     if not values:
         return "n/a"
     lo, hi = min(values), max(values)
-    return fmt(lo, digits) if lo == hi else f"{fmt(lo, digits)}-{fmt(hi, digits)}"
+    return write(lo) if lo == hi else f"{write(lo)}-{write(hi)}"
 
 
 def render(results, config, figure_files) -> str:
@@ -857,7 +956,8 @@ def _summary(results) -> list[str]:
         f"- Table 2: {counts['cost_curve']} of {counts['cells']} cells agree with the paper by its criterion, the "
         f"cost curve ('Evolution of cost function'); {counts['role_assignment']} of {counts['cells']} by the "
         f"role-assignment criterion (every target exactly one robot within r = {fmt(radius, 0)} at K).",
-        f"- Table 3 mean convergence times over {results['table3']['runs_large']} runs: {means}.",
+        f"- Table 3 mean convergence times over {results['table3']['runs_large']} runs, in steps (first k with "
+        f"J <= {results['table3']['threshold']:g}): {means}.",
         f"- Modified vs standard mean convergence time on consensus: {_faster((imp['runs1000'] or {}).get('value'))} "
         f"(paper: {_faster(imp['paper'])}).",
     ]

@@ -273,14 +273,6 @@ def write_outputs(directory: str, results, config) -> list[str]:
     return [*figure_files.values(), TABLES, REPORT]
 
 
-def publish(staging: str, out: str, names) -> None:
-    """Move the staged files into out, report.md last (:class:`bcast.files.StagedOutput` does it for reproduce)."""
-    os.makedirs(out, exist_ok=True)
-    ordered = [name for name in names if name != REPORT] + [REPORT]
-    for name in ordered:
-        os.replace(os.path.join(staging, name), os.path.join(out, name))
-
-
 def reproduce(out, *, quick: bool = False, seed: int = 0, log=None) -> dict:
     """Regenerate the paper's numerical results into ``out``; returns the results.
 

@@ -278,7 +278,21 @@ def test_proof_discrepancies_keep_each_tasks_own_evidence(quick):
         for name, claim in claims.items():
             if claim["verdict"] == "fails":
                 entry = next(item for item in items if item.startswith(f"Proof claim '{name}'"))
-                assert f"for {label}: {claim['detail']}" in entry
+                assert f"for {label}: {report.explain(claim)}" in entry
+
+
+def test_proof_claims_never_print_a_bare_summary(quick):
+    """A claim whose detail is only '<verdict>: <sub-check names>' is explained by those sub-checks' details,
+    in the discrepancies and in the proofs table (report.explain, as for the conditions)."""
+    proofs = quick["tables"]["proofs"]
+    bare = [(label, name, claim["detail"]) for label, claims in proofs.items() for name, claim in claims.items()
+            if claim["detail"].startswith(f"{claim['verdict']}:") and claim.get("checks")]
+    assert bare, "the quick run has C4prime's bare summaries; this test checks they are explained"
+    for label, name, detail in bare:
+        assert f"| {name} | " in quick["report"] and f"| {detail} |" not in quick["report"]
+        assert not any(f"): {detail}." in item for item in quick["tables"]["discrepancies"])
+        explained = report.explain(proofs[label][name])
+        assert explained != detail and explained.startswith(detail.split(": ", 1)[1].split(",")[0])
 
 
 def test_every_figure_disagreement_is_a_discrepancy_with_a_reason(quick):
@@ -360,6 +374,33 @@ def test_new_seed_leaves_existing_seeds_unchanged():
         assert [seeds[name] for name in old] == [seed + offset for offset in range(len(old))]
         assert seeds["reading_sensitivity"] == seed + len(old)
         assert list(seeds)[-1] == "reading_sensitivity"
+
+
+def test_reading_sensitivity_says_its_cells_are_not_paired_with_ours(quick):
+    """The alternatives' role-assignment cells use their own seed, ours other seeds: the report says so."""
+    tables = quick["tables"]
+    sens = tables["reading_sensitivity"]
+    ours_seeds = {tables["table2"][0]["seed"], tables["seeds"]["role_figures"]}
+    assert sens["seed"] not in ours_seeds
+    text = quick["report"][quick["report"].index("## Reading sensitivity"):quick["report"].index("## Table 3:")]
+    assert "**not paired** with ours" in text and "sampling noise" in text
+    for seed in ours_seeds:
+        assert f"seed {seed})" in text
+
+
+def test_collision_column_counts_only_runs_within_the_divergence_bound(quick):
+    """Standard and CDRM blow up past the bound within a few steps: none of their runs is a collision."""
+    for alt in quick["tables"]["reading_sensitivity"]["alternatives"]:
+        for row in alt["rows"]:
+            for c in set(alt["controllers"]) & {"standard", "cdrm"}:
+                assert row["cells"][c]["fraction_diverged_robots_coincide"] == 0.0
+    assert "diverged by a collision" in quick["report"]
+    assert "In 1 cells" not in quick["report"]
+
+
+def test_report_names_no_project_history(quick):
+    for text in ("graded it before", "issue 1", "before issue", "check_all"):
+        assert text not in quick["report"]
 
 
 def test_run_counts_are_the_configs_and_named_in_the_report(quick):
