@@ -310,7 +310,21 @@ def gains_summary(gains, task, *, defaulted: bool) -> dict:
     return {"spec": text, "default": note, "paper_default": defaulted and task.family.defaults_from_paper, **specs}
 
 
-def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None) -> ConditionReport:
+def _refuse_unknown(function, unknown: dict, hint: str = "") -> None:
+    """InputError for the first keyword of ``unknown`` (a ``**`` catch), naming the keywords ``function`` takes.
+
+    The facade's refusal of unknown keywords, worded as :func:`bcast.sim.config.make_config`'s.
+    """
+    if not unknown:
+        return
+    import inspect
+
+    taken = [p.name for p in inspect.signature(function).parameters.values() if p.kind is p.KEYWORD_ONLY]
+    name = next(iter(unknown))
+    raise InputError(f"unknown keyword {name!r}; {function.__name__} takes {', '.join(taken)}{hint}")
+
+
+def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None, **unknown) -> ConditionReport:
     """Check Theorem 1's conditions C1-C5, each to a verdict with its method and evidence.
 
     Parameters
@@ -328,7 +342,10 @@ def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None) -> C
     c2 : str or dict, optional
         Gather C2 evidence by simulating: a controller name, or a dict of :func:`simulate` keywords
         (``controller``, ``runs``, ``iters``, ``seed``, ``e``, ...).  Without it C2 is "unknown":
-        C2 is a property of the closed loop, not of J.  Defaults: 10 runs of 2000 steps, seed 0.
+        C2 is a property of the closed loop, not of J.  Defaults: 10 runs of 2000 steps, seed 0
+        (``runs`` and ``iters`` integers >= 1, ``seed`` >= 0, as ``bcast check --runs/--iters/--seed``).
+    **unknown
+        Refused: any other keyword is an InputError (simulation keywords such as ``e`` go in ``c2``).
 
     Returns
     -------
@@ -339,13 +356,15 @@ def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None) -> C
     import warnings
 
     from bcast.theory.conditions import check_all, normalise_box, require_checkable
-    from bcast.theory.perturbations import make_perturbation
+    from bcast.theory.perturbations import as_perturbation
 
+    _refuse_unknown(check, unknown, "; simulation keywords go in c2, e.g. c2={'controller': 'modified', ...}"
+                    if unknown.keys() & _simulate_keywords() else "")
     task = _as_task(task)
     require_checkable(task)  # before any simulation: C1/C3 need J symbolically, or as a sum of terms
     defaulted = gains is None
     gains = _gains_or_default(gains, task)
-    perturbation = make_perturbation(perturbation) if isinstance(perturbation, str) else perturbation
+    perturbation = as_perturbation(perturbation)
     box_text = box if isinstance(box, str) or box is None else "given"
     box = normalise_box(box, task.N * task.n)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -362,15 +381,46 @@ C2_DEFAULTS = {"runs": 10, "iters": 2000, "seed": 0}
 C2_MAX_RECORDED = 2**23  # recorded position elements (64 MiB) above which only final positions are kept
 
 
+#: The least value of each C2 integer, as ``bcast check``'s --runs, --iters (positive_int), --seed.
+C2_MINIMA = {"runs": 1, "iters": 1, "seed": 0}
+
+
+def _simulate_keywords() -> set:
+    from bcast.sim.config import _keyword_names
+
+    return set(_keyword_names())
+
+
+def _c2_keywords(c2) -> dict:
+    """``c2`` (a controller name or a mapping of simulate keywords) as validated keywords over C2_DEFAULTS."""
+    from collections.abc import Mapping
+
+    from bcast.sim.config import _int_option
+
+    if isinstance(c2, str):
+        keywords = {"controller": c2}
+    elif isinstance(c2, Mapping):
+        keywords = dict(c2)
+    else:
+        raise InputError(f"c2 must be a controller name or a dict of simulate keywords "
+                         f"(controller, runs, iters, seed, ...), got {c2!r}")
+    for key in keywords:
+        if not isinstance(key, str):
+            raise InputError(f"c2: keywords must be strings, got {key!r}")
+    for key in ("task", "gains", "perturbation", "record_positions", "record_ahat"):
+        if key in keywords:
+            raise InputError(f"c2: {key} is set by check itself; drop it")
+    keywords = {**C2_DEFAULTS, **keywords}
+    for key, minimum in C2_MINIMA.items():  # before any use (the recorded size below)
+        keywords[key] = _int_option(f"c2: {key}", keywords[key], minimum)
+    return keywords
+
+
 def _c2_evidence(task, gains, perturbation, c2):
     from bcast.evidence import c2_evidence_from_simulation
     from bcast.sim.engine import simulate as engine_simulate
 
-    keywords = {"controller": c2} if isinstance(c2, str) else dict(c2)
-    keywords = {**C2_DEFAULTS, **keywords}
-    for key in ("task", "gains", "perturbation", "record_positions", "record_ahat"):
-        if key in keywords:
-            raise InputError(f"c2: {key} is set by check itself; drop it")
+    keywords = _c2_keywords(c2)
     recorded = keywords["runs"] * (keywords["iters"] + 1) * task.N * task.n
     result = engine_simulate(task, gains=gains, perturbation=perturbation, record_ahat=False,
                              record_positions=recorded <= C2_MAX_RECORDED, **keywords)
@@ -418,7 +468,8 @@ def simulate(task, **keywords):
     return engine_simulate(_as_task(task), **keywords)
 
 
-def proofs(task, *, gains=None, e=None, perturbation="bernoulli", runs=4, iters=2000, seed=0) -> ProofReport:
+def proofs(task, *, gains=None, e=None, perturbation="bernoulli", runs=None, iters=None, seed=None,
+           **unknown) -> ProofReport:
     """Check every claim of the proof of Theorem 1, literally as printed (``bcast proofs``).
 
     Parameters
@@ -432,9 +483,12 @@ def proofs(task, *, gains=None, e=None, perturbation="bernoulli", runs=4, iters=
         Table 1's 0.5 for role assignment).
     perturbation : str or Perturbation, default "bernoulli"
         The law of beta_ij.
-    runs, iters, seed : int
+    runs, iters, seed : int, optional
         Simulated trajectories of the modified controller (and the standard one, for the
-        instability claim) on which the claims are checked: 4 runs of 2000 steps, seed 0.
+        instability claim) on which the claims are checked; default
+        ``bcast.proofs_checks.evidence.PROOF_DEFAULTS``: 4 runs of 2000 steps, seed 0.
+    **unknown
+        Refused: any other keyword is an InputError (the controller is always the modified one).
 
     Returns
     -------
@@ -442,12 +496,16 @@ def proofs(task, *, gains=None, e=None, perturbation="bernoulli", runs=4, iters=
         ``report["eq18"]`` ... are Verdicts; a claim that fails has a witness and, where the paper's
         statement can be corrected, a ``corrected`` Verdict.  ``report.require(...)`` is a CI gate.
     """
-    from bcast.proofs_checks.run import check_proofs
+    from bcast.proofs_checks.run import PROOF_DEFAULTS, check_proofs
 
+    _refuse_unknown(proofs, unknown, "; the proof is of the modified controller, eqs. (3), (7), (8)"
+                    if "controller" in unknown else "")
     task = _as_task(task)
     gains = _gains_or_default(gains, task)
     e = task.family.default_e if e is None else e
-    return ProofReport(check_proofs(task, gains, e, perturbation, runs=runs, iters=iters, seed=seed))
+    given = {"runs": runs, "iters": iters, "seed": seed}
+    sizes = {key: PROOF_DEFAULTS[key] if value is None else value for key, value in given.items()}
+    return ProofReport(check_proofs(task, gains, e, perturbation, **sizes))
 
 
 def repro(out_dir, *, quick: bool = False, seed: int = 0, log=None) -> dict:

@@ -40,6 +40,12 @@ import numpy as np
 from bcast.errors import InputError, require_positive
 from bcast.proofs_checks.taylor import box_omega, taylor_data
 from bcast.proofs_checks.trace import drawn_steps, trace
+from bcast.sim.config import _int_option
+from bcast.theory.perturbations import as_perturbation
+
+#: The simulated evidence's size and seed when not given (``bcast proofs``, ``bcast.proofs`` and
+#: :func:`bcast.proofs_checks.run.check_proofs` read it).
+PROOF_DEFAULTS = {"runs": 4, "iters": 2000, "seed": 0}
 
 #: Number of drawn (not visited) pairs checked besides the trajectories.
 DRAWN_STATES = 2000
@@ -88,14 +94,6 @@ def _check_proof_size(task, runs: int, iters: int) -> None:
                          f"{MAX_SIMULATION_WORK:.3g}; use fewer runs (--runs) or steps (--iters)")
 
 
-def _perturbation(perturbation):
-    if isinstance(perturbation, str):
-        from bcast.theory.perturbations import make_perturbation
-
-        return make_perturbation(perturbation)
-    return perturbation
-
-
 class ProofEvidence:
     """Everything the claims of the proof of Theorem 1 read, for one task, gains, e and perturbation.
 
@@ -137,18 +135,21 @@ class ProofEvidence:
         J, grad J, the gains and e at exact inputs (:mod:`bcast.proofs_checks.certify`).
     """
 
-    def __init__(self, task, gains, e, perturbation="bernoulli", *, runs=4, iters=2000, seed=0, **given):
+    def __init__(self, task, gains, e, perturbation="bernoulli", *, runs=PROOF_DEFAULTS["runs"],
+                 iters=PROOF_DEFAULTS["iters"], seed=PROOF_DEFAULTS["seed"], **given):
         unknown = sorted(set(given) - set(LAZY_PARTS))
         if unknown:
             raise TypeError(f"unknown evidence part(s) {', '.join(unknown)}; choose from {', '.join(LAZY_PARTS)}")
         self.task = task
         self.gains = gains
         self.e = require_positive("e", e)
-        self.perturbation = _perturbation(perturbation)
-        if iters < 2:
+        self.perturbation = as_perturbation(perturbation)
+        runs, seed = _int_option("runs", runs, 1), _int_option("seed", seed, 0)
+        if isinstance(iters, (int, np.integer)) and not isinstance(iters, bool) and iters < 2:
             raise InputError(f"iters must be >= 2 (one pair of steps) for the proof checks, got {iters}")
+        iters = _int_option("iters", iters, 2)
         if not given.keys() & {"modified", "standard", "samples"}:
-            _check_proof_size(task, int(runs), int(iters))  # before any trace is allocated
+            _check_proof_size(task, runs, iters)  # before any trace is allocated
         self.runs, self.iters, self.seed = runs, iters, seed
         self.__dict__.update(given)  # pre-fills the cached properties
 

@@ -7,12 +7,9 @@ drawn pairs, Taylor data, C4, ... computed on first use) and runs every claim of
 from __future__ import annotations
 
 from bcast.proofs_checks.claims import CLAIMS
-from bcast.proofs_checks.evidence import ProofEvidence
+from bcast.proofs_checks.evidence import PROOF_DEFAULTS, ProofEvidence
 
 __all__ = ["PROOF_DEFAULTS", "check_proofs"]
-
-#: The simulated evidence's size and seed when not given (``bcast proofs`` and ``bcast.proofs`` read it).
-PROOF_DEFAULTS = {"runs": 4, "iters": 2000, "seed": 0}
 
 
 def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=PROOF_DEFAULTS["runs"],

@@ -228,3 +228,16 @@ def make_perturbation(name: str, **params) -> Perturbation:
     if unknown:
         raise InputError(f"perturbation {name!r} takes no parameter {', '.join(unknown)}")
     return cls(**params)
+
+
+def as_perturbation(value) -> Perturbation:
+    """A law of beta_ij from what a user may give: a name of PERTURBATION_NAMES, or a Perturbation (unchanged).
+
+    Anything else is an InputError naming the known laws.
+    """
+    if isinstance(value, Perturbation):
+        return value
+    if isinstance(value, str):
+        return make_perturbation(value)
+    raise InputError(f"perturbation must be one of {', '.join(PERTURBATION_NAMES)} or a Perturbation "
+                     f"(bcast.theory.perturbations.make_perturbation), got {value!r}")
