@@ -295,10 +295,11 @@ class ProofReport(VerdictReport):
 # ---------------------------------------------------------------- check, simulate, proofs, repro
 
 
-def gains_summary(gains, task, *, defaulted: bool) -> dict:
+def gains_summary(gains, task) -> dict:
     """The gains in force for reports: the ``--gains`` text when they have Table 1's form, their specs,
-    and where they came from when the task's defaults were used."""
-    from bcast.theory.gains import gains_spec, gains_spec_string
+    each expression's text (``a_expr``, ``c_expr``), and which schedules are the task's defaults
+    (``default``: "default: ...", "default a: ..." or "default c: ...", else None)."""
+    from bcast.theory.gains import gains_spec, gains_spec_string, paper_gains
 
     specs = gains_spec(gains)
     a, c = specs["a"], specs["c"]
@@ -306,8 +307,14 @@ def gains_summary(gains, task, *, defaulted: bool) -> dict:
     if a.get("kind") == c.get("kind") == "paired-power-law" and not a.get("family") and c.get("shift") == 0:
         text = gains_spec_string({"a0": f"{a['scale']:g}", "av": f"{a['shift']:g}", "ap": f"{a['exponent']:g}",
                                   "c0": f"{c['scale']:g}", "cp": f"{c['exponent']:g}"})
-    note = f"default: {task.family.defaults_source}" if defaulted else None
-    return {"spec": text, "default": note, "paper_default": defaulted and task.family.defaults_from_paper, **specs}
+    default = gains_spec(paper_gains(**task.family.default_gains))
+    same = [name for name in ("a", "c") if specs[name] == default[name]]
+    which = {("a", "c"): "", ("a",): " a", ("c",): " c"}.get(tuple(same))
+    note = None if which is None else f"default{which}: {task.family.defaults_source}"
+    expressions = {f"{name}_expr": specs[name]["expression"] for name in ("a", "c")
+                   if specs[name].get("kind") == "expression"}
+    return {"spec": text, "default": note, "paper_default": note is not None and task.family.defaults_from_paper,
+            **specs, **expressions}
 
 
 def _refuse_unknown(function, unknown: dict, hint: str = "") -> None:
@@ -362,7 +369,6 @@ def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None, **un
                     if unknown.keys() & _simulate_keywords() else "")
     task = _as_task(task)
     require_checkable(task)  # before any simulation: C1/C3 need J symbolically, or as a sum of terms
-    defaulted = gains is None
     gains = _gains_or_default(gains, task)
     perturbation = as_perturbation(perturbation)
     box_text = box if isinstance(box, str) or box is None else "given"
@@ -371,9 +377,8 @@ def check(task, *, gains=None, perturbation="bernoulli", box=None, c2=None, **un
         warnings.simplefilter("ignore")  # numeric/sympy warnings are data here, never output
         evidence = None if c2 is None else _c2_evidence(task, gains, perturbation, c2)
         results = check_all(task, gains, perturbation, box=box, c2_evidence=evidence)
-    return ConditionReport(results, task=task, gains=gains, gains_summary=gains_summary(gains, task,
-                           defaulted=defaulted), perturbation=perturbation, box=box, box_text=box_text,
-                           domain=_domain(box, task.N * task.n))
+    return ConditionReport(results, task=task, gains=gains, gains_summary=gains_summary(gains, task),
+                           perturbation=perturbation, box=box, box_text=box_text, domain=_domain(box, task.N * task.n))
 
 
 #: C2 evidence defaults: runs and steps of the simulation, and the positions recorded at most.

@@ -27,7 +27,6 @@ from bcast.cli.options import (
     budget_from_args,
     component_options_from_args,
     gains_from_args,
-    gains_note,
     nonnegative_int,
     perturbation_from_args,
     positive_int,
@@ -128,14 +127,6 @@ def _run(args) -> int:
     task = task_from_args(args)
     gains = gains_from_args(args, task)
     report = check(task, gains=gains, perturbation=perturbation_from_args(args), box=args.box, c2=_c2(args))
-    summary = report.gains_summary
-    summary["default"] = gains_note(args, task)  # also when only one of a(k), c(k) was replaced
-    summary["paper_default"] = summary["default"] is not None and task.family.defaults_from_paper
-    if args.a_expr is not None and args.c_expr is not None:
-        summary["spec"] = None
-    for name in ("a_expr", "c_expr"):
-        if getattr(args, name) is not None:
-            summary[name] = getattr(args, name)
     gate = report.gate_lines(required, allow_unknown=args.allow_unknown) if required else []
     if args.json:
         for line in gate:
