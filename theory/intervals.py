@@ -10,18 +10,25 @@ relaxations, for value bounds only: ``closed=True`` encloses u^p (p > 0) on a
 base touching 0 (continuous there, not smooth), ``unbounded=True`` accepts
 infinite enclosures (a lower bound of 1 + x^2 on R).  :func:`interval_precision`
 sets the working precision (mpmath.iv has no ``workprec``).
+
+A bound that decides a verdict is computed in exact rationals (:func:`exact_ends`,
+:func:`magnitude`, :func:`max_row_sum`) and rounded outward once, to the tightest
+double (:func:`round_up`, :func:`round_down`), never summed in floats.
 """
 from __future__ import annotations
 
 import contextlib
 import math
+import sys
+from fractions import Fraction
 from functools import reduce
 
 import numpy as np
 import sympy
 from mpmath import iv, mp, mpf
 
-__all__ = ["IntervalProgram", "Unresolved", "enclose_constant", "interval_precision", "interval_bounds", "interval_number", "upper_float"]
+__all__ = ["IntervalProgram", "Unresolved", "enclose_constant", "exact_ends", "interval_precision", "interval_bounds",
+           "interval_number", "magnitude", "max_row_sum", "round_down", "round_up", "to_fraction", "upper_float"]
 
 
 @contextlib.contextmanager
@@ -223,6 +230,80 @@ def upper_float(value) -> float:
     """A float >= max |value| over the interval (rounded up)."""
     magnitude = max(abs(float(value.a)), abs(float(value.b)))
     return math.nextafter(magnitude, math.inf)
+
+
+def to_fraction(value) -> Fraction:
+    """``value`` as an exact Fraction: Fraction, int, finite float, sympy Rational or a finite mpmath mpf
+    (a point interval too).  Raises ValueError for infinities, NaN and irrational sympy numbers."""
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, (int, np.integer)):
+        return Fraction(int(value))
+    if isinstance(value, (float, np.floating)):
+        if not math.isfinite(value):
+            raise ValueError(f"not a finite number: {value}")
+        return Fraction(float(value))
+    if isinstance(value, sympy.Basic) and not isinstance(value, sympy.Float):  # a Float is exact binary: via _mpf_
+        if not value.is_Rational:
+            raise ValueError(f"not a rational: {sympy.sstr(value)[:60]}")
+        return Fraction(int(value.p), int(value.q))
+    raw = getattr(value, "_mpf_", None)
+    if raw is None:
+        interval = getattr(value, "_mpi_", None)
+        if interval is None or interval[0] != interval[1]:
+            raise ValueError(f"cannot convert {value!r} exactly")
+        raw = interval[0]
+    return _raw_fraction(raw)
+
+
+def _raw_fraction(raw) -> Fraction:
+    """The exact value of a raw mpmath mpf tuple (sign, man, exp, bc); ValueError for inf/nan."""
+    from mpmath.libmp import fnan, finf, fninf
+
+    if raw in (finf, fninf, fnan):
+        raise ValueError("not a finite number")
+    sign, man, exp, _ = raw
+    value = Fraction(int(man) << exp) if exp >= 0 else Fraction(int(man), 1 << -exp)
+    return -value if sign else value
+
+
+def exact_ends(x) -> tuple[Fraction, Fraction]:
+    """The exact ends of the interval ``x`` (mpmath.iv.mpf) as Fractions; ValueError if one is infinite."""
+    low, high = x._mpi_
+    return _raw_fraction(low), _raw_fraction(high)
+
+
+def magnitude(x) -> Fraction:
+    """max |v| over the interval ``x``, exactly (a Fraction); ValueError if the interval is unbounded."""
+    low, high = exact_ends(x)
+    return max(abs(low), abs(high))
+
+
+def round_up(value) -> float:
+    """The least double >= ``value`` (exact: Fraction, int, float, sympy Rational); inf above the float range."""
+    q = to_fraction(value)
+    try:
+        result = q.numerator / q.denominator  # int / int is correctly rounded (to nearest)
+    except OverflowError:
+        return math.inf if q > 0 else -sys.float_info.max
+    return math.nextafter(result, math.inf) if Fraction(result) < q else result
+
+
+def round_down(value) -> float:
+    """The greatest double <= ``value`` (exact: Fraction, int, float, sympy Rational); -inf below the float range."""
+    return -round_up(-to_fraction(value))
+
+
+def max_row_sum(entry_bounds, m: int) -> Fraction:
+    """max_r sum_c |H_rc| (>= the spectral norm of a symmetric H), exactly, from exact bounds
+    ``{(r, c): Fraction}`` on the upper triangle (r <= c) of an m x m matrix."""
+    rows = [Fraction(0)] * m
+    for (r, c), bound in entry_bounds.items():
+        bound = abs(to_fraction(bound))
+        rows[r] += bound
+        if c != r:
+            rows[c] += bound
+    return max(rows, default=Fraction(0))
 
 
 def interval_bounds(program, lower, upper, *, budget=512):

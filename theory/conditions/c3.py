@@ -372,26 +372,29 @@ def _interval_hessian_whole_space(task):
 
 
 def _c3_strongly_convex(task) -> Verdict | None:
-    from fractions import Fraction
+    from bcast.theory.intervals import exact_ends, magnitude, round_down
 
     m = len(task.symbols)
     entries = _interval_hessian_whole_space(task)
     if entries is None:
         return None
-    # Gershgorin on the interval matrix: lambda_min(H(x)) >= min_r (lo H_rr - sum_{c != r} max |H_rc|) for all x.
+    # Gershgorin on the interval matrix: lambda_min(H(x)) >= min_r (lo H_rr - sum_{c != r} max |H_rc|) for all x,
+    # in exact rationals from the enclosures' exact ends (no float rounding, so no margin is needed)
     margins = []
     for r in range(m):
         diagonal = entries.get((r, r))
         if diagonal is None:
             return None
-        margin = Fraction(float(diagonal.a))
+        margin = exact_ends(diagonal)[0]
         for (a, b), value in entries.items():
             if a != b and r in (a, b):
-                margin -= Fraction(max(abs(float(value.a)), abs(float(value.b))))
+                margin -= magnitude(value)
         margins.append(margin)
     mu = min(margins)
-    # float() of the interval endpoints rounds to nearest: keep a margin of a few ulps
-    if not mu > Fraction(1, 10**12) * (1 + max(abs(float(v.b)) for v in entries.values())):
+    if not mu > 0:
+        return None
+    mu = round_down(mu)  # reported: a double <= the exact Gershgorin bound (> 0 unless it underflows)
+    if not mu > 0:
         return None
     minimisers, tried, _, search = minimise(task)
     approx = [float(v) for v in minimisers[0][1]] if minimisers else None

@@ -26,7 +26,8 @@ import numpy as np
 import sympy
 
 from bcast.theory.conditions.sympy_guard import guarded
-from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds
+from bcast.theory.intervals import (IntervalProgram, Unresolved, exact_ends, interval_bounds, interval_number, magnitude,
+                                    max_row_sum, round_down, round_up, to_fraction)
 
 __all__ = ["whole_space_bound", "univariate_sup"]
 
@@ -43,7 +44,9 @@ def _sup_on(expr, variable, lo, hi, pieces=64, record=None) -> float | None:
     ``record`` (a list) receives ``[a, b, bound]`` per piece: the box partition of the certificate.
     """
     program = IntervalProgram([expr], [variable], closed=True)
-    edges = np.linspace(float(lo), float(hi), pieces + 1)
+    # the float range must contain the exact [lo, hi] (float(1/10) > 1/10): round the ends outward;
+    # linspace keeps both ends exactly and consecutive pieces share their edges, so nothing is left out
+    edges = np.linspace(_below(lo), _above(hi), pieces + 1)
     best = 0.0
     for a, b in zip(edges[:-1], edges[1:]):
         bounds, _, _ = interval_bounds(program, [a], [b], budget=_BUDGET)
@@ -53,6 +56,31 @@ def _sup_on(expr, variable, lo, hi, pieces=64, record=None) -> float | None:
         if record is not None:
             record.append([float(a), float(b), float(bounds[0])])
     return best
+
+
+def _below(value) -> float:
+    """The greatest double <= the real constant ``value`` (exact for rationals, else by its interval enclosure)."""
+    try:
+        return round_down(value)
+    except ValueError:
+        return round_down(exact_ends(interval_number(sympy.sympify(value)))[0])
+
+
+def _above(value) -> float:
+    """The least double >= the real constant ``value`` (exact for rationals, else by its interval enclosure)."""
+    try:
+        return round_up(value)
+    except ValueError:
+        return round_up(exact_ends(interval_number(sympy.sympify(value)))[1])
+
+
+def _upper(exact: Fraction, *floats) -> float | None:
+    """The least double >= exact * prod(floats), the product taken exactly; None if a factor is not finite."""
+    if not all(math.isfinite(f) for f in floats):
+        return None
+    for f in floats:
+        exact *= Fraction(f)
+    return round_up(exact)
 
 
 def univariate_sup(g, lower=None, centre=0, record=None):
@@ -186,21 +214,15 @@ def _term_bound(term, symbols, record=None):
     if term.is_polynomial(*symbols) and sympy.Poly(term, *symbols).total_degree() <= 2:
         H = [[sympy.diff(term, a, b) for b in symbols] for a in symbols]
         bound = _matrix_norm_bound(H)
-        return (float(bound) if bound is not None else None), "constant Hessian (exact)"
+        return (round_up(bound) if bound is not None else None), "constant Hessian (exact)"
     gradient = [sympy.diff(term, s) for s in symbols]
     entries = [sympy.diff(gradient[r], symbols[c]) for r in range(m) for c in range(r, m)]
     try:
         values = IntervalProgram(entries, symbols)(np.full(m, -np.inf), np.full(m, np.inf))
-        rows = [0.0] * m
-        k = 0
-        for r in range(m):
-            for c in range(r, m):
-                bound = max(abs(float(values[k].a)), abs(float(values[k].b)))
-                rows[r] += bound
-                if c != r:
-                    rows[c] += bound
-                k += 1
-        return math.nextafter(max(rows), math.inf), "interval enclosure of the term's Hessian on R^{nN}"
+        # exact max |end| of each enclosure, row sums in Fractions, rounded up once
+        keys = [(r, c) for r in range(m) for c in range(r, m)]
+        rows = max_row_sum({key: magnitude(value) for key, value in zip(keys, values)}, m)
+        return round_up(rows), "interval enclosure of the term's Hessian on R^{nN}"
     except Unresolved:
         pass
     composed = _composed(term, symbols)
@@ -212,10 +234,10 @@ def _term_bound(term, symbols, record=None):
         second = univariate_sup(sympy.diff(g, _U, 2), record=record)
         if second is None:
             return None
-        norm = sum(float(v) ** 2 for v in a) if all(v.is_Rational for v in a) else None
-        if norm is None:
+        if not all(v.is_Rational for v in a):
             return None
-        return math.nextafter(second * norm * (1 + 1e-15), math.inf), "g''(l) a a^T: sup |g''| on R (intervals)"
+        norm = sum(to_fraction(v) ** 2 for v in a)  # ||a||^2, exact
+        return _upper(norm, second), "g''(l) a a^T: sup |g''| on R (intervals)"
     rank_one = _rank_one(P, symbols)
     if rank_one is not None:  # P = alpha L^2 + beta: T = g~(L) with g~(v) = g(alpha v^2 + beta), rule 3
         alpha, L, beta = rank_one
@@ -225,9 +247,8 @@ def _term_bound(term, symbols, record=None):
         if second is not None and all(v.is_Rational for v in a):
             if record is not None:
                 record.extend(regions)
-            norm = sum(float(v) ** 2 for v in a)
-            return math.nextafter(second * norm * (1 + 1e-15), math.inf), \
-                "g(alpha L^2 + beta), L linear: sup |d^2/dL^2| on R (intervals)"
+            norm = sum(to_fraction(v) ** 2 for v in a)  # ||a||^2, exact
+            return _upper(norm, second), "g(alpha L^2 + beta), L linear: sup |d^2/dL^2| on R (intervals)"
     hessian = [[sympy.diff(P, x, z) / 2 for z in symbols] for x in symbols]
     if not definiteness(hessian).positive_semidefinite:
         return None
@@ -243,8 +264,10 @@ def _term_bound(term, symbols, record=None):
     second = univariate_sup(sympy.diff(g, _U, 2) * (_U - level), lower=level, record=record)
     if norm is None or first is None or second is None:
         return None
-    bound = 2 * float(norm) * (first + 2 * second)
-    return math.nextafter(bound * (1 + 1e-15), math.inf), "g(P), P a PSD quadratic: sups of g', g'' (u - P*) (intervals)"
+    if not (math.isfinite(first) and math.isfinite(second)):
+        return None
+    bound = 2 * norm * (Fraction(first) + 2 * Fraction(second))  # exact
+    return round_up(bound), "g(P), P a PSD quadratic: sups of g', g'' (u - P*) (intervals)"
 
 
 def whole_space_bound(expr, symbols):
