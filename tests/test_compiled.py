@@ -42,9 +42,10 @@ def _einsum_order_is_emulated():
 EINSUM_EMULATED = _einsum_order_is_emulated()
 
 
-def _bit_identical_expected(task):
-    # Every cost is evaluated in the same order by both backends (consensus: see above).
-    return task.name != "consensus" or EINSUM_EMULATED
+def _bit_identical_expected(task, kwargs):
+    # Every cost is evaluated in the same order by both backends (consensus: see above). The log
+    # feedback is not: numpy's vectorised log and libm's (the kernel's) differ by an ulp at times.
+    return (task.name != "consensus" or EINSUM_EMULATED) and kwargs.get("feedback") != "log"
 
 
 @pytest.mark.parametrize("which", sorted(CASES))
@@ -57,7 +58,7 @@ def test_compiled_matches_numpy_and_reference(which, data):
     oracle = reference.simulate(task, record_positions="all", **kwargs)
     assert fast.config["backend"] == "numba" and portable.config["backend"] == "numpy"
     _same_result(fast, oracle)
-    _same_result(fast, portable, exact=_bit_identical_expected(task))
+    _same_result(fast, portable, exact=_bit_identical_expected(task, kwargs))
     assert {k: v for k, v in fast.config.items() if k != "backend"} == \
         {k: v for k, v in portable.config.items() if k != "backend"}
 
