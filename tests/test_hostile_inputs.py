@@ -65,6 +65,16 @@ def test_hostile_expressions_end_in_a_verdict_or_a_refusal_in_time(text):
             assert result.verdict in ("holds", "fails", "unknown")
 
 
+@pytest.mark.parametrize("text", [
+    # found by the property above: floor's unevaluated derivative in the Hessian, substituted along a ray
+    "(floor(x_1_1)**64) + ((x_1_1-1)*(x_1_1-2)*(x_1_1-3)*(x_1_1-4)*(x_1_1-5)*(x_1_1-6)*(x_1_1-7)*(x_1_1-8))",
+    "floor(x_1_1)**2 + x_1_2**4",
+])
+def test_found_hostile_expressions_end_in_a_verdict(text):
+    outcome, value, _ = run_case(text)
+    assert outcome == "refused" or all(result.verdict in ("holds", "fails", "unknown") for result in value.values())
+
+
 def _cli(capsys, *argv):
     start = time.monotonic()
     code = main(list(argv))

@@ -76,8 +76,12 @@ def undefined_value(expr, symbols, point):
 
 
 def _entry_along(task, entry, base, direction, t):
+    """Hessian entry ``entry`` along x = base + t direction, or None when sympy left derivatives in it
+    unevaluated (e.g. of floor): substituted, those are not expressions a limit can be taken of."""
     r, c = entry
     h = task.symbolic_hessian.get((min(r, c), max(r, c)), sympy.Integer(0))
+    if h.has(sympy.Derivative, sympy.Subs):
+        return None
     return h.xreplace({s: b + t * d for s, b, d in zip(task.symbols, base, direction)})
 
 
@@ -166,7 +170,7 @@ def _blow_up(task, point, used, box):
         direction = [1 if k == r else 0 for k in range(len(task.symbols))]
         for c in used[:2]:
             h = _entry_along(task, (r, c), point, direction, _T)
-            if _verified_limit(h, 0, sympy.Rational(1, 2**40), sympy.Rational(1, 2**20)):
+            if h is not None and _verified_limit(h, 0, sympy.Rational(1, 2**40), sympy.Rational(1, 2**20)):
                 return {"entry": [r + 1, c + 1], "direction": direction,
                         "limit": f"H_{r + 1}{c + 1}(x_s + t d) -> oo as t -> 0+ (sympy limit)",
                         "enclosures": {"t=2^-20": _magnitude(h, sympy.Rational(1, 2**20)),
@@ -186,7 +190,7 @@ def verified_growth_witness(task, candidate):
     order = sorted(task.symbolic_hessian, key=lambda key: -len(task.symbolic_hessian[key].free_symbols))
     for (r, c) in order[:6]:
         h = _entry_along(task, (r, c), origin, rational, _T)
-        if not h.has(_T):
+        if h is None or not h.has(_T):
             continue
         if _verified_limit(h, sympy.oo, sympy.Integer(2**30), sympy.Integer(2**10)):
             return {**candidate, "kind": "growth at infinity", "exact_direction": [sympy.sstr(x) for x in rational],
