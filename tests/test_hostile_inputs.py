@@ -167,3 +167,18 @@ def test_exact_c3_solve_that_does_not_end_is_unknown_within_the_budget(capsys):
 def test_budget_option_is_validated(capsys):
     code, out, err, _ = _cli(capsys, "check", "--task", "consensus", "--budget", "0")
     assert code == 2 and "--budget" in err
+
+
+@pytest.mark.parametrize("x", [-3000, -2001, -1999.5, -1, 0, 1, 1999.5, 2001, 3000])
+def test_tanh_of_large_constants_is_enclosed_not_refused(x):
+    """tanh is bounded: tanh(3e3) once hit the exp limit (found by the parser's grammar property)."""
+    import math
+    from fractions import Fraction
+
+    from bcast.theory import constants
+
+    value = sympy.tanh(sympy.Rational(Fraction(x)))
+    box = constants.enclose(value, 200)
+    low, high = constants.endpoints(box)
+    assert -1 <= low <= high <= 1 and high - low < 2.0 ** -100
+    assert low <= math.tanh(x) + 1e-15 and math.tanh(x) - 1e-15 <= high

@@ -169,12 +169,8 @@ def _node(node, memo):
     if isinstance(node, sympy.atan):
         return iv.atan2(x, iv.mpf(1))
     if isinstance(node, sympy.tanh):
-        # tanh(x) = 1 - 2/(exp(2x) + 1), each operation outward rounded; x appears once
-        if x.a > MAX_EXP_ARGUMENT:  # tanh(x) in (1 - 2 e**-2x, 1), 2 e**-8000 < 2**-4000
-            return iv.mpf([(iv.mpf(1) - iv.mpf(2) ** -MAX_EXP_ARGUMENT).a, 1])
-        if x.b < -MAX_EXP_ARGUMENT:
-            return iv.mpf([-1, (iv.mpf(-1) + iv.mpf(2) ** -MAX_EXP_ARGUMENT).b])
-        return 1 - 2 / (_exp(2 * x) + 1)
+        # tanh increases: enclose it at each end of x, so a large |x| never reaches exp
+        return iv.mpf([_tanh_at(iv.mpf(x.a)).a, _tanh_at(iv.mpf(x.b)).b])
     if isinstance(node, sympy.Abs):
         if x.a >= 0:
             return x
@@ -187,6 +183,16 @@ def _node(node, memo):
             return iv.mpf(low)
         raise Undecided(f"{type(node).__name__} jumps inside the enclosure of {sympy.sstr(arg)[:60]}")
     raise Undecided(f"no interval rule for {type(node).__name__}")
+
+
+def _tanh_at(x):
+    """tanh at a point interval x: 1 - 2/(exp(2x) + 1), each operation outward rounded, or, where 2|x|
+    exceeds MAX_EXP_ARGUMENT, within 2 e**-2|x| < 2**-4000 of +-1."""
+    if 2 * x.a > MAX_EXP_ARGUMENT:
+        return iv.mpf([(iv.mpf(1) - iv.mpf(2) ** -MAX_EXP_ARGUMENT).a, 1])
+    if 2 * x.b < -MAX_EXP_ARGUMENT:
+        return iv.mpf([-1, (iv.mpf(-1) + iv.mpf(2) ** -MAX_EXP_ARGUMENT).b])
+    return 1 - 2 / (_exp(2 * x) + 1)
 
 
 def _exp(x):
