@@ -12,13 +12,14 @@ import json
 import os
 
 from bcast.cli.options import (
+    add_run_options,
+    signature_defaults,
     add_controller_options,
     add_feedback_options,
     add_perturbation_option,
     add_task_options,
     component_options_from_args,
     finite_float,
-    nonnegative_int,
     positive_float,
     positive_int,
     task_from_args,
@@ -59,9 +60,7 @@ def register(subparsers) -> None:
     p.add_argument("--run-budget", type=positive_int, default=d.DEFAULT_RUN_BUDGET,
                    help=f"total simulated runs, search and final evaluation (default {d.DEFAULT_RUN_BUDGET}; "
                    f"{int(d.FINAL_SHARE * 100)}%% go to the final evaluation)")
-    p.add_argument("--iters", type=nonnegative_int, default=DEFAULTS["iters"],
-                   help=f"steps K per run (default {DEFAULTS['iters']})")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
+    add_run_options(p, signature_defaults(d.design, ("iters", "seed")), iters="steps K per run", seed="base seed")
     p.add_argument("--first-step", type=positive_float, default=None, metavar="D",
                    help="target size of the first deterministic step for calibrating a0 (default e for the "
                    "modified controller, else 1/20 of the state scale)")

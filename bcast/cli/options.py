@@ -105,6 +105,28 @@ def positive_float(text: str) -> float:
     return value
 
 
+def signature_defaults(function, names) -> dict:
+    """``{name: default}`` of ``function``'s keyword parameters ``names``: a command's defaults taken
+    from the Python function it calls, so that the two cannot differ."""
+    import inspect
+
+    parameters = inspect.signature(function).parameters
+    return {name: parameters[name].default for name in names}
+
+
+def add_run_options(parser: argparse.ArgumentParser, defaults: dict, *, runs: str | None = None, iters: str,
+                    seed: str, min_iters: int = 0) -> None:
+    """``--runs`` (if ``runs``, its help), ``--iters`` and ``--seed`` with their help texts and the defaults
+    ``defaults`` (named in each help); ``--iters`` is at least ``min_iters`` (0 or 1)."""
+    if runs is not None:
+        parser.add_argument("--runs", type=positive_int, default=defaults["runs"],
+                            help=f"{runs} (default {defaults['runs']})")
+    parser.add_argument("--iters", type=positive_int if min_iters >= 1 else nonnegative_int,
+                        default=defaults["iters"], help=f"{iters} (default {defaults['iters']})")
+    parser.add_argument("--seed", type=nonnegative_int, default=defaults["seed"],
+                        help=f"{seed} (default {defaults['seed']})")
+
+
 def positive_bound(text: str) -> float:
     """A divergence bound: a number > 0, or inf (never diverge on size)."""
     try:

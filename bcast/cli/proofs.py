@@ -15,6 +15,7 @@ import sys
 import textwrap
 
 from bcast.cli.options import (
+    add_run_options,
     EXIT_CODES_HELP,
     add_gain_options,
     add_require_options,
@@ -24,10 +25,8 @@ from bcast.cli.options import (
     add_perturbation_option,
     add_task_options,
     gains_from_args,
-    nonnegative_int,
     perturbation_from_args,
     positive_float,
-    positive_int,
     task_from_args,
 )
 
@@ -58,12 +57,8 @@ def register(subparsers) -> None:
                    help=f"saturation level e of gamma, eq. (7), of Theorem 1's modified controller (the standard "
                    f"one is run for 'instability'); default: the task's ({defaults})")
     add_perturbation_option(p)
-    p.add_argument("--runs", type=positive_int, default=PROOF_DEFAULTS["runs"],
-                   help=f"simulated runs (default {PROOF_DEFAULTS['runs']})")
-    p.add_argument("--iters", type=positive_int, default=PROOF_DEFAULTS["iters"],
-                   help=f"steps K per run (default {PROOF_DEFAULTS['iters']})")
-    p.add_argument("--seed", type=nonnegative_int, default=PROOF_DEFAULTS["seed"],
-                   help=f"seed of the random streams (default {PROOF_DEFAULTS['seed']})")
+    add_run_options(p, PROOF_DEFAULTS, runs="simulated runs", iters="steps K per run", seed="seed of the random "
+                    "streams", min_iters=1)
     add_require_options(p, CLAIMS.names, "claim")
     add_budget_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")

@@ -17,6 +17,7 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.files import check_out_dir
 from bcast.cli.options import (
+    add_run_options,
     add_bound_option,
     add_backend_option,
     add_controller_options,
@@ -29,9 +30,7 @@ from bcast.cli.options import (
     finite_float,
     gains_from_args,
     gains_note,
-    nonnegative_int,
     perturbation_from_args,
-    positive_int,
     task_from_args,
 )
 from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, DEFAULTS
@@ -59,12 +58,8 @@ def register(subparsers) -> None:
     add_controller_options(p, default=DEFAULTS["controller"])
     add_feedback_options(p)
     add_perturbation_option(p)
-    p.add_argument("--runs", type=positive_int, default=DEFAULTS["runs"],
-                   help=f"independent runs (default {DEFAULTS['runs']})")
-    p.add_argument("--iters", type=nonnegative_int, default=DEFAULTS["iters"],
-                   help=f"steps K (default {DEFAULTS['iters']})")
-    p.add_argument("--seed", type=nonnegative_int, default=DEFAULTS["seed"],
-                   help=f"run r draws from SeedSequence(seed).spawn(runs)[r] (default {DEFAULTS['seed']})")
+    add_run_options(p, DEFAULTS, runs="independent runs", iters="steps K",
+                    seed="run r draws from SeedSequence(seed).spawn(runs)[r]")
     p.add_argument("--threshold", type=finite_float, default=None,
                    help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); the summary "
                    "gives min, median, mean, std (sample, ddof=1; n/a below 2 converged runs) and max")

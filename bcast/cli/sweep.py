@@ -15,6 +15,8 @@ import os
 import sys
 
 from bcast.cli.options import (
+    add_run_options,
+    signature_defaults,
     add_bound_option,
     add_controller_options,
     add_feedback_options,
@@ -22,7 +24,6 @@ from bcast.cli.options import (
     add_task_options,
     component_options_from_args,
     finite_float,
-    nonnegative_int,
     positive_int,
     task_from_args,
 )
@@ -102,6 +103,7 @@ HELP = "many gain sets x many runs: C4 verdicts, divergence, convergence times, 
 
 
 def register(subparsers) -> None:
+    from bcast.sim.sweep import make_sweep
     from bcast.sim.sweep_figures import METRICS
 
     p = subparsers.add_parser(
@@ -123,12 +125,11 @@ def register(subparsers) -> None:
     add_feedback_options(p)
     add_perturbation_option(p)
     p.set_defaults(perturbation=None)
-    p.add_argument("--runs", type=positive_int, default=20, help="runs per cell (default 20)")
-    p.add_argument("--iters", type=nonnegative_int, default=2000, help="steps K per run (default 2000)")
+    add_run_options(p, signature_defaults(make_sweep, ("runs", "iters", "seed")), runs="runs per cell",
+                    iters="steps K per run", seed="base seed")
     p.add_argument("--threshold", type=finite_float, default=None,
                    help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); without it "
                    "no convergence columns")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
     add_bound_option(p, None)
     add_execution_options(p)
     p.add_argument("--out", metavar="DIR", help="write sweep.csv, sweep.json and heatmap.png into DIR "
