@@ -7,11 +7,16 @@ proves convergence w.p. 1 under conditions C1-C5.
 
 The Python API (the same as the ``bcast`` command, with the same defaults):
 
-- :func:`task` -- a built-in task by name, or your own J as an expression;
+- :func:`task` -- a built-in task by name, or your own J as text or as a sympy
+  expression over :func:`symbols` (``x_<i>_<d>``);
 - :func:`check` -- Theorem 1's C1-C5 -> :class:`ConditionReport` (``.require(...)`` for CI);
-- :func:`simulate` -- the broadcast control system -> :class:`SimulationResult`;
+- :func:`check_schedule` -- C4 alone for a pair of schedules a(k), c(k) -> a Verdict;
+- :func:`simulate` -- the broadcast control system -> :class:`SimulationResult` (``.plot()``);
 - :func:`proofs` -- each claim of the proof of Theorem 1 -> :class:`ProofReport`;
-- :func:`repro` -- the paper's tables and figures, beside the printed numbers.
+- :func:`sweep`, :func:`design` -- gains at scale, and gains with a C4 proof;
+- :func:`repro` -- the paper's tables and figures, beside the printed numbers;
+- the gains: :class:`Gains` of the schedules :class:`PairedPowerLaw`,
+  :class:`Constant`, :class:`ExpressionSchedule` (or :func:`paper_gains`, Table 1's form).
 
 Bad input raises :class:`InputError` (one line); an unmet requirement raises
 :class:`ConditionsNotMet` (an AssertionError).  :data:`NEVER` (-1) is the step
@@ -29,6 +34,15 @@ _LAZY = {
     "simulate": ("bcast.api", "simulate"),
     "proofs": ("bcast.api", "proofs"),
     "repro": ("bcast.api", "repro"),
+    "symbols": ("bcast.api", "symbols"),
+    "check_schedule": ("bcast.api", "check_schedule"),
+    "sweep": ("bcast.api", "sweep"),
+    "design": ("bcast.api", "design"),
+    "Gains": ("bcast.theory.gains", "Gains"),
+    "PairedPowerLaw": ("bcast.theory.gains", "PairedPowerLaw"),
+    "Constant": ("bcast.theory.gains", "Constant"),
+    "ExpressionSchedule": ("bcast.theory.gains", "ExpressionSchedule"),
+    "paper_gains": ("bcast.theory.gains", "paper_gains"),
     "ConditionReport": ("bcast.api", "ConditionReport"),
     "ProofReport": ("bcast.api", "ProofReport"),
     "ConditionsNotMet": ("bcast.api", "ConditionsNotMet"),

@@ -47,3 +47,14 @@ def require_nonnegative(name: str, value: float) -> float:
     if v < 0:
         raise InputError(f"{name} must be >= 0, got {value!r}")
     return v
+
+
+def refuse_unknown_keywords(unknown, takes, who: str, hint: str = "") -> None:
+    """InputError for the first name of ``unknown`` (keywords a function does not take), if any.
+
+    The one wording of the refusal everywhere (the facade, ``make_config``, ``make_sweep``):
+    ``unknown keyword 'x'; <who> takes <takes>`` and an optional ``hint``.
+    """
+    names = list(unknown)
+    if names:
+        raise InputError(f"unknown keyword {names[0]!r}; {who} takes {', '.join(takes)}{hint}")

@@ -8,7 +8,10 @@ publish the same way:
 1. :func:`check_out_dir` runs before any computation.  It refuses a path that
    exists and is not a directory, a dangling symlink, a parent chain that is not
    made of directories, an unwritable directory, and a directory in which one of
-   the files to be written exists as something other than a regular file.
+   the files to be written exists as something other than a regular file.  Write
+   permission is not taken from ``os.access`` alone (it says yes to root on a
+   read-only file system or in ``/proc``): the directory that would receive the
+   files is probed by creating and removing an empty private directory in it.
 2. :class:`StagedOutput` writes every file into a private staging directory
    beside the destination (same file system), then publishes them: a new
    destination directory is created by one ``os.rename`` of the staging
@@ -53,6 +56,7 @@ def check_out_dir(path, files: Iterable[str] = (), *, option: str = "--out") -> 
             raise InputError(f"{option} {shown!r} exists and is not a directory")
         if not os.access(target, os.W_OK | os.X_OK):
             raise InputError(f"{option} {shown!r} is not writable")
+        _probe(target, f"{option} {shown!r} is not writable")
         for name in files:
             inside = os.path.join(target, name)
             if os.path.islink(inside) and not os.path.exists(inside):
@@ -69,7 +73,24 @@ def check_out_dir(path, files: Iterable[str] = (), *, option: str = "--out") -> 
         raise InputError(f"cannot create {option} directory {shown!r}: {probe!r} is not a directory")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise InputError(f"cannot create {option} directory {shown!r}: {probe!r} is not writable")
+    _probe(probe, f"cannot create {option} directory {shown!r}: {probe!r} is not writable")
     return target
+
+
+def _probe(directory: str, refusal: str) -> None:
+    """InputError(``refusal``: the reason) unless an entry can really be created in ``directory``.
+
+    Creates and removes an empty private directory (what :class:`StagedOutput` does first),
+    so a read-only file system, ``/proc`` or a full quota is refused before any computing.
+    """
+    try:
+        made = tempfile.mkdtemp(prefix=".bcast-probe-", dir=directory)
+    except OSError as exc:
+        raise InputError(f"{refusal}: creating an entry there fails ({exc.strerror or exc})") from None
+    try:
+        os.rmdir(made)
+    except OSError:
+        pass
 
 
 def _process_alive(pid: int) -> bool:

@@ -50,10 +50,15 @@ def label(controller: str) -> str:
     return CONTROLLER_SPECS[controller].label
 
 
-def _save(fig: Figure, target) -> None:
-    """Save as PNG to a path or a binary file object."""
+def _save(fig: Figure, target, format: str = "png") -> None:
+    """Save as ``format`` (PNG by default) to a path or a binary file object."""
     FigureCanvasAgg(fig)
-    fig.savefig(target, format="png", dpi=DPI, metadata={"Software": None})
+    if format == "png":
+        fig.savefig(target, format="png", dpi=DPI, metadata={"Software": None})
+    else:
+        from bcast.sim.outputs import save
+
+        save(fig, target, format)
 
 
 def _new_figure(size) -> Figure:
@@ -334,23 +339,24 @@ def make_figures(role: dict, consensus: dict, x0, targets, rule) -> dict:
     }
 
 
-def render_all(role: dict, consensus: dict, x0, targets, rule) -> dict:
-    """{"fig4": PNG bytes, ..., "fig9": ...}: :func:`make_figures` rendered, nothing written."""
+def render_all(role: dict, consensus: dict, x0, targets, rule, format: str = "png") -> dict:
+    """{"fig4": bytes, ..., "fig9": ...} in ``format``: :func:`make_figures` rendered, nothing written."""
     rendered = {}
     for name, fig in make_figures(role, consensus, x0, targets, rule).items():
         buffer = io.BytesIO()
-        _save(fig, buffer)
+        _save(fig, buffer, format)
         rendered[name] = buffer.getvalue()
     return rendered
 
 
-def draw_all(out_dir: str, role: dict, consensus: dict, x0, targets, rule, rendered: dict | None = None) -> dict:
-    """Write fig4..fig9.png into out_dir (``rendered``: :func:`render_all`'s bytes, if already
-    drawn); returns {figure: file name}."""
-    rendered = render_all(role, consensus, x0, targets, rule) if rendered is None else rendered
+def draw_all(out_dir: str, role: dict, consensus: dict, x0, targets, rule, rendered: dict | None = None,
+             format: str = "png") -> dict:
+    """Write fig4..fig9.<format> into out_dir (``rendered``: :func:`render_all`'s bytes in that format, if
+    already drawn); returns {figure: file name}."""
+    rendered = render_all(role, consensus, x0, targets, rule, format) if rendered is None else rendered
     names = {}
     for name, png in rendered.items():
-        names[name] = f"{name}.png"
+        names[name] = f"{name}.{format}"
         with open(os.path.join(out_dir, names[name]), "wb") as handle:
             handle.write(png)
     return names

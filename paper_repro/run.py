@@ -35,18 +35,24 @@ def tables_schema() -> dict:
 
     return json.loads(files("bcast").joinpath(TABLES_SCHEMA).read_text(encoding="utf-8"))
 
-#: Every file reproduce writes, in publishing order (report.md last).
-FILES = (*(f"fig{i}.png" for i in range(4, 10)), TABLES, REPORT)
+def files_for(format: str = "png") -> tuple[str, ...]:
+    """Every file reproduce writes with figures in ``format``, in publishing order (report.md last)."""
+    return (*(f"fig{i}.{format}" for i in range(4, 10)), TABLES, REPORT)
 
 
-def check_out_dir(out) -> str:
-    """The absolute output directory for :data:`FILES`; InputError (one line) when it cannot be one.
+#: Every file reproduce writes (PNG figures), in publishing order (report.md last).
+FILES = files_for()
+
+
+def check_out_dir(out, format: str = "png") -> str:
+    """The absolute output directory for :func:`files_for` ``(format)``; InputError (one line) when it cannot be one.
 
     :func:`bcast.files.check_out_dir`: refuses a dangling symlink, a file in place of the
     directory, a directory (or anything but a regular file) where one of the files goes,
-    and an unwritable directory or parent -- before anything is computed.
+    and an unwritable directory or parent (probed by creating an entry) -- before anything
+    is computed.
     """
-    return files.check_out_dir(out, FILES)
+    return files.check_out_dir(out, files_for(format))
 
 
 def symbolic_jobs() -> list[tuple]:
@@ -261,10 +267,11 @@ def tables_json(results, config) -> dict:
     })
 
 
-def write_outputs(directory: str, results, config) -> list[str]:
-    """Write every file into directory; returns the file names (report.md last)."""
+def write_outputs(directory: str, results, config, format: str = "png") -> list[str]:
+    """Write every file into directory (figures in ``format``); returns the file names (report.md last)."""
     figure_files = figures.draw_all(directory, results["figure_data"]["role"], results["figure_data"]["consensus"],
-                                    TABLE1["x0"], TABLE1["targets"], config.cost_rule, results.get("figure_png"))
+                                    TABLE1["x0"], TABLE1["targets"], config.cost_rule,
+                                    results.get("figure_png") if format == "png" else None, format=format)
     with open(os.path.join(directory, TABLES), "w", encoding="utf-8") as handle:
         json.dump(tables_json(results, config), handle, indent=2, allow_nan=False)
         handle.write("\n")
@@ -273,7 +280,7 @@ def write_outputs(directory: str, results, config) -> list[str]:
     return [*figure_files.values(), TABLES, REPORT]
 
 
-def reproduce(out, *, quick: bool = False, seed: int = 0, log=None) -> dict:
+def reproduce(out, *, quick: bool = False, seed: int = 0, log=None, format: str = "png") -> dict:
     """Regenerate the paper's numerical results into ``out``; returns the results.
 
     ``out`` is checked before anything is computed (:func:`check_out_dir`); the files are
@@ -284,13 +291,14 @@ def reproduce(out, *, quick: bool = False, seed: int = 0, log=None) -> dict:
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"--seed must be a non-negative integer, got {seed!r}")
-    check_out_dir(out)
+    check_out_dir(out, format)
     config = ReproConfig.make(quick=bool(quick), seed=int(seed))
     with np.errstate(all="ignore"):
         results = compute(config, log)
-    with files.StagedOutput(out, FILES) as staging:
-        names = write_outputs(staging, results, config)
-        unexpected = set(names) - set(FILES)
+    declared = files_for(format)
+    with files.StagedOutput(out, declared) as staging:
+        names = write_outputs(staging, results, config, format=format)
+        unexpected = set(names) - set(declared)
         if unexpected:  # a programming error: FILES must list every file
             raise RuntimeError(f"reproduce wrote undeclared files {sorted(unexpected)}")
     return results

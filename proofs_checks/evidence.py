@@ -37,7 +37,7 @@ from functools import cached_property
 
 import numpy as np
 
-from bcast.errors import InputError, require_positive
+from bcast.errors import InputError
 from bcast.proofs_checks.taylor import box_omega, taylor_data
 from bcast.proofs_checks.trace import drawn_steps, trace
 from bcast.sim.config import _int_option
@@ -102,9 +102,10 @@ class ProofEvidence:
     task, gains
         The task (cost J, x(0), N robots of n dimensions) and the gain schedules a(k), c(k).
     e : float
-        The saturation level of gamma, eq. (7); must be positive.
-    perturbation : str or Perturbation
-        The distribution of beta (C5; eq. (9) is ``"bernoulli"``).
+        The saturation level of gamma, eq. (7), as resolved by the caller (:func:`bcast.proofs` takes it
+        through the modified controller's keyword ``e``, which declares, defaults and validates it).
+    perturbation : str or Perturbation, optional
+        The distribution of beta (C5); default Bernoulli, eq. (9) (``DEFAULT_PERTURBATION``).
     runs, iters, seed
         The simulated trajectories: ``runs`` runs of ``iters`` steps (iters >= 2: one pair of steps).
     **given
@@ -135,14 +136,14 @@ class ProofEvidence:
         J, grad J, the gains and e at exact inputs (:mod:`bcast.proofs_checks.certify`).
     """
 
-    def __init__(self, task, gains, e, perturbation="bernoulli", *, runs=PROOF_DEFAULTS["runs"],
+    def __init__(self, task, gains, e, perturbation=None, *, runs=PROOF_DEFAULTS["runs"],
                  iters=PROOF_DEFAULTS["iters"], seed=PROOF_DEFAULTS["seed"], **given):
         unknown = sorted(set(given) - set(LAZY_PARTS))
         if unknown:
             raise TypeError(f"unknown evidence part(s) {', '.join(unknown)}; choose from {', '.join(LAZY_PARTS)}")
         self.task = task
         self.gains = gains
-        self.e = require_positive("e", e)
+        self.e = float(e)  # resolved and validated by the caller (the modified controller's keyword e)
         self.perturbation = as_perturbation(perturbation)
         runs, seed = _int_option("runs", runs, 1), _int_option("seed", seed, 0)
         if isinstance(iters, (int, np.integer)) and not isinstance(iters, bool) and iters < 2:

@@ -12,11 +12,13 @@ from bcast.proofs_checks.evidence import PROOF_DEFAULTS, ProofEvidence
 __all__ = ["PROOF_DEFAULTS", "check_proofs"]
 
 
-def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=PROOF_DEFAULTS["runs"],
+def check_proofs(task, gains, e, perturbation=None, *, runs=PROOF_DEFAULTS["runs"],
                  iters=PROOF_DEFAULTS["iters"], seed=PROOF_DEFAULTS["seed"]) -> dict:
     """``{claim name: Verdict}`` for every claim of :data:`bcast.proofs_checks.claims.CLAIMS`, in its order.
 
-    Bad input (e <= 0, iters < 2, bad gains or perturbation) raises :class:`bcast.errors.InputError`.
+    ``e`` and ``gains`` are taken as resolved (:func:`bcast.proofs` resolves and validates them once);
+    ``perturbation`` None is eq. (9)'s Bernoulli.  Bad sizes (iters < 2) or a bad perturbation raise
+    :class:`bcast.errors.InputError`.
     """
     evidence = ProofEvidence(task, gains, e, perturbation, runs=runs, iters=iters, seed=seed)
     return {claim.name: claim.check(evidence) for claim in CLAIMS.values()}

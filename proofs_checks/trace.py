@@ -166,7 +166,7 @@ def trace(
     controller="modified",
     e=None,
     c_bar=None,
-    perturbation="bernoulli",
+    perturbation=None,
     runs=1,
     iters=2000,
     seed=0,

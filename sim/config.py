@@ -30,10 +30,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from bcast.errors import InputError, require_finite, require_positive
+from bcast.errors import InputError, refuse_unknown_keywords, require_finite, require_positive
 from bcast.jsonio import to_jsonable
 from bcast.sim.controllers import CONTROLLERS, DefaultContext
 from bcast.sim.feedback import FEEDBACKS, Feedback, feedback as make_feedback
+from bcast.theory.perturbations import DEFAULT_PERTURBATION
 
 #: Divergence bound on max_ij |x_ij(k)| (default); larger is marked diverged.
 DEFAULT_BOUND = 1e8
@@ -58,7 +59,7 @@ WORK_PER_SECOND = 5e7
 DEFAULTS = {
     "controller": "modified",
     "feedback": "identity",
-    "perturbation": "bernoulli",
+    "perturbation": DEFAULT_PERTURBATION,
     "runs": 1,
     "iters": 2000,
     "seed": 0,
@@ -135,6 +136,9 @@ class SimulationConfig:
     c_table: np.ndarray = field(repr=False)
     noise_sampler: Any = field(repr=False, default=None)
     backend: str = DEFAULTS["backend"]
+    #: Which values are defaults, and where they came from: ``{"gains": "default: ..." or None,
+    #: keyword: "default: ..."}`` for the chosen controller's keywords the user did not give.
+    defaults: dict = field(default_factory=dict)
 
     @property
     def spec(self):
@@ -170,10 +174,12 @@ class SimulationConfig:
             "backend": backend,
             "task": {
                 "name": task.name,
+                "text": getattr(task, "text", task.name),
                 "N": int(task.N),
                 "n": int(task.n),
                 "params": dict(getattr(task, "params", {}) or {}),
                 "reading": getattr(task, "reading", None),
+                "sizes_from": getattr(task, "sizes_from", None),
                 "x0": np.asarray(task.x0) if small else "omitted (N*n > 200)",
                 "targets": (np.asarray(targets) if small else "omitted (N*n > 200)")
                 if targets is not None
@@ -196,6 +202,7 @@ class SimulationConfig:
             "bound": self.bound,
             "position_steps": self.position_steps,
             "notes": [EQ13_NOTE] + ([self.spec.note] if self.spec.note else []),
+            "defaults": dict(self.defaults),
         }
         if backend_note:
             out["backend_note"] = backend_note
@@ -399,17 +406,19 @@ def make_config(
       interpretation, docs/readings.md).  Its own keywords are passed flat, e.g.
       ``e=0.5`` and ``limit="euclidean"`` for the modified controller or
       ``c_bar=6`` for CDRM (see "Controller and feedback keywords" below).
-    - ``gains``: ``Gains(a, c)`` (schedules a(k), c(k) of eq. (4)/(8)), a text
-      ``"a0=..,av=..,ap=..,c0=..,cp=.."`` or a dict of those keys; default: the
-      task's own (the paper's for its tasks).
+    - ``gains``: ``Gains(a, c)`` of bcast schedules (a(k), c(k) of eq. (4)/(8); a
+      plain callable is refused), a text ``"a0=..,av=..,ap=..,c0=..,cp=.."`` or a
+      dict of those keys, the keys left out keeping the task's values (``"ap=0.9"``);
+      default: the task's own (the paper's for its tasks).
     - ``feedback``: f of eq. (5), a name in ``bcast.sim.feedback.FEEDBACKS``
       (``identity`` default, ``log``, ``quantize`` with ``q``, ``noise`` with ``sigma``).
-    - ``perturbation``: name or object with ``sample(rng, shape)`` (default ``bernoulli``).
+    - ``perturbation``: name or object with ``sample(rng, shape)`` (default, and None: eq. (9)'s
+      Bernoulli, ``DEFAULTS["perturbation"]``).
     - ``runs`` (default 1), ``iters`` = K steps (default 2000), ``seed`` (default 0):
       run r draws from ``SeedSequence(seed, spawn_key=(*stream_key, first_run + r))``;
       ``stream_key`` (default ``()``) and ``first_run`` (default 0) let a sweep give
       cell c's replicates their own streams, and split them into chunks.
-    - ``threshold``: convergence level for J (default None: no convergence times);
+    - ``threshold``: convergence level for J, >= 0 (default None: no convergence times);
       ``radius``: role-assignment success radius (default ``DEFAULT_RADIUS``;
       only for tasks with targets, refused otherwise); ``bound``: divergence
       bound on max |x| (default ``DEFAULT_BOUND``).
@@ -438,9 +447,7 @@ def make_config(
                          f"got {type(task).__name__}")
     spec = CONTROLLERS[controller]
     known = component_keywords()
-    for name in options:
-        if name not in known:
-            raise InputError(f"unknown keyword {name!r}; simulate takes {', '.join(_keyword_names())}")
+    refuse_unknown_keywords([name for name in options if name not in known], _keyword_names(), "simulate")
     # A keyword that the chosen controller or feedback would silently ignore is bad input:
     # the configuration (and the JSON summary) would claim a setting that was never used.
     own = {kw.name for kw in spec.keywords}
@@ -465,13 +472,17 @@ def make_config(
     # Sizes first: refuse before the gain tables, records or results are allocated.
     check_simulation_size(task, runs=runs, iters=iters, position_steps=_position_count(record_positions, iters),
                           record_cost=record_cost, record_ahat=record_ahat)
-    from bcast.theory.gains import as_gains, paper_gains
+    from bcast.theory.gains import as_gains, default_note, paper_gains
 
-    gains = paper_gains(**task.family.default_gains) if gains is None else as_gains(gains)
+    family = task.family
+    gains = paper_gains(**family.default_gains) if gains is None else as_gains(gains, defaults=family.default_gains)
+    defaults = {"gains": default_note(gains, family.default_gains, family.defaults_source)}
     context = DefaultContext(task, gains)
     chosen = {}
     for kw in spec.keywords:
         value = options.get(kw.name)
+        if value is None:
+            defaults[kw.name] = f"default: {kw.source(context)}"
         chosen[kw.name] = kw.parse(kw.default(context) if value is None else value)
     a_table = _gain_table("a", gains.a, iters, positive=True)
     c_table = _gain_table("c", gains.c, iters, positive=True)
@@ -479,10 +490,10 @@ def make_config(
         fb = feedback
     else:
         fb = make_feedback(feedback, **{kw.name: options.get(kw.name) for kw in FEEDBACKS[feedback].keywords})
-    if isinstance(perturbation, str):
+    if perturbation is None or isinstance(perturbation, str):
         from bcast.theory.perturbations import make_perturbation
 
-        perturbation = make_perturbation(perturbation)
+        perturbation = make_perturbation(DEFAULTS["perturbation"] if perturbation is None else perturbation)
     noise_sampler = None
     if fb.needs_noise:
         from bcast.theory.perturbations import make_perturbation
@@ -490,6 +501,9 @@ def make_config(
         noise_sampler = make_perturbation("normal")
     if threshold is not None:
         threshold = require_finite("threshold", threshold)
+        if threshold < 0:
+            raise InputError(f"threshold must be >= 0 (the convergence time is the first k with J(x(k)) <= "
+                             f"threshold), got {threshold:g}; for a J that goes below 0, add a constant to J")
     if getattr(task, "targets", None) is None:
         if radius is not None:
             raise InputError(f"radius is used only by tasks with targets (role-assignment success), "
@@ -538,6 +552,7 @@ def make_config(
         c_table=c_table,
         noise_sampler=noise_sampler,
         backend=backend,
+        defaults=defaults,
     )
 
 
@@ -577,7 +592,8 @@ SIMULATE_INPUTS = """Building the inputs:
 - gains: ``bcast.theory.gains.paper_gains(a0, av, ap, c0, cp)`` (Table 1's form,
   a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp; ``bcast.theory.gains.TABLE1_GAINS``
   and ``CONSENSUS_GAINS`` hold the paper's values), or
-  ``bcast.theory.gains.Gains(a, c)`` from any two schedules, callables of k.
+  ``bcast.theory.gains.Gains(a, c)`` from any two bcast schedules (``PairedPowerLaw``,
+  ``Constant``, ``ExpressionSchedule``: callables of k that carry their exact form).
 
 Example::
 

@@ -51,6 +51,7 @@ import numpy as np
 
 from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
+from bcast.sim.config import DEFAULTS
 from bcast.sim import stats
 from bcast.sim.sweep import MAX_TOTAL_RUNS, c4_margin, c4_of, failing_checks, make_sweep, run_sweep
 from bcast.sim.sweep_grid import GAIN_KEYS, Axis, decimal_text
@@ -355,6 +356,13 @@ class DesignResult(NamedTuple):
     budget: dict
     execution: dict
 
+    def plot(self):
+        """The search as a :class:`matplotlib.figure.Figure` (``bcast design --out``'s figure):
+        rung 0, the successive halving, and the final evaluation beside the task's and Spall's gains."""
+        from bcast.sim.sweep_figures import design_plot
+
+        return design_plot(self)
+
     def to_dict(self) -> dict:
         def gains_json(cand):
             return {k: float(v) for k, v in zip(GAIN_KEYS, cand.gains)}
@@ -366,7 +374,7 @@ class DesignResult(NamedTuple):
                              "c4_margin": float(c4_margin(cand.gains)), "c4_failing": failing_checks(verdict),
                              **figs})
         return to_jsonable({
-            "task": {"name": self.task.name, "N": self.task.N, "n": self.task.n},
+            "task": {"name": self.task.name, "text": self.task.text, "N": self.task.N, "n": self.task.n},
             "settings": self.settings,
             "calibration": self.calibration.to_dict(),
             "search_space": self.space,
@@ -387,8 +395,8 @@ STREAMS_TEXT = ("search: every candidate's run r from SeedSequence(seed, spawn_k
                 "calibration: SeedSequence(seed, spawn_key=(2,))")
 
 
-def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0, controller="modified",
-           perturbation="bernoulli", feedback="identity", first_step=None, ap=DEFAULT_AP, cp=DEFAULT_CP,
+def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0, controller=DEFAULTS["controller"],
+           perturbation=DEFAULTS["perturbation"], feedback=DEFAULTS["feedback"], first_step=None, ap=DEFAULT_AP, cp=DEFAULT_CP,
            a_scales=DEFAULT_A_SCALES, c_scales=DEFAULT_C_SCALES, min_margin="0", workers=1, client=None, store=None,
            progress=False, chunk_runs=None, **options) -> DesignResult:
     """Search the C4-by-construction power laws for the fastest convergence (module docstring).

@@ -1,10 +1,21 @@
-"""What ``simulate --out DIR`` writes: ``histories.npz``, ``cost.png`` and ``paths.png``.
+"""The figures of a simulation and what ``simulate --out DIR`` writes.
 
 ``histories.npz`` holds every field of the :class:`~bcast.sim.result.SimulationResult`
-that is not None, plus ``config_json``.  ``cost.png`` shows J(x(k)) on a log scale
-(the even-k, unperturbed states x(2j) as the line, every k faintly behind);
-``paths.png`` run 0's robot paths with start circles, end squares and the targets
-as stars.  The files are published together (:class:`bcast.files.StagedOutput`).
+that is not None, plus ``config_json``.  The two figures, built as
+:class:`matplotlib.figure.Figure` objects (no pyplot state; also what
+``SimulationResult.plot`` returns):
+
+- :func:`cost_figure`: J(x(k)) on a log scale (the even-k, unperturbed states x(2j)
+  as the line, every k faintly behind);
+- :func:`paths_figure`: run 0's robot paths on equal axes, start circles (drawn over
+  every path, rings of growing size where starts coincide), end squares, the targets
+  as stars and x* as crosses when the caller gives it (a minimiser proven by C3,
+  :func:`star_positions`; never guessed here).
+
+Titles name the task as the user wrote it (``config["task"]["text"]``, shortened).
+:func:`write_outputs` publishes ``histories.npz``, ``cost.<format>`` and
+``paths.<format>`` together (:class:`bcast.files.StagedOutput`); :data:`FORMATS`
+are the figure formats.
 """
 from __future__ import annotations
 
@@ -12,51 +23,110 @@ import os
 
 import numpy as np
 
+from bcast.errors import InputError
 from bcast.files import StagedOutput
 
-OUTPUT_FILES = ("histories.npz", "cost.png", "paths.png")
-
-
-def write_outputs(result, task, out_dir) -> None:
-    """histories.npz, cost.png and paths.png in ``out_dir``, published together."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with StagedOutput(out_dir, OUTPUT_FILES) as staging:
-        with open(os.path.join(staging, "histories.npz"), "wb") as handle:
-            result.save(handle)
-        if result.cost is not None:
-            with open(os.path.join(staging, "cost.png"), "wb") as handle:
-                _cost_figure(plt, result)(handle)
-        if result.positions is not None:
-            with open(os.path.join(staging, "paths.png"), "wb") as handle:
-                _paths_figure(plt, result, task)(handle)
-
-
+#: Figure formats of every figure-writing command (``--format``).
+FORMATS = ("png", "svg", "pdf")
+DPI = 120
 #: Robots named one by one in the paths legend (more are described, not listed).
 LEGEND_ROBOTS = 10
+#: Characters of the task's text shown in a title.
+TITLE_TEXT = 70
 
 
-def _save(plt, fig):
-    def write(handle):
-        fig.savefig(handle, format="png", dpi=120, bbox_inches="tight")
-        plt.close(fig)
+def figure_format(format) -> str:
+    """``format`` when it is one of :data:`FORMATS`; InputError (one line) otherwise."""
+    if format not in FORMATS:
+        raise InputError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
+    return format
 
-    return write
+
+def output_files(format: str = "png") -> tuple[str, ...]:
+    """The files of ``simulate --out`` in publishing order: histories.npz, cost.<format>, paths.<format>."""
+    figure_format(format)
+    return ("histories.npz", f"cost.{format}", f"paths.{format}")
 
 
-def _cost_figure(plt, result):
+#: The files of ``simulate --out`` with the default format.
+OUTPUT_FILES = output_files()
+
+
+def task_title(task: dict) -> str:
+    """The task of a configuration's ``task`` entry as written (the text, shortened), with its sizes."""
+    text = " ".join(str(task.get("text") or task.get("params", {}).get("expression") or task["name"]).split())
+    if len(text) > TITLE_TEXT:
+        text = text[: TITLE_TEXT - 3] + "..."
+    label = f"J = {text}" if task.get("name") == "expression" else text
+    return f"{label} (N={task['N']}, n={task['n']})"
+
+
+def save(fig, handle, format: str = "png") -> None:
+    """Write ``fig`` to the binary ``handle`` in ``format`` (reproducible: no creation date in the file)."""
+    metadata = {"Software": None} if format == "png" else {"Creator": None} if format == "svg" else {
+        "Creator": None, "Producer": None, "CreationDate": None}
+    fig.savefig(handle, format=format, dpi=DPI, bbox_inches="tight", metadata=metadata)
+
+
+def write_outputs(result, task, out_dir, *, format: str = "png", x_star=None) -> None:
+    """histories.npz, cost.<format> and paths.<format> in ``out_dir``, published together.
+
+    ``x_star`` (N, n), optional: the minimiser to mark on the paths (:func:`star_positions`).
+    """
+    names = output_files(format)
+    with StagedOutput(out_dir, names) as staging:
+        with open(os.path.join(staging, names[0]), "wb") as handle:
+            result.save(handle)
+        if result.cost is not None:
+            with open(os.path.join(staging, names[1]), "wb") as handle:
+                save(cost_figure(result), handle, format)
+        if result.positions is not None:
+            with open(os.path.join(staging, names[2]), "wb") as handle:
+                save(paths_figure(result, targets=getattr(task, "targets", None), x_star=x_star), handle, format)
+
+
+def star_positions(x_star, N: int, n: int) -> np.ndarray | None:
+    """x* as an (N, n) array from what a caller gives: positions, or a C3 verdict (or a report holding one).
+
+    A verdict gives its ``data["x_star"]`` only when it holds (C3 proved x* a stable minimiser);
+    an unknown or failed C3 is refused, so no unproven point is drawn as x*.
+    """
+    if x_star is None:
+        return None
+    verdict = x_star["C3"] if hasattr(x_star, "verdicts") else x_star
+    if hasattr(verdict, "verdict") and hasattr(verdict, "data"):
+        if verdict.verdict != "holds" or "x_star" not in verdict.data:
+            raise InputError(f"x_star: C3 is {verdict.verdict}, so there is no proven x* to mark; "
+                             "give the positions instead, or none")
+        x_star = verdict.data["x_star"]
+    try:
+        array = np.asarray(x_star, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"x_star must be positions of shape ({N}, {n}) or a C3 verdict that holds") from None
+    if array.size != N * n or not np.isfinite(array).all():
+        raise InputError(f"x_star must be {N * n} finite coordinates ({N} robots of {n}), got shape {array.shape}")
+    return array.reshape(N, n)
+
+
+def _figure(size):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=size)
+
+
+def cost_figure(result):
     """J(x(k)) on a log scale: x(2j) (even k, unperturbed) as the line, every k faintly behind it.
 
     The odd-k states x(2j) + c(2j) beta(2j) are perturbed, so J at every k zigzags into a band;
-    the even-k line is the trajectory the deterministic steps drive.
+    the even-k line is the trajectory the deterministic steps drive.  Needs the cost history.
     """
     from matplotlib.lines import Line2D
     from matplotlib.ticker import MaxNLocator
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    if result.cost is None:
+        raise InputError("this result has no cost history to plot; simulate with record_cost=True")
+    fig = _figure((7.5, 4.2))
+    ax = fig.subplots()
     R, steps = result.cost.shape
     shown = min(R, 50)
     k = np.arange(steps)
@@ -91,14 +161,14 @@ def _cost_figure(plt, result):
     ax.set_ylabel("J(x(k))")
     n_div = int(result.diverged.sum())
     cfg = result.config
-    ax.set_title(f"{cfg['task']['name']}, {cfg['controller']} controller: {shown} of {R} runs shown (one colour "
-                 f"each), {n_div} of {R} diverged\nline: J at even k (unperturbed); faint: every k", fontsize=9)
+    ax.set_title(f"{task_title(cfg['task'])}, {cfg['controller']} controller\n{shown} of {R} runs shown (one colour "
+                 f"each), {n_div} of {R} diverged; line: J at even k (unperturbed), faint: every k", fontsize=9)
     if cfg.get("threshold") is not None and cfg["threshold"] > 0:
         ax.axhline(cfg["threshold"], color="k", ls="--", lw=0.8)
         handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label=f"threshold {cfg['threshold']:g}"))
     ax.legend(handles=handles, loc="best", fontsize=7)
     fig.tight_layout()
-    return _save(plt, fig)
+    return fig
 
 
 def _last_finite(track):
@@ -107,41 +177,73 @@ def _last_finite(track):
     return int(seen[-1]) if seen.size else None
 
 
-def _paths_figure(plt, result, task):
-    """Run 0's robot paths: one colour per robot, start (circle) and end (square) markers, targets (stars)."""
+def _ring_sizes(points: np.ndarray, base: float, step: float) -> np.ndarray:
+    """Marker sizes so that coinciding points stay visible: each point one ring larger than every earlier
+    point within a marker's width of it (points (M, 2) in data units; the width is 1% of the span)."""
+    finite = np.isfinite(points).all(axis=1)
+    span = np.ptp(points[finite], axis=0).max() if finite.sum() > 1 else 0.0
+    near = 0.01 * span if span > 0 else 1e-12
+    sizes = np.full(len(points), base)
+    for i in range(len(points)):
+        if not finite[i]:
+            continue
+        close = [j for j in range(i) if finite[j] and np.abs(points[j] - points[i]).max() <= near]
+        if close:
+            sizes[i] = max(sizes[j] for j in close) + step
+    return sizes
+
+
+def paths_figure(result, *, targets=None, x_star=None):
+    """Run 0's robot paths: one colour per robot, start (circle) and end (square) markers, targets (stars), x*.
+
+    Two or more coordinates: coordinates 1 and 2 on equal axes; one coordinate: x_1 against k.
+    ``targets`` default to the configuration's; ``x_star`` (positions or a C3 verdict that holds,
+    :func:`star_positions`) is marked only when given.  Needs recorded positions.
+    """
     from matplotlib.lines import Line2D
 
+    if result.positions is None:
+        raise InputError("this result has no recorded positions to plot; simulate with record_positions='all' "
+                         "(or a list of steps)")
+    cfg = result.config
     pos = result.positions[0]  # run 0: (steps, robots, dims)
     ks = np.asarray(result.position_steps)
-    N = pos.shape[1]
+    N, n = pos.shape[1], pos.shape[2]
+    if targets is None and isinstance(cfg["task"].get("targets"), (list, np.ndarray)):
+        targets = cfg["task"]["targets"]
+    stars = star_positions(x_star, N, n)
     shown = min(N, 200)
     named = shown <= LEGEND_ROBOTS
-    two_d = task.n >= 2
-    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    two_d = n >= 2
+    fig = _figure((7.5, 5.5))
+    ax = fig.subplots()
+    colors = [_robot_color(i, shown) for i in range(shown)]
+    starts = np.array([(pos[0, i, 0], pos[0, i, 1]) if two_d else (ks[0], pos[0, i, 0]) for i in range(shown)])
     robot_handles = []
     with np.errstate(all="ignore"):
         for i in range(shown):
             track = pos[:, i, :]
             last = _last_finite(track)
             xs, ys = (track[:, 0], track[:, 1]) if two_d else (ks, track[:, 0])
-            color = plt.cm.tab10(i) if shown <= 10 else plt.cm.turbo(i / max(1, shown - 1))
-            (line,) = ax.plot(xs, ys, lw=0.9, color=color, label=f"robot {i + 1}" if named else None)
-            ax.plot(xs[0], ys[0], "o", ms=6, color=color, mfc="white", mec=color, mew=1.5, zorder=3)
+            (line,) = ax.plot(xs, ys, lw=0.9, color=colors[i], label=f"robot {i + 1}" if named else None, zorder=2)
             if last is not None:
-                ax.plot(xs[last], ys[last], "s", ms=6, color=color, mec="k", mew=0.5, zorder=5)
+                ax.plot(xs[last], ys[last], "s", ms=6, color=colors[i], mec="k", mew=0.5, zorder=5)
             if named:
                 robot_handles.append(line)
-    targets = getattr(task, "targets", None)
+        # the starts last, over every path, in rings where they coincide
+        for i, size in enumerate(_ring_sizes(starts, 6.0, 3.5)):
+            ax.plot(*starts[i], "o", ms=size, mfc="none", mec=colors[i], mew=1.6, zorder=7 + (shown - i) / shown)
     handles = list(robot_handles)
     if not named:
         handles.append(Line2D([], [], color="0.4", lw=0.9, label=f"{shown} robots, one colour each"))
     handles += [
-        Line2D([], [], ls="none", marker="o", ms=6, mfc="white", mec="0.2", mew=1.5, label="start x_i(0)"),
+        Line2D([], [], ls="none", marker="o", ms=6, mfc="none", mec="0.2", mew=1.5,
+               label="start x_i(0) (rings where starts coincide)"),
         Line2D([], [], ls="none", marker="s", ms=6, color="0.5", mec="k", mew=0.5,
                label=f"end x_i({int(ks[-1])})" if result.divergence_step[0] < 0 else "end: last finite position"),
     ]
     if targets is not None:
-        t = np.asarray(targets)[:shown]  # the shown robots' targets (p_j for j <= shown)
+        t = np.asarray(targets, dtype=float)[:shown]  # the shown robots' targets (p_j for j <= shown)
         tx, ty = (t[:, 0], t[:, 1]) if two_d else (np.full(t.shape[0], ks[-1]), t[:, 0])
         ax.plot(tx, ty, "*", ms=13, color="gold", mec="k", mew=0.8, zorder=4)  # under the end squares
         if t.shape[0] <= 20:
@@ -149,12 +251,27 @@ def _paths_figure(plt, result, task):
                 ax.annotate(f"p{j + 1}", (u, v), textcoords="offset points", xytext=(6, 6), fontsize=8, zorder=6)
         handles.append(Line2D([], [], ls="none", marker="*", ms=13, color="gold", mec="k", mew=0.8,
                               label="targets p_j"))
+    if stars is not None:
+        s = stars[:shown]
+        sx, sy = (s[:, 0], s[:, 1]) if two_d else (np.full(s.shape[0], ks[-1]), s[:, 0])
+        for i in range(s.shape[0]):
+            ax.plot(sx[i], sy[i], "X", ms=9, color=colors[i], mec="k", mew=0.7, zorder=6)
+        handles.append(Line2D([], [], ls="none", marker="X", ms=9, color="0.5", mec="k", mew=0.7,
+                              label="x*_i (C3's minimiser)"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0)
     ax.set_xlabel("x_1" if two_d else "k")
     ax.set_ylabel("x_2" if two_d else "x_1")
+    if two_d:
+        ax.set_aspect("equal", adjustable="datalim")
     k_div = int(result.divergence_step[0])
-    ax.set_title(f"{result.config['task']['name']}: robot paths, run 0" + (" (first 200 robots)" if N > 200 else "")
+    ax.set_title(f"{task_title(cfg['task'])}: robot paths, run 0" + (" (first 200 robots)" if N > 200 else "")
                  + (f", diverged at k={k_div}" if k_div >= 0 else "")
-                 + (", coordinates 1-2" if task.n > 2 else ""), fontsize=10)
+                 + (", coordinates 1-2" if n > 2 else ""), fontsize=10)
     fig.tight_layout()
-    return _save(plt, fig)
+    return fig
+
+
+def _robot_color(i: int, shown: int):
+    import matplotlib
+
+    return matplotlib.colormaps["tab10"](i) if shown <= 10 else matplotlib.colormaps["turbo"](i / max(1, shown - 1))

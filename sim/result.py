@@ -43,7 +43,8 @@ class SimulationResult:
     mean, sample std (ddof=1) and median over the converged runs, with the
     counts; ``to_dict()`` / ``to_json()`` the JSON summary (no histories);
     ``save(path)`` / ``SimulationResult.load(path)`` the npz that
-    ``bcast simulate --out`` writes as ``histories.npz`` (every field).
+    ``bcast simulate --out`` writes as ``histories.npz`` (every field);
+    ``plot(kind)`` a matplotlib Figure (``"cost"`` or ``"paths"``).
     """
 
     cost: np.ndarray | None
@@ -159,3 +160,36 @@ class SimulationResult:
     def to_json(self, **kwargs) -> str:
         """``to_dict()`` as a JSON string (NaN and inf never appear: they are null)."""
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
+
+    #: The figures :meth:`plot` draws (the two of ``bcast simulate --out``).
+    PLOTS = ("cost", "paths")
+
+    def plot(self, kind: str = "cost", *, x_star=None, targets=None):
+        """A :class:`matplotlib.figure.Figure` of this result (the figures of ``bcast simulate --out``).
+
+        Parameters
+        ----------
+        kind : {"cost", "paths"}, default "cost"
+            ``"cost"``: J(x(k)) of the runs on a log scale (needs ``record_cost``); ``"paths"``: run 0's
+            robot paths on equal axes (needs ``record_positions``).
+        x_star : array_like (N, n), ConditionReport or Verdict, optional
+            For ``"paths"``: the minimiser to mark, given as positions or as the report of
+            :func:`bcast.check` (its C3 verdict's ``x_star``, only when C3 holds).
+        targets : array_like (N, n), optional
+            For ``"paths"``: the targets to draw; default the configuration's (kept when N*n <= 200).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Not attached to pyplot; ``fig.savefig(path)`` writes it.
+        """
+        from bcast.errors import InputError
+        from bcast.sim.outputs import cost_figure, paths_figure
+
+        if kind == "cost":
+            if x_star is not None or targets is not None:
+                raise InputError("x_star and targets are drawn on the 'paths' plot, not on 'cost'")
+            return cost_figure(self)
+        if kind == "paths":
+            return paths_figure(self, targets=targets, x_star=x_star)
+        raise InputError(f"plot kind must be one of {', '.join(self.PLOTS)}, got {kind!r}")

@@ -71,7 +71,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bcast.errors import InputError
+from bcast.errors import InputError, refuse_unknown_keywords
 from bcast.jsonio import to_jsonable
 from bcast.sim import stats
 from bcast.sim.config import state_work
@@ -120,7 +120,8 @@ def task_recipe(task) -> TaskRecipe:
     from bcast.theory.tasks import EXPRESSION_TASK, TASK_NAMES, default_layout
 
     if task.name == EXPRESSION_TASK and "expression" in (task.params or {}):
-        recipe = TaskRecipe("expression", task.params["expression"], task.N, task.n, _as_tuple(task.x0), None, None)
+        targets = None if task.targets is None else _as_tuple(task.targets)
+        recipe = TaskRecipe("expression", task.params["expression"], task.N, task.n, _as_tuple(task.x0), targets, None)
     elif task.name in TASK_NAMES:
         x0, targets = default_layout(task.N, task.n)
         recipe = TaskRecipe(
@@ -147,7 +148,7 @@ def build_task(recipe: TaskRecipe):
     from bcast.theory.tasks import make_task, task_from_expression
 
     if recipe.kind == "expression":
-        return task_from_expression(recipe.name, N=recipe.N, n=recipe.n, x0=recipe.x0)
+        return task_from_expression(recipe.name, N=recipe.N, n=recipe.n, x0=recipe.x0, targets=recipe.targets)
     return make_task(recipe.name, N=recipe.N, n=recipe.n, x0=recipe.x0, targets=recipe.targets, lam=recipe.lam)
 
 
@@ -169,7 +170,7 @@ def task_key(task) -> dict:
 #: so a new module counts by default.
 NOT_IN_CODE_DIGEST = (
     "bcast.sim/bench.py", "bcast.sim/design.py", "bcast.sim/outputs.py", "bcast.sim/reference.py",
-    "bcast.sim/stats.py", "bcast.sim/sweep_figures.py", "bcast.theory/conditions/",
+    "bcast.sim/stats.py", "bcast.sim/sweep_figures.py", "bcast.sim/sweep_outputs.py", "bcast.theory/conditions/",
     "bcast.theory/intervals.py", "bcast.theory/verdicts.py",
 )
 
@@ -312,7 +313,7 @@ class SweepSpec:
         from bcast.sim.controllers import CONTROLLERS
 
         return to_jsonable({
-            "task": {**task_key(self.task), "description": getattr(self.task, "description", "")},
+            "task": {**task_key(self.task), "text": self.task.text, "description": getattr(self.task, "description", "")},
             "axes": [{"name": a.name, "values": list(a.labels)} for a in self.axes],
             "cells": len(self.cells),
             "cell_order": CELL_ORDER,
@@ -421,9 +422,7 @@ def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, 
     else:
         fixed = parse_fixed(",".join(f"{k}={v}" for k, v in fixed.items())) if fixed else {}
     known = component_keywords()
-    for name in options:
-        if name not in known:
-            raise InputError(f"unknown keyword {name!r}; a sweep takes {', '.join(known)}")
+    refuse_unknown_keywords([name for name in options if name not in known], known, "a sweep")
     feedback_names = {kw.name for spec in _feedbacks().values() for kw in spec.keywords}
     controller_options = {k: v for k, v in options.items() if k not in feedback_names and v is not None}
     feedback_options = tuple(sorted((k, v) for k, v in options.items() if k in feedback_names and v is not None))
@@ -734,11 +733,11 @@ def _chunk_runs(chunk: Chunk) -> int:
 
 @lru_cache(maxsize=4096)
 def c4_of(gains: tuple):
-    """``check_c4`` of Table 1-form gains (five Fractions, GAIN_KEYS order); cached."""
-    from bcast.theory.conditions import check_c4
+    """C4's verdict (its spec's run: with its statement) of Table 1-form gains (five Fractions, GAIN_KEYS order); cached."""
+    from bcast.theory.conditions import CONDITIONS
     from bcast.theory.gains import paper_gains
 
-    return check_c4(paper_gains(*gains))
+    return CONDITIONS["C4"].run({"gains": paper_gains(*gains)})
 
 
 def c4_margin(gains: tuple) -> Fraction:
@@ -757,11 +756,44 @@ def failing_checks(verdict) -> list[str]:
 
 @dataclass
 class SweepResult:
-    """Per-run arrays (cells, runs) of :data:`FIELDS` and how they were computed (``execution``)."""
+    """Per-run arrays (cells, runs) of :data:`FIELDS` and how they were computed (``execution``).
+
+    ``figure_options`` (x, y, metric) are the heatmap's, when ``bcast.sweep`` chose them for ``out``, and
+    ``written`` the files it wrote; :meth:`plot` draws the heatmap as a matplotlib Figure.
+    """
 
     spec: SweepSpec
     arrays: dict
     execution: dict
+    figure_options: dict = field(default_factory=dict)
+    #: The files ``bcast.sweep(out=...)`` wrote, in publishing order (empty without out).
+    written: tuple = ()
+
+    def plot(self, *, x=None, y=None, metric=None):
+        """The heatmap of one metric over two swept axes as a :class:`matplotlib.figure.Figure`.
+
+        ``x``, ``y``: swept axes (default: the two with most values); ``metric``: a key of
+        :data:`bcast.sim.sweep_figures.METRICS` (default median_time with a threshold, else
+        diverged_fraction).  Cells where C4 fails are hatched.
+        """
+        from bcast.sim.sweep_figures import check_heatmap, choose_axes, heatmap_figure
+
+        if not self.spec.axes:
+            raise InputError("a sweep with no swept axis has no heatmap")
+        names = [axis.name for axis in self.spec.axes]
+        if x is None and y is None:
+            chosen = self.figure_options.get("x")
+            x, y = (chosen, self.figure_options.get("y")) if chosen is not None else choose_axes(self.spec)
+        elif x is not None and y is not None:
+            x, y = choose_axes(self.spec, f"{x},{y}")
+        elif (x or y) not in names:
+            raise InputError(f"{x or y!r} is not a swept axis; the sweep's axes are {', '.join(names)}")
+        else:
+            x, y = x or y, None
+        metric = metric or self.figure_options.get("metric") or (
+            "median_time" if self.spec.threshold is not None else "diverged_fraction")
+        check_heatmap(self.spec, x, y, metric)
+        return heatmap_figure(self, x=x, y=y, metric=metric)
 
     def cell_summary(self, c: int) -> dict:
         """One cell's figures (see :data:`bcast.sim.stats.METHODS` for the intervals)."""

@@ -79,13 +79,30 @@ def _value(row, metric):
     return np.nan if value is None else float(value)
 
 
-def heatmap(result, handle, *, x=None, y=None, metric="median_time") -> None:
-    """Write the heatmap PNG of ``result`` (a SweepResult) to the binary ``handle``."""
+def heatmap(result, handle, *, x=None, y=None, metric="median_time", format="png") -> None:
+    """Write the heatmap of ``result`` (a SweepResult) to the binary ``handle`` in ``format``."""
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    with matplotlib.rc_context(_RC):
+        save(heatmap_figure(result, x=x, y=y, metric=metric), handle, format)
+
+
+#: Text sizes and hatch width of the sweep and design figures (drawn and saved within these settings).
+_RC = {"font.size": FONT, "hatch.linewidth": 0.8}
+
+
+def heatmap_figure(result, *, x=None, y=None, metric="median_time"):
+    """The heatmap of ``result`` (a SweepResult) as a :class:`matplotlib.figure.Figure` (no pyplot state)."""
+    import matplotlib
+
+    with matplotlib.rc_context(_RC):
+        return _heatmap_figure(result, x=x, y=y, metric=metric)
+
+
+def _heatmap_figure(result, *, x, y, metric):
+    import matplotlib
     from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.figure import Figure
     from matplotlib.patches import Patch, Rectangle
     from matplotlib.patheffects import withStroke
 
@@ -117,9 +134,8 @@ def heatmap(result, handle, *, x=None, y=None, metric="median_time") -> None:
     nrows = -(-len(panels) // ncols)
     width = max(4.8, 0.62 * len(x_labels) + 2.2)
     height = max(3.6, 0.42 * len(y_labels) + 1.9)
-    plt.rcParams.update({"font.size": FONT, "hatch.linewidth": 0.8})
-    fig, grid = plt.subplots(nrows, ncols, figsize=(width * ncols + 1.2, height * nrows + 1.3), squeeze=False,
-                             layout="constrained")
+    fig = Figure(figsize=(width * ncols + 1.2, height * nrows + 1.3), layout="constrained")
+    grid = fig.subplots(nrows, ncols, squeeze=False)
     x_ticks, y_ticks = [_tick(v) for v in x_labels], [_tick(v) for v in y_labels]
     tilt = max(map(len, x_ticks), default=0) * len(x_ticks) > 40
     image = None
@@ -168,11 +184,23 @@ def heatmap(result, handle, *, x=None, y=None, metric="median_time") -> None:
     gains = ", ".join(f"{k}={v}" for k, v in zip(("a0", "av", "ap", "c0", "cp"), _gain_text(spec.cells[0]))
                       if k not in swept)
     thr = f", J <= {spec.threshold:g}" if spec.threshold is not None else ""
-    fig.suptitle(f"bcast sweep: {task.name} (N={task.N}, n={task.n}), {spec.runs} runs per cell, "
+    fig.suptitle(f"bcast sweep: {_task_text(task)}, {spec.runs} runs per cell, "
                  f"{spec.iters} steps{thr}\n{_controllers_text(spec)}" + (f"; {gains}" if gains else ""),
                  fontsize=FONT + 1)
-    fig.savefig(handle, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    return fig
+
+
+def _task_text(task) -> str:
+    from bcast.sim.outputs import task_title
+
+    return task_title(task.describe())
+
+
+def save(fig, handle, format: str = "png") -> None:
+    """Write a sweep or design figure in ``format`` (reproducible metadata)."""
+    from bcast.sim.outputs import save as save_figure
+
+    save_figure(fig, handle, format)
 
 
 def _gain_text(cell):
@@ -213,17 +241,31 @@ def _short(value, metric) -> str:
 # ---------------------------------------------------------------- bcast design
 
 
-def design_figure(result, handle) -> None:
-    """The search of ``bcast design`` (a DesignResult) as a PNG: first rung over (cp, ap), the successive
-    halving, and the final evaluation of the best set against the task's and Spall's gains."""
+def design_figure(result, handle, format: str = "png") -> None:
+    """Write the figure of ``bcast design`` (:func:`design_plot`) to the binary ``handle`` in ``format``."""
     import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    with matplotlib.rc_context(_RC):
+        save(design_plot(result), handle, format)
+
+
+def design_plot(result):
+    """The search of ``bcast design`` (a DesignResult) as a :class:`matplotlib.figure.Figure`: first rung over
+    (cp, ap), the successive halving, and the final evaluation of the best set against the task's and Spall's
+    gains."""
+    import matplotlib
+
+    with matplotlib.rc_context(_RC):
+        return _design_plot(result)
+
+
+def _design_plot(result):
+    import matplotlib
+    from matplotlib.figure import Figure
+
     data = result.to_dict()
-    plt.rcParams.update({"font.size": FONT})
-    fig, (ax0, ax1, ax2) = plt.subplots(1, 3, figsize=(16, 6.2), layout="constrained",
-                                        gridspec_kw={"width_ratios": [1.15, 1.1, 0.9]})
+    fig = Figure(figsize=(16, 6.2), layout="constrained")
+    ax0, ax1, ax2 = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.15, 1.1, 0.9]})
     iters = data["settings"]["iters"]
 
     # 1. first rung: median against the a(1) multiplier, one line per exponent pair
@@ -315,14 +357,13 @@ def design_figure(result, handle) -> None:
     ax2.set_title(f"final evaluation: {data['budget']['final_runs_per_set']} fresh runs each, same seeds",
                   fontsize=FONT)
     ax2.grid(axis="x", alpha=0.3)
-    task = data["task"]
     opts = ", ".join(f"{k}={v}" for k, v in data["settings"]["options"].items())
-    fig.suptitle(f"bcast design: {task['name']} (N={task['N']}, n={task['n']}), controller "
+    fig.suptitle(f"bcast design: {_task_text(result.task)}, controller "
                  f"{data['settings']['controller']} ({opts}), {iters} steps, J <= {data['settings']['threshold']:g}, "
                  f"budget {data['budget']['run_budget']} runs; recommended {data['best']['gains_text']}",
                  fontsize=FONT + 1)
-    fig.savefig(handle, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    return fig
 
 
-__all__ = ["METRICS", "MAX_PANELS", "check_heatmap", "choose_axes", "design_figure", "heatmap", "panel_count"]
+__all__ = ["METRICS", "MAX_PANELS", "check_heatmap", "choose_axes", "design_figure", "design_plot", "heatmap",
+           "heatmap_figure", "panel_count", "save"]

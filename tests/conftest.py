@@ -16,7 +16,8 @@ from bcast.testing.plugin import register_profiles
 register_profiles()
 settings.register_profile("dev", parent=settings.get_profile("bcast-dev"))
 settings.register_profile("ci", parent=settings.get_profile("bcast-ci"))
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "bcast-dev"))
+if "HYPOTHESIS_PROFILE" not in os.environ:
+    settings.load_profile("bcast-dev")  # otherwise the plugin loads the one named, or refuses an unknown one
 
 
 def pytest_addoption(parser):

@@ -85,7 +85,7 @@ def test_the_api_takes_what_the_cli_takes_and_refuses_alike():
     a = bcast.simulate("consensus", gains="a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16", perturbation="bernoulli", iters=6)
     b = bcast.simulate("consensus", gains={"a0": 2.2, "av": 450, "ap": 0.95, "c0": 0.26, "cp": 0.16}, iters=6)
     np.testing.assert_array_equal(a.cost, b.cost)
-    for bad in (dict(gains="a0=-1,av=1,ap=1,c0=1,cp=1"), dict(gains={"a0": 1}), dict(perturbation="cauchy"),
+    for bad in (dict(gains="a0=-1,av=1,ap=1,c0=1,cp=1"), dict(gains={"a9": 1}), dict(perturbation="cauchy"),
                 dict(fancy=1), dict(controller="standard", e=0.5), dict(runs=0)):
         with pytest.raises(bcast.InputError):
             bcast.simulate("consensus", iters=2, **bad)

@@ -26,13 +26,14 @@ BAD_CALLS = [
     ("check", dict(c2="nope"), "unknown controller 'nope'"),
     # the perturbation: a name or a Perturbation
     ("check", dict(perturbation=5), "perturbation must be one of bernoulli"),
-    ("check", dict(perturbation=None), "perturbation must be one of bernoulli"),
     ("check", dict(perturbation="cauchy"), "unknown perturbation 'cauchy'"),
     ("proofs", dict(perturbation=5), "perturbation must be one of bernoulli"),
     # unknown keywords, as bcast.simulate refuses them
-    ("check", dict(e=1), "unknown keyword 'e'; check takes gains, perturbation, box, c2; simulation keywords go in c2"),
-    ("check", dict(fancy=1), "unknown keyword 'fancy'; check takes gains, perturbation, box, c2"),
-    ("proofs", dict(controller="modified"), "unknown keyword 'controller'; proofs takes gains, e, perturbation"),
+    ("check", dict(e=1), "unknown keyword 'e'; check takes N, n, x0, targets, gains, perturbation, box, c2, budget; "
+     "simulation keywords go in c2"),
+    ("check", dict(fancy=1), "unknown keyword 'fancy'; check takes N, n, x0, targets, gains, perturbation, box, c2"),
+    ("proofs", dict(controller="modified"), "unknown keyword 'controller'; proofs takes N, n, x0, targets, gains, e, "
+     "perturbation"),
     ("proofs", dict(fancy=1), "unknown keyword 'fancy'; proofs takes"),
     # proofs' integers
     ("proofs", dict(runs="3"), "runs must be an integer >= 1"),
@@ -76,7 +77,15 @@ def test_as_perturbation_takes_a_name_or_a_perturbation(name):
     assert as_perturbation(name).name == name
 
 
-@pytest.mark.parametrize("value", [5, None, 1.5, object(), ["bernoulli"]])
+def test_no_perturbation_is_the_default_one():
+    """None means "not given" everywhere: eq. (9)'s Bernoulli, from its one declaration."""
+    from bcast.theory.perturbations import DEFAULT_PERTURBATION
+
+    assert as_perturbation(None).name == DEFAULT_PERTURBATION == "bernoulli"
+    assert bcast.check("consensus", perturbation=None).perturbation.name == DEFAULT_PERTURBATION
+
+
+@pytest.mark.parametrize("value", [5, 1.5, object(), ["bernoulli"]])
 def test_as_perturbation_refuses_anything_else_naming_the_laws(value):
     with pytest.raises(bcast.InputError) as info:
         as_perturbation(value)

@@ -129,3 +129,50 @@ def test_every_module_respects_its_layer(module):
 def test_the_scan_catches_violations(module, source, bad):
     names = imported(source, module, is_package=False)
     assert bool(violations(module, names)) == bad
+
+
+# ---------------------------------------------------------------- the command line's one front door
+
+#: What ``bcast.cli`` may import besides itself: the facade (``bcast.api`` and its modules, among them
+#: ``bcast.api.parameters``, the declarations the options are built from, and ``bcast.api.rendering``,
+#: the wording helpers of the renderers), ``bcast.errors`` (InputError and the exit codes: the CLI
+#: renders an outcome as one line and an exit code) and ``bcast`` itself (its version).  "Rendering" is
+#: turning a result the facade returned into text, JSON or a figure file; it computes nothing.
+CLI_MAY_IMPORT = ("bcast.api", "bcast.errors", "bcast.cli")
+#: Subcommands not yet wired through the facade: owned by the first-run-speed work (issue 21), the
+#: lead wires them later.  Every other verb is parse, one bcast.api call, render.
+NOT_YET_THROUGH_THE_FACADE = ("bcast.cli.bench", "bcast.cli.warmup")
+
+
+def below_the_facade(names) -> list:
+    """The bcast modules among ``names`` that the CLI must not import (see :data:`CLI_MAY_IMPORT`)."""
+    return sorted(name for name in names if _within(name, ("bcast",)) and name not in ("bcast", "bcast.__version__")
+                  and not _within(name, CLI_MAY_IMPORT))
+
+
+CLI_MODULES = sorted(m for m in MODULES if _within(m, ("bcast.cli", "bcast.__main__"))
+                     and not _within(m, NOT_YET_THROUGH_THE_FACADE))
+
+
+def test_the_cli_modules_are_scanned():
+    assert {"bcast.cli", "bcast.cli.check", "bcast.cli.simulate", "bcast.cli.proofs", "bcast.cli.repro",
+            "bcast.cli.sweep", "bcast.cli.design", "bcast.cli.options"} <= set(CLI_MODULES)
+
+
+@pytest.mark.parametrize("module", CLI_MODULES)
+def test_the_cli_imports_nothing_below_the_facade(module):
+    path = MODULES[module]
+    names = imported(path.read_text(), module, path.name == "__init__.py")
+    assert below_the_facade(names) == [], f"{module} must reach lower layers through bcast.api"
+
+
+@pytest.mark.parametrize("source, bad", [
+    ("from bcast.sim.config import DEFAULTS\n", True),
+    ("def f():\n    from bcast.theory.tasks import TASK_NAMES\n", True),
+    ("import bcast.sim.outputs\n", True),
+    ("from bcast.files import check_out_dir\n", True),
+    ("from bcast.api import simulate\nfrom bcast.api.parameters import controllers\n", False),
+    ("from bcast.errors import InputError\nfrom bcast import __version__\n", False),
+])
+def test_the_facade_scan_catches_an_import_below(source, bad):
+    assert bool(below_the_facade(imported(source, "bcast.cli.simulate", is_package=False))) == bad

@@ -28,11 +28,11 @@ def stub_repro(monkeypatch):
         calls.append("compute")
         return {"table2": []}
 
-    def write_outputs(directory, results, config):
-        for name in REPRO_FILES:
+    def write_outputs(directory, results, config, format="png"):
+        for name in repro_run.files_for(format):
             with open(os.path.join(directory, name), "w") as handle:
                 handle.write(f"new {name}\n")
-        return list(REPRO_FILES)
+        return list(repro_run.files_for(format))
 
     monkeypatch.setattr(repro_run, "compute", compute)
     monkeypatch.setattr(repro_run, "write_outputs", write_outputs)
@@ -137,7 +137,7 @@ def test_a_failure_while_writing_leaves_the_destination_as_it_was(tmp_path, stub
     out.mkdir()
     (out / "report.md").write_text("old report\n")
 
-    def broken(directory, results, config):
+    def broken(directory, results, config, format="png"):
         with open(os.path.join(directory, "fig4.png"), "w") as handle:
             handle.write("half\n")
         raise RuntimeError("disk full")

@@ -457,9 +457,11 @@ def test_eq3a_does_not_depend_on_which_claims_ran_before():
 def test_evidence_refuses_bad_input():
     from bcast.errors import InputError
 
+    import bcast
+
     task, gains = make_task("consensus"), paper_gains(**CONSENSUS_GAINS)
-    with pytest.raises(InputError):
-        ProofEvidence(task, gains, 0.0)
+    with pytest.raises(InputError, match="e must be > 0"):  # e is validated once, by its keyword, in the facade
+        bcast.proofs(task, gains=gains, e=0.0)
     with pytest.raises(InputError):
         ProofEvidence(task, gains, 1.0, iters=1)
     with pytest.raises(TypeError):

@@ -69,7 +69,7 @@ def test_table_lists_every_claim(capsys):
         [*CONSENSUS[:-1], "nan"],
         [*CONSENSUS[:-1], "-1"],
         ["--task", "consensus", "--gains", "a0=-2.2,av=450,ap=0.95,c0=0.26,cp=0.16", "--e", "1"],
-        ["--task", "consensus", "--gains", "a0=2.2,av=450", "--e", "1"],
+        ["--task", "consensus", "--gains", "a0=2.2,ax=450", "--e", "1"],
         ["--task-expr", "x_1_1**2 + (", "--gains", "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16", "--e", "1"],
         ["--task-expr", "__import__('os')", "--gains", "a0=2.2,av=450,ap=0.95,c0=0.26,cp=0.16", "--e", "1"],
         [*CONSENSUS, "--perturbation", "cauchy"],

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -53,13 +55,51 @@ def test_the_python_session_is_a_doctest(tmp_path, monkeypatch):
     assert tried >= 8 and failures == 0
 
 
-def test_the_ci_test_file_runs_as_written(tmp_path):
+#: The README's "In your CI" recipe names bcast's checkout so; the test puts this one there.
+CHECKOUT_PLACEHOLDER = "path/to/bcast"
+
+
+def ci_recipe() -> str:
+    """The shell block of the README's "In your CI" section (the one that installs from a wheel)."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## In your CI"):]
+    (block,) = [b for b in re.findall(r"```sh\n(.*?)```", section, flags=re.S) if CHECKOUT_PLACEHOLDER in b][:1]
+    return block
+
+
+@pytest.mark.install
+def test_the_ci_recipe_installs_from_a_built_wheel_in_a_fresh_venv(tmp_path):
+    """The README's CI recipe, run as written on a fresh venv: build bcast's wheel from this checkout,
+    install it with its test extras (pip's own index and cache, nothing else), run the README's test file.
+
+    Only ``path/to/bcast`` is replaced (by this checkout); ``python3`` is the interpreter of this run, on
+    an otherwise bare PATH, and nothing of this environment leaks in (no PYTHONPATH, no VIRTUAL_ENV).
+    About a minute: installing the dependencies from pip's cache and the first compile of the kernels.
+    """
     text = (ROOT / "README.md").read_text()
     (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if b.startswith("# test_")]
     name = block.splitlines()[0].removeprefix("# ").strip()
     (tmp_path / name).write_text(block)
-    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", name], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=900,
-                          env={**os.environ, "HYPOTHESIS_PROFILE": "bcast-ci", "MPLBACKEND": "Agg"})
-    assert done.returncode == 0, done.stdout[-3000:]
+    recipe = ci_recipe()
+    assert name in recipe, "the recipe must run the README's test file"
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "python3").symlink_to(getattr(sys, "_base_executable", sys.executable))
+    keep = {key: value for key, value in os.environ.items()
+            if key.startswith(("PIP_", "HOME", "LANG", "LC_", "TMPDIR", "XDG_")) or key in ("USER", "SSL_CERT_FILE")}
+    env = {**keep, "PATH": f"{bin_dir}:/usr/bin:/bin", "MPLBACKEND": "Agg"}
+    script = "set -euo pipefail\n" + recipe.replace(CHECKOUT_PLACEHOLDER, str(ROOT))
+    had_build = (ROOT / "build").exists()
+    try:
+        done = subprocess.run(["/bin/bash", "-c", script], cwd=tmp_path, capture_output=True, text=True,
+                              timeout=900, env=env)
+    finally:
+        if not had_build:  # setuptools stages the wheel in the source tree's build/
+            import shutil
+
+            shutil.rmtree(ROOT / "build", ignore_errors=True)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert " passed" in done.stdout and "failed" not in done.stdout
+    installed = subprocess.run([str(tmp_path / ".venv" / "bin" / "python"), "-c", "import bcast; print(bcast.__file__)"],
+                               capture_output=True, text=True, env=env)
+    assert installed.stdout.strip().startswith(str(tmp_path / ".venv")), "bcast must come from the wheel"

@@ -103,7 +103,9 @@ def test_conditions_entries_are_verdict_dicts_as_bcast_check_gives(quick):
     assert set(conditions) == set(PAPER_GAIN_SETS)
     for name, entry in conditions.items():
         assert list(entry["conditions"]) == list(CONDITIONS.names)
-        expected = check_c4(experiments.gains_of(PAPER_GAIN_SETS[name])).to_dict()
+        expected = CONDITIONS["C4"].run({"gains": experiments.gains_of(PAPER_GAIN_SETS[name])}).to_dict()
+        assert expected["statement"] == CONDITIONS["C4"].statement  # what bcast check --json gives
+        assert {**expected, "statement": None} == check_c4(experiments.gains_of(PAPER_GAIN_SETS[name])).to_dict()
         assert entry["conditions"]["C4"] == run._jsonable(expected)
 
 

@@ -149,9 +149,9 @@ def test_role_success_is_cheap_at_large_N_and_exact():
 
 @pytest.mark.parametrize("argv", [("bench", "--quick"), ("repro", "--quick", "--out", "OUT")])
 def test_fixed_size_commands_check_memory_upfront(capsys, tmp_path, monkeypatch, argv):
-    from bcast.cli import options
+    import bcast.api
 
-    monkeypatch.setattr(options, "available_memory", lambda: 10 * 2**20)
+    monkeypatch.setattr(bcast.api, "available_memory", lambda: 10 * 2**20)  # the one memory check
     argv = [str(tmp_path / "out") if a == "OUT" else a for a in argv]
     start = time.monotonic()
     assert main(argv) == 2

@@ -98,7 +98,7 @@ def test_bad_grids_are_one_line_input_errors(capsys, text, fragment):
     (["--grid", "ap=0.6:1:1000", "--runs", "1000", "--iters", "100000000"], "core-hours"),
     (["--grid", "ap=0.6:1:1000", "--runs", "1000", "--chunk-runs", "1"], "limit 200,000"),
     (["--gain-sets", "/no/such/file.json"], "cannot read"),
-    (["--heatmap", "ap,cp"], "need --out"),
+    (["--heatmap", "ap,cp"], "need out (--out)"),
     (["--scheduler", "tcp://127.0.0.1:1"], "cannot reach the Dask scheduler"),
     (["--scheduler", "nosuch:://x"], "not a Dask scheduler address"),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),

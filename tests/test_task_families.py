@@ -162,7 +162,8 @@ def test_tasks_describe_their_family(family):
     assert task.description == family.description
     summary = task.describe()
     assert json.loads(json.dumps(summary)) == summary
-    assert set(summary) == {"name", "N", "n", "params", "reading"} and summary["name"] == family.name
+    assert set(summary) == {"name", "text", "N", "n", "params", "reading", "sizes_from"}
+    assert summary["name"] == summary["text"] == family.name
     assert summary["params"] == {p.name: p.default for p in family.parameters}
     if family.reading is not None:
         assert task.reading.startswith(family.reading)

@@ -275,21 +275,62 @@ def gains_spec(gains) -> dict:
     return {"a": schedule_spec(gains.a), "c": schedule_spec(gains.c)}
 
 
-def as_gains(value) -> "Gains":
-    """Gains from what a user may pass: :class:`Gains`, ``"a0=..,av=..,ap=..,c0=..,cp=.."`` or a dict of those keys."""
-    if isinstance(value, Gains):
-        return value
+#: What to pass for gains, in refusals (every form :func:`as_gains` takes).
+GAINS_FORMS = ("Gains(a, c) of bcast schedules (bcast.PairedPowerLaw(scale, shift, exponent), bcast.Constant(value), "
+               "bcast.ExpressionSchedule('2.1/(k//2+151)**1.55')), a text like a0=2.1,av=150,ap=1.55,c0=6,cp=0.86 "
+               "(keys left out keep the task's values) or a dict of those keys")
+
+
+def is_schedule(schedule) -> bool:
+    """Whether ``schedule`` is a bcast schedule: callable with ``kind``, ``spec`` and ``expr`` (the module docstring).
+
+    A plain callable (a lambda, a function) is not: C4 needs the exact form ``expr``.
+    """
+    return callable(schedule) and all(hasattr(schedule, name) for name in ("kind", "spec", "expr"))
+
+
+def checked_gains(gains: "Gains") -> "Gains":
+    """``gains`` when both schedules are bcast schedules (:func:`is_schedule`); InputError (one line) otherwise."""
+    for name, schedule in zip(("a", "c"), gains):
+        if not is_schedule(schedule):
+            what = getattr(schedule, "__name__", None) or type(schedule).__name__
+            raise InputError(f"gains: {name}(k) is a plain {'callable' if callable(schedule) else 'value'} ({what}), "
+                             f"not a bcast schedule, so C4 could not be checked; pass {GAINS_FORMS}")
+    return gains
+
+
+def as_gains(value, defaults=None) -> "Gains":
+    """Gains from what a user may pass (:data:`GAINS_FORMS`).
+
+    ``value``: :class:`Gains` (or a pair) of bcast schedules, ``"a0=..,av=..,ap=..,c0=..,cp=.."``
+    or a dict of those keys.  ``defaults`` (a dict of the five keys, the task's default gains)
+    fills the keys a text or dict leaves out, so ``"ap=0.9"`` changes only ap; without it all
+    five are needed.  A plain callable schedule is refused (:func:`checked_gains`).
+    """
+    if isinstance(value, tuple) and len(value) == 2:
+        return checked_gains(Gains(*value))
     if isinstance(value, str):
-        return parse_gains(value)
+        return parse_gains(value, defaults=defaults)
     if isinstance(value, dict):
         unknown = sorted(set(map(str, value)) - set(GAIN_KEYS))
         if unknown:
             raise InputError(f"gains: unknown key {unknown[0]!r}; expected {', '.join(GAIN_KEYS)}")
-        return parse_gains(gains_spec_string(value))
-    if isinstance(value, tuple) and len(value) == 2 and all(callable(s) for s in value):
-        return Gains(*value)
-    raise InputError(f"gains must be Gains(a, c), a text like a0=2.1,av=150,ap=1.55,c0=6,cp=0.86 or a dict of "
-                     f"those keys, got {type(value).__name__}")
+        if not value:
+            raise InputError("gains: the dict is empty; give some of " + ", ".join(GAIN_KEYS))
+        return parse_gains(",".join(f"{key}={value[key]}" for key in GAIN_KEYS if key in value), defaults=defaults)
+    if callable(value):
+        raise InputError(f"gains is one callable ({getattr(value, '__name__', type(value).__name__)}); pass {GAINS_FORMS}")
+    raise InputError(f"gains must be {GAINS_FORMS}; got {type(value).__name__}")
+
+
+def default_note(gains: "Gains", defaults: dict, source: str) -> str | None:
+    """Which schedules of ``gains`` are the defaults ``defaults`` (Table 1-form keys), as a report says it:
+    ``"default: <source>"`` (both), ``"default a: ..."`` or ``"default c: ..."``, else None."""
+    specs = gains_spec(gains)
+    default = gains_spec(paper_gains(**defaults))
+    same = tuple(name for name in ("a", "c") if specs[name] == default[name])
+    which = {("a", "c"): "", ("a",): " a", ("c",): " c"}.get(same)
+    return None if which is None else f"default{which}: {source}"
 
 
 def paper_gains(a0, av, ap, c0, cp) -> Gains:
@@ -305,13 +346,15 @@ def gains_spec_string(values: dict) -> str:
     return ",".join(f"{key}={values[key]}" for key in GAIN_KEYS)
 
 
-def parse_gains(text: str) -> Gains:
+def parse_gains(text: str, defaults=None) -> Gains:
     """Parse ``"a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"`` into Table 1-form :class:`Gains`.
 
-    All five keys exactly once; plain decimal numbers; a0, c0 > 0 (gains are
-    positive), av, ap, cp >= 0 (no negative values: a negative shift or
-    exponent is refused as user input).  Exponents outside C4's range (e.g.
-    ap > 1) are accepted: that is for ``check_c4`` to report.
+    Each key at most once; plain decimal numbers; a0, c0 > 0 (gains are positive),
+    av, ap, cp >= 0 (no negative values: a negative shift or exponent is refused as
+    user input).  Exponents outside C4's range (e.g. ap > 1) are accepted: that is for
+    ``check_c4`` to report.  Keys left out are taken from ``defaults`` (a dict of the five
+    keys, e.g. the task's default gains: ``"ap=0.9"`` changes only ap); without
+    ``defaults`` all five are needed.
     """
     if not isinstance(text, str):
         raise InputError(f"gains must be text like a0=2.1,av=150,ap=1.55,c0=6,cp=0.86, got {text!r}")
@@ -332,6 +375,8 @@ def parse_gains(text: str) -> Gains:
             raise InputError(f"gains: {key} must be >= 0, got {raw}")
         values[key] = value
     missing = [key for key in GAIN_KEYS if key not in values]
-    if missing:
+    if missing and defaults is None:
         raise InputError(f"gains: missing {', '.join(missing)}")
+    for key in missing:
+        values[key] = exact_number(f"gains: {key}", defaults[key])
     return paper_gains(*(values[key] for key in GAIN_KEYS))

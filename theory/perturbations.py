@@ -52,6 +52,9 @@ import numpy as np
 from bcast.errors import InputError, require_finite
 
 PERTURBATION_NAMES = ("bernoulli", "segmented-uniform", "uniform", "normal")
+#: The law of beta_ij when none is given: the paper's, eq. (9) (the one copy of this default;
+#: ``bcast.sim.config.DEFAULTS``, the facade and the CLI read it).
+DEFAULT_PERTURBATION = "bernoulli"
 
 # Half the spacing of rng.random()'s grid (multiples of 2**-53): shifting 2u - 1
 # by it gives odd multiples of 2**-53, exactly symmetric and never 0 or ±1.
@@ -233,8 +236,10 @@ def make_perturbation(name: str, **params) -> Perturbation:
 def as_perturbation(value) -> Perturbation:
     """A law of beta_ij from what a user may give: a name of PERTURBATION_NAMES, or a Perturbation (unchanged).
 
-    Anything else is an InputError naming the known laws.
+    None is :data:`DEFAULT_PERTURBATION`.  Anything else is an InputError naming the known laws.
     """
+    if value is None:
+        value = DEFAULT_PERTURBATION
     if isinstance(value, Perturbation):
         return value
     if isinstance(value, str):

@@ -4,7 +4,7 @@ Prints a table (condition, verdict, method, detail, sub-checks indented) or,
 with ``--json``, exactly one JSON object ``{"task", "gains", "perturbation",
 "box", "conditions": {name: Verdict.to_dict()}}`` (one entry per condition of
 :data:`bcast.theory.conditions.CONDITIONS`, in order; schema
-``bcast/schemas/check.schema.json``).  The work is :func:`bcast.api.check`.
+``bcast/schemas/check.schema.json``).  The work is one call, :func:`bcast.api.check`.
 
 Exit codes (:mod:`bcast.errors`): 0 when every ``--require`` d condition holds
 (and whenever nothing is required), 3 when one fails, 4 when one is unknown and
@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import sys
 
+from bcast.api import parameters
 from bcast.cli.options import (
     EXIT_CODES_HELP,
+    ParagraphsHelpFormatter,
     add_backend_option,
     add_budget_option,
     add_controller_options,
@@ -24,11 +26,9 @@ from bcast.cli.options import (
     add_perturbation_option,
     add_require_options,
     add_task_options,
-    budget_from_args,
     component_options_from_args,
     gains_from_args,
     nonnegative_int,
-    perturbation_from_args,
     positive_int,
     required_names,
     task_from_args,
@@ -40,17 +40,27 @@ NAME = "check"
 HELP = "check Theorem 1's conditions C1-C5 (holds / fails / unknown, with method and witness)"
 
 
-def register(subparsers) -> None:
-    from bcast.api import C2_DEFAULTS
-    from bcast.theory.conditions import CONDITIONS
+def conditions_text() -> str:
+    """C1-C5 as the paper states them and, where bcast reads one otherwise, the reading (from the specs)."""
+    lines = ["Theorem 1's conditions, as the paper states them (and as bcast reads them where the two differ):", ""]
+    for spec in parameters.conditions().values():
+        lines.append(f"- {spec.name}: {spec.paper}")
+        if spec.reading is not None:
+            lines.append(f"  bcast reads it as (docs/readings.md: {spec.reading_name}): {spec.reading}")
+    return "\n".join(lines)
 
+
+def register(subparsers) -> None:
+    c2 = parameters.c2_defaults()
+    conditions = parameters.conditions()
     parser = subparsers.add_parser(
         "check",
         help=HELP,
+        formatter_class=ParagraphsHelpFormatter,
         description="Check Theorem 1's conditions C1-C5 for a task J, gains a(k), c(k) and the perturbation "
         "beta.  'holds' only with a proof; numerical samples alone give 'unknown'; a counterexample gives "
         "'fails' with a witness.  Exit code 0 whenever the check ran, unless --require says otherwise.",
-        epilog=EXIT_CODES_HELP,
+        epilog=conditions_text() + "\n\n" + EXIT_CODES_HELP,
     )
     add_task_options(parser)
     add_gain_options(parser)  # default: the paper's gains for the task
@@ -64,20 +74,24 @@ def register(subparsers) -> None:
     add_controller_options(parser, option="--c2-controller", dest="c2_controller",
                            purpose="gather C2 evidence by simulating this controller (without it C2 is unknown)")
     # None unless given: they need --c2-controller, and their defaults live in bcast.api.C2_DEFAULTS
-    parser.add_argument("--runs", type=positive_int, help=f"C2 simulation runs (default {C2_DEFAULTS['runs']})")
-    parser.add_argument("--iters", type=positive_int, help=f"C2 simulation steps K (default {C2_DEFAULTS['iters']})")
-    parser.add_argument("--seed", type=nonnegative_int, help=f"C2 simulation seed (default {C2_DEFAULTS['seed']})")
-    add_require_options(parser, CONDITIONS.names, "condition")
+    parser.add_argument("--runs", type=positive_int, help=f"C2 simulation runs (default {c2['runs']})")
+    parser.add_argument("--iters", type=positive_int, help=f"C2 simulation steps K (default {c2['iters']})")
+    parser.add_argument("--seed", type=nonnegative_int, help=f"C2 simulation seed (default {c2['seed']})")
+    add_require_options(parser, conditions.names, "condition", parameters.condition_groups())
     add_budget_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    add_backend_option(parser, unset_default=True)
+    add_backend_option(parser)
     parser.set_defaults(func=run)
+
+
+def _sizes_note(task: dict) -> str:
+    return f"; {task['sizes_from']}" if task.get("sizes_from") else ""
 
 
 def _table(report: dict) -> str:
     task = report["task"]
     lines = [
-        f"task: {task['name']} (N={task['N']}, n={task['n']})"
+        f"task: {task['text']} (N={task['N']}, n={task['n']}{_sizes_note(task)})"
         + (f"  reading: {task['reading']}" if task.get("reading") else ""),
         f"gains: {report['gains']['spec'] or 'expressions'}"
         + (f" ({report['gains']['default']})" if report["gains"]["default"] else "")
@@ -113,20 +127,14 @@ def _c2(args) -> dict | None:
 
 
 def run(args) -> int:
-    from bcast.theory.budget import use_budget
+    from bcast.api import budget, check
 
-    with use_budget(budget_from_args(args)):
-        return _run(args)
-
-
-def _run(args) -> int:
-    from bcast.api import check
-    from bcast.theory.conditions import CONDITIONS
-
-    required = required_names(args, CONDITIONS.names, "condition")
-    task = task_from_args(args)
-    gains = gains_from_args(args, task)
-    report = check(task, gains=gains, perturbation=perturbation_from_args(args), box=args.box, c2=_c2(args))
+    names = parameters.conditions().names
+    required = required_names(args, names, "condition", parameters.condition_groups())
+    with budget(args.budget):  # parsing the expression is a symbolic step too
+        task = task_from_args(args)
+        report = check(task, gains=gains_from_args(args, task), perturbation=args.perturbation, box=args.box,
+                       c2=_c2(args), budget=args.budget)
     gate = report.gate_lines(required, allow_unknown=args.allow_unknown) if required else []
     if args.json:
         for line in gate:

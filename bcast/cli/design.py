@@ -3,30 +3,30 @@
 The method is :mod:`bcast.sim.design`'s (Spall's calibration, a coarse grid,
 successive halving, a final evaluation on fresh common runs).  Prints a
 readable report (``--json``: one JSON object); ``--out DIR`` writes
-``design.json`` and ``design.png`` (the search) there, keeping the finished
-chunks in ``DIR/chunks/`` so that an interrupted design resumes.
+``design.json`` and ``design.<format>`` (the search) there, keeping the finished
+chunks in ``DIR/chunks/`` so that an interrupted design resumes.  The work is one
+call, :func:`bcast.api.design`.
 """
 from __future__ import annotations
 
 import json
-import os
 
+from bcast.api import parameters
 from bcast.cli.options import (
-    add_run_options,
-    signature_defaults,
     add_controller_options,
     add_feedback_options,
+    add_format_option,
+    add_out_option,
     add_perturbation_option,
+    add_run_options,
     add_task_options,
+    add_threshold_option,
     component_options_from_args,
-    finite_float,
-    positive_float,
+    number,
     positive_int,
     task_from_args,
 )
-from bcast.cli.sweep import add_execution_options, client_from_args, store_from_args
-
-OUT_FILES = ("design.png", "design.json")
+from bcast.cli.sweep import add_execution_options, execution_from_args
 
 NEVER_NOTE = ("Never recommends a gain set whose C4 verdict from bcast.theory is not 'holds': every candidate "
               "is checked by check_c4 and only 'holds' ones are simulated or recommended.")
@@ -37,9 +37,7 @@ HELP = "recommend power-law gains that provably meet C4 and converge fastest (ne
 
 
 def register(subparsers) -> None:
-    from bcast.sim import design as d
-    from bcast.sim.config import DEFAULTS
-
+    d = parameters.design_defaults()
     p = subparsers.add_parser(
         "design",
         help=HELP,
@@ -52,67 +50,50 @@ def register(subparsers) -> None:
         "schedule on the same fresh runs. " + NEVER_NOTE,
     )
     add_task_options(p)
-    add_controller_options(p, default=DEFAULTS["controller"])
+    add_controller_options(p, default=parameters.simulation_defaults()["controller"])
     add_feedback_options(p)
     add_perturbation_option(p)
-    p.add_argument("--threshold", type=finite_float, required=True,
-                   help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5)")
-    p.add_argument("--run-budget", type=positive_int, default=d.DEFAULT_RUN_BUDGET,
-                   help=f"total simulated runs, search and final evaluation (default {d.DEFAULT_RUN_BUDGET}; "
-                   f"{int(d.FINAL_SHARE * 100)}%% go to the final evaluation)")
-    add_run_options(p, signature_defaults(d.design, ("iters", "seed")), iters="steps K per run", seed="base seed")
-    p.add_argument("--first-step", type=positive_float, default=None, metavar="D",
-                   help="target size of the first deterministic step for calibrating a0 (default e for the "
+    add_threshold_option(p, required=True)
+    p.add_argument("--run-budget", type=positive_int, default=d["run_budget"],
+                   help=f"total simulated runs, search and final evaluation (default {d['run_budget']}; "
+                   f"{int(d['final_share'] * 100)}%% go to the final evaluation)")
+    add_run_options(p, d, iters="steps K per run", seed="base seed")
+    p.add_argument("--first-step", type=number, default=None, metavar="D",
+                   help="target size of the first deterministic step for calibrating a0 (> 0; default e for the "
                    "modified controller, else 1/20 of the state scale)")
-    p.add_argument("--ap", default=",".join(d.DEFAULT_AP), metavar="LIST",
-                   help=f"exponents ap searched (default {','.join(d.DEFAULT_AP)}); pairs outside "
+    p.add_argument("--ap", default=",".join(d["ap"]), metavar="LIST",
+                   help=f"exponents ap searched (default {','.join(d['ap'])}); pairs outside "
                    "1/2 + cp < ap <= 1 are left out")
-    p.add_argument("--cp", default=",".join(d.DEFAULT_CP), metavar="LIST",
-                   help=f"exponents cp searched (default {','.join(d.DEFAULT_CP)})")
-    p.add_argument("--a-scales", default=",".join(d.DEFAULT_A_SCALES), metavar="LIST",
-                   help=f"multipliers of the calibrated a(1) (default {','.join(d.DEFAULT_A_SCALES)})")
-    p.add_argument("--c-scales", default=",".join(d.DEFAULT_C_SCALES), metavar="LIST",
-                   help=f"multipliers of the calibrated c0 (default {','.join(d.DEFAULT_C_SCALES)})")
-    p.add_argument("--min-margin", default="0", metavar="M",
+    p.add_argument("--cp", default=",".join(d["cp"]), metavar="LIST",
+                   help=f"exponents cp searched (default {','.join(d['cp'])})")
+    p.add_argument("--a-scales", default=",".join(d["a_scales"]), metavar="LIST",
+                   help=f"multipliers of the calibrated a(1) (default {','.join(d['a_scales'])})")
+    p.add_argument("--c-scales", default=",".join(d["c_scales"]), metavar="LIST",
+                   help=f"multipliers of the calibrated c0 (default {','.join(d['c_scales'])})")
+    p.add_argument("--min-margin", default=d["min_margin"], metavar="M",
                    help="search only 2(ap - cp) - 1 >= M (default 0: every set C4 admits)")
     add_execution_options(p)
-    p.add_argument("--out", metavar="DIR", help="write design.json and design.png (the search) into DIR")
+    add_out_option(p, "design.json and design.<format> (the search)")
+    add_format_option(p, "the figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.sim.design import design
+    from bcast.api import design
 
     task = task_from_args(args)
-    store = store_from_args(args, OUT_FILES)
-    with client_from_args(args) as client:
-        result = design(task, threshold=args.threshold, run_budget=args.run_budget, iters=args.iters, seed=args.seed,
-                        controller=args.controller, perturbation=args.perturbation, feedback=args.feedback,
-                        first_step=args.first_step, ap=args.ap, cp=args.cp, a_scales=args.a_scales,
-                        c_scales=args.c_scales, min_margin=args.min_margin, workers=args.workers, client=client,
-                        store=store, progress=not args.quiet, chunk_runs=args.chunk_runs,
-                        **component_options_from_args(args))
-    if args.out:
-        write_outputs(result, args.out)
+    result = design(task, threshold=args.threshold, run_budget=args.run_budget, iters=args.iters, seed=args.seed,
+                    controller=args.controller, perturbation=args.perturbation, feedback=args.feedback,
+                    first_step=args.first_step, ap=args.ap, cp=args.cp, a_scales=args.a_scales,
+                    c_scales=args.c_scales, min_margin=args.min_margin, out=args.out, format=args.format,
+                    progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False))
     else:
-        print(report_text(result, out=args.out))
+        print(report_text(result, out=args.out, files=(f"design.{args.format}", "design.json")))
     return 0
-
-
-def write_outputs(result, out) -> None:
-    from bcast.files import StagedOutput
-    from bcast.sim.sweep_figures import design_figure
-
-    with StagedOutput(out, OUT_FILES) as staging:
-        with open(os.path.join(staging, "design.png"), "wb") as handle:
-            design_figure(result, handle)
-        with open(os.path.join(staging, "design.json"), "w", encoding="utf-8") as handle:
-            json.dump(result.to_dict(), handle, allow_nan=False, indent=1)
-            handle.write("\n")
 
 
 def _time(entry) -> str:
@@ -126,14 +107,14 @@ def _time(entry) -> str:
     return f"{text} [{interval[0]:g}, {hi}]"
 
 
-def report_text(result, *, out=None) -> str:
+def report_text(result, *, out=None, files=("design.png", "design.json")) -> str:
     """The readable report of ``bcast design``."""
     data = result.to_dict()
     cal, space, budget = data["calibration"], data["search_space"], data["budget"]
     task, settings = data["task"], data["settings"]
     opts = ", ".join(f"{k}={v}" for k, v in settings["options"].items())
     lines = [
-        f"design: task {task['name']} (N={task['N']}, n={task['n']}), controller {settings['controller']} ({opts}), "
+        f"design: task {task.get('text', task['name'])} (N={task['N']}, n={task['n']}), controller {settings['controller']} ({opts}), "
         f"{settings['iters']} steps, convergence J <= {settings['threshold']:g}, seed {settings['seed']}",
         "calibration (Spall, section 7.5):",
         f"  state scale s = {cal['state_scale']:.6g} (RMS distance of x0 from its centroid)",
@@ -185,7 +166,7 @@ def report_text(result, *, out=None) -> str:
                  f"{ex['from_store']} from the store); {ex['seconds']:.1f} s ({ex['executor']})")
     lines.append("note: " + NEVER_NOTE)
     if out:
-        lines.append(f"wrote {', '.join(OUT_FILES)} to {out}")
+        lines.append(f"wrote {', '.join(files)} to {out}")
     return "\n".join(lines)
 
 

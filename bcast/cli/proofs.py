@@ -1,32 +1,34 @@
 """``bcast proofs``: check every claim of the proof of Theorem 1 for one task and gains.
 
-    bcast proofs (--task NAME | --task-expr EXPR) --controller modified --gains ... --e E
-                 [--perturbation NAME] [--runs R] [--iters K] [--seed S] [--json]
+    bcast proofs (--task NAME | --task-expr EXPR) [--gains ...] [--e E] [--perturbation NAME]
+                 [--runs R] [--iters K] [--seed S] [--budget SECONDS] [--require CLAIMS] [--json]
 
+The claims are checked on trajectories of the modified controller (eqs. (3),
+(7), (8)), the one Theorem 1 is about, so there is no ``--controller``.
 ``--json`` prints exactly one object ``{"claims": {name: Verdict.to_dict()}}``
 (name, verdict, method, detail, statement, checks, witness, corrected, data; see
 :mod:`bcast.theory.verdicts`), the claims in the order of
-:data:`bcast.proofs_checks.claims.CLAIMS`; the default is a readable table.
-``--require CLAIM,...`` is a CI gate with the exit codes of ``bcast check``.
+:data:`bcast.proofs_checks.claims.CLAIMS`; the default is a readable table after
+a line naming the task as written.  ``--require CLAIM,...`` is a CI gate with the
+exit codes of ``bcast check``.  The work is one call, :func:`bcast.api.proofs`.
 """
 from __future__ import annotations
 
 import sys
 import textwrap
 
+from bcast.api import parameters
 from bcast.cli.options import (
-    add_run_options,
     EXIT_CODES_HELP,
-    add_gain_options,
-    add_require_options,
-    required_names,
     add_budget_option,
-    budget_from_args,
+    add_controller_options,
+    add_gain_options,
     add_perturbation_option,
+    add_require_options,
+    add_run_options,
     add_task_options,
     gains_from_args,
-    perturbation_from_args,
-    positive_float,
+    required_names,
     task_from_args,
 )
 
@@ -38,48 +40,36 @@ HELP = "check each claim of the proof of Theorem 1 (eqs. (13)-(20), (3A)) on tra
 
 
 def register(subparsers) -> None:
-    from bcast.proofs_checks.claims import CLAIMS
-    from bcast.proofs_checks.run import PROOF_DEFAULTS
-    from bcast.theory.tasks import FAMILIES
-
     p = subparsers.add_parser(
         "proofs",
         help=HELP,
         description="Check the proof of Theorem 1 claim by claim, literally as printed: holds (proof), "
-        "fails (witness) or unknown (sampled only), with corrected statements where a claim fails.",
+        "fails (witness) or unknown (sampled only), with corrected statements where a claim fails.  The "
+        "trajectories are of Theorem 1's modified controller (the standard one is run for 'instability').",
         epilog=EXIT_CODES_HELP,
     )
     add_task_options(p)
     add_gain_options(p)
-    defaults = ", ".join(f"{family.name} {family.default_e:g}" for family in FAMILIES.values()
-                         if family.default_e is not None)
-    p.add_argument("--e", type=positive_float, default=None,
-                   help=f"saturation level e of gamma, eq. (7), of Theorem 1's modified controller (the standard "
-                   f"one is run for 'instability'); default: the task's ({defaults})")
+    # --e: the modified controller's keyword e, declared (default, validation, help) once in its spec
+    add_controller_options(p, option=None, only=("e",))
     add_perturbation_option(p)
-    add_run_options(p, PROOF_DEFAULTS, runs="simulated runs", iters="steps K per run", seed="seed of the random "
-                    "streams", min_iters=1)
-    add_require_options(p, CLAIMS.names, "claim")
+    add_run_options(p, parameters.proof_defaults(), runs="simulated runs", iters="steps K per run",
+                    seed="seed of the random streams", min_iters=1)
+    add_require_options(p, parameters.claim_names(), "claim")
     add_budget_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.theory.budget import use_budget
+    from bcast.api import budget, proofs
 
-    with use_budget(budget_from_args(args)):
-        return _run(args)
-
-
-def _run(args) -> int:
-    from bcast.api import proofs
-    from bcast.proofs_checks.claims import CLAIMS
-
-    required = required_names(args, CLAIMS.names, "claim")
-    task = task_from_args(args)
-    report = proofs(task, gains=gains_from_args(args, task), e=args.e, perturbation=perturbation_from_args(args),
-                    runs=args.runs, iters=args.iters, seed=args.seed)
+    names = parameters.claim_names()
+    required = required_names(args, names, "claim")
+    with budget(args.budget):  # parsing the expression is a symbolic step too
+        task = task_from_args(args)
+        report = proofs(task, gains=gains_from_args(args, task), e=args.e, perturbation=args.perturbation,
+                        runs=args.runs, iters=args.iters, seed=args.seed, budget=args.budget)
     gate = report.gate_lines(required, allow_unknown=args.allow_unknown) if required else []
     for line in gate:
         print(line, file=sys.stderr if args.json else sys.stdout)
@@ -88,6 +78,8 @@ def _run(args) -> int:
     else:
         if gate:
             print()
+        print(f"task: {task.text} (N={task.N}, n={task.n}{f'; {task.sizes_from}' if task.sizes_from else ''}), "
+              f"the modified controller, {args.runs} runs of {args.iters} steps, seed {args.seed}")
         print(render_table(report.verdicts))
     return report.exit_code(required, allow_unknown=args.allow_unknown) if required else 0
 

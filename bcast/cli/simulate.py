@@ -1,117 +1,96 @@
-"""``bcast simulate`` and ``bcast bench``.
+"""``bcast simulate``: the broadcast control system, many runs at once, through :func:`bcast.api.simulate`.
 
-``simulate`` runs the batched engine (:mod:`bcast.sim.engine`) and prints a readable
-summary (the gains and e in force, defaults labelled; convergence-time stats
-with the sample std, ddof=1), or with ``--json`` one JSON object (full
-configuration, per-run convergence times / divergence, stats).  ``--out DIR``
-writes ``histories.npz``, ``cost.png`` (J(x(k)) on a log scale: the even-k,
-unperturbed states x(2j) as the line, every k faintly behind) and ``paths.png``
-(run 0's robot paths with a legend, start circles, end squares and the targets
-as stars); each file is written atomically.
+Prints a readable summary (the task as written, the gains and e in force,
+defaults labelled; convergence-time stats with the sample std, ddof=1), or with
+``--json`` one JSON object (full configuration, per-run convergence times /
+divergence, stats).  ``--out DIR`` writes ``histories.npz``, ``cost.<format>``
+(J(x(k)) on a log scale: the even-k, unperturbed states x(2j) as the line, every
+k faintly behind) and ``paths.<format>`` (run 0's robot paths on equal axes, start
+circles, end squares, targets as stars, and ``--x-star`` as crosses), published
+together after the destination was checked.
 """
 from __future__ import annotations
 
-
 import numpy as np
 
-from bcast.errors import InputError
-from bcast.files import check_out_dir
+from bcast.api import parameters
 from bcast.cli.options import (
-    add_run_options,
-    add_bound_option,
     add_backend_option,
+    add_bound_option,
     add_controller_options,
     add_feedback_options,
+    add_format_option,
     add_gain_options,
+    add_out_option,
     add_perturbation_option,
+    add_run_options,
     add_task_options,
+    add_threshold_option,
     component_options_from_args,
-    defaulted_notes,
-    finite_float,
     gains_from_args,
-    gains_note,
-    perturbation_from_args,
+    given,
+    number,
+    option_context,
     task_from_args,
 )
-from bcast.sim.config import DEFAULT_BOUND, DEFAULT_RADIUS, DEFAULTS
-from bcast.sim.outputs import OUTPUT_FILES
-
-#: Bytes of positions recorded for the --out path plot (steps subsampled to fit).
-PLOT_POSITION_BYTES = 128 * 2**20
-
 
 NAME = "simulate"
 HELP = "simulate the broadcast control system (eqs. (1)-(8)), many runs at once"
 
 
 def register(subparsers) -> None:
-    from bcast.sim.controllers import CDRM_READING
-
+    defaults = parameters.simulation_defaults()
     p = subparsers.add_parser(
         "simulate",
         help=HELP,
         description="Simulate the standard (eq. (4)), modified (eqs. (7)-(8)) or CDRM "
-        "controller. " + CDRM_READING + ". Axis order of every array: (runs, steps, robots, dims).",
+        "controller. " + parameters.cdrm_reading() + ". Axis order of every array: (runs, steps, robots, dims).",
     )
     add_task_options(p)
     add_gain_options(p)
-    add_controller_options(p, default=DEFAULTS["controller"])
+    add_controller_options(p, default=defaults["controller"])
     add_feedback_options(p)
     add_perturbation_option(p)
-    add_run_options(p, DEFAULTS, runs="independent runs", iters="steps K",
+    add_run_options(p, defaults, runs="independent runs", iters="steps K",
                     seed="run r draws from SeedSequence(seed).spawn(runs)[r]")
-    p.add_argument("--threshold", type=finite_float, default=None,
-                   help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); the summary "
-                   "gives min, median, mean, std (sample, ddof=1; n/a below 2 converged runs) and max")
-    p.add_argument("--radius", type=finite_float, default=None,
-                   help=f"role-assignment success radius (default {DEFAULT_RADIUS}); only for tasks with "
-                   "targets (refused for --task-expr)")
-    add_bound_option(p, DEFAULT_BOUND)
+    add_threshold_option(p, extra="; the summary gives min, median, mean, std (sample, ddof=1; n/a below 2 "
+                         "converged runs) and max")
+    p.add_argument("--radius", type=number, default=None,
+                   help=f"role-assignment success radius (> 0; default {defaults['radius']}); only for tasks with "
+                   "targets")
+    add_bound_option(p)
     p.add_argument("--json", action="store_true",
                    help="print one JSON summary object (stats.std is the sample std, ddof=1; null below 2 "
                    "converged runs)")
-    p.add_argument("--out", metavar="DIR",
-                   help="write histories.npz, cost.png (J at even k, every k faintly), paths.png (run 0) into DIR")
+    add_out_option(p, "histories.npz, cost.<format> (J at even k, every k faintly) and paths.<format> (run 0)")
+    add_format_option(p, "cost and paths")
+    p.add_argument("--x-star", metavar="X", default=None,
+                   help="with --out: mark x* on the paths figure, robot by robot like --x0 (e.g. the x_star of "
+                   "a 'bcast check --json' whose C3 holds)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_backend_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.sim.config import MAX_RECORD_BYTES, make_config
-    from bcast.sim.engine import run_config
+    from bcast.api import parse_positions, simulate
 
     task = task_from_args(args)
-    gains = gains_from_args(args, task)
-    perturbation = perturbation_from_args(args)
+    with option_context("--x-star"):
+        x_star = None if args.x_star is None else parse_positions(args.x_star, "--x-star")
     options = component_options_from_args(args)
-    record = False
-    if args.out:
-        check_out_dir(args.out, OUTPUT_FILES)
-        # Histories are kept only for --out (the summaries need none of them).
-        history_bytes = 8 * args.runs * ((args.iters + 1) + args.iters // 2)
-        budget = min(PLOT_POSITION_BYTES, MAX_RECORD_BYTES - history_bytes)
-        if budget < 2 * 8 * args.runs * task.N * task.n:
-            raise InputError(
-                f"--out would record {history_bytes / 2**20:.0f} MiB of J and ahat histories "
-                f"(limit {MAX_RECORD_BYTES / 2**20:.0f} MiB); use fewer --runs or --iters, or drop --out"
-            )
-        record = list(_plot_steps(args.runs, args.iters, task.N, task.n, budget))
-    config = make_config(
-        task, controller=args.controller, gains=gains, feedback=args.feedback, perturbation=perturbation,
-        runs=args.runs, iters=args.iters, seed=args.seed, threshold=args.threshold, radius=args.radius,
-        bound=args.bound, record_positions=record, record_cost=bool(args.out), record_ahat=bool(args.out),
-        progress=not (args.json or args.quiet), backend=args.backend, **options,
+    # the summaries need no histories: they are kept only for --out (whose figures draw them)
+    histories = {} if args.out else {"record_cost": False, "record_ahat": False}
+    result = simulate(
+        task, gains=gains_from_args(args, task), out=args.out, format=args.format, x_star=x_star,
+        progress=not (args.json or args.quiet), **histories, **options,
+        **given(args, "controller", "feedback", "perturbation", "runs", "iters", "seed", "threshold", "radius",
+                "bound", "backend"),
     )
-    result = run_config(config)
-    if args.out:
-        from bcast.sim.outputs import write_outputs
-
-        write_outputs(result, task, args.out)
     if args.json:
         print(result.to_json())
     else:
-        print(summary_text(result, gains_note=gains_note(args, task), notes=defaulted_notes(config, options)))
+        print(summary_text(result))
     return 0
 
 
@@ -143,27 +122,22 @@ def gains_text(gains: dict) -> str:
     return f"{_schedule_text('a', a)}; {_schedule_text('c', c)}"
 
 
-def _plot_steps(runs, iters, N, n, budget=PLOT_POSITION_BYTES):
-    per_step = 8 * runs * N * n
-    count = int(max(2, min(iters + 1, budget // max(1, per_step))))
-    return np.unique(np.linspace(0, iters, count).round().astype(int))
-
-
-def summary_text(result, gains_note=None, notes=None) -> str:
-    """The readable summary of ``bcast simulate``; ``notes`` ``{keyword: "default: ..."}`` say where
-    defaulted controller keywords came from (``e`` only: the others' defaults are not worth a note)."""
-    from bcast.sim.controllers import CONTROLLERS
+def summary_text(result) -> str:
+    """The readable summary of ``bcast simulate``, from the result and its configuration alone
+    (``config["defaults"]`` says where the defaulted gains and e came from)."""
+    from bcast.api.rendering import controller
 
     cfg = result.config
-    spec = CONTROLLERS[cfg["controller"]]
+    spec = controller(cfg["controller"])
     st = result.stats()
-    notes = notes or {}
+    notes = cfg.get("defaults", {})
     shown = "".join(f", {kw.name}={cfg[kw.name]}" + (f" ({notes[kw.name]})" if kw.name in notes and kw.name == "e"
                                                      else "") for kw in spec.keywords)
+    task = cfg["task"]
     lines = [
-        f"task {cfg['task']['name']} (N={cfg['task']['N']}, n={cfg['task']['n']}), controller "
-        f"{cfg['controller']}" + shown,
-        f"gains: {gains_text(cfg['gains'])}" + (f" ({gains_note})" if gains_note else ""),
+        f"task {task.get('text', task['name'])} (N={task['N']}, n={task['n']}"
+        + (f"; {task['sizes_from']}" if task.get("sizes_from") else "") + f"), controller {cfg['controller']}" + shown,
+        f"gains: {gains_text(cfg['gains'])}" + (f" ({notes['gains']})" if notes.get("gains") else ""),
         f"runs {cfg['runs']}, iters {cfg['iters']}, seed {cfg['seed']}, perturbation "
         f"{cfg['perturbation']['name']}, feedback {cfg['feedback']['name']}",
         f"diverged: {st['diverged']} of {st['runs']}"

@@ -1,35 +1,34 @@
 """``bcast sweep``: a grid (or a file) of gain sets x runs, with C4 from theory and convergence statistics.
 
 Prints a readable table (``--json``: one JSON object; ``--csv``: the CSV table)
-and with ``--out DIR`` writes ``sweep.csv``, ``sweep.json`` and ``heatmap.png``
+and with ``--out DIR`` writes ``sweep.csv``, ``sweep.json`` and ``heatmap.<format>``
 there (published together), keeping the finished chunks in ``DIR/chunks/`` so
 that an interrupted sweep re-run with the same arguments computes only what is
 missing.  The execution options (``--workers``, ``--scheduler``, ``--cache``,
-``--chunk-runs``) are shared with ``bcast design``.
+``--chunk-runs``) are shared with ``bcast design``.  The work is one call,
+:func:`bcast.api.sweep`, which checks every destination before running.
 """
 from __future__ import annotations
 
-import contextlib
 import json
-import os
 import sys
 
+from bcast.api import parameters
 from bcast.cli.options import (
-    add_run_options,
-    signature_defaults,
     add_bound_option,
     add_controller_options,
     add_feedback_options,
+    add_format_option,
+    add_out_option,
     add_perturbation_option,
+    add_run_options,
     add_task_options,
+    add_threshold_option,
     component_options_from_args,
-    finite_float,
     positive_int,
     task_from_args,
 )
-from bcast.errors import InputError
 
-OUT_FILES = ("heatmap.png", "sweep.csv", "sweep.json")
 STORE_DIR = "chunks"
 #: Above this many estimated core-seconds the size is said before the sweep starts.
 LONG_SECONDS = 60.0
@@ -63,39 +62,9 @@ def add_execution_options(parser) -> None:
                         help="runs per chunk (default: the rule aiming at ~0.3 s per chunk, see bcast.sim.sweep)")
 
 
-def store_from_args(args, out_files):
-    """The chunk store of --cache / --out (checked and created before anything runs), or None."""
-    from bcast.files import check_out_dir
-    from bcast.sim.sweep import ChunkStore
-
-    if args.out:
-        check_out_dir(args.out, out_files)
-    if args.cache:
-        root, option = check_out_dir(args.cache, option="--cache"), "--cache"
-    elif args.out:
-        root, option = check_out_dir(os.path.join(args.out, STORE_DIR), option="--out"), "--out"
-    else:
-        return None
-    try:
-        os.makedirs(root, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"{option}: cannot create {root!r}: {exc.strerror or exc}") from None
-    return ChunkStore(root)
-
-
-@contextlib.contextmanager
-def client_from_args(args):
-    """A Dask client for --scheduler (closed afterwards), or None."""
-    if not args.scheduler:
-        yield None
-        return
-    from bcast.sim.sweep import connect
-
-    client = connect(args.scheduler)
-    try:
-        yield client
-    finally:
-        client.close()
+def execution_from_args(args) -> dict:
+    """The facade's keywords of the execution options."""
+    return {"workers": args.workers, "scheduler": args.scheduler, "cache": args.cache, "chunk_runs": args.chunk_runs}
 
 
 NAME = "sweep"
@@ -103,9 +72,6 @@ HELP = "many gain sets x many runs: C4 verdicts, divergence, convergence times, 
 
 
 def register(subparsers) -> None:
-    from bcast.sim.sweep import make_sweep
-    from bcast.sim.sweep_figures import METRICS
-
     p = subparsers.add_parser(
         "sweep",
         help=HELP,
@@ -124,21 +90,17 @@ def register(subparsers) -> None:
                            "(default modified)")
     add_feedback_options(p)
     add_perturbation_option(p)
-    p.set_defaults(perturbation=None)
-    add_run_options(p, signature_defaults(make_sweep, ("runs", "iters", "seed")), runs="runs per cell",
-                    iters="steps K per run", seed="base seed")
-    p.add_argument("--threshold", type=finite_float, default=None,
-                   help="convergence time = first k with J(x(k)) <= threshold (Table 3 uses 5); without it "
-                   "no convergence columns")
-    add_bound_option(p, None)
+    add_run_options(p, parameters.sweep_defaults(), runs="runs per cell", iters="steps K per run", seed="base seed")
+    add_threshold_option(p, extra="; without it no convergence columns")
+    add_bound_option(p)
     add_execution_options(p)
-    p.add_argument("--out", metavar="DIR", help="write sweep.csv, sweep.json and heatmap.png into DIR "
-                   f"(and keep finished chunks in DIR/{STORE_DIR})")
+    add_out_option(p, f"sweep.csv, sweep.json and heatmap.<format> (and keep finished chunks in DIR/{STORE_DIR})")
+    add_format_option(p, "the heatmap")
     p.add_argument("--heatmap", metavar="X,Y", help="the two swept axes of the heatmap (default: the two with "
                    "the most values); one panel per value of the other swept axes")
-    p.add_argument("--metric", choices=tuple(METRICS), default=None,
+    p.add_argument("--metric", choices=tuple(parameters.heatmap_metrics()), default=None,
                    help="the heatmap's colour (default median_time with --threshold, else diverged_fraction)")
-    p.add_argument("--no-heatmap", action="store_true", help="do not draw heatmap.png")
+    p.add_argument("--no-heatmap", action="store_true", help="do not draw the heatmap")
     shown = p.add_mutually_exclusive_group()
     shown.add_argument("--json", action="store_true", help="print one JSON object (inputs, methods, cells)")
     shown.add_argument("--csv", action="store_true", help="print the CSV table")
@@ -146,60 +108,22 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def sweep_from_args(args):
-    from bcast.sim.sweep import make_sweep
+def run(args) -> int:
+    from bcast.api import sweep
 
     task = task_from_args(args)
-    return make_sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
-                      perturbation=args.perturbation, runs=args.runs, iters=args.iters, threshold=args.threshold,
-                      seed=args.seed, bound=args.bound, feedback=args.feedback, chunk_runs=args.chunk_runs,
-                      **component_options_from_args(args))
-
-
-def run(args) -> int:
-    from bcast.sim.sweep import run_sweep
-    from bcast.sim.sweep_figures import check_heatmap, choose_axes
-
-    spec = sweep_from_args(args)
-    draw = bool(args.out) and not args.no_heatmap and bool(spec.axes)  # no swept axis: nothing to map
-    metric = args.metric or ("median_time" if spec.threshold is not None else "diverged_fraction")
-    x = y = None
-    if draw:
-        x, y = choose_axes(spec, args.heatmap)
-        check_heatmap(spec, x, y, metric)
-    elif args.heatmap or args.metric:
-        raise InputError("--heatmap and --metric need --out (and no --no-heatmap)")
-    store = store_from_args(args, OUT_FILES)
-    if not args.quiet and spec.estimated_seconds > LONG_SECONDS:
-        print(f"bcast sweep: {len(spec.cells)} cells x {spec.runs} runs in {len(spec.chunks)} chunks, about "
-              f"{spec.estimated_seconds / 60:.0f} core-minutes by the chunk model", file=sys.stderr)
-    with client_from_args(args) as client:
-        result = run_sweep(spec, workers=args.workers, client=client, store=store, progress=not args.quiet)
-    if args.out:
-        write_outputs(result, args.out, draw=draw, x=x, y=y, metric=metric)
+    result = sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
+                   perturbation=args.perturbation, feedback=args.feedback, runs=args.runs, iters=args.iters,
+                   seed=args.seed, threshold=args.threshold, bound=args.bound, out=args.out, format=args.format,
+                   heatmap=False if args.no_heatmap else args.heatmap, metric=args.metric,
+                   progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False))
     elif args.csv:
         sys.stdout.write(result.csv_text())
     else:
-        print(summary_text(result, out=args.out, files=OUT_FILES if draw else OUT_FILES[1:]))
+        print(summary_text(result, out=args.out, files=result.written))
     return 0
-
-
-def write_outputs(result, out, *, draw, x, y, metric) -> None:
-    from bcast.files import StagedOutput
-    from bcast.sim.sweep_figures import heatmap
-
-    files = OUT_FILES if draw else OUT_FILES[1:]
-    with StagedOutput(out, files) as staging:
-        if draw:
-            with open(os.path.join(staging, "heatmap.png"), "wb") as handle:
-                heatmap(result, handle, x=x, y=y, metric=metric)
-        with open(os.path.join(staging, "sweep.csv"), "w", encoding="utf-8", newline="") as handle:
-            handle.write(result.csv_text())
-        with open(os.path.join(staging, "sweep.json"), "w", encoding="utf-8") as handle:
-            json.dump(result.to_dict(), handle, allow_nan=False, indent=1)
-            handle.write("\n")
 
 
 def _num(value, digits=4) -> str:
@@ -218,10 +142,9 @@ def _interval(centre, lo, hi, digits=4) -> str:
     return f"{_num(centre, digits)} [{_num(lo, digits)}, {_num(hi, digits)}]"
 
 
-def summary_text(result, *, out=None, files=OUT_FILES) -> str:
+def summary_text(result, *, out=None, files=()) -> str:
     """The readable table of ``bcast sweep``."""
-    from bcast.sim import stats
-    from bcast.sim.sweep_grid import decimal_text
+    from bcast.api.rendering import decimal_text, stats_methods
 
     spec = result.spec
     task = spec.task
@@ -229,7 +152,7 @@ def summary_text(result, *, out=None, files=OUT_FILES) -> str:
     axes = [axis.name for axis in spec.axes]
     thr = f", convergence: J <= {spec.threshold:g}" if spec.threshold is not None else ", no --threshold"
     lines = [
-        f"sweep: task {task.name} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
+        f"sweep: task {task.text} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
         + (f" ({' x '.join(f'{len(a.values)} {a.name}' for a in spec.axes)})" if spec.axes else "")
         + f", {spec.runs} runs per cell, {spec.iters} steps{thr}, seed {spec.seed}",
     ]
@@ -257,7 +180,8 @@ def summary_text(result, *, out=None, files=OUT_FILES) -> str:
                      + (f", {', '.join(opts)}" if opts else "")
                      + (f", perturbation {first.perturbation}" if "perturbation" not in axes else "")
                      + (f"; gains {', '.join(fixed)}" if fixed else ""))
-    lines.append(f"median: {stats.METHODS['median']}; mean: {stats.METHODS['mean']}; both over the converged runs")
+    methods = stats_methods()
+    lines.append(f"median: {methods['median']}; mean: {methods['mean']}; both over the converged runs")
     lines.append("C4 from bcast.theory (closed-form p-series rules); margin = 2(ap - cp) - 1, exact: "
                  "sum (a/c)^2 < oo iff margin > 0")
     if out:
@@ -265,4 +189,4 @@ def summary_text(result, *, out=None, files=OUT_FILES) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["register", "run", "summary_text", "add_execution_options", "store_from_args", "client_from_args"]
+__all__ = ["register", "run", "summary_text", "add_execution_options", "execution_from_args"]

@@ -1,7 +1,9 @@
 """Assertions for a user's task, gains and e: each raises AssertionError with a repro snippet.
 
 Use them in your own pytest suite (see the README's example), directly or under
-hypothesis with the strategies of :mod:`bcast.testing.strategies`.
+hypothesis with the strategies of :mod:`bcast.testing.strategies`.  Each hides its
+own frame from pytest's traceback (``__tracebackhide__``), as hypothesis does, so a
+failure shows your test's line and the message with its repro snippet.
 """
 from __future__ import annotations
 
@@ -15,18 +17,24 @@ ENGINES_RTOL = 1e-12
 SATURATION_ULPS = 8.0
 
 
+def _resolved_e(task, gains, e):
+    """e as the modified controller's keyword resolves it (declared, defaulted and validated there)."""
+    from bcast.sim.config import make_config
+
+    return make_config(task, controller="modified", gains=gains, e=e, runs=1, iters=0).e
+
+
 def _repro(call: str, **keywords) -> str:
     args = ", ".join(f"{key}={value!r}" for key, value in keywords.items() if value is not None)
     return f"\nrepro: import bcast; {call}({args})"
 
 
 def _task_text(task):
-    expression = getattr(task, "params", {}).get("expression")
-    return expression if expression is not None else task.name
+    return task.text
 
 
 def assert_conditions(task, gains=None, *, require=("C1", "C3", "C4", "C5"), allow_unknown=False,
-                      perturbation="bernoulli", box=None):
+                      perturbation=None, box=None):
     """Assert that Theorem 1's conditions ``require`` hold for ``task`` and ``gains``.
 
     Parameters
@@ -39,8 +47,8 @@ def assert_conditions(task, gains=None, *, require=("C1", "C3", "C4", "C5"), all
         The conditions that must hold (C2 is a closed-loop property that no check of J decides).
     allow_unknown : bool, default False
         Accept "unknown" as well as "holds".
-    perturbation : str, default "bernoulli"
-        The law of beta_ij (C5).
+    perturbation : str, optional
+        The law of beta_ij (C5); default Bernoulli +-1, eq. (9).
     box : str or (lower, upper), optional
         Check C1 on a box instead of R^{nN}.
 
@@ -49,6 +57,7 @@ def assert_conditions(task, gains=None, *, require=("C1", "C3", "C4", "C5"), all
     ConditionReport
         The report, when every required condition is met.
     """
+    __tracebackhide__ = True  # a failure shows the caller's test and the message, not this source
     from bcast.api import check
 
     report = check(task, gains=gains, perturbation=perturbation, box=box)
@@ -66,7 +75,7 @@ def _gains_text(gains):
 
 
 def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", runs=4, iters=200, seed=0,
-                            states=None, perturbation="bernoulli", backend="auto"):
+                            states=None, perturbation=None, backend="auto"):
     """Assert that every deterministic step of the modified controller is limited, eq. (7).
 
     Elementwise (the paper's gamma): ``|u_ij(2k+1)| <= c(2k) |beta_ij(2k)| + e``, since
@@ -87,8 +96,8 @@ def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", ru
     states : array_like (M, N, n), optional
         Check one pair of steps (2k, 2k+1) from each of these states instead (e.g. drawn by
         hypothesis), with fresh beta from ``perturbation`` and k = 0.
-    perturbation : str, default "bernoulli"
-        The law of beta_ij.
+    perturbation : str, optional
+        The law of beta_ij; default Bernoulli +-1, eq. (9).
     backend : str, default "auto"
         The engine's backend for the trajectories (``auto``, ``numba``, ``numpy``).
 
@@ -97,12 +106,13 @@ def assert_saturation_bound(task, gains=None, e=None, *, limit="elementwise", ru
     dict
         ``{"checked": number of deterministic steps, "largest_margin_used": max (|u| - c|beta|) / e}``.
     """
-    from bcast.api import _as_task, _gains_or_default
+    __tracebackhide__ = True  # a failure shows the caller's test and the message, not this source
+    from bcast.api import as_task, resolve_gains
     from bcast.sim.config import make_config
 
-    task = _as_task(task)
-    gains = _gains_or_default(gains, task)
-    e = task.family.default_e if e is None else e
+    task = as_task(task)
+    gains = resolve_gains(task, gains)
+    e = _resolved_e(task, gains, e)
     if states is not None:
         before, perturbed, after = _one_pair(task, gains, e, limit, np.asarray(states, float), perturbation, seed)
     else:
@@ -174,10 +184,11 @@ def assert_engines_agree(task, *, rtol=ENGINES_RTOL, **keywords):
     SimulationResult
         The batched engine's result.
     """
-    from bcast.api import _as_task
+    __tracebackhide__ = True  # a failure shows the caller's test and the message, not this source
+    from bcast.api import as_task
     from bcast.sim import engine, reference
 
-    task = _as_task(task)
+    task = as_task(task)
     keywords.setdefault("record_positions", "all")
     fast = engine.simulate(task, **keywords)
     slow = reference.simulate(task, **keywords)
@@ -225,13 +236,14 @@ def assert_ahat_sum_tracks(task, gains=None, e=None, *, runs=4, iters=2000, seed
         ``ratio`` (sum ahat / sum a at the horizon, per run), ``sum_a_diverges`` (C4's verdict on
         sum a(k)) and ``conclusion`` (what follows, in words).
     """
-    from bcast.api import _as_task, _gains_or_default
+    __tracebackhide__ = True  # a failure shows the caller's test and the message, not this source
+    from bcast.api import as_task, resolve_gains
     from bcast.sim.engine import simulate
     from bcast.theory.conditions import check_c4
 
-    task = _as_task(task)
-    gains = _gains_or_default(gains, task)
-    e = task.family.default_e if e is None else e
+    task = as_task(task)
+    gains = resolve_gains(task, gains)
+    e = _resolved_e(task, gains, e)
     result = simulate(task, controller="modified", gains=gains, e=e, runs=runs, iters=iters, seed=seed)
     ahat = result.ahat  # (runs, iters//2)
     a = np.asarray(gains.a(2 * np.arange(ahat.shape[1]) + 1), dtype=float)  # eq. (13) uses a(2j+1)

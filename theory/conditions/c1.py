@@ -382,4 +382,11 @@ CONDITION = Condition(
     title="J is C^2 and its Hessian is bounded, |nabla^2 J(x)| <= omega_0 for all x",
     needs=("task", "box"),
     check=check_c1,
+    paper="For almost of x(k) (at each k >= K for some K < oo) and some omega_0, J is assumed to have twice "
+    "continuously differentiable, nabla J^(2)(x) bounded by omega_0 for all x.",
+    reading="J is twice continuously differentiable on the whole domain (R^{nN}, or the box of --box) and "
+    "||nabla^2 J(x)||_2 <= omega_0 for every x in it, as 'for all x' says; the qualifier 'for almost of x(k) "
+    "(at each k >= K)', which depends on the trajectory, is not used, so a J that is singular only where "
+    "robots meet fails C1 on R^{nN}.",
+    reading_name="c1-for-all-x",
 )

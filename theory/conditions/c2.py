@@ -89,4 +89,9 @@ CONDITION = Condition(
     title="||x(k)|| < oo for all k",
     needs=("c2_evidence",),
     check=check_c2,
+    paper="||x(k)|| < oo for all k in Z_{0+}.",
+    reading="a property of the closed-loop trajectories, not of J: no check of J decides it, and a finite "
+    "simulation (--c2-controller) is evidence, never a proof, so C2 is always unknown.",
+    reading_name="c2-closed-loop",
+    decidable=False,
 )

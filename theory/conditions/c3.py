@@ -484,4 +484,10 @@ CONDITION = Condition(
     title="x* is an asymptotically stable equilibrium of z' = -nabla J(z)",
     needs=("task",),
     check=check_c3,
+    paper="x* is an asymptotically stable solution of the differential equation z'(k) = -nabla J(z(k)) where "
+    "z(k) in R^{nN} and the stability is in the Lyapunov sense.",
+    reading="x* is a global minimiser of J on R^{nN} (the theorem's limit, whose space it writes R^n) and an "
+    "equilibrium of z' = -nabla J(z) that is asymptotically stable in the sense of Lyapunov; when J has several "
+    "global minimisers, each one must be.",
+    reading_name="c3-minimiser",
 )

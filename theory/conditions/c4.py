@@ -396,4 +396,6 @@ CONDITION = Condition(
     title="a(k), c(k) paired and positive, -> 0, sum a = sum c = oo, sum (a/c)^2 < oo",
     needs=("gains",),
     check=check_c4,
+    paper="a(k) = a(k+1) > 0, c(k) = c(k+1) > 0 for all k in {0, 2, 4, ...}, lim_{k->oo} a(k) = 0, "
+    "sum_{k=0}^oo a(k) = oo, lim_{k->oo} c(k) = 0, sum_{k=0}^oo c(k) = oo, and sum_{k=0}^oo (a(k)/c(k))^2 < oo.",
 )

@@ -188,4 +188,12 @@ CONDITION = Condition(
     title="beta_ij(k) i.i.d., symmetric, bounded, with E|beta^-1| and E[beta^-2] finite",
     needs=("perturbation",),
     check=check_c5,
+    paper="beta_ij(k) (i = 1, ..., N; j = 1, ..., n) are i.i.d. random numbers drawn from the Bernoulli "
+    "distribution with outcome +-1 and equal probabilities, Pr(beta_ij(k) = 1) = Pr(beta_ij(k) = -1) = 0.5 "
+    "(eq. (9)); beta_ij(k) is independent from x(k) and symmetrically distributed close to zero with "
+    "|beta_ij(k)| < oo, |beta_ij^-1(k)| < oo and |beta_ij^-2(k)| < oo.",
+    reading="for any law of beta, not only eq. (9)'s: the beta_ij(k) are i.i.d. and independent of x(k), "
+    "symmetric about 0 and bounded, with E|beta_ij^-1| < oo and E[beta_ij^-2] < oo (the bounds on beta^-1 "
+    "and beta^-2 read as bounds on their expectations: Spall's SPSA condition, which the paper says C5 is).",
+    reading_name="c5-any-law",
 )

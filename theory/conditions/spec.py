@@ -5,6 +5,12 @@ A condition is one module (``c1.py`` ... ``c5.py``) that ends with its
 :data:`bcast.theory.conditions.CONDITIONS` lists them, and everything that needs
 "all conditions" (``check_all``, the CLI table, the reproduction report, the
 tests) iterates the registry.
+
+What a condition says is written once, in its spec: ``paper`` (the condition as
+the paper prints it) and, where bcast checks something other than the printed
+words, ``reading`` with the name of its section in docs/readings.md.  Every
+verdict of :meth:`Condition.run` carries both in its ``statement``
+(:attr:`Condition.statement`), and ``bcast check --help`` and the README show them.
 """
 from __future__ import annotations
 
@@ -33,24 +39,53 @@ class Condition:
     name : str
         ``"C1"`` ... ``"C5"``; the key of the registry and of ``check_all``'s result.
     title : str
-        The condition as the paper states it, in one line.
+        A short summary of the condition in one line (tables, reports).
     needs : tuple of str
         The inputs (among :data:`INPUTS`) that ``check`` takes, by keyword, in
         its signature's order.
     check : callable
         ``check(**{need: value}) -> Verdict`` named ``name``.
+    paper : str
+        The condition as the paper states it (Theorem 1's list, in plain text).
+    reading : str or None
+        What bcast checks, where that differs from ``paper``'s words; None when it
+        checks the printed statement as it stands.
+    reading_name : str or None
+        The section of docs/readings.md that gives the reading and its reasons.
+    decidable : bool
+        False when no check of J, the gains or the law of beta can make the
+        condition hold (C2, a property of the closed loop): ``--require
+        all-decidable`` leaves it out.
     """
 
     name: str
     title: str
     needs: tuple[str, ...]
     check: Callable[..., Verdict]
+    paper: str = ""
+    reading: str | None = None
+    reading_name: str | None = None
+    decidable: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "needs", tuple(self.needs))
         unknown = [need for need in self.needs if need not in INPUTS]
         if unknown:
             raise ValueError(f"condition {self.name}: unknown inputs {unknown}; choose among {INPUTS}")
+        if (self.reading is None) != (self.reading_name is None):
+            raise ValueError(f"condition {self.name}: a reading needs its docs/readings.md name, and a name its reading")
+
+    @property
+    def statement(self) -> str:
+        """What is checked, in words: the paper's statement and, where bcast reads it otherwise, the reading.
+
+        ``"paper: <paper>"``, followed by ``" bcast reads it as (docs/readings.md: <name>): <reading>"``
+        when the condition has a reading.
+        """
+        text = f"paper: {self.paper}"
+        if self.reading is not None:
+            text += f" bcast reads it as (docs/readings.md: {self.reading_name}): {self.reading}"
+        return text
 
     def run(self, inputs: Mapping[str, object]) -> Verdict:
         """The verdict of ``check`` given only the inputs it needs (``inputs`` may hold more).
@@ -58,8 +93,10 @@ class Condition:
         Runs within the ambient budget's ``condition`` limit
         (:func:`~bcast.theory.conditions.sympy_guard.within_budget`): a check that runs
         out gives ``unknown`` naming the step and the budget, never a hang.
+        Its ``statement`` is :attr:`statement`, whatever the check returned.
         """
         from bcast.theory.conditions.sympy_guard import within_budget
 
         arguments = {need: inputs[need] for need in self.needs}
-        return within_budget(self.name, lambda: self.check(**arguments))
+        verdict = within_budget(self.name, lambda: self.check(**arguments))
+        return verdict.with_changes(statement=self.statement)

@@ -286,11 +286,22 @@ class Task:
     params: dict = field(default_factory=dict)
     reading: str | None = None
     description: str = ""
+    #: Where N and n came from when they were not given ("x0", "targets", "the symbols of the text"),
+    #: so that reports can say what was inferred; None when given or the family's default.
+    sizes_from: str | None = None
 
     @property
     def name(self) -> str:
         """The family's name (``"consensus"``, ``"expression"``, ...)."""
         return self.family.name
+
+    @property
+    def text(self) -> str:
+        """The task as the user wrote it: an expression task's text (compact, never its expansion), else the name.
+
+        Every report, figure title and error message that names a task shows this.
+        """
+        return self.params.get("expression", self.name) if self.family.name == "expression" else self.name
 
     def __repr__(self) -> str:
         return f"Task(name={self.name!r}, N={self.N}, n={self.n}, params={self.params!r})"
@@ -404,11 +415,25 @@ class Task:
         """Short summary for reports and JSON."""
         return {
             "name": self.name,
+            "text": self.text,
             "N": self.N,
             "n": self.n,
             "params": dict(self.params),
             "reading": self.reading,
+            "sizes_from": self.sizes_from,
         }
+
+    def with_sizes_from(self, origin: str | None) -> "Task":
+        """This task with :attr:`sizes_from` set (a copy that keeps the symbols and J already parsed)."""
+        from dataclasses import replace
+
+        if origin == self.sizes_from:
+            return self
+        copy = replace(self, sizes_from=origin)
+        for cached in ("symbols", "expr"):
+            if cached in self.__dict__:
+                copy.__dict__[cached] = self.__dict__[cached]
+        return copy
 
 
 # ------------------------------------------------------------------ construction

@@ -66,11 +66,13 @@ FAMILY = TaskFamily(
 )
 
 
-def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
+def task_from_expression(text: str, *, N: int, n: int, x0=None, targets=None) -> Task:
     """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`bcast.theory.parser`.
 
-    ``x0`` defaults to zeros (N, n) (the origin; pass your own start point otherwise);
-    there are no targets.  Names other than those symbols, pi and E raise InputError.
+    ``x0`` defaults to zeros (N, n) (the origin; pass your own start point otherwise).
+    ``targets`` (N, n), optional: the positions p_i the text may name; kept as ``task.targets``
+    (the simulation's success count and the figures' stars use them).  Names other than
+    those symbols, pi and E raise InputError.
     """
     N = positive_size("N", N, 1)
     n = positive_size("n", n, 1)
@@ -81,12 +83,13 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
             f"got N*n = {N}*{n} = {N * n}"
         )
     x0 = np.zeros((N, n)) if x0 is None else checked_array("x0", x0, N, n)
+    targets = None if targets is None else checked_array("targets", targets, N, n)
     task = Task(
         family=FAMILY,
         N=N,
         n=n,
         x0=frozen_array(x0),
-        targets=None,
+        targets=frozen_array(targets),
         params={"expression": text},
         reading=None,
         description=f"user cost J = {text}",

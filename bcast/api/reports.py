@@ -1,0 +1,226 @@
+"""The reports of the facade: named verdicts with a CI gate (:class:`ConditionReport`, :class:`ProofReport`).
+
+A report is a mapping ``name -> Verdict`` (:mod:`bcast.theory.verdicts`) in its
+registry's order, with ``require(*names, allow_unknown=False)`` (raises
+:class:`ConditionsNotMet`), ``exit_code`` (the CLI's 0 / 3 / 4) and
+``gate_lines`` (the one line per unmet verdict the CLI prints first).  A name
+may also be a group: ``"all"`` (every verdict) and, for conditions,
+``"all-decidable"`` (every condition that a check can make hold: all but C2,
+which is a property of the closed loop; ``Condition.decidable``).
+"""
+from __future__ import annotations
+
+import json
+
+from bcast.errors import InputError
+
+__all__ = ["ConditionReport", "ConditionsNotMet", "ProofReport", "VerdictReport"]
+
+
+class ConditionsNotMet(AssertionError):
+    """A required verdict does not hold; the message names each one with its witness.
+
+    Attributes ``failed`` and ``unknown`` list the offending :class:`~bcast.theory.verdicts.Verdict` s.
+    """
+
+    def __init__(self, message: str, failed=(), unknown=()):
+        super().__init__(message)
+        self.failed = list(failed)
+        self.unknown = list(unknown)
+
+
+def _witness_text(verdict) -> str:
+    """The witness of a failed verdict in one short phrase (its sub-checks' when it has none)."""
+    witness = verdict.witness
+    if witness is None:
+        for sub in verdict.checks:
+            if sub.verdict == verdict.verdict and sub.witness is not None:
+                return _witness_text(sub)
+        return ""
+    text = " ".join(json.dumps(witness, default=str).split())
+    return "; witness: " + (text if len(text) <= 160 else text[:157] + "...")
+
+
+def _reason(verdict) -> str:
+    """A failed verdict's reason: its first failing sub-check's, when its own detail only lists them."""
+    failing = [sub for sub in verdict.checks if sub.verdict == "fails"]
+    if failing and verdict.detail.startswith("fails:"):
+        return f"{failing[0].name}: {failing[0].detail}"
+    return verdict.detail
+
+
+def _short(text: str, width: int = 200) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+class VerdictReport:
+    """Named verdicts (conditions or claims) with a CI gate; a mapping ``name -> Verdict``.
+
+    ``require(*names, allow_unknown=False)`` raises :class:`ConditionsNotMet` unless
+    every named verdict holds (or is unknown, when allowed); ``exit_code(names,
+    allow_unknown)`` gives the CLI's 0 / 3 / 4; ``gate_lines(names, allow_unknown)``
+    the one line per offending verdict that the CLI prints first.  A name may be a
+    group of :meth:`groups` (``"all"``; ``"all-decidable"`` for conditions).
+    """
+
+    kind = "verdict"
+
+    def __init__(self, verdicts: dict, names: tuple):
+        self.verdicts = dict(verdicts)
+        self._names = tuple(names)
+
+    @classmethod
+    def groups(cls) -> dict:
+        """``{group name: (member names)}``: ``"all"`` is every registered name."""
+        return {"all": cls.registered()}
+
+    @classmethod
+    def registered(cls) -> tuple:  # pragma: no cover - every report kind overrides it
+        return ()
+
+    def __getitem__(self, name):
+        try:
+            return self.verdicts[name]
+        except KeyError:
+            raise InputError(f"unknown {self.kind} {name!r}; choose from {', '.join(self._names)}") from None
+
+    def __iter__(self):
+        return iter(self.verdicts)
+
+    def __len__(self):
+        return len(self.verdicts)
+
+    def items(self):
+        return self.verdicts.items()
+
+    def _required(self, names) -> list:
+        names = list(names) or list(self.verdicts)
+        groups = self.groups()
+        expanded = []
+        for name in names:
+            for member in groups.get(name, (name,)):
+                if member not in expanded:
+                    expanded.append(member)
+        unknown_names = [name for name in expanded if name not in self.verdicts]
+        if unknown_names:
+            raise InputError(f"unknown {self.kind} {unknown_names[0]!r}; choose from {', '.join(self._names)} "
+                             f"(or {' / '.join(repr(group) for group in groups)})")
+        return expanded
+
+    def offending(self, names=(), *, allow_unknown: bool = False) -> tuple[list, list]:
+        """(failed, unknown) Verdicts among ``names`` (all when empty); unknown is empty when allowed."""
+        names = self._required(names)
+        failed = [self.verdicts[name] for name in names if self.verdicts[name].verdict == "fails"]
+        unknown = [] if allow_unknown else [self.verdicts[name] for name in names
+                                            if self.verdicts[name].verdict == "unknown"]
+        return failed, unknown
+
+    def gate_lines(self, names=(), *, allow_unknown: bool = False) -> list[str]:
+        """One line per required verdict that is not met, naming it and its witness."""
+        failed, unknown = self.offending(names, allow_unknown=allow_unknown)
+        lines = [f"{v.name} fails: {_short(_reason(v))}{_witness_text(v)}" for v in failed]
+        lines += [f"{v.name} unknown: {_short(v.detail)}" for v in unknown]
+        return lines
+
+    def exit_code(self, names=(), *, allow_unknown: bool = False) -> int:
+        """0 when every required verdict holds, 3 when one fails, 4 when one is unknown (not allowed)."""
+        from bcast.errors import EXIT_OK, EXIT_REQUIRED_FAILS, EXIT_REQUIRED_UNKNOWN
+
+        failed, unknown = self.offending(names, allow_unknown=allow_unknown)
+        return EXIT_REQUIRED_FAILS if failed else EXIT_REQUIRED_UNKNOWN if unknown else EXIT_OK
+
+    def require(self, *names, allow_unknown: bool = False):
+        """Raise :class:`ConditionsNotMet` unless each of ``names`` (default: all) holds; returns self.
+
+        Parameters
+        ----------
+        *names : str
+            The verdicts required, e.g. ``"C1", "C3", "C4", "C5"``, or a group of :meth:`groups`
+            (``"all-decidable"``: every condition but C2, which no check decides).
+        allow_unknown : bool, default False
+            Accept "unknown" as well as "holds".
+        """
+        failed, unknown = self.offending(names, allow_unknown=allow_unknown)
+        if failed or unknown:
+            lines = self.gate_lines(names, allow_unknown=allow_unknown)
+            raise ConditionsNotMet(f"{len(lines)} required {self.kind}(s) not met:\n" + "\n".join(lines),
+                                   failed, unknown)
+        return self
+
+    def to_json(self, **kwargs) -> str:
+        """:meth:`to_dict` as a JSON string."""
+        return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
+
+    def __repr__(self):
+        inner = ", ".join(f"{name}={v.verdict}" for name, v in self.verdicts.items())
+        return f"{type(self).__name__}({inner})"
+
+
+class ConditionReport(VerdictReport):
+    """Theorem 1's conditions C1-C5 for one task, gains and perturbation (:func:`bcast.check`).
+
+    A mapping from the condition's name to its Verdict, in the registry's order
+    (``bcast.theory.conditions.CONDITIONS``); each verdict's ``statement`` is the
+    condition as the paper states it and as bcast reads it.  ``to_dict()`` is exactly
+    the object ``bcast check --json`` prints: ``{"task", "gains", "perturbation", "box",
+    "conditions"}``; ``task.text`` is the task as the user wrote it.
+    """
+
+    kind = "condition"
+
+    def __init__(self, verdicts, *, task, gains, gains_summary, perturbation, box, box_text, domain):
+        super().__init__(verdicts, self.registered())
+        self.task = task
+        self.gains = gains
+        self.gains_summary = gains_summary
+        self.perturbation = perturbation
+        self.box = box
+        self.box_text = box_text
+        self.domain = domain
+
+    @classmethod
+    def registered(cls) -> tuple:
+        from bcast.theory.conditions import CONDITIONS
+
+        return CONDITIONS.names
+
+    @classmethod
+    def groups(cls) -> dict:
+        """``"all"`` and ``"all-decidable"`` (the conditions whose spec is ``decidable``: all but C2)."""
+        from bcast.theory.conditions import CONDITIONS
+
+        return {"all": CONDITIONS.names,
+                "all-decidable": tuple(name for name, spec in CONDITIONS.items() if spec.decidable)}
+
+    def to_dict(self) -> dict:
+        """``{"task", "gains", "perturbation", "box", "conditions": {name: Verdict.to_dict()}}``."""
+        from bcast.jsonio import to_jsonable
+
+        return to_jsonable({
+            "task": self.task.describe(),
+            "gains": self.gains_summary,
+            "perturbation": self.perturbation.name,
+            "box": self.box_text,
+            "conditions": {name: verdict.to_dict() for name, verdict in self.verdicts.items()},
+        })
+
+
+class ProofReport(VerdictReport):
+    """Every claim of the proof of Theorem 1 (:func:`bcast.proofs`); ``to_dict()`` is ``bcast proofs --json``."""
+
+    kind = "claim"
+
+    def __init__(self, verdicts, *, task=None):
+        super().__init__(verdicts, self.registered())
+        self.task = task
+
+    @classmethod
+    def registered(cls) -> tuple:
+        from bcast.proofs_checks.claims import CLAIMS
+
+        return CLAIMS.names
+
+    def to_dict(self) -> dict:
+        """``{"claims": {name: Verdict.to_dict()}}``."""
+        return {"claims": {name: verdict.to_dict() for name, verdict in self.verdicts.items()}}

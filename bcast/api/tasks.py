@@ -1,0 +1,237 @@
+"""Tasks from what a user gives: a name, an expression (text or sympy), sizes, x0 and targets.
+
+:func:`task` is the one place where the facade and the command line turn a task
+spec into a :class:`bcast.theory.tasks.Task`:
+
+- a registered name (``"consensus"``, ...); a bare word that is not one is refused as
+  an unknown task, with the closest name (``"consenus"``: "did you mean
+  consensus?"), rather than read as an expression;
+- an expression over ``x_<i>_<d>``, as text (through the whitelist parser) or as a
+  sympy expression built from :func:`symbols` (printed to text first by
+  :mod:`bcast.theory.expression_text`, then parsed like text, so reports show the text);
+- sizes: ``N`` and ``n`` when given; else the shape of ``x0`` or ``targets``; else, for
+  an expression, the smallest sizes covering its symbols, and for a built-in Table 1's
+  6 and 2.  What was inferred is recorded (``task.sizes_from``) and reported;
+- an expression task's default x0 is the origin; where J is not finite there, it is
+  refused in one line asking for x0.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import re
+
+import numpy as np
+
+from bcast.errors import InputError
+
+__all__ = ["infer_sizes", "parse_positions", "symbols", "task", "unknown_task"]
+
+_SYMBOL = re.compile(r"(?<![A-Za-z0-9_])x_([0-9]{1,6})_([0-9]{1,6})(?![A-Za-z0-9_])")
+#: A bare word (letters, digits, '_' and inner '-'): a task name, never an expression ...
+_BARE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(?:-[A-Za-z0-9_]+)*")
+#: ... unless it is one of the parser's own names: a symbol x_<i>_<d> (or the sum notation's
+#: x_i, p_i_1, ...) or a constant.
+_PARSER_NAME = re.compile(r"(?:[xp]_[A-Za-z0-9]+(?:_[0-9]+)?|pi|E)")
+
+
+def infer_sizes(text: str) -> tuple[int, int]:
+    """The smallest (N, n) covering every symbol ``x_<i>_<d>`` named in ``text`` (1, 1 when none).
+
+    A plain scan of the names; the expression itself is parsed, and any bad name
+    refused, by :func:`bcast.theory.parser.parse_expression`.
+    """
+    pairs = [(int(i), int(d)) for i, d in _SYMBOL.findall(text)]
+    if not pairs:
+        return 1, 1
+    return max(1, max(i for i, _ in pairs)), max(1, max(d for _, d in pairs))
+
+
+def parse_positions(text: str, option: str = "x0") -> np.ndarray:
+    """``'x11,x12;x21,x22'`` as an (N, n) array: robot by robot, every group the same length, all finite."""
+    groups = [g.strip() for g in text.strip().strip(";").split(";")]
+    rows = []
+    for g in groups:
+        try:
+            row = [float(v) for v in g.split(",")]
+        except ValueError:
+            raise InputError(f"{option}: expected numbers like '90,60;80,80', got {g!r}") from None
+        if not all(math.isfinite(v) for v in row):
+            raise InputError(f"{option}: every coordinate must be finite, got {g!r}")
+        rows.append(row)
+    if not rows or len({len(r) for r in rows}) != 1:
+        raise InputError(f"{option}: every robot needs the same number of coordinates, got {text!r}")
+    return np.array(rows, dtype=float)
+
+
+def symbols(N: int, n: int) -> np.ndarray:
+    """The symbols of an N-robot, n-dimensional task as an (N, n) array: ``x[i - 1, d - 1]`` is ``x_<i>_<d>``.
+
+    Build J from them with sympy (``import sympy``) and pass it to :func:`bcast.check` or
+    :func:`bcast.simulate`; numpy arithmetic on rows works (``((x[0] - [3, -1])**2).sum()``).
+
+    Parameters
+    ----------
+    N, n : int
+        Robots and coordinates per robot, N*n at most ``bcast.theory.tasks.MAX_EXPRESSION_SYMBOLS``.
+
+    Returns
+    -------
+    numpy.ndarray of sympy.Symbol, shape (N, n), read-only
+        Robot-major, real symbols, the same ones the tasks use (``bcast.theory.tasks.symbols_for``).
+    """
+    from bcast.theory.tasks import MAX_EXPRESSION_SYMBOLS, symbols_for
+    from bcast.theory.tasks.base import positive_size
+
+    N, n = positive_size("N", N, 1), positive_size("n", n, 1)
+    if N * n > MAX_EXPRESSION_SYMBOLS:
+        raise InputError(f"an expression task may have at most {MAX_EXPRESSION_SYMBOLS} symbols x_<i>_<d>, "
+                         f"got N*n = {N}*{n} = {N * n}")
+    array = np.empty((N, n), dtype=object)
+    array.ravel()[:] = symbols_for(N, n)
+    array.setflags(write=False)
+    return array
+
+
+def unknown_task(name: str, hint: str = "") -> InputError:
+    """The refusal of a task name that is not registered: the closest name, then the list."""
+    from bcast.theory.tasks import TASK_NAMES
+
+    close = difflib.get_close_matches(name, TASK_NAMES, n=1, cutoff=0.6)
+    guess = f" (did you mean {close[0]}?)" if close else ""
+    return InputError(f"unknown task {name!r}{guess}; tasks: {', '.join(TASK_NAMES)}{hint}")
+
+
+def _positions(name: str, value):
+    if value is None:
+        return None
+    if isinstance(value, str):
+        return parse_positions(value, name)
+    return value
+
+
+def _shape(value) -> tuple | None:
+    shape = np.shape(value) if value is not None else None
+    return shape if shape is not None and len(shape) == 2 else None
+
+
+def _sizes(N, n, x0, targets, fallback: tuple[int, int], fallback_origin: str | None):
+    """(N, n, where they came from): given > x0's shape > targets' shape > ``fallback``."""
+    if N is not None and n is not None:
+        return N, n, None
+    for name, value in (("x0", x0), ("targets", targets)):
+        shape = _shape(value)
+        if shape is not None:
+            inferred = [label for label, given in (("N", N), ("n", n)) if given is None]
+            return (shape[0] if N is None else N, shape[1] if n is None else n,
+                    f"{' and '.join(inferred)} from {name}")
+    inferred = [label for label, given in (("N", N), ("n", n)) if given is None]
+    origin = f"{' and '.join(inferred)} from {fallback_origin}" if fallback_origin else None
+    return (fallback[0] if N is None else N, fallback[1] if n is None else n, origin)
+
+
+def task(spec, *, N=None, n=None, x0=None, targets=None, **params):
+    """A coordination task: a built-in name or a cost expression, as ``--task`` / ``--task-expr``.
+
+    Parameters
+    ----------
+    spec : str, sympy expression or Task
+        A registered task name (``bcast.theory.tasks.TASK_NAMES``: ``"consensus"``, eq. (21);
+        ``"role-assignment"``, eq. (6); ...), or your own J over the symbols ``x_<i>_<d>``
+        (robot i, coordinate d, both from 1): as text, e.g. ``"(x_1_1-3)**2 + x_1_2**2"``, or as
+        a sympy expression built from :func:`symbols` (printed to the parser's text, which the
+        task then carries).  A bare word that is not a task name is refused (with the closest
+        name), not read as an expression.  A Task is returned unchanged.
+    N, n : int, optional
+        Robots and dimensions per robot.  Default: the shape of ``x0`` (or ``targets``); else the
+        task's own (Table 1's 6 and 2 for the built-ins) or, for an expression, the smallest sizes
+        covering its symbols.  Given sizes that disagree with x0's or targets' shape are refused;
+        inferred ones are reported (``task.sizes_from``).
+    x0 : array_like (N, n) or str, optional
+        Initial positions x(0); text as ``'x11,x12;x21,x22;...'``.  Default: Table 1's for the
+        built-ins at N=6, n=2, :func:`bcast.theory.tasks.default_layout` otherwise, the origin for
+        an expression (refused where J is not finite: give x0 then).
+    targets : array_like (N, n) or str, optional
+        The target positions p_i, like x0 (an expression may name them as ``p_i``).  Default: the
+        built-ins' layout; an expression has none unless given.
+    **params
+        The family's parameters, e.g. ``lam`` for role assignment (eq. (6)'s lambda).
+
+    Returns
+    -------
+    Task
+        With ``cost``, ``gradient``, ``hessian`` over (..., N, n) batches, ``text`` (the task as
+        written) and ``family`` (defaults).
+    """
+    from bcast.theory.expression_text import expression_text, is_sympy
+    from bcast.theory.tasks import FAMILIES, Task, make_task
+
+    if isinstance(spec, Task):
+        if any(value is not None for value in (N, n, x0, targets)) or params:
+            raise InputError("task: a Task is used as it is; give N, n, x0, targets or parameters with a name instead")
+        return spec
+    if is_sympy(spec):
+        spec = expression_text(spec)
+    if not isinstance(spec, str) or not spec.strip():
+        raise InputError(f"task must be a task name ({', '.join(FAMILIES.names)}), an expression (text or sympy) "
+                         f"or a Task, got {spec!r}")
+    x0, targets = _positions("x0", x0), _positions("targets", targets)
+    name = spec.strip()
+    if name in FAMILIES:
+        N, n, origin = _sizes(N, n, x0, targets, (None, None), None)
+        return make_task(name, N=N, n=n, x0=x0, targets=targets, **params).with_sizes_from(origin)
+    if _BARE.fullmatch(name) and not _PARSER_NAME.fullmatch(name):
+        raise unknown_task(name, "; or an expression over x_<i>_<d>, e.g. '(x_1_1 - 3)**2 + x_1_2**2'")
+    if params:
+        raise InputError(f"an expression task takes no parameters, got {', '.join(sorted(params))}")
+    return _expression_task(spec, N, n, x0, targets)
+
+
+def _expression_task(text, N, n, x0, targets):
+    from bcast.theory.tasks import task_from_expression
+
+    named_N, named_n = infer_sizes(text)
+    N, n, origin = _sizes(N, n, x0, targets, (named_N, named_n), None)
+    for label, size, named in (("robots", N, named_N), ("coordinates per robot", n, named_n)):
+        if size < named:
+            symbol = max(_SYMBOL.findall(text), key=lambda pair: int(pair[0] if label == "robots" else pair[1]))
+            raise InputError(f"the expression names x_{symbol[0]}_{symbol[1]}, but the task has {size} {label}"
+                             + (f" ({origin})" if origin else ""))
+    if origin is not None:
+        origin += f" (the expression names robots up to {named_N}, coordinates up to {named_n})"
+    built = task_from_expression(text, N=N, n=n, x0=x0, targets=targets)
+    if x0 is None:
+        _require_finite_at_origin(built)
+    return built.with_sizes_from(origin)
+
+
+def _require_finite_at_origin(task) -> None:
+    """InputError asking for x0 when J is not a finite real number at the default x0, the origin.
+
+    J at the origin is evaluated by substituting exact zeros and then a float evaluation:
+    this only refuses a start point the simulation could not leave, it decides no verdict.
+    """
+    import sympy
+
+    value = task.expr.xreplace({symbol: sympy.Integer(0) for symbol in task.symbols})
+    try:
+        number = complex(value.evalf(30))
+    except (TypeError, ValueError, ArithmeticError):
+        number = complex(math.nan)
+    if math.isfinite(number.real) and number.imag == 0:
+        return
+    shown = " ".join(str(value).split())
+    shown = shown if len(shown) <= 40 else shown[:37] + "..."
+    raise InputError(f"J is not finite at the default start x0 = 0 (J = {shown} there); give a start point: "
+                     f"x0 (--x0 'x11,x12;x21,x22;...': {_count(task.N, 'robot')} of {_count(task.n, 'coordinate')})")
+
+
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}{'' if number == 1 else 's'}"
+
+
+def as_task(value):
+    """``value`` as a Task: a Task as it is, anything else through :func:`task`."""
+    from bcast.theory.tasks import Task
+
+    return value if isinstance(value, Task) else task(value)
