@@ -1,6 +1,6 @@
 """The import layers of DESIGN.md / the context notes, checked statically over every module (AST scan).
 
-foundation (bcast.errors, jsonio, files, registry) < theory < sim < evidence
+foundation (bcast.errors, jsonio, files, registry) < kernel (the trusted checker) < theory < sim < evidence
 (where theory meets sim) < proofs_checks < paper_repro < api (the Python facade)
 < testing (strategies and assertions for users' tests) < cli.  Every import
 counts, also the lazy ones inside functions.
@@ -20,6 +20,7 @@ ABOVE_THEORY = ("bcast.sim", "bcast.evidence", "bcast.proofs_checks", "bcast.pap
 #: (layer, the modules in it (with their submodules), the bcast.* modules it must not import).
 LAYERS = (
     ("foundation", FOUNDATION, None),  # None: nothing of bcast.* but the foundation
+    ("kernel", ("bcast.kernel",), ("bcast.theory",) + ABOVE_THEORY),  # the trusted base: foundation only
     ("theory", ("bcast.theory",), ABOVE_THEORY),
     ("sim", ("bcast.sim",), ABOVE_THEORY[1:]),
     ("evidence", ("bcast.evidence",), ABOVE_THEORY[2:]),

@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import bcast.theory.parser as parser_module
+import bcast.kernel.syntax as syntax_module
 from bcast.errors import InputError
 from bcast.testing import strategies as S
 from bcast.theory.parser import MAX_DEPTH, MAX_EXPONENT, MAX_LENGTH, parse_expression
@@ -94,7 +95,7 @@ def test_hostile_inputs_are_refused_with_one_line(text):
         ("2**1000", f"exponent 1000 at position 1 exceeds the limit {MAX_EXPONENT}"),
         ("1 + 2)", "')' at position 5"),
         ("(1 + 2", "'(' at position 0"),
-        ("sqrt(1, 2)", "',' at position 6"),
+        ("sqrt(1, 2)", "'sqrt' at position 0 takes 1 argument, got 2"),
         ("foo(1)", "'foo' at position 0"),
         ("1 2", "'2' at position 2"),
         ("x" * (MAX_LENGTH + 1), f"longer than {MAX_LENGTH} characters"),
@@ -160,9 +161,10 @@ _REAL_EVALUATORS = (builtins.eval, builtins.exec, builtins.compile, builtins.__i
 _FORBIDDEN_CALLEES = {"eval", "exec", "compile", "sympify", "parse_expr", "S", "__import__", "getattr"}
 
 
-def test_parser_source_calls_no_evaluator():
-    """Static proof: no call in theory/parser.py reaches an evaluator by name."""
-    tree = ast.parse(Path(parser_module.__file__).read_text())
+@pytest.mark.parametrize("module, marker", [(parser_module, "convert"), (syntax_module, "tokenize")])
+def test_parser_source_calls_no_evaluator(module, marker):
+    """Static proof: no call in the whitelist parser (both halves) reaches an evaluator by name."""
+    tree = ast.parse(Path(module.__file__).read_text())
     called = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Call):
@@ -173,7 +175,7 @@ def test_parser_source_calls_no_evaluator():
                 owner = func.value.id if isinstance(func.value, ast.Name) else "?"
                 if (owner, func.attr) != ("re", "compile"):  # the tokenizer's regexes
                     called.add(func.attr)
-    assert "_tokenize" in called  # the walk does see the parser's calls
+    assert marker in called  # the walk does see the parser's calls
     assert not called & _FORBIDDEN_CALLEES
 
 

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fractions import Fraction
+
 from bcast.errors import InputError
 from bcast.theory.tasks.base import (
     MAX_EXPRESSION_SYMBOLS,
@@ -31,11 +33,24 @@ EXPRESSION_GAINS = {"a0": 0.5, "av": 10, "ap": 0.9, "c0": 0.1, "cp": 0.2}
 EXPRESSION_E = 0.5
 
 
-def expr(task):
-    """The parsed text (:func:`bcast.theory.parser.parse_expression`) over ``task.symbols``."""
-    from bcast.theory.parser import parse_expression
+def exact_target_rows(targets) -> tuple | None:
+    """The targets as exact Fractions, each float read as the decimal it prints as (None: no targets)."""
+    if targets is None:
+        return None
+    return tuple(tuple(Fraction(repr(float(v))) for v in row) for row in targets)
 
-    return parse_expression(task.params["expression"], {s.name: s for s in task.symbols})
+
+def written(task):
+    """``(tree, expr)``: the written tree of the text (:mod:`bcast.kernel.syntax`) and its sympy expression."""
+    from bcast.theory.parser import parse_tree
+
+    return parse_tree(task.params["expression"], {s.name: s for s in task.symbols}, robots=(task.N, task.n),
+                      targets=exact_target_rows(task.targets))
+
+
+def expr(task):
+    """The parsed text (:func:`bcast.theory.parser.parse_tree`) over ``task.symbols``."""
+    return written(task)[1]
 
 
 def constant_hessian(task):
@@ -66,11 +81,13 @@ FAMILY = TaskFamily(
 )
 
 
-def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
+def task_from_expression(text: str, *, N: int, n: int, x0=None, targets=None) -> Task:
     """A user task J given as text over x_<i>_<d> (i <= N, d <= n) through :mod:`bcast.theory.parser`.
 
-    ``x0`` defaults to zeros (N, n) (the origin; pass your own start point otherwise);
-    there are no targets.  Names other than those symbols, pi and E raise InputError.
+    The text may use the sum notation of :mod:`bcast.kernel.syntax` (``sum(i, ...)``,
+    ``sum(i<j, ...)``, ``x_i``, ``norm2``, ``norm``) and, when ``targets`` (N, n) are given,
+    the numbers ``p_<i>_<d>`` / ``p_<i>``.  ``x0`` defaults to zeros (N, n) (the origin; pass
+    your own start point otherwise).  Names other than those, pi and E raise InputError.
     """
     N = positive_size("N", N, 1)
     n = positive_size("n", n, 1)
@@ -81,17 +98,18 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None) -> Task:
             f"got N*n = {N}*{n} = {N * n}"
         )
     x0 = np.zeros((N, n)) if x0 is None else checked_array("x0", x0, N, n)
+    targets = None if targets is None else checked_array("targets", targets, N, n)
     task = Task(
         family=FAMILY,
         N=N,
         n=n,
         x0=frozen_array(x0),
-        targets=None,
+        targets=frozen_array(targets),
         params={"expression": text},
         reading=None,
         description=f"user cost J = {text}",
     )
     symbols = symbols_for(N, n)
     task.__dict__["symbols"] = symbols  # cached_property slots: parse once, now, so bad text fails here
-    task.__dict__["expr"] = expr(task)
+    task.__dict__["written"], task.__dict__["expr"] = written(task)
     return task
