@@ -24,7 +24,7 @@ import numpy as np
 from bcast.errors import InputError
 
 __all__ = [
-    "task", "check", "simulate", "proofs", "repro",
+    "task", "check", "simulate", "proofs", "repro", "verify",
     "VerdictReport", "ConditionReport", "ProofReport", "ConditionsNotMet",
 ]
 
@@ -268,9 +268,14 @@ class ConditionReport(VerdictReport):
         """``{"task", "gains", "perturbation", "box", "conditions": {name: Verdict.to_dict()}}``."""
         from bcast.jsonio import to_jsonable
 
+        from bcast.theory.conditions.certify import written_box
+
+        written = self.task.written()
+        task = {**self.task.describe(), "written": None if written is None else {**written, "box": written_box(self.box)}}
+        schedules = {key: getattr(getattr(self.gains, key), "text", None) for key in ("a", "c")}
         return to_jsonable({
-            "task": self.task.describe(),
-            "gains": self.gains_summary,
+            "task": task,
+            "gains": {**self.gains_summary, "written": None if None in schedules.values() else schedules},
             "perturbation": self.perturbation.name,
             "box": self.box_text,
             "conditions": {name: verdict.to_dict() for name, verdict in self.verdicts.items()},
@@ -535,3 +540,50 @@ def repro(out_dir, *, quick: bool = False, seed: int = 0, log=None) -> dict:
     from bcast.paper_repro.run import reproduce
 
     return reproduce(out_dir, quick=quick, seed=seed, log=log)
+
+
+# ---------------------------------------------------------------- verify
+
+
+def verify(report):
+    """Re-check every certificate of a ``bcast check --json`` report with the trusted kernel alone.
+
+    Parameters
+    ----------
+    report : dict, str or path-like
+        The report object, its JSON text, or the path of a file holding it.
+
+    Returns
+    -------
+    list of bcast.kernel.Finding
+        One per decided verdict (``where``, ``ok``, ``reason``); all ``ok`` when every certificate checks.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or is not a report that ``bcast check --json`` wrote.
+    """
+    import os
+
+    from bcast.kernel import verify as kernel_verify
+    from bcast.kernel.verify import MalformedReport
+
+    if isinstance(report, (str, os.PathLike)) and not (isinstance(report, str) and report.lstrip().startswith("{")):
+        try:
+            with open(report, encoding="utf-8") as handle:
+                text = handle.read()
+        except OSError as error:
+            raise InputError(f"cannot read {os.fspath(report)!r}: {error.strerror or error}") from None
+    elif isinstance(report, str):
+        text = report
+    else:
+        text = None
+    if text is not None:
+        try:
+            report = json.loads(text)
+        except ValueError as error:
+            raise InputError(f"not a JSON report: {error}") from None
+    try:
+        return kernel_verify(report)
+    except MalformedReport as error:
+        raise InputError(str(error)) from None

@@ -11,7 +11,8 @@ from bcast.cli import main
 from bcast.theory.conditions import CONDITIONS
 from bcast.theory.tasks import make_task
 
-VERDICT_FIELDS = {"name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data"}
+VERDICT_FIELDS = {"name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data",
+                  "certificate"}
 
 
 def run_json(capsys, *argv):

@@ -30,7 +30,7 @@ def test_json_shape(capsys):
     doc = _run_json(capsys, [*CONSENSUS, "--runs", "1", "--iters", "60"])
     assert list(doc) == ["claims"]
     assert list(doc["claims"]) == list(CLAIMS.names)
-    layout = {"name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data"}
+    layout = {"name", "verdict", "method", "detail", "statement", "checks", "witness", "corrected", "data", "certificate"}
     for name, claim in doc["claims"].items():
         assert set(claim) == layout, name  # Verdict.to_dict(), the one result type
         assert claim["name"] == name

@@ -137,6 +137,12 @@ def _as_output(values):
     return float(values) if values.ndim == 0 else values
 
 
+def _written_number(value: Fraction) -> str:
+    """An exact number as grammar text: its decimal, parenthesised when it is negative or a fraction."""
+    text = decimal_text(value)
+    return f"({text})" if text.startswith("-") or "/" in text else text
+
+
 class PairedPowerLaw:
     """``scale / (k//2 + 1 + shift) ** exponent``: held on odd k (Table 1's a(k), c(k)).
 
@@ -165,6 +171,12 @@ class PairedPowerLaw:
         j = np.asarray(k) // 2
         with np.errstate(all="ignore"):
             return _as_output(self.scale / np.power(j + (1.0 + self.shift), self.exponent))
+
+    @property
+    def text(self) -> str:
+        """The schedule written in the parser's grammar (the form the kernel's certificates carry)."""
+        scale, shift, exponent = (_written_number(self.exact[key]) for key in ("scale", "shift", "exponent"))
+        return f"{scale}/(k//2 + 1 + {shift})**{exponent}"
 
     @property
     def expr(self) -> sympy.Expr:
@@ -208,6 +220,11 @@ class Constant:
 
     def __call__(self, k):
         return _as_output(np.full(np.shape(k), self.value))
+
+    @property
+    def text(self) -> str:
+        """The schedule written in the parser's grammar."""
+        return _written_number(self.exact["value"])
 
     @property
     def expr(self) -> sympy.Expr:

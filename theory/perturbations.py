@@ -99,6 +99,10 @@ class Perturbation:
     def sympy_variable(self):
         raise NotImplementedError  # pragma: no cover - abstract
 
+    def written(self) -> dict:
+        """The law as the kernel's certificates name it: its name and its parameters as exact decimals."""
+        return {"law": self.name, **{key: repr(float(value)) for key, value in self.params.items()}}
+
     def __repr__(self):
         args = ", ".join(f"{key}={value!r}" for key, value in self.params.items())
         return f"make_perturbation({self.name!r}{', ' if args else ''}{args})"

@@ -16,7 +16,9 @@ numerical sampling, which the ``detail`` then states.
 - ``corrected``: where a printed claim fails, the corrected statement's own
   Verdict (with ``statement`` set);
 - ``statement``: the statement checked, when it is not implied by the name;
-- ``data``: further numbers worth reporting (exact values, partial sums, ...).
+- ``data``: further numbers worth reporting (exact values, partial sums, ...);
+- ``certificate``: for a condition, the kernel's bundle (:mod:`bcast.kernel.core`) on which every
+  ``holds``/``fails`` in this verdict and its sub-checks rests; None when nothing is decided.
 
 ``to_dict()`` returns a dict with every field (``checks`` a list, ``corrected``
 a dict or None, ``data`` a dict); ``to_json()`` returns the same as a JSON
@@ -48,6 +50,7 @@ class Verdict:
     corrected: "Verdict | None" = None
     statement: str | None = None
     data: dict = field(default_factory=dict)
+    certificate: dict | None = None
 
     def __post_init__(self):
         if self.verdict not in VERDICTS:
@@ -85,6 +88,7 @@ class Verdict:
             "witness": self.witness,
             "corrected": None if self.corrected is None else self.corrected.to_dict(),
             "data": self.data,
+            "certificate": self.certificate,
         })
 
     def to_json(self, **kwargs) -> str:

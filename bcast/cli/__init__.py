@@ -37,6 +37,7 @@ from bcast.errors import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, InputError  # noqa
 #: never pays for another's imports (``bcast simulate`` never imports sympy).
 SUBCOMMAND_MODULES = (
     "bcast.cli.check",
+    "bcast.cli.verify",
     "bcast.cli.simulate",
     "bcast.cli.bench",
     "bcast.cli.proofs",

@@ -1,0 +1,21 @@
+"""The trusted kernel: a small checker that re-verifies every decided verdict of ``bcast check``.
+
+The searchers (:mod:`bcast.theory.conditions`: sympy, scipy, numerics, heuristics) may do
+anything and decide nothing.  A ``holds`` or ``fails`` of C1, C3, C4 or C5 stands only on a
+certificate (:mod:`.core`) that this package re-checks from the user's own text, parsed by its
+own whitelist parser (:mod:`.syntax`), with exact rationals and outward-rounded intervals
+(python-flint's ``fmpq``, ``fmpq_mpoly`` and ``arb``; :mod:`.reals`, :mod:`.evaluate`,
+:mod:`.algebra`, :mod:`.series`).  The rules are one module per condition (:mod:`.rules_c1` ...
+:mod:`.rules_c5`).  Nothing here imports sympy, numpy or any other part of bcast but
+:mod:`bcast.errors` (``tests/test_layers.py`` and ``tests/test_kernel.py`` check it).
+
+- :func:`check_bundle` checks one condition's certificate and returns its conclusions;
+- :func:`verify` checks every certificate of a ``bcast check --json`` report (``bcast verify``).
+"""
+from bcast.kernel import rules_c1, rules_c3, rules_c4, rules_c5  # noqa: F401  (they register their rules)
+from bcast.kernel.core import (CONDITIONS, KERNEL_VERSION, RULES, Conclusion, Rejected, Session, check_bundle, decided,
+                               rational_text, statement)
+from bcast.kernel.verify import Finding, verify
+
+__all__ = ["CONDITIONS", "KERNEL_VERSION", "RULES", "Conclusion", "Rejected", "Session", "check_bundle", "decided",
+           "statement", "rational_text", "verify", "Finding"]

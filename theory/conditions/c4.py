@@ -30,6 +30,7 @@ import sympy
 
 from bcast.theory.conditions.exact import exact_sign
 from bcast.theory.conditions.series import bertrand_comparison
+from bcast.theory.conditions.certify_c45 import certify_c4
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.gains import K, decimal_text, rationalize
@@ -396,4 +397,5 @@ CONDITION = Condition(
     title="a(k), c(k) paired and positive, -> 0, sum a = sum c = oo, sum (a/c)^2 < oo",
     needs=("gains",),
     check=check_c4,
+    certify=certify_c4,
 )

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sympy
 import sympy.stats
 
+from bcast.theory.conditions.certify_c45 import certify_c5
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.verdicts import Verdict, combine
@@ -188,4 +189,5 @@ CONDITION = Condition(
     title="beta_ij(k) i.i.d., symmetric, bounded, with E|beta^-1| and E[beta^-2] finite",
     needs=("perturbation",),
     check=check_c5,
+    certify=certify_c5,
 )

@@ -24,6 +24,16 @@ __all__ = ["INPUTS", "Condition"]
 INPUTS = ("task", "box", "gains", "perturbation", "c2_evidence")
 
 
+def _searched(name: str, check, arguments) -> Verdict:
+    """The search's verdict; a search that breaks down decides nothing (the kernel decides anyway)."""
+    try:
+        return check(**arguments)
+    except (ArithmeticError, ValueError, TypeError, KeyError, IndexError, AttributeError, RecursionError,
+            NotImplementedError) as error:
+        return Verdict(name, "unknown", "search", f"the search stopped ({type(error).__name__}: "
+                       f"{' '.join(str(error).split())[:120]}); only the kernel's own proposals were tried")
+
+
 @dataclass(frozen=True)
 class Condition:
     """One condition of Theorem 1.
@@ -38,13 +48,18 @@ class Condition:
         The inputs (among :data:`INPUTS`) that ``check`` takes, by keyword, in
         its signature's order.
     check : callable
-        ``check(**{need: value}) -> Verdict`` named ``name``.
+        ``check(**{need: value}) -> Verdict`` named ``name``: the searcher.
+    certify : callable
+        ``certify(verdict, **{need: value}) -> Verdict``: proposes kernel proofs for the search's
+        verdict and returns what the kernel established (:func:`.certify.reconcile`); the
+        default, :func:`.certify.uncertified`, decides nothing.
     """
 
     name: str
     title: str
     needs: tuple[str, ...]
     check: Callable[..., Verdict]
+    certify: Callable[..., Verdict] | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "needs", tuple(self.needs))
@@ -57,9 +72,13 @@ class Condition:
 
         Runs within the ambient budget's ``condition`` limit
         (:func:`~bcast.theory.conditions.sympy_guard.within_budget`): a check that runs
-        out gives ``unknown`` naming the step and the budget, never a hang.
+        out gives ``unknown`` naming the step and the budget, never a hang.  The search's
+        verdict then goes through ``certify``: only what the kernel certifies stays decided.
         """
+        from bcast.theory.conditions.certify import uncertified
         from bcast.theory.conditions.sympy_guard import within_budget
 
         arguments = {need: inputs[need] for need in self.needs}
-        return within_budget(self.name, lambda: self.check(**arguments))
+        found = within_budget(self.name, lambda: _searched(self.name, self.check, arguments))
+        certify = self.certify or uncertified
+        return within_budget(self.name, lambda: certify(found, **arguments))

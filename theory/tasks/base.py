@@ -134,6 +134,11 @@ class TaskFamily(NamedTuple):
         constant, else None.  None here: the family's Hessian is never constant.
     max_symbolic_N : int or None
         Largest N whose symbolic J is built (None: only :data:`MAX_EXPRESSION_SYMBOLS` applies).
+    text : callable or None
+        ``text(task) -> str``: J written in the grammar of :mod:`bcast.kernel.syntax` (sums over
+        robots and pairs, the targets as ``p_i``), the form the kernel's certificates carry and
+        re-check; it must be exactly ``expr``'s J.  None: the family's certificates cannot be
+        written, so its conditions stay ``unknown``.
     terms : callable or None
         ``terms(task) -> tuple of QuadraticTerm`` whose sum is exactly J: the structure
         ``bcast check`` exploits at any N (C1 from the sparse constant Hessian, C3 from an
@@ -164,6 +169,7 @@ class TaskFamily(NamedTuple):
     symbolic_growth: str = ""
     state_work: Callable[[int, int], int] | None = None
     terms: Callable[["Task"], tuple[QuadraticTerm, ...]] | None = None
+    text: Callable[["Task"], str] | None = None
 
     def resolve_params(self, given: Mapping[str, Any]) -> dict:
         """``given`` keywords (None = not given) validated, with the defaults filled in.
@@ -399,6 +405,19 @@ class Task:
             return None
         H = self.family.constant_hessian(self)
         return None if H is None else np.asarray(H, dtype=float)
+
+    @property
+    def text(self) -> str | None:
+        """J as written (:mod:`bcast.kernel.syntax`'s grammar): the user's text, or the family's form."""
+        return None if self.family.text is None else self.family.text(self)
+
+    def written(self) -> dict | None:
+        """What the kernel's certificates say the task is: J's text, N, n and the targets as exact decimals."""
+        text = self.text
+        if text is None:
+            return None
+        targets = None if self.targets is None else [[repr(float(v)) for v in row] for row in self.targets]
+        return {"J": text, "N": self.N, "n": self.n, "targets": targets}
 
     def describe(self) -> dict:
         """Short summary for reports and JSON."""

@@ -49,8 +49,14 @@ def constant_hessian(task):
     return 2.0 * np.eye(task.N * task.n)
 
 
+def text(task) -> str:
+    """J as written for the kernel (the same sum as :func:`expr`)."""
+    return "sum(i, norm2(x_i - p_i))"
+
+
 FAMILY = TaskFamily(
     name="consensus",
+    text=text,
     description="consensus, eq. (21): J = sum_i ||x_i - p_i||^2",
     reading="eq. (21) read as J = sum_i ||x_i - p_i||^2 (docs/readings.md: consensus-cost)",
     expr=expr,

@@ -78,6 +78,7 @@ FAMILY = TaskFamily(
     defaults_from_paper=False,
     has_targets=False,
     constant_hessian=constant_hessian,
+    text=lambda task: task.params["expression"],
 )
 
 
@@ -111,5 +112,5 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None, targets=None) ->
     )
     symbols = symbols_for(N, n)
     task.__dict__["symbols"] = symbols  # cached_property slots: parse once, now, so bad text fails here
-    task.__dict__["written"], task.__dict__["expr"] = written(task)
+    task.__dict__["written_tree"], task.__dict__["expr"] = written(task)
     return task

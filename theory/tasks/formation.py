@@ -106,7 +106,13 @@ def hessian(task, x):
     return np.broadcast_to(H, x.shape[:-2] + H.shape).copy()
 
 
+def text(task) -> str:
+    """J as written for the kernel: the i = 1 term of the sum is ||0||^2 = 0, so this is :func:`expr`'s J."""
+    return "norm2(x_1 - p_1) + sum(i, norm2(x_i - x_1 - p_i + p_1))"
+
+
 FAMILY = TaskFamily(
+    text=text,
     name="formation",
     description=(
         "formation (not in the paper), offsets from robot 1: J = ||x_1 - a||^2 + sum_{i>=2} ||x_i - x_1 - d_i||^2 "

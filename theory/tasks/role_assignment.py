@@ -46,6 +46,20 @@ def _expr(task, robots_apart: bool):
     return attraction + exact(task.params["lam"]) / overlap
 
 
+def _text(task, robots_apart: bool) -> str:
+    """Eq. (6) as written for the kernel (the same J as :func:`_expr`; lam as the decimal it prints as)."""
+    other = "x_j" if robots_apart else "p_j"
+    return f"sum(i, prod(j, norm(x_i - p_j))) + {float(task.params['lam'])!r}/prod(i<j, norm(x_i - {other}))"
+
+
+def text_robots_apart(task) -> str:
+    return _text(task, True)
+
+
+def text_as_printed(task) -> str:
+    return _text(task, False)
+
+
 def _cost(task, x, robots_apart: bool):
     """Eq. (6), vectorised over the batch."""
     N = task.N
@@ -94,6 +108,7 @@ FAMILY = TaskFamily(
     reading="eq. (6) with the overlap term read as lam / prod_{i<j} ||x_i - x_j|| (docs/readings.md: overlap-term)",
     expr=expr_robots_apart,
     cost=cost_robots_apart,
+    text=text_robots_apart,
     **_SHARED,
 )
 
@@ -105,5 +120,6 @@ AS_PRINTED = TaskFamily(
     reading="eq. (6) as printed: overlap term lam / prod_{i<j} ||x_i - p_j||",
     expr=expr_as_printed,
     cost=cost_as_printed,
+    text=text_as_printed,
     **_SHARED,
 )

@@ -1,0 +1,114 @@
+"""``bcast verify``: re-check every decided verdict of a report, with the kernel alone.
+
+A report is what ``bcast check --json`` writes (``{"task", "gains", "conditions": {name: verdict}}``).
+Every verdict that says ``holds`` or ``fails`` -- a condition or any of its sub-checks -- must
+rest on its condition's certificate (``verdict["certificate"]``, a bundle of :mod:`.core`):
+
+- the bundle checks (:func:`.core.check_bundle`), and names the same condition and verdict;
+- every decided sub-check is among the bundle's conclusions;
+- the numbers the verdict reports agree with the certified ones (omega_0 is at least the
+  certified bound);
+- every bundle of the report is about the same written task (and gains), the report's own.
+
+An undecided condition may carry a ``partial`` bundle for its decided sub-checks.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from bcast.kernel.core import Rejected, check_bundle, number
+
+__all__ = ["Finding", "verify", "MalformedReport"]
+
+
+class Finding(NamedTuple):
+    """One verdict of the report: ``where`` (``"C1"``, ``"C4/a_positive"``), ``ok``, and why not."""
+
+    where: str
+    ok: bool
+    reason: str
+
+
+class MalformedReport(ValueError):
+    """The object is not a report bcast wrote."""
+
+
+def _decided(verdict) -> bool:
+    return isinstance(verdict, dict) and verdict.get("verdict") in ("holds", "fails")
+
+
+def _subchecks(verdict, prefix):
+    for sub in verdict.get("checks") or []:
+        if not isinstance(sub, dict):
+            raise MalformedReport(f"{prefix}: a sub-check is not an object")
+        yield f"{prefix}/{sub.get('name')}", sub
+        yield from _subchecks(sub, f"{prefix}/{sub.get('name')}")
+
+
+def _check_condition(name, verdict, expected_task, expected_gains) -> list:
+    bundle = verdict.get("certificate")
+    decided_subs = [(where, sub) for where, sub in _subchecks(verdict, name) if _decided(sub)]
+    if bundle is None:
+        if _decided(verdict) or decided_subs:
+            where = name if _decided(verdict) else decided_subs[0][0]
+            return [Finding(where, False, "decided without a certificate")]
+        return []
+    try:
+        if not isinstance(bundle, dict):
+            raise Rejected("the certificate is not an object")
+        wanted = verdict.get("verdict") if _decided(verdict) else "partial"
+        if bundle.get("condition") != name or bundle.get("verdict") != wanted:
+            raise Rejected(f"the certificate is for {bundle.get('condition')} {bundle.get('verdict')}, "
+                           f"not {name} {wanted}")
+        if expected_task is not None and "task" in bundle and bundle["task"] != expected_task:
+            raise Rejected("the certificate is about another task than the report's")
+        if expected_gains is not None and "gains" in bundle and bundle["gains"] != expected_gains:
+            raise Rejected("the certificate is about other gains than the report's")
+        if wanted == "partial":
+            conclusions = check_bundle({**bundle, "verdict": "holds"}, partial=True)
+        else:
+            conclusions = check_bundle(bundle)
+    except Rejected as rejected:
+        return [Finding(name, False, str(rejected))]
+    pairs = {(c.part, c.verdict) for c in conclusions}
+    findings = [] if wanted == "partial" else [Finding(name, True, "")]
+    for where, sub in decided_subs:
+        ok = (sub.get("name"), sub.get("verdict")) in pairs
+        findings.append(Finding(where, ok, "" if ok else f"{sub.get('verdict')} is not among the certified "
+                                                         "conclusions"))
+    findings += _facts(name, verdict, conclusions)
+    return findings
+
+
+def _facts(name, verdict, conclusions) -> list:
+    """The reported numbers against the certified ones."""
+    out = []
+    for c in conclusions:
+        if (c.part, c.verdict) == ("hessian_bounded", "holds") and "omega_0" in c.facts:
+            reported = (verdict.get("data") or {}).get("omega_0")
+            try:
+                ok = reported is not None and float(reported) >= float(number(c.facts["omega_0"])) * (1 - 1e-15)
+            except (TypeError, ValueError, Rejected):
+                ok = False
+            if not ok:
+                out.append(Finding(f"{name}/omega_0", False, f"the reported omega_0 {reported!r} is below the "
+                                                              f"certified {c.facts['omega_0']}"))
+    return out
+
+
+def verify(report) -> list:
+    """Every decided verdict of ``report`` checked by the kernel: a list of :class:`Finding`.
+
+    Raises :class:`MalformedReport` when ``report`` is not a ``bcast check --json`` object.
+    """
+    if not isinstance(report, dict) or not isinstance(report.get("conditions"), dict):
+        raise MalformedReport("not a bcast check report (no 'conditions' object)")
+    task = report.get("task") if isinstance(report.get("task"), dict) else {}
+    expected_task = task.get("written")
+    expected_gains = (report.get("gains") or {}).get("written") if isinstance(report.get("gains"), dict) else None
+    findings = []
+    for name, verdict in report["conditions"].items():
+        if not isinstance(verdict, dict):
+            raise MalformedReport(f"condition {name} is not an object")
+        findings += _check_condition(name, verdict, expected_task, expected_gains)
+    return findings

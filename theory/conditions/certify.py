@@ -1,0 +1,142 @@
+"""Where the searchers meet the kernel: proposals become certificates, and only certificates decide.
+
+A condition's check (the searcher) returns a :class:`~bcast.theory.verdicts.Verdict` built from
+whatever it found; its certifier (``Condition.certify``) proposes kernel proofs for it through a
+:class:`bcast.kernel.Session`, and :func:`reconcile` makes the verdict say exactly what the
+kernel established:
+
+- a decided sub-check stays decided only if the kernel concluded it; otherwise it becomes
+  ``unknown``, saying what the searcher saw and why no certificate checked;
+- the condition's verdict is the one the kernel's conclusions give (:func:`bcast.kernel.decided`);
+  a searcher's ``holds``/``fails`` without such conclusions becomes ``unknown``, and a proof the
+  certifier found on its own may decide an undecided condition;
+- the verdict carries the certificate (``Verdict.certificate``), which ``bcast verify`` re-checks.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from bcast.kernel import Session
+from bcast.theory.verdicts import Verdict, combine
+
+__all__ = ["session", "reconcile", "written_box", "uncertified"]
+
+
+def written_box(box) -> list | None:
+    """A normalised box ``(lower, upper)`` as ``[[lo, hi], ...]`` exact decimals (None: R^{nN})."""
+    if box is None:
+        return None
+    lower, upper = (np.asarray(b, dtype=float) for b in box)
+    return [[repr(float(lo)), repr(float(hi))] for lo, hi in zip(lower, upper)]
+
+
+def session(condition: str, *, task=None, box=None, gains=None, perturbation=None, seconds: float = 60.0):
+    """A kernel session for ``condition`` on the written task / gains / law, or None when one cannot be written."""
+    base = {"condition": condition}
+    if task is not None:
+        written = task.written()
+        if written is None:
+            return None
+        base["task"] = {**written, "box": written_box(box)}
+    if gains is not None:
+        texts = {key: getattr(getattr(gains, key), "text", None) for key in ("a", "c")}
+        if None in texts.values():
+            return None
+        base["gains"] = texts
+    if perturbation is not None:
+        base["perturbation"] = perturbation.written()
+    return Session(base, seconds)
+
+
+def _why(session, part=None) -> str:
+    if session is None:
+        return "the task or gains have no written form for the kernel"
+    reasons = [reason for aim, reason in session.rejections if part is None or not aim or part in aim]
+    if not reasons:
+        return "no certificate was proposed"
+    return "the kernel rejected the proposal: " + "; ".join(dict.fromkeys(reasons))[:400]
+
+
+def _demote(verdict: Verdict, reason: str) -> Verdict:
+    data = dict(verdict.data)
+    if verdict.witness is not None:
+        data["uncertified_witness"] = verdict.witness
+    return verdict.with_changes(verdict="unknown", witness=None, data=data,
+                                detail=f"not certified ({reason}); the search found: {verdict.detail}")
+
+
+def _from_kernel(check: Verdict, session, conclusion) -> Verdict:
+    """A sub-check as the kernel concluded it (the search's words kept when they agree)."""
+    if check.verdict == conclusion.verdict:
+        return check
+    said = f" (the search had said {check.verdict}: {check.detail[:160]})" if check.verdict != "unknown" else ""
+    return check.with_changes(verdict=conclusion.verdict, method="kernel: " + _rule_of(session, conclusion),
+                              detail=_statement(session, conclusion) + said, witness=None)
+
+
+def _reconcile_checks(checks, session, reason):
+    by_part = {} if session is None else {c.part: c for c in session.conclusions}
+    out = []
+    for check in checks:
+        inner = tuple(_reconcile_checks(check.checks, session, reason))
+        check = check.with_changes(checks=inner)
+        if check.name in by_part:
+            check = _from_kernel(check, session, by_part[check.name])
+        elif check.verdict in ("holds", "fails"):
+            check = _demote(check, _why(session, check.name) if session is not None else reason)
+        out.append(check)
+    return out
+
+
+def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
+    """``verdict`` made to say exactly what the kernel concluded in ``session`` (see the module docstring).
+
+    ``combined``: the condition is the conjunction of its sub-checks (C4, C5), so its verdict and
+    detail are recomputed from the reconciled sub-checks.
+    """
+    conclusions = [] if session is None else session.conclusions
+    if len({(c.part, c.verdict) for c in conclusions}) != len({c.part for c in conclusions}):
+        raise AssertionError("the kernel concluded a part both ways")  # a kernel bug, never a verdict
+    reason = _why(session)
+    checks = tuple(_reconcile_checks(verdict.checks, session, reason))
+    kernel = None if session is None else session.verdict
+    result = verdict.with_changes(checks=checks)
+    if kernel is None:
+        if verdict.verdict in ("holds", "fails"):
+            result = _demote(result, reason)
+    elif kernel != verdict.verdict:
+        shown = {c.name for c in checks}
+        extra = tuple(Verdict(c.part, c.verdict, "kernel: " + _rule_of(session, c), _statement(session, c))
+                      for c in conclusions if c.part not in shown)
+        result = result.with_changes(
+            verdict=kernel, checks=checks + extra, witness=None,
+            method="; ".join(dict.fromkeys("kernel: " + p["rule"] for p in session.proofs)),
+            detail="; ".join(dict.fromkeys(p["statement"] for p in session.proofs))
+            + (f" (the search had said {verdict.verdict}: {verdict.detail[:200]})" if verdict.verdict != "unknown"
+               else ""))
+    if combined:
+        joined = combine(verdict.name, result.checks, verdict.method)
+        if joined.verdict != result.verdict:  # pragma: no cover - the kernel's table and combine agree
+            raise AssertionError("the reconciled sub-checks disagree with the kernel's verdict")
+        result = result.with_changes(detail=joined.detail)
+    bundle = None if session is None else session.bundle()
+    return result.with_changes(certificate=bundle)
+
+
+def _rule_of(session, conclusion) -> str:
+    for proof in session.proofs:
+        if [conclusion.part, conclusion.verdict] in proof["proves"]:
+            return proof["rule"]
+    return "?"  # pragma: no cover - every conclusion comes from a proof
+
+
+def _statement(session, conclusion) -> str:
+    for proof in session.proofs:
+        if [conclusion.part, conclusion.verdict] in proof["proves"]:
+            return proof["statement"]
+    return ""  # pragma: no cover
+
+
+def uncertified(verdict: Verdict, **_) -> Verdict:
+    """The certifier of a condition the kernel never decides (C2): anything decided becomes unknown."""
+    return reconcile(verdict, None)
