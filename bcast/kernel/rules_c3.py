@@ -181,7 +181,7 @@ def c3_invariant_direction(data, ctx):
 
 
 def _form(sign, node):
-    """``(c, Q-node, e)`` for a term c * Q**e (or Q**e), else None."""
+    """``(c, base, e)`` for a term written c * B**e or B**e (c a rational constant, e a rational constant), else None."""
     factor, power = fmpq(1), node
     if node.op == "mul" and len(node.args) == 2:
         a, b = node.args
@@ -194,9 +194,21 @@ def _form(sign, node):
     if power.op != "pow":
         return None
     e = exact_exponent(power.args[1])
-    if e is None or e.q == 1:
+    if e is None:
         return None
     return sign * factor, power.args[0], e
+
+
+def _as_form(base_poly, e, ring, x, names):
+    """``(S, e')``: the term is c (y^T S y)^(e') around x*: B a PSD quadratic form in y = x - x*, or B linear
+    in y with e even (then B^e = (B^2)^(e/2)); else None."""
+    shifted = _shifted(base_poly, ring, x)
+    degrees = {sum(m) for m in shifted.to_dict()}
+    if degrees == {2}:
+        return _quadratic_form(shifted, names, "the base of a form"), e
+    if degrees == {1} and e.q == 1 and int(e.p) % 2 == 0:
+        return _quadratic_form(shifted * shifted, names, "the square of a linear base"), e / 2
+    return None
 
 
 def _shifted(p, ring, x):
@@ -228,24 +240,24 @@ def c3_forms(data, ctx):
     forms = 0
     for sign, node in terms(ctx.tree.root):
         ctx.tick()
-        try:
-            polynomial_part = polynomial_part + sign * polynomial(node, ring)
-            continue
-        except NotPolynomial:
-            pass
         form = _form(sign, node)
-        if form is None:
-            raise Rejected("a term that is neither a polynomial nor c * Q**e")
-        c, base, e = form
-        if not (c > 0 and e > fmpq(1, 2)):
-            raise Rejected("a form needs c > 0 and e > 1/2")
-        try:
-            q = polynomial(base, ring)
-        except NotPolynomial as reason:
-            raise Rejected(f"the base of a form is not a polynomial: {reason}") from None
-        S = _quadratic_form(_shifted(q, ring, x), names, "the base of a form")
-        _, psd = ldl_pivots(S, names)
-        pivots, _ = ldl_pivots(S, names)
+        found = None
+        if form is not None and form[0] > 0 and form[2] > fmpq(1, 2):
+            try:
+                found = _as_form(polynomial(form[1], ring), form[2], ring, x, names)
+            except NotPolynomial:
+                found = None
+        if found is None:
+            try:
+                polynomial_part = polynomial_part + sign * polynomial(node, ring)
+            except NotPolynomial as reason:
+                raise Rejected(f"a term that is neither a polynomial nor c * Q**e with Q a PSD form: {reason}") \
+                    from None
+            continue
+        S, e = found
+        if not e > fmpq(1, 2):
+            raise Rejected("a form needs an exponent > 1/2")
+        pivots, psd = ldl_pivots(S, names)
         if not (psd and all(p >= 0 for p in pivots)):
             raise Rejected("the base of a form is not positive semidefinite")
         for key, value in S.items():

@@ -25,7 +25,8 @@ from bcast.kernel.evaluate import jets
 from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES"]
+__all__ = ["certify_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
+           "FAILURE_PROPOSERS"]
 
 #: Leaves a searched bisection tree may have (the kernel re-checks every one).
 MAX_COVER_LEAVES = 256
@@ -296,9 +297,11 @@ def _term_methods(s, tree, box_written, proposers):
     return methods
 
 
-#: Term proposers beyond polynomials and covers: ``f(node, names, box, ctx) -> method dict or None``
-#: (the profile rules of issue 19 register here).
+#: Term proposers beyond polynomials and covers: ``f(node, names, box, ctx) -> method dict or None``.
 TERM_PROPOSERS: list = []
+#: Proposers of a failure the steps above miss (growth of a non-polynomial J, say):
+#: ``f(session, task, verdict) -> bool`` (they call ``session.prove``; True once one decides).
+FAILURE_PROPOSERS: list = []
 
 
 def certify_c1(verdict, task, box):
@@ -341,6 +344,10 @@ def certify_c1(verdict, task, box):
             decided = _growth(s, task, tree)
         except Exception:  # noqa: BLE001 - the search for a direction only proposes
             decided = False
+    for propose in FAILURE_PROPOSERS:
+        if decided:
+            break
+        decided = bool(propose(s, task, verdict))
     # 4. termwise bounds
     if not decided:
         methods = _term_methods(s, tree, s.base["task"]["box"], TERM_PROPOSERS)
