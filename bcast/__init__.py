@@ -15,6 +15,7 @@ The Python API (the same as the ``bcast`` command, with the same defaults):
 - :func:`proofs` -- each claim of the proof of Theorem 1 -> :class:`ProofReport`;
 - :func:`sweep`, :func:`design` -- gains at scale, and gains with a C4 proof;
 - :func:`repro` -- the paper's tables and figures, beside the printed numbers;
+- :func:`verify` -- re-check every certificate of a ``check`` report with the trusted kernel alone;
 - the gains: :class:`Gains` of the schedules :class:`PairedPowerLaw`,
   :class:`Constant`, :class:`ExpressionSchedule` (or :func:`paper_gains`, Table 1's form).
 
@@ -34,6 +35,7 @@ _LAZY = {
     "simulate": ("bcast.api", "simulate"),
     "proofs": ("bcast.api", "proofs"),
     "repro": ("bcast.api", "repro"),
+    "verify": ("bcast.api", "verify"),
     "symbols": ("bcast.api", "symbols"),
     "check_schedule": ("bcast.api", "check_schedule"),
     "sweep": ("bcast.api", "sweep"),

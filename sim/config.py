@@ -174,7 +174,7 @@ class SimulationConfig:
             "backend": backend,
             "task": {
                 "name": task.name,
-                "text": getattr(task, "text", task.name),
+                "label": getattr(task, "label", task.name),
                 "N": int(task.N),
                 "n": int(task.n),
                 "params": dict(getattr(task, "params", {}) or {}),

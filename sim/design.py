@@ -374,7 +374,7 @@ class DesignResult(NamedTuple):
                              "c4_margin": float(c4_margin(cand.gains)), "c4_failing": failing_checks(verdict),
                              **figs})
         return to_jsonable({
-            "task": {"name": self.task.name, "text": self.task.text, "N": self.task.N, "n": self.task.n},
+            "task": {"name": self.task.name, "label": self.task.label, "N": self.task.N, "n": self.task.n},
             "settings": self.settings,
             "calibration": self.calibration.to_dict(),
             "search_space": self.space,

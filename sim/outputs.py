@@ -12,7 +12,7 @@ that is not None, plus ``config_json``.  The two figures, built as
   as stars and x* as crosses when the caller gives it (a minimiser proven by C3,
   :func:`star_positions`; never guessed here).
 
-Titles name the task as the user wrote it (``config["task"]["text"]``, shortened).
+Titles name the task as the user wrote it (``config["task"]["label"]``, shortened).
 :func:`write_outputs` publishes ``histories.npz``, ``cost.<format>`` and
 ``paths.<format>`` together (:class:`bcast.files.StagedOutput`); :data:`FORMATS`
 are the figure formats.
@@ -54,7 +54,7 @@ OUTPUT_FILES = output_files()
 
 def task_title(task: dict) -> str:
     """The task of a configuration's ``task`` entry as written (the text, shortened), with its sizes."""
-    text = " ".join(str(task.get("text") or task.get("params", {}).get("expression") or task["name"]).split())
+    text = " ".join(str(task.get("label") or task.get("params", {}).get("expression") or task["name"]).split())
     if len(text) > TITLE_TEXT:
         text = text[: TITLE_TEXT - 3] + "..."
     label = f"J = {text}" if task.get("name") == "expression" else text

@@ -313,7 +313,7 @@ class SweepSpec:
         from bcast.sim.controllers import CONTROLLERS
 
         return to_jsonable({
-            "task": {**task_key(self.task), "text": self.task.text, "description": getattr(self.task, "description", "")},
+            "task": {**task_key(self.task), "label": self.task.label, "description": getattr(self.task, "description", "")},
             "axes": [{"name": a.name, "values": list(a.labels)} for a in self.axes],
             "cells": len(self.cells),
             "cell_order": CELL_ORDER,

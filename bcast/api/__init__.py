@@ -27,6 +27,8 @@ This package is the layer where theory meets sim (the C2 evidence of
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from bcast.api.reports import ConditionReport, ConditionsNotMet, ProofReport, VerdictReport
@@ -34,7 +36,7 @@ from bcast.api.tasks import as_task, infer_sizes, parse_positions, symbols, task
 from bcast.errors import InputError, refuse_unknown_keywords
 
 __all__ = [
-    "task", "symbols", "check", "check_schedule", "simulate", "proofs", "sweep", "design", "repro",
+    "task", "symbols", "check", "check_schedule", "simulate", "proofs", "sweep", "design", "repro", "verify",
     "Gains", "PairedPowerLaw", "Constant", "ExpressionSchedule", "paper_gains", "resolve_gains",
     "VerdictReport", "ConditionReport", "ProofReport", "ConditionsNotMet",
     "infer_sizes", "parse_positions", "unknown_task",
@@ -698,3 +700,50 @@ def require_memory(needed: int, what: str, advice: str) -> None:
     if available is not None and needed > available:
         raise InputError(f"{what} needs about {needed / 2**20:.0f} MiB of memory, but only "
                          f"{available / 2**20:.0f} MiB are available; {advice}")
+
+
+# ---------------------------------------------------------------- verify
+
+
+def verify(report):
+    """Re-check every certificate of a ``bcast check --json`` report with the trusted kernel alone.
+
+    Parameters
+    ----------
+    report : dict, str or path-like
+        The report object, its JSON text, or the path of a file holding it.
+
+    Returns
+    -------
+    list of bcast.kernel.Finding
+        One per decided verdict (``where``, ``ok``, ``reason``); all ``ok`` when every certificate checks.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or is not a report that ``bcast check --json`` wrote.
+    """
+    import os
+
+    from bcast.kernel import verify as kernel_verify
+    from bcast.kernel.verify import MalformedReport
+
+    if isinstance(report, (str, os.PathLike)) and not (isinstance(report, str) and report.lstrip().startswith("{")):
+        try:
+            with open(report, encoding="utf-8") as handle:
+                text = handle.read()
+        except OSError as error:
+            raise InputError(f"cannot read {os.fspath(report)!r}: {error.strerror or error}") from None
+    elif isinstance(report, str):
+        text = report
+    else:
+        text = None
+    if text is not None:
+        try:
+            report = json.loads(text)
+        except ValueError as error:
+            raise InputError(f"not a JSON report: {error}") from None
+    try:
+        return kernel_verify(report)
+    except MalformedReport as error:
+        raise InputError(str(error)) from None

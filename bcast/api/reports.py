@@ -164,7 +164,7 @@ class ConditionReport(VerdictReport):
     (``bcast.theory.conditions.CONDITIONS``); each verdict's ``statement`` is the
     condition as the paper states it and as bcast reads it.  ``to_dict()`` is exactly
     the object ``bcast check --json`` prints: ``{"task", "gains", "perturbation", "box",
-    "conditions"}``; ``task.text`` is the task as the user wrote it.
+    "conditions"}``; ``task.label`` is the task as the user wrote it.
     """
 
     kind = "condition"
@@ -196,10 +196,14 @@ class ConditionReport(VerdictReport):
     def to_dict(self) -> dict:
         """``{"task", "gains", "perturbation", "box", "conditions": {name: Verdict.to_dict()}}``."""
         from bcast.jsonio import to_jsonable
+        from bcast.theory.conditions.certify import written_box
 
+        written = self.task.written()
+        task = {**self.task.describe(), "written": None if written is None else {**written, "box": written_box(self.box)}}
+        schedules = {key: getattr(getattr(self.gains, key), "text", None) for key in ("a", "c")}
         return to_jsonable({
-            "task": self.task.describe(),
-            "gains": self.gains_summary,
+            "task": task,
+            "gains": {**self.gains_summary, "written": None if None in schedules.values() else schedules},
             "perturbation": self.perturbation.name,
             "box": self.box_text,
             "conditions": {name: verdict.to_dict() for name, verdict in self.verdicts.items()},

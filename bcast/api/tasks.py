@@ -27,7 +27,13 @@ from bcast.errors import InputError
 
 __all__ = ["infer_sizes", "parse_positions", "symbols", "task", "unknown_task"]
 
-_SYMBOL = re.compile(r"(?<![A-Za-z0-9_])x_([0-9]{1,6})_([0-9]{1,6})(?![A-Za-z0-9_])")
+_SYMBOL = re.compile(r"(?<![A-Za-z0-9_])[xp]_([0-9]{1,6})_([0-9]{1,6})(?![A-Za-z0-9_])")
+#: The sum notation of bcast.kernel.syntax: sum/prod over the robots, or an indexed name (x_i, x_i_2, p_j).
+_SUMS = re.compile(r"(?<![A-Za-z0-9_])(?:(?:sum|prod)\s*\(|[xp]_[a-z](?![A-Za-z0-9]))")
+#: A robot's position as a vector, x_<i> or p_<i> (its size is n).
+_VECTOR = re.compile(r"(?<![A-Za-z0-9_])[xp]_(?:[0-9]{1,6}|[a-z])(?![A-Za-z0-9_])")
+#: A coordinate of an indexed robot, x_i_<d>: n is at least d.
+_INDEXED_COORDINATE = re.compile(r"(?<![A-Za-z0-9_])[xp]_[a-z]_([0-9]{1,6})(?![A-Za-z0-9_])")
 #: A bare word (letters, digits, '_' and inner '-'): a task name, never an expression ...
 _BARE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(?:-[A-Za-z0-9_]+)*")
 #: ... unless it is one of the parser's own names: a symbol x_<i>_<d> (or the sum notation's
@@ -36,15 +42,28 @@ _PARSER_NAME = re.compile(r"(?:[xp]_[A-Za-z0-9]+(?:_[0-9]+)?|pi|E)")
 
 
 def infer_sizes(text: str) -> tuple[int, int]:
-    """The smallest (N, n) covering every symbol ``x_<i>_<d>`` named in ``text`` (1, 1 when none).
+    """The smallest (N, n) covering every ``x_<i>_<d>`` and ``p_<i>_<d>`` named in ``text`` (and the
+    coordinates ``x_i_<d>`` of the sum notation); 1, 1 when none.
 
     A plain scan of the names; the expression itself is parsed, and any bad name
-    refused, by :func:`bcast.theory.parser.parse_expression`.
+    refused, by the whitelist parser.
     """
     pairs = [(int(i), int(d)) for i, d in _SYMBOL.findall(text)]
-    if not pairs:
-        return 1, 1
-    return max(1, max(i for i, _ in pairs)), max(1, max(d for _, d in pairs))
+    coordinates = [int(d) for d in _INDEXED_COORDINATE.findall(text)]
+    N = max([1] + [i for i, _ in pairs])
+    n = max([1] + [d for _, d in pairs] + coordinates)
+    return N, n
+
+
+def _sizes_needed(text: str, N, n) -> list[str]:
+    """The sizes a text leaves open: N when it sums over the robots (``sum(i, ...)``, ``x_i``), n when it
+    uses positions as vectors (``x_i``, ``x_1``, ``p_i``) without naming a coordinate."""
+    needed = []
+    if N is None and _SUMS.search(text):
+        needed.append("N")
+    if n is None and _VECTOR.search(text) and not _INDEXED_COORDINATE.search(text) and not _SYMBOL.search(text):
+        needed.append("n")
+    return needed
 
 
 def parse_positions(text: str, option: str = "x0") -> np.ndarray:
@@ -191,13 +210,19 @@ def _expression_task(text, N, n, x0, targets):
     from bcast.theory.tasks import task_from_expression
 
     named_N, named_n = infer_sizes(text)
+    if x0 is None and targets is None:
+        needed = _sizes_needed(text, N, n)
+        if needed:
+            raise InputError(f"the expression {'sums over the robots' if 'N' in needed else 'uses positions as vectors'}"
+                             f", so its size cannot be read from it: give {' and '.join(needed)} "
+                             f"({', '.join('--' + name for name in needed)}), or x0 or targets (--x0, --targets)")
     N, n, origin = _sizes(N, n, x0, targets, (named_N, named_n), None)
     for label, size, named in (("robots", N, named_N), ("coordinates per robot", n, named_n)):
         if size < named:
             symbol = max(_SYMBOL.findall(text), key=lambda pair: int(pair[0] if label == "robots" else pair[1]))
             raise InputError(f"the expression names x_{symbol[0]}_{symbol[1]}, but the task has {size} {label}"
                              + (f" ({origin})" if origin else ""))
-    if origin is not None:
+    if origin is not None and _SYMBOL.search(text) and not _SUMS.search(text):
         origin += f" (the expression names robots up to {named_N}, coordinates up to {named_n})"
     built = task_from_expression(text, N=N, n=n, x0=x0, targets=targets)
     if x0 is None:

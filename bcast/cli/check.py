@@ -91,7 +91,7 @@ def _sizes_note(task: dict) -> str:
 def _table(report: dict) -> str:
     task = report["task"]
     lines = [
-        f"task: {task['text']} (N={task['N']}, n={task['n']}{_sizes_note(task)})"
+        f"task: {task['label']} (N={task['N']}, n={task['n']}{_sizes_note(task)})"
         + (f"  reading: {task['reading']}" if task.get("reading") else ""),
         f"gains: {report['gains']['spec'] or 'expressions'}"
         + (f" ({report['gains']['default']})" if report["gains"]["default"] else "")

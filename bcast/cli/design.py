@@ -114,7 +114,7 @@ def report_text(result, *, out=None, files=("design.png", "design.json")) -> str
     task, settings = data["task"], data["settings"]
     opts = ", ".join(f"{k}={v}" for k, v in settings["options"].items())
     lines = [
-        f"design: task {task.get('text', task['name'])} (N={task['N']}, n={task['n']}), controller {settings['controller']} ({opts}), "
+        f"design: task {task.get('label', task['name'])} (N={task['N']}, n={task['n']}), controller {settings['controller']} ({opts}), "
         f"{settings['iters']} steps, convergence J <= {settings['threshold']:g}, seed {settings['seed']}",
         "calibration (Spall, section 7.5):",
         f"  state scale s = {cal['state_scale']:.6g} (RMS distance of x0 from its centroid)",

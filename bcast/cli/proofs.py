@@ -78,7 +78,7 @@ def run(args) -> int:
     else:
         if gate:
             print()
-        print(f"task: {task.text} (N={task.N}, n={task.n}{f'; {task.sizes_from}' if task.sizes_from else ''}), "
+        print(f"task: {task.label} (N={task.N}, n={task.n}{f'; {task.sizes_from}' if task.sizes_from else ''}), "
               f"the modified controller, {args.runs} runs of {args.iters} steps, seed {args.seed}")
         print(render_table(report.verdicts))
     return report.exit_code(required, allow_unknown=args.allow_unknown) if required else 0

@@ -135,7 +135,7 @@ def summary_text(result) -> str:
                                                      else "") for kw in spec.keywords)
     task = cfg["task"]
     lines = [
-        f"task {task.get('text', task['name'])} (N={task['N']}, n={task['n']}"
+        f"task {task.get('label', task['name'])} (N={task['N']}, n={task['n']}"
         + (f"; {task['sizes_from']}" if task.get("sizes_from") else "") + f"), controller {cfg['controller']}" + shown,
         f"gains: {gains_text(cfg['gains'])}" + (f" ({notes['gains']})" if notes.get("gains") else ""),
         f"runs {cfg['runs']}, iters {cfg['iters']}, seed {cfg['seed']}, perturbation "

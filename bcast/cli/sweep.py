@@ -152,7 +152,7 @@ def summary_text(result, *, out=None, files=()) -> str:
     axes = [axis.name for axis in spec.axes]
     thr = f", convergence: J <= {spec.threshold:g}" if spec.threshold is not None else ", no --threshold"
     lines = [
-        f"sweep: task {task.text} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
+        f"sweep: task {task.label} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
         + (f" ({' x '.join(f'{len(a.values)} {a.name}' for a in spec.axes)})" if spec.axes else "")
         + f", {spec.runs} runs per cell, {spec.iters} steps{thr}, seed {spec.seed}",
     ]

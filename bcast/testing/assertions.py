@@ -30,7 +30,7 @@ def _repro(call: str, **keywords) -> str:
 
 
 def _task_text(task):
-    return task.text
+    return task.label
 
 
 def assert_conditions(task, gains=None, *, require=("C1", "C3", "C4", "C5"), allow_unknown=False,

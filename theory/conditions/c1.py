@@ -21,6 +21,7 @@ from bcast.theory.conditions.common import SEED, fmt, is_polynomial, point_text,
 from bcast.theory.conditions.c1_witness import verified_growth_witness, verified_singular_witness
 from bcast.theory.conditions.hessian_terms import whole_space_bound
 from bcast.theory.conditions.singular import infinity_witness, singular_bases
+from bcast.theory.conditions.certify_c1 import certify_c1
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
 from bcast.theory.verdicts import Verdict, combine
@@ -382,6 +383,7 @@ CONDITION = Condition(
     title="J is C^2 and its Hessian is bounded, |nabla^2 J(x)| <= omega_0 for all x",
     needs=("task", "box"),
     check=check_c1,
+    certify=certify_c1,
     paper="For almost of x(k) (at each k >= K for some K < oo) and some omega_0, J is assumed to have twice "
     "continuously differentiable, nabla J^(2)(x) bounded by omega_0 for all x.",
     reading="J is twice continuously differentiable on the whole domain (R^{nN}, or the box of --box) and "

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sympy
 import sympy.stats
 
+from bcast.theory.conditions.certify_c45 import certify_c5
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.verdicts import Verdict, combine
@@ -188,6 +189,7 @@ CONDITION = Condition(
     title="beta_ij(k) i.i.d., symmetric, bounded, with E|beta^-1| and E[beta^-2] finite",
     needs=("perturbation",),
     check=check_c5,
+    certify=certify_c5,
     paper="beta_ij(k) (i = 1, ..., N; j = 1, ..., n) are i.i.d. random numbers drawn from the Bernoulli "
     "distribution with outcome +-1 and equal probabilities, Pr(beta_ij(k) = 1) = Pr(beta_ij(k) = -1) = 0.5 "
     "(eq. (9)); beta_ij(k) is independent from x(k) and symmetrically distributed close to zero with "

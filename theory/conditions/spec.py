@@ -30,6 +30,16 @@ __all__ = ["INPUTS", "Condition"]
 INPUTS = ("task", "box", "gains", "perturbation", "c2_evidence")
 
 
+def _searched(name: str, check, arguments) -> Verdict:
+    """The search's verdict; a search that breaks down decides nothing (the kernel decides anyway)."""
+    try:
+        return check(**arguments)
+    except (ArithmeticError, ValueError, TypeError, KeyError, IndexError, AttributeError, RecursionError,
+            NotImplementedError) as error:
+        return Verdict(name, "unknown", "search", f"the search stopped ({type(error).__name__}: "
+                       f"{' '.join(str(error).split())[:120]}); only the kernel's own proposals were tried")
+
+
 @dataclass(frozen=True)
 class Condition:
     """One condition of Theorem 1.
@@ -44,7 +54,11 @@ class Condition:
         The inputs (among :data:`INPUTS`) that ``check`` takes, by keyword, in
         its signature's order.
     check : callable
-        ``check(**{need: value}) -> Verdict`` named ``name``.
+        ``check(**{need: value}) -> Verdict`` named ``name``: the searcher.
+    certify : callable
+        ``certify(verdict, **{need: value}) -> Verdict``: proposes kernel proofs for the search's
+        verdict and returns what the kernel established (:func:`.certify.reconcile`); the
+        default, :func:`.certify.uncertified`, decides nothing.
     paper : str
         The condition as the paper states it (Theorem 1's list, in plain text).
     reading : str or None
@@ -62,6 +76,7 @@ class Condition:
     title: str
     needs: tuple[str, ...]
     check: Callable[..., Verdict]
+    certify: Callable[..., Verdict] | None = None
     paper: str = ""
     reading: str | None = None
     reading_name: str | None = None
@@ -92,11 +107,15 @@ class Condition:
 
         Runs within the ambient budget's ``condition`` limit
         (:func:`~bcast.theory.conditions.sympy_guard.within_budget`): a check that runs
-        out gives ``unknown`` naming the step and the budget, never a hang.
+        out gives ``unknown`` naming the step and the budget, never a hang.  The search's
+        verdict then goes through ``certify``: only what the kernel certifies stays decided.
         Its ``statement`` is :attr:`statement`, whatever the check returned.
         """
+        from bcast.theory.conditions.certify import uncertified
         from bcast.theory.conditions.sympy_guard import within_budget
 
         arguments = {need: inputs[need] for need in self.needs}
-        verdict = within_budget(self.name, lambda: self.check(**arguments))
+        found = within_budget(self.name, lambda: _searched(self.name, self.check, arguments))
+        certify = self.certify or uncertified
+        verdict = within_budget(self.name, lambda: certify(found, **arguments))
         return verdict.with_changes(statement=self.statement)

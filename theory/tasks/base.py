@@ -134,6 +134,11 @@ class TaskFamily(NamedTuple):
         constant, else None.  None here: the family's Hessian is never constant.
     max_symbolic_N : int or None
         Largest N whose symbolic J is built (None: only :data:`MAX_EXPRESSION_SYMBOLS` applies).
+    text : callable or None
+        ``text(task) -> str``: J written in the grammar of :mod:`bcast.kernel.syntax` (sums over
+        robots and pairs, the targets as ``p_i``), the form the kernel's certificates carry and
+        re-check; it must be exactly ``expr``'s J.  None: the family's certificates cannot be
+        written, so its conditions stay ``unknown``.
     terms : callable or None
         ``terms(task) -> tuple of QuadraticTerm`` whose sum is exactly J: the structure
         ``bcast check`` exploits at any N (C1 from the sparse constant Hessian, C3 from an
@@ -164,6 +169,7 @@ class TaskFamily(NamedTuple):
     symbolic_growth: str = ""
     state_work: Callable[[int, int], int] | None = None
     terms: Callable[["Task"], tuple[QuadraticTerm, ...]] | None = None
+    text: Callable[["Task"], str] | None = None
 
     def resolve_params(self, given: Mapping[str, Any]) -> dict:
         """``given`` keywords (None = not given) validated, with the defaults filled in.
@@ -296,12 +302,13 @@ class Task:
         return self.family.name
 
     @property
-    def text(self) -> str:
-        """The task as the user wrote it: an expression task's text (compact, never its expansion), else the name.
+    def label(self) -> str:
+        """The task as the user wrote it: an expression task's text (compact, never its expansion), else its name.
 
-        Every report, figure title and error message that names a task shows this.
+        Every report, figure title and error message that names a task shows this (``text`` is J
+        written in the kernel's grammar, a built-in's formula included).
         """
-        return self.params.get("expression", self.name) if self.family.name == "expression" else self.name
+        return self.params.get("expression", self.name)
 
     def __repr__(self) -> str:
         return f"Task(name={self.name!r}, N={self.N}, n={self.n}, params={self.params!r})"
@@ -411,11 +418,24 @@ class Task:
         H = self.family.constant_hessian(self)
         return None if H is None else np.asarray(H, dtype=float)
 
+    @property
+    def text(self) -> str | None:
+        """J as written (:mod:`bcast.kernel.syntax`'s grammar): the user's text, or the family's form."""
+        return None if self.family.text is None else self.family.text(self)
+
+    def written(self) -> dict | None:
+        """What the kernel's certificates say the task is: J's text, N, n and the targets as exact decimals."""
+        text = self.text
+        if text is None:
+            return None
+        targets = None if self.targets is None else [[repr(float(v)) for v in row] for row in self.targets]
+        return {"J": text, "N": self.N, "n": self.n, "targets": targets}
+
     def describe(self) -> dict:
         """Short summary for reports and JSON."""
         return {
             "name": self.name,
-            "text": self.text,
+            "label": self.label,
             "N": self.N,
             "n": self.n,
             "params": dict(self.params),
