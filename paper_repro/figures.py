@@ -242,6 +242,9 @@ def positions_figure(snapshots: dict, targets, title: str, provenance: str, radi
     handles, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=MIN_FONT)
     _title(fig, title, provenance)
+    # the layout's default 3 pt between rows let a panel's title touch the x-label above it (Fig 6's
+    # (c) and (d) by 2 px, found by measuring the drawn extents); 6 pt keeps them apart
+    fig.get_layout_engine().set(h_pad=6 / 72)
     return fig
 
 

@@ -109,9 +109,12 @@ def star_positions(x_star, N: int, n: int) -> np.ndarray | None:
 
 
 def _figure(size):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    return Figure(figsize=size)
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)  # a canvas of its own: no pyplot, no global backend
+    return fig
 
 
 def cost_figure(result):

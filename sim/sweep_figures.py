@@ -101,6 +101,7 @@ def heatmap_figure(result, *, x=None, y=None, metric="median_time"):
 
 def _heatmap_figure(result, *, x, y, metric):
     import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch, Rectangle
@@ -135,6 +136,7 @@ def _heatmap_figure(result, *, x, y, metric):
     width = max(4.8, 0.62 * len(x_labels) + 2.2)
     height = max(3.6, 0.42 * len(y_labels) + 1.9)
     fig = Figure(figsize=(width * ncols + 1.2, height * nrows + 1.3), layout="constrained")
+    FigureCanvasAgg(fig)
     grid = fig.subplots(nrows, ncols, squeeze=False)
     x_ticks, y_ticks = [_tick(v) for v in x_labels], [_tick(v) for v in y_labels]
     tilt = max(map(len, x_ticks), default=0) * len(x_ticks) > 40
@@ -188,6 +190,21 @@ def _heatmap_figure(result, *, x, y, metric):
                  f"{spec.iters} steps{thr}\n{_controllers_text(spec)}" + (f"; {gains}" if gains else ""),
                  fontsize=FONT + 1)
     return fig
+
+
+def _fit_inside(fig, ax, texts, rounds: int = 4) -> None:
+    """Widen ``ax``'s x-range until every text ends inside the axes (a label like "297/300 converged"
+    used to run past the frame and out of the figure); measured on the drawn layout, a few rounds
+    because the layout moves when the ticks change."""
+    for _ in range(rounds):
+        fig.draw_without_rendering()
+        renderer = fig.canvas.get_renderer()
+        inverse = ax.transData.inverted()
+        needed = max(inverse.transform((text.get_window_extent(renderer).x1, 0))[0] for text in texts)
+        low, high = ax.get_xlim()
+        if needed <= high:
+            return
+        ax.set_xlim(low, low + (needed - low) * 1.04)
 
 
 def _task_text(task) -> str:
@@ -261,10 +278,12 @@ def design_plot(result):
 
 def _design_plot(result):
     import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     data = result.to_dict()
     fig = Figure(figsize=(16, 6.2), layout="constrained")
+    FigureCanvasAgg(fig)  # measured while laid out (_fit_inside)
     ax0, ax1, ax2 = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.15, 1.1, 0.9]})
     iters = data["settings"]["iters"]
 
@@ -344,12 +363,14 @@ def _design_plot(result):
         colours.append("crimson" if entry["name"] == "design" else "0.45")
     y = np.arange(len(labels))
     ax2.barh(y, np.nan_to_num(centres), xerr=errors, color=colours, alpha=0.85, capsize=4, height=0.6)
-    right = max([c for c in centres if np.isfinite(c)] + [1.0])
-    for yi, centre, entry in zip(y, centres, data["comparison"]):
+    ends = [(c if np.isfinite(c) else 0.0) + up for c, up in zip(centres, errors[1])]  # bar or interval end
+    right = max([e for e in ends if np.isfinite(e)] + [1.0])
+    texts = []
+    for yi, end, centre, entry in zip(y, ends, centres, data["comparison"]):
         text = f"median {centre:.0f}" if np.isfinite(centre) else "no median"
-        ax2.text((centre if np.isfinite(centre) else 0) + right * 0.03, yi - 0.12, text, va="center", fontsize=9)
-        ax2.text((centre if np.isfinite(centre) else 0) + right * 0.03, yi + 0.16,
-                 f"{entry['converged']}/{entry['runs']} converged", va="center", fontsize=9, color="0.3")
+        texts.append(ax2.text(end + right * 0.03, yi - 0.12, text, va="center", fontsize=9))
+        texts.append(ax2.text(end + right * 0.03, yi + 0.16, f"{entry['converged']}/{entry['runs']} converged",
+                              va="center", fontsize=9, color="0.3"))
     ax2.set_xlim(0, right * 1.45)
     ax2.set_yticks(y, labels)
     ax2.invert_yaxis()
@@ -357,6 +378,7 @@ def _design_plot(result):
     ax2.set_title(f"final evaluation: {data['budget']['final_runs_per_set']} fresh runs each, same seeds",
                   fontsize=FONT)
     ax2.grid(axis="x", alpha=0.3)
+    _fit_inside(fig, ax2, texts)
     opts = ", ".join(f"{k}={v}" for k, v in data["settings"]["options"].items())
     fig.suptitle(f"bcast design: {_task_text(result.task)}, controller "
                  f"{data['settings']['controller']} ({opts}), {iters} steps, J <= {data['settings']['threshold']:g}, "
