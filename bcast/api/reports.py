@@ -228,3 +228,9 @@ class ProofReport(VerdictReport):
     def to_dict(self) -> dict:
         """``{"claims": {name: Verdict.to_dict()}}``."""
         return {"claims": {name: verdict.to_dict() for name, verdict in self.verdicts.items()}}
+
+
+# They are the facade's: shown (in tracebacks, reprs, help) by where users import them.
+for _public in (ConditionsNotMet, VerdictReport, ConditionReport, ProofReport):
+    _public.__module__ = "bcast.api"
+del _public
