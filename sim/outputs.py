@@ -180,12 +180,12 @@ def _last_finite(track):
     return int(seen[-1]) if seen.size else None
 
 
-def _ring_sizes(points: np.ndarray, base: float, step: float) -> np.ndarray:
+def _ring_sizes(points: np.ndarray, span: float, base: float, step: float) -> np.ndarray:
     """Marker sizes so that coinciding points stay visible: each point one ring larger than every earlier
-    point within a marker's width of it (points (M, 2) in data units; the width is 1% of the span)."""
+    point within a marker's width of it (points (M, 2) in data units; a marker is about 2% of ``span``,
+    the extent of everything drawn)."""
     finite = np.isfinite(points).all(axis=1)
-    span = np.ptp(points[finite], axis=0).max() if finite.sum() > 1 else 0.0
-    near = 0.01 * span if span > 0 else 1e-12
+    near = 0.02 * span if span > 0 else 1e-12
     sizes = np.full(len(points), base)
     for i in range(len(points)):
         if not finite[i]:
@@ -234,7 +234,11 @@ def paths_figure(result, *, targets=None, x_star=None):
             if named:
                 robot_handles.append(line)
         # the starts last, over every path, in rings where they coincide
-        for i, size in enumerate(_ring_sizes(starts, 6.0, 3.5)):
+        # the extent of what is drawn, in the plotted coordinates (x_1, x_2), or (k, x_1) for one coordinate
+        values = pos[:, :shown, :2].reshape(-1, 2) if two_d else pos[:, :shown, 0].reshape(-1, 1)
+        values = values[np.isfinite(values).all(axis=1)]
+        span = float(np.ptp(values, axis=0).max()) if len(values) > 1 else 0.0
+        for i, size in enumerate(_ring_sizes(starts, span, 6.0, 3.5)):
             ax.plot(*starts[i], "o", ms=size, mfc="none", mec=colors[i], mew=1.6, zorder=7 + (shown - i) / shown)
     handles = list(robot_handles)
     if not named:

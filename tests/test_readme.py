@@ -103,3 +103,35 @@ def test_the_ci_recipe_installs_from_a_built_wheel_in_a_fresh_venv(tmp_path):
     installed = subprocess.run([str(tmp_path / ".venv" / "bin" / "python"), "-c", "import bcast; print(bcast.__file__)"],
                                capture_output=True, text=True, env=env)
     assert installed.stdout.strip().startswith(str(tmp_path / ".venv")), "bcast must come from the wheel"
+
+
+def test_contributing_names_what_exists():
+    """CONTRIBUTING.md names the strategies, the profiles and the dependencies as they are (issue 20)."""
+    import tomllib
+
+    text = (ROOT / "CONTRIBUTING.md").read_text()
+    for path in re.findall(r"`((?:bcast|tests|theory|sim)/[\w/]+\.py)`", text):
+        assert (ROOT / path).exists(), f"CONTRIBUTING.md names {path}, which does not exist"
+    assert "bcast/testing/strategies.py" in text and "tests/strategies.py" not in text
+    assert "`bcast-dev`" in text and "`bcast-ci`" in text
+    dependencies = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    for name in (re.split(r"[<>=\[ ]", dep)[0] for dep in dependencies):
+        assert name in text or name.replace("python-", "") in text, f"CONTRIBUTING.md leaves out {name}"
+
+
+def test_subcommand_docstrings_show_only_options_that_exist(capsys):
+    """A module docstring's usage line names only options its parser has (proofs showed --controller)."""
+    import importlib
+
+    from bcast.cli import SUBCOMMAND_MODULES, build_parser
+
+    for module_name in SUBCOMMAND_MODULES:
+        module = importlib.import_module(module_name)
+        usage = [line for line in (module.__doc__ or "").splitlines() if line.strip().startswith(f"bcast {module.NAME}")]
+        if not usage:
+            continue
+        parser = build_parser([module.NAME])
+        sub = parser._subparsers._group_actions[0].choices[module.NAME]
+        known = {option for action in sub._actions for option in action.option_strings}
+        named = set(re.findall(r"(--[a-z][a-z0-9-]*)", " ".join(usage)))
+        assert named <= known, f"{module_name}: {sorted(named - known)}"

@@ -139,3 +139,55 @@ def test_state_batches_and_perturbations_are_valid(data):
     assert x.ndim == 3 and x.shape[1:] == (task.N, task.n) and np.isfinite(x).all()
     law = data.draw(perturbations())
     assert law.sample(np.random.default_rng(0), (2, 3)).shape == (2, 3)
+
+
+# ---------------------------------------------------------------- the plugin in a user's pytest (issue 20)
+
+
+def _user_pytest(tmp_path, source: str, **env):
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "test_user.py").write_text(source)
+    environment = {key: value for key, value in os.environ.items() if key != "HYPOTHESIS_PROFILE"}
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_user.py"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300, env={**environment, **env})
+
+
+HYPOTHESIS_TEST = """
+from hypothesis import given, settings, strategies as st
+
+@given(st.integers())
+def test_a(x):
+    assert settings().max_examples == 60  # bcast-ci's
+"""
+
+
+def test_an_unknown_hypothesis_profile_stops_the_run(tmp_path):
+    done = _user_pytest(tmp_path, HYPOTHESIS_TEST, HYPOTHESIS_PROFILE="bcast-cl")
+    assert done.returncode == 4  # pytest's usage error
+    message = [line for line in (done.stdout + done.stderr).splitlines() if "HYPOTHESIS_PROFILE" in line]
+    assert len(message) == 1 and "'bcast-cl' is not a registered hypothesis profile" in message[0]
+    assert "bcast-ci" in message[0] and "bcast-dev" in message[0]
+    done = _user_pytest(tmp_path, HYPOTHESIS_TEST, HYPOTHESIS_PROFILE="bcast-ci")
+    assert done.returncode == 0, done.stdout
+
+
+FAILING_USER_TEST = """
+from bcast.testing import assert_conditions
+
+def test_my_gains():
+    assert_conditions("consensus", "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86")
+"""
+
+
+def test_a_failing_assertion_shows_the_users_test_not_bcasts_source(tmp_path):
+    done = _user_pytest(tmp_path, FAILING_USER_TEST)
+    assert done.returncode == 1
+    out = done.stdout
+    assert "assert_conditions(\"consensus\"" in out  # the user's own line
+    assert "C4 fails: sum_a_diverges" in out and "repro: import bcast" in out  # the message and its snippet
+    assert "bcast/testing/assertions.py" not in out and "def assert_conditions" not in out
+    failure = out[out.index("test_my_gains"):out.index("short test summary")]
+    assert failure.count("\n") < 20, failure  # was about 40 lines of bcast's source

@@ -69,7 +69,9 @@ def _check(expr) -> None:
         if node is sympy.pi or node is sympy.E:
             continue
         if isinstance(node, sympy.Symbol):
-            if type(node) is not sympy.Symbol or not SYMBOL_NAME.fullmatch(node.name):
+            if type(node) is not sympy.Symbol:
+                raise _refuse(node, f"a {type(node).__name__} is not a plain Symbol x_<i>_<d> (bcast.symbols)")
+            if not SYMBOL_NAME.fullmatch(node.name):
                 raise _refuse(node, f"the symbol {node.name!r} is not one of x_<i>_<d>")
             continue
         if type(node) in functions:

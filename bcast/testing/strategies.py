@@ -698,19 +698,20 @@ def proof_tasks(draw, names=("consensus", "role-assignment")):
 
 
 @st.composite
-def proof_step_samples(draw, task, gains, e, perturbation_name="bernoulli", max_rows=8):
+def proof_step_samples(draw, task, gains, e, perturbation_name=None, max_rows=8):
     """A StepSample of the modified controller: states within +-2 of the task's x0 (away from the
     role-assignment singular points: robots and targets are >= 10 apart in the default layouts),
-    beta from the named perturbation (drawn from a hypothesis-chosen seed), even k up to 10^6."""
+    beta from the named perturbation (default eq. (9)'s Bernoulli; drawn from a hypothesis-chosen
+    seed), even k up to 10^6."""
     from bcast.proofs_checks.trace import step_sample
-    from bcast.theory.perturbations import make_perturbation
+    from bcast.theory.perturbations import as_perturbation
 
     rows = draw(st.integers(1, max_rows))
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     offsets = rng.uniform(-2.0, 2.0, (rows, task.N, task.n))
     x = np.asarray(task.x0, dtype=float)[None] + offsets
-    beta = make_perturbation(perturbation_name).sample(rng, (rows, task.N, task.n))
+    beta = as_perturbation(perturbation_name).sample(rng, (rows, task.N, task.n))
     k = 2 * np.asarray(draw(st.lists(st.integers(0, 500_000), min_size=rows, max_size=rows)), dtype=np.int64)
     return step_sample(task, gains, e, x, beta, k)
 
