@@ -16,7 +16,11 @@ def check_proofs(task, gains, e, perturbation="bernoulli", *, runs=PROOF_DEFAULT
                  iters=PROOF_DEFAULTS["iters"], seed=PROOF_DEFAULTS["seed"]) -> dict:
     """``{claim name: Verdict}`` for every claim of :data:`bcast.proofs_checks.claims.CLAIMS`, in its order.
 
+    Every ``fails`` rests on a kernel certificate (:mod:`bcast.proofs_checks.claim_certificates`).
+
     Bad input (e <= 0, iters < 2, bad gains or perturbation) raises :class:`bcast.errors.InputError`.
     """
+    from bcast.proofs_checks.claim_certificates import certify
+
     evidence = ProofEvidence(task, gains, e, perturbation, runs=runs, iters=iters, seed=seed)
-    return {claim.name: claim.check(evidence) for claim in CLAIMS.values()}
+    return {claim.name: certify(claim.check(evidence), evidence) for claim in CLAIMS.values()}

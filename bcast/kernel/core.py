@@ -53,22 +53,23 @@ class Conclusion(NamedTuple):
 
 
 class Rule(NamedTuple):
-    """A named rule: which condition it serves, and ``check(data, ctx) -> [Conclusion]``."""
+    """A named rule: which condition it serves, ``check(data, ctx) -> [Conclusion]``, and its title."""
 
     name: str
     condition: str
     check: Callable
+    title: str = ""
 
 
 RULES: dict = {}
 
 
-def rule(name: str, condition: str):
-    """Register a rule (used by the rule modules)."""
+def rule(name: str, condition: str, title: str = ""):
+    """Register a rule (used by the rule modules); ``title`` says in a few words how it decides."""
     def register(function):
         if name in RULES:
             raise ValueError(f"rule {name} registered twice")
-        RULES[name] = Rule(name, condition, function)
+        RULES[name] = Rule(name, condition, function, title)
         return function
     return register
 
@@ -103,12 +104,12 @@ WORDING = {
     "hessian_bounded": ("||nabla^2 J(x)||_2 <= {omega_0} for all x in {D}",
                         "no omega_0 bounds ||nabla^2 J(x)||_2 on {D} {where}"),
     "critical_points_found": ("x* is the only critical point of J", "J has no isolated critical point"),
-    "gradient_zero": ("nabla J(x*) = 0 for a point x* {where}", "nabla J(x*) != 0"),
-    "minimiser_positive_definite": ("nabla^2 J is positive definite at x* {where}", "nabla^2 J(x*) is not PSD"),
-    "hessian_nonsingular": ("nabla^2 J(x*) is nonsingular {where}", "nabla^2 J(x*) is singular"),
+    "gradient_zero": ("nabla J(x*) = 0", "nabla J(x*) != 0"),
+    "minimiser_positive_definite": ("nabla^2 J(x*) is positive definite", "nabla^2 J(x*) is not PSD"),
+    "hessian_nonsingular": ("nabla^2 J(x*) is nonsingular", "nabla^2 J(x*) is singular"),
     "asymptotically_stable": ("x* {where} is an asymptotically stable equilibrium of z' = -nabla J(z)",
                               "no equilibrium of z' = -nabla J(z) is asymptotically stable"),
-    "minimiser_global": ("x* {where} is a global minimiser of J{unique}", "J has no global minimiser"),
+    "minimiser_global": ("x* is a global minimiser of J{unique}", "J has no global minimiser {where}"),
     "minimiser_differentiable": ("J is differentiable at its minimiser", "J is not differentiable at its global "
                                  "minimiser x* {where}, which is therefore not an equilibrium"),
     "a_paired": ("a(2j) = a(2j+1) for every j (a depends on k only through k//2)", "a is not paired {where}"),
@@ -135,7 +136,7 @@ def statement(conclusions, domain: str) -> str:
         holds, fails = WORDING.get(c.part, (f"{c.part} holds {{where}}", f"{c.part} fails {{where}}"))
         facts = {"D": domain, "where": "", "unique": "", **{k: v for k, v in c.facts.items() if isinstance(v, str)}}
         if c.facts.get("unique") == "yes":
-            facts["unique"] = " (the only one)"
+            facts["unique"] = ", the only one"
         text = holds if c.verdict == "holds" else fails
         try:
             parts.append(text.format(**facts).strip())

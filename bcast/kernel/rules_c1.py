@@ -68,7 +68,14 @@ def decimal(q: fmpq) -> str:
 
 
 def point_text(point: dict, names) -> str:
-    return "(" + ", ".join(rational_text(point[name]) for name in names) + ")"
+    """The point robot by robot, ``x_1=(50, 80), x_2=(40, 60)`` (exact decimals where they terminate)."""
+    robots: dict = {}
+    for name in names:
+        robot = name.rsplit("_", 1)[0]
+        robots.setdefault(robot, []).append(decimal(point[name]))
+    if len(robots) == 1 and len(names) == 1:
+        return f"{names[0]}={robots.popitem()[1][0]}"
+    return ", ".join(f"{robot}=({', '.join(values)})" for robot, values in robots.items())
 
 
 def canonical(node, order: dict):
@@ -152,7 +159,8 @@ def _cover(node, names, box, data, ctx):
     return bounds
 
 
-@rule("c1.terms", "C1")
+@rule("c1.terms", "C1",
+       "termwise Hessian bounds, exact or outward-rounded, and their largest row sum")
 def c1_terms(data, ctx):
     """C1 holds: termwise Hessian bounds (see the module docstring)."""
     box = ctx.box
@@ -203,7 +211,8 @@ def c1_terms(data, ctx):
     return [Conclusion("twice_differentiable", "holds", {}), Conclusion("hessian_bounded", "holds", facts)]
 
 
-@rule("c1.undefined-point", "C1")
+@rule("c1.undefined-point", "C1",
+       "J as written is undefined at an exact point")
 def c1_undefined_point(data, ctx):
     """C1 fails: J as written is undefined at a point of the domain."""
     point = ctx.point(data.get("point"))
@@ -218,7 +227,8 @@ def c1_undefined_point(data, ctx):
     raise Rejected("J is defined at the point (or its value there is not decided)")
 
 
-@rule("c1.kink", "C1")
+@rule("c1.kink", "C1",
+       "one-sided expansions along d and -d that no C^2 function has")
 def c1_kink(data, ctx):
     """C1 fails: one-sided expansions along d and -d that contradict twice differentiability at q."""
     point = ctx.point(data.get("point"))
@@ -243,7 +253,8 @@ def c1_kink(data, ctx):
     raise Rejected("the one-sided expansions are consistent with twice differentiability")
 
 
-@rule("c1.polynomial-growth", "C1")
+@rule("c1.polynomial-growth", "C1",
+       "a Hessian entry is a nonconstant polynomial along a line")
 def c1_polynomial_growth(data, ctx):
     """C1 fails: a Hessian entry of the polynomial J is a nonconstant polynomial along a line."""
     if ctx.task.get("box") is not None:

@@ -83,7 +83,7 @@ def _gradient(H, g, x):
 
 
 def _where(point, ctx) -> str:
-    return "= " + point_text(point, ctx.names)
+    return "at " + point_text(point, ctx.names)
 
 
 def _stable_minimiser(where: str, unique: bool):
@@ -93,7 +93,8 @@ def _stable_minimiser(where: str, unique: bool):
             Conclusion("minimiser_global", "holds", {**facts, "unique": "yes" if unique else "no"})]
 
 
-@rule("c3.quadratic", "C3")
+@rule("c3.quadratic", "C3",
+       "quadratic J, exact LDL^T of its constant Hessian with pivots > 0, exact x*")
 def c3_quadratic(data, ctx):
     H, g, _ = quadratic_parts(ctx)
     x = ctx.point(data.get("x_star"), "x_star")
@@ -108,7 +109,8 @@ def c3_quadratic(data, ctx):
                                              Conclusion("hessian_nonsingular", "holds", facts)]
 
 
-@rule("c3.quadratic-direction", "C3")
+@rule("c3.quadratic-direction", "C3",
+       "quadratic J unbounded below along an exact direction")
 def c3_quadratic_direction(data, ctx):
     H, g, _ = quadratic_parts(ctx)
     v = ctx.point(data.get("direction"), "direction")
@@ -116,9 +118,9 @@ def c3_quadratic_direction(data, ctx):
     curvature = sum((Hv.get(a, fmpq(0)) * v[a] for a in ctx.names), fmpq(0))
     slope = sum((g.get(a, fmpq(0)) * v[a] for a in ctx.names), fmpq(0))
     if curvature < 0:
-        why = f"(v^T H v = {rational_text(curvature)} < 0 along v = {point_text(v, ctx.names)})"
+        why = f"(v^T H v = {rational_text(curvature)} < 0 along v: {point_text(v, ctx.names)})"
     elif all(value == 0 for value in Hv.values()) and slope != 0:
-        why = f"(H v = 0 and nabla J . v = {rational_text(slope)} != 0 along v = {point_text(v, ctx.names)})"
+        why = f"(H v = 0 and nabla J . v = {rational_text(slope)} != 0 along v: {point_text(v, ctx.names)})"
     else:
         raise Rejected("J is bounded below along v")
     return [Conclusion("minimiser_global", "fails", {"where": why})]
@@ -160,7 +162,8 @@ def maximal_polynomials(root) -> list:
     return found
 
 
-@rule("c3.invariant-direction", "C3")
+@rule("c3.invariant-direction", "C3",
+       "J(x + t v) = J(x) by exact polynomial identities")
 def c3_invariant_direction(data, ctx):
     v = ctx.point(data.get("direction"), "direction")
     if all(value == 0 for value in v.values()):
@@ -176,7 +179,7 @@ def c3_invariant_direction(data, ctx):
         shifted = p.compose(*[gens[k] + v[n] * gens[-1] for k, n in enumerate(names)], gens[-1])
         if shifted != p:
             raise Rejected("a polynomial part of J changes along the direction")
-    why = f"(J(x + t v) = J(x) for v = {point_text(v, ctx.names)}: every equilibrium lies on a line of equilibria)"
+    why = f"(J(x + t v) = J(x) for v: {point_text(v, ctx.names)}, so every equilibrium lies on a line of equilibria)"
     return [Conclusion("asymptotically_stable", "fails", {"where": why})]
 
 
@@ -228,7 +231,8 @@ def _quadratic_form(q, names, what: str) -> dict:
     return S
 
 
-@rule("c3.forms", "C3")
+@rule("c3.forms", "C3",
+       "J - J(x*) a sum of powers of PSD forms in x - x* (Lyapunov's direct method)")
 def c3_forms(data, ctx):
     names = list(ctx.names)
     if len(names) > 60:

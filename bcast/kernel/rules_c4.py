@@ -63,7 +63,8 @@ def _paired(root) -> bool:
     return True
 
 
-@rule("c4.paired", "C4")
+@rule("c4.paired", "C4",
+       "s depends on k only through k//2")
 def c4_paired(data, ctx):
     which = _which(data)
     if not _paired(ctx.schedule(which).root):
@@ -82,7 +83,8 @@ def _differ(u, v) -> bool:
     return gap > 0 or gap < 0
 
 
-@rule("c4.unpaired", "C4")
+@rule("c4.unpaired", "C4",
+       "s(k) != s(k+1) at an even k, exactly")
 def c4_unpaired(data, ctx):
     which, k = _which(data), data.get("k")
     if not (isinstance(k, int) and k >= 0 and k % 2 == 0 and k <= 10**9):
@@ -141,14 +143,16 @@ def _positive_schedule(ctx, which) -> None:
         raise Rejected(f"{which}(k) > 0 is not shown by the sign rules")
 
 
-@rule("c4.positive", "C4")
+@rule("c4.positive", "C4",
+       "sign rules over every real k >= 0")
 def c4_positive(data, ctx):
     which = _which(data)
     _positive_schedule(ctx, which)
     return [Conclusion(f"{which}_positive", "holds", {})]
 
 
-@rule("c4.value-at", "C4")
+@rule("c4.value-at", "C4",
+       "s(k) <= 0 or undefined at an exact k")
 def c4_value_at(data, ctx):
     which, k = _which(data), data.get("k")
     if not (isinstance(k, int) and 0 <= k <= 10**9):
@@ -291,7 +295,8 @@ def _text(s: Shape) -> str:
     return f"terms ~ C k^-{rational_text(s.P)} (log k)^-{rational_text(s.Q)}"
 
 
-@rule("c4.bertrand", "C4")
+@rule("c4.bertrand", "C4",
+       "limit comparison with Bertrand's series")
 def c4_bertrand(data, ctx):
     part = data.get("part")
     if part in ("a_to_zero", "c_to_zero"):

@@ -55,7 +55,8 @@ def _normal(law):
 LAWS = {"bernoulli": _bernoulli, "segmented-uniform": _segmented, "uniform": _uniform, "normal": _normal}
 
 
-@rule("c5.law", "C5")
+@rule("c5.law", "C5",
+       "the law's definition, exact moments")
 def c5_law(data, ctx):
     law = ctx.bundle.get("perturbation")
     if not isinstance(law, dict) or law.get("law") not in LAWS:

@@ -96,13 +96,33 @@ def _facts(name, verdict, conclusions) -> list:
     return out
 
 
+def _claims(report) -> list:
+    """A ``bcast proofs --json`` report: every failing claim (and failing sub-check) rests on its certificate."""
+    findings = []
+    for name, verdict in report["claims"].items():
+        if not isinstance(verdict, dict):
+            raise MalformedReport(f"claim {name} is not an object")
+        failing = verdict.get("verdict") == "fails" or any(sub.get("verdict") == "fails"
+                                                            for _, sub in _subchecks(verdict, name))
+        if not failing:
+            continue
+        pruned = {**verdict, "checks": [sub for sub in verdict.get("checks") or [] if sub.get("verdict") == "fails"]}
+        if pruned.get("verdict") != "fails":
+            pruned["verdict"] = "unknown"
+        findings += _check_condition(name, pruned, None, None)
+    return findings
+
+
 def verify(report) -> list:
     """Every decided verdict of ``report`` checked by the kernel: a list of :class:`Finding`.
 
-    Raises :class:`MalformedReport` when ``report`` is not a ``bcast check --json`` object.
+    ``report`` is what ``bcast check --json`` writes, or what ``bcast proofs --json`` writes (whose
+    failing claims rest on certificates).  Raises :class:`MalformedReport` for anything else.
     """
+    if isinstance(report, dict) and isinstance(report.get("claims"), dict):
+        return _claims(report)
     if not isinstance(report, dict) or not isinstance(report.get("conditions"), dict):
-        raise MalformedReport("not a bcast check report (no 'conditions' object)")
+        raise MalformedReport("not a bcast check or bcast proofs report (no 'conditions' or 'claims' object)")
     task = report.get("task") if isinstance(report.get("task"), dict) else {}
     expected_task = task.get("written")
     expected_gains = (report.get("gains") or {}).get("written") if isinstance(report.get("gains"), dict) else None

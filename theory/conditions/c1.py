@@ -21,7 +21,7 @@ from bcast.theory.conditions.common import SEED, fmt, is_polynomial, point_text,
 from bcast.theory.conditions.c1_witness import verified_growth_witness, verified_singular_witness
 from bcast.theory.conditions.hessian_terms import whole_space_bound
 from bcast.theory.conditions.singular import infinity_witness, singular_bases
-from bcast.theory.conditions.certify_c1 import certify_c1
+from bcast.theory.conditions.certify_c1 import certify_c1, prepass_c1
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
 from bcast.theory.verdicts import Verdict, combine
@@ -384,4 +384,5 @@ CONDITION = Condition(
     needs=("task", "box"),
     check=check_c1,
     certify=certify_c1,
+    prepass=prepass_c1,
 )

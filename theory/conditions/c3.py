@@ -41,7 +41,7 @@ from bcast.theory.conditions.exact import compare, definiteness, is_zero, nonsin
 from bcast.theory.conditions.forms import form_sum
 from bcast.theory.conditions.onesided import kink_at
 from bcast.theory.conditions.periodic import c3_periodic
-from bcast.theory.conditions.certify_c3 import certify_c3
+from bcast.theory.conditions.certify_c3 import certify_c3, prepass_c3
 from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.verdicts import Verdict
@@ -486,4 +486,5 @@ CONDITION = Condition(
     needs=("task",),
     check=check_c3,
     certify=certify_c3,
+    prepass=prepass_c3,
 )

@@ -16,10 +16,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from bcast.kernel import Session
+from bcast.kernel import Session, statement
 from bcast.theory.verdicts import Verdict, combine
 
 __all__ = ["session", "reconcile", "written_box", "uncertified"]
+
+
+#: The parts whose statements make a condition's own detail when the kernel decides it (the rest are sub-checks).
+HEADLINE = {"C1": ("hessian_bounded", "twice_differentiable"),
+            "C3": ("asymptotically_stable", "minimiser_global", "minimiser_differentiable")}
 
 
 def written_box(box) -> list | None:
@@ -105,13 +110,16 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
         if verdict.verdict in ("holds", "fails"):
             result = _demote(result, reason)
     elif kernel != verdict.verdict:
+        headline = [c for c in conclusions if c.part in HEADLINE.get(verdict.name, ()) and c.verdict == kernel] or \
+            [c for c in conclusions if c.verdict == kernel]
         shown = {c.name for c in checks}
         extra = tuple(Verdict(c.part, c.verdict, "kernel: " + _rule_of(session, c), _statement(session, c))
                       for c in conclusions if c.part not in shown)
         result = result.with_changes(
             verdict=kernel, checks=checks + extra, witness=None,
-            method="; ".join(dict.fromkeys("kernel: " + p["rule"] for p in session.proofs)),
-            detail="; ".join(dict.fromkeys(p["statement"] for p in session.proofs))
+            method="; ".join(dict.fromkeys("kernel: " + _rule_of(session, c) for c in headline)),
+            detail="; ".join(dict.fromkeys(statement([c], session.ctx.domain_text if verdict.name in ("C1", "C3")
+                                                     else "") for c in headline))
             + (f" (the search had said {verdict.verdict}: {verdict.detail[:200]})" if verdict.verdict != "unknown"
                else ""))
     if combined:
@@ -124,17 +132,19 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
 
 
 def _rule_of(session, conclusion) -> str:
+    """The rule that concluded ``conclusion``, with its title: ``c3.quadratic (quadratic J, ...)``."""
+    from bcast.kernel import RULES
+
     for proof in session.proofs:
         if [conclusion.part, conclusion.verdict] in proof["proves"]:
-            return proof["rule"]
+            title = RULES[proof["rule"]].title
+            return f"{proof['rule']} ({title})" if title else proof["rule"]
     return "?"  # pragma: no cover - every conclusion comes from a proof
 
 
 def _statement(session, conclusion) -> str:
-    for proof in session.proofs:
-        if [conclusion.part, conclusion.verdict] in proof["proves"]:
-            return proof["statement"]
-    return ""  # pragma: no cover
+    """The kernel's wording of one conclusion."""
+    return statement([conclusion], session.ctx.domain_text if session.condition in ("C1", "C3") else "")
 
 
 def uncertified(verdict: Verdict, **_) -> Verdict:

@@ -25,9 +25,12 @@ from bcast.kernel.evaluate import jets
 from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
+__all__ = ["certify_c1", "prepass_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
            "FAILURE_PROPOSERS"]
 
+#: What the certified omega_0 bounds.
+OMEGA_NORM = ("spectral norm, bounded by the largest absolute row sum of the termwise Hessian bounds (exact, "
+              "rounded up to a decimal)")
 #: Leaves a searched bisection tree may have (the kernel re-checks every one).
 MAX_COVER_LEAVES = 256
 #: Depth of a searched bisection.
@@ -128,6 +131,14 @@ def _zeros(task, node, target=0, depth=0):
     except Exception:  # noqa: BLE001 - a subtree sympy cannot build proposes nothing
         return
     if as_sympy.is_polynomial(*symbols):
+        from bcast.theory.conditions.c1_witness import exact_zero_point
+
+        try:
+            point = exact_zero_point(as_sympy - target, symbols, np.asarray(task.x0, float).ravel(), None)
+        except Exception:  # noqa: BLE001 - the search only proposes
+            point = None
+        if point is not None and _point(point):
+            yield _point(point)
         yield from _rational_roots(sympy.expand(as_sympy - target), symbols, _reference(task))
         return
     op = node.op
@@ -304,8 +315,19 @@ TERM_PROPOSERS: list = []
 FAILURE_PROPOSERS: list = []
 
 
-def certify_c1(verdict, task, box):
-    """Kernel proofs for C1 on the written task (see the module docstring)."""
+def prepass_c1(task, box):
+    """The kernel's own proposals for C1, before any search (a decided verdict skips the search)."""
+    from bcast.theory.verdicts import Verdict
+
+    placeholder = Verdict("C1", "unknown", "kernel", "no certificate from the kernel's own proposals")
+    return certify_c1(placeholder, task, box, search=False)
+
+
+def certify_c1(verdict, task, box, search=True):
+    """Kernel proofs for C1 on the written task (see the module docstring).
+
+    ``search=False``: only the kernel's own proposals (no search witness, no sympy growth search).
+    """
     s = session("C1", task=task, box=box)
     if s is None:
         return reconcile(verdict, None)
@@ -332,19 +354,19 @@ def certify_c1(verdict, task, box):
 
     parts = written_singular_parts(tree)
     everything = list(range(m))
-    decided = any(attempt(point, everything) for point in _search_points(verdict))
+    decided = search and any(attempt(point, everything) for point in _search_points(verdict))
     for node, kind in parts:
         if decided:
             break
         used = sorted({names.index(v) for v in node.variables() if v in names})
         decided = any(attempt(point, used) for point in _zero_points(task, node, kind))
     # 3. growth of a polynomial J
-    if not decided and box is None and _polynomial_terms(tree, names):
+    if search and not decided and box is None and _polynomial_terms(tree, names):
         try:
             decided = _growth(s, task, tree)
         except Exception:  # noqa: BLE001 - the search for a direction only proposes
             decided = False
-    for propose in FAILURE_PROPOSERS:
+    for propose in FAILURE_PROPOSERS if search else ():
         if decided:
             break
         decided = bool(propose(s, task, verdict))
@@ -357,5 +379,5 @@ def certify_c1(verdict, task, box):
     fact = next((c.facts.get("omega_0") for c in s.conclusions if c.part == "hessian_bounded"), None)
     if fact is not None and result.verdict == "holds":
         omega = float(Fraction(fact))
-        result = result.with_changes(data={**result.data, "omega_0": omega})
+        result = result.with_changes(data={**result.data, "omega_0": omega, "omega_0_norm": OMEGA_NORM})
     return result

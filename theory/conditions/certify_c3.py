@@ -23,7 +23,7 @@ from bcast.kernel import Rejected
 from bcast.kernel.rules_c3 import quadratic_parts
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c3", "minimum_degree_order", "C3_PROPOSERS"]
+__all__ = ["certify_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS"]
 
 #: Further proposers: ``f(session, task, verdict) -> None`` (they call ``session.prove``).
 C3_PROPOSERS: list = []
@@ -179,8 +179,19 @@ def _forms(s, verdict, names):
     return False
 
 
-def certify_c3(verdict, task):
-    """Kernel proofs for C3 on the written task (see the module docstring)."""
+def prepass_c3(task):
+    """The kernel's own proposals for C3 (invariance, quadratics), before any search."""
+    from bcast.theory.verdicts import Verdict
+
+    placeholder = Verdict("C3", "unknown", "kernel", "no certificate from the kernel's own proposals")
+    return certify_c3(placeholder, task, search=False)
+
+
+def certify_c3(verdict, task, search=True):
+    """Kernel proofs for C3 on the written task (see the module docstring).
+
+    ``search=False``: only the proposals that need no search (invariant directions, quadratics).
+    """
     s = session("C3", task=task)
     if s is None:
         return reconcile(verdict, None)
@@ -190,7 +201,7 @@ def certify_c3(verdict, task):
     except Exception as error:  # noqa: BLE001 - a task the kernel cannot parse decides nothing
         s.rejections.append(((), str(error)))
         return reconcile(verdict, s)
-    if not _invariant(s, task, names) and not _quadratic(s, names) and not _forms(s, verdict, names):
+    if not _invariant(s, task, names) and not _quadratic(s, names) and search and not _forms(s, verdict, names):
         for propose in C3_PROPOSERS:
             if s.verdict is not None:
                 break

@@ -28,10 +28,22 @@ def _searched(name: str, check, arguments) -> Verdict:
     """The search's verdict; a search that breaks down decides nothing (the kernel decides anyway)."""
     try:
         return check(**arguments)
-    except (ArithmeticError, ValueError, TypeError, KeyError, IndexError, AttributeError, RecursionError,
-            NotImplementedError) as error:
+    except Exception as error:  # noqa: BLE001 - the search is untrusted: its breakdown is "unknown", never a crash
         return Verdict(name, "unknown", "search", f"the search stopped ({type(error).__name__}: "
-                       f"{' '.join(str(error).split())[:120]}); only the kernel's own proposals were tried")
+                       f"{' '.join(str(error).split())[:120]}); only the kernel's own proposals were tried",
+                       data={"search_error": type(error).__name__})
+
+
+def _certified(name: str, certify, found: Verdict, arguments) -> Verdict:
+    """The certifier's verdict; a certifier that breaks down leaves nothing decided."""
+    from bcast.theory.conditions.certify import reconcile
+
+    try:
+        return certify(found, **arguments)
+    except Exception as error:  # noqa: BLE001 - proposing is searching: a breakdown decides nothing
+        demoted = reconcile(found or Verdict(name, "unknown", "kernel", "no proposal checked"), None)
+        return demoted.with_changes(data={**demoted.data, "certifier_error": f"{type(error).__name__}: "
+                                          f"{' '.join(str(error).split())[:120]}"})
 
 
 @dataclass(frozen=True)
@@ -53,6 +65,9 @@ class Condition:
         ``certify(verdict, **{need: value}) -> Verdict``: proposes kernel proofs for the search's
         verdict and returns what the kernel established (:func:`.certify.reconcile`); the
         default, :func:`.certify.uncertified`, decides nothing.
+    prepass : callable or None
+        ``prepass(**{need: value}) -> Verdict``: the kernel's own cheap proposals, tried before the
+        (possibly slow) search; a decided prepass verdict is the answer, and the search is skipped.
     """
 
     name: str
@@ -60,6 +75,7 @@ class Condition:
     needs: tuple[str, ...]
     check: Callable[..., Verdict]
     certify: Callable[..., Verdict] | None = None
+    prepass: Callable[..., Verdict] | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "needs", tuple(self.needs))
@@ -79,6 +95,11 @@ class Condition:
         from bcast.theory.conditions.sympy_guard import within_budget
 
         arguments = {need: inputs[need] for need in self.needs}
+        if self.prepass is not None:
+            first = within_budget(self.name, lambda: _certified(self.name, lambda _, **a: self.prepass(**a),
+                                                                None, arguments))
+            if first.verdict in ("holds", "fails"):
+                return first
         found = within_budget(self.name, lambda: _searched(self.name, self.check, arguments))
         certify = self.certify or uncertified
-        return within_budget(self.name, lambda: certify(found, **arguments))
+        return within_budget(self.name, lambda: _certified(self.name, certify, found, arguments))
