@@ -16,9 +16,13 @@ def check_proofs(task, gains, e, perturbation=None, *, runs=PROOF_DEFAULTS["runs
                  iters=PROOF_DEFAULTS["iters"], seed=PROOF_DEFAULTS["seed"]) -> dict:
     """``{claim name: Verdict}`` for every claim of :data:`bcast.proofs_checks.claims.CLAIMS`, in its order.
 
+    Every ``fails`` rests on a kernel certificate (:mod:`bcast.proofs_checks.claim_certificates`).
+
     ``e`` and ``gains`` are taken as resolved (:func:`bcast.proofs` resolves and validates them once);
     ``perturbation`` None is eq. (9)'s Bernoulli.  Bad sizes (iters < 2) or a bad perturbation raise
     :class:`bcast.errors.InputError`.
     """
+    from bcast.proofs_checks.claim_certificates import certify
+
     evidence = ProofEvidence(task, gains, e, perturbation, runs=runs, iters=iters, seed=seed)
-    return {claim.name: claim.check(evidence) for claim in CLAIMS.values()}
+    return {claim.name: certify(claim.check(evidence), evidence) for claim in CLAIMS.values()}

@@ -174,10 +174,16 @@ def test_sizes_read_from_x0_are_reported(capsys):
 
 @pytest.mark.parametrize("text", ["1/x_1_1", "log(x_1_1)", "x_1_1**2 + 1/(x_1_2 - 0)"])
 def test_a_default_x0_where_j_is_not_finite_is_refused(capsys, text):
-    with pytest.raises(bcast.InputError, match=r"J is not finite at the default start x0 = 0.*--x0"):
-        bcast.simulate(text)
-    code, out, err = run(capsys, "simulate", "--task-expr", text, "--iters", "4")
-    assert code == 2 and out == "" and err.count("\n") == 1 and "give a start point" in err
+    refusal = r"J is not finite at the default start x0 = 0.*--x0"
+    for call in (lambda: bcast.simulate(text), lambda: bcast.proofs(text, runs=1, iters=4),
+                 lambda: bcast.check(text, c2="modified"),
+                 lambda: bcast.sweep(text, grid="ap=0.8|0.9", runs=1, iters=4)):
+        with pytest.raises(bcast.InputError, match=refusal):
+            call()
+    for verb in (["simulate", "--iters", "4"], ["check", "--c2-controller", "modified"]):
+        code, out, err = run(capsys, verb[0], "--task-expr", text, *verb[1:])
+        assert code == 2 and out == "" and err.count("\n") == 1 and "give a start point" in err
+    assert bcast.check(text)["C1"].verdict != "holds"  # J alone needs no start: it is checked, not refused
     start = np.ones((1, 2 if "x_1_2" in text else 1))
     assert bcast.task(text, x0=start).x0.tolist() == start.tolist()  # a start where J is finite is taken
 

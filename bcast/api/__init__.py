@@ -32,7 +32,7 @@ import json
 import numpy as np
 
 from bcast.api.reports import ConditionReport, ConditionsNotMet, ProofReport, VerdictReport
-from bcast.api.tasks import as_task, infer_sizes, parse_positions, symbols, task, unknown_task
+from bcast.api.tasks import as_task, infer_sizes, parse_positions, require_finite_start, symbols, task, unknown_task
 from bcast.errors import InputError, refuse_unknown_keywords
 
 __all__ = [
@@ -302,6 +302,7 @@ def _c2_evidence(task, gains, perturbation, c2):
     from bcast.sim.engine import simulate as engine_simulate
 
     keywords = _c2_keywords(c2)
+    require_finite_start(task)
     recorded = keywords["runs"] * (keywords["iters"] + 1) * task.N * task.n
     result = engine_simulate(task, gains=gains, perturbation=perturbation, record_ahat=False,
                              record_positions=recorded <= C2_MAX_RECORDED, **keywords)
@@ -389,6 +390,7 @@ def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="p
                          "x_star=...)")
     _out_files(out, files)
     task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+    require_finite_start(task)
     stars = star_positions(x_star, task.N, task.n)
     if out is not None:
         keywords = _recording_for_out(task, keywords)
@@ -443,6 +445,7 @@ def proofs(task, *, N=None, n=None, x0=None, targets=None, gains=None, e=None, p
                     if "controller" in unknown else "")
     with use_budget(_budget(budget)):
         task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+        require_finite_start(task)
         gains = resolve_gains(task, gains)
         e_keyword = next(kw for kw in CONTROLLERS["modified"].keywords if kw.name == "e")
         e = e_keyword.parse(e_keyword.default(DefaultContext(task, gains)) if e is None else e)
@@ -560,6 +563,7 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
     format = _format(format)
     given = {key: value for key, value in {"runs": runs, "iters": iters, "seed": seed}.items() if value is not None}
     task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+    require_finite_start(task)
     spec = make_sweep(task, grid=grid, gain_sets=gain_sets, fixed=fixed, controller=controller,
                       perturbation=perturbation, threshold=threshold, bound=bound, chunk_runs=chunk_runs,
                       **({} if feedback is None else {"feedback": feedback}), **given, **keywords)
@@ -621,6 +625,7 @@ def design(task, *, N=None, n=None, x0=None, targets=None, threshold=None, run_b
 
     format = _format(format)
     task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+    require_finite_start(task)
     chosen = {"run_budget": run_budget, "iters": iters, "seed": seed, "controller": controller,
               "perturbation": perturbation, "feedback": feedback, "first_step": first_step, "ap": ap, "cp": cp,
               "a_scales": a_scales, "c_scales": c_scales, "min_margin": min_margin, "chunk_runs": chunk_runs}

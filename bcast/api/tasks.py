@@ -12,8 +12,9 @@ spec into a :class:`bcast.theory.tasks.Task`:
 - sizes: ``N`` and ``n`` when given; else the shape of ``x0`` or ``targets``; else, for
   an expression, the smallest sizes covering its symbols, and for a built-in Table 1's
   6 and 2.  What was inferred is recorded (``task.sizes_from``) and reported;
-- an expression task's default x0 is the origin; where J is not finite there, it is
-  refused in one line asking for x0.
+- an expression task's default x0 is the origin; where J is not finite there, whatever starts
+  from x0 (a simulation, the proof checks, C2's evidence) refuses it in one line asking for x0
+  (:func:`require_finite_start`); a check of J alone needs no start.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import numpy as np
 
 from bcast.errors import InputError
 
-__all__ = ["infer_sizes", "parse_positions", "symbols", "task", "unknown_task"]
+__all__ = ["infer_sizes", "parse_positions", "require_finite_start", "symbols", "task", "unknown_task"]
 
 _SYMBOL = re.compile(r"(?<![A-Za-z0-9_])[xp]_([0-9]{1,6})_([0-9]{1,6})(?![A-Za-z0-9_])")
 #: The sum notation of bcast.kernel.syntax: sum/prod over the robots, or an indexed name (x_i, x_i_2, p_j).
@@ -169,7 +170,7 @@ def task(spec, *, N=None, n=None, x0=None, targets=None, **params):
     x0 : array_like (N, n) or str, optional
         Initial positions x(0); text as ``'x11,x12;x21,x22;...'``.  Default: Table 1's for the
         built-ins at N=6, n=2, :func:`bcast.theory.tasks.default_layout` otherwise, the origin for
-        an expression (refused where J is not finite: give x0 then).
+        an expression (a simulation refuses it where J is not finite: give x0 then).
     targets : array_like (N, n) or str, optional
         The target positions p_i, like x0 (an expression may name them as ``p_i``).  Default: the
         built-ins' layout; an expression has none unless given.
@@ -198,7 +199,8 @@ def task(spec, *, N=None, n=None, x0=None, targets=None, **params):
     name = spec.strip()
     if name in FAMILIES:
         N, n, origin = _sizes(N, n, x0, targets, (None, None), None)
-        return make_task(name, N=N, n=n, x0=x0, targets=targets, **params).with_sizes_from(origin)
+        return make_task(name, N=N, n=n, x0=x0, targets=targets, **params).noted(sizes_from=origin,
+                                                                                default_x0=x0 is None)
     if _BARE.fullmatch(name) and not _PARSER_NAME.fullmatch(name):
         raise unknown_task(name, "; or an expression over x_<i>_<d>, e.g. '(x_1_1 - 3)**2 + x_1_2**2'")
     if params:
@@ -225,20 +227,24 @@ def _expression_task(text, N, n, x0, targets):
     if origin is not None and _SYMBOL.search(text) and not _SUMS.search(text):
         origin += f" (the expression names robots up to {named_N}, coordinates up to {named_n})"
     built = task_from_expression(text, N=N, n=n, x0=x0, targets=targets)
-    if x0 is None:
-        _require_finite_at_origin(built)
-    return built.with_sizes_from(origin)
+    return built.noted(sizes_from=origin, default_x0=x0 is None)
 
 
-def _require_finite_at_origin(task) -> None:
-    """InputError asking for x0 when J is not a finite real number at the default x0, the origin.
+def require_finite_start(task) -> None:
+    """InputError asking for x0 when the task starts at its default x0 and J is not finite there.
 
-    J at the origin is evaluated by substituting exact zeros and then a float evaluation:
-    this only refuses a start point the simulation could not leave, it decides no verdict.
+    For what starts at x0 (a simulation, the proof's trajectories, C2's evidence); a check of J
+    alone needs no start.  Only an expression's default start (the origin) can be such a point:
+    the built-in layouts keep robots and targets apart.  J there is evaluated by substituting exact
+    values and then a float evaluation: this only refuses a start the simulation could not leave,
+    it decides no verdict.
     """
+    if not task.default_x0 or task.name != "expression":
+        return
     import sympy
 
-    value = task.expr.xreplace({symbol: sympy.Integer(0) for symbol in task.symbols})
+    value = task.expr.xreplace({symbol: sympy.Rational(repr(float(v)))
+                                for symbol, v in zip(task.symbols, np.asarray(task.x0, dtype=float).ravel())})
     try:
         number = complex(value.evalf(30))
     except (TypeError, ValueError, ArithmeticError):

@@ -34,10 +34,22 @@ def _searched(name: str, check, arguments) -> Verdict:
     """The search's verdict; a search that breaks down decides nothing (the kernel decides anyway)."""
     try:
         return check(**arguments)
-    except (ArithmeticError, ValueError, TypeError, KeyError, IndexError, AttributeError, RecursionError,
-            NotImplementedError) as error:
+    except Exception as error:  # noqa: BLE001 - the search is untrusted: its breakdown is "unknown", never a crash
         return Verdict(name, "unknown", "search", f"the search stopped ({type(error).__name__}: "
-                       f"{' '.join(str(error).split())[:120]}); only the kernel's own proposals were tried")
+                       f"{' '.join(str(error).split())[:120]}); only the kernel's own proposals were tried",
+                       data={"search_error": type(error).__name__})
+
+
+def _certified(name: str, certify, found: Verdict, arguments) -> Verdict:
+    """The certifier's verdict; a certifier that breaks down leaves nothing decided."""
+    from bcast.theory.conditions.certify import reconcile
+
+    try:
+        return certify(found, **arguments)
+    except Exception as error:  # noqa: BLE001 - proposing is searching: a breakdown decides nothing
+        demoted = reconcile(found or Verdict(name, "unknown", "kernel", "no proposal checked"), None)
+        return demoted.with_changes(data={**demoted.data, "certifier_error": f"{type(error).__name__}: "
+                                          f"{' '.join(str(error).split())[:120]}"})
 
 
 @dataclass(frozen=True)
@@ -59,6 +71,9 @@ class Condition:
         ``certify(verdict, **{need: value}) -> Verdict``: proposes kernel proofs for the search's
         verdict and returns what the kernel established (:func:`.certify.reconcile`); the
         default, :func:`.certify.uncertified`, decides nothing.
+    prepass : callable or None
+        ``prepass(**{need: value}) -> Verdict``: the kernel's own cheap proposals, tried before the
+        (possibly slow) search; a decided prepass verdict is the answer, and the search is skipped.
     paper : str
         The condition as the paper states it (Theorem 1's list, in plain text).
     reading : str or None
@@ -77,6 +92,7 @@ class Condition:
     needs: tuple[str, ...]
     check: Callable[..., Verdict]
     certify: Callable[..., Verdict] | None = None
+    prepass: Callable[..., Verdict] | None = None
     paper: str = ""
     reading: str | None = None
     reading_name: str | None = None
@@ -109,13 +125,21 @@ class Condition:
         (:func:`~bcast.theory.conditions.sympy_guard.within_budget`): a check that runs
         out gives ``unknown`` naming the step and the budget, never a hang.  The search's
         verdict then goes through ``certify``: only what the kernel certifies stays decided.
-        Its ``statement`` is :attr:`statement`, whatever the check returned.
+        Its ``statement`` is :attr:`statement`, whatever decided it.
         """
+        return self._decide(inputs).with_changes(statement=self.statement)
+
+    def _decide(self, inputs: Mapping[str, object]) -> Verdict:
+        """The prepass, else the search and its certification (:meth:`run`, before the statement)."""
         from bcast.theory.conditions.certify import uncertified
         from bcast.theory.conditions.sympy_guard import within_budget
 
         arguments = {need: inputs[need] for need in self.needs}
+        if self.prepass is not None:
+            first = within_budget(self.name, lambda: _certified(self.name, lambda _, **a: self.prepass(**a),
+                                                                None, arguments))
+            if first.verdict in ("holds", "fails"):
+                return first
         found = within_budget(self.name, lambda: _searched(self.name, self.check, arguments))
         certify = self.certify or uncertified
-        verdict = within_budget(self.name, lambda: certify(found, **arguments))
-        return verdict.with_changes(statement=self.statement)
+        return within_budget(self.name, lambda: _certified(self.name, certify, found, arguments))

@@ -295,6 +295,8 @@ class Task:
     #: Where N and n came from when they were not given ("x0", "targets", "the symbols of the text"),
     #: so that reports can say what was inferred; None when given or the family's default.
     sizes_from: str | None = None
+    #: True when x0 was not given (the family's default start: the layout, or an expression's origin).
+    default_x0: bool = False
 
     @property
     def name(self) -> str:
@@ -443,13 +445,14 @@ class Task:
             "sizes_from": self.sizes_from,
         }
 
-    def with_sizes_from(self, origin: str | None) -> "Task":
-        """This task with :attr:`sizes_from` set (a copy that keeps the symbols and J already parsed)."""
+    def noted(self, **notes) -> "Task":
+        """This task with the notes :attr:`sizes_from` and :attr:`default_x0` set (a copy that keeps
+        the symbols and J already parsed)."""
         from dataclasses import replace
 
-        if origin == self.sizes_from:
+        if all(getattr(self, key) == value for key, value in notes.items()):
             return self
-        copy = replace(self, sizes_from=origin)
+        copy = replace(self, **notes)
         for cached in ("symbols", "expr"):
             if cached in self.__dict__:
                 copy.__dict__[cached] = self.__dict__[cached]
