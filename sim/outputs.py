@@ -95,10 +95,11 @@ def star_positions(x_star, N: int, n: int) -> np.ndarray | None:
         return None
     verdict = x_star["C3"] if hasattr(x_star, "verdicts") else x_star
     if hasattr(verdict, "verdict") and hasattr(verdict, "data"):
-        if verdict.verdict != "holds" or "x_star" not in verdict.data:
+        proven = verdict_x_star(verdict, N, n) if verdict.verdict == "holds" else None
+        if proven is None:
             raise InputError(f"x_star: C3 is {verdict.verdict}, so there is no proven x* to mark; "
                              "give the positions instead, or none")
-        x_star = verdict.data["x_star"]
+        return proven
     try:
         array = np.asarray(x_star, dtype=float)
     except (TypeError, ValueError):
@@ -106,6 +107,22 @@ def star_positions(x_star, N: int, n: int) -> np.ndarray | None:
     if array.size != N * n or not np.isfinite(array).all():
         raise InputError(f"x_star must be {N * n} finite coordinates ({N} robots of {n}), got shape {array.shape}")
     return array.reshape(N, n)
+
+
+def verdict_x_star(verdict, N: int, n: int) -> np.ndarray | None:
+    """The x* a C3 verdict that holds proved, as (N, n): its ``data["x_star"]``, else the ``x_star`` of
+    its kernel certificate (exact decimals; both robot-major, the order of ``x_<i>_<d>``); None when it
+    carries none."""
+    from fractions import Fraction
+
+    candidates = [verdict.data.get("x_star")]
+    candidates += [(proof.get("data") or {}).get("x_star") for proof in (verdict.certificate or {}).get("proofs", [])]
+    for values in candidates:
+        if isinstance(values, list) and len(values) == N * n:
+            point = np.array([float(Fraction(str(v))) for v in values]).reshape(N, n)
+            if np.isfinite(point).all():
+                return point
+    return None
 
 
 def _figure(size):

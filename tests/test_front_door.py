@@ -76,9 +76,11 @@ def test_a_20_robot_pairwise_task_is_simulated_from_the_cli_and_from_python(caps
 
 def test_targets_of_a_builtin_task_move_its_minimiser():
     targets = [[1, 2], [3, 4], [5, 6]]
+    from bcast.sim.outputs import star_positions
+
     report = bcast.check("consensus", targets=targets)
     assert report.task.N == 3 and report["C3"].verdict == "holds"
-    assert report["C3"].data["x_star"] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    assert star_positions(report, 3, 2).tolist() == targets  # C3's proven x*, from its verdict
     assert "targets" in report.task.sizes_from
 
 
@@ -129,7 +131,9 @@ def test_a_sympy_expression_is_checked_as_its_text():
     from_sympy = bcast.check(J)
     from_text = bcast.check(QUADRATIC)
     assert {k: v.verdict for k, v in from_sympy.items()} == {k: v.verdict for k, v in from_text.items()}
-    assert from_sympy["C3"].data["x_star"] == from_text["C3"].data["x_star"] == [3.0, -1.0, 5.0, -1.0]
+    from bcast.sim.outputs import star_positions
+
+    assert star_positions(from_sympy, 2, 2).tolist() == star_positions(from_text, 2, 2).tolist() == [[3, -1], [5, -1]]
     label = from_sympy.task.label
     assert "x_1_1" in label and "Add" not in label and from_sympy.to_dict()["task"]["written"]["J"] == label
     result = bcast.simulate(J, runs=1, iters=50)

@@ -101,7 +101,7 @@ def test_the_ci_recipe_installs_from_a_built_wheel_in_a_fresh_venv(tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert " passed" in done.stdout and "failed" not in done.stdout
     installed = subprocess.run([str(tmp_path / ".venv" / "bin" / "python"), "-c", "import bcast; print(bcast.__file__)"],
-                               capture_output=True, text=True, env=env)
+                               capture_output=True, text=True, env=env, cwd=tmp_path)
     assert installed.stdout.strip().startswith(str(tmp_path / ".venv")), "bcast must come from the wheel"
 
 

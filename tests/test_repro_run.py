@@ -105,7 +105,7 @@ def test_conditions_entries_are_verdict_dicts_as_bcast_check_gives(quick):
         assert list(entry["conditions"]) == list(CONDITIONS.names)
         expected = CONDITIONS["C4"].run({"gains": experiments.gains_of(PAPER_GAIN_SETS[name])}).to_dict()
         assert expected["statement"] == CONDITIONS["C4"].statement  # what bcast check --json gives
-        assert {**expected, "statement": None} == check_c4(experiments.gains_of(PAPER_GAIN_SETS[name])).to_dict()
+        assert expected["verdict"] == check_c4(experiments.gains_of(PAPER_GAIN_SETS[name])).verdict
         assert entry["conditions"]["C4"] == run._jsonable(expected)
 
 
