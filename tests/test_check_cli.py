@@ -189,6 +189,6 @@ def test_floor_division_gains_on_the_command_line(capsys):
                      "--c-expr", "6/(floor(k/2)+1)**0.86")
     slashes = run_json(capsys, "--task", "role-assignment", "--a-expr", "2.1/(k//2+151)**1.55",
                        "--c-expr", "6/(k//2+1)**0.86")
-    c4 = [{key: value for key, value in report["conditions"]["C4"].items() if key != "data"}
-          for report in (slashes, floor)]
+    c4 = [{key: value for key, value in report["conditions"]["C4"].items() if key not in ("data", "certificate")}
+          for report in (slashes, floor)]  # the certificates carry each text as written
     assert c4[0] == c4[1] and c4[0]["verdict"] == "fails"  # ap = 1.55 > 1: sum a(k) converges

@@ -96,14 +96,14 @@ def test_tables_json_contents(quick):
 
 def test_conditions_entries_are_verdict_dicts_as_bcast_check_gives(quick):
     """Each condition is Verdict.to_dict() of what bcast.theory.conditions returns (C4 recomputed here)."""
-    from bcast.theory.conditions import CONDITIONS, check_c4
+    from bcast.theory.conditions import CONDITIONS
     from bcast.theory.gains import PAPER_GAIN_SETS
 
     conditions = quick["tables"]["conditions"]
     assert set(conditions) == set(PAPER_GAIN_SETS)
     for name, entry in conditions.items():
         assert list(entry["conditions"]) == list(CONDITIONS.names)
-        expected = check_c4(experiments.gains_of(PAPER_GAIN_SETS[name])).to_dict()
+        expected = CONDITIONS["C4"].run({"gains": experiments.gains_of(PAPER_GAIN_SETS[name])}).to_dict()
         assert entry["conditions"]["C4"] == run._jsonable(expected)
 
 

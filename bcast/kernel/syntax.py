@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import re
 from fractions import Fraction
+from functools import lru_cache
 from typing import NamedTuple
 
 from bcast.errors import InputError
@@ -138,10 +139,11 @@ def literal(token: Token) -> Fraction:
 class Node:
     """One node of the written tree (interned: equal subtrees are the same object)."""
 
-    __slots__ = ("op", "args", "value", "pos", "__weakref__")
+    __slots__ = ("op", "args", "value", "pos", "_variables", "__weakref__")
 
     def __init__(self, op, args, value, pos):
         self.op, self.args, self.value, self.pos = op, args, value, pos
+        self._variables = None
 
     def __repr__(self):
         return f"Node({self.op}, {self.value!r}, {len(self.args)} args)"
@@ -162,8 +164,13 @@ class Node:
         return order
 
     def variables(self) -> frozenset:
-        """The names of the variables the subtree mentions."""
-        return frozenset(node.value for node in self.walk() if node.op == "var")
+        """The names of the variables the subtree mentions (computed once per node)."""
+        if self._variables is None:
+            for node in self.walk():
+                if node._variables is None:
+                    node._variables = frozenset([node.value]) if node.op == "var" else \
+                        frozenset().union(*(child._variables for child in node.args))
+        return self._variables
 
 
 class Tree(NamedTuple):
@@ -495,6 +502,19 @@ class _Parser:
 
 
 def parse(text: str, *, variables=(), robots=None, targets=None, functions=None) -> Tree:
+    """The written tree of ``text`` (see :func:`_parse`); the same arguments give the same (immutable) tree."""
+    key_targets = None if targets is None else tuple(tuple(Fraction(v) for v in row) for row in targets)
+    key_functions = None if functions is None else tuple(sorted(set(functions)))
+    return _cached(text, tuple(sorted(frozenset(variables))), None if robots is None else tuple(robots), key_targets,
+                   key_functions)
+
+
+@lru_cache(maxsize=32)
+def _cached(text, variables, robots, targets, functions) -> Tree:
+    return _parse(text, variables=variables, robots=robots, targets=targets, functions=functions)
+
+
+def _parse(text: str, *, variables=(), robots=None, targets=None, functions=None) -> Tree:
     """The written tree of ``text`` (see the module docstring).
 
     Parameters

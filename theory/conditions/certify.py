@@ -116,7 +116,7 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
         extra = tuple(Verdict(c.part, c.verdict, "kernel: " + _rule_of(session, c), _statement(session, c))
                       for c in conclusions if c.part not in shown)
         result = result.with_changes(
-            verdict=kernel, checks=checks + extra, witness=None,
+            verdict=kernel, checks=checks + extra, witness=_witness(session, headline) if kernel == "fails" else None,
             method="; ".join(dict.fromkeys("kernel: " + _rule_of(session, c) for c in headline)),
             detail="; ".join(dict.fromkeys(statement([c], session.ctx.domain_text if verdict.name in ("C1", "C3")
                                                      else "") for c in headline))
@@ -129,6 +129,14 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
         result = result.with_changes(detail=joined.detail)
     bundle = None if session is None else session.bundle()
     return result.with_changes(certificate=bundle)
+
+
+def _witness(session, conclusions) -> dict | None:
+    """A failure's witness: the certified proof's rule and data (the point, the direction, the k ...)."""
+    for proof in session.proofs:
+        if any([c.part, c.verdict] in proof["proves"] for c in conclusions):
+            return {"rule": proof["rule"], "statement": proof["statement"], **proof["data"]}
+    return None
 
 
 def _rule_of(session, conclusion) -> str:

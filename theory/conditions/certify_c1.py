@@ -28,6 +28,8 @@ from bcast.theory.conditions.certify import reconcile, session
 __all__ = ["certify_c1", "prepass_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
            "FAILURE_PROPOSERS"]
 
+#: How C1 is read (as printed).
+READING = "checked as printed: |nabla^2 J(x)| <= omega_0 for all x of the domain"
 #: What the certified omega_0 bounds.
 OMEGA_NORM = ("spectral norm, bounded by the largest absolute row sum of the termwise Hessian bounds (exact, "
               "rounded up to a decimal)")
@@ -376,6 +378,9 @@ def certify_c1(verdict, task, box, search=True):
         if methods is not None:
             s.prove("c1.terms", {"methods": methods}, aim=("twice_differentiable", "hessian_bounded"))
     result = reconcile(verdict, s)
+    from bcast.theory.conditions.boxes import domain_text
+
+    result = result.with_changes(data={"domain": domain_text(box), "reading": READING, **result.data})
     fact = next((c.facts.get("omega_0") for c in s.conclusions if c.part == "hessian_bounded"), None)
     if fact is not None and result.verdict == "holds":
         omega = float(Fraction(fact))

@@ -68,13 +68,14 @@ def _solve(H, g, order):
         if a != b:
             rows[b][a] = rows[b].get(a, fmpq(0)) + v
     rhs = {n: -g.get(n, fmpq(0)) for n in order}
-    eliminated = []
+    eliminated, done = [], set()
     for p in order:
         row = rows[p]
         d = row.get(p, fmpq(0))
         if d == 0:
             return None
-        for i in [i for i in row if i != p and i not in dict(eliminated)]:
+        done.add(p)
+        for i in [i for i in row if i not in done]:
             factor = rows[i].get(p, fmpq(0)) / d
             if factor == 0:
                 continue
@@ -187,6 +188,19 @@ def prepass_c3(task):
     return certify_c3(placeholder, task, search=False)
 
 
+def _level(s, point):
+    """J(x*) as a float from the kernel's own evaluation (information only), or None."""
+    from bcast.kernel.evaluate import at_point
+    from bcast.kernel.reals import precision
+
+    try:
+        with precision():
+            value = at_point(s.ctx.tree.root, {n: fmpq(v.numerator, v.denominator) for n, v in zip(s.ctx.names, point)})
+        return float(Fraction(int(value.p), int(value.q))) if isinstance(value, fmpq) else float(value.mid())
+    except Exception:  # noqa: BLE001 - information only
+        return None
+
+
 def certify_c3(verdict, task, search=True):
     """Kernel proofs for C3 on the written task (see the module docstring).
 
@@ -206,4 +220,12 @@ def certify_c3(verdict, task, search=True):
             if s.verdict is not None:
                 break
             propose(s, task, verdict)
-    return reconcile(verdict, s)
+    result = reconcile(verdict, s)
+    star = next((p["data"]["x_star"] for p in s.proofs if isinstance(p["data"].get("x_star"), list)), None)
+    if result.verdict == "holds" and star is not None:
+        exact = [Fraction(v) for v in star]
+        level = _level(s, exact)
+        result = result.with_changes(data={**result.data, "x_star": [float(v) for v in exact],
+                                           "x_star_exact": [_text(v) for v in exact],
+                                           **({"J_at_x_star": level} if level is not None else {})})
+    return result
