@@ -45,6 +45,16 @@ def _subchecks(verdict, prefix):
         yield from _subchecks(sub, f"{prefix}/{sub.get('name')}")
 
 
+def _same_task(name, task, expected) -> bool:
+    """The same written J, sizes and targets; the same box for C1 (the only condition with a domain)."""
+    if not isinstance(task, dict):
+        return False
+    keys = set(task) | set(expected)
+    if name != "C1":
+        keys.discard("box")
+    return all(task.get(key) == expected.get(key) for key in keys)
+
+
 def _check_condition(name, verdict, expected_task, expected_gains) -> list:
     bundle = verdict.get("certificate")
     decided_subs = [(where, sub) for where, sub in _subchecks(verdict, name) if _decided(sub)]
@@ -60,7 +70,7 @@ def _check_condition(name, verdict, expected_task, expected_gains) -> list:
         if bundle.get("condition") != name or bundle.get("verdict") != wanted:
             raise Rejected(f"the certificate is for {bundle.get('condition')} {bundle.get('verdict')}, "
                            f"not {name} {wanted}")
-        if expected_task is not None and "task" in bundle and bundle["task"] != expected_task:
+        if expected_task is not None and "task" in bundle and not _same_task(name, bundle["task"], expected_task):
             raise Rejected("the certificate is about another task than the report's")
         if expected_gains is not None and "gains" in bundle and bundle["gains"] != expected_gains:
             raise Rejected("the certificate is about other gains than the report's")
