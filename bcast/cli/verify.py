@@ -25,6 +25,27 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
+def _about(source) -> list:
+    """What the certificates are about: the written J (and gains), so a reader sees what was proven."""
+    import json
+    import os
+
+    try:
+        text = source if not os.path.exists(str(source)) else open(source, encoding="utf-8").read()
+        report = json.loads(text)
+    except (OSError, ValueError, TypeError):
+        return []
+    written = (report.get("task") or {}).get("written") if isinstance(report.get("task"), dict) else None
+    lines = []
+    if isinstance(written, dict):
+        lines.append(f"J = {written.get('J')}  (N={written.get('N')}, n={written.get('n')}"
+                     + (", with targets" if written.get("targets") else "") + ")")
+    gains = (report.get("gains") or {}).get("written") if isinstance(report.get("gains"), dict) else None
+    if isinstance(gains, dict):
+        lines.append(f"a(k) = {gains.get('a')},  c(k) = {gains.get('c')}")
+    return lines
+
+
 def run(args) -> int:
     import sys
 
@@ -33,6 +54,8 @@ def run(args) -> int:
 
     source = sys.stdin.read() if args.file == "-" else args.file
     findings = verify(source)
+    for line in _about(source):
+        print(line)
     rejected = [f for f in findings if not f.ok]
     for finding in findings:
         if finding.ok and not args.quiet:
