@@ -63,6 +63,7 @@ PROPOSERS = {
     "eq20": _eq20,
     "ahat_sum_diverges": _sum_ahat,
     "C4prime": _c4prime,
+    "rescaling": _pair_rule("claim.turned-pair"),
 }
 
 

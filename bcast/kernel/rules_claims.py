@@ -22,6 +22,8 @@ The rules, each refuting one printed claim at such a pair (or for every realisat
   second shrinks with delta_0 and omega_0, so |Delta J| > c n D + (c^2/2) n^2 U^2, resp.
   c e / |Delta J| < e (n D + c n^2 U^2 / 2)^-1, refutes them for the least admissible constants
   (and every larger one up to D and U).
+- ``claim.turned-pair`` (``rescaling``: gamma(d) = (ahat/a) d, one scalar): two elements with
+  gamma(d)_ij d_kl != gamma(d)_kl d_ij (decided), so no scalar s has gamma(d) = s d.
 - ``claim.sum-ahat-finite`` (``eq20``, ``ahat_sum_diverges``, ``C4prime``: sum ahat = oo): a, c > 0
   for every k and sum a < oo (:mod:`.rules_c4`'s sign rules and Bertrand shapes); since ahat <= a
   (eq. (13): the saturated ahat = e c / |Delta J| < a), sum ahat <= sum a < oo for every realisation.
@@ -46,6 +48,7 @@ CLAIM_FAILURES = {
     "eq20": ("sum_ahat_diverges",),
     "ahat_sum_diverges": ("sum_ahat_diverges",),
     "C4prime": ("sum_ahat_diverges", "c_paired_positive", "c_to_zero"),
+    "rescaling": ("rescaling",),
 }
 for _claim, _parts in CLAIM_FAILURES.items():
     CONDITIONS[_claim] = {"holds": lambda pairs: False,
@@ -151,6 +154,33 @@ def termwise_pair(data, ctx):
                _b(p.a) * _b(p.abs_delta_J) / _b(p.c), p.e):
         raise Rejected("a |Delta J| / c < e is not shown")
     return [Conclusion("termwise_first_inequality", "fails", {"where": _where(p, "ahat = a < c e / |Delta J|")})]
+
+
+def _gamma(p: Pair, name):
+    d = p.d[name]
+    state = p.saturated(name)
+    if state is None:
+        raise Rejected("an element's saturation is not decided")
+    if not state:
+        return d
+    return p.e if _b(d) > 0 else -p.e
+
+
+@rule("claim.turned-pair", "rescaling",
+      "two elements of d limited by different factors, at exact inputs")
+def turned_pair(data, ctx):
+    p = pair(ctx, data)
+    reference = max(p.names, key=lambda n: abs(_b(p.d[n]).mid()))
+    g_ref, d_ref = _gamma(p, reference), p.d[reference]
+    for name in p.names:
+        ctx.tick()
+        if name == reference:
+            continue
+        lhs, rhs = _b(_gamma(p, name)) * _b(d_ref), _b(g_ref) * _b(p.d[name])
+        if (lhs - rhs) > 0 or (lhs - rhs) < 0:
+            return [Conclusion("rescaling", "fails", {"where": _where(p, f"gamma(d) / d differs between {name} and "
+                                                                        f"{reference}: no one scalar")})]
+    raise Rejected("every element is limited by the same factor at this pair")
 
 
 @rule("claim.unsaturated-pair", "ahat_bounds",
