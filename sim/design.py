@@ -36,7 +36,10 @@ runs at iters + 1, then by the candidate number.
 Final evaluation, on fresh runs shared by all three (``spawn_key=(1, r)``,
 never used by the search, so the winner's figures are not biased by its
 selection): the best set, the task's own gains (the paper's for its tasks) and
-Spall's usual schedule 0.602/0.101 with the calibrated scales.  Budget: the
+Spall's usual schedule 0.602/0.101 with the calibrated scales; the other two are
+each compared with the best set run by run (:mod:`bcast.sim.paired`: who converged
+earlier with the exact sign test, the paired differences' t interval, Fieller's
+interval of the ratio of means), since their runs pair up.  Budget: the
 total number of simulated runs; the final evaluation gets
 :data:`FINAL_SHARE` of it (a third each), the search the rest.
 """
@@ -52,6 +55,8 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
 from bcast.sim import stats
+from bcast.sim.paired import METHODS as PAIRED_METHODS
+from bcast.sim.paired import paired_comparison
 from bcast.sim.sweep import MAX_TOTAL_RUNS, c4_margin, c4_of, failing_checks, make_sweep, run_sweep
 from bcast.sim.sweep_grid import GAIN_KEYS, Axis, decimal_text
 
@@ -376,7 +381,9 @@ class DesignResult(NamedTuple):
                      "c4_margin": float(c4_margin(self.best.gains)), "c4": c4_of(self.best.gains).to_dict()},
             "comparison": compared,
             "methods": {**stats.METHODS, "score": "median convergence time over all runs (never = later than "
-                        "any step), ties by the mean with never = iters + 1", "streams": STREAMS_TEXT},
+                        "any step), ties by the mean with never = iters + 1", "streams": STREAMS_TEXT,
+                        "paired_with_design": {"over": "the final evaluation's runs, run r of the recommended set "
+                                               "with run r of the other (common random numbers)", **PAIRED_METHODS}},
             "budget": self.budget,
             "execution": self.execution,
         })
@@ -467,7 +474,9 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
     used += 3 * final_runs
     comparison = [(cand, figures(result.arrays["convergence_time"][c], result.arrays["divergence_step"][c],
                                  result.arrays["final_cost"][c], iters)) for c, cand in enumerate(compared)]
-    paired = result.arrays["convergence_time"]
+    pairs = paired_with_design(result.arrays["convergence_time"], [cand.name for cand in compared])
+    comparison = [(cand, {**figs, **({"paired_with_design": pairs[cand.name]} if cand.name in pairs else {})})
+                  for cand, figs in comparison]
     settings = {"controller": controller, "options": dict(spec.resolved[0][0]), "perturbation": perturbation,
                 "feedback": {"name": feedback, **dict(spec.feedback_options)}, "iters": iters,
                 "threshold": threshold, "seed": seed, "eta": ETA}
@@ -480,7 +489,7 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
              "candidates": len(kept) + len(excluded),
              "excluded_by_c4": [{"name": c.name, "c4": c4_of(c.gains).verdict} for c in excluded]}
     budget_info = {"run_budget": run_budget, "used": used, "search": used - 3 * final_runs, "final_runs_per_set": final_runs,
-                   "paired": _paired(paired)}
+                   "paired": _paired(pairs)}
     execution = {**chunk_stats, "seconds": round(time.perf_counter() - started, 2),
                  "executor": result.execution["executor"]}
     return DesignResult(task, settings, calibration, space, rungs, best, comparison, budget_info, execution)
@@ -502,14 +511,23 @@ def _count(total: dict, execution: dict) -> None:
         total[key] += execution[key]
 
 
-def _paired(times) -> dict:
-    """On the same final-evaluation runs: how often the design converged strictly earlier than each other set."""
-    t = censored_times(times)
+def paired_with_design(times, names) -> dict:
+    """{name: the recommended set (row 0 of ``times``) against that set, run by run} for the other rows.
+
+    The final evaluation's sets share their runs (common random numbers), so run r of each is a pair
+    (:func:`bcast.sim.paired.paired_comparison`: shares with the sign test, paired differences, Fieller's
+    interval of the ratio of means)."""
+    return {name: paired_comparison(times[0], times[c], labels=(names[0], name))
+            for c, name in enumerate(names) if c > 0}
+
+
+def _paired(pairs) -> dict:
+    """How often the design converged strictly earlier / later than each other set (from the paired shares)."""
     out = {}
-    for c, name in ((1, "task"), (2, "spall")):
-        out[f"design_earlier_than_{name}"] = int((t[0] < t[c]).sum())
-        out[f"design_later_than_{name}"] = int((t[0] > t[c]).sum())
-    out["runs"] = int(t.shape[1])
+    for name, comparison in pairs.items():
+        out[f"design_earlier_than_{name}"] = comparison["shares"]["first_earlier"]["count"]
+        out[f"design_later_than_{name}"] = comparison["shares"]["second_earlier"]["count"]
+        out["runs"] = comparison["runs"]
     return out
 
 

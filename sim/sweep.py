@@ -54,7 +54,8 @@ Limits (one-line InputError naming the limit, before anything runs):
 :data:`~bcast.sim.sweep_grid.MAX_CELLS` cells, :data:`MAX_TOTAL_RUNS` runs,
 :data:`MAX_CORE_HOURS` core-hours by the cost model, :data:`MAX_CHUNKS` chunks.
 Per-cell figures and their intervals: :meth:`SweepResult.cell_summary` and
-:mod:`bcast.sim.stats`.
+:mod:`bcast.sim.stats`; on common streams, cells compared run by run:
+:meth:`SweepResult.paired` (:mod:`bcast.sim.paired`).
 """
 from __future__ import annotations
 
@@ -74,6 +75,8 @@ import numpy as np
 from bcast.errors import InputError
 from bcast.jsonio import to_jsonable
 from bcast.sim import stats
+from bcast.sim.paired import METHODS as PAIRED_METHODS
+from bcast.sim.paired import paired_comparison
 from bcast.sim.config import state_work
 from bcast.sim.sweep_grid import GAIN_KEYS, Axis, build_cells, check_cell_count, decimal_text, parse_fixed, \
     parse_grid, read_gain_sets
@@ -168,8 +171,8 @@ def task_key(task) -> dict:
 #: the chunks are assembled); every other module of bcast.sim and bcast.theory is in the digest,
 #: so a new module counts by default.
 NOT_IN_CODE_DIGEST = (
-    "bcast.sim/bench.py", "bcast.sim/design.py", "bcast.sim/outputs.py", "bcast.sim/reference.py",
-    "bcast.sim/stats.py", "bcast.sim/sweep_figures.py", "bcast.theory/conditions/",
+    "bcast.sim/bench.py", "bcast.sim/design.py", "bcast.sim/outputs.py", "bcast.sim/paired.py",
+    "bcast.sim/reference.py", "bcast.sim/stats.py", "bcast.sim/sweep_figures.py", "bcast.theory/conditions/",
     "bcast.theory/intervals.py", "bcast.theory/verdicts.py",
 )
 
@@ -794,6 +797,26 @@ class SweepResult:
             out["success_fraction"] = out["success"] / runs
         return out
 
+    def paired(self, first: int, second: int) -> dict:
+        """Cells ``first`` and ``second`` compared run by run (:func:`bcast.sim.paired.paired_comparison`).
+
+        Only on common streams (``streams="common"``): there run r of every cell draws the same
+        beta(k), so the runs pair up; with per-cell streams they are independent samples and an
+        InputError says so."""
+        if self.spec.streams != "common":
+            raise InputError("cells of a sweep with per-cell streams draw different random numbers, so their runs "
+                             "are not paired; sweep with streams='common' to compare cells run by run")
+        if self.spec.threshold is None:
+            raise InputError("a paired comparison compares convergence times: the sweep needs a threshold")
+        times = self.arrays["convergence_time"]
+        return paired_comparison(times[first], times[second], labels=(f"cell {first}", f"cell {second}"))
+
+    def paired_with_first(self) -> list[dict] | None:
+        """On common streams with a threshold: every other cell against cell 0, run by run; else None."""
+        if self.spec.streams != "common" or self.spec.threshold is None or len(self.spec.cells) < 2:
+            return None
+        return [{"first": 0, "second": c, **self.paired(0, c)} for c in range(1, len(self.spec.cells))]
+
     def rows(self) -> list[dict]:
         """The table: one dict per cell, in cell order (columns in :meth:`columns`)."""
         spec = self.spec
@@ -824,10 +847,16 @@ class SweepResult:
             entry["c4_failing"] = row["c4_failing"].split() if row["c4_failing"] else []
             entry["coords"] = dict(self.spec.cells[row["cell"]].coords)
             cells.append(entry)
-        return to_jsonable({"sweep": self.spec.describe(), "methods": {**stats.METHODS, "over": (
+        out = {"sweep": self.spec.describe(), "methods": {**stats.METHODS, "over": (
             "convergence times over the converged runs (counts given); final J median over the runs that did "
             "not diverge; C4 from bcast.theory (closed-form p-series rules), c4_margin = 2(ap - cp) - 1 exactly")},
-            "cells": cells, "execution": self.execution})
+            "cells": cells, "execution": self.execution}
+        compared = self.paired_with_first()
+        if compared is not None:  # common random numbers: the cells' runs pair up
+            out["paired"] = compared
+            out["methods"]["paired"] = {"over": "every other cell against cell 0, run r with run r (common random "
+                                                "numbers)", **PAIRED_METHODS}
+        return to_jsonable(out)
 
     def csv_text(self) -> str:
         """The table as CSV: exact decimals for gains and margins, shortest repr for floats, empty for none."""

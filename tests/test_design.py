@@ -115,6 +115,31 @@ def test_the_final_figures_hold_the_median_in_its_interval():
     assert lo <= figures["median_time"] <= hi
 
 
+def test_the_final_sets_are_compared_with_the_design_run_by_run():
+    """The final evaluation's runs pair up (common streams): each other set against the design, from the same
+    arrays as the counts the CLI prints."""
+    from bcast.sim.paired import paired_comparison
+    from bcast.sim.sweep import make_sweep, run_sweep
+
+    result = d.design(SMALL, **QUICK)
+    data = result.to_dict()
+    compared = [cand for cand, _ in result.comparison]
+    final = run_sweep(make_sweep(SMALL, gain_sets=d._gain_axis(compared), runs=result.budget["final_runs_per_set"],
+                                 stream_base=(d.FINAL_STREAM,), streams="common", controller="modified",
+                                 iters=QUICK["iters"], threshold=QUICK["threshold"], seed=0))
+    times = final.arrays["convergence_time"]
+    for c, entry in enumerate(data["comparison"]):
+        if c == 0:
+            assert "paired_with_design" not in entry
+            continue
+        expected = paired_comparison(times[0], times[c], labels=("design", entry["name"]))
+        assert entry["paired_with_design"] == expected
+        shares = entry["paired_with_design"]["shares"]
+        assert data["budget"]["paired"][f"design_earlier_than_{entry['name']}"] == shares["first_earlier"]["count"]
+        assert data["budget"]["paired"][f"design_later_than_{entry['name']}"] == shares["second_earlier"]["count"]
+    assert "sign_test" in data["methods"]["paired_with_design"]
+
+
 def test_budget_too_small_names_the_minimum():
     with pytest.raises(InputError, match=r"give --run-budget \d+ or more"):
         d.design(SMALL, **{**QUICK, "run_budget": 20})
