@@ -110,6 +110,26 @@ def prove_eq13(unit_beta: bool, elementwise: bool = False):
 
 
 @lru_cache(maxsize=None)
+def prove_rescaling(unit_beta: bool):
+    """gamma(d)_ij = (ahat / a) d_ij with eq. (13)'s ahat: one scalar for every element (the rescaling claim).
+
+    The scalar ahat / a = min(1, e c / (a |Delta J|)) depends on a, c, e and D = |Delta J| only,
+    never on (i, j) or sign(beta_ij), so equality in every case means gamma(d) = s d with one
+    s in (0, 1].  With a free b = |beta_ij| (``unit_beta=False``) the cases do not all simplify
+    (the saturation threshold of element ij is c e b / a, not c e / a), and None is returned.
+    """
+    b = _symbols(unit_beta)
+    tau = C * E / A
+
+    def lhs_rhs(sb, sj, D, region):
+        _, _, d = _d(sb, sj, D, b)
+        scale = E * C / (A * D) if region == "D > tau" else sympy.Integer(1)  # ahat / a, eq. (13)
+        return _gamma(d), scale * d
+
+    return _cases(tau, lhs_rhs)
+
+
+@lru_cache(maxsize=None)
 def prove_eq14():
     """|d_ij| > e implies gamma(d)_ij = e sgn(Delta J beta_ij^{-1}), any b > 0 (eq. (14))."""
     tau = C * E * B / A  # |d_ij| > e  <=>  D > c e b / a

@@ -159,7 +159,46 @@ def test_eq15_eq16_fail_for_segmented_uniform(data, task, gains):
     assert abs(abs(r16.witness["rhs_ij"]) - e_small / abs(draft.beta[0, i, j])) <= 1e-9 * e_small
 
 
+@given(data=st.data(), task=proof_tasks(), gains=c4_gains(), e=saturation_levels)
+def test_rescaling_holds_for_bernoulli(data, task, gains, e):
+    """gamma(d) = (ahat / a) d with one scalar per row, recomputed here from d, e and eq. (13)."""
+    sample = data.draw(proof_step_samples(task, gains, e, "bernoulli"))
+    ok = np.isfinite(sample.delta_J) & np.isfinite(sample.d).all(axis=(1, 2))
+    scale = (effective_gain(sample.a, sample.c, e, sample.delta_J) / sample.a)[:, None, None]
+    assert np.all((scale[ok] > 0) & (scale[ok] <= 1))
+    assert np.all(_rel(gamma(sample.d, e)[ok], (scale * sample.d)[ok]) <= PROOF_IDENTITY_RTOL)
+    result = _check("rescaling", task, gains, e, samples=[sample])
+    assert result.verdict == "holds" and len(result.witness["certificate"]["cases"]) == 10
+
+
+@given(data=st.data(), task=proof_tasks(), gains=c4_gains(),
+       perturbation=st.sampled_from(("segmented-uniform", "uniform")))
+def test_rescaling_fails_for_unequal_elements_and_the_witness_reproduces(data, task, gains, perturbation):
+    draft = data.draw(proof_step_samples(task, gains, 1.0, perturbation, max_rows=1))
+    e = _e_between(draft)
+    assume(e is not None)
+    sample = step_sample(task, gains, e, draft.x, draft.beta, draft.k)
+    result = _check("rescaling", task, gains, e, perturbation, samples=[sample])
+    assert result.verdict == "fails" and result.corrected.verdict == "holds"
+    w = result.witness
+    check = w["verification"]
+    assert check["relation"].startswith("gamma(d)_ij d_kl != gamma(d)_kl d_ij")
+    x, beta, k = np.array(w["x(2k)"]), np.array(w["beta(2k)"]), w["k"]
+    a, c, c_even = float(gains.a(k + 1)), float(gains.c(k + 1)), float(gains.c(k))
+    d = a * (float(task.cost(x + c_even * beta) - task.cost(x)) / c) / beta
+    g = np.clip(d, -e, e)
+    i, j = w["robot_i"] - 1, w["coordinate_j"] - 1
+    kk, ll = check["element_kl"]["robot_k"] - 1, check["element_kl"]["coordinate_l"] - 1
+    lhs, rhs = g[i, j] * d[kk, ll], g[kk, ll] * d[i, j]
+    assert abs(lhs - rhs) > PROOF_IDENTITY_RTOL * max(abs(lhs), abs(rhs))  # two elements, two scalars
+    cos = float((d * g).sum() / (np.linalg.norm(d) * np.linalg.norm(g)))
+    assert w["angle_degrees"] == pytest.approx(math.degrees(math.acos(min(1.0, cos))), abs=1e-6)
+    assert 0 < w["angle_degrees"] < 90  # the corrected statement: a turn, never past a right angle
+
+
 def test_symbolic_case_proofs():
+    assert len(symbolic.prove_rescaling(True)["cases"]) == 10
+    assert symbolic.prove_rescaling(False) is None  # the threshold c e |beta_ij| / a differs per element
     assert len(symbolic.prove_eq13(True)["cases"]) == 10
     assert symbolic.prove_eq13(False) is None  # a free |beta_ij| = b: not provable, see the numeric witnesses
     assert symbolic.prove_eq13(False, elementwise=True) is not None

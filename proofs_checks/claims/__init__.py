@@ -45,6 +45,7 @@ from bcast.proofs_checks.claims import (
     eq19,
     eq20,
     instability,
+    rescaling,
     saturation_bound,
 )
 from bcast.proofs_checks.claims.common import Claim
@@ -53,6 +54,7 @@ from bcast.registry import Registry
 #: Every claim, in the order of the proof (the order of ``bcast proofs``' output).
 CLAIMS = Registry("claim", [
     eq13.CLAIM,
+    rescaling.CLAIM,
     eq14.CLAIM,
     eq15.CLAIM,
     eq16.CLAIM,
