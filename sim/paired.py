@@ -105,13 +105,13 @@ def fieller_ratio(first, second, level: float = LEVEL) -> tuple[float, float] | 
     (n - 1 degrees of freedom): the R for which the paired t test of b - R a does not reject.
     Bounded exactly when mean(a) differs from 0 at that level (mean(a)^2 > t^2 var(a) / n).
     """
-    from scipy.stats import t as student
+    from scipy.special import stdtrit  # Student's t quantile, without scipy.stats' import
 
     a, b = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
     n = a.size
     if n < 2:
         return None
-    q = float(student.ppf(0.5 + level / 2, n - 1)) ** 2 / n
+    q = float(stdtrit(n - 1, 0.5 + level / 2)) ** 2 / n
     ma, mb = float(a.mean()), float(b.mean())
     saa, sbb = float(a.var(ddof=1)), float(b.var(ddof=1))
     sab = float(((a - ma) * (b - mb)).sum() / (n - 1))

@@ -75,24 +75,24 @@ def median(values) -> float | None:
 
 def mean_interval(values) -> tuple[float, float] | None:
     """Student t 95% interval for the mean; None for fewer than 2 values."""
-    from scipy.stats import t
+    from scipy.special import stdtrit  # what scipy.stats.t.ppf calls, without scipy.stats' import (~0.8 s)
 
     values = np.asarray(values, dtype=float)
     if values.size < 2:
         return None
-    half = float(t.ppf(1 - _TAIL, values.size - 1)) * float(values.std(ddof=1)) / math.sqrt(values.size)
+    half = float(stdtrit(values.size - 1, 1 - _TAIL)) * float(values.std(ddof=1)) / math.sqrt(values.size)
     centre = float(values.mean())
     return centre - half, centre + half
 
 
 def proportion_interval(successes: int, n: int) -> tuple[float, float] | None:
     """Exact Clopper-Pearson 95% interval for ``successes`` out of ``n``; None for n = 0."""
-    from scipy.stats import beta
+    from scipy.special import betaincinv  # the beta quantile scipy.stats.beta.ppf calls
 
     if n == 0:
         return None
-    lo = 0.0 if successes == 0 else float(beta.ppf(_TAIL, successes, n - successes + 1))
-    hi = 1.0 if successes == n else float(beta.ppf(1 - _TAIL, successes + 1, n - successes))
+    lo = 0.0 if successes == 0 else float(betaincinv(successes, n - successes + 1, _TAIL))
+    hi = 1.0 if successes == n else float(betaincinv(successes + 1, n - successes, 1 - _TAIL))
     return lo, hi
 
 

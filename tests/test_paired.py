@@ -1,4 +1,5 @@
 """bcast.sim.paired: the paired statistics of two settings on common random numbers, against direct computations."""
+import json
 import math
 
 import numpy as np
@@ -8,6 +9,7 @@ from hypothesis import strategies as st
 from scipy import stats as scipy_stats
 
 from bcast.errors import InputError
+from bcast.schemas import validator
 from bcast.sim import paired
 from bcast.sim.sweep import make_sweep, run_sweep
 from bcast.theory.tasks import make_task
@@ -15,14 +17,11 @@ from bcast.theory.tasks import make_task
 times = st.lists(st.tuples(st.integers(-1, 60), st.integers(-1, 60)), min_size=3, max_size=40)
 
 
-def _fieller_by_scan(a, b, level=0.95):
-    """Fieller's set by its definition: the R whose paired t test of b - R a does not reject, on a fine grid."""
+def _kept(a, b, R, level=0.95):
+    """Whether the paired t test of b - R a keeps the null (mean 0) at the level: Fieller's set by definition."""
     t = scipy_stats.t.ppf(0.5 + level / 2, a.size - 1)
-    ratio = b.mean() / a.mean()
-    grid = np.linspace(ratio * 0.5, ratio * 1.5, 200001)
-    diff = b[None, :] - grid[:, None] * a[None, :]
-    keep = np.abs(diff.mean(axis=1)) <= t * diff.std(axis=1, ddof=1) / math.sqrt(a.size)
-    return grid[keep].min(), grid[keep].max(), grid[1] - grid[0]
+    diff = b - R * a
+    return abs(diff.mean()) <= t * diff.std(ddof=1) / math.sqrt(a.size)
 
 
 @given(pairs=times)
@@ -61,10 +60,14 @@ def test_fieller_interval_is_the_set_the_paired_t_test_keeps(pairs):
     a = np.array([p[0] for p in pairs], dtype=float)
     b = a + np.array([p[1] for p in pairs], dtype=float) + 50
     out = paired.paired_comparison(a.astype(int), b.astype(int))
-    lo, hi, step = _fieller_by_scan(a, b)
-    assert out["ratio"]["ci95"] == pytest.approx([lo, hi], abs=2 * step)
-    assert out["improvement"]["ci95"] == pytest.approx([1 - hi, 1 - lo], abs=2 * step)
-    assert out["ratio"]["ci95"][0] <= out["ratio"]["value"] <= out["ratio"]["ci95"][1]
+    assert out["ratio"]["ci95"] is not None  # mean(a) >= 500 is far from 0: the set is bounded
+    lo, hi = out["ratio"]["ci95"]
+    eps = 1e-7 * (hi - lo + abs(out["ratio"]["value"]))
+    assert lo <= out["ratio"]["value"] <= hi
+    if hi - lo > 4 * eps:  # (equal pairs give the single point R: nothing strictly inside)
+        assert _kept(a, b, lo + eps) and _kept(a, b, hi - eps) and _kept(a, b, out["ratio"]["value"])
+    assert not _kept(a, b, lo - eps) and not _kept(a, b, hi + eps)
+    assert out["improvement"]["ci95"] == pytest.approx([1 - hi, 1 - lo])
 
 
 def test_the_pairing_narrows_the_interval_of_correlated_runs():
@@ -121,3 +124,4 @@ def test_a_sweep_pairs_cells_only_on_common_streams():
     assert entry["first"] == 0 and entry["second"] == 1
     assert entry["shares"] == expected["shares"] and entry["sign_test"] == expected["sign_test"]
     assert "sign_test" in data["methods"]["paired"]
+    validator("sweep").validate(json.loads(json.dumps(data)))  # the schema knows the paired entries
