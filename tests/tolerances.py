@@ -75,6 +75,11 @@ ENGINE_VS_REFERENCE_ATOL_SCALE = 1e-12
 # the bound ||gamma||_inf <= e is checked up to a few ulps of the largest |x|.
 GAMMA_FROM_POSITIONS_ULPS = 8.0
 
+# bcast.paper_repro.guesses (batched over runs) vs a literal scalar loop of the same guess: the same
+# operations per element in the same order, but J of the batch and of one state may sum in a
+# different order (see BATCH_VS_SINGLE_RTOL), so the positions agree to a few ulps, not bit for bit.
+GUESS_VS_LITERAL_RTOL = 1e-12
+
 # ---------------------------------------------------------------- proof checks
 
 # bcast.proofs_checks.trace.trace vs bcast.sim.reference: the trace runs the controllers' own step
