@@ -54,9 +54,16 @@ class ReproConfig:
     # cell costs full runs, so fewer per cell: 20 (a fraction's standard error <= 0.11), enough
     # to see whether a cell's most frequent outcome changes; 24 cells, 1.2M run-steps in all.
     variant_runs: int = 20
-    # Table 3 under the same alternatives (modified controller, consensus): the mean's 95% CI
-    # is about +-13 steps at 100 runs (std ~63), enough to place the paper's 945.7.
-    table3_variant_runs: int = 100
+    # Table 3 under alternative readings, parameters and CDRM's c_bar (paper_repro.table3_readings):
+    # the compiled engine makes 1000 consensus runs cheap (tens of ms), so each alternative runs
+    # as many as Table 3 and pairs with every one of its runs.
+    table3_variant_runs: int = 1000
+    # The guesses (paper_repro.guesses: no compiled kernel, a numpy loop of about 0.25 s per 200
+    # runs): fewer runs, paired with Table 3's first ones; a 10-run mean's range needs no more.
+    table3_guess_runs: int = 200
+    # CDRM's c_bar for Table 3: a 1-2-5 series over two decades around c0 = 0.26, fixed before any
+    # of them was run (the paper leaves c_bar open).
+    cdrm_c_bars: tuple = (0.1, 0.2, 0.5, 1.0, 2.0)
     # The K = 4000 alternative: twice the paper's plotted horizon.
     long_horizon: int = 4000
     table3_small_runs: int = TABLE3["runs"]
@@ -83,7 +90,8 @@ class ReproConfig:
         if not quick:
             return cls(seed=seed)
         return cls(seed=seed, quick=True, table2_runs=4, table3_runs=40, sensitivity_runs=4, variant_runs=4,
-                   table3_variant_runs=20, bootstrap_resamples=400, proofs_runs=4, proofs_iters=400)
+                   table3_variant_runs=20, table3_guess_runs=20, bootstrap_resamples=400, proofs_runs=4,
+                   proofs_iters=400)
 
     def seeds(self) -> dict:
         """One recorded seed per experiment; every controller in an experiment
@@ -98,6 +106,7 @@ class ReproConfig:
         out["snapshot_steps"] = list(self.snapshot_steps)
         out["cost_rule_factors"] = list(self.cost_rule_factors)
         out["cost_rule_horizons"] = list(self.cost_rule_horizons)
+        out["cdrm_c_bars"] = list(self.cdrm_c_bars)
         return out
 
 

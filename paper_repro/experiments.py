@@ -349,8 +349,8 @@ class Alternative(NamedTuple):
     ``controllers``: the cells it changes (the others are ours, unchanged);
     ``task``: the role-assignment task it runs; ``options(e, gain values, K)``:
     the controller keywords it sets (``e``, ``limit``, ``c_bar``);
-    ``iters(config)``: its horizon K; ``runs(config)``: runs per cell;
-    ``table3``: whether it also changes Table 3's (consensus) modified cell.
+    ``iters(config)``: its horizon K; ``runs(config)``: runs per cell.  Table 3's
+    alternatives are :mod:`bcast.paper_repro.table3_readings`'.
     """
 
     name: str
@@ -362,7 +362,6 @@ class Alternative(NamedTuple):
     options: Callable = lambda e, values, iters: {}
     task: str = ROLE_TASK
     iters: Callable = lambda config: config.iters_role
-    table3: bool = False
 
 
 def _c_bar_alternative(label: str) -> Alternative:
@@ -389,17 +388,17 @@ ALTERNATIVES = Registry("alternative", [
         "limit='euclidean') in place of eqs. (7)-(8)'s elementwise gamma; the title and abstract speak of "
         "'limiting the norm of the update vector'",
         controllers=("modified",), runs=lambda config: config.variant_runs,
-        options=lambda e, values, iters: {"limit": "euclidean"}, table3=True),
+        options=lambda e, values, iters: {"limit": "euclidean"}),
     Alternative(
         name="e/2", kind="parameter", label="e halved",
         note="the saturation level e halved (0.25 for role assignment, 0.5 for consensus)",
         controllers=("modified",), runs=lambda config: config.variant_runs,
-        options=lambda e, values, iters: {"e": e / 2}, table3=True),
+        options=lambda e, values, iters: {"e": e / 2}),
     Alternative(
         name="2e", kind="parameter", label="e doubled",
         note="the saturation level e doubled (1 for role assignment, 2 for consensus)",
         controllers=("modified",), runs=lambda config: config.variant_runs,
-        options=lambda e, values, iters: {"e": 2 * e}, table3=True),
+        options=lambda e, values, iters: {"e": 2 * e}),
     Alternative(
         name="K=4000", kind="parameter", label="horizon K = 4000",
         note="the runs go on to K = 4000, twice the paper's plotted horizon, and are graded there; Table 3 "
@@ -424,36 +423,15 @@ def _alternative_rows(alt: Alternative, config: ReproConfig, task, seed: int) ->
     return rows
 
 
-def _alternative_table3(alt: Alternative, config: ReproConfig, tasks: dict) -> dict | None:
-    """The modified controller's Table 3 cell under the alternative (consensus, seed of Table 3)."""
-    if not alt.table3:
-        return None
-    task, e = tasks[CONSENSUS_TASK], CONSENSUS["e"]
-    options = alt.options(e, CONSENSUS["gains"], config.iters_table3)
-    seed = config.seeds()["table3"]
-    result = simulate(task, "modified", CONSENSUS["gains"], options.get("e", e), runs=config.table3_variant_runs,
-                      iters=config.iters_table3, seed=seed, threshold=config.threshold, limit=options.get("limit"))
-    t = np.asarray(result.convergence_time).astype(int)
-    times = np.where(t >= 0, t, stats.NOT_CONVERGED)
-    done, _ = stats.split_times(times)
-    summary = stats.summarize(times)
-    summary["ci95"] = stats.mean_ci(done)
-    summary["median_saturation_fraction"] = _median_or_none(result.saturation_fraction)
-    summary["paper_mean_inside_ci95"] = stats.inside(TABLE3["modified"]["mean"], summary["ci95"])
-    return {"runs": config.table3_variant_runs, "iters": config.iters_table3, "seed": seed,
-            "e": result.config.get("e"), "limit": result.config.get("limit"), "modified": summary}
-
-
 def reading_sensitivity(config: ReproConfig, tasks: dict) -> dict:
-    """Table 2 / Fig 7's cells (and Table 3's where it applies) under each of ALTERNATIVES.
+    """Table 2 / Fig 7's cells under each of ALTERNATIVES (Table 3's: :mod:`bcast.paper_repro.table3_readings`).
 
     Each alternative changes one reading or parameter and keeps everything else;
     both criteria are reported.  Role-assignment cells use one recorded seed for
     every cell (common random numbers between the alternatives) and
     ``alt.runs(config)`` runs per cell; they are not paired with ours (Fig 7's
     and Table 2's cells have their own seeds and more runs), which the report
-    says.  The Table 3 cells use Table 3's seed, so their runs are paired with
-    ours.  The cells an alternative does not change are ours (Fig 7's and
+    says.  The cells an alternative does not change are ours (Fig 7's and
     Table 2's), not recomputed.
     """
     from bcast.theory.tasks import make_task
@@ -467,7 +445,6 @@ def reading_sensitivity(config: ReproConfig, tasks: dict) -> dict:
             "task": task.name, "task_reading": task.reading, "controllers": list(alt.controllers),
             "runs": alt.runs(config), "iters": alt.iters(config), "seed": seed,
             "rows": _alternative_rows(alt, config, task, seed),
-            "table3": _alternative_table3(alt, config, tasks),
         })
     return {"seed": seed, "radius": config.radius, "e": TABLE1["e"], "ours_task": ROLE_TASK, "alternatives": out}
 
@@ -493,37 +470,37 @@ def table3_times(config: ReproConfig, tasks: dict, runs: int) -> dict:
 
 
 def table3(config: ReproConfig, tasks: dict) -> dict:
-    """Table 3: (a) 10 runs as in the paper, (b) many runs with 95% intervals.
+    """Table 3: (a) 10 runs as in the paper, (b) many runs with 95% intervals, (c) the controllers
+    compared run by run, (d) the alternatives of :mod:`bcast.paper_repro.table3_readings`.
 
     The 10-run set is simulated separately with the same seed; by the engine's
-    stream contract it equals the first 10 runs of the large set.
+    stream contract it equals the first 10 runs of the large set.  Every controller
+    runs on the same seed, so run r of each draws the same beta(k): the runs are
+    paired (common random numbers), and the comparisons use the pairing
+    (:func:`bcast.sim.paired.paired_comparison`; the bootstrap that resamples the
+    two sets independently is kept beside it, labelled).
     """
+    from bcast.paper_repro import consensus_step, table3_readings
+    from bcast.sim import paired
+
     small, _, _ = table3_times(config, tasks, config.table3_small_runs)
     large, saturation, evidence = table3_times(config, tasks, config.table3_runs)
     rng = np.random.default_rng(config.seeds()["bootstrap"])
     runs10, runs_many = {}, {}
     for controller in CONTROLLERS:
         runs10[controller] = {**stats.summarize(small[controller]), "times": small[controller].tolist()}
-        done, _ = stats.split_times(large[controller])
-        summary = stats.summarize(large[controller])
-        summary["ci95"] = stats.mean_ci(done)
-        summary["median_saturation_fraction"] = saturation[controller]
-        # Runs that reach J <= 5 only after the paper's plotted horizon (censored there).
-        summary["reached_after"] = {str(config.iters_role): int(np.sum(done > config.iters_role))}
-        summary["std_ci95"] = stats.std_ci(done, rng, config.bootstrap_resamples)
-        summary["ten_run_ranges95"] = stats.small_sample_ranges(done, rng, config.bootstrap_resamples,
-                                                                config.table3_small_runs)
-        paper = TABLE3[controller]
-        ranges = summary["ten_run_ranges95"] or {}
-        summary["paper_inside"] = {
-            "mean_ci95": stats.inside(paper["mean"], summary["ci95"]),
-            "std_ci95": stats.inside(paper["std"], summary["std_ci95"]),
-            **{f"ten_run_{key}": stats.inside(paper[key], ranges.get(key)) for key in ("min", "max", "mean", "std")},
-        }
-        runs_many[controller] = summary
+        runs_many[controller] = table3_readings.column_summary(large[controller], rng, config, controller,
+                                                               saturation[controller])
     done_std, _ = stats.split_times(large["standard"])
     done_mod, _ = stats.split_times(large["modified"])
-    improvement = stats.improvement_ci(done_std, done_mod, rng, config.bootstrap_resamples)
+    independent = stats.improvement_ci(done_std, done_mod, rng, config.bootstrap_resamples)
+    pairs = {}
+    for other in ("standard", "cdrm"):
+        entry = paired.paired_comparison(large[other], large["modified"], labels=(other, "modified"))
+        entry["paired_bootstrap"] = paired.paired_bootstrap(large[other], large["modified"], rng,
+                                                            config.bootstrap_resamples)
+        pairs[f"modified_vs_{other}"] = entry
+    headline = pairs["modified_vs_standard"]["improvement"]
     paper_improvement = 1.0 - TABLE3["modified"]["mean"] / TABLE3["standard"]["mean"]
     ten = runs10
     ten_improvement = (1.0 - ten["modified"]["mean"] / ten["standard"]["mean"]
@@ -537,13 +514,24 @@ def table3(config: ReproConfig, tasks: dict) -> dict:
         "threshold": config.threshold,
         "seed": config.seeds()["table3"],
         "c2_evidence": evidence,
+        "paired": {**pairs, "runs10_modified_vs_standard": paired.paired_comparison(
+            small["standard"], small["modified"], labels=("standard", "modified")), "methods": dict(paired.METHODS)},
         "improvement_modified_vs_standard": {
             "paper": paper_improvement,
             "paper_printed": TABLE3["improvement_modified_vs_standard"],
             "runs10": ten_improvement,
-            "runs1000": improvement,
-            "paper_inside_ci95": stats.inside(paper_improvement, (improvement or {}).get("ci95")),
+            "runs1000": None if headline is None or headline["value"] is None else {
+                **headline, "method": "Fieller's interval for the ratio of paired means (run r of each controller "
+                                      "draws the same beta(k))"},
+            "independent_bootstrap": None if independent is None else {
+                **independent, "method": "percentile bootstrap resampling the two controllers' runs independently "
+                                         "(ignores the pairing, so wider)"},
+            "paper_inside_ci95": stats.inside(paper_improvement, (headline or {}).get("ci95")),
         },
+        "readings": table3_readings.readings(config, tasks, large, runs_many),
+        # What the rescaling claim implies for this task and these gains (a proof, or unknown).
+        "shorter_step": consensus_step.check(tasks[CONSENSUS_TASK], gains_of(CONSENSUS["gains"]), CONSENSUS["e"],
+                                             bernoulli()).to_dict(),
     }
 
 

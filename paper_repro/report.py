@@ -6,14 +6,15 @@ words.  ``discrepancies`` collects every place we disagree with the paper.
 """
 from __future__ import annotations
 
+from bcast.paper_repro import report_table3
 from bcast.paper_repro.config import CHOICES
 from bcast.paper_repro.experiments import CRITERIA, ROLE_TASK
 from bcast.paper_repro.paper_numbers import CONSENSUS, CONTROLLERS, FIG7, FIG9, TABLE1, TABLE3
-
+from bcast.paper_repro.text import NAMES, fmt, fmt_interval, fmt_share, gains_text, yes_no  # noqa: F401
+from bcast.paper_repro.text import faster as _faster
+from bcast.paper_repro.text import faster_ci as _faster_ci
+from bcast.paper_repro.text import span as _span
 from bcast.sim.controllers import CONTROLLERS as CONTROLLER_SPECS
-
-#: The controllers' labels, from their specs.
-NAMES = {name: spec.label for name, spec in CONTROLLER_SPECS.items()}
 
 READINGS = (
     ("Table 1 layout", "the extracted Table 1 is garbled: its 24 numbers are read as x(0) = (90,60), (80,80), "
@@ -37,47 +38,6 @@ READINGS = (
      "abstract speak of 'limiting the norm of the update vector', read most naturally as a Euclidean-norm limit "
      "per robot, which the reading-sensitivity section runs as a labelled alternative"),
 )
-
-
-def fmt(value, digits=1):
-    if value is None:
-        return "n/a"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, int):
-        return str(value)
-    if abs(value) >= 1e5 or (value != 0 and abs(value) < 1e-3):
-        return f"{value:.3g}"
-    return f"{value:.{digits}f}"
-
-
-def fmt_share(value):
-    """A fraction of steps as a percentage: 0.983 -> '98.3%'; more digits where one would round a
-    share strictly between 0 and 1 to 0% or 100% (0.9995 -> '99.95%'), then '<0.001%' / '>99.999%'."""
-    if value is None:
-        return "n/a"
-    for digits in (1, 2, 3):
-        text = f"{100 * value:.{digits}f}"
-        if not (0 < value < 1) or 0 < float(text) < 100:
-            return f"{text}%"
-    return "<0.001%" if value < 0.5 else ">99.999%"
-
-
-def fmt_interval(interval, digits=1):
-    if interval is None:
-        return "n/a"
-    return f"[{fmt(interval[0], digits)}, {fmt(interval[1], digits)}]"
-
-
-def yes_no(flag):
-    return {True: "inside", False: "**outside**", None: "n/a"}[flag]
-
-
-def gains_text(values: dict) -> str:
-    return ", ".join(f"{key}={values[key]:g}" for key in ("a0", "av", "ap", "c0", "cp"))
-
-
-# ---------------------------------------------------------------- sections
 
 
 def setup_section(config, seeds) -> list[str]:
@@ -344,7 +304,57 @@ def table2_section(results, config) -> list[str]:
     note = _role_note(rows)
     if note:
         lines += [note, ""]
+    converge = _converge_note(results)
+    if converge:
+        lines += [converge, ""]
     return lines
+
+
+def _modified_cells_at_paper_e(results) -> list:
+    """(gain-set name, modified cell) of every many-run cell at Table 1's e and our readings: Fig 7's and Table 2's."""
+    role = (results.get("figure_data") or {}).get("role")
+    cells = [("table1", role["controllers"]["modified"]["many_runs"])] if role else []
+    return cells + [(row["gain_set"], row["cells"]["modified"]) for row in results["table2"]]
+
+
+def _converge_note(results) -> str | None:
+    """What the modified controller's 'converge' in Table 2 rests on, from the numbers and the verdicts."""
+    from bcast.sim.stats import proportion_interval
+
+    cells = _modified_cells_at_paper_e(results)
+    if not cells:
+        return None
+    ratios = [cell["median_final_cost_ratio"] for _, cell in cells]
+    assigned = [cell["role_assignment"]["fractions"]["converge"] for _, cell in cells]
+    saturation = [cell["median_saturation_fraction"] for _, cell in cells]
+    runs = sum(cell["runs"] for _, cell in cells)
+    collisions = sum(round(cell["fraction_diverged_robots_coincide"] * cell["runs"]) for _, cell in cells)
+    lo_hi = proportion_interval(collisions, runs)
+    failing = []
+    for name, _ in cells:
+        c4 = ((results.get("conditions") or {}).get(name) or {}).get("conditions", {}).get("C4") or {}
+        subs = [sub for sub in c4.get("checks", []) if sub["verdict"] == "fails"]
+        if subs:
+            why = "; ".join(f"{sub['name']}: {sub['detail']}" for sub in subs)
+            failing.append(f"{name} ({why})")
+    c1 = {((results.get("conditions") or {}).get(name) or {}).get("conditions", {}).get("C1", {}).get("verdict")
+          for name, _ in cells}
+    theory = ""
+    if failing:
+        c1_text = ", and C1 for every role-assignment gain set" if c1 == {"fails"} else ""
+        theory = f" C4 fails for {', '.join(failing)}{c1_text}; so Theorem 1 promises nothing here."
+    return (
+        "**What 'converge' rests on.** Table 2 grades the cost curve, as the paper does, and the modified "
+        "controller's 'converge' rests on J levelling off: its bounded runs end at a median J(x(K)) of "
+        f"{_span(ratios, 2)} x J(p) (J with every robot on its own target), not on x(k) -> x*: only "
+        f"{_span(assigned, 2)} of the runs end in a role assignment." + theory + " The robots keep moving: the limit "
+        f"is active in {_span(saturation, write=fmt_share)} of the deterministic steps (median over the bounded "
+        "runs), and a limited step moves every coordinate by exactly e (claim 'rescaling': with beta_ij = +-1 all "
+        "|d_ij| are equal, so all are clipped) whatever a(k) is; a summable a(k) would bound the total length of "
+        "unlimited steps, not of these. Collisions (two robots on exactly one point, J infinite through the overlap "
+        f"term, the run ends 'diverged') at the paper's e = {TABLE1['e']}: {collisions} in {runs} modified runs "
+        f"(Fig 7's and Table 2's; exact 95% interval of the rate {fmt_share(lo_hi[0])}-{fmt_share(lo_hi[1])}); the "
+        "reading sensitivity shows them at other e.")
 
 
 def _sensitivity_cells(rows, role):
@@ -545,7 +555,24 @@ def reading_sensitivity_section(results, config) -> list[str]:
                     f"| {fmt_share(cell['median_saturation_fraction'])} | {fmt(cell['median_divergence_step'], 0)} "
                     f"| {fmt(cell['fraction_diverged_robots_coincide'], 2)} |")
     collisions = _collision_note(sens)
-    lines += ([""] + [collisions] if collisions else []) + [""] + _table3_alternatives(sens, results, config) + [""]
+    lines += ([""] + [collisions] if collisions else []) + [""] + _longer_horizon_note(sens, results, config)
+    return lines
+
+
+def _longer_horizon_note(sens, results, config) -> list[str]:
+    """An alternative that only lengthens K: Table 3 has its own K, so say what K does there."""
+    t3 = results["table3"]
+    mine = t3["runs1000"]
+    lines = []
+    for alt in sens["alternatives"]:
+        if alt["iters"] == config.iters_role:
+            continue
+        plotted = str(config.iters_role)
+        late = ", ".join(f"{NAMES[c]} {mine[c]['reached_after'][plotted]}" for c in CONTROLLERS)
+        lines += [f"{alt['label']}: Table 3 already runs to K = {t3['iters']}. Runs that reached J <= "
+                  f"{t3['threshold']:g} only after k = {plotted} (they would count as not converged at the paper's "
+                  f"plotted horizon), of {mine['modified']['runs']} per controller: {late}. Table 3 under other "
+                  "readings, parameters and guesses: its section (e).", ""]
     return lines
 
 
@@ -580,113 +607,6 @@ def _collision_note(sens) -> str | None:
             "with beta_ij = +-1 every element of d has the same size and a limited pair of steps moves each "
             "coordinate by +-e; robots that start on integer positions (Table 1) then stay on a lattice of spacing e, "
             "where two of them can land on the same point.")
-
-
-def _table3_alternatives(sens, results, config) -> list[str]:
-    t3 = results["table3"]
-    mine = t3["runs1000"]
-    with_t3 = [alt for alt in sens["alternatives"] if alt["table3"]]
-    lines = [
-        f"Table 3 (consensus, first k with J <= {t3['threshold']:g}) under the alternatives that change the "
-        f"modified controller; ours: mean {fmt(mine['modified']['mean'])} over {mine['modified']['runs']} runs "
-        f"(Standard {fmt(mine['standard']['mean'])}, CDRM {fmt(mine['cdrm']['mean'])}); paper: Modified "
-        f"{TABLE3['modified']['mean']}, Standard {TABLE3['standard']['mean']}.",
-        "",
-        "| alternative | e, limit | runs | not converged | mean [95% CI] | paper's 945.7 in CI | std | min | max "
-        "| limited steps, % (median over runs) | vs our Standard mean |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for alt in with_t3:
-        s = alt["table3"]["modified"]
-        versus = (1.0 - s["mean"] / mine["standard"]["mean"]
-                  if s["mean"] is not None and mine["standard"]["mean"] else None)
-        lines.append(
-            f"| {alt['label']} | e = {fmt(alt['table3']['e'], 2)}, {alt['table3']['limit']} | {s['runs']} "
-            f"| {s['not_converged']} | {fmt(s['mean'])} {fmt_interval(s['ci95'])} "
-            f"| {yes_no(s['paper_mean_inside_ci95'])} | {fmt(s['std'])} | {fmt(s['min'])} | {fmt(s['max'])} "
-            f"| {fmt_share(s['median_saturation_fraction'])} | {_faster(versus)} |")
-    # An alternative that only changes K: Table 3 has its own K, so say what K does there.
-    longer = [alt for alt in sens["alternatives"] if not alt["table3"] and alt["iters"] != config.iters_role]
-    for alt in longer:
-        plotted = str(config.iters_role)
-        late = ", ".join(f"{NAMES[c]} {mine[c]['reached_after'][plotted]}" for c in CONTROLLERS)
-        lines += ["", f"{alt['label']}: Table 3 already runs to K = {t3['iters']}. Runs that reached J <= "
-                  f"{t3['threshold']:g} only after k = {plotted} (they would count as not converged at the paper's "
-                  f"plotted horizon), of {mine['modified']['runs']} per controller: {late}."]
-    return lines
-
-
-STAT_KEYS = ("min", "max", "mean", "std")
-
-
-def table3_section(t3) -> list[str]:
-    paper = t3["paper"]
-    lines = [
-        "## Table 3: convergence time on consensus (first k with J(x(k)) <= 5)",
-        "",
-        f"K = {t3['iters']}; a run that has not reached J <= {t3['threshold']:g} by then is counted as not "
-        "converged and listed; the statistics are over the converged runs; std is the sample std (ddof = 1).",
-        "",
-        f"### (a) {t3['runs10']['standard']['runs']} runs, as in the paper (seed {t3['seed']})",
-        "",
-        "| controller | not converged | min (paper) | max (paper) | mean (paper) | std (paper) |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ]
-    for c in CONTROLLERS:
-        ours = t3["runs10"][c]
-        cells = " | ".join(f"{fmt(ours[key])} ({fmt(paper[c][key])})" for key in STAT_KEYS)
-        lines.append(f"| {NAMES[c]} | {ours['not_converged']} | {cells} |")
-    runs = t3["runs_large"]
-    lines += [
-        "",
-        f"### (b) {runs} runs with 95% intervals",
-        "",
-        "Two questions, two intervals. *CI* = 95% confidence interval of our population value (Student t for the "
-        "mean, bootstrap percentile for the std): is the paper's number our population value? *10-run range* = "
-        "central 95% of what a 10-run experiment like the paper's gives under our simulation (bootstrap of 10 "
-        "runs from ours): could the paper's 10-run number come from our distribution?",
-        "",
-        "| controller | not converged | mean [CI] | paper mean: in CI / in 10-run range | std [CI] "
-        "| paper std: in CI / in 10-run range | 10-run min range (paper) | 10-run max range (paper) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for c in CONTROLLERS:
-        s = t3["runs1000"][c]
-        inside = s["paper_inside"]
-        ranges = s["ten_run_ranges95"] or {}
-        lines.append(
-            f"| {NAMES[c]} | {s['not_converged']} of {s['runs']} | {fmt(s['mean'])} {fmt_interval(s['ci95'])} "
-            f"| {yes_no(inside['mean_ci95'])} / {yes_no(inside['ten_run_mean'])} "
-            f"| {fmt(s['std'])} {fmt_interval(s['std_ci95'])} "
-            f"| {yes_no(inside['std_ci95'])} / {yes_no(inside['ten_run_std'])} "
-            f"| {fmt_interval(ranges.get('min'), 0)} ({paper[c]['min']}): {yes_no(inside['ten_run_min'])} "
-            f"| {fmt_interval(ranges.get('max'), 0)} ({paper[c]['max']}): {yes_no(inside['ten_run_max'])} |"
-        )
-    imp = t3["improvement_modified_vs_standard"]
-    large = imp["runs1000"] or {}
-    lines += [
-        "",
-        f"**The 32% claim.** Paper: 1 - {TABLE3['modified']['mean']}/{TABLE3['standard']['mean']} = "
-        f"{100 * imp['paper']:.1f}%, i.e. modified {_faster(imp['paper'])} than standard (mean convergence time). "
-        f"Ours: modified {_faster(imp['runs10'])} over the 10 runs, {_faster(large.get('value'))} over {runs} runs "
-        f"(95% bootstrap CI of 1 - mean ratio: {_faster_ci(large.get('ci95'))}); the paper's value is "
-        f"{yes_no(imp['paper_inside_ci95'])} our CI.",
-        "",
-    ]
-    return lines
-
-
-def _faster(value):
-    if value is None:
-        return "n/a"
-    return f"{100 * value:.1f}% faster" if value >= 0 else f"{-100 * value:.1f}% slower"
-
-
-def _faster_ci(interval):
-    """A CI of 1 - mean ratio in the words of :func:`_faster`: 'from 16.3% slower to 8.6% slower'."""
-    if not interval or interval[0] is None or interval[1] is None:
-        return "n/a"
-    return f"from {_faster(interval[0])} to {_faster(interval[1])}"
 
 
 def conditions_section(cond) -> list[str]:
@@ -830,61 +750,8 @@ def discrepancies(results) -> list[str]:
             f"diverge {fmt(row['cells'][c]['cost_curve']['fractions']['diverge'], 2)}" for row in rows)
         items.append(f"Table 2, {NAMES[c]}, {len(rows)} of {len(results['table2'])} rows, graded by the cost curve: "
                      f"paper {paper}, ours {ours} ({rows[0]['runs']} runs each; {cells}). {_table2_reason(rows, c)}")
-    t3 = results["table3"]
-    for c in CONTROLLERS:
-        s = t3["runs1000"][c]
-        inside = s["paper_inside"]
-        outside_range = [key for key in STAT_KEYS if inside[f"ten_run_{key}"] is False]
-        outside_ci = [key for key, flag in (("mean", inside["mean_ci95"]), ("std", inside["std_ci95"])) if flag is False]
-        if outside_range:
-            values = ", ".join(f"{key} {t3['paper'][c][key]}" for key in outside_range)
-            items.append(
-                f"Table 3, {NAMES[c]}: the paper's {values} lie outside the central 95% of what a 10-run "
-                f"experiment gives under our simulation (ours over {s['runs']} runs: mean {fmt(s['mean'])}, std "
-                f"{fmt(s['std'])}, min {fmt(s['min'])}, max {fmt(s['max'])}). {_table3_reason(c, t3)}")
-        elif outside_ci:
-            items.append(
-                f"Table 3, {NAMES[c]}: the paper's {' and '.join(outside_ci)} lie outside our 95% CI of the "
-                f"population value, but all four of its 10-run statistics lie inside the ranges a 10-run "
-                "experiment gives under our simulation, so this difference is within the paper's sampling noise.")
-        if s["not_converged"]:
-            items.append(f"Table 3, {NAMES[c]}: {s['not_converged']} of {s['runs']} runs never reached J <= 5 "
-                         f"within K = {t3['iters']}; the paper reports none.")
-    imp = t3["improvement_modified_vs_standard"]
-    if imp["paper_inside_ci95"] is False:
-        large = imp["runs1000"]
-        items.append(
-            f"The paper's 32% improvement of modified over standard (1 - 945.7/1390.7) is not reproduced: ours is "
-            f"{_faster(large['value'])} (95% CI of 1 - mean ratio: {_faster_ci(large['ci95'])}). The paper attributes its gain to the limit e; in our runs the limit is "
-            f"active in {fmt_share(t3['runs1000']['modified'].get('median_saturation_fraction'))} of the "
-            "modified controller's deterministic steps (median over runs; by definition the long ones, |d| > e); clipping them "
-            "can only shorten those steps, and the modified runs are the slower ones. The paper's 32% rests on its "
-            "slow, widely spread standard runs (std 357.5)." + _alternatives_vs_standard(results))
+    items += report_table3.discrepancies(results)
     return items
-
-
-def _alternatives_vs_standard(results) -> str:
-    """What the Table 3 alternatives (reading sensitivity) give for modified vs our standard."""
-    standard = results["table3"]["runs1000"]["standard"]["mean"]
-    alts = [alt for alt in (results.get("reading_sensitivity") or {}).get("alternatives", []) if alt["table3"]]
-    if not alts or standard is None:
-        return ""
-    parts = [f"{alt['label']} {_faster(1 - alt['table3']['modified']['mean'] / standard)}" for alt in alts
-             if alt["table3"]["modified"]["mean"] is not None]
-    return " Under the reading-sensitivity alternatives, modified vs our standard: " + "; ".join(parts) + "."
-
-
-def _table3_reason(controller, t3) -> str:
-    if controller == "standard":
-        return ("Likely reason: the paper's standard runs are slower and spread much more (std 357.5 vs ours) "
-                "while its minimum matches ours; the text does not print anything that makes the standard "
-                "controller differ from eq. (4) with the consensus gains, so the cause cannot be identified "
-                "(a different implementation, gains, or random numbers).")
-    if controller == "cdrm":
-        return ("Likely reason: CDRM is not defined in the paper; our reading (constant c_bar = c0 = 0.26) may "
-                "differ from the paper's ref. 12 implementation.")
-    return ("Likely reason: details the paper does not print (its random numbers, whether convergence also "
-            "requires J to stay below 5).")
 
 
 def _table2_reason(rows, controller) -> str:
@@ -904,16 +771,6 @@ def _table2_reason(rows, controller) -> str:
     if paper == "converge" and ours == "diverge":
         return "Likely reason: unknown; the saturation bounds each step, so this points at the gains or the reading."
     return "See the fractions: the outcome depends on the random draws."
-
-
-def _span(values, digits=2, write=None):
-    """'lo-hi' of the values (one value when they are equal), each by ``write`` (default fmt(v, digits))."""
-    write = write or (lambda v: fmt(v, digits))
-    values = [v for v in values if v is not None]
-    if not values:
-        return "n/a"
-    lo, hi = min(values), max(values)
-    return write(lo) if lo == hi else f"{write(lo)}-{write(hi)}"
 
 
 def render(results, config, figure_files) -> str:
@@ -937,7 +794,7 @@ def render(results, config, figure_files) -> str:
     lines += table2_section(results, config)
     if "reading_sensitivity" in results:
         lines += reading_sensitivity_section(results, config)
-    lines += table3_section(results["table3"])
+    lines += report_table3.table3_section(results)
     lines += conditions_section(results["conditions"])
     lines += proofs_section(results["proofs"])
     lines += ["## Discrepancies with the paper", ""]
@@ -959,5 +816,8 @@ def _summary(results) -> list[str]:
         f"- Table 3 mean convergence times over {results['table3']['runs_large']} runs, in steps (first k with "
         f"J <= {results['table3']['threshold']:g}): {means}.",
         f"- Modified vs standard mean convergence time on consensus: {_faster((imp['runs1000'] or {}).get('value'))} "
-        f"(paper: {_faster(imp['paper'])}).",
+        f"(paper: {_faster(imp['paper'])}); Fieller's 95% interval for paired means "
+        f"{_faster_ci((imp['runs1000'] or {}).get('ci95'))}; "
+        f"{report_table3.shares_text(results['table3']['paired']['modified_vs_standard'])}.",
+        *report_table3.summary_lines(results),
     ]

@@ -345,10 +345,7 @@ def test_each_alternative_ran_what_it_says(quick):
         assert alt["controllers"] == ["modified"]
         for row in alt["rows"]:
             assert (row["cells"]["modified"]["ran"]["e"], row["cells"]["modified"]["ran"]["limit"]) == (e, limit)
-        consensus_e = {"limit=euclidean": 1.0, "e/2": 0.5, "2e": 2.0}[name]
-        assert (alt["table3"]["e"], alt["table3"]["limit"]) == (consensus_e, limit)
-        assert alt["table3"]["seed"] == quick["tables"]["table3"]["seed"]
-    assert alts["K=4000"]["iters"] == 4000 and alts["K=4000"]["table3"] is None
+    assert alts["K=4000"]["iters"] == 4000
     for row in alts["K=4000"]["rows"]:
         assert set(row["cells"]["modified"]["cost_curve"]["converge_by_horizon"]) == {"500", "1000", "2000", "4000"}
     # Our Table 2 still runs our reading.
@@ -405,7 +402,117 @@ def test_report_names_no_project_history(quick):
 
 def test_run_counts_are_the_configs_and_named_in_the_report(quick):
     config = ReproConfig.make(quick=True, seed=0)
-    for alt in quick["tables"]["reading_sensitivity"]["alternatives"]:
-        if alt["table3"]:
-            assert alt["table3"]["runs"] == alt["table3"]["modified"]["runs"] == config.table3_variant_runs
+    for alt in quick["tables"]["table3"]["readings"]["alternatives"]:
+        expected = config.table3_guess_runs if alt["kind"] == "guess" else config.table3_variant_runs
+        assert alt["runs"] == alt["column"]["runs"] == expected
     assert f"{config.variant_runs} for the parameter alternatives" in quick["report"]
+
+
+def test_each_table3_alternative_ran_what_it_says(quick):
+    """Table 3's alternatives: the recorded config names the e, limit and c_bar each ran, on Table 3's seed."""
+    t3 = quick["tables"]["table3"]
+    alts = {alt["name"]: alt for alt in t3["readings"]["alternatives"]}
+    expected = {"limit=euclidean": ("modified", 1.0, "euclidean", None), "e/2": ("modified", 0.5, "elementwise", None),
+                "2e": ("modified", 2.0, "elementwise", None),
+                "standard-no-undo": ("standard", None, None, None),
+                "modified-no-undo": ("modified", 1.0, "elementwise", None),
+                **{f"cdrm-c_bar={v:g}": ("cdrm", None, None, v)
+                   for v in ReproConfig.make(quick=True).cdrm_c_bars if v != 0.26}}
+    assert set(alts) == set(expected)
+    for name, (controller, e, limit, c_bar) in expected.items():
+        alt = alts[name]
+        assert alt["controller"] == controller and alt["seed"] == t3["seed"]
+        assert (alt["ran"]["e"], alt["ran"]["limit"], alt["ran"]["c_bar"]) == (e, limit, c_bar)
+        assert ("guesses" in alt["ran"]["engine"]) == (alt["kind"] == "guess")
+
+
+# ---------------------------------------------------------------- Table 3 run by run, and its readings
+
+
+def test_table3_paired_statistics_match_a_direct_computation_on_the_same_runs(quick):
+    """tables.json's paired statistics against scipy and a direct count on Table 3's runs (simulated again: the
+    same seed gives the same runs), and the report prints them."""
+    from scipy import stats as scipy_stats
+
+    from bcast.paper_repro.text import fmt_percent_interval
+
+    config = ReproConfig.make(quick=True, seed=0)
+    times, _, _ = experiments.table3_times(config, experiments.make_tasks(), config.table3_runs)
+    t3 = quick["tables"]["table3"]
+    for other in ("standard", "cdrm"):
+        entry = t3["paired"][f"modified_vs_{other}"]
+        a, b = times[other], times["modified"]
+        assert (a >= 0).all() and (b >= 0).all()  # consensus: every run converges (see above)
+        assert entry["shares"]["first_earlier"]["count"] == int((a < b).sum())
+        assert entry["shares"]["second_earlier"]["count"] == int((b < a).sum())
+        assert entry["shares"]["ties"]["count"] == int((a == b).sum())
+        untied = int((a != b).sum())
+        assert entry["sign_test"]["p_value"] == pytest.approx(
+            scipy_stats.binomtest(int((a < b).sum()), untied).pvalue, rel=1e-9)
+        diff = (b - a).astype(float)
+        half = scipy_stats.t.ppf(0.975, diff.size - 1) * diff.std(ddof=1) / np.sqrt(diff.size)
+        assert entry["difference"]["mean"] == pytest.approx(diff.mean())
+        assert entry["difference"]["ci95"] == pytest.approx([diff.mean() - half, diff.mean() + half])
+        assert entry["difference"]["t_test"]["t"] == pytest.approx(scipy_stats.ttest_rel(b, a).statistic)
+        assert entry["correlation"] == pytest.approx(np.corrcoef(a, b)[0, 1])
+        # Fieller by its definition: the R whose paired t test of b - R a keeps the null.
+        ratio = b.mean() / a.mean()
+        grid = np.linspace(0.8 * ratio, 1.2 * ratio, 400001)
+        resid = b[None, :] - grid[:, None] * a[None, :]
+        t = scipy_stats.t.ppf(0.975, a.size - 1)
+        keep = grid[np.abs(resid.mean(axis=1)) <= t * resid.std(axis=1, ddof=1) / np.sqrt(a.size)]
+        step = grid[1] - grid[0]
+        assert entry["ratio"]["ci95"] == pytest.approx([keep.min(), keep.max()], abs=2 * step)
+        assert entry["improvement"]["value"] == pytest.approx(1 - ratio)
+        boot = entry["paired_bootstrap"]["ci95"]
+        assert boot[0] <= entry["improvement"]["value"] <= boot[1]
+    imp = t3["improvement_modified_vs_standard"]
+    assert imp["runs1000"]["ci95"] == t3["paired"]["modified_vs_standard"]["improvement"]["ci95"]
+    width = imp["runs1000"]["ci95"][1] - imp["runs1000"]["ci95"][0]
+    independent = imp["independent_bootstrap"]["ci95"]
+    assert width < independent[1] - independent[0]  # the pairing narrows it
+    assert "Fieller" in imp["runs1000"]["method"] and "ignores the pairing" in imp["independent_bootstrap"]["method"]
+    text = quick["report"]
+    assert fmt_percent_interval(t3["paired"]["modified_vs_standard"]["improvement"]["ci95"]) in text
+    pair = t3["paired"]["modified_vs_standard"]
+    assert (f"Modified reached J <= 5 later than Standard in {pair['shares']['first_earlier']['count']} of "
+            f"{pair['runs']} pairs") in text
+    for label in ("Fieller's 95% interval", "paired bootstrap", "independent bootstrap", "sign test"):
+        assert label in text
+
+
+def test_the_guesses_are_labelled_as_guesses_wherever_they_appear(quick):
+    t3 = quick["tables"]["table3"]
+    guesses = [e for e in t3["readings"]["alternatives"] if e["kind"] == "guess"]
+    assert {e["controller"] for e in guesses} == {"standard", "modified"}
+    for e in guesses:
+        assert "a guess, not a reading" in e["note"] and "contradicts eq. (4)" in e["note"]
+        lines = [line for line in quick["report"].splitlines() if e["label"] in line]
+        assert lines
+        for line in lines:
+            assert "guess" in line
+    for item in quick["tables"]["discrepancies"]:
+        for e in guesses:
+            if e["label"] in item:
+                assert "guess, not a reading" in item
+
+
+def test_table3_readings_are_ranked_by_the_stated_rule(quick):
+    readings = quick["tables"]["table3"]["readings"]
+    entries = {e["name"]: e for e in [readings["ours"], *readings["alternatives"]]}
+    assert {row["name"] for row in readings["ranking"]} == set(entries)
+    keys = [(-row["inside_count"], row["rss_z"]) for row in readings["ranking"]]
+    assert keys == sorted(keys) and [row["rank"] for row in readings["ranking"]] == list(range(1, len(keys) + 1))
+    for name, e in entries.items():
+        close = e["closeness"]
+        # the full table: ours with the alternative's column in place
+        columns = dict(quick["tables"]["table3"]["runs1000"])
+        if e["controller"] is not None:
+            columns[e["controller"]] = e["column"]
+        count = sum(bool(columns[c]["paper_inside"][f"ten_run_{k}"]) for c in CONTROLLERS
+                    for k in ("min", "max", "mean", "std"))
+        assert close["inside_count"] == count
+        for c in CONTROLLERS:
+            z = (TABLE3[c]["mean"] - columns[c]["mean"]) / (columns[c]["std"] / np.sqrt(TABLE3["runs"]))
+            assert close["z"][c] == pytest.approx(z)
+    assert "ranked by how close each comes to the printed table" in " ".join(quick["tables"]["discrepancies"])
