@@ -94,14 +94,24 @@ def simulate(task, *, controller: str, gains, perturbation, runs: int, iters: in
     final_x, final_J = np.empty((R, N, n)), np.empty(R)
     live = np.ones(R, dtype=bool)
     betas, start = None, 0
+    waiting = True
     with np.errstate(all="ignore"):
         for k in range(K + 1):
             J = np.asarray(task.cost(x), dtype=float).reshape(R)
-            size = np.abs(x).reshape(R, -1).max(axis=1)
-            bad = live & (~(size <= cfg.bound) | ~np.isfinite(J))
-            hit = live & ~bad & (conv < 0) & (J <= cfg.threshold)
-            conv[hit] = k
-            if bad.any():  # a diverged run keeps its last state; it is no longer followed
+            # One global reduction per step; per run only when it trips (as the engine does).
+            size = np.abs(x[live]).max() if live.any() else 0.0
+            if size <= cfg.bound and np.isfinite(J[live]).all():
+                bad = None
+            else:
+                per_run = np.abs(x).reshape(R, -1).max(axis=1)
+                bad = live & (~(per_run <= cfg.bound) | ~np.isfinite(J))
+            if waiting:
+                hit = live & (conv < 0) & (J <= cfg.threshold)
+                if bad is not None:
+                    hit &= ~bad
+                conv[hit] = k
+                waiting = bool((live & (conv < 0)).any())
+            if bad is not None and bad.any():  # a diverged run keeps its last state; it is no longer followed
                 div[bad], final_x[bad], final_J[bad] = k, x[bad], J[bad]
                 live &= ~bad
             if k == K or not live.any():

@@ -330,10 +330,11 @@ def _converge_note(results) -> str | None:
     runs = sum(cell["runs"] for _, cell in cells)
     collisions = sum(round(cell["fraction_diverged_robots_coincide"] * cell["runs"]) for _, cell in cells)
     lo_hi = proportion_interval(collisions, runs)
-    failing = []
+    failing, summable = [], []
     for name, _ in cells:
         c4 = ((results.get("conditions") or {}).get(name) or {}).get("conditions", {}).get("C4") or {}
         subs = [sub for sub in c4.get("checks", []) if sub["verdict"] == "fails"]
+        summable += [name for sub in subs if sub["name"] == "sum_a_diverges"]
         if subs:
             why = "; ".join(f"{sub['name']}: {sub['detail']}" for sub in subs)
             failing.append(f"{name} ({why})")
@@ -345,13 +346,15 @@ def _converge_note(results) -> str | None:
         theory = f" C4 fails for {', '.join(failing)}{c1_text}; so Theorem 1 promises nothing here."
     return (
         "**What 'converge' rests on.** Table 2 grades the cost curve, as the paper does, and the modified "
-        "controller's 'converge' rests on J levelling off: its bounded runs end at a median J(x(K)) of "
-        f"{_span(ratios, 2)} x J(p) (J with every robot on its own target), not on x(k) -> x*: only "
-        f"{_span(assigned, 2)} of the runs end in a role assignment." + theory + " The robots keep moving: the limit "
-        f"is active in {_span(saturation, write=fmt_share)} of the deterministic steps (median over the bounded "
-        "runs), and a limited step moves every coordinate by exactly e (claim 'rescaling': with beta_ij = +-1 all "
-        "|d_ij| are equal, so all are clipped) whatever a(k) is; a summable a(k) would bound the total length of "
-        "unlimited steps, not of these. Collisions (two robots on exactly one point, J infinite through the overlap "
+        "controller's 'converge' (Fig 7's many runs and Table 2's rows) rests on J levelling off: its bounded runs "
+        f"end at a median J(x(K)) of {_span(ratios, 2)} x J(p) (J with every robot on its own target), not on "
+        f"x(k) -> x*: only {_span(assigned, 2)} of the runs end in a role assignment." + theory + " Why the robots "
+        "keep moving" + (f" (even where sum a < oo: {', '.join(summable)})" if summable else "")
+        + f": the limit is active in {_span(saturation, write=fmt_share)} of the "
+        "deterministic steps (median over the bounded runs), and a limited step moves every coordinate by exactly e "
+        "(claim 'rescaling': with beta_ij = +-1 all |d_ij| are equal, so all are clipped), whatever a(k) is; a "
+        "summable a(k) bounds the total length of unlimited steps only. Collisions (two robots on exactly one point, "
+        "J infinite through the overlap "
         f"term, the run ends 'diverged') at the paper's e = {TABLE1['e']}: {collisions} in {runs} modified runs "
         f"(Fig 7's and Table 2's; exact 95% interval of the rate {fmt_share(lo_hi[0])}-{fmt_share(lo_hi[1])}); the "
         "reading sensitivity shows them at other e.")
@@ -502,7 +505,7 @@ def reading_sensitivity_section(results, config) -> list[str]:
     sens = results["reading_sensitivity"]
     ours = _ours_cells(results)
     lines = [
-        "## Reading sensitivity: Table 2, Fig 7 and Table 3 under alternative readings and parameters",
+        "## Reading sensitivity: Table 2 and Fig 7 under alternative readings and parameters",
         "",
         "Each alternative changes one reading or one parameter and keeps everything else; it is a labelled "
         "alternative, never a replacement: every other section runs ours. Both criteria of Table 2 are given. "
@@ -511,7 +514,8 @@ def reading_sensitivity_section(results, config) -> list[str]:
         f"change, and the 'ours' cells, are Fig 7's many runs (Table 1's gains, seed {_ours_seed(results, 'fig7')}) "
         f"and Table 2's (seed {_ours_seed(results, 'table2')}), not recomputed. So an alternative's role-assignment "
         "runs are **not paired** with ours (other seeds, other beta draws, fewer runs): part of a changed verdict or "
-        "fraction may be sampling noise. Table 3 cells use Table 3's seed, so their runs are paired with ours.",
+        "fraction may be sampling noise. Table 3 under alternative readings, parameters and guesses is in its own "
+        "section, (e), where every alternative runs on Table 3's seed and is paired with ours.",
         "",
         "| alternative | what changes | cells (runs each, K) | cost-curve verdict changed vs ours (unpaired) "
         "| agree with the paper: cost curve (ours) | role assignment changed vs ours (unpaired) "

@@ -103,11 +103,13 @@ def alternatives(config: ReproConfig) -> Registry:
 
 
 def column_summary(times, rng: np.random.Generator, config: ReproConfig, controller: str,
-                   saturation=None) -> dict:
+                   saturation=None, std_interval: bool = True) -> dict:
     """A Table 3 column over many runs: statistics, 95% intervals, 10-run ranges, the printed values inside.
 
     ``times``: convergence times (NEVER = -1).  Draws from ``rng`` in a fixed order (std CI, then the
     10-run ranges), so a column's numbers depend only on its times and its generator.
+    ``std_interval=False`` leaves the std's bootstrap CI out (None; the alternatives', which the
+    closeness rule does not read).
     """
     done, _ = stats.split_times(times)
     summary = stats.summarize(times)
@@ -115,7 +117,7 @@ def column_summary(times, rng: np.random.Generator, config: ReproConfig, control
     summary["median_saturation_fraction"] = saturation
     # Runs that reach J <= 5 only after the paper's plotted horizon (censored there).
     summary["reached_after"] = {str(config.iters_role): int(np.sum(done > config.iters_role))}
-    summary["std_ci95"] = stats.std_ci(done, rng, config.bootstrap_resamples)
+    summary["std_ci95"] = stats.std_ci(done, rng, config.bootstrap_resamples) if std_interval else None
     summary["ten_run_ranges95"] = stats.small_sample_ranges(done, rng, config.bootstrap_resamples,
                                                             config.table3_small_runs)
     paper = TABLE3[controller]
@@ -214,7 +216,7 @@ def readings(config: ReproConfig, tasks: dict, ours_times: dict, ours_columns: d
     for index, alt in enumerate(config_alternatives.values(), start=1):
         times, saturation, ran = _run(alt, config, tasks)
         rng = _rng(config, index)
-        column = column_summary(times, rng, config, alt.controller, saturation)
+        column = column_summary(times, rng, config, alt.controller, saturation, std_interval=False)
         R = times.size
         columns = {**ours_columns, alt.controller: column}
         std = times if alt.controller == "standard" else ours_times["standard"][:R]

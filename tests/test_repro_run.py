@@ -516,3 +516,19 @@ def test_table3_readings_are_ranked_by_the_stated_rule(quick):
             z = (TABLE3[c]["mean"] - columns[c]["mean"]) / (columns[c]["std"] / np.sqrt(TABLE3["runs"]))
             assert close["z"][c] == pytest.approx(z)
     assert "ranked by how close each comes to the printed table" in " ".join(quick["tables"]["discrepancies"])
+
+
+def test_table2_says_what_converge_rests_on_and_counts_collisions_at_the_papers_e(quick):
+    tables, text = quick["tables"], quick["report"]
+    cells = [tables["figures"]["role"]["controllers"]["modified"]["many_runs"]] + \
+        [row["cells"]["modified"] for row in tables["table2"]]
+    runs = sum(cell["runs"] for cell in cells)
+    collisions = sum(round(cell["fraction_diverged_robots_coincide"] * cell["runs"]) for cell in cells)
+    assert all(cell["ran"]["e"] == 0.5 for cell in cells)
+    note = next(line for line in text.splitlines() if line.startswith("**What 'converge' rests on.**"))
+    assert f"{collisions} in {runs} modified runs" in note
+    for name, entry in tables["conditions"].items():
+        failing = [sub["name"] for sub in entry["conditions"]["C4"]["checks"] if sub["verdict"] == "fails"]
+        if entry["task"] == "role-assignment" and failing:
+            assert f"{name} ({failing[0]}" in note
+    assert "claim 'rescaling'" in note and "J levelling off" in note
