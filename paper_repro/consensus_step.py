@@ -97,7 +97,8 @@ def check(task, gains, e, perturbation) -> Verdict:
         "outward-rounded intervals at k = 0, every k by monotonicity",
         "with z = x(2k) - p, q = beta . z and w = 2 q + c m, Delta J = c w and d = a w beta, so J(x(2k) - t d) = "
         "||z||^2 - 2 t a w q + t^2 a^2 w^2 m, a convex quadratic in t, decreasing on [0, 1] wherever the limit is "
-        f"active (a |w| > e) once {CONDITION}: here 2 a(0) m = {approx:.3g} (m = {m}) and e (1 - 2 a m) - a c m > 0; a and c are "
+        f"active (a |w| > e) once {CONDITION}: here 2 a(0) m = {approx:.3g} (m = {m}) and e (1 - 2 a m) - a c m > 0; "
+        "a and c are "
         f"non-increasing (paired power laws: {reasons[0]}), and the condition only gets easier as a, c decrease. "
         "So from a common x(2k), beta(2k) the modified pair (t = ahat/a) never lands at a lower J than the standard "
         "pair (t = 1). "

@@ -85,7 +85,8 @@ def _paired_row(label, pair, boot=None, independent=None) -> str:
             f"| {fmt_p(pair['sign_test'])} | {fmt(pair['correlation'], 2)} "
             f"| {fmt(diff.get('mean'))} {fmt_interval(diff.get('ci95'))} | {fmt_p(diff.get('t_test'))} "
             f"| {faster(imp.get('value'))} {fmt_percent_interval(imp.get('ci95'))} "
-            f"| {fmt_percent_interval((boot or {}).get('ci95'))} | {fmt_percent_interval((independent or {}).get('ci95'))} |")
+            f"| {fmt_percent_interval((boot or {}).get('ci95'))} "
+            f"| {fmt_percent_interval((independent or {}).get('ci95'))} |")
 
 
 def _paired(t3) -> list[str]:
@@ -336,7 +337,8 @@ def discrepancies(results) -> list[str]:
         s = t3["runs1000"][c]
         inside = s["paper_inside"]
         outside_range = [key for key in STAT_KEYS if inside[f"ten_run_{key}"] is False]
-        outside_ci = [key for key, flag in (("mean", inside["mean_ci95"]), ("std", inside["std_ci95"])) if flag is False]
+        outside_ci = [key for key, flag in (("mean", inside["mean_ci95"]), ("std", inside["std_ci95"]))
+                      if flag is False]
         if outside_range:
             values = ", ".join(f"{key} {t3['paper'][c][key]}" for key in outside_range)
             items.append(

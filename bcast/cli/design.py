@@ -179,8 +179,8 @@ def report_text(result, *, out=None) -> str:
                  f"{paired['design_earlier_than_task']}/{paired['runs']} runs (later in "
                  f"{paired['design_later_than_task']}), than Spall's in {paired['design_earlier_than_spall']}/"
                  f"{paired['runs']} (later in {paired['design_later_than_spall']}); exact sign test p = "
-                 + ", ".join(f"{entry['paired_with_design']['sign_test']['p_value']:.2g}" for entry in data["comparison"]
-                             if "paired_with_design" in entry))
+                 + ", ".join(f"{entry['paired_with_design']['sign_test']['p_value']:.2g}"
+                             for entry in data["comparison"] if "paired_with_design" in entry))
     ex = data["execution"]
     lines.append(f"budget: {budget['used']} of {budget['run_budget']} runs ({budget['search']} search, "
                  f"{3 * budget['final_runs_per_set']} final); {ex['chunks']} chunks ({ex['computed']} computed, "
