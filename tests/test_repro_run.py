@@ -96,7 +96,7 @@ def test_tables_json_contents(quick):
 
 def test_conditions_entries_are_verdict_dicts_as_bcast_check_gives(quick):
     """Each condition is Verdict.to_dict() of what bcast.theory.conditions returns (C4 recomputed here)."""
-    from bcast.theory.conditions import CONDITIONS
+    from bcast.theory.conditions import CONDITIONS, check_c4
     from bcast.theory.gains import PAPER_GAIN_SETS
 
     conditions = quick["tables"]["conditions"]
