@@ -13,6 +13,7 @@ own whitelist parser (:mod:`.syntax`), with exact rationals and outward-rounded 
 - :func:`verify` checks every certificate of a ``bcast check --json`` report (``bcast verify``).
 """
 from bcast.kernel import rules_c1, rules_c3, rules_c4, rules_c5  # noqa: F401  (they register their rules)
+from bcast.kernel import profiles, rules_global, rules_growth, rules_krawczyk  # noqa: F401  (profiles, growth, C3 boxes)
 from bcast.kernel.core import (CONDITIONS, KERNEL_VERSION, RULES, Conclusion, Rejected, Session, check_bundle, decided,
                                rational_text, statement)
 from bcast.kernel.verify import Finding, verify

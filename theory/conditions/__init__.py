@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from bcast.registry import Registry
 from bcast.theory.conditions import c1, c2, c3, c4, c5
+from bcast.theory.conditions import proposers  # noqa: F401  (fills the certifiers' proposer registries)
 from bcast.theory.conditions.boxes import normalise_box
 from bcast.theory.conditions.c1 import check_c1
 from bcast.theory.conditions.c2 import check_c2

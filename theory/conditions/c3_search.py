@@ -103,17 +103,19 @@ def minimise(task, budget=_C3_TIME_BUDGET):
     starts = [x0] + [centre + spread * rng.standard_normal(m) for _ in range(count - 1)]
     with np.errstate(all="ignore"):
         start_costs = np.asarray(task.cost(np.array(starts).reshape(-1, N, n)), dtype=float)
-    use_log = bool(np.all(start_costs[np.isfinite(start_costs)] > 0))
-    level = max(1.0, float(np.nanmax(np.abs(start_costs[np.isfinite(start_costs)]), initial=1.0)))
+    finite = np.abs(start_costs[np.isfinite(start_costs)])
+    # asinh(J / s) is increasing in J: the same minimisers, whatever the sign of J; ~log J where J >> s
+    # (costs spanning many decades), ~J / s near 0 (minima at J <= 0 are found, not skipped)
+    s = 1e-8 * max(1.0, float(np.median(finite))) if finite.size else 1e-8
 
     def objective(z):
         x = z.reshape(N, n)
         with np.errstate(all="ignore"):
             J = float(np.asarray(task.cost(x)))
             g = np.asarray(task.gradient(x), dtype=float).ravel()
-        if not (math.isfinite(J) and np.all(np.isfinite(g))) or (use_log and J <= 0):
+        if not (math.isfinite(J) and np.all(np.isfinite(g))):
             return np.inf, np.zeros(m)
-        return (math.log(J), g / J) if use_log else (J / level, g / level)
+        return math.asinh(J / s), g / math.hypot(s, J)
 
     minimisers, tried, capped = [], 0, False
     for start in starts:
@@ -128,12 +130,26 @@ def minimise(task, budget=_C3_TIME_BUDGET):
             warnings.simplefilter("ignore", RuntimeWarning)  # overflow along a diverging line search is data
             result = minimize(objective, start, jac=True, method="BFGS", options={"maxiter": _MAX_ITERATIONS})
         if math.isfinite(result.fun):
-            stationarity = float(np.linalg.norm(result.jac)) * max(1.0, float(np.linalg.norm(result.x)))
+            x = result.x.reshape(N, n)
+            with np.errstate(all="ignore"):
+                J = float(np.asarray(task.cost(x)))
+                g = np.asarray(task.gradient(x), dtype=float).ravel()
+            stationarity = float(np.linalg.norm(g)) * max(1.0, float(np.linalg.norm(result.x))) / max(1.0, abs(J))
             minimisers.append((float(result.fun), result.x, stationarity))
-    scale_text = "log J" if use_log else "J / |J(start)|"
-    method = f"numerical: BFGS on {scale_text} from {tried} deterministic starts (seed {SEED})"
+    method = f"numerical: BFGS on asinh(J / s) from {tried} deterministic starts (seed {SEED}), every start"
     minimisers.sort(key=lambda item: item[0])
     return minimisers, tried, capped, method
+
+
+def best_points(task, minimisers, count: int = 3) -> list:
+    """``[(J, point)]``: the least-J end points of the search, converged or not (proposals for the certifier)."""
+    out = []
+    for _, x, _ in minimisers[:count]:
+        with np.errstate(all="ignore"):
+            J = float(np.asarray(task.cost(x.reshape(task.N, task.n))))
+        if math.isfinite(J):
+            out.append((J, floats(x)))
+    return out
 
 
 def numeric_search(task, budget=_C3_TIME_BUDGET, *, reason: str = "") -> Verdict:
@@ -157,9 +173,10 @@ def _numeric_search(task, budget, reason) -> Verdict:
             distinct.append((value, x))
     prefix = f"{reason}; " if reason else ""
     if not distinct:
+        data = {"starts": tried, "best_points": best_points(task, minimisers)}
         detail = (f"{prefix}no converged local minimiser found from {tried} starts (J may be unbounded below or "
                   "undefined along the way)")
-        return Verdict("C3", "unknown", method, detail,
+        return Verdict("C3", "unknown", method, detail, data=data,
                        checks=(Verdict("critical_points_found", "unknown", method, detail),))
     reports = []
     for value, x in distinct:
@@ -173,7 +190,7 @@ def _numeric_search(task, budget, reason) -> Verdict:
     kink = _exact_kink(task, branch, np.array(best["point"]), compiled) if branch else None
     if kink is not None:
         best["kink"] = kink
-    data = {"starts": tried, "time_cap_hit": capped, "minimisers": reports}
+    data = {"starts": tried, "time_cap_hit": capped, "minimisers": reports, "best_points": best_points(task, minimisers)}
     found = Verdict("critical_points_found", "unknown", method,
                     f"found {len(distinct)} distinct local minimiser(s) from {tried} starts (numerical)")
     if kink is not None:

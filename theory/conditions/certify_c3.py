@@ -23,10 +23,12 @@ from bcast.kernel import Rejected
 from bcast.kernel.rules_c3 import quadratic_parts
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c3", "minimum_degree_order", "C3_PROPOSERS"]
+__all__ = ["certify_c3", "minimum_degree_order", "C3_PROPOSERS", "C3_EXPLAINERS"]
 
 #: Further proposers: ``f(session, task, verdict) -> None`` (they call ``session.prove``).
 C3_PROPOSERS: list = []
+#: Rewriters of the reconciled verdict: ``f(verdict, session) -> Verdict`` (e.g. saying which part was proven).
+C3_EXPLAINERS: list = []
 
 
 def _text(q) -> str:
@@ -195,4 +197,7 @@ def certify_c3(verdict, task):
             if s.verdict is not None:
                 break
             propose(s, task, verdict)
-    return reconcile(verdict, s)
+    result = reconcile(verdict, s)
+    for explain in C3_EXPLAINERS:
+        result = explain(result, s)
+    return result

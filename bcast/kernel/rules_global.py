@@ -1,0 +1,258 @@
+"""C3's global sub-check: the critical point of a Krawczyk box is J's global minimiser.
+
+Part of the trusted kernel.  Each rule takes the data of a ``c3.krawczyk`` proof (the box X and
+its preconditioner; the box test is repeated, or read from the bundle's cache) and concludes
+``minimiser_global`` for the same ``x_star``: the unique critical point x* of J in X.  Lower
+bounds of a written term T over R^{nN} come from a bisection tree over T's variables (``covers``:
+one tree or null per written term, the leaves may be unbounded): on every leaf the interval
+value of T (order-0 jets, which also prove T defined there) is >= the leaf's lower end.
+
+- ``c3.global-nonnegative``: the sum L of the terms' lower bounds (with their signs) satisfies
+  L >= J(z) for a rational point z of X (J(z) exact, or a ball).  Then J >= L >= J(z) on R^{nN},
+  so z is a global minimiser; J is C^2 around X (Krawczyk's jets), so nabla J(z) = 0 and z is
+  the only critical point x* of X.
+- ``c3.global-sublevel``: J(c) <= ``level`` at X's centre.  The terms that are polynomials of
+  degree <= 2 sum to q(x) = x^T A x + l.x + k with A positive definite (exact LDL^T); the others
+  are >= their lower bounds, summing to L.  So {J <= level} lies in {q <= level - L}, the ellipsoid
+  (x - x_q)^T A (x - x_q) <= level - L - q(x_q) (x_q = -A^-1 l / 2, exact), inside the box B with
+  half-widths sqrt((level - L - q(x_q)) (A^-1)_kk).  X lies in B, and the interval Hessian is
+  positive definite on every leaf of a bisection of B (``cover``), so J is strictly convex on B.
+  The sublevel set is compact and holds c, so J attains its minimum at a point of B, a critical
+  point (J is C^2 around B); strict convexity leaves at most one critical point in B, so that
+  point is x*: x* is J's unique global minimiser (every global minimiser lies in B and is
+  critical).
+- ``c3.global-convex``: ``methods`` gives each written term as ``polynomial`` (degree <= 2: its
+  exact Hessian, summed into S0, which must be positive semidefinite) or as an ``affine`` /
+  ``quadratic`` profile of :mod:`.profiles` with sign +: g'' >= 0 on R (affine), g' >= 0 and
+  g'' >= 0 on [q0, oo) (quadratic), pointwise from the sweep's enclosures, so each term's Hessian
+  g''(u) a a^T, resp. g''(Q) nabla Q nabla Q^T + 2 g'(Q) S, is positive semidefinite; where g'' > 0
+  (affine), resp. g' > 0 (quadratic), everywhere, it is >= a positive multiple of a a^T, resp. S.
+  If S0 plus those a a^T and S is positive definite (exact LDL^T), nabla^2 J(x) is positive
+  definite at every x: J is strictly convex on R^{nN}, so the box's critical point is its unique
+  global minimiser.
+"""
+from __future__ import annotations
+
+from flint import arb, fmpq, fmpq_mat
+
+from bcast.kernel.algebra import NotPolynomial, context, ldl_pivots, polynomial, terms
+from bcast.kernel.core import Conclusion, Rejected, number, rule
+from bcast.kernel.evaluate import at_point, constant, jets
+from bcast.kernel.reals import Iv, NotCertain, to_fmpq
+from bcast.kernel.rules_c1 import _leaves, canonical
+from bcast.kernel.profiles import affine_profile, profile_sweep, quadratic_profile
+from bcast.kernel.rules_krawczyk import hessian_positive_definite, krawczyk
+
+__all__ = ["term_lower_bound", "MAX_COVER"]
+
+#: Leaves of one lower-bound tree, and of the cover of B.
+MAX_COVER = 4096
+
+
+def _covers(data, count):
+    covers = data.get("covers")
+    if covers is None:
+        return [None] * count
+    if not (isinstance(covers, list) and len(covers) == count):
+        raise Rejected(f"covers must give one tree (or null) per written term ({count})")
+    return covers
+
+
+def term_lower_bound(ctx, sign, node, tree):
+    """A lower bound (exact arb) of sign * T over R^{nN}, from the leaves of ``tree``."""
+    if not node.variables():
+        value = Iv.point(constant(node))
+        return (value if sign > 0 else -value).lo
+    key, names = canonical(node, ctx.order)
+    cache = ctx.__dict__.setdefault("_lower_bounds", {})
+    cached = cache.get((key, sign, repr(tree)))
+    if cached is not None:
+        return cached
+    low = None
+    whole = {n: Iv.whole() for n in names}
+    for leaf in _leaves(tree, whole, names, ctx, MAX_COVER):
+        try:
+            value = jets(node, leaf, 0).value
+        except NotCertain as doubt:
+            raise Rejected(f"a term is not enclosed on a leaf: {doubt}") from None
+        end = value.lo if sign > 0 else (-value).lo
+        if isinstance(end, float):
+            raise Rejected("a term is not bounded below on a leaf")
+        low = end if low is None or end < low else low
+    cache[(key, sign, repr(tree))] = low
+    return low
+
+
+def _sum_lower(ctx, pairs, covers):
+    total = Iv.point(fmpq(0))
+    for (sign, node), tree in zip(pairs, covers):
+        ctx.tick()
+        end = term_lower_bound(ctx, sign, node, tree)
+        total = total + Iv(end, end)
+    return total.lo
+
+
+def _global(x_star: str, unique: bool):
+    return [Conclusion("minimiser_global", "holds", {"x_star": x_star, "where": "(the critical point of J "
+                                                       + x_star.removeprefix("in ") + ")",
+                                                       "unique": "yes" if unique else "no"})]
+
+
+@rule("c3.global-nonnegative", "C3")
+def c3_global_nonnegative(data, ctx):
+    """J >= L >= J(z) with z in the box: the box's critical point is a global minimiser."""
+    box, x_star = krawczyk(ctx, data)
+    z = ctx.point(data.get("z"), "z")
+    if not all(box[n].contains(Iv.point(z[n])) for n in ctx.names):
+        raise Rejected("z is not in the box")
+    written = terms(ctx.tree.root)
+    low = _sum_lower(ctx, written, _covers(data, len(written)))
+    value = Iv.point(at_point(ctx.tree.root, z))
+    if not value.hi <= low:
+        raise Rejected("the lower bound of J does not reach J(z)")
+    return _global(x_star, False)
+
+
+def _quadratic_part(ctx, quadratic):
+    """(A, l, k) of the sum of the degree <= 2 terms, exactly; A as an fmpq_mat."""
+    names = ctx.names
+    index = ctx.order
+    m = len(names)
+    A = fmpq_mat(m, m)
+    l = [fmpq(0)] * m
+    k = fmpq(0)
+    for sign, node, poly, local in quadratic:
+        ctx.tick()
+        for monomial, c in poly.to_dict().items():
+            c = sign * c
+            powers = [(local[v], e) for v, e in enumerate(monomial) if e]
+            if not powers:
+                k += c
+            elif len(powers) == 1 and powers[0][1] == 1:
+                l[index[powers[0][0]]] += c
+            elif len(powers) == 1:
+                i = index[powers[0][0]]
+                A[i, i] += c
+            else:
+                i, j = index[powers[0][0]], index[powers[1][0]]
+                A[i, j] += c / 2
+                A[j, i] += c / 2
+    return A, l, k
+
+
+@rule("c3.global-sublevel", "C3")
+def c3_global_sublevel(data, ctx):
+    """{J <= level} lies in a box B on which J is strictly convex: the box's critical point is the global minimiser."""
+    box, x_star = krawczyk(ctx, data)
+    names = ctx.names
+    m = len(names)
+    centre = ctx.point(data.get("centre"), "centre")
+    level = number(data.get("level"))
+    if not Iv.point(at_point(ctx.tree.root, centre)).hi <= level:
+        raise Rejected("J(centre) > level")
+    quadratic, others = [], []
+    for sign, node in terms(ctx.tree.root):
+        local = sorted(node.variables(), key=ctx.order.__getitem__)
+        poly = None
+        if local:
+            try:
+                poly = polynomial(node, context(local))
+            except NotPolynomial:
+                poly = None
+        if poly is not None and poly.total_degree() <= 2:
+            quadratic.append((sign, node, poly, local))
+        else:
+            others.append((sign, node))
+    low = _sum_lower(ctx, others, _covers(data, len(others)))
+    A, l, k = _quadratic_part(ctx, quadratic)
+    entries = {(i, j): A[i, j] for i in range(m) for j in range(i, m) if A[i, j] != 0}
+    pivots, _ = ldl_pivots(entries, list(range(m)))
+    if not all(p > 0 for p in pivots):
+        raise Rejected("the quadratic part of J is not positive definite")
+    inverse = A.inv()
+    x_q = [-sum((inverse[i, j] * l[j] for j in range(m)), fmpq(0)) / 2 for i in range(m)]
+    q_min = k + sum((l[i] * x_q[i] for i in range(m)), fmpq(0)) / 2
+    spread = arb(level) - low - arb(q_min)
+    if spread < 0:
+        raise Rejected("the sublevel set is empty (inconsistent level)")
+    top = spread.upper() if spread.upper() > 0 else arb(0)
+    B = {}
+    for i, n in enumerate(names):
+        half = to_fmpq((top * arb(inverse[i, i])).sqrt().upper())
+        B[n] = Iv.of(x_q[i] - half, x_q[i] + half)
+    if not all(B[n].contains(box[n]) for n in names):
+        raise Rejected("the Krawczyk box is not inside the sublevel box")
+    for leaf in _leaves(data.get("cover"), B, list(names), ctx, MAX_COVER):
+        hessian_positive_definite(ctx, leaf)
+    return _global(x_star, True)
+
+
+def _add_outer(M, index, names, a, weight=None):
+    for i, x in enumerate(names):
+        for j, y in enumerate(names):
+            value = a[i] * a[j] if weight is None else weight.get((x, y), weight.get((y, x), fmpq(0)))
+            if value != 0:
+                key = (index[x], index[y])
+                if key[0] <= key[1]:
+                    M[key] = M.get(key, fmpq(0)) + value
+
+
+@rule("c3.global-convex", "C3")
+def c3_global_convex(data, ctx):
+    """J is strictly convex on R^{nN}: the box's critical point is its unique global minimiser."""
+    _, x_star = krawczyk(ctx, data)
+    written = terms(ctx.tree.root)
+    methods = data.get("methods")
+    if not (isinstance(methods, list) and len(methods) == len(written)):
+        raise Rejected(f"c3.global-convex needs one method per written term ({len(written)})")
+    index = ctx.order
+    S0, M = {}, {}
+    for (sign, node), method in zip(written, methods):
+        ctx.tick()
+        if not node.variables():
+            continue
+        name = method.get("method") if isinstance(method, dict) else None
+        key, names = canonical(node, index)
+        if name == "polynomial":
+            local = sorted(names, key=index.__getitem__)
+            try:
+                p = sign * polynomial(node, context(local))
+            except NotPolynomial as reason:
+                raise Rejected(f"polynomial: {reason}") from None
+            if p.total_degree() > 2:
+                raise Rejected("a polynomial term of degree > 2 has no constant Hessian")
+            for i, x in enumerate(local):
+                dx = p.derivative(i)
+                for j in range(i, len(local)):
+                    value = sum(dx.derivative(j).to_dict().values(), fmpq(0))
+                    if value != 0:
+                        pair = (index[x], index[local[j]])
+                        pair = pair if pair[0] <= pair[1] else pair[::-1]
+                        S0[pair] = S0.get(pair, fmpq(0)) + value
+            continue
+        if sign < 0 or name not in ("affine", "quadratic"):
+            raise Rejected("each term must be a polynomial of degree <= 2 or a profile with sign +")
+        if name == "affine":
+            g, a = affine_profile(node, names, method)
+            swept = profile_sweep(ctx, g, None, None, method)
+            if not swept.nonnegative(2):
+                raise Rejected("affine: g'' >= 0 is not shown on R")
+            if swept.positive(2):
+                _add_outer(M, index, names, a)
+        else:
+            g, q0, S = quadratic_profile(node, names, method)
+            swept = profile_sweep(ctx, g, q0, q0, method)
+            if not (swept.nonnegative(1) and swept.nonnegative(2)):
+                raise Rejected("quadratic: g' >= 0 and g'' >= 0 are not shown on [q0, oo)")
+            if swept.positive(1):
+                _add_outer(M, index, names, None, S)
+    m = len(ctx.names)
+    pivots, psd = ldl_pivots(S0, list(range(m)))
+    if not (psd and all(p >= 0 for p in pivots)):
+        raise Rejected("the quadratic terms' Hessian is not positive semidefinite")
+    for pair, value in S0.items():
+        M[pair] = M.get(pair, fmpq(0)) + value
+    pivots, _ = ldl_pivots(M, list(range(m)))
+    if not all(p > 0 for p in pivots):
+        raise Rejected("the terms' curvature directions do not span R^{nN}")
+    return _global(x_star, True)

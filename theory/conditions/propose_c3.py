@@ -1,0 +1,407 @@
+"""C3 proposals: a Krawczyk box around a polished minimiser, then a global sub-check (the kernel decides).
+
+A searcher (:data:`.certify_c3.C3_PROPOSERS`): floats search here, nothing is decided.
+
+1. Candidates: the search's local minimisers, least J first (:mod:`.c3_search`, ``data``'s
+   ``minimisers`` and ``best_points``).
+2. Newton's method on nabla J = 0 from each, with the gradient and Hessian from the kernel's
+   own jets at the point (128-bit balls, so the polished point is accurate to ~1e-16 even at
+   20 robots, without a sympy Hessian).
+3. ``c3.krawczyk``: the box |x - c|_oo <= r around the rounded point c, Y = H(c)^-1 in floats
+   written exactly; a few radii are tried.
+4. The global sub-check for the same box: ``c3.global-nonnegative`` when J(c) is ~0 (a short
+   rational z near c, and per-term bisections at 0 for lower bounds such as x atan(x) >= 0),
+   else ``c3.global-sublevel`` (the sublevel box of the quadratic part, bisected along its
+   widest sides until the interval Hessian is positive definite on every leaf, within a budget).
+
+:func:`explain` says, for an undecided C3, which of the two parts the kernel proved and what
+would settle the other.
+"""
+from __future__ import annotations
+
+import time
+from fractions import Fraction
+
+import numpy as np
+from flint import fmpq
+
+from bcast.kernel import Rejected, algebra
+from bcast.kernel.evaluate import at_point, jets
+from bcast.kernel.reals import Iv, NotCertain, precision
+from bcast.kernel.rules_c1 import canonical
+from bcast.kernel.rules_global import term_lower_bound
+from bcast.kernel.rules_krawczyk import MAX_DIMENSION, hessian_positive_definite
+from bcast.theory.conditions.propose_c1 import _parts, affine_candidate, quadratic_candidate
+from bcast.theory.conditions.propose_growth import propose_unbounded_below
+from bcast.theory.verdicts import Verdict
+
+__all__ = ["propose_c3", "explain", "polish", "SECONDS"]
+
+#: Seconds the proposer may spend (the kernel's own re-check is extra).
+SECONDS = 40.0
+_RADII = (1e-9, 1e-6, 1e-12)
+_MAX_SUBLEVEL_LEAVES = 16
+_MAX_TERM_LEAVES = 64
+
+
+def _q(value: float) -> fmpq:
+    f = Fraction(repr(float(value)))
+    return fmpq(f.numerator, f.denominator)
+
+
+def _point_box(names, x):
+    return {n: Iv.point(_q(v)) for n, v in zip(names, x)}
+
+
+def derivatives(tree, names, x):
+    """(J, gradient, Hessian) at the float point x from the kernel's jets (floats), or None."""
+    index = {n: k for k, n in enumerate(names)}
+    m = len(names)
+    try:
+        with precision():
+            jet = jets(tree.root, _point_box(names, x), 2)
+    except (NotCertain, ArithmeticError, ValueError):
+        return None
+    g, H = np.zeros(m), np.zeros((m, m))
+    for n, value in jet.grad.items():
+        if not value.bounded:
+            return None
+        g[index[n]] = float(value.ball().mid())
+    for (a, b), value in jet.hess.items():
+        if not value.bounded:
+            return None
+        H[index[a], index[b]] = H[index[b], index[a]] = float(value.ball().mid())
+    J = float(jet.value.ball().mid()) if jet.value.bounded else float("nan")
+    return J, g, H
+
+
+def polish(tree, names, x, steps: int = 8):
+    """Newton's method on nabla J = 0 from x (a float point), or None when it does not settle."""
+    x = np.asarray(x, float).copy()
+    for _ in range(steps):
+        found = derivatives(tree, names, x)
+        if found is None:
+            return None
+        _, g, H = found
+        if not (np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
+            return None
+        try:
+            step = np.linalg.solve(H, g)
+        except np.linalg.LinAlgError:
+            return None
+        x = x - step
+        if np.max(np.abs(step)) <= 1e-15 * max(1.0, float(np.max(np.abs(x)))):
+            break
+    return x
+
+
+def _candidates(task, verdict) -> list:
+    data = verdict.data or {}
+    found = [(r.get("J", np.inf), r.get("point")) for r in data.get("minimisers") or []]
+    found += [(J, point) for J, point in data.get("best_points") or []]
+    found += [(data.get("J_at_x_star"), data.get(key)) for key in ("x_star", "x_star_approx") if data.get(key)]
+    if not found:  # the search took an exact path without points: search now
+        from bcast.theory.conditions.c3_search import best_points, minimise
+
+        found = best_points(task, minimise(task, budget=5.0)[0])
+    found = [(J if J is not None else np.inf, p) for J, p in found if p is not None]
+    found.sort(key=lambda item: item[0])
+    out = []
+    for _, p in found:
+        if not any(np.allclose(p, q, rtol=1e-6, atol=1e-9) for q in out):
+            out.append(p)
+    return out[:3]
+
+
+def _krawczyk_data(names, x, H, radius):
+    try:
+        Y = np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(Y)):
+        return None
+    return {"centre": [repr(float(v)) for v in x], "radius": repr(float(radius)),
+            "Y": [[repr(float(v)) for v in row] for row in Y]}
+
+
+def _term_cover(ctx, sign, node, target, box=None, depth=0, budget=None):
+    """A bisection tree over the term's variables on whose leaves sign*T >= target, or None."""
+    _, names = canonical(node, ctx.order)
+    box = box or {n: Iv.whole() for n in names}
+    budget = budget if budget is not None else [_MAX_TERM_LEAVES]
+    try:
+        with precision():
+            value = jets(node, box, 0).value
+        end = value.lo if sign > 0 else (-value).lo
+        if not isinstance(end, float) and end >= target:
+            budget[0] -= 1
+            return None if budget[0] >= 0 else False
+    except NotCertain:
+        pass
+    if depth >= 6 or budget[0] <= 0:
+        return False
+    k, name = max(enumerate(names), key=lambda item: _width(box[item[1]]))
+    mid = _split(box[name])
+    if mid is None:
+        return False
+    point = Iv.point(mid)
+    left = _term_cover(ctx, sign, node, target, {**box, name: Iv(box[name].lo, point.hi)}, depth + 1, budget)
+    if left is False:
+        return False
+    right = _term_cover(ctx, sign, node, target, {**box, name: Iv(point.lo, box[name].hi)}, depth + 1, budget)
+    if right is False:
+        return False
+    return [k, str(Fraction(int(mid.p), int(mid.q))), left, right]
+
+
+def _width(iv):
+    if not iv.bounded:
+        return float("inf")
+    return float(iv.hi.mid()) - float(iv.lo.mid())
+
+
+def _split(iv):
+    """Where to cut an interval: 0 in an unbounded one that holds it, else beyond the finite end."""
+    lo = None if isinstance(iv.lo, float) else float(iv.lo.mid())
+    hi = None if isinstance(iv.hi, float) else float(iv.hi.mid())
+    if lo is None and hi is None:
+        return fmpq(0)
+    if hi is None:
+        return _q(lo + max(1.0, abs(lo)))
+    if lo is None:
+        return _q(hi - max(1.0, abs(hi)))
+    mid = (lo + hi) / 2
+    return _q(mid) if lo < mid < hi else None
+
+
+def _covers(ctx, pairs, targets):
+    out = []
+    for (sign, node), target in zip(pairs, targets):
+        if not node.variables():
+            out.append(None)
+            continue
+        tree = _term_cover(ctx, sign, node, target)
+        if tree is False:
+            return None
+        out.append(tree)
+    return out
+
+
+def _short_points(x, radius):
+    """Short rationals within the box around x (z for the nonnegative rule)."""
+    for denominator in (1, 2, 4, 8, 10, 100, 1000):
+        z = [Fraction(round(v * denominator), denominator) for v in x]
+        if all(abs(float(a) - v) <= radius for a, v in zip(z, x)):
+            yield [str(a) for a in z]
+    yield [repr(float(v)) for v in x]
+
+
+def _nonnegative(s, base, x, radius):
+    ctx = s.ctx
+    pairs = algebra.terms(ctx.tree.root)
+    covers = _covers(ctx, pairs, [fmpq(0)] * len(pairs))
+    if covers is None:
+        return False
+    for z in _short_points(x, radius):
+        try:
+            with precision():
+                value = at_point(ctx.tree.root, ctx.point(z, "z"))
+        except (ArithmeticError, ValueError, Rejected):
+            continue
+        if Iv.point(value).hi <= 0 and s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers},
+                                               aim=("minimiser_global",)):
+            return True
+    return False
+
+
+def _convex(s, base) -> bool:
+    """``c3.global-convex`` with each term as a quadratic polynomial or a profile, when every term is one."""
+    ctx = s.ctx
+    methods = []
+    for sign, node in algebra.terms(ctx.tree.root):
+        if not node.variables():
+            methods.append({"method": "polynomial"})
+            continue
+        local = sorted(node.variables(), key=ctx.order.__getitem__)
+        try:
+            if algebra.polynomial(node, algebra.context(local)).total_degree() <= 2:
+                methods.append({"method": "polynomial"})
+                continue
+        except algebra.NotPolynomial:
+            pass
+        if sign < 0:
+            return False
+        names = canonical(node, ctx.order)[1]
+        ring, parts = _parts(node, names)
+        data = None
+        for candidate in (affine_candidate, quadratic_candidate):
+            data = candidate(parts, names, ring) if parts else None
+            if data is not None:
+                break
+        if data is None:
+            return False
+        methods.append(data)
+    return bool(s.prove("c3.global-convex", {**base, "methods": methods}, aim=("minimiser_global",)))
+
+
+def _sublevel_box(ctx, level, others_low):
+    """The float box B the kernel will derive (to plan the cover), or None."""
+    names = ctx.names
+    m = len(names)
+    index = ctx.order
+    A, l, k = np.zeros((m, m)), np.zeros(m), 0.0
+    for sign, node in algebra.terms(ctx.tree.root):
+        local = sorted(node.variables(), key=index.__getitem__)
+        if not local:
+            continue
+        try:
+            poly = algebra.polynomial(node, algebra.context(local))
+        except algebra.NotPolynomial:
+            continue
+        if poly.total_degree() > 2:
+            continue
+        for monomial, c in poly.to_dict().items():
+            c = sign * float(Fraction(int(c.p), int(c.q)))
+            powers = [(index[local[v]], e) for v, e in enumerate(monomial) if e]
+            if not powers:
+                k += c
+            elif len(powers) == 1 and powers[0][1] == 1:
+                l[powers[0][0]] += c
+            elif len(powers) == 1:
+                A[powers[0][0], powers[0][0]] += c
+            else:
+                (i, _), (j, _) = powers
+                A[i, j] += c / 2
+                A[j, i] += c / 2
+    try:
+        inverse = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        return None
+    x_q = -inverse @ l / 2
+    spread = level - others_low - (k + l @ x_q / 2)
+    if not spread >= 0:
+        return None
+    half = np.sqrt(spread * np.clip(np.diag(inverse), 0, None)) * (1 + 1e-9) + 1e-12
+    return x_q - half, x_q + half
+
+
+def _sublevel(s, base, x, deadline):
+    ctx = s.ctx
+    pairs = algebra.terms(ctx.tree.root)
+    others = []
+    for sign, node in pairs:
+        local = sorted(node.variables(), key=ctx.order.__getitem__)
+        try:
+            quadratic = bool(local) and algebra.polynomial(node, algebra.context(local)).total_degree() <= 2
+        except algebra.NotPolynomial:
+            quadratic = False
+        if not quadratic:
+            others.append((sign, node))
+    lows = []
+    for sign, node in others:
+        try:
+            with precision():
+                lows.append(float(term_lower_bound(ctx, sign, node, None)))
+        except (Rejected, NotCertain, ArithmeticError, ValueError):
+            return False
+    found = derivatives(ctx.tree, ctx.names, x)
+    if found is None or not np.isfinite(found[0]):
+        return False
+    level = found[0] + 1e-9 * max(1.0, abs(found[0]))
+    box = _sublevel_box(ctx, level, sum(lows))
+    if box is None:
+        return False
+    cover = _pd_cover(ctx, box, deadline)
+    if cover is False:
+        return False
+    return bool(s.prove("c3.global-sublevel", {**base, "level": repr(level), "covers": [None] * len(others),
+                                               "cover": cover}, aim=("minimiser_global",)))
+
+
+def _pd(ctx, lower, upper) -> bool:
+    box = {n: Iv.of(_q(a), _q(b)) for n, a, b in zip(ctx.names, lower, upper)}
+    try:
+        with precision():
+            hessian_positive_definite(ctx, box)
+    except (Rejected, NotCertain, ArithmeticError, ValueError):
+        return False
+    return True
+
+
+def _pd_cover(ctx, box, deadline, depth=0, budget=None):
+    """A bisection tree of the float box on whose leaves the interval Hessian is PD, or False."""
+    budget = budget if budget is not None else [_MAX_SUBLEVEL_LEAVES]
+    lower, upper = box
+    if time.monotonic() > deadline or budget[0] <= 0:
+        return False
+    if _pd(ctx, lower, upper):
+        budget[0] -= 1
+        return None
+    if depth >= 4:
+        return False
+    k = int(np.argmax(upper - lower))
+    mid = _q((lower[k] + upper[k]) / 2)
+    left_upper, right_lower = upper.copy(), lower.copy()
+    left_upper[k] = right_lower[k] = float(mid)
+    left = _pd_cover(ctx, (lower, left_upper), deadline, depth + 1, budget)
+    if left is False:
+        return False
+    right = _pd_cover(ctx, (right_lower, upper), deadline, depth + 1, budget)
+    if right is False:
+        return False
+    return [k, repr(float(mid)), left, right]
+
+
+def propose_c3(s, task, verdict) -> None:
+    """Propose a Krawczyk box and a global sub-check (see the module docstring)."""
+    ctx = s.ctx
+    names = ctx.names
+    if len(names) > MAX_DIMENSION:
+        return
+    deadline = time.monotonic() + SECONDS
+    if propose_unbounded_below(s, task):
+        return
+    for start in _candidates(task, verdict):
+        if time.monotonic() > deadline:
+            return
+        x = polish(ctx.tree, names, start)
+        if x is None:
+            continue
+        found = derivatives(ctx.tree, names, x)
+        if found is None:
+            continue
+        scale = max(1.0, float(np.max(np.abs(x))))
+        for radius in _RADII:
+            base = _krawczyk_data(names, x, found[2], radius * scale)
+            if base is not None and s.prove("c3.krawczyk", base, aim=("asymptotically_stable",)):
+                break
+        else:
+            continue
+        if abs(found[0]) <= 1e-9 and _nonnegative(s, base, x, radius * scale):
+            return
+        if _convex(s, base) or _sublevel(s, base, x, deadline):
+            return
+        return
+
+
+def explain(result: Verdict, session) -> Verdict:
+    """An undecided C3 that the kernel proved locally: say which part holds and what would settle the other."""
+    if session is None or result.verdict != "unknown":
+        return result
+    parts = {(c.part, c.verdict): c for c in session.conclusions}
+    stable = parts.get(("asymptotically_stable", "holds"))
+    if stable is None:
+        return result
+    reasons = [reason for aim, reason in session.rejections if "minimiser_global" in aim]
+    why = ("; the global sub-checks were rejected: " + "; ".join(dict.fromkeys(reasons))[:300]) if reasons else \
+        "; no global sub-check applied (J has no positive definite quadratic part with bounded-below other terms, " \
+        "and J at the point is not ~0)"
+    detail = (f"local part proven (kernel, c3.krawczyk): x* {stable.facts['x_star']} is the only critical point "
+              "there, a strict local minimiser and an asymptotically stable equilibrium of z' = -nabla J(z); "
+              "global part not proven: that x* is J's global minimiser" + why + ". What would settle it: a lower "
+              "bound of J outside a bounded region and an interval branch and bound of J over that region (or a "
+              "convex or sum-of-squares structure of J)")
+    shown = {c.name for c in result.checks}
+    extra = tuple(Verdict(c.part, c.verdict, "kernel: c3.krawczyk", c.facts.get("where", ""))
+                  for c in session.conclusions if c.part not in shown)
+    return result.with_changes(detail=detail + "; the search: " + result.detail[:300], checks=result.checks + extra)

@@ -1,0 +1,31 @@
+"""The one place where the issue-19 proposers join the certifiers' registries.
+
+- :data:`.certify_c1.TERM_PROPOSERS`: :func:`.propose_c1.propose_profile` (affine and quadratic
+  profiles of one written term);
+- :data:`.certify_c1.FAILURE_PROPOSERS`: :func:`.propose_growth.propose_growth` (a certified
+  sequence along which a Hessian entry grows);
+- :data:`.certify_c3.C3_PROPOSERS`: :func:`.propose_c3.propose_c3` (Krawczyk boxes and the
+  global sub-checks); :data:`.certify_c3.C3_EXPLAINERS`: :func:`.propose_c3.explain` (an undecided
+  C3 says which part was proven).
+
+Imported once by :mod:`bcast.theory.conditions`; registering twice is a no-op.
+"""
+from __future__ import annotations
+
+from bcast.theory.conditions.certify_c1 import FAILURE_PROPOSERS, TERM_PROPOSERS
+from bcast.theory.conditions.certify_c3 import C3_EXPLAINERS, C3_PROPOSERS
+from bcast.theory.conditions.propose_c1 import propose_profile
+from bcast.theory.conditions.propose_c3 import explain, propose_c3
+from bcast.theory.conditions.propose_growth import propose_growth
+
+__all__ = ["register"]
+
+
+def register() -> None:
+    """Add the proposers to the registries (idempotent)."""
+    for registry, proposer in ((TERM_PROPOSERS, propose_profile), (FAILURE_PROPOSERS, propose_growth), (C3_PROPOSERS, propose_c3), (C3_EXPLAINERS, explain)):
+        if proposer not in registry:
+            registry.append(proposer)
+
+
+register()
