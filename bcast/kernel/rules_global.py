@@ -30,6 +30,11 @@ value of T (order-0 jets, which also prove T defined there) is >= the leaf's low
   If S0 plus those a a^T and S is positive definite (exact LDL^T), nabla^2 J(x) is positive
   definite at every x: J is strictly convex on R^{nN}, so the box's critical point is its unique
   global minimiser.
+- ``c3.no-minimiser`` (fails): J > 0 on R^{nN} by the sign rules of :func:`.rules_c4.positive`
+  (exp, cosh, softplus > 0; sums of nonnegative terms with a positive one; products, quotients
+  and powers of positive factors), and along the ray q + t v (rationals) the tail envelope
+  (:func:`.univariate.tail_jets`, t >= ``T``) of t -> J(q + t v) decays: J -> 0.  So inf J = 0
+  is not attained, and J has no global minimiser.
 """
 from __future__ import annotations
 
@@ -39,8 +44,10 @@ from bcast.kernel.algebra import NotPolynomial, context, ldl_pivots, polynomial,
 from bcast.kernel.core import Conclusion, Rejected, number, rule
 from bcast.kernel.evaluate import at_point, constant, jets
 from bcast.kernel.reals import Iv, NotCertain, to_fmpq
-from bcast.kernel.rules_c1 import _leaves, canonical
-from bcast.kernel.profiles import affine_profile, profile_sweep, quadratic_profile
+from bcast.kernel.rules_c1 import _leaves, canonical, decimal, point_text
+from bcast.kernel.rules_c4 import positive
+from bcast.kernel.univariate import tail_jets
+from bcast.kernel.profiles import affine_profile, profile_sweep, profile_tree, quadratic_profile
 from bcast.kernel.rules_krawczyk import hessian_positive_definite, krawczyk
 
 __all__ = ["term_lower_bound", "MAX_COVER"]
@@ -256,3 +263,50 @@ def c3_global_convex(data, ctx):
     if not all(p > 0 for p in pivots):
         raise Rejected("the terms' curvature directions do not span R^{nN}")
     return _global(x_star, True)
+
+
+def _ray(root, q: dict, v: dict):
+    """The tree of s -> J(q + s v) (each variable replaced by q_k + v_k s)."""
+    from fractions import Fraction
+
+    from bcast.kernel import syntax
+
+    s = syntax.Node("var", (), "s", 0)
+
+    def num(value):
+        return syntax.Node("num", (), Fraction(int(value.p), int(value.q)), 0)
+
+    replacements = {}
+    for node in root.walk():
+        if node.op == "var":
+            a, b = q[node.value], v[node.value]
+            line = s if b == 1 else syntax.Node("mul", (num(b), s), None, 0)
+            replacements[id(node)] = line if a == 0 else syntax.Node("add", (num(a), line), None, 0)
+    return profile_tree(root, replacements)
+
+
+@rule("c3.no-minimiser", "C3")
+def c3_no_minimiser(data, ctx):
+    """J > 0 everywhere and J -> 0 along a ray: inf J = 0 is not attained, so J has no global minimiser."""
+    if ctx.task.get("box") is not None:
+        raise Rejected("C3 is decided on R^{nN}")
+    q = ctx.point(data.get("point"), "point")
+    v = ctx.point(data.get("direction"), "direction")
+    if all(value == 0 for value in v.values()):
+        raise Rejected("the direction is 0")
+    root = ctx.tree.root
+    whole = {n: Iv.whole() for n in ctx.names}
+    try:
+        jets(root, whole, 0)
+        if not positive(profile_tree(root, {}), whole):
+            raise Rejected("J > 0 on R^{nN} is not shown by the sign rules")
+        T = number(data.get("T", "16"))
+        tail, (value, _, _) = tail_jets(_ray(root, q, v), T, 1, ctx)
+    except NotCertain as doubt:
+        raise Rejected(f"not certain: {doubt}") from None
+    if not (value.lam < 0 or (value.lam == 0 and value.p < 0)):
+        raise Rejected("J does not tend to 0 along the ray")
+    where = (f"(J > 0 everywhere, and J(q + t v) <= {value.c.magnitude().str(5)} t^{decimal(value.p)} "
+             f"e^({decimal(value.lam)} t) -> 0 for t >= {decimal(T)}: inf J = 0 is not attained; q = "
+             f"{point_text(q, ctx.names)}, v = {point_text(v, ctx.names)})")
+    return [Conclusion("minimiser_global", "fails", {"where": where})]

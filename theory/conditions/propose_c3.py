@@ -359,7 +359,7 @@ def propose_c3(s, task, verdict) -> None:
     if len(names) > MAX_DIMENSION:
         return
     deadline = time.monotonic() + SECONDS
-    if propose_unbounded_below(s, task):
+    if propose_unbounded_below(s, task) or _no_minimiser(s, task, verdict):
         return
     for start in _candidates(task, verdict):
         if time.monotonic() > deadline:
@@ -382,6 +382,30 @@ def propose_c3(s, task, verdict) -> None:
         if _convex(s, base) or _sublevel(s, base, x, deadline):
             return
         return
+
+
+def _rays(task, m):
+    """Directions along which a positive J may tend to 0: all coordinates, single ones, robots spreading apart."""
+    yield ["1"] * m
+    yield ["-1"] * m
+    for k in range(min(m, 4)):
+        for sign in ("1", "-1"):
+            yield [sign if j == k else "0" for j in range(m)]
+    spread = [str(i + 1) if d == 0 else "0" for i in range(task.N) for d in range(task.n)]
+    yield spread
+    yield [("-" + v) if v != "0" else v for v in spread]
+
+
+def _no_minimiser(s, task, verdict) -> bool:
+    """``c3.no-minimiser`` when the least J the search found is ~0 (a positive J whose infimum may be 0)."""
+    data = verdict.data or {}
+    values = [r.get("J") for r in data.get("minimisers") or []] + [J for J, _ in data.get("best_points") or []]
+    values = [v for v in values if v is not None and np.isfinite(v)]
+    if values and min(values) > 1e-6:
+        return False
+    m = len(s.ctx.names)
+    return any(s.prove("c3.no-minimiser", {"point": ["0"] * m, "direction": v}, aim=("minimiser_global",))
+               for v in _rays(task, m))
 
 
 def explain(result: Verdict, session) -> Verdict:
