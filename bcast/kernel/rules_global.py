@@ -5,7 +5,9 @@ its preconditioner; the box test is repeated, or read from the bundle's cache) a
 ``minimiser_global`` for the same ``x_star``: the unique critical point x* of J in X.  Lower
 bounds of a written term T over R^{nN} come from a bisection tree over T's variables (``covers``:
 one tree or null per written term, the leaves may be unbounded): on every leaf the interval
-value of T (order-0 jets, which also prove T defined there) is >= the leaf's lower end.
+value of T (order-0 jets, which also prove T defined there) is >= the leaf's lower end; or from
+an ``affine`` / ``quadratic`` profile of T (:mod:`.profiles`), whose sweep encloses the values
+of g over R (resp. [q0, oo)), which hold every value of T.
 
 - ``c3.global-nonnegative``: the sum L of the terms' lower bounds (with their signs) satisfies
   L >= J(z) for a rational point z of X (J(z) exact, or a ball).  Then J >= L >= J(z) on R^{nN},
@@ -66,7 +68,9 @@ def _covers(data, count):
 
 
 def term_lower_bound(ctx, sign, node, tree):
-    """A lower bound (exact arb) of sign * T over R^{nN}, from the leaves of ``tree``."""
+    """A lower bound (exact arb) of sign * T over R^{nN}: from the leaves of a bisection ``tree``, or,
+    when ``tree`` is an ``affine``/``quadratic`` profile (:mod:`.profiles`), from the profile's sweep
+    (T = g(u) takes only values of g over R, resp. over [q0, oo))."""
     if not node.variables():
         value = Iv.point(constant(node))
         return (value if sign > 0 else -value).lo
@@ -75,19 +79,40 @@ def term_lower_bound(ctx, sign, node, tree):
     cached = cache.get((key, sign, repr(tree)))
     if cached is not None:
         return cached
+    if isinstance(tree, dict):
+        values = _profile_values(ctx, node, names, tree)
+    else:
+        values = []
+        whole = {n: Iv.whole() for n in names}
+        for leaf in _leaves(tree, whole, names, ctx, MAX_COVER):
+            try:
+                values.append(jets(node, leaf, 0).value)
+            except NotCertain as doubt:
+                raise Rejected(f"a term is not enclosed on a leaf: {doubt}") from None
     low = None
-    whole = {n: Iv.whole() for n in names}
-    for leaf in _leaves(tree, whole, names, ctx, MAX_COVER):
-        try:
-            value = jets(node, leaf, 0).value
-        except NotCertain as doubt:
-            raise Rejected(f"a term is not enclosed on a leaf: {doubt}") from None
+    for value in values:
         end = value.lo if sign > 0 else (-value).lo
         if isinstance(end, float):
             raise Rejected("a term is not bounded below on a leaf")
         low = end if low is None or end < low else low
     cache[(key, sign, repr(tree))] = low
     return low
+
+
+def _profile_values(ctx, node, names, method):
+    name = method.get("method")
+    try:
+        if name == "affine":
+            g, _ = affine_profile(node, names, method)
+            swept = profile_sweep(ctx, g, None, None, method)
+        elif name == "quadratic":
+            g, q0, _ = quadratic_profile(node, names, method)
+            swept = profile_sweep(ctx, g, q0, q0, method)
+        else:
+            raise Rejected(f"unknown lower-bound method {name!r}")
+    except NotCertain as doubt:
+        raise Rejected(f"the profile is not swept: {doubt}") from None
+    return [region.values[0] for region in swept.regions]
 
 
 def _sum_lower(ctx, pairs, covers):

@@ -45,6 +45,11 @@ def affine_candidate(parts, names, ring):
     if not moving:
         return None
     P = min(moving, key=lambda p: p.total_degree())
+    zero = [fmpq(0)] * len(names)
+    if P.total_degree() == 1:  # u = P itself (scaled): its zero is s = 0, exact in the sweep
+        gradient = [P.derivative(k)(*zero) for k in range(len(names))]
+        lead = next(g for g in gradient if g != 0)
+        return {"method": "affine", "a": [text(g / lead) for g in gradient], "b": text(P(*zero) / lead)}
     for shift in range(len(_PROBES)):
         point = [fmpq(*_PROBES[(k + shift) % len(_PROBES)]) for k in range(len(names))]
         gradient = [P.derivative(k)(*point) for k in range(len(names))]

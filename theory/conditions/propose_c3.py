@@ -124,8 +124,12 @@ def _krawczyk_data(names, x, H, radius):
             "Y": [[repr(float(v)) for v in row] for row in Y]}
 
 
-def _term_cover(ctx, sign, node, target, box=None, depth=0, budget=None):
-    """A bisection tree over the term's variables on whose leaves sign*T >= target, or None."""
+def _term_cover(ctx, sign, node, target, centre=None, box=None, depth=0, budget=None):
+    """A bisection tree over the term's variables on whose leaves sign*T >= target, or None.
+
+    An unbounded side is cut at ``centre``'s coordinate (the minimiser: where terms attain their
+    lower bounds), a half-line beyond its end, a bounded side at its middle.
+    """
     _, names = canonical(node, ctx.order)
     box = box or {n: Iv.whole() for n in names}
     budget = budget if budget is not None else [_MAX_TERM_LEAVES]
@@ -141,17 +145,34 @@ def _term_cover(ctx, sign, node, target, box=None, depth=0, budget=None):
     if depth >= 6 or budget[0] <= 0:
         return False
     k, name = max(enumerate(names), key=lambda item: _width(box[item[1]]))
-    mid = _split(box[name])
+    mid = _split(box[name], None if centre is None else centre.get(name))
     if mid is None:
         return False
     point = Iv.point(mid)
-    left = _term_cover(ctx, sign, node, target, {**box, name: Iv(box[name].lo, point.hi)}, depth + 1, budget)
-    if left is False:
-        return False
-    right = _term_cover(ctx, sign, node, target, {**box, name: Iv(point.lo, box[name].hi)}, depth + 1, budget)
-    if right is False:
-        return False
-    return [k, str(Fraction(int(mid.p), int(mid.q))), left, right]
+    parts = []
+    for half in (Iv(box[name].lo, point.hi), Iv(point.lo, box[name].hi)):
+        tree = _term_cover(ctx, sign, node, target, centre, {**box, name: half}, depth + 1, budget)
+        if tree is False:
+            return False
+        parts.append(tree)
+    return [k, str(Fraction(int(mid.p), int(mid.q))), *parts]
+
+
+def _profile_cover(ctx, sign, node, target):
+    """An affine or quadratic profile of the term whose sweep bounds sign*T below by ``target``, or False."""
+    names = canonical(node, ctx.order)[1]
+    ring, parts = _parts(node, names)
+    for candidate in (affine_candidate, quadratic_candidate):
+        data = candidate(parts, names, ring) if parts else None
+        if data is None:
+            continue
+        try:
+            with precision():
+                if term_lower_bound(ctx, sign, node, data) >= target:
+                    return data
+        except (Rejected, NotCertain, ArithmeticError, ValueError):
+            continue
+    return False
 
 
 def _width(iv):
@@ -160,12 +181,12 @@ def _width(iv):
     return float(iv.hi.mid()) - float(iv.lo.mid())
 
 
-def _split(iv):
-    """Where to cut an interval: 0 in an unbounded one that holds it, else beyond the finite end."""
+def _split(iv, centre=None):
+    """Where to cut an interval: at ``centre`` (or 0) in R, beyond the finite end of a half-line, else the middle."""
     lo = None if isinstance(iv.lo, float) else float(iv.lo.mid())
     hi = None if isinstance(iv.hi, float) else float(iv.hi.mid())
     if lo is None and hi is None:
-        return fmpq(0)
+        return centre if centre is not None else fmpq(0)
     if hi is None:
         return _q(lo + max(1.0, abs(lo)))
     if lo is None:
@@ -174,13 +195,15 @@ def _split(iv):
     return _q(mid) if lo < mid < hi else None
 
 
-def _covers(ctx, pairs, targets):
+def _covers(ctx, pairs, targets, centre=None):
     out = []
     for (sign, node), target in zip(pairs, targets):
         if not node.variables():
             out.append(None)
             continue
-        tree = _term_cover(ctx, sign, node, target)
+        tree = _term_cover(ctx, sign, node, target, centre)
+        if tree is False:
+            tree = _profile_cover(ctx, sign, node, target)
         if tree is False:
             return None
         out.append(tree)
@@ -188,10 +211,12 @@ def _covers(ctx, pairs, targets):
 
 
 def _short_points(x, radius):
-    """Short rationals within the box around x (z for the nonnegative rule)."""
-    for denominator in (1, 2, 4, 8, 10, 100, 1000):
-        z = [Fraction(round(v * denominator), denominator) for v in x]
-        if all(abs(float(a) - v) <= radius for a, v in zip(z, x)):
+    """Short rationals within the box around x (z for the nonnegative rule), shortest first."""
+    seen = set()
+    for limit in (1, 12, 100, 1000, 10**4, 10**6):
+        z = tuple(Fraction(float(v)).limit_denominator(limit) for v in x)
+        if z not in seen and all(abs(float(a) - v) <= radius for a, v in zip(z, x)):
+            seen.add(z)
             yield [str(a) for a in z]
     yield [repr(float(v)) for v in x]
 
@@ -199,17 +224,18 @@ def _short_points(x, radius):
 def _nonnegative(s, base, x, radius):
     ctx = s.ctx
     pairs = algebra.terms(ctx.tree.root)
-    covers = _covers(ctx, pairs, [fmpq(0)] * len(pairs))
-    if covers is None:
-        return False
     for z in _short_points(x, radius):
         try:
+            point = ctx.point(z, "z")
             with precision():
-                value = at_point(ctx.tree.root, ctx.point(z, "z"))
+                value = at_point(ctx.tree.root, point)
         except (ArithmeticError, ValueError, Rejected):
             continue
-        if Iv.point(value).hi <= 0 and s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers},
-                                               aim=("minimiser_global",)):
+        if not Iv.point(value).hi <= 0:
+            continue
+        covers = _covers(ctx, pairs, [fmpq(0)] * len(pairs), point)
+        if covers is not None and s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers},
+                                          aim=("minimiser_global",)):
             return True
     return False
 
