@@ -125,8 +125,7 @@ def _sum_lower(ctx, pairs, covers):
 
 
 def _global(x_star: str, unique: bool):
-    return [Conclusion("minimiser_global", "holds", {"x_star": x_star, "where": "(the critical point of J "
-                                                       + x_star.removeprefix("in ") + ")",
+    return [Conclusion("minimiser_global", "holds", {"x_star": x_star, "where": f"(the critical point of J {x_star})",
                                                        "unique": "yes" if unique else "no"})]
 
 

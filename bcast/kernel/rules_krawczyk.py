@@ -162,8 +162,9 @@ def krawczyk(ctx, data) -> tuple:
 def c3_krawczyk(data, ctx):
     """x* in the box is the unique critical point there, a strict local minimiser, asymptotically stable."""
     _, x_star = krawczyk(ctx, data)
-    first = {"x_star": x_star, "where": f"({x_star}, the only critical point of J there)"}
-    facts = {"x_star": x_star, "where": "(x* the critical point in that box)"}
+    first = {"x_star": x_star, "where": x_star}
+    facts = {"x_star": x_star, "where": ""}
     return [Conclusion("critical_point_in_box", "holds", first), Conclusion("gradient_zero", "holds", facts),
             Conclusion("minimiser_positive_definite", "holds", facts),
-            Conclusion("hessian_nonsingular", "holds", facts), Conclusion("asymptotically_stable", "holds", facts)]
+            Conclusion("hessian_nonsingular", "holds", facts),
+            Conclusion("asymptotically_stable", "holds", {**facts, "where": "(the critical point in that box)"})]

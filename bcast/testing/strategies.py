@@ -740,3 +740,53 @@ def cost_curves(draw, steps=4000):
     t = np.arange(steps + 1)
     curve = np.where(t < knee, 1e4 * (level / 1e4) ** (t / knee), level)
     return curve * rng.lognormal(0.0, draw(st.floats(0.0, 1.0)), steps + 1)
+
+
+# ---------------------------------------------------------------- issue 19: smooth sums with known truths
+# (a separate section, kept at the end of the file)
+
+
+class SmoothTerm(NamedTuple):
+    """A term in one coordinate ``{x}``, shifted by ``{c}`` and scaled by ``{a}`` > 0.
+
+    ``bounded``: its Hessian is bounded on R (C1 holds for it); ``minimum``: it is >= 0 with a
+    unique strict minimum 0 at x = c (second derivative 2a > 0 there), so a sum of such terms on
+    distinct coordinates has x = c as its unique global minimiser, asymptotically stable.
+    """
+
+    text: str
+    bounded: bool
+    minimum: bool
+
+
+#: Terms whose truths are known (the kinds of issue 19); {x} is a coordinate, {c} a shift, {a} a weight.
+SMOOTH_TERMS = (
+    SmoothTerm("{a}*({x}-{c})**2/(1+({x}-{c})**2)", True, True),
+    SmoothTerm("{a}*atan({x}-{c})**2", True, True),
+    SmoothTerm("{a}*({x}-{c})*tanh({x}-{c})", True, True),
+    SmoothTerm("{a}*({x}-{c})*atan({x}-{c})", True, True),
+    SmoothTerm("{a}*log(1+({x}-{c})**2)", True, True),
+    SmoothTerm("{a}*({x}-{c})**2", True, True),
+    SmoothTerm("{a}*{x}**2*sin({x})", False, False),
+)
+
+
+@st.composite
+def smooth_sums(draw, max_robots: int = 3):
+    """``(text, N, C1 truth, C3 truth)``: a sum of :data:`SMOOTH_TERMS`, one per robot's coordinate x_i_1.
+
+    Valid by construction: the terms sit on distinct coordinates, so the sum's Hessian is diagonal
+    with the terms' second derivatives: C1 holds iff every term is bounded; C3 holds when every term
+    has its unique strict minimum at its shift (x = c is then the unique global minimiser), and fails
+    when a term is x^2 sin(x) (J is unbounded below along x = -1 + 2 pi m).
+    """
+    N = draw(st.integers(1, max_robots))
+    chosen = [draw(st.sampled_from(SMOOTH_TERMS)) for _ in range(N)]
+    parts = []
+    for i, term in enumerate(chosen, start=1):
+        c = draw(st.sampled_from(("0", "1/2", "-1", "2", "1/3")))
+        a = draw(st.sampled_from(("1", "2", "1/2", "3")))
+        parts.append(term.text.format(x=f"x_{i}_1", c=f"({c})", a=f"({a})"))
+    c1 = "holds" if all(t.bounded for t in chosen) else "fails"
+    c3 = "holds" if all(t.minimum for t in chosen) else "fails"
+    return " + ".join(parts), N, c1, c3

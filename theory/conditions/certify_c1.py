@@ -26,7 +26,7 @@ from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.theory.conditions.certify import reconcile, session
 
 __all__ = ["certify_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
-           "FAILURE_PROPOSERS"]
+           "FAILURE_PROPOSERS", "C1_EXPLAINERS"]
 
 #: Leaves a searched bisection tree may have (the kernel re-checks every one).
 MAX_COVER_LEAVES = 256
@@ -299,6 +299,8 @@ def _term_methods(s, tree, box_written, proposers):
 
 #: Term proposers beyond polynomials and covers: ``f(node, names, box, ctx) -> method dict or None``.
 TERM_PROPOSERS: list = []
+#: Rewriters of the reconciled verdict: ``f(verdict, session) -> Verdict`` (e.g. the rule tree of a proof).
+C1_EXPLAINERS: list = []
 #: Proposers of a failure the steps above miss (growth of a non-polynomial J, say):
 #: ``f(session, task, verdict) -> bool`` (they call ``session.prove``; True once one decides).
 FAILURE_PROPOSERS: list = []
@@ -358,4 +360,6 @@ def certify_c1(verdict, task, box):
     if fact is not None and result.verdict == "holds":
         omega = float(Fraction(fact))
         result = result.with_changes(data={**result.data, "omega_0": omega})
+    for explain in C1_EXPLAINERS:
+        result = explain(result, s)
     return result
