@@ -75,23 +75,31 @@ def derivatives(tree, names, x):
     return J, g, H
 
 
-def polish(tree, names, x, steps: int = 8):
-    """Newton's method on nabla J = 0 from x (a float point), or None when it does not settle."""
+def polish(tree, names, x, steps: int = 40):
+    """Newton's method on nabla J = 0 from x (a float point), damped while J does not decrease; None if it fails."""
     x = np.asarray(x, float).copy()
+    found = derivatives(tree, names, x)
     for _ in range(steps):
-        found = derivatives(tree, names, x)
         if found is None:
             return None
-        _, g, H = found
-        if not (np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
+        J, g, H = found
+        if not (np.all(np.isfinite(g)) and np.all(np.isfinite(H)) and np.isfinite(J)):
             return None
         try:
             step = np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
             return None
-        x = x - step
         if np.max(np.abs(step)) <= 1e-15 * max(1.0, float(np.max(np.abs(x)))):
-            break
+            return x - step
+        scale = 1.0
+        for _ in range(40):  # backtrack: a full step far from the minimiser may overshoot
+            trial = derivatives(tree, names, x - scale * step)
+            if trial is not None and np.isfinite(trial[0]) and trial[0] <= J + 1e-12 * abs(J):
+                break
+            scale /= 2
+        else:
+            return None
+        x, found = x - scale * step, trial
     return x
 
 
@@ -222,8 +230,15 @@ def _short_points(x, radius):
 
 
 def _nonnegative(s, base, x, radius):
+    """``c3.global-nonnegative``: every non-constant term >= 0, and J(z) = the constant terms' sum at a short z."""
     ctx = s.ctx
     pairs = algebra.terms(ctx.tree.root)
+    constants = Iv.point(fmpq(0))
+    with precision():
+        for sign, node in pairs:
+            if not node.variables():
+                value = Iv.point(at_point(node, {}))
+                constants = constants + (value if sign > 0 else -value)
     for z in _short_points(x, radius):
         try:
             point = ctx.point(z, "z")
@@ -231,7 +246,7 @@ def _nonnegative(s, base, x, radius):
                 value = at_point(ctx.tree.root, point)
         except (ArithmeticError, ValueError, Rejected):
             continue
-        if not Iv.point(value).hi <= 0:
+        if not Iv.point(value).hi <= constants.lo:
             continue
         covers = _covers(ctx, pairs, [fmpq(0)] * len(pairs), point)
         if covers is not None and s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers},
@@ -403,7 +418,7 @@ def propose_c3(s, task, verdict) -> None:
                 break
         else:
             continue
-        if abs(found[0]) <= 1e-9 and _nonnegative(s, base, x, radius * scale):
+        if _nonnegative(s, base, x, radius * scale):
             return
         if _convex(s, base) or _sublevel(s, base, x, deadline):
             return
@@ -441,7 +456,7 @@ def explain(result: Verdict, session) -> Verdict:
     parts = {(c.part, c.verdict): c for c in session.conclusions}
     stable = parts.get(("asymptotically_stable", "holds"))
     if stable is None:
-        return result
+        return _explain_kink(result) if _has_kink(result) else _explain_local(result, session)
     reasons = [reason for aim, reason in session.rejections if "minimiser_global" in aim]
     why = ("; the global sub-checks were rejected: " + "; ".join(dict.fromkeys(reasons))[:300]) if reasons else \
         "; no global sub-check applied (J has no positive definite quadratic part with bounded-below other terms, " \
@@ -455,3 +470,47 @@ def explain(result: Verdict, session) -> Verdict:
     extra = tuple(Verdict(c.part, c.verdict, "kernel: c3.krawczyk", c.facts.get("where", ""))
                   for c in session.conclusions if c.part not in shown)
     return result.with_changes(detail=detail + "; the search: " + result.detail[:300], checks=result.checks + extra)
+
+
+def _has_kink(result: Verdict) -> bool:
+    return any(c.name == "minimiser_differentiable" and (c.data or {}).get("kink") for c in result.checks)
+
+
+def _explain_local(result: Verdict, session) -> Verdict:
+    """C3 blocked before any box: say so, with the kernel's reasons, and what would settle it."""
+    if any(c.verdict != "unknown" for c in session.conclusions) or result.data.get("x_star_exact"):
+        return result
+    reasons = [reason for aim, reason in session.rejections if "asymptotically_stable" in aim]
+    best = (result.data or {}).get("best_points") or []
+    where = ""
+    if best:
+        J, point = best[0]
+        where = f" (the least J found is {J:.6g}, at |x|_oo ~ {max(abs(v) for v in point):.3g})"
+    detail = ("blocked at the local step: no Krawczyk box around a minimiser was certified" + where
+              + ("; the kernel rejected: " + "; ".join(dict.fromkeys(reasons))[:300] if reasons else
+                 "; Newton's method from the search's best points did not settle on a critical point")
+              + ". What would settle it: a converged minimiser with a positive definite Hessian (a Krawczyk box), "
+              "then a global sub-check")
+    return result.with_changes(detail=detail + "; the search: " + result.detail[:300])
+
+
+def _explain_kink(result: Verdict) -> Verdict:
+    """C3 blocked at a kink (role assignment, eq. (6)): which step blocks it and what would settle it."""
+    check = next((c for c in result.checks if c.name == "minimiser_differentiable" and (c.data or {}).get("kink")),
+                 None)
+    if check is None:
+        return result
+    kink = check.data["kink"]
+    level = (result.data or {}).get("minimisers", [{}])[0].get("J")
+    detail = ("blocked at the global step: the least-J point the search found"
+              + (f" (J = {level:.6g})" if isinstance(level, float) else "")
+              + f" sits on the kink set {kink.get('singular_set', '?')}, where J is not differentiable (exact "
+              "one-sided derivatives), so no Krawczyk box applies there, and if that point is J's global minimiser "
+              "C3 fails (x* is then not an equilibrium of z' = -nabla J(z)). No rule locates J's global minimiser: "
+              "J has no positive definite quadratic part, is not convex, and is not ~0 at the point, so "
+              "c3.global-nonnegative, c3.global-sublevel and c3.global-convex do not apply. What would settle it: "
+              "a certified lower bound of J over R^{nN} (interval branch and bound over the region where J <= "
+              "J(point), bounded by coercivity, with one-sided derivatives at the kinks) proving the kink point "
+              "global (then C3 fails), or a differentiable point of lower J with a Krawczyk box and a global "
+              "sub-check (then C3 holds)")
+    return result.with_changes(detail=detail + "; the search: " + result.detail[:300])

@@ -1,0 +1,115 @@
+"""C3 by Krawczyk boxes and the global sub-checks (issue 19): certificates from the pipeline, and tampering."""
+import copy
+
+import pytest
+
+from bcast.kernel import Rejected, Session, check_bundle
+from bcast.theory.conditions import CONDITIONS
+from bcast.theory.tasks import task_from_expression
+
+
+def _certified(text, N=1, n=1, targets=None):
+    verdict = CONDITIONS["C3"].run({"task": task_from_expression(text, N=N, n=n, targets=targets), "box": None})
+    return verdict, verdict.certificate
+
+
+def _proof(bundle, rule):
+    return next(p for p in bundle["proofs"] if p["rule"] == rule)
+
+
+ROSENBROCK = "(1-x_1_1)**2 + 100*(x_1_2-x_1_1**2)**2"
+
+
+@pytest.fixture(scope="module")
+def rosenbrock():
+    verdict, bundle = _certified(ROSENBROCK, n=2)
+    assert verdict.verdict == "holds"
+    return bundle
+
+
+def test_rosenbrock_is_decided_by_a_box_and_a_sum_of_squares(rosenbrock):
+    rules = {p["rule"] for p in rosenbrock["proofs"]}
+    assert {"c3.krawczyk", "c3.global-nonnegative"} <= rules
+    parts = {(c.part, c.verdict) for c in check_bundle(rosenbrock)}
+    assert ("asymptotically_stable", "holds") in parts and ("minimiser_global", "holds") in parts
+
+
+def _edit_all(bundle, rule, edit):
+    bundle = copy.deepcopy(bundle)
+    for proof in bundle["proofs"]:
+        if proof["rule"] == rule or rule == "*":
+            edit(proof["data"])
+    return bundle
+
+
+@pytest.mark.parametrize("edit", [
+    lambda d: d.update(centre=["1.001", "1"]),                            # the box moved off the critical point
+    lambda d: d.update(radius="1e-30"),                                   # a box narrowed below the centre's error
+    lambda d: d.update(Y=[["0", "0"], ["0", "0"]]),                       # the preconditioner changed
+    lambda d: d.update(Y=[[str(3 * float(v)) for v in row] for row in d["Y"]]),
+])
+def test_tampered_krawczyk_boxes_are_rejected(rosenbrock, edit):
+    with pytest.raises(Rejected):
+        check_bundle(_edit_all(rosenbrock, "*", edit))
+
+
+def test_a_minimiser_outside_the_box_is_rejected(rosenbrock):
+    with pytest.raises(Rejected):
+        check_bundle(_edit_all(rosenbrock, "c3.global-nonnegative", lambda d: d.update(z=["1", "2"])))
+
+
+def test_the_global_proof_must_name_the_stable_box(rosenbrock):
+    """A global sub-check about another box does not make C3 hold (core._same_minimiser)."""
+    bundle = copy.deepcopy(rosenbrock)
+    local = _proof(bundle, "c3.krawczyk")
+    session = Session({k: v for k, v in bundle.items() if k not in ("proofs", "verdict")})
+    moved = {**_proof(bundle, "c3.global-nonnegative")["data"], "radius": "1e-7"}
+    assert session.prove("c3.krawczyk", local["data"]) is not None
+    assert session.prove("c3.global-nonnegative", moved) is not None
+    assert session.verdict is None
+    with pytest.raises(Rejected):
+        check_bundle({**session.bundle(), "verdict": "holds"})
+
+
+def test_sublevel_certificate_and_a_lowered_level():
+    targets = [[0.0, 0.0], [3.0, 0.0], [0.0, 3.0]]
+    verdict, bundle = _certified("sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))", N=3, n=2,
+                                 targets=targets)
+    assert verdict.verdict == "holds"
+    assert "c3.global-sublevel" in {p["rule"] for p in bundle["proofs"]}
+    check_bundle(bundle)
+    with pytest.raises(Rejected):
+        check_bundle(_edit_all(bundle, "c3.global-sublevel", lambda d: d.update(level="0")))
+
+
+def test_convexity_certificate_and_a_nonconvex_profile():
+    verdict, bundle = _certified("exp(-x_1_1) + x_1_1")
+    assert verdict.verdict == "holds" and "c3.global-convex" in {p["rule"] for p in bundle["proofs"]}
+    check_bundle(bundle)
+    # x^2/(1+x^2) is not convex: g = s/(1+s) has g'' < 0, the rule must refuse it
+    verdict, other = _certified("x_1_1**2/(1+x_1_1**2)")
+    session = Session({k: v for k, v in other.items() if k not in ("proofs", "verdict")})
+    box = _proof(other, "c3.krawczyk")["data"]
+    concave = {"method": "quadratic", "q0": "0", "forms": [[["1"], "0", "1"]]}
+    assert session.prove("c3.global-convex", {**box, "methods": [concave]}) is None
+
+
+@pytest.mark.parametrize("text, data", [
+    ("exp(-x_1_1**2)", {"point": ["0"], "direction": ["1"]}),
+    ("log(1+exp(x_1_1))", {"point": ["0"], "direction": ["-1"]}),
+])
+def test_no_minimiser_certificates(text, data):
+    verdict, bundle = _certified(text)
+    assert verdict.verdict == "fails"
+    check_bundle(bundle)
+    session = Session({"condition": "C3", "task": bundle["task"]})
+    assert session.prove("c3.no-minimiser", data) is not None
+    flipped = {**data, "direction": ["-1" if data["direction"][0] == "1" else "1"]}
+    if text.startswith("log"):  # softplus grows to the right: no decay there
+        assert session.prove("c3.no-minimiser", flipped) is None
+
+
+def test_no_minimiser_needs_a_positive_cost():
+    session = Session({"condition": "C3", "task": {"J": "exp(-x_1_1**2) - 1", "N": 1, "n": 1, "targets": None,
+                                                   "box": None}})
+    assert session.prove("c3.no-minimiser", {"point": ["0"], "direction": ["1"]}) is None
