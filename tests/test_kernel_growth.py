@@ -3,7 +3,7 @@ import copy
 
 import pytest
 
-from bcast.kernel import Rejected, Session, check_bundle
+from bcast.kernel import Session, check_bundle
 from bcast.theory.conditions import CONDITIONS
 from bcast.theory.tasks import task_from_expression
 

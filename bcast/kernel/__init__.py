@@ -6,7 +6,11 @@ certificate (:mod:`.core`) that this package re-checks from the user's own text,
 own whitelist parser (:mod:`.syntax`), with exact rationals and outward-rounded intervals
 (python-flint's ``fmpq``, ``fmpq_mpoly`` and ``arb``; :mod:`.reals`, :mod:`.evaluate`,
 :mod:`.algebra`, :mod:`.series`).  The rules are one module per condition (:mod:`.rules_c1` ...
-:mod:`.rules_c5`).  Nothing here imports sympy, numpy or any other part of bcast but
+:mod:`.rules_c5`); for smooth non-polynomial costs (issue 19): :mod:`.univariate` (bounds of a
+function of one variable over a line or half-line, tails by envelopes), :mod:`.profiles` (C1 term
+methods for a function of one affine or one PSD quadratic form), :mod:`.sequences` and
+:mod:`.rules_growth` (growth along x_m = q + m v), :mod:`.rules_krawczyk` and :mod:`.rules_global`
+(C3 by Krawczyk boxes, then the global sub-checks).  Nothing here imports sympy, numpy or any other part of bcast but
 :mod:`bcast.errors` (``tests/test_layers.py`` and ``tests/test_kernel.py`` check it).
 
 - :func:`check_bundle` checks one condition's certificate and returns its conclusions;

@@ -28,7 +28,7 @@ from bcast.kernel.core import Rejected, number
 from bcast.kernel.evaluate import constant, exact_exponent
 from bcast.kernel.reals import ATOMS, Iv, NotCertain
 
-__all__ = ["Seq", "along_sequence", "dominant", "qs", "qs_text", "SIGMA"]
+__all__ = ["Seq", "along_sequence", "dominant", "grows", "qs", "qs_text"]
 
 #: Terms of one exp-polynomial.
 MAX_TERMS = 2000
@@ -37,8 +37,6 @@ MAX_TERMS = 2000
 def _sigma() -> arb:
     return arb.pi().sqrt()
 
-
-SIGMA = _sigma
 
 
 def qs(values) -> fmpq_poly:
@@ -345,5 +343,3 @@ def grows(beta: fmpq_poly, k: fmpq) -> bool:
         return False
     raise NotCertain("the sign of an exponential rate is not decided")
 
-
-__all__ += ["grows"]

@@ -39,9 +39,9 @@ from fractions import Fraction
 from flint import arb, fmpq, fmpq_poly
 
 from bcast.kernel.evaluate import constant, exact_exponent, jets
-from bcast.kernel.reals import ATOMS, NEG, POS, Iv, NotCertain, power_range, to_fmpq
+from bcast.kernel.reals import ATOMS, POS, Iv, NotCertain, power_range, to_fmpq
 
-__all__ = ["Env", "Tail", "Sweep", "sweep", "MAX_PIECES", "MAX_DEPTH"]
+__all__ = ["Env", "Tail", "Region", "Sweep", "sweep", "tail_jets", "MAX_PIECES", "MAX_DEPTH"]
 
 #: Core pieces of one sweep (after bisection), and how deep a piece may be bisected.
 MAX_PIECES = 4096
@@ -481,5 +481,3 @@ def sweep(root, lo=None, hi=None, *, R=fmpq(16), pieces: int = 64, weight=None, 
         regions.append(_tail_region(root, left, -1, weight, ctx))
     return Sweep(regions)
 
-
-__all__ += ["tail_jets", "Region", "NEG"]

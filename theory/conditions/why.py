@@ -115,5 +115,13 @@ def explain_c1(result: Verdict, session) -> Verdict:
     data.setdefault("omega_0_norm", "spectral norm <= max absolute row sum of termwise Hessian bounds (kernel)")
     if data.get("omega_0_norm") is None:
         data["omega_0_norm"] = "spectral norm <= max absolute row sum of termwise Hessian bounds (kernel)"
+    if all(m.get("method") == "polynomial" for m in _methods(session)):
+        return result.with_changes(data=data)  # a quadratic J: the detail already says why
     why = "; ".join(line.strip() for line in lines[1:])
     return result.with_changes(data=data, detail=f"{result.detail}; why: {why}"[:2000])
+
+
+def _methods(session) -> list:
+    proof = next((p for p in session.proofs if p["rule"] == "c1.terms"), None)
+    methods = [] if proof is None else proof["data"].get("methods")
+    return [{"method": methods}] if isinstance(methods, str) else [m for m in methods if isinstance(m, dict)]
