@@ -1,7 +1,9 @@
 """C3's numerical search for minimisers: evidence only, so its verdict is always "unknown".
 
 Multi-start BFGS (deterministic starts, seed :data:`~bcast.theory.conditions.common.SEED`,
-time-capped) finds local minimisers; each is reported with its float gradient
+time-capped) on asinh(J / s) -- increasing in J, so the same minimisers from every start whatever
+the sign of J, ~log J where J spans decades -- finds local minimisers (the least-J end points,
+converged or not, are kept as ``best_points`` for the certifier); each is reported with its float gradient
 norm and central-difference Hessian eigenvalues -- as evidence, never as a
 proof.  A minimiser found on a branch set of J (a fractional power or log
 argument = 0) is snapped to an exact point there and tested for a kink by
