@@ -125,8 +125,8 @@ def _sum_lower(ctx, pairs, covers):
 
 
 def _global(x_star: str, unique: bool):
-    return [Conclusion("minimiser_global", "holds", {"x_star": x_star, "where": f"(the critical point of J {x_star})",
-                                                       "unique": "yes" if unique else "no"})]
+    facts = {"x_star": x_star, "where": f"(the critical point of J {x_star})"}
+    return [Conclusion("minimiser_global", "holds", {**facts, "unique": "yes"} if unique else facts)]
 
 
 @rule("c3.global-nonnegative", "C3")

@@ -229,16 +229,30 @@ def _short_points(x, radius):
     yield [repr(float(v)) for v in x]
 
 
+def _plain_lows(ctx, pairs):
+    """Each term's lower bound over R^{nN} without a cover (exact arb), or None where there is none."""
+    out = []
+    for sign, node in pairs:
+        try:
+            with precision():
+                out.append(term_lower_bound(ctx, sign, node, None))
+        except (Rejected, NotCertain, ArithmeticError, ValueError):
+            out.append(None)
+    return out
+
+
 def _nonnegative(s, base, x, radius):
-    """``c3.global-nonnegative``: every non-constant term >= 0, and J(z) = the constant terms' sum at a short z."""
+    """``c3.global-nonnegative``: J(z) at a short z reaches the sum of the terms' lower bounds.
+
+    A term without a finite plain lower bound is given the target 0 and a cover (split at z) or a
+    profile that shows it.
+    """
     ctx = s.ctx
     pairs = algebra.terms(ctx.tree.root)
-    constants = Iv.point(fmpq(0))
-    with precision():
-        for sign, node in pairs:
-            if not node.variables():
-                value = Iv.point(at_point(node, {}))
-                constants = constants + (value if sign > 0 else -value)
+    plain = _plain_lows(ctx, pairs)
+    floor = Iv.point(fmpq(0))
+    for low in plain:
+        floor = floor + (Iv(low, low) if low is not None else Iv.point(fmpq(0)))
     for z in _short_points(x, radius):
         try:
             point = ctx.point(z, "z")
@@ -246,11 +260,15 @@ def _nonnegative(s, base, x, radius):
                 value = at_point(ctx.tree.root, point)
         except (ArithmeticError, ValueError, Rejected):
             continue
-        if not Iv.point(value).hi <= constants.lo:
+        if not Iv.point(value).hi <= floor.lo:
             continue
-        covers = _covers(ctx, pairs, [fmpq(0)] * len(pairs), point)
-        if covers is not None and s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers},
-                                          aim=("minimiser_global",)):
+        missing = [(pair, fmpq(0)) for pair, low in zip(pairs, plain) if low is None]
+        found = _covers(ctx, [p for p, _ in missing], [t for _, t in missing], point)
+        if found is None:
+            continue
+        trees = iter(found)
+        covers = [next(trees) if low is None else None for low in plain]
+        if s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers}, aim=("minimiser_global",)):
             return True
     return False
 
@@ -486,12 +504,17 @@ def _explain_local(result: Verdict, session) -> Verdict:
     if best:
         J, point = best[0]
         where = f" (the least J found is {J:.6g}, at |x|_oo ~ {max(abs(v) for v in point):.3g})"
+    eigen = ((result.data or {}).get("minimisers") or [{}])[0].get("hessian_eigenvalues")
+    if eigen and min(eigen) <= 1e-6 * max(1.0, max(abs(e) for e in eigen)):
+        where += (" and its numerical Hessian is near-singular there (eigenvalues from "
+                  f"{min(eigen):.3g}): the minimisers may form a continuum, and then C3 fails; a certificate of "
+                  "that needs an invariance of J (c3.invariant-direction covers translations only)")
     detail = ("blocked at the local step: no Krawczyk box around a minimiser was certified" + where
               + ("; the kernel rejected: " + "; ".join(dict.fromkeys(reasons))[:300] if reasons else
                  "; Newton's method from the search's best points did not settle on a critical point")
               + ". What would settle it: a converged minimiser with a positive definite Hessian (a Krawczyk box), "
               "then a global sub-check")
-    return result.with_changes(detail=detail + "; the search: " + result.detail[:300])
+    return result.with_changes(detail=detail + "; the search: " + result.detail[:600])
 
 
 def _explain_kink(result: Verdict) -> Verdict:
