@@ -113,3 +113,17 @@ def test_no_minimiser_needs_a_positive_cost():
     session = Session({"condition": "C3", "task": {"J": "exp(-x_1_1**2) - 1", "N": 1, "n": 1, "targets": None,
                                                    "box": None}})
     assert session.prove("c3.no-minimiser", {"point": ["0"], "direction": ["1"]}) is None
+
+
+def test_branch_and_bound_where_convexity_fails():
+    """Three crowded robots on a line: not convex on the sublevel box, but a bisection of it excludes
+    every other critical point; without the tree the one leaf (the whole box) is refused."""
+    verdict, bundle = _certified("sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))", N=3, n=1,
+                                 targets=[[0.0], [0.5], [1.5]])
+    assert verdict.verdict == "holds"
+    assert "c3.global-branch-bound" in {p["rule"] for p in bundle["proofs"]}
+    check_bundle(bundle)
+    with pytest.raises(Rejected):
+        check_bundle(_edit_all(bundle, "c3.global-branch-bound", lambda d: d.update(tree=None)))
+    with pytest.raises(Rejected):
+        check_bundle(_edit_all(bundle, "c3.global-branch-bound", lambda d: d.update(level="0.1")))

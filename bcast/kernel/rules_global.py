@@ -32,6 +32,13 @@ of g over R (resp. [q0, oo)), which hold every value of T.
   If S0 plus those a a^T and S is positive definite (exact LDL^T), nabla^2 J(x) is positive
   definite at every x: J is strictly convex on R^{nN}, so the box's critical point is its unique
   global minimiser.
+- ``c3.global-branch-bound`` (up to 8 coordinates): the sublevel box B of ``c3.global-sublevel``
+  (so {J <= level} lies in B, J(c) <= level, X in B), and every leaf of a bisection ``tree`` of B
+  either has J > level on it (interval value), or a gradient component whose enclosure excludes 0
+  (no critical point; the jets prove J C^1 there), or lies in X.  The leaves of the last two
+  kinds form a compact set K holding c, on which J is continuous; elsewhere J > level >= J(c).  So
+  J's minimum over K is its global minimum, attained at a critical point, which lies in X: it is
+  x*, the unique global minimiser.
 - ``c3.no-minimiser`` (fails): J > 0 on R^{nN} by the sign rules of :func:`.rules_c4.positive`
   (exp, cosh, softplus > 0; sums of nonnegative terms with a positive one; products, quotients
   and powers of positive factors), and along the ray q + t v (rationals) the tail envelope
@@ -171,10 +178,8 @@ def _quadratic_part(ctx, quadratic):
     return A, l, k
 
 
-@rule("c3.global-sublevel", "C3")
-def c3_global_sublevel(data, ctx):
-    """{J <= level} lies in a box B on which J is strictly convex: the box's critical point is the global minimiser."""
-    box, x_star = krawczyk(ctx, data)
+def sublevel_region(ctx, data, box) -> dict:
+    """The box B holding {J <= level} (see the module docstring), after J(centre) <= level and X in B."""
     names = ctx.names
     m = len(names)
     centre = ctx.point(data.get("centre"), "centre")
@@ -213,10 +218,17 @@ def c3_global_sublevel(data, ctx):
         B[n] = Iv.of(x_q[i] - half, x_q[i] + half)
     if not all(B[n].contains(box[n]) for n in names):
         raise Rejected("the Krawczyk box is not inside the sublevel box")
-    for leaf in _leaves(data.get("cover"), B, list(names), ctx, MAX_COVER):
+    return B
+
+
+@rule("c3.global-sublevel", "C3")
+def c3_global_sublevel(data, ctx):
+    """{J <= level} lies in a box B on which J is strictly convex: the box's critical point is the global minimiser."""
+    box, x_star = krawczyk(ctx, data)
+    B = sublevel_region(ctx, data, box)
+    for leaf in _leaves(data.get("cover"), B, list(ctx.names), ctx, MAX_COVER):
         hessian_positive_definite(ctx, leaf)
     return _global(x_star, True)
-
 
 def _add_outer(M, index, names, a, weight=None):
     for i, x in enumerate(names):
@@ -334,3 +346,31 @@ def c3_no_minimiser(data, ctx):
              f"e^({decimal(value.lam)} t) -> 0 for t >= {decimal(T)}: inf J = 0 is not attained; q = "
              f"{point_text(q, ctx.names)}, v = {point_text(v, ctx.names)})")
     return [Conclusion("minimiser_global", "fails", {"where": where})]
+
+
+def _inside(leaf: dict, box: dict) -> bool:
+    return all(box[n].contains(leaf[n]) for n in box)
+
+
+@rule("c3.global-branch-bound", "C3")
+def c3_global_branch_bound(data, ctx):
+    """Every leaf of a bisection of the sublevel box has J > level, or no critical point, or lies in X."""
+    box, x_star = krawczyk(ctx, data)
+    names = ctx.names
+    if len(names) > 8:
+        raise Rejected("branch and bound is checked up to 8 coordinates")
+    B = sublevel_region(ctx, data, box)
+    level = Iv.point(number(data.get("level")))
+    root = ctx.tree.root
+    for leaf in _leaves(data.get("tree"), B, list(names), ctx, MAX_COVER):
+        if _inside(leaf, box):
+            continue
+        try:
+            if jets(root, leaf, 0).value.lo > level.hi:
+                continue
+            gradient = jets(root, leaf, 1).grad
+        except NotCertain as doubt:
+            raise Rejected(f"a leaf is not enclosed: {doubt}") from None
+        if not any(gradient.get(n, Iv.point(fmpq(0))).excludes_zero() for n in names):
+            raise Rejected("a leaf has neither J > level, nor a gradient component without 0, nor lies in X")
+    return _global(x_star, True)

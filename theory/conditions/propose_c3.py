@@ -29,8 +29,9 @@ from bcast.kernel import Rejected, algebra
 from bcast.kernel.evaluate import at_point, jets
 from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.kernel.rules_c1 import canonical
-from bcast.kernel.rules_global import term_lower_bound
-from bcast.kernel.rules_krawczyk import MAX_DIMENSION, hessian_positive_definite
+from bcast.kernel.reals import to_fmpq
+from bcast.kernel.rules_global import sublevel_region, term_lower_bound
+from bcast.kernel.rules_krawczyk import MAX_DIMENSION, hessian_positive_definite, krawczyk
 from bcast.theory.conditions.propose_c1 import _parts, affine_candidate, quadratic_candidate
 from bcast.theory.conditions.propose_growth import propose_unbounded_below
 from bcast.theory.verdicts import Verdict
@@ -42,6 +43,7 @@ SECONDS = 40.0
 _RADII = (1e-9, 1e-6, 1e-12)
 _MAX_SUBLEVEL_LEAVES = 16
 _MAX_TERM_LEAVES = 64
+_MAX_BRANCH_LEAVES = 3000
 
 
 def _q(value: float) -> fmpq:
@@ -370,11 +372,80 @@ def _sublevel(s, base, x, deadline):
     box = _sublevel_box(ctx, level, sum(lows))
     if box is None:
         return False
+    data = {**base, "level": repr(level), "covers": [None] * len(others)}
     cover = _pd_cover(ctx, box, deadline)
-    if cover is False:
+    if cover is not False and s.prove("c3.global-sublevel", {**data, "cover": cover}, aim=("minimiser_global",)):
+        return True
+    if len(ctx.names) > 6:
         return False
-    return bool(s.prove("c3.global-sublevel", {**base, "level": repr(level), "covers": [None] * len(others),
-                                               "cover": cover}, aim=("minimiser_global",)))
+    scale = max(1.0, float(np.max(np.abs(x))))
+    for radius in (1e-3, 1e-2, 1e-4):  # a wider box: the leaves beside it then have J > level
+        wide = _krawczyk_data(ctx.names, x, found[2], radius * scale)
+        if wide is not None and s.prove("c3.krawczyk", wide, aim=("asymptotically_stable",)):
+            return _branch_bound(s, {**data, **wide}, deadline)
+    return False
+
+
+def _branch_bound(s, data, deadline) -> bool:
+    """``c3.global-branch-bound`` over the kernel's own sublevel box (up to 6 coordinates)."""
+    ctx = s.ctx
+    try:
+        with precision():
+            X, _ = krawczyk(ctx, data)
+            B = sublevel_region(ctx, data, X)
+    except (Rejected, NotCertain, ArithmeticError, ValueError):
+        return False
+    level = fmpq(*Fraction(data["level"]).as_integer_ratio())
+    with precision():  # the cut points are the kernel's exact 128-bit ends
+        tree = _bb_tree(ctx, B, X, level, deadline, 0, [_MAX_BRANCH_LEAVES])
+    if tree is False:
+        return False
+    return bool(s.prove("c3.global-branch-bound", {**data, "tree": tree}, aim=("minimiser_global",)))
+
+
+def _bb_excluded(ctx, box, X, level) -> bool:
+    if all(X[n].contains(box[n]) for n in ctx.names):
+        return True
+    try:
+        with precision():
+            root = ctx.tree.root
+            if jets(root, box, 0).value.lo > Iv.point(level).hi:
+                return True
+            gradient = jets(root, box, 1).grad
+    except (NotCertain, ArithmeticError, ValueError):
+        return False
+    return any(g.excludes_zero() for g in gradient.values())
+
+
+def _bb_tree(ctx, box, X, level, deadline, depth, budget):
+    """A bisection tree of ``box`` whose leaves the branch-and-bound rule accepts, or False."""
+    if _bb_excluded(ctx, box, X, level):
+        budget[0] -= 1
+        return None if budget[0] >= 0 else False
+    if depth >= 40 or budget[0] <= 0 or time.monotonic() > deadline:
+        return False
+    names = ctx.names
+    cut = None
+    for k, n in enumerate(names):  # first cut the faces of X out, so that X is a leaf
+        for face in (X[n].lo, X[n].hi):
+            if box[n].lo < face < box[n].hi:
+                cut = (k, to_fmpq(face))
+                break
+        if cut:
+            break
+    if cut is None:
+        k = max(range(len(names)), key=lambda j: _width(box[names[j]]))
+        cut = (k, (to_fmpq(box[names[k]].lo) + to_fmpq(box[names[k]].hi)) / 2)
+    k, mid = cut
+    name = names[k]
+    point = Iv.point(mid)
+    parts = []
+    for half in (Iv(box[name].lo, point.hi), Iv(point.lo, box[name].hi)):
+        tree = _bb_tree(ctx, {**box, name: half}, X, level, deadline, depth + 1, budget)
+        if tree is False:
+            return False
+        parts.append(tree)
+    return [k, str(Fraction(int(mid.p), int(mid.q))), *parts]
 
 
 def _pd(ctx, lower, upper) -> bool:
