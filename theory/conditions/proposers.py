@@ -5,7 +5,7 @@
 - :data:`.certify_c1.FAILURE_PROPOSERS`: :func:`.propose_growth.propose_growth` (a certified
   sequence along which a Hessian entry grows);
 - :data:`.certify_c3.C3_PROPOSERS`: :func:`.propose_c3.propose_c3` (Krawczyk boxes and the
-  global sub-checks); :data:`.certify_c3.C3_EXPLAINERS`: :func:`.propose_c3.explain` (an undecided
+  global sub-checks); :data:`.certify_c3.C3_EXPLAINERS`: :func:`.explain_c3.explain` (an undecided
   C3 says which part was proven); :data:`.certify_c1.C1_EXPLAINERS`: :func:`.why.explain_c1` (the rule
   tree of a certified C1).
 
@@ -16,7 +16,8 @@ from __future__ import annotations
 from bcast.theory.conditions.certify_c1 import C1_EXPLAINERS, FAILURE_PROPOSERS, TERM_PROPOSERS
 from bcast.theory.conditions.certify_c3 import C3_EXPLAINERS, C3_PROPOSERS
 from bcast.theory.conditions.propose_c1 import propose_profile
-from bcast.theory.conditions.propose_c3 import explain, propose_c3
+from bcast.theory.conditions.explain_c3 import explain
+from bcast.theory.conditions.propose_c3 import propose_c3
 from bcast.theory.conditions.propose_growth import propose_growth
 from bcast.theory.conditions.why import explain_c1
 
