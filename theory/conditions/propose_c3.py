@@ -380,9 +380,27 @@ def _sublevel(s, base, x, deadline):
     scale = max(1.0, float(np.max(np.abs(x))))
     for radius in (1e-3, 1e-2, 1e-4):  # a wider box: the leaves beside it then have J > level
         wide = _krawczyk_data(ctx.names, x, found[2], radius * scale)
-        if wide is not None and s.prove("c3.krawczyk", wide, aim=("asymptotically_stable",)):
-            return _branch_bound(s, {**data, **wide}, deadline)
+        if wide is None:
+            continue
+        mark = (len(s.proofs), len(s.conclusions))
+        if s.prove("c3.krawczyk", wide, aim=("asymptotically_stable",)):
+            if _branch_bound(s, {**data, **wide}, deadline):
+                _drop_small_box(s, data)
+                return True
+            del s.proofs[mark[0]:], s.conclusions[mark[1]:]  # the wide box alone decides nothing new
+            return False
     return False
+
+
+def _drop_small_box(s, data) -> None:
+    """Drop the first (small) box's proof once a wider box carries both parts: one x* in the certificate."""
+    for index, proof in enumerate(s.proofs):
+        if proof["rule"] == "c3.krawczyk" and proof["data"].get("radius") == data.get("radius"):
+            count = len(proof["proves"])
+            start = sum(len(p["proves"]) for p in s.proofs[:index])
+            del s.proofs[index]
+            del s.conclusions[start:start + count]
+            return
 
 
 def _branch_bound(s, data, deadline) -> bool:
