@@ -104,6 +104,7 @@ WORDING = {
     "hessian_bounded": ("||nabla^2 J(x)||_2 <= {omega_0} for all x in {D}",
                         "no omega_0 bounds ||nabla^2 J(x)||_2 on {D} {where}"),
     "critical_points_found": ("x* is the only critical point of J", "J has no isolated critical point"),
+    "critical_point_in_box": ("nabla J has exactly one zero x* {where}", "nabla J has no zero {where}"),
     "gradient_zero": ("nabla J(x*) = 0", "nabla J(x*) != 0"),
     "minimiser_positive_definite": ("nabla^2 J(x*) is positive definite", "nabla^2 J(x*) is not PSD"),
     "hessian_nonsingular": ("nabla^2 J(x*) is nonsingular", "nabla^2 J(x*) is singular"),
@@ -135,8 +136,7 @@ def statement(conclusions, domain: str) -> str:
     for c in conclusions:
         holds, fails = WORDING.get(c.part, (f"{c.part} holds {{where}}", f"{c.part} fails {{where}}"))
         facts = {"D": domain, "where": "", "unique": "", **{k: v for k, v in c.facts.items() if isinstance(v, str)}}
-        if c.facts.get("unique") == "yes":
-            facts["unique"] = ", the only one"
+        facts["unique"] = ", the only one" if c.facts.get("unique") == "yes" else ""
         text = holds if c.verdict == "holds" else fails
         try:
             parts.append(text.format(**facts).strip())

@@ -26,7 +26,7 @@ from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.theory.conditions.certify import reconcile, session
 
 __all__ = ["certify_c1", "prepass_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
-           "FAILURE_PROPOSERS"]
+           "FAILURE_PROPOSERS", "C1_EXPLAINERS"]
 
 #: How C1 is read (as printed).
 READING = "checked as printed: |nabla^2 J(x)| <= omega_0 for all x of the domain"
@@ -312,6 +312,8 @@ def _term_methods(s, tree, box_written, proposers):
 
 #: Term proposers beyond polynomials and covers: ``f(node, names, box, ctx) -> method dict or None``.
 TERM_PROPOSERS: list = []
+#: Rewriters of the reconciled verdict: ``f(verdict, session) -> Verdict`` (e.g. the rule tree of a proof).
+C1_EXPLAINERS: list = []
 #: Proposers of a failure the steps above miss (growth of a non-polynomial J, say):
 #: ``f(session, task, verdict) -> bool`` (they call ``session.prove``; True once one decides).
 FAILURE_PROPOSERS: list = []
@@ -385,4 +387,6 @@ def certify_c1(verdict, task, box, search=True):
     if fact is not None and result.verdict == "holds":
         omega = float(Fraction(fact))
         result = result.with_changes(data={**result.data, "omega_0": omega, "omega_0_norm": OMEGA_NORM})
+    for explain in C1_EXPLAINERS:
+        result = explain(result, s)
     return result

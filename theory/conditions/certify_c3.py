@@ -23,10 +23,12 @@ from bcast.kernel import Rejected
 from bcast.kernel.rules_c3 import quadratic_parts
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS"]
+__all__ = ["certify_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS", "C3_EXPLAINERS"]
 
 #: Further proposers: ``f(session, task, verdict) -> None`` (they call ``session.prove``).
 C3_PROPOSERS: list = []
+#: Rewriters of the reconciled verdict: ``f(verdict, session) -> Verdict`` (e.g. saying which part was proven).
+C3_EXPLAINERS: list = []
 
 
 def _text(q) -> str:
@@ -228,4 +230,6 @@ def certify_c3(verdict, task, search=True):
         result = result.with_changes(data={**result.data, "x_star": [float(v) for v in exact],
                                            "x_star_exact": [_text(v) for v in exact],
                                            **({"J_at_x_star": level} if level is not None else {})})
+    for explain in C3_EXPLAINERS:
+        result = explain(result, s)
     return result
