@@ -136,7 +136,8 @@ def _global(x_star: str, unique: bool):
     return [Conclusion("minimiser_global", "holds", {**facts, "unique": "yes"} if unique else facts)]
 
 
-@rule("c3.global-nonnegative", "C3")
+@rule("c3.global-nonnegative", "C3",
+       "J >= the sum of its terms' lower bounds, attained in the box")
 def c3_global_nonnegative(data, ctx):
     """J >= L >= J(z) with z in the box: the box's critical point is a global minimiser."""
     box, x_star = krawczyk(ctx, data)
@@ -221,7 +222,8 @@ def sublevel_region(ctx, data, box) -> dict:
     return B
 
 
-@rule("c3.global-sublevel", "C3")
+@rule("c3.global-sublevel", "C3",
+       "the sublevel set inside a box on which J is strictly convex")
 def c3_global_sublevel(data, ctx):
     """{J <= level} lies in a box B on which J is strictly convex: the box's critical point is the global minimiser."""
     box, x_star = krawczyk(ctx, data)
@@ -240,7 +242,8 @@ def _add_outer(M, index, names, a, weight=None):
                     M[key] = M.get(key, fmpq(0)) + value
 
 
-@rule("c3.global-convex", "C3")
+@rule("c3.global-convex", "C3",
+       "J strictly convex on all of R^nN")
 def c3_global_convex(data, ctx):
     """J is strictly convex on R^{nN}: the box's critical point is its unique global minimiser."""
     _, x_star = krawczyk(ctx, data)
@@ -321,7 +324,8 @@ def _ray(root, q: dict, v: dict):
     return profile_tree(root, replacements)
 
 
-@rule("c3.no-minimiser", "C3")
+@rule("c3.no-minimiser", "C3",
+       "J > 0 everywhere and J -> 0 along a ray")
 def c3_no_minimiser(data, ctx):
     """J > 0 everywhere and J -> 0 along a ray: inf J = 0 is not attained, so J has no global minimiser."""
     if ctx.task.get("box") is not None:
@@ -352,7 +356,8 @@ def _inside(leaf: dict, box: dict) -> bool:
     return all(box[n].contains(leaf[n]) for n in box)
 
 
-@rule("c3.global-branch-bound", "C3")
+@rule("c3.global-branch-bound", "C3",
+       "interval branch and bound over a box that holds the sublevel set")
 def c3_global_branch_bound(data, ctx):
     """Every leaf of a bisection of the sublevel box has J > level, or no critical point, or lies in X."""
     box, x_star = krawczyk(ctx, data)

@@ -67,7 +67,8 @@ def _term_text(beta, k, c) -> str:
     return f"{shown} m^{decimal(k)}{rate}"
 
 
-@rule("c1.growth", "C1")
+@rule("c1.growth", "C1",
+       "a Hessian entry unbounded along an exact sequence of points")
 def c1_growth(data, ctx):
     """C1 fails: a Hessian entry grows without bound along a certified sequence."""
     q, v = _sequence(ctx, data)
@@ -104,7 +105,8 @@ def c1_growth(data, ctx):
     return [Conclusion("hessian_bounded", "fails", {"where": where})]
 
 
-@rule("c3.unbounded-below", "C3")
+@rule("c3.unbounded-below", "C3",
+       "J -> -oo along an exact sequence of points")
 def c3_unbounded_below(data, ctx):
     """C3 fails: J(x_m) -> -oo along a certified sequence, so J has no global minimiser."""
     q, v = _sequence(ctx, data)

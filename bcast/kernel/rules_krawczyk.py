@@ -158,7 +158,8 @@ def krawczyk(ctx, data) -> tuple:
     return result
 
 
-@rule("c3.krawczyk", "C3")
+@rule("c3.krawczyk", "C3",
+       "Krawczyk's test: exactly one critical point in a box, the interval Hessian positive definite there")
 def c3_krawczyk(data, ctx):
     """x* in the box is the unique critical point there, a strict local minimiser, asymptotically stable."""
     _, x_star = krawczyk(ctx, data)
