@@ -31,7 +31,7 @@ def is_polynomial(expr, symbols) -> bool:
 
 
 #: Largest operation count of a non-polynomial J that sympy's simplify is tried on.
-SIMPLIFY_MAX_OPS = 80
+SIMPLIFY_MAX_OPS = 40
 
 
 def with_expression(task, expr):
