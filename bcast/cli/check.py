@@ -58,8 +58,10 @@ def register(subparsers) -> None:
         help=HELP,
         formatter_class=ParagraphsHelpFormatter,
         description="Check Theorem 1's conditions C1-C5 for a task J, gains a(k), c(k) and the perturbation "
-        "beta.  'holds' only with a proof; numerical samples alone give 'unknown'; a counterexample gives "
-        "'fails' with a witness.  Exit code 0 whenever the check ran, unless --require says otherwise.",
+        "beta.  A 'holds' or 'fails' stands only on a certificate that the trusted kernel re-checks from your "
+        "text (exact rationals, outward-rounded intervals); numerical samples alone give 'unknown'.  "
+        "'bcast verify FILE' re-checks the certificates of a --json report.  Exit code 0 whenever the check "
+        "ran, unless --require says otherwise.",
         epilog=conditions_text() + "\n\n" + EXIT_CODES_HELP,
     )
     add_task_options(parser)
