@@ -233,6 +233,7 @@ def test_sympy_assumptions_never_decide_c4(a_text):
     ("role-assignment-as-printed", {"N": 2}),
     ("role-assignment-as-printed", {"N": 3}),
     ("role-assignment-as-printed", {"N": 4}),
+    ("role-assignment-as-printed", {"N": 7, "n": 2}),
     ("exp(x_1_1**2)*x_1_2", {}),
 ])
 def test_accepted_input_never_ends_in_an_internal_error(task, keywords):
