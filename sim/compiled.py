@@ -1,34 +1,42 @@
-"""The compiled backend of :mod:`bcast.sim.engine`: numba kernels, parallel over runs.
+"""The compiled backend of :mod:`bcast.sim.engine`: numba kernels, one per specialisation.
 
 Same system, same records, same streams as the numpy backend (eqs. (1)-(5),
 (7)-(8); the module docstring of :mod:`bcast.sim.engine` gives the step order
-and the divergence rule).  One kernel, :func:`advance`, moves a block of runs
-through a range of steps; ``prange`` spreads the runs over the cores, and each
-run rebuilds its own PCG64 streams inside the kernel (the stream contract in
-kernels, below), so there is no per-run Python work and no pre-drawn randomness:
-memory is the state (runs x N n, three arrays) and the records asked for.
+and the divergence rule).  A kernel moves a range of lane groups of a block of
+runs through a range of steps; :func:`run_config` spreads the groups over the
+cores on Python threads (the kernels release the GIL), and each run rebuilds its
+own PCG64 streams inside the kernel (the stream contract in kernels, below), so
+there is no per-run Python work and no pre-drawn randomness: memory is the state
+(runs x N n, three arrays) and the records asked for.
 
-What is compiled where:
+Compile only what a request uses.  The kernel is specialised by
+:class:`bcast.sim.kernels.KernelSpec` (the task's cost, the perturbation law, the
+feedback f and the deterministic step's limit): :func:`kernel` builds the kernel
+of a spec from one template, :func:`_advance`, whose pieces are module globals
+picked from the lowering tables below, so numba prunes every branch the spec does
+not take before typing (a consensus kernel never types role assignment's cost or
+the quantised feedback).  Each specialisation has its own name, hence its own
+numba cache entry (``cache=True``); the recording of the options that are cheap
+to keep (thresholds, records, c_bar) stays a run-time switch.
 
-- the task's cost J is a first-class function argument of the kernel with the
-  fixed signature :data:`COST_SIGNATURE` ``cost(x (N n,), targets (N n,), params) -> J``
-  (flat, robot-major), so the kernel compiles once and is cached (``cache=True``)
-  for every task;
-- built-in task families have hand-written costs, :data:`KERNEL_COSTS`
-  (family name -> :class:`KernelCost`: code, one-run cost and ``params``), which
-  the kernel calls directly over its lanes instead (a pointer call costs about a
-  fifth of a consensus step); a user expression task gets its cost from
-  :func:`bcast.theory.codegen.compile_expression` with ``backend="numba"``;
-- controllers, limits, feedbacks and perturbation laws are selected by codes:
-  :data:`KERNEL_CONTROLLERS`, :data:`KERNEL_LIMITS`, :data:`KERNEL_FEEDBACKS`
-  and :data:`KERNEL_PERTURBATIONS`.  A registered component without an entry has
-  no kernel: :func:`unsupported` says so and the ``auto`` backend uses numpy.
+The lowering tables, keyed by the registered names (a test requires them to cover
+every registry; :mod:`bcast.sim.kernels` lists the names, without importing numba):
+
+- :data:`KERNEL_COSTS`: family name -> :class:`KernelCost` (the cost over the lanes,
+  the one-run cost and ``params``).  A user expression task's cost is codegen's
+  numba backend (:func:`bcast.theory.codegen.compile_expression`) behind the kernel's
+  function-pointer argument (signature :data:`COST_SIGNATURE`);
+- :data:`KERNEL_PERTURBATIONS`: law name -> :class:`KernelLaw`;
+- :data:`KERNEL_FEEDBACKS`: feedback name -> :class:`KernelFeedback`;
+- :data:`KERNEL_LIMITS` (the modified controller's limits) and
+  :data:`KERNEL_CONTROLLERS` (controller -> its step's limit, e and c_bar).
 
 Arithmetic follows the numpy backend operation for operation (d = ((1/xi1)
 (Delta J / c)) a, gamma = clip, the same eq. (13); the consensus cost sums in the
-order of numpy's einsum), so the two backends agree to the last bit; the tests
-require that, and the reference's ``ENGINE_VS_REFERENCE_RTOL`` where numpy's
-einsum sums in another order (another numpy build or CPU).
+order of numpy's einsum), so the two backends agree to the last bit (with the log
+feedback to 1e-12: numpy's vectorised log and libm's differ by an ulp at times);
+the tests require that, and the reference's ``ENGINE_VS_REFERENCE_RTOL`` where
+numpy's einsum sums in another order (another numpy build or CPU).
 
 numba's cache is keyed by the file that defines a kernel, so everything the kernel
 inlines lives in this one module (a change elsewhere would leave a stale kernel).
@@ -37,13 +45,17 @@ from __future__ import annotations
 
 import math
 import threading
+import time
+from types import FunctionType
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, prange, types
+from numba import njit, types
 from numba.extending import intrinsic
 
+from bcast.sim import kernels
+from bcast.sim.kernels import KernelSpec
 from bcast.sim.result import SimulationResult
 
 #: The signature every kernel cost has: ``cost(x, targets, params) -> J``, ``x`` the flat
@@ -101,13 +113,8 @@ _PCG_MULT_LO = u64(4865540595714422341)
 
 _DOUBLE_UNIT = 1.0 / 9007199254740992.0  # 2**-53
 
-# Codes of the perturbation laws in kernels (names as in PERTURBATION_NAMES).
+# Codes of the perturbation laws in kernels (:data:`KERNEL_PERTURBATIONS`).
 BERNOULLI, SEGMENTED_UNIFORM, UNIFORM, NORMAL = 0, 1, 2, 3
-#: Law name -> kernel code; a law without an entry has no compiled kernel.
-KERNEL_PERTURBATIONS = {"bernoulli": BERNOULLI, "segmented-uniform": SEGMENTED_UNIFORM,
-                        "uniform": UNIFORM, "normal": NORMAL}
-
-
 
 def int_words(value: int) -> list[int]:
     """numpy's ``_int_to_uint32_array``: 0 -> [0], else base-2**32 digits, least significant first."""
@@ -303,27 +310,35 @@ def next_double(state):
 
 
 @njit(**_OPTS)
-def stream_state(prefix, run_key, child, out):
+def stream_state(prefix, run_key, child, out, entropy):
     """Fill ``out`` (4 uint64) with the PCG64 state of ``SeedSequence(seed, spawn_key=(*key, run_key[, 0]))``.
 
     ``prefix`` holds :func:`entropy_prefix`'s words; ``child`` adds the noise
-    stream's trailing spawn-key entry 0.
+    stream's trailing spawn-key entry 0; ``entropy`` is scratch of at least
+    ``prefix.size + 3`` words (no allocation in a kernel: numba's checks of an
+    allocation's size cost seconds of compiling).
     """
     extra = 1
     value = run_key
     while value >= u64(1) << _S32:
         extra += 1
         value >>= _S32
-    entropy = np.empty(prefix.size + extra + (1 if child else 0), dtype=np.uint64)
-    entropy[: prefix.size] = prefix
+    size = prefix.size + extra + (1 if child else 0)
+    for i in range(prefix.size):
+        entropy[i] = prefix[i]
     value = run_key
     for i in range(extra):
         entropy[prefix.size + i] = value & _M32
         value >>= _S32
     if child:
-        entropy[entropy.size - 1] = _ZERO
-    hi, lo, inc_hi, inc_lo = pcg64_seeded(seed_sequence_state(entropy))
+        entropy[size - 1] = _ZERO
+    hi, lo, inc_hi, inc_lo = pcg64_seeded(seed_sequence_state(entropy[:size]))
     out[0], out[1], out[2], out[3] = hi, lo, inc_hi, inc_lo
+
+
+def entropy_scratch(prefix: np.ndarray) -> np.ndarray:
+    """Scratch words for :func:`stream_state` with this ``prefix`` (a run key takes at most 2 words)."""
+    return np.empty(prefix.size + 3, dtype=np.uint64)
 
 
 # scipy.special.ndtri (Cephes ndtri.c): rational approximations on three ranges.
@@ -406,39 +421,82 @@ def _sign(word, e):
     return float((word >> u64(e % 64)) & _ONE) * 2.0 - 1.0
 
 
+# The laws' draws of one step's block (N n values) from row r of ``states`` into
+# ``out[start + e stride]``, e < m (contract item 3); :data:`KERNEL_PERTURBATIONS`.  In a
+# kernel, Bernoulli signs come 64 per word straight from the lanes' streams instead.
+
+
 @njit(**_OPTS)
-def _draw_step_row(states, r, law, a, b, out, start, stride, m):
-    """:func:`draw_step` from row r of ``states`` into ``out[start + e stride]``, e < m."""
-    if law == BERNOULLI:
-        word = _ZERO
-        for e in range(m):
-            if e % 64 == 0:
-                word = _pcg64_next_row(states, r)
-            out[_u(start + e * stride)] = _sign(word, e)
-    elif law == SEGMENTED_UNIFORM:
-        for e in range(m):
-            sign = -1.0 if _next_double_row(states, r) < 0.5 else 1.0
-            out[_u(start + e * stride)] = sign * (a + (b - a) * _next_double_row(states, r))
+def _draw_bernoulli(states, r, a, b, out, start, stride, m):
+    word = _ZERO
+    for e in range(m):
+        if e % 64 == 0:
+            word = _pcg64_next_row(states, r)
+        out[_u(start + e * stride)] = _sign(word, e)
+
+
+@njit(**_OPTS)
+def _draw_segmented_uniform(states, r, a, b, out, start, stride, m):
+    for e in range(m):
+        sign = -1.0 if _next_double_row(states, r) < 0.5 else 1.0
+        out[_u(start + e * stride)] = sign * (a + (b - a) * _next_double_row(states, r))
+
+
+@njit(**_OPTS)
+def _draw_uniform(states, r, a, b, out, start, stride, m):
+    for e in range(m):
+        out[_u(start + e * stride)] = (2.0 * _next_double_row(states, r) - 1.0) + 2.0**-53
+
+
+@njit(**_OPTS)
+def _draw_normal(states, r, a, b, out, start, stride, m):
+    for e in range(m):
+        out[_u(start + e * stride)] = _standard_normal_row(states, r)
+
+
+class KernelLaw(NamedTuple):
+    """A perturbation law in the kernel: its ``code`` (what an any-law kernel switches on) and its
+    ``draw`` (one step's block from one run's stream).  A Bernoulli kernel draws the signs straight
+    from the lanes' words instead (eq. (9), contract item 4)."""
+
+    code: int
+    draw: Any
+
+
+#: Law name -> :class:`KernelLaw`; a law without an entry has no compiled kernel.
+KERNEL_PERTURBATIONS = {
+    "bernoulli": KernelLaw(BERNOULLI, _draw_bernoulli),
+    "segmented-uniform": KernelLaw(SEGMENTED_UNIFORM, _draw_segmented_uniform),
+    "uniform": KernelLaw(UNIFORM, _draw_uniform),
+    "normal": KernelLaw(NORMAL, _draw_normal),
+}
+
+
+@njit(**_OPTS)
+def _draw_row(law, states, r, a, b, out, start, stride, m):
+    """The draw of the law with code ``law`` (an any-law kernel's)."""
+    if law == SEGMENTED_UNIFORM:
+        _draw_segmented_uniform(states, r, a, b, out, start, stride, m)
     elif law == UNIFORM:
-        for e in range(m):
-            out[_u(start + e * stride)] = (2.0 * _next_double_row(states, r) - 1.0) + 2.0**-53
+        _draw_uniform(states, r, a, b, out, start, stride, m)
+    elif law == NORMAL:
+        _draw_normal(states, r, a, b, out, start, stride, m)
     else:
-        for e in range(m):
-            out[_u(start + e * stride)] = _standard_normal_row(states, r)
+        _draw_bernoulli(states, r, a, b, out, start, stride, m)
 
 
-@njit(**_OPTS)
-def draw_step(state, law, a, b, out):
-    """One step's block of a perturbation law into ``out`` (m,), robot-major (contract item 3)."""
-    _draw_step_row(state.reshape((1, 4)), 0, law, a, b, out, 0, 1, out.size)
+def draw_step(state, name, a, b, out):
+    """One step's block of the law ``name`` into ``out`` (m,), robot-major (contract item 3),
+    advancing ``state`` (uint64 [hi, lo, inc_hi, inc_lo]) in place."""
+    KERNEL_PERTURBATIONS[name].draw(state.reshape((1, 4)), 0, float(a), float(b), out, 0, 1, out.size)
+
 
 #: Elements per state array in one block of runs (bounds the state's memory).
 STATE_ELEMENTS = 2**21
 #: Steps per kernel call when a progress bar is drawn between calls.
 PROGRESS_STEPS = 256
-#: One kernel launch at a time: numba's default (workqueue) threading layer must not be
-#: entered from two Python threads at once (e.g. a thread pool of simulations); each launch
-#: already uses every core.
+#: One simulation's kernels at a time (e.g. a thread pool of simulations): each launch already
+#: uses every core (:func:`kernel_threads`).
 _LAUNCH = threading.Lock()
 
 
@@ -528,11 +586,13 @@ def _distances(xs, L, i, point, point_is_x, j, n, total, dist):
 
 
 @njit(**_OPTS)
-def _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, as_printed):
+def _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J):
     """Eq. (6): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - q_j||, q = x (the reading)
-    or q = p (``as_printed``); params (n, lam).  w0: the overlap product, then the attraction's
-    running sum; w1: one robot's product; w2, w3: a distance."""
+    or q = p (as printed); params (n, lam, 1 if as printed else 0), so that both readings run on
+    one kernel.  w0: the overlap product, then the attraction's running sum; w1: one robot's
+    product; w2, w3: a distance."""
     n = int(params[0])
+    as_printed = params[2] != 0.0
     N = m // n
     for g in range(L):
         w0[_u(g)] = 1.0
@@ -559,17 +619,17 @@ def _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, as_prin
 
 @njit(**_OPTS)
 def role_assignment_cost(x, targets, params):
-    """Eq. (6) (reading): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||; params (n, lam)."""
+    """Eq. (6) (reading): sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - x_j||; params (n, lam, 0)."""
     w0, w1, w2, w3, J = _one_lane()
-    _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J, False)
+    _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J)
     return J[0]
 
 
 @njit(**_OPTS)
 def role_assignment_as_printed_cost(x, targets, params):
-    """Eq. (6) as printed: sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||; params (n, lam)."""
+    """Eq. (6) as printed: sum_i prod_j ||x_i - p_j|| + lam / prod_{i<j} ||x_i - p_j||; params (n, lam, 1)."""
     w0, w1, w2, w3, J = _one_lane()
-    _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J, True)
+    _role_assignment_lanes(x, 1, targets, params, x.size, w0, w1, w2, w3, J)
     return J[0]
 
 
@@ -619,84 +679,177 @@ def formation_cost(x, targets, params):
     return J[0]
 
 
-class KernelCost(NamedTuple):
-    """A built-in family's cost in the kernel: its ``code`` (the kernel calls that cost inlined,
-    over its lanes: a pointer call costs about a fifth of a consensus step), the one-run njit
-    ``cost`` (signature :data:`COST_SIGNATURE`; the kernel's function-pointer argument, unused
-    for these), and ``params(task)``, the numbers it reads."""
+# The kernel's view of a cost: ``piece(cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live)``
+# sets J[g] for the L lanes (``cost`` is the kernel's function pointer, ``column`` scratch of m
+# values, ``live`` the lanes still running).
 
-    code: int
+
+@njit(inline="always", **_OPTS)
+def _consensus_piece(cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live):
+    _consensus_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
+
+
+@njit(inline="always", **_OPTS)
+def _role_assignment_piece(cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live):
+    _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
+
+
+@njit(inline="always", **_OPTS)
+def _formation_piece(cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live):
+    _formation_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
+
+
+@njit(inline="always", **_OPTS)
+def _pointer_piece(cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live):
+    """Any other cost, through the function pointer: one live lane at a time, its coordinates
+    gathered into ``column``."""
+    for g in range(L):
+        if live[g]:
+            for i in range(m):
+                column[i] = xs[_u(i * L + g)]
+            J[g] = cost(column, targets, params)
+
+
+#: Kernel cost name (:data:`bcast.sim.kernels.COSTS`' values) -> the piece the kernel inlines (a
+#: pointer call costs about a fifth of a consensus step, so the built-ins are called directly).
+LANE_COSTS = {
+    "consensus": _consensus_piece,
+    "role-assignment": _role_assignment_piece,
+    "formation": _formation_piece,
+    kernels.POINTER: _pointer_piece,
+}
+
+
+class KernelCost(NamedTuple):
+    """A built-in family's cost in the kernel: the one-run njit ``cost`` (signature
+    :data:`COST_SIGNATURE`; the reference the tests hold the lanes to) and ``params(task)``, the
+    numbers the kernel's cost reads; which piece runs it is :data:`bcast.sim.kernels.COSTS`'."""
+
     cost: Any
     params: Callable
 
 
-CONSENSUS_CODE, ROLE_ASSIGNMENT_CODE, ROLE_ASSIGNMENT_AS_PRINTED_CODE, FORMATION_CODE = 1, 2, 3, 4
-#: Task family name -> its :class:`KernelCost`; an expression task's cost (code 0) goes through the pointer.
+def _no_params(task):
+    return np.zeros(0)
+
+
+def _role_params(as_printed):
+    return lambda task: np.array([float(task.n), float(task.params["lam"]), float(as_printed)])
+
+
+#: Built-in task family -> its :class:`KernelCost`; any other family's cost (an expression) comes
+#: from codegen (:func:`kernel_cost`) through the pointer.
 KERNEL_COSTS = {
-    "consensus": KernelCost(CONSENSUS_CODE, consensus_cost, lambda task: np.zeros(0)),
-    "role-assignment": KernelCost(ROLE_ASSIGNMENT_CODE, role_assignment_cost,
-                                  lambda task: np.array([float(task.n), float(task.params["lam"])])),
-    "role-assignment-as-printed": KernelCost(ROLE_ASSIGNMENT_AS_PRINTED_CODE, role_assignment_as_printed_cost,
-                                             lambda task: np.array([float(task.n), float(task.params["lam"])])),
-    "formation": KernelCost(FORMATION_CODE, formation_cost, lambda task: np.array([float(task.n)])),
+    "consensus": KernelCost(consensus_cost, _no_params),
+    "role-assignment": KernelCost(role_assignment_cost, _role_params(False)),
+    "role-assignment-as-printed": KernelCost(role_assignment_as_printed_cost, _role_params(True)),
+    "formation": KernelCost(formation_cost, lambda task: np.array([float(task.n)])),
 }
 
 # ---------------------------------------------------------------- components
 
 LIMIT_NONE, LIMIT_ELEMENTWISE, LIMIT_EUCLIDEAN = 0, 1, 2
+#: The deterministic step's limit (:data:`bcast.sim.kernels.STEP_LIMITS`) -> its code in the kernel
+#: (a run-time switch: a few lines of the odd step, not worth a kernel each).
+KERNEL_STEP_LIMITS = {"none": LIMIT_NONE, "elementwise": LIMIT_ELEMENTWISE, "euclidean": LIMIT_EUCLIDEAN}
 #: Modified controller's limit name -> kernel code.
 KERNEL_LIMITS = {"elementwise": LIMIT_ELEMENTWISE, "euclidean": LIMIT_EUCLIDEAN}
+
+
+@njit(inline="always", **_OPTS)
+def _identity_feedback(J, z, q, sigma):
+    return J
+
+
+@njit(inline="always", **_OPTS)
+def _log_feedback(J, z, q, sigma):
+    return math.log(J) if J > 0.0 else (-math.inf if J == 0.0 else math.nan)
+
+
+@njit(inline="always", **_OPTS)
+def _quantize_feedback(J, z, q, sigma):
+    return q * np.rint(J / q)
+
+
+@njit(inline="always", **_OPTS)
+def _noise_feedback(J, z, q, sigma):
+    return J + sigma * z
+
+
+class KernelFeedback(NamedTuple):
+    """A global controller's f (eq. (5)) in the kernel: its ``code`` (what an any-feedback kernel
+    switches on) and ``apply(J, z, q, sigma) -> y``, z the run's measurement noise (a standard
+    normal draw per step) when its spec ``needs_noise``."""
+
+    code: int
+    apply: Any
+
+
 FEEDBACK_IDENTITY, FEEDBACK_LOG, FEEDBACK_QUANTIZE, FEEDBACK_NOISE = 0, 1, 2, 3
-#: Feedback name (eq. (5)) -> kernel code.
-KERNEL_FEEDBACKS = {"identity": FEEDBACK_IDENTITY, "log": FEEDBACK_LOG, "quantize": FEEDBACK_QUANTIZE,
-                    "noise": FEEDBACK_NOISE}
-#: Controller name -> ``options -> (limit code, e, c_bar)``; e and c_bar NaN when unused
-#: (c_bar given: the random movement has that constant length instead of c(k)).
-KERNEL_CONTROLLERS = {
-    "standard": lambda options: (LIMIT_NONE, math.nan, math.nan),
-    "modified": lambda options: (KERNEL_LIMITS[options["limit"]], float(options["e"]), math.nan),
-    "cdrm": lambda options: (LIMIT_NONE, math.nan, float(options["c_bar"])),
+#: Feedback name (eq. (5)) -> :class:`KernelFeedback`.
+KERNEL_FEEDBACKS = {
+    "identity": KernelFeedback(FEEDBACK_IDENTITY, _identity_feedback),
+    "log": KernelFeedback(FEEDBACK_LOG, _log_feedback),
+    "quantize": KernelFeedback(FEEDBACK_QUANTIZE, _quantize_feedback),
+    "noise": KernelFeedback(FEEDBACK_NOISE, _noise_feedback),
 }
 
+
+@njit(inline="always", **_OPTS)
+def _identity_piece(code, J, z, q, sigma):
+    """An identity kernel's f: y = J."""
+    return J
+
+
+@njit(inline="always", **_OPTS)
+def _any_feedback_piece(code, J, z, q, sigma):
+    """An any-feedback kernel's f: the one with code ``code``."""
+    if code == FEEDBACK_LOG:
+        return _log_feedback(J, z, q, sigma)
+    if code == FEEDBACK_QUANTIZE:
+        return _quantize_feedback(J, z, q, sigma)
+    if code == FEEDBACK_NOISE:
+        return _noise_feedback(J, z, q, sigma)
+    return _identity_feedback(J, z, q, sigma)
+#: Controller name -> ``options -> (the step's limit, e, c_bar)`` (pure Python: :mod:`bcast.sim.kernels`).
+KERNEL_CONTROLLERS = kernels.CONTROLLERS
+
 # Layout of the kernel's integer and float options.
-(I_LIMIT, I_FEEDBACK, I_LAW, I_HAS_THRESHOLD, I_ITERS, I_K0, I_K1, I_DIMS, I_RECORD_COST, I_RECORD_AHAT,
- I_RECORD_POSITIONS, I_USE_C_BAR, I_NEEDS_NOISE, I_COST_CODE, I_LANES) = range(15)
+(I_HAS_THRESHOLD, I_ITERS, I_K0, I_K1, I_DIMS, I_RECORD_COST, I_RECORD_AHAT, I_RECORD_POSITIONS, I_USE_C_BAR,
+ I_LANES, I_LIMIT, I_LAW, I_FEEDBACK, I_NEEDS_NOISE) = range(14)
 F_E, F_C_BAR, F_Q, F_SIGMA, F_BOUND, F_THRESHOLD, F_LAW_A, F_LAW_B = range(8)
 # Columns of the per-run status.
 S_ALIVE, S_DIVERGED_AT, S_CONVERGED_AT, S_SATURATED, S_ODD = range(5)
 
 
-def task_family(task) -> str:
-    """The name the kernel costs are keyed by: the task's family (its name for the built-ins)."""
-    family = getattr(task, "family", None)
-    return getattr(family, "name", None) or task.name
+def spec_of(cfg) -> KernelSpec:
+    """The kernel ``cfg`` runs on (``cfg`` must have one: :func:`bcast.sim.kernels.kernel_spec`)."""
+    spec, reason = kernels.kernel_spec(cfg)
+    if spec is None:
+        raise ValueError(reason)
+    return spec
 
 
 def unsupported(cfg) -> str | None:
     """Why ``cfg`` has no compiled kernel (one line), or None when it has one."""
-    family = task_family(cfg.task)
-    if family not in KERNEL_COSTS and family != "expression":
-        return f"task family {family!r} has no compiled kernel cost"
-    if cfg.controller not in KERNEL_CONTROLLERS:
-        return f"controller {cfg.controller!r} has no compiled kernel"
-    if cfg.limit is not None and cfg.limit not in KERNEL_LIMITS:
-        return f"limit {cfg.limit!r} has no compiled kernel"
-    if cfg.feedback.name not in KERNEL_FEEDBACKS:
-        return f"feedback {cfg.feedback.name!r} has no compiled kernel"
-    name = getattr(cfg.perturbation, "name", None)
-    if name not in KERNEL_PERTURBATIONS or type(cfg.perturbation).__module__ != "bcast.theory.perturbations":
-        return f"perturbation {name!r} has no compiled kernel"
-    return None
+    return kernels.kernel_spec(cfg)[1]
+
+
+@njit(**_OPTS)
+def _unused_cost(x, targets, params):
+    """The function pointer of a kernel whose cost is built in (never called)."""
+    return math.nan
 
 
 def kernel_cost(task):
-    """(njit cost, targets, params) of ``task`` for :func:`advance`."""
-    family = task_family(task)
+    """(njit cost for the pointer, targets, params) of ``task`` for a kernel."""
+    family = kernels.task_family(task)
     if family in KERNEL_COSTS:
         targets = np.array(task.targets, dtype=float).reshape(-1)  # a writable flat copy
-        entry = KERNEL_COSTS[family]
-        entry.cost.compile(COST_SIGNATURE)  # on first use only (loads from the cache): start-up pays for one cost
-        return entry.cost, targets, entry.params(task)
+        if not _unused_cost.overloads:
+            _unused_cost.compile(COST_SIGNATURE)  # from the cache after the first time
+            _unused_cost.disable_compile()
+        return _unused_cost, targets, KERNEL_COSTS[family].params(task)
     return _expression_cost(task), np.zeros(0), np.zeros(0)
 
 
@@ -721,18 +874,6 @@ def _expression_cost(task):
 # ---------------------------------------------------------------- the kernel
 
 
-@njit(inline="always", **_OPTS)
-def _feedback(code, J, z, q, sigma):
-    """y = f(J), eq. (5)."""
-    if code == FEEDBACK_IDENTITY:
-        return J
-    if code == FEEDBACK_LOG:
-        return math.log(J) if J > 0.0 else (-math.inf if J == 0.0 else math.nan)
-    if code == FEEDBACK_QUANTIZE:
-        return q * np.rint(J / q)
-    return J + sigma * z
-
-
 #: Runs one thread advances side by side, step by step ("lanes").  One run is a serial chain
 #: (cost, y, Delta J / c, d, gamma, x, cost, ...) of a few operations per coordinate, so a core
 #: running it alone waits on latencies; lanes hold the same coordinate of L runs next to each
@@ -746,48 +887,15 @@ LANE_ELEMENTS = 2**14
 _MAX_DOUBLE = np.finfo(np.float64).max
 
 _KERNEL_SIGNATURE = types.void(
+    types.int64, types.int64,  # the lane groups [g0, g1)
     _COST_TYPE, types.float64[::1], types.float64[::1], types.float64[::1],  # cost, targets, params, x0
     types.int64[::1], types.float64[::1], types.float64[::1], types.float64[::1],  # ints, floats, a, c
     types.uint64[::1], types.uint64[::1],  # entropy prefix, run keys
     types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],  # x, xi1, xi2, xi3
     types.uint64[:, ::1], types.uint64[:, ::1], types.int64[:, ::1], types.float64[::1],  # streams, status, J
     types.float64[:, ::1], types.float64[:, ::1], types.int64[::1], types.float64[:, :, ::1],  # records
+    types.float64[::1], types.int64[::1], types.uint64[::1], types.float64[::1], types.uint64[::1],  # scratch
 )
-
-
-@njit(inline="always", **_OPTS)
-def _gamma(d, e):
-    """Eq. (7)'s elementwise gamma: d clipped to [-e, e] (NaN stays NaN)."""
-    clipped = e if d > e else d
-    return -e if d < -e else clipped
-
-
-@njit(inline="always", **_OPTS)
-def _move(xs, inside, j, g, u, lim):
-    """x(k+1) = x(k) + u at element j (eq. (1)); lane g stays inside while |x_j| <= lim."""
-    xn = xs[j] + u
-    xs[j] = xn
-    inside[g] &= np.int64(abs(xn) <= lim)
-
-
-@njit(inline="always", **_OPTS)
-def _lane_costs(code, cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live):
-    """J[g] = J(x) of each lane: the built-in costs over the lanes, any other through the
-    function pointer, one live lane at a time (its coordinates gathered into ``column``)."""
-    if code == CONSENSUS_CODE:
-        _consensus_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
-    elif code == ROLE_ASSIGNMENT_CODE:
-        _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, False)
-    elif code == ROLE_ASSIGNMENT_AS_PRINTED_CODE:
-        _role_assignment_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J, True)
-    elif code == FORMATION_CODE:
-        _formation_lanes(xs, L, targets, params, m, w0, w1, w2, w3, J)
-    else:
-        for g in range(L):
-            if live[g]:
-                for i in range(m):
-                    column[i] = xs[_u(i * L + g)]
-                J[g] = cost(column, targets, params)
 
 
 @njit(**_OPTS)
@@ -807,261 +915,359 @@ def _store_lane(g, r, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, 
     status[r, S_ODD] = nodd[g]
 
 
-@njit(**_OPTS)
-def _advance_lanes(r0, L, cost, targets, params, x0, ints, floats, a_table, c_table, prefix, run_keys,
-                   x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
-                   cost_out, ahat_out, position_index, positions_out):
-    """:func:`advance` for runs r0 .. r0 + L - 1 as L lanes: the runs' start at step 0, and the
-    lanes' arrays for :func:`_run_lanes` (its own function: the parallel loop stays small, and
-    numba compiles it in seconds)."""
-    m, needs_noise = x.shape[1], ints[I_NEEDS_NOISE]
-    if ints[I_K0] == 0:
-        for r in range(r0, r0 + L):
-            x[r, :] = x0
-            xi1[r, :] = 1.0
-            xi2[r, :] = 0.0
-            xi3[r] = 0.0
-            stream_state(prefix, run_keys[r], False, beta_state[r])
-            if needs_noise:
-                stream_state(prefix, run_keys[r], True, noise_state[r])
-            status[r, S_ALIVE] = 1
-            status[r, S_DIVERGED_AT] = -1
-            status[r, S_CONVERGED_AT] = -1
-            status[r, S_SATURATED] = 0
-            status[r, S_ODD] = 0
-    _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, xi1, xi2, xi3, beta_state,
-               noise_state, status, last_J, cost_out, ahat_out, position_index, positions_out,
-               np.empty(3 * m * L + 9 * L), np.empty(6 * L, np.int64), np.zeros(5 * L, np.uint64), np.empty(m))
+@njit(inline="always", **_OPTS)
+def _gamma(d, e):
+    """Eq. (7)'s elementwise gamma: d clipped to [-e, e] (NaN stays NaN)."""
+    clipped = e if d > e else d
+    return -e if d < -e else clipped
+
+
+@njit(inline="always", **_OPTS)
+def _move(xs, inside, j, g, u, lim):
+    """x(k+1) = x(k) + u at element j (eq. (1)); lane g stays inside while |x_j| <= lim."""
+    xn = xs[j] + u
+    xs[j] = xn
+    inside[g] &= np.int64(abs(xn) <= lim)
 
 
 @njit(**_OPTS)
-def _run_lanes(r0, L, cost, targets, params, ints, floats, a_table, c_table, x, xi1, xi2, xi3, beta_state,
-               noise_state, status, last_J, cost_out, ahat_out, position_index, positions_out,
-               work, counts, words, column):
-    """The steps of :func:`_advance_lanes` (which owns the lanes' arrays ``work``, ``counts``,
-    ``words`` and ``column``), on borrowed arrays."""
+def _start_runs(r0, L, x0, prefix, run_keys, x, xi1, xi2, xi3, beta_state, noise_state, status, noise, entropy):
+    """Runs r0 .. r0 + L - 1 at step 0: x = x0, xi = (1, 0, 0) (never read before the first even
+    step), their streams seeded (the noise stream only when ``noise``)."""
+    m = x.shape[1]
+    for r in range(r0, r0 + L):
+        for i in range(m):
+            x[r, i] = x0[i]
+            xi1[r, i] = 1.0
+            xi2[r, i] = 0.0
+        xi3[r] = 0.0
+        stream_state(prefix, run_keys[r], False, beta_state[r], entropy)
+        if noise:
+            stream_state(prefix, run_keys[r], True, noise_state[r], entropy)
+        status[r, S_ALIVE] = 1
+        status[r, S_DIVERGED_AT] = -1
+        status[r, S_CONVERGED_AT] = -1
+        status[r, S_SATURATED] = 0
+        status[r, S_ODD] = 0
+
+
+# The pieces a specialisation plugs into the template (module globals of the kernel's own copy;
+# :func:`kernel`): the cost over the lanes, the law's draw (or the signs from the lanes' words),
+# the feedback and whether it reads noise.  These are the template's defaults.
+LANE_COST = _pointer_piece
+SIGNS = True
+FEEDBACK, NOISE = _identity_piece, False
+
+
+def _advance(g0, g1, cost, targets, params, x0, ints, floats, a_table, c_table, prefix, run_keys,
+             x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
+             cost_out, ahat_out, position_index, positions_out, work, counts, words, column, entropy):
+    """Steps ``ints[I_K0] .. ints[I_K1] - 1`` of the live runs of lane groups ``g0 .. g1 - 1`` of the
+    block (rows of ``x``; group g is runs g L .. g L + L - 1, L = ``ints[I_LANES]``).
+
+    At step 0 a run is initialised (:func:`_start_runs`).  Per step k: J(x(k)); the
+    divergence check (x or J not finite, or max |x_ij| > bound: the run freezes
+    at k); the records; y = f(J) (eq. (5)); even k: u = c(k) beta(k) and the
+    memory (beta, u, y) (eq. (3)); odd k: u = -xi2 - gamma(d), d of eq. (8), and
+    eq. (13)'s ahat; x(k+1) = x(k) + u (eq. (1)).
+
+    A group is advanced step by step as lanes: element i of lane g (run r0 + g) at ``i L + g``
+    of the scratch ``work``, loaded from the run rows at the start and stored back when a run
+    stops and at the end.  A stopped lane goes on computing, unread.  This is a template:
+    :func:`kernel` compiles a copy per :class:`~bcast.sim.kernels.KernelSpec`, its pieces
+    (``LANE_COST``, ``SIGNS``, ``FEEDBACK``/``NOISE``) fixed, and every branch on them pruned
+    before typing.
+    """
+    # numba increfs and decrefs an array (an atomic instruction each) wherever an inlined helper
+    # receives it, hundreds per step; borrowed arrays have no count (the caller owns them all)
     targets, params, ints, floats = _borrowed(targets), _borrowed(params), _borrowed(ints), _borrowed(floats)
     a_table, c_table, x, xi1, xi2 = _borrowed(a_table), _borrowed(c_table), _borrowed(x), _borrowed(xi1), _borrowed(xi2)
     xi3, beta_state, noise_state, status = _borrowed(xi3), _borrowed(beta_state), _borrowed(noise_state), _borrowed(status)
     last_J, cost_out, ahat_out = _borrowed(last_J), _borrowed(cost_out), _borrowed(ahat_out)
     position_index, positions_out = _borrowed(position_index), _borrowed(positions_out)
     work, counts, words, column = _borrowed(work), _borrowed(counts), _borrowed(words), _borrowed(column)
-    limit, feedback, law = ints[I_LIMIT], ints[I_FEEDBACK], ints[I_LAW]
     has_threshold, K, k0, k1, n = ints[I_HAS_THRESHOLD], ints[I_ITERS], ints[I_K0], ints[I_K1], ints[I_DIMS]
     record_cost, record_ahat, record_positions = ints[I_RECORD_COST], ints[I_RECORD_AHAT], ints[I_RECORD_POSITIONS]
-    use_c_bar, needs_noise, cost_code = ints[I_USE_C_BAR], ints[I_NEEDS_NOISE], ints[I_COST_CODE]
+    use_c_bar, lanes = ints[I_USE_C_BAR], ints[I_LANES]
+    limit, law, feedback, needs_noise = ints[I_LIMIT], ints[I_LAW], ints[I_FEEDBACK], ints[I_NEEDS_NOISE]
     e, c_bar, q, sigma = floats[F_E], floats[F_C_BAR], floats[F_Q], floats[F_SIGMA]
     bound, threshold, law_a, law_b = floats[F_BOUND], floats[F_THRESHOLD], floats[F_LAW_A], floats[F_LAW_B]
-    m = x.shape[1]
+    B, m = x.shape[0], x.shape[1]
     lim = _MAX_DOUBLE if bound == math.inf else bound  # |x| <= lim: |x| <= bound and |x| < inf (NaN fails)
-    ml = m * L
-    xs, b1, b2 = work[:ml], work[ml:2 * ml], work[2 * ml:3 * ml]  # x, xi1, xi2 of the lanes
-    lane = work[3 * ml:]  # one value per lane from here on, slot s at s L .. s L + L - 1
-    y3, J, y, t, dJ = lane[:L], lane[L:2 * L], lane[2 * L:3 * L], lane[3 * L:4 * L], lane[4 * L:5 * L]
-    w0, w1, w2, w3 = lane[5 * L:6 * L], lane[6 * L:7 * L], lane[7 * L:8 * L], lane[8 * L:9 * L]  # costs' scratch
-    inside, live, sat = counts[:L], counts[L:2 * L], counts[2 * L:3 * L]
-    conv, nsat, nodd = counts[3 * L:4 * L], counts[4 * L:5 * L], counts[5 * L:6 * L]
-    streams = words[L:]  # Bernoulli: the lanes' beta streams, 4 rows of L (:func:`_pcg64_next_lanes`)
-    words = words[:L]
-    bernoulli = law == BERNOULLI
-    for g in range(L):
-        r = r0 + g
-        y3[g] = xi3[r]
-        live[g] = status[r, S_ALIVE]
-        conv[g] = status[r, S_CONVERGED_AT]
-        nsat[g] = status[r, S_SATURATED]
-        nodd[g] = status[r, S_ODD]
-        inside[g] = 1
-        for i in range(m):
-            xs[_u(i * L + g)] = x[r, i]
-            b1[_u(i * L + g)] = xi1[r, i]
-            b2[_u(i * L + g)] = xi2[r, i]
-            inside[g] &= np.int64(abs(x[r, i]) <= lim)
-        if bernoulli:
-            for s in range(4):
-                streams[_u(s * L + g)] = beta_state[r, s]
-    n_live = 0
-    for g in range(L):
-        n_live += live[g]
-    for k in range(k0, k1):
-        if n_live == 0:
-            break
-        _lane_costs(cost_code, cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live)
-        # inside[g] from here: lane g has not diverged at k (x and J finite, max |x_ij| <= bound)
-        diverging = 0  # live lanes that have
+    for group in range(g0, g1):
+        r0 = group * lanes
+        L = min(lanes, B - r0)
+        if k0 == 0:
+            _start_runs(r0, L, x0, prefix, run_keys, x, xi1, xi2, xi3, beta_state, noise_state, status, needs_noise,
+                        entropy)
+        ml = m * L
+        xs, b1, b2 = work[:ml], work[ml:2 * ml], work[2 * ml:3 * ml]  # x, xi1, xi2 of the lanes
+        lane = work[3 * ml:]  # one value per lane from here on, slot s at s L .. s L + L - 1
+        y3, J, y, t, dJ = lane[:L], lane[L:2 * L], lane[2 * L:3 * L], lane[3 * L:4 * L], lane[4 * L:5 * L]
+        w0, w1, w2, w3 = lane[5 * L:6 * L], lane[6 * L:7 * L], lane[7 * L:8 * L], lane[8 * L:9 * L]  # costs' scratch
+        inside, live, sat = counts[:L], counts[L:2 * L], counts[2 * L:3 * L]
+        conv, nsat, nodd = counts[3 * L:4 * L], counts[4 * L:5 * L], counts[5 * L:6 * L]
+        draws = words[:L]
+        streams = words[L:5 * L]  # Bernoulli: the lanes' beta streams, 4 rows of L (:func:`_pcg64_next_lanes`)
         for g in range(L):
-            inside[_u(g)] &= np.int64(abs(J[_u(g)]) < math.inf)
-            diverging |= live[_u(g)] & (inside[_u(g)] ^ 1)
-        if has_threshold:
-            for g in range(L):
-                hit = (live[_u(g)] & inside[_u(g)]) != 0 and conv[_u(g)] < 0 and J[_u(g)] <= threshold
-                conv[_u(g)] = k if hit else conv[_u(g)]
-        if record_cost:
-            for g in range(L):
-                if live[g]:
-                    cost_out[r0 + g, k] = J[g]
-        if record_positions and position_index[k] >= 0:
-            for g in range(L):
-                if live[g]:
-                    for i in range(m):
-                        positions_out[r0 + g, position_index[k], i] = xs[_u(i * L + g)]
-        if diverging or k == K:
-            for g in range(L):
-                bad = inside[g] == 0
-                if live[g] and (bad or k == K):
-                    r = r0 + g
-                    last_J[r] = J[g]
-                    status[r, S_ALIVE] = 0
-                    if bad:
-                        status[r, S_DIVERGED_AT] = k
-                        if record_cost:
-                            cost_out[r, k + 1:] = math.nan
-                        if record_ahat:
-                            ahat_out[r, k // 2:] = math.nan
-                    _store_lane(g, r, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
-                                bernoulli, streams, beta_state)
-                    live[g] = 0
-                    n_live -= 1
+            r = r0 + g
+            y3[g] = xi3[r]
+            live[g] = status[r, S_ALIVE]
+            conv[g] = status[r, S_CONVERGED_AT]
+            nsat[g] = status[r, S_SATURATED]
+            nodd[g] = status[r, S_ODD]
+            inside[g] = 1
+            for i in range(m):
+                xs[_u(i * L + g)] = x[r, i]
+                b1[_u(i * L + g)] = xi1[r, i]
+                b2[_u(i * L + g)] = xi2[r, i]
+                inside[g] &= np.int64(abs(x[r, i]) <= lim)
+            if SIGNS:
+                for s in range(4):
+                    streams[_u(s * L + g)] = beta_state[r, s]
+        n_live = 0
+        for g in range(L):
+            n_live += live[g]
+        for k in range(k0, k1):
             if n_live == 0:
                 break
-        if needs_noise:  # y = f(J), eq. (5)
+            LANE_COST(cost, xs, L, targets, params, m, w0, w1, w2, w3, J, column, live)
+            # inside[g] from here: lane g has not diverged at k (x and J finite, max |x_ij| <= bound)
+            diverging = 0  # live lanes that have
             for g in range(L):
-                z = _standard_normal_row(noise_state, r0 + g) if live[g] else 0.0
-                y[g] = _feedback(feedback, J[g], z, q, sigma)
-        elif feedback == FEEDBACK_IDENTITY:
-            for g in range(L):
-                y[_u(g)] = J[_u(g)]
-        else:
-            for g in range(L):
-                y[_u(g)] = _feedback(feedback, J[_u(g)], 0.0, q, sigma)
-        c = c_bar if use_c_bar else c_table[k]
-        for g in range(L):
-            inside[_u(g)] = 1
-        if k % 2 == 0:  # eq. (4)/(7), even k: random movement; memory (beta, c beta, y), eq. (3)
-            if bernoulli:  # the signs straight from the words (contract item 4), 64 per word
-                for i64 in range(0, m, 64):
-                    _pcg64_next_lanes(streams, L, words)
-                    for i in range(i64, min(m, i64 + 64)):
-                        for g in range(L):
-                            j = _u(i * L + g)
-                            beta = _sign(words[_u(g)], i)
-                            b1[j] = beta
-                            u = c * beta
-                            b2[j] = u
-                            _move(xs, inside, j, _u(g), u, lim)
-            else:
+                inside[_u(g)] &= np.int64(abs(J[_u(g)]) < math.inf)
+                diverging |= live[_u(g)] & (inside[_u(g)] ^ 1)
+            if has_threshold:
+                for g in range(L):
+                    hit = (live[_u(g)] & inside[_u(g)]) != 0 and conv[_u(g)] < 0 and J[_u(g)] <= threshold
+                    conv[_u(g)] = k if hit else conv[_u(g)]
+            if record_cost:
                 for g in range(L):
                     if live[g]:
-                        _draw_step_row(beta_state, r0 + g, law, law_a, law_b, b1, g, L, m)
+                        cost_out[r0 + g, k] = J[g]
+            if record_positions and position_index[k] >= 0:
+                for g in range(L):
+                    if live[g]:
+                        for i in range(m):
+                            positions_out[r0 + g, position_index[k], i] = xs[_u(i * L + g)]
+            if diverging or k == K:
+                for g in range(L):
+                    bad = inside[g] == 0
+                    if live[g] and (bad or k == K):
+                        r = r0 + g
+                        last_J[r] = J[g]
+                        status[r, S_ALIVE] = 0
+                        if bad:
+                            status[r, S_DIVERGED_AT] = k
+                            if record_cost:
+                                cost_out[r, k + 1:] = math.nan
+                            if record_ahat:
+                                ahat_out[r, k // 2:] = math.nan
+                        _store_lane(g, r, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
+                                    SIGNS, streams, beta_state)
+                        live[g] = 0
+                        n_live -= 1
+                if n_live == 0:
+                    break
+            if NOISE and needs_noise:  # y = f(J), eq. (5)
+                for g in range(L):
+                    z = _standard_normal_row(noise_state, r0 + g) if live[g] else 0.0
+                    y[g] = FEEDBACK(feedback, J[g], z, q, sigma)
+            else:
+                for g in range(L):
+                    y[_u(g)] = FEEDBACK(feedback, J[_u(g)], 0.0, q, sigma)
+            c = c_bar if use_c_bar else c_table[k]
+            for g in range(L):
+                inside[_u(g)] = 1
+            if k % 2 == 0:  # eq. (4)/(7), even k: random movement; memory (beta, c beta, y), eq. (3)
+                if SIGNS:  # the signs straight from the words (contract item 4), 64 per word
+                    for i64 in range(0, m, 64):
+                        _pcg64_next_lanes(streams, L, draws)
+                        for i in range(i64, min(m, i64 + 64)):
+                            for g in range(L):
+                                j = _u(i * L + g)
+                                beta = _sign(draws[_u(g)], i)
+                                b1[j] = beta
+                                u = c * beta
+                                b2[j] = u
+                                _move(xs, inside, j, _u(g), u, lim)
+                else:
+                    for g in range(L):
+                        if live[g]:
+                            _draw_row(law, beta_state, r0 + g, law_a, law_b, b1, g, L, m)
+                    for i in range(m):
+                        for g in range(L):
+                            j = _u(i * L + g)
+                            u = c * b1[j]
+                            b2[j] = u
+                            _move(xs, inside, j, _u(g), u, lim)
+                for g in range(L):
+                    y3[_u(g)] = y[_u(g)]
+                continue
+            a = a_table[k]  # odd k: u = -xi2 - gamma(d), d = a (Delta J / c) xi1^-1, eq. (8)
+            for g in range(L):
+                dJ[_u(g)] = y[_u(g)] - y3[_u(g)]
+                t[_u(g)] = dJ[_u(g)] / c
+                sat[_u(g)] = 0
+            if limit == LIMIT_EUCLIDEAN:
+                for i0 in range(0, m, n):
+                    for g in range(L):
+                        w0[_u(g)] = 0.0
+                    for i in range(i0, i0 + n):
+                        for g in range(L):
+                            d = (1.0 / b1[_u(i * L + g)]) * t[_u(g)] * a
+                            w0[_u(g)] += d * d
+                    for g in range(L):
+                        norm = math.sqrt(w0[_u(g)])
+                        over = norm > e
+                        sat[_u(g)] |= np.int64(over)
+                        w1[_u(g)] = e / norm if over else 1.0
+                    for i in range(i0, i0 + n):
+                        for g in range(L):
+                            j = _u(i * L + g)
+                            d = (1.0 / b1[j]) * t[_u(g)] * a
+                            _move(xs, inside, j, _u(g), -b2[j] - d * w1[_u(g)], lim)
+            elif SIGNS:
+                # beta = +-1: (1/beta) s a = ((+-1) s) a = +-(s a) exactly, one product per element
+                for g in range(L):
+                    w1[_u(g)] = t[_u(g)] * a
                 for i in range(m):
                     for g in range(L):
                         j = _u(i * L + g)
-                        u = c * b1[j]
-                        b2[j] = u
-                        _move(xs, inside, j, _u(g), u, lim)
-            for g in range(L):
-                y3[_u(g)] = y[_u(g)]
-            continue
-        a = a_table[k]  # odd k: u = -xi2 - gamma(d), d = a (Delta J / c) xi1^-1, eq. (8)
-        for g in range(L):
-            dJ[_u(g)] = y[_u(g)] - y3[_u(g)]
-            t[_u(g)] = dJ[_u(g)] / c
-            sat[_u(g)] = 0
-        if limit == LIMIT_EUCLIDEAN:
-            for i0 in range(0, m, n):
-                for g in range(L):
-                    w0[_u(g)] = 0.0
-                for i in range(i0, i0 + n):
-                    for g in range(L):
-                        d = (1.0 / b1[_u(i * L + g)]) * t[_u(g)] * a
-                        w0[_u(g)] += d * d
-                for g in range(L):
-                    norm = math.sqrt(w0[_u(g)])
-                    over = norm > e
-                    sat[_u(g)] |= np.int64(over)
-                    w1[_u(g)] = e / norm if over else 1.0
-                for i in range(i0, i0 + n):
+                        d = b1[j] * w1[_u(g)]
+                        if limit == LIMIT_ELEMENTWISE:
+                            sat[_u(g)] |= np.int64(abs(d) > e)
+                            d = _gamma(d, e)
+                        _move(xs, inside, j, _u(g), -b2[j] - d, lim)
+            else:
+                for i in range(m):
                     for g in range(L):
                         j = _u(i * L + g)
                         d = (1.0 / b1[j]) * t[_u(g)] * a
-                        _move(xs, inside, j, _u(g), -b2[j] - d * w1[_u(g)], lim)
-        elif bernoulli:
-            # beta = +-1: (1/beta) s a = ((+-1) s) a = +-(s a) exactly, one product per element
+                        if limit == LIMIT_ELEMENTWISE:
+                            sat[_u(g)] |= np.int64(abs(d) > e)
+                            d = _gamma(d, e)
+                        _move(xs, inside, j, _u(g), -b2[j] - d, lim)
             for g in range(L):
-                w1[_u(g)] = t[_u(g)] * a
-            for i in range(m):
+                nodd[_u(g)] += 1
+                nsat[_u(g)] += sat[_u(g)]
+            if record_ahat:  # eq. (13)
                 for g in range(L):
-                    j = _u(i * L + g)
-                    d = b1[j] * w1[_u(g)]
-                    if limit == LIMIT_ELEMENTWISE:
-                        sat[_u(g)] |= np.int64(abs(d) > e)
-                        d = _gamma(d, e)
-                    _move(xs, inside, j, _u(g), -b2[j] - d, lim)
-        else:
-            for i in range(m):
-                for g in range(L):
-                    j = _u(i * L + g)
-                    d = (1.0 / b1[j]) * t[_u(g)] * a
-                    if limit == LIMIT_ELEMENTWISE:
-                        sat[_u(g)] |= np.int64(abs(d) > e)
-                        d = _gamma(d, e)
-                    _move(xs, inside, j, _u(g), -b2[j] - d, lim)
+                    if live[g]:
+                        if limit == LIMIT_NONE:
+                            ahat_out[r0 + g, k // 2] = a
+                        else:
+                            size = abs(dJ[g])
+                            ahat_out[r0 + g, k // 2] = e * c / size if size > c * e / a else a
         for g in range(L):
-            nodd[_u(g)] += 1
-            nsat[_u(g)] += sat[_u(g)]
-        if record_ahat:  # eq. (13)
-            for g in range(L):
-                if live[g]:
-                    if limit == LIMIT_NONE:
-                        ahat_out[r0 + g, k // 2] = a
-                    else:
-                        size = abs(dJ[g])
-                        ahat_out[r0 + g, k // 2] = e * c / size if size > c * e / a else a
-    for g in range(L):
-        if live[g]:
-            _store_lane(g, r0 + g, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
-                        bernoulli, streams, beta_state)
+            if live[g]:
+                _store_lane(g, r0 + g, L, m, xs, b1, b2, y3, conv, nsat, nodd, x, xi1, xi2, xi3, status,
+                            SIGNS, streams, beta_state)
 
 
-@njit(_KERNEL_SIGNATURE, parallel=True, **_OPTS)
-def advance(cost, targets, params, x0, ints, floats, a_table, c_table, prefix, run_keys,
-            x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
-            cost_out, ahat_out, position_index, positions_out):
-    """Steps ``ints[I_K0] .. ints[I_K1] - 1`` of every live run of the block (rows of ``x``).
+# ---------------------------------------------------------------- specialisations
 
-    At step 0 a run is initialised: x = x0, xi = (1, 0, 0) (never read before the
-    first even step), its two streams seeded.  Per step k: J(x(k)); the
-    divergence check (x or J not finite, or max |x_ij| > bound: the run freezes
-    at k); the records; y = f(J) (eq. (5)); even k: u = c(k) beta(k) and the
-    memory (beta, u, y) (eq. (3)); odd k: u = -xi2 - gamma(d), d of eq. (8), and
-    eq. (13)'s ahat; x(k+1) = x(k) + u (eq. (1)).
+_KERNELS: dict = {}
+_KERNELS_LOCK = threading.RLock()
 
-    ``prange`` runs over groups of ``ints[I_LANES]`` runs (:data:`LANES`), each group
-    advanced step by step as lanes: element i of lane g (run r0 + g) at ``i L + g`` of
-    the group's arrays, loaded from the run rows at the start and stored back when a
-    run stops and at the end.  A stopped lane goes on computing, unread.
+
+def _pieces(spec: KernelSpec) -> dict:
+    """The template's globals for ``spec`` (:data:`LANE_COST` and the rest)."""
+    identity = spec.feedback == kernels.IDENTITY_FEEDBACK
+    return {"LANE_COST": LANE_COSTS[spec.cost], "SIGNS": spec.law == kernels.BERNOULLI_LAW,
+            "FEEDBACK": _identity_piece if identity else _any_feedback_piece, "NOISE": not identity}
+
+
+def _specialised(spec: KernelSpec):
+    """A dispatcher of :func:`_advance` with ``spec``'s pieces as its globals, named after the spec
+    (numba's cache files are named by the function's qualified name: one entry per spec)."""
+    namespace = dict(_advance.__globals__)
+    namespace.update(_pieces(spec))
+    function = FunctionType(_advance.__code__, namespace, spec.name, _advance.__defaults__, _advance.__closure__)
+    function.__qualname__ = spec.name
+    function.__doc__ = _advance.__doc__
+    return njit(**_OPTS)(function)
+
+
+def kernel(spec: KernelSpec):
+    """The compiled kernel of ``spec``: loaded from numba's cache, or compiled (and cached).
+
+    The first call per process and spec does it; it records how long a compile took
+    (:func:`bcast.sim.kernels.record_compile`), for the next estimate.
     """
-    lanes, B = ints[I_LANES], x.shape[0]
-    for group in prange((B + lanes - 1) // lanes):
-        r0 = group * lanes
-        _advance_lanes(r0, min(lanes, B - r0), cost, targets, params, x0, ints, floats, a_table, c_table,
-                       prefix, run_keys, x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
-                       cost_out, ahat_out, position_index, positions_out)
+    with _KERNELS_LOCK:
+        found = _KERNELS.get(spec)
+        if found is None:
+            found = _specialised(spec)
+            started = time.perf_counter()
+            found.compile(_KERNEL_SIGNATURE)
+            found.disable_compile()  # calls convert to this signature (a cost dispatcher to its pointer)
+            seconds = time.perf_counter() - started
+            if sum(found.stats.cache_misses.values()):
+                kernels.record_compile(spec, seconds)
+            _KERNELS[spec] = found
+    return found
+
+
+def compiled_specs() -> tuple:
+    """The specs whose kernels this process has loaded or compiled, in that order."""
+    with _KERNELS_LOCK:
+        return tuple(_KERNELS)
+
+
+# ---------------------------------------------------------------- threads
+
+
+def _launch(function, groups, arguments, scratch):
+    """``function(g0, g1, *arguments, *scratch[t])`` over the lane groups 0 .. groups - 1, cut into
+    pieces that ``len(scratch)`` threads take in turn (the kernels release the GIL).  Each group is
+    one group's own work, so neither the pieces nor the threads change a result."""
+    count = min(len(scratch), groups)
+    if count <= 1:
+        function(0, groups, *arguments, *scratch[0])
+        return
+    size = max(1, groups // (4 * count))  # pieces of about a quarter of a thread's share: even loads
+    starts = iter(range(0, groups, size))
+    taking, failed = threading.Lock(), []  # failed: the helpers' exceptions, then None to stop them
+
+    def run(t):
+        try:
+            while not failed:
+                with taking:
+                    g0 = next(starts, None)
+                if g0 is None:
+                    return
+                function(g0, min(groups, g0 + size), *arguments, *scratch[t])
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            failed.append(exc)
+
+    helpers = [threading.Thread(target=run, args=(t,), daemon=True, name=f"bcast-kernel-{t}")
+               for t in range(1, count)]
+    for helper in helpers:
+        helper.start()
+    try:
+        run(0)
+        for helper in helpers:
+            helper.join()
+    finally:
+        failed.append(None)  # an interrupted join: the helpers stop after their piece
+    errors = [exc for exc in failed if exc is not None]
+    if errors:
+        raise errors[0]
 
 
 # ---------------------------------------------------------------- driver
 
 
-def _options(cfg):
+def _options(cfg, lanes):
     limit, e, c_bar = KERNEL_CONTROLLERS[cfg.controller](cfg.options)
     fb = cfg.feedback
     law = cfg.perturbation
-    ints = np.zeros(15, dtype=np.int64)
-    built_in = KERNEL_COSTS.get(task_family(cfg.task))
-    ints[I_COST_CODE] = 0 if built_in is None else built_in.code
-    ints[I_LIMIT] = limit
-    ints[I_FEEDBACK] = KERNEL_FEEDBACKS[fb.name]
-    ints[I_LAW] = KERNEL_PERTURBATIONS[law.name]
+    ints = np.zeros(14, dtype=np.int64)
+    ints[I_LIMIT] = KERNEL_STEP_LIMITS[limit]
+    ints[I_LAW] = KERNEL_PERTURBATIONS[law.name].code
+    ints[I_FEEDBACK] = KERNEL_FEEDBACKS[fb.name].code
+    ints[I_NEEDS_NOISE] = fb.needs_noise
     ints[I_HAS_THRESHOLD] = cfg.threshold is not None
     ints[I_ITERS] = cfg.iters
     ints[I_DIMS] = cfg.task.n
@@ -1069,8 +1275,7 @@ def _options(cfg):
     ints[I_RECORD_AHAT] = cfg.record_ahat
     ints[I_RECORD_POSITIONS] = cfg.position_steps is not None
     ints[I_USE_C_BAR] = not math.isnan(c_bar)
-    ints[I_NEEDS_NOISE] = fb.needs_noise
-    ints[I_LANES] = max(1, min(LANES, LANE_ELEMENTS // max(1, cfg.task.N * cfg.task.n)))
+    ints[I_LANES] = lanes
     floats = np.array([
         e, c_bar, math.nan if fb.q is None else fb.q, math.nan if fb.sigma is None else fb.sigma, cfg.bound,
         math.nan if cfg.threshold is None else cfg.threshold,
@@ -1080,15 +1285,15 @@ def _options(cfg):
 
 
 def run_config(cfg, bar=None) -> SimulationResult:
-    """Run a validated configuration with the compiled kernel (``cfg`` must pass :func:`unsupported`)."""
-    reason = unsupported(cfg)
-    if reason is not None:
-        raise ValueError(reason)
+    """Run a validated configuration with its compiled kernel (``cfg`` must pass :func:`unsupported`)."""
+    spec = spec_of(cfg)
+    advance = kernel(spec)
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     m = N * n
     cost, targets, params = kernel_cost(task)
-    ints, floats = _options(cfg)
+    lanes = max(1, min(LANES, LANE_ELEMENTS // max(1, m)))
+    ints, floats = _options(cfg, lanes)
     x0 = np.array(task.x0, dtype=float).reshape(m)
     prefix = entropy_prefix(cfg.seed, cfg.stream_key)
     steps = cfg.position_steps
@@ -1104,28 +1309,31 @@ def run_config(cfg, bar=None) -> SimulationResult:
     block = max(1, min(R, STATE_ELEMENTS // max(1, m)))
     chunk = PROGRESS_STEPS if bar is not None else K + 1
     empty2, empty3 = np.zeros((0, 0)), np.zeros((0, 0, 0))
-    for r0 in range(0, R, block):
-        rows = slice(r0, min(R, r0 + block))
-        B = rows.stop - rows.start
-        run_keys = np.arange(cfg.first_run + r0, cfg.first_run + r0 + B, dtype=np.uint64)
-        x, xi1, xi2 = np.empty((B, m)), np.empty((B, m)), np.empty((B, m))
-        xi3 = np.empty(B)
-        beta_state = np.empty((B, 4), dtype=np.uint64)
-        noise_state = np.empty((B, 4), dtype=np.uint64)
-        status = status_all[rows]
-        last_J = final_J[rows]
-        cost_out = cost_all[rows] if cost_all is not None else empty2
-        ahat_out = ahat_all[rows] if ahat_all is not None else empty2
-        positions_out = positions[rows] if positions is not None else empty3
-        for k0 in range(0, K + 1, chunk):
-            ints[I_K0], ints[I_K1] = k0, min(K + 1, k0 + chunk)
-            with _LAUNCH:
-                advance(cost, targets, params, x0, ints, floats, cfg.a_table, cfg.c_table, prefix, run_keys,
-                        x, xi1, xi2, xi3, beta_state, noise_state, status, last_J,
-                        cost_out, ahat_out, position_index, positions_out)
-            if bar is not None:
-                bar.update(r0 * (K + 1) + ints[I_K1] * B)
-        final_x[rows] = x
+    with _LAUNCH:
+        count = min(kernels.threads(), -(-min(R, block) // lanes))
+        scratch = [(np.empty(3 * m * lanes + 9 * lanes), np.empty(6 * lanes, np.int64), np.zeros(5 * lanes, np.uint64),
+                    np.empty(m), entropy_scratch(prefix)) for _ in range(count)]
+        for r0 in range(0, R, block):
+            rows = slice(r0, min(R, r0 + block))
+            B = rows.stop - rows.start
+            run_keys = np.arange(cfg.first_run + r0, cfg.first_run + r0 + B, dtype=np.uint64)
+            x, xi1, xi2 = np.empty((B, m)), np.empty((B, m)), np.empty((B, m))
+            xi3 = np.empty(B)
+            beta_state = np.empty((B, 4), dtype=np.uint64)
+            noise_state = np.empty((B, 4), dtype=np.uint64)
+            status = status_all[rows]
+            last_J = final_J[rows]
+            cost_out = cost_all[rows] if cost_all is not None else empty2
+            ahat_out = ahat_all[rows] if ahat_all is not None else empty2
+            positions_out = positions[rows] if positions is not None else empty3
+            for k0 in range(0, K + 1, chunk):
+                ints[I_K0], ints[I_K1] = k0, min(K + 1, k0 + chunk)
+                _launch(advance, -(-B // lanes), (cost, targets, params, x0, ints, floats, cfg.a_table, cfg.c_table,
+                                                  prefix, run_keys, x, xi1, xi2, xi3, beta_state, noise_state, status,
+                                                  last_J, cost_out, ahat_out, position_index, positions_out), scratch)
+                if bar is not None:
+                    bar.update(r0 * (K + 1) + ints[I_K1] * B)
+            final_x[rows] = x
     odd = status_all[:, S_ODD]
     with np.errstate(all="ignore"):
         saturation = np.where(odd > 0, status_all[:, S_SATURATED] / np.maximum(odd, 1), np.nan)

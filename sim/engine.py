@@ -21,25 +21,34 @@ step (what :mod:`bcast.sim.reference` does).  The same seed gives bit-identical 
 Backends (``backend=`` of :func:`simulate`, ``--backend`` on the CLI):
 
 - ``numba``: :mod:`bcast.sim.compiled`, njit kernels parallel over runs, each run
-  rebuilding its streams inside the kernel (numba is imported only then);
+  rebuilding its streams inside the kernel (numba is imported only then), one kernel
+  per :class:`bcast.sim.kernels.KernelSpec`, compiled on first use and cached;
 - ``numpy``: the loop below, batched numpy over (runs, N, n), the portable path;
-- ``auto`` (default): ``numba`` when numba imports and the configuration has a
-  compiled kernel (:func:`bcast.sim.compiled.unsupported`), else ``numpy``.  The
-  choice never depends on the sizes, so run r's result never depends on ``runs``.
+- ``auto`` (default): by cost (:func:`choose_backend`): numpy while it is cheaper than
+  the kernel's one-time price here (compiling it when numba's cache does not hold it,
+  loading numba), then the kernel; numpy for anything without a kernel or without
+  numba.  The backends agree bit for bit, so the choice, which may depend on the sizes
+  and on the cache, never changes run r's result; where they do not (the log feedback,
+  to 1e-12) auto never picks by cost.
 
 The result's ``config["backend"]`` names the backend that ran (and
-``config["backend_note"]`` why ``auto`` fell back to numpy).
+``config["backend_note"]`` why ``auto`` chose numpy).  Before a kernel compiles, stderr
+gets one line saying so, with the measured estimate (:func:`compiling_notice`).
 """
 from __future__ import annotations
 
 import contextlib
 import sys
+import time
+from typing import NamedTuple
 
 import numpy as np
 
 from bcast.errors import InputError
+from bcast.sim import kernels
 # the block sizes live beside the estimate that counts them
-from bcast.sim.config import BLOCK_ELEMENTS, DEFAULT_BOUND, DEFAULT_RADIUS, DRAW_BUFFER_BYTES, MAX_DRAW_CHUNK, simulator
+from bcast.sim.config import BLOCK_ELEMENTS, DEFAULT_BOUND, DEFAULT_RADIUS, DRAW_BUFFER_BYTES, MAX_DRAW_CHUNK, \
+    simulator, state_work
 from bcast.sim.progress import ProgressBar
 from bcast.sim.result import SimulationResult
 
@@ -106,34 +115,24 @@ class _ColumnRecorder:
 #: skipped while they load (numba then checks again, and finds BLAS, wherever np.dot is compiled).
 _BLAS_PROBE = "scipy.linalg.cython_blas"
 
-
-#: What a terminal is told before the kernels compile (the first import of bcast.sim.compiled).
-COMPILING_NOTE = "bcast: compiling the numba kernels (first use only, about 20 s; cached afterwards)"
-
-
-def _kernel_cache_missing() -> bool:
-    """Whether numba has no cache of the compiled kernel yet, so that importing
-    :mod:`bcast.sim.compiled` compiles it (False when it cannot tell)."""
-    import glob
-    import importlib.util
-    import os
-
-    spec = importlib.util.find_spec("bcast.sim.compiled")
-    if spec is None or not spec.origin:
-        return False
-    override = os.environ.get("NUMBA_CACHE_DIR")
-    in_tree = os.path.join(os.path.dirname(spec.origin), "__pycache__")
-    if not override and os.path.isdir(in_tree) and not os.access(in_tree, os.W_OK):
-        return False  # numba then caches in a user-wide directory that only numba knows
-    root = override or in_tree
-    return not glob.glob(os.path.join(glob.escape(root), "**", "compiled.advance-*.nbi"), recursive=True)
+#: The numpy backend's cost model (the 2-core reference machine; an order of magnitude, which is
+#: all ``auto`` needs): seconds per step and block of runs (its Python loop), and per element a
+#: step touches (runs x :func:`bcast.sim.config.state_work`).  Measured: consensus, 100 runs x
+#: 4,000 steps 0.13 s (model 0.22 s); role assignment, 200 x 2,000 0.70 s (model 0.64 s).
+NUMPY_STEP_SECONDS = 30e-6
+NUMPY_ELEMENT_SECONDS = 20e-9
+#: What numba costs a process before its first kernel runs, with the kernel cached: importing
+#: numba, building its typing and lowering registries, loading the kernel (about 0.4 s measured
+#: on the reference machine).
+NUMBA_LOAD_SECONDS = 0.4
+#: Where the backends do not agree bit for bit, ``auto`` never picks by cost (the log
+#: feedback: numpy's vectorised log and libm's differ by an ulp at times), so the same
+#: request always gives the same bits.
+NOT_BIT_IDENTICAL = frozenset({"log"})
 
 
 def compiled_backend():
     """``(bcast.sim.compiled, None)``, or ``(None, why)`` when numba cannot be imported (one line)."""
-    if "bcast.sim.compiled" not in sys.modules and sys.stderr is not None and sys.stderr.isatty() \
-            and _kernel_cache_missing():
-        print(COMPILING_NOTE, file=sys.stderr, flush=True)
     skip_probe = _BLAS_PROBE not in sys.modules
     if skip_probe:
         sys.modules[_BLAS_PROBE] = None  # "import scipy.linalg.cython_blas" fails fast
@@ -147,52 +146,176 @@ def compiled_backend():
     return compiled, None
 
 
+def _numba_missing() -> str | None:
+    """Why numba cannot run (one line), found without importing it when it is not installed."""
+    import importlib.util
+
+    if "bcast.sim.compiled" in sys.modules:
+        return None
+    try:
+        found = importlib.util.find_spec("numba") is not None
+    except (ImportError, ValueError):  # e.g. sys.modules["numba"] = None
+        found = False
+    return None if found else compiled_backend()[1]
+
+
 @contextlib.contextmanager
 def kernel_threads(count: int):
-    """Inside the block, the compiled kernels run on at most ``count`` threads (numba's
-    thread mask; nothing to do without numba).  For a caller that keeps the other cores
-    busy: the kernels split runs evenly over their threads, so a shared core slows them all."""
-    compiled, _ = compiled_backend()
-    if compiled is None:
-        yield
-        return
-    import numba
-
-    previous = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(count, numba.config.NUMBA_NUM_THREADS)))
+    """Inside the block, the compiled kernels run on at most ``count`` threads.  For a caller
+    that keeps the other cores busy: the kernels split runs evenly over their threads, so a
+    shared core slows them all."""
+    previous = kernels.set_threads(count)
     try:
         yield
     finally:
-        numba.set_num_threads(previous)
+        kernels.set_threads(previous)
+
+
+def numpy_seconds(cfg) -> float:
+    """The numpy backend's time for ``cfg`` by the cost model (:data:`NUMPY_STEP_SECONDS`)."""
+    m = cfg.task.N * cfg.task.n
+    blocks = -(-cfg.runs // max(1, min(cfg.runs, BLOCK_ELEMENTS // max(1, m))))
+    steps = cfg.iters + 1
+    return steps * (blocks * NUMPY_STEP_SECONDS + cfg.runs * state_work(cfg.task) * NUMPY_ELEMENT_SECONDS)
+
+
+class Pending:
+    """A kernel another process is compiling (:func:`compiling_elsewhere`): ``done()`` when it has
+    finished (or failed), ``remaining()`` seconds by its estimate."""
+
+    def __init__(self, seconds: float):
+        import threading
+
+        self._event, self._until = threading.Event(), time.perf_counter() + float(seconds)
+
+    def done(self) -> None:
+        self._event.set()
+
+    def remaining(self) -> float:
+        return 0.0 if self._event.is_set() else max(0.0, self._until - time.perf_counter())
+
+    def wait(self) -> None:
+        self._event.wait()
+
+
+_PENDING: dict = {}  # KernelSpec -> Pending: compiled elsewhere (repro's worker process)
+_SPENT: dict = {}  # KernelSpec -> numpy seconds (by the model) auto ran instead of that kernel here
+_KNOWN_CACHED: set = set()  # specs found in numba's cache by this process
+
+
+def compiling_elsewhere(spec, seconds: float) -> Pending:
+    """Tell ``auto`` that another process is compiling ``spec``'s kernel into numba's cache, expected
+    to take ``seconds``: meanwhile a request runs on numpy when that is cheaper than waiting, and
+    otherwise waits for it instead of compiling it a second time.  Call ``done()`` on the result
+    when the other process has finished (or failed)."""
+    pending = _PENDING[spec] = Pending(seconds)
+    return pending
+
+
+class Choice(NamedTuple):
+    """What :func:`choose_backend` decided: the ``backend``, the ``note`` for the result's config
+    (why auto chose numpy, or None), the kernel ``spec`` and, when the kernel must be compiled
+    here first, the ``compile`` estimate (:class:`bcast.sim.kernels.CompileEstimate`, else None)."""
+
+    backend: str
+    note: str | None
+    spec: kernels.KernelSpec | None = None
+    compile: kernels.CompileEstimate | None = None
+
+
+def _cached(spec) -> bool:
+    compiled = sys.modules.get("bcast.sim.compiled")
+    if spec in _KNOWN_CACHED or (compiled is not None and spec in compiled.compiled_specs()):
+        return True
+    found = kernels.is_cached(spec)
+    if found is None:
+        return True  # the cache cannot be told without numba: as if cached (numba then decides)
+    if found:
+        _KNOWN_CACHED.add(spec)
+    return found
+
+
+def choose_backend(cfg) -> Choice:
+    """The backend that runs ``cfg`` (``backend="numba"`` that cannot run is an InputError saying why,
+    in one line).
+
+    ``auto`` decides by cost, as a renter decides when to buy: a request runs on numpy while the
+    numpy time this process has spent on that kernel's requests, this one included (by
+    :func:`numpy_seconds`), stays below the kernel's one-time price here: compiling it when numba's
+    cache does not hold it (:func:`bcast.sim.kernels.compile_estimate`, a measured figure), waiting
+    for it when another process is compiling it (:func:`compiling_elsewhere`), and loading numba
+    when this process has not yet (:data:`NUMBA_LOAD_SECONDS`).  Then it buys: the kernel runs,
+    compiled first if need be.  So a small first request never waits for a compile, and no
+    process spends more than about twice the best choice.  The backends agree bit for bit, so the
+    choice changes no result; where they do not (:data:`NOT_BIT_IDENTICAL`), auto never picks
+    numpy by cost.  The choice is in the result's ``config["backend"]`` and ``backend_note``.
+    """
+    if cfg.backend == "numpy":
+        return Choice("numpy", None)
+    why = _numba_missing()
+    spec = None
+    if why is None:
+        spec, why = kernels.kernel_spec(cfg)
+    if why is not None:
+        if cfg.backend == "numba":
+            raise InputError(f"backend 'numba' is unavailable: {why}; use backend 'numpy' or 'auto'")
+        return Choice("numpy", why)
+    cached = _cached(spec)
+    estimate = None if cached else kernels.compile_estimate(spec)
+    if cfg.backend == "numba" or cfg.feedback.name in NOT_BIT_IDENTICAL:
+        return Choice("numba", None, spec, estimate)
+    loaded = "bcast.sim.compiled" in sys.modules
+    pending = _PENDING.get(spec)
+    wait = pending.remaining() if pending is not None and not cached else 0.0
+    price = (0.0 if loaded else NUMBA_LOAD_SECONDS) + (wait if pending is not None else
+                                                        (0.0 if cached else estimate.seconds))
+    cost = numpy_seconds(cfg)
+    spent = _SPENT.get(spec, 0.0)
+    if spent + cost < price:
+        _SPENT[spec] = spent + cost
+        if pending is not None and not cached:
+            why = f"another process is compiling the kernel ({spec.label}), about {wait:.1f} s to go"
+        elif not cached:
+            why = f"the kernel ({spec.label}) is not in numba's cache; compiling it takes {estimate.text()}"
+        else:
+            why = f"loading numba and its kernel takes about {NUMBA_LOAD_SECONDS:g} s"
+        return Choice("numpy", f"auto: numpy, by cost: {why}, the numpy backend about {cost:.2g} s")
+    if pending is not None and not cached:
+        pending.wait()  # then the kernel loads from the cache (or, should that process have failed, compiles)
+        cached = _cached(spec)
+        estimate = None if cached else kernels.compile_estimate(spec)
+    return Choice("numba", None, spec, estimate)
 
 
 def resolve_backend(cfg) -> tuple[str, str | None]:
-    """(backend that runs ``cfg``, why ``auto`` chose numpy or None).  ``backend="numba"``
-    that cannot run is an InputError saying why, in one line."""
-    if cfg.backend == "numpy":
-        return "numpy", None
-    compiled, why = compiled_backend()
-    if compiled is not None:
-        why = compiled.unsupported(cfg)
-    if why is None:
-        return "numba", None
-    if cfg.backend == "numba":
-        raise InputError(f"backend 'numba' is unavailable: {why}; use backend 'numpy' or 'auto'")
-    return "numpy", why
+    """(backend that runs ``cfg``, why ``auto`` chose numpy or None): :func:`choose_backend`."""
+    choice = choose_backend(cfg)
+    return choice.backend, choice.note
+
+
+def compiling_notice(spec, estimate) -> str:
+    """The line stderr gets before a kernel compiles (on a terminal or not)."""
+    return (f"bcast: compiling the numba kernel for {spec.label}, {estimate.text()} (once: numba caches it; "
+            "bcast warmup compiles every kernel ahead)")
 
 
 def run_config(cfg) -> SimulationResult:
     """Run a validated :class:`bcast.sim.config.SimulationConfig` with the batched engine
-    on the backend :func:`resolve_backend` picks."""
-    backend, note = resolve_backend(cfg)
-    if backend == "numba":
-        compiled, _ = compiled_backend()
+    on the backend :func:`choose_backend` picks."""
+    choice = choose_backend(cfg)
+    if choice.backend == "numba":
+        if choice.compile is not None and sys.stderr is not None:
+            print(compiling_notice(choice.spec, choice.compile), file=sys.stderr, flush=True)
+        compiled, why = compiled_backend()
+        if compiled is None:
+            raise InputError(f"backend 'numba' is unavailable: {why}; use backend 'numpy' or 'auto'")
         bar = ProgressBar(cfg.runs * (cfg.iters + 1)) if cfg.progress else None
         result = compiled.run_config(cfg, bar)
         if bar is not None:
             bar.close()
+        _KNOWN_CACHED.add(choice.spec)
         return result
-    return _run_numpy(cfg, note)
+    return _run_numpy(cfg, choice.note)
 
 
 def _run_numpy(cfg, note=None) -> SimulationResult:

@@ -1,4 +1,6 @@
 """The compiled (numba) backend against the numpy backend and the reference, on every registered component."""
+import json
+import os
 import subprocess
 import sys
 import warnings
@@ -14,7 +16,8 @@ from bcast.sim.controllers import CONTROLLERS, LIMITS
 from bcast.sim.feedback import FEEDBACKS
 from bcast.theory.gains import CONSENSUS_GAINS, TABLE1_GAINS, paper_gains
 from bcast.theory.perturbations import PERTURBATION_NAMES
-from bcast.theory.tasks import TASK_NAMES, make_task, task_from_expression
+from bcast.sim import kernels
+from bcast.theory.tasks import EXPRESSION_TASK, TASK_NAMES, make_task, task_from_expression
 from bcast.testing.strategies import sim_configs
 from tests.test_sim_engine import CONTROLLER_CASES, _same_result
 
@@ -138,20 +141,152 @@ def test_einsum_emulation_holds_on_this_machine():
 
 def test_kernel_registries_cover_every_registered_component():
     """A new controller, limit, feedback, perturbation or built-in task needs a kernel entry
-    (or the numba backend refuses it, and auto falls back to numpy)."""
-    assert set(CONTROLLERS.names) == set(compiled.KERNEL_CONTROLLERS)
-    assert set(LIMITS.names) == set(compiled.KERNEL_LIMITS)
-    assert set(FEEDBACKS.names) == set(compiled.KERNEL_FEEDBACKS)
-    assert set(PERTURBATION_NAMES) == set(compiled.KERNEL_PERTURBATIONS)
-    assert set(TASK_NAMES) == set(compiled.KERNEL_COSTS)
+    (or the numba backend refuses it, and auto falls back to numpy); the numba-free names of
+    bcast.sim.kernels and the lowering tables of bcast.sim.compiled are the same."""
+    assert set(CONTROLLERS.names) == set(compiled.KERNEL_CONTROLLERS) == set(kernels.CONTROLLERS)
+    assert set(LIMITS.names) == set(compiled.KERNEL_LIMITS) == set(kernels.STEP_LIMITS) - {"none"}
+    assert set(kernels.STEP_LIMITS) == set(compiled.KERNEL_STEP_LIMITS)
+    assert set(FEEDBACKS.names) == set(compiled.KERNEL_FEEDBACKS) == set(kernels.FEEDBACKS)
+    assert set(PERTURBATION_NAMES) == set(compiled.KERNEL_PERTURBATIONS) == set(kernels.LAWS)
+    assert set(TASK_NAMES) == set(compiled.KERNEL_COSTS) == set(kernels.COSTS) - {EXPRESSION_TASK}
+    assert set(kernels.COSTS.values()) == set(compiled.LANE_COSTS)
 
 
-def test_auto_uses_numba_and_says_so():
+def _spec_pieces(spec):
+    """The names of the pieces a specialised kernel was built from (its own globals)."""
+    namespace = compiled._specialised(spec).py_func.__globals__
+    return {name: getattr(namespace[name], "__name__", namespace[name]) for name in ("LANE_COST", "SIGNS", "FEEDBACK",
+                                                                                     "NOISE")}
+
+
+def test_a_kernel_holds_only_the_pieces_its_spec_uses():
+    """Specialisation: a default consensus kernel is built from consensus's cost, the Bernoulli signs
+    and the identity feedback only (never role assignment's cost or the quantised feedback); each
+    spec is its own function (and numba cache entry) by name; 16 kernels in all."""
+    spec = kernels.KernelSpec("consensus", "bernoulli", "identity")
+    assert _spec_pieces(spec) == {"LANE_COST": "_consensus_piece", "SIGNS": True, "FEEDBACK": "_identity_piece",
+                                  "NOISE": False}
+    other = _spec_pieces(kernels.KernelSpec("role-assignment", "any-law", "any-feedback"))
+    assert other == {"LANE_COST": "_role_assignment_piece", "SIGNS": False, "FEEDBACK": "_any_feedback_piece",
+                     "NOISE": True}
+    every = kernels.warmup_specs(everything=True)
+    assert len({s.name for s in every}) == len(every) == 16
+    assert kernels.warmup_specs() == [kernels.KernelSpec(cost, "bernoulli", "identity")
+                                      for cost in ("consensus", "role-assignment", "formation", "pointer")]
+
+
+def test_every_configuration_runs_on_the_kernel_of_its_spec():
+    task = make_task("role-assignment-as-printed")
+    from bcast.sim.config import make_config
+
+    cfg = make_config(task, controller="modified", limit="euclidean", perturbation="uniform", feedback="quantize",
+                      q=0.5, iters=20, backend="numba")
+    assert compiled.spec_of(cfg) == kernels.KernelSpec("role-assignment", "any-law", "any-feedback")
+    result = engine.simulate(task, controller="modified", limit="euclidean", perturbation="uniform",
+                             feedback="quantize", q=0.5, iters=20, backend="numba")
+    assert compiled.spec_of(cfg) in compiled.compiled_specs() and result.config["backend"] == "numba"
+
+
+def test_auto_decides_by_cost_and_says_so(monkeypatch):
+    """auto rents numpy while that is cheaper than the kernel's one-time price here (compiling it,
+    loading numba), then buys the kernel; the results are the same bits either way, and the
+    choice is in the config."""
     task = make_task("consensus", N=2, n=2)
-    assert engine.simulate(task, iters=4).config["backend"] == "numba"
-    assert engine.simulate(task, iters=4, backend="numpy").config["backend"] == "numpy"
-    expression = task_from_expression("(x_1_1 - 1)**2 + x_1_2**2", N=1, n=2)
-    assert engine.simulate(expression, iters=4).config["backend"] == "numba"
+    from bcast.sim.config import make_config
+
+    spec = kernels.KernelSpec("consensus", "bernoulli", "identity")
+    monkeypatch.setattr(engine, "_SPENT", {})
+    monkeypatch.setattr(engine, "_cached", lambda s: False)
+    monkeypatch.setattr(kernels, "compile_estimate", lambda s: kernels.CompileEstimate(2.0, "as planted"))
+    small = make_config(task, runs=2, iters=400, seed=4)
+    choice = engine.choose_backend(small)
+    assert choice.backend == "numpy" and "not in numba's cache" in choice.note and "about 2 s as planted" in choice.note
+    large = make_config(task, runs=20000, iters=4000, seed=4)
+    assert engine.numpy_seconds(large) > 2.0 and engine.choose_backend(large) == ("numba", None, spec,
+                                                                                   kernels.CompileEstimate(2.0, "as planted"))
+    # many small requests: numpy until what they cost adds up to the price, then the kernel
+    backends = [engine.choose_backend(small).backend for _ in range(400)]
+    assert backends[0] == "numpy" and backends[-1] == "numba" and sorted(backends, reverse=True) == backends
+    assert sum(engine.numpy_seconds(small) for b in backends if b == "numpy") < 2.0 + engine.NUMBA_LOAD_SECONDS
+    # the log feedback, where the backends differ by an ulp at times: never numpy by cost
+    logged = make_config(task, runs=2, iters=400, feedback="log")
+    assert engine.choose_backend(logged).backend == "numba"
+    monkeypatch.setattr(engine, "_SPENT", {})
+    by_cost = engine.simulate(task, runs=3, iters=400, seed=4, threshold=1.0)
+    assert by_cost.config["backend"] == "numpy" and "by cost" in by_cost.config["backend_note"]
+    forced = engine.simulate(task, runs=3, iters=400, seed=4, threshold=1.0, backend="numba")
+    _same_result(by_cost, forced, exact=True)
+
+
+def test_a_kernel_compiled_elsewhere_is_waited_for_or_rented_around(monkeypatch):
+    task = make_task("consensus", N=2, n=2)
+    from bcast.sim.config import make_config
+
+    spec = kernels.KernelSpec("consensus", "bernoulli", "identity")
+    monkeypatch.setattr(engine, "_SPENT", {})
+    monkeypatch.setattr(engine, "_PENDING", {})
+    cached = [False]
+    monkeypatch.setattr(engine, "_cached", lambda s: cached[0])
+    pending = engine.compiling_elsewhere(spec, 5.0)
+    choice = engine.choose_backend(make_config(task, runs=2, iters=100))
+    assert choice.backend == "numpy" and "another process is compiling" in choice.note
+    import threading
+
+    def finish():
+        cached[0] = True
+        pending.done()
+
+    timer = threading.Timer(0.2, finish)
+    timer.start()
+    big = make_config(task, runs=50000, iters=4000)
+    assert engine.numpy_seconds(big) > 5.0
+    choice = engine.choose_backend(big)  # waits, then loads
+    assert choice.backend == "numba" and choice.compile is None and cached[0]
+
+
+def test_the_cache_is_read_as_numba_reads_it(tmp_path, monkeypatch):
+    """is_cached: numba's index for the spec, naming this numba and the source's SHA-256; any other
+    index (an older source, another numba) is no cache; found without importing numba."""
+    import hashlib
+    import pickle
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    spec = kernels.KernelSpec("formation", "any-law", "any-feedback")
+    assert kernels.is_cached(spec) is False
+    directory = kernels.cache_dir()
+    assert directory.startswith(str(tmp_path))
+    os.makedirs(directory)
+    index = os.path.join(directory, f"compiled.{spec.name}-1.py{sys.version_info[0]}{sys.version_info[1]}.nbi")
+    source = os.path.join(os.path.dirname(kernels.__file__), "compiled.py")
+    with open(source, "rb") as handle:
+        stamp = hashlib.sha256(handle.read()).digest()
+
+    def write(version, stamp):
+        with open(index, "wb") as handle:
+            pickle.dump(version, handle)
+            handle.write(pickle.dumps((stamp, {})))
+
+    import numba
+
+    write(numba.__version__, stamp)
+    assert kernels.is_cached(spec) is True
+    write(numba.__version__, hashlib.sha256(b"an older compiled.py").digest())
+    assert kernels.is_cached(spec) is False
+    write("0.1", stamp)
+    assert kernels.is_cached(spec) is False
+    assert kernels.is_cached(kernels.KernelSpec("consensus", "any-law", "any-feedback")) is False
+
+
+def test_compile_times_measured_here_make_the_estimate(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    spec = kernels.KernelSpec("consensus", "any-law", "any-feedback")
+    other = kernels.KernelSpec("formation", "any-law", "identity")
+    assert kernels.compile_estimate(spec) == (kernels.REFERENCE_COMPILE_SECONDS, "as on the 2-core reference machine")
+    kernels.record_compile(other, 2.5)
+    assert kernels.compile_estimate(spec) == (2.5, "as kernels compiled here took")
+    kernels.record_compile(spec, 3.25)
+    assert kernels.compile_estimate(spec) == (3.25, "as its last compile here took")
+    assert kernels.compile_estimate(spec).text() == "about 3 s as its last compile here took"
 
 
 def test_a_component_without_kernel_falls_back_or_is_refused():
@@ -223,27 +358,36 @@ def test_simulations_from_several_threads_agree_with_one_at_a_time():
         _same_result(a, b, exact=True)
 
 
-def test_a_cold_kernel_cache_is_detected_for_the_terminal_note(tmp_path, monkeypatch):
-    """The first import compiles for about 20 s: a terminal is told (engine.COMPILING_NOTE), once."""
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert engine._kernel_cache_missing()
-    index = tmp_path / "work" / "main" / "sim" / "compiled.advance-1051.py311.nbi"
-    index.parent.mkdir(parents=True)
-    index.write_bytes(b"")
-    assert not engine._kernel_cache_missing()
+_COLD_PROBE = """
+import json, sys
+from bcast.sim import engine, kernels
+from bcast.theory.tasks import make_task
+spec = kernels.KernelSpec("formation", "bernoulli", "identity")
+before = kernels.is_cached(spec)
+small = engine.simulate(make_task("formation"), runs=2, iters=50)
+print("---", file=sys.stderr, flush=True)
+forced = engine.simulate(make_task("formation"), runs=2, iters=50, backend="numba")
+print(json.dumps({"before": before, "after": kernels.is_cached(spec), "small": small.config["backend"],
+                  "note": small.config.get("backend_note"), "forced": forced.config["backend"],
+                  "estimate": list(kernels.compile_estimate(spec))}))
+"""
 
 
-def test_no_compiling_note_once_the_kernels_are_imported(monkeypatch, capsys):
-    class Terminal:
-        def isatty(self):
-            return True
-
-        def write(self, text):
-            raise AssertionError(f"unexpected note {text!r}")
-
-        def flush(self):
-            pass
-
-    monkeypatch.setattr(engine, "_kernel_cache_missing", lambda: True)
-    monkeypatch.setattr("sys.stderr", Terminal())
-    assert engine.compiled_backend()[0] is compiled  # already imported: nothing to compile, no note
+def test_a_cold_cache_a_true_notice_and_a_measured_estimate(tmp_path):
+    """With an empty numba cache, off a terminal: a small request runs on numpy (the note says why);
+    a kernel that compiles says so first, in one line on stderr with its estimate; the compile's
+    time is kept for the next estimate, and the kernel is cached afterwards."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", _COLD_PROBE], capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["before"] is False and report["after"] is True
+    assert report["small"] == "numpy" and "not in numba's cache" in report["note"]
+    assert report["forced"] == "numba" and report["estimate"][1] == "as its last compile here took"
+    quiet, notice = done.stderr.split("---\n")
+    assert quiet == ""
+    lines = notice.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bcast: compiling the numba kernel for formation, bernoulli, identity")
+    assert "as on the 2-core reference machine" in lines[0]
+    again = subprocess.run([sys.executable, "-c", _COLD_PROBE], capture_output=True, text=True, env=env)
+    assert again.returncode == 0 and again.stderr == "---\n", again.stderr

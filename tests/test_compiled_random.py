@@ -14,7 +14,8 @@ numba = pytest.importorskip("numba")
 
 def _kernel_state(seed, stream_key, r, child):
     state = np.empty(4, dtype=np.uint64)
-    cr.stream_state(cr.entropy_prefix(seed, stream_key), np.uint64(r), child, state)
+    prefix = cr.entropy_prefix(seed, stream_key)
+    cr.stream_state(prefix, np.uint64(r), child, state, cr.entropy_scratch(prefix))
     return state
 
 
@@ -33,7 +34,8 @@ def test_a_planted_seeding_slip_is_caught():
     expected = int(beta.bit_generator.random_raw())
     assert int(cr.pcg64_next(_kernel_state(5, (), 4, False))) != expected
     state = np.empty(4, dtype=np.uint64)
-    cr.stream_state(np.array([5], dtype=np.uint64), np.uint64(3), False, state)  # no zero padding
+    unpadded = np.array([5], dtype=np.uint64)  # the seed's words without the zero padding
+    cr.stream_state(unpadded, np.uint64(3), False, state, cr.entropy_scratch(unpadded))
     assert int(cr.pcg64_next(state)) != expected
 
 
@@ -47,7 +49,7 @@ def test_kernel_step_draws_equal_the_samplers(name, seed, block, steps):
     out = np.empty(int(np.prod(block)))
     got = []
     for _ in range(steps):
-        cr.draw_step(state, cr.KERNEL_PERTURBATIONS[name], a, b, out)
+        cr.draw_step(state, name, a, b, out)
         got.append(out.reshape(block).copy())
     assert np.array_equal(np.stack(got), expected)
 
@@ -56,7 +58,7 @@ def test_segmented_uniform_parameters_reach_the_kernel():
     perturbation = make_perturbation("segmented-uniform", a=0.25, b=4.0)
     expected = perturbation.sample(run_streams(9, 0)[0], (6, 2))
     out = np.empty(12)
-    cr.draw_step(_kernel_state(9, (), 0, False), cr.SEGMENTED_UNIFORM, 0.25, 4.0, out)
+    cr.draw_step(_kernel_state(9, (), 0, False), "segmented-uniform", 0.25, 4.0, out)
     assert np.array_equal(out.reshape(6, 2), expected)
 
 
