@@ -11,7 +11,8 @@ The Python API (the same as the ``bcast`` command, with the same defaults):
 - :func:`check` -- Theorem 1's C1-C5 -> :class:`ConditionReport` (``.require(...)`` for CI);
 - :func:`simulate` -- the broadcast control system -> :class:`SimulationResult`;
 - :func:`proofs` -- each claim of the proof of Theorem 1 -> :class:`ProofReport`;
-- :func:`repro` -- the paper's tables and figures, beside the printed numbers.
+- :func:`repro` -- the paper's tables and figures, beside the printed numbers;
+- :func:`warmup` -- compile the numba kernels ahead (``bcast warmup``; CI images, containers).
 
 Bad input raises :class:`InputError` (one line); an unmet requirement raises
 :class:`ConditionsNotMet` (an AssertionError).  :data:`NEVER` (-1) is the step
@@ -29,6 +30,7 @@ _LAZY = {
     "simulate": ("bcast.api", "simulate"),
     "proofs": ("bcast.api", "proofs"),
     "repro": ("bcast.api", "repro"),
+    "warmup": ("bcast.sim.warmup", "warm_up"),
     "ConditionReport": ("bcast.api", "ConditionReport"),
     "ProofReport": ("bcast.api", "ProofReport"),
     "ConditionsNotMet": ("bcast.api", "ConditionsNotMet"),

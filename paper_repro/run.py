@@ -11,6 +11,7 @@ import contextlib
 import functools
 import json
 import os
+import sys
 import time
 
 import numpy as np
@@ -20,6 +21,7 @@ from bcast.jsonio import to_jsonable
 from bcast.errors import InputError
 from bcast.paper_repro import experiments, figures, report
 from bcast.sim import engine
+from bcast.sim.kernels import KernelSpec
 from bcast.paper_repro.config import CHOICES, ReproConfig
 from bcast.paper_repro.paper_numbers import TABLE1
 
@@ -63,9 +65,21 @@ def _process_tasks() -> dict:
     return experiments.make_tasks()
 
 
+#: The compiled kernels the simulations run on, in the order they are first needed (role
+#: assignment's figures, then consensus's); every experiment uses the Bernoulli law and the identity
+#: feedback, and every controller and limit runs on these (tests/test_repro_run.py checks the list
+#: against what a reproduction asks the engine for).
+KERNELS = (KernelSpec("role-assignment", "bernoulli", "identity"), KernelSpec("consensus", "bernoulli", "identity"))
+
+
 def run_symbolic_job(config: ReproConfig, job: tuple, tasks: dict | None = None):
     """One entry of :func:`symbolic_jobs`: a proofs dict or a condition's Verdict (a deterministic
-    function of the job, in whichever process it runs)."""
+    function of the job, in whichever process it runs); or ("kernel", spec): compile a kernel into
+    numba's cache (the seconds it took)."""
+    if job[0] == "kernel":
+        from bcast.sim.warmup import compile_specs
+
+        return compile_specs([job[1]])[0][1]
     tasks = _process_tasks() if tasks is None else tasks
     if job[0] == "proofs":
         return experiments.proof_case(config, tasks, job[1])
@@ -93,9 +107,14 @@ class _SymbolicWork:
     processes meet in the middle.  A job the worker cannot do (it failed, or the worker could
     not start or died) also runs here.  The idle worker is then terminated: its interpreter's
     teardown would only delay the exit.
+
+    Before its symbolic jobs, the worker compiles ``kernels`` (specs numba's cache lacks) while
+    this process simulates: each is announced to the engine (:func:`bcast.sim.engine.compiling_elsewhere`),
+    which meanwhile runs a request on numpy when that is cheaper than waiting for the kernel, and
+    otherwise waits for it rather than compiling it twice.
     """
 
-    def __init__(self, config: ReproConfig):
+    def __init__(self, config: ReproConfig, kernels: tuple = ()):
         import collections
         import multiprocessing
         import threading
@@ -104,6 +123,8 @@ class _SymbolicWork:
         self.waiting = collections.deque(symbolic_jobs())
         self.jobs = tuple(self.waiting)
         self.process = self.feeder = None
+        self.kernels = collections.deque(kernels)
+        self.pending = {}
         try:
             context = multiprocessing.get_context("spawn")
             self.connection, theirs = context.Pipe()
@@ -114,6 +135,13 @@ class _SymbolicWork:
         except (OSError, NotImplementedError, PermissionError):  # e.g. no /dev/shm: all of it here
             self.process = None
             return
+        from bcast.sim import kernels as kernel_cache
+
+        for spec in self.kernels:
+            estimate = kernel_cache.compile_estimate(spec)
+            self.pending[spec] = engine.compiling_elsewhere(spec, estimate.seconds)
+            print(engine.compiling_notice(spec, estimate, where="in the worker process, meanwhile"),
+                  file=sys.stderr, flush=True)
         self.feeder = threading.Thread(target=self._feed, daemon=True, name="bcast-repro-feeder")
         self.feeder.start()
 
@@ -123,11 +151,25 @@ class _SymbolicWork:
                 return None
             return self.waiting.popleft() if costliest else self.waiting.pop()
 
+    def _compile_kernels(self) -> None:
+        """The worker's first jobs: the kernels, each announced done (compiled or not) when it returns."""
+        from multiprocessing.connection import wait
+
+        while self.kernels:
+            spec = self.kernels.popleft()
+            try:
+                self.connection.send(("kernel", spec))
+                if self.connection in wait([self.connection, self.process.sentinel]):
+                    self.connection.recv()  # ("ok", seconds) or ("error", text): this process compiles then
+            finally:
+                self.pending[spec].done()
+
     def _feed(self) -> None:
         from multiprocessing.connection import wait
 
         job = None
         try:
+            self._compile_kernels()
             while (job := self._take(costliest=True)) is not None:
                 self.connection.send(job)
                 if self.connection not in wait([self.connection, self.process.sentinel]):
@@ -141,6 +183,9 @@ class _SymbolicWork:
         except (OSError, EOFError, ValueError):  # the worker is gone: this process does the rest
             if job is not None:
                 self.handed_back.append(job)
+        finally:
+            for pending in self.pending.values():  # a kernel never compiled there: compiled here if need be
+                pending.done()
 
     def finish(self, tasks: dict) -> tuple[dict, int]:
         """{job: result} for every job, and how many ran in the worker."""
@@ -187,7 +232,13 @@ def compute(config: ReproConfig, log=None) -> dict:
     log = log or (lambda message: None)
     tasks = experiments.make_tasks()
     results = {"seeds": config.seeds()}
-    symbolic = _SymbolicWork(config)
+    uncached = _uncached_kernels()
+    # the first kernel needed compiles here (the simulations wait for it); the worker compiles the rest
+    symbolic = _SymbolicWork(config, kernels=uncached[1:])
+    if uncached:
+        from bcast.sim.warmup import compile_specs
+
+        compile_specs(uncached[:1], notice=True)
     timings = {}
 
     def timed(label, key, fn):
@@ -218,6 +269,15 @@ def compute(config: ReproConfig, log=None) -> dict:
     results["figure_data"] = {"role": results.pop("role"), "consensus": results.pop("consensus")}
     results["figure_sentences"] = report.figure_sentences(**results["figure_data"])
     return results
+
+
+def _uncached_kernels() -> tuple:
+    """:data:`KERNELS` that numba's cache does not hold (none without numba: numpy runs everything)."""
+    from bcast.sim import kernels as kernel_cache
+
+    if engine.compiled_backend_missing():
+        return ()
+    return tuple(spec for spec in KERNELS if kernel_cache.is_cached(spec) is False)
 
 
 def _collect_c2_evidence(results) -> dict:

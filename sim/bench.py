@@ -13,14 +13,15 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 
 (a) the plain loop: seconds per run (every step simulated, as by the engines);
 (b) the engine alone, 10,000 runs, in this process after a warm-up call (the JIT
-    is loaded): ratio to the loop.  Target >= 700x.  The numpy backend is timed
+    is loaded): ratio to the loop.  Target >= 1000x.  The numpy backend is timed
     too (an extra line), and the literal reference simulator (:mod:`bcast.sim.reference`),
     as the ratio of the engine to it (clearly named: it is not the baseline);
 (c) the whole ``bcast simulate`` process for the same 10,000 runs, start-up,
-    imports and JIT-cache loading included, as a subprocess: ratio to the loop.
-    Target >= 300x.  The first of the process runs is also shown (it compiles
-    when numba's cache is cold);
-(d) ``bcast simulate`` start-up: a subprocess on a built-in task with 1 run and 0 steps;
+    imports and kernel loading included, as a subprocess, after one run that
+    warms numba's cache: ratio to the loop.  Target >= 300x.  The first of the
+    process runs is also shown (it compiles when numba's cache is cold);
+(d) start-up: ``bcast simulate`` on a built-in task with 1 run and 0 steps on each
+    backend, and ``bcast --version``, as subprocesses;
 (e) role assignment (Table 1 gains, e = 0.5): 1,000 runs x 2,000 steps.  Target <= 1 s;
 (f) swarm: consensus with N = 10,000 robots, 10,000 steps, one run.  Target <= 3 s;
 (g) peak resident memory (ru_maxrss) of a subprocess simulating 10,000 runs x
@@ -31,9 +32,14 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 (j) ``bcast check`` of the sum-structured swarm tasks consensus and formation
     at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
     :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
+(k) a user's first run: :data:`FIRST_SIMULATE` and ``bcast repro`` as subprocesses with
+    a cold numba cache (``NUMBA_CACHE_DIR``, a new empty directory each time) beside the
+    same with the warm cache ((h) for repro): the cold time over the warm one.  Targets
+    <= 4x (simulate) and <= 3x (repro).
 """
 from __future__ import annotations
 
+import json
 import os
 import statistics
 import subprocess
@@ -42,7 +48,7 @@ import tempfile
 import time
 
 TARGETS = {
-    "engine_ratio": 700.0,
+    "engine_ratio": 1000.0,
     "process_ratio": 300.0,
     "role_assignment_s": 1.0,
     "swarm_s": 3.0,
@@ -50,6 +56,8 @@ TARGETS = {
     "repro_full_s": 8.0,
     "check_role_assignment_s": 10.0,
     "check_consensus_s": 3.0,
+    "cold_simulate_ratio": 4.0,
+    "cold_repro_ratio": 3.0,
 }
 #: The targets that are floors (ratios); every other one is a ceiling.
 AT_LEAST = frozenset({"engine_ratio", "process_ratio"})
@@ -62,8 +70,14 @@ def meets(key: str, measured: float) -> bool:
 
 def target_text(key: str) -> str:
     """The target as the table shows it: the comparison, the number and its unit (x, s or MiB)."""
-    unit = "x" if key in AT_LEAST else " " + key.rsplit("_", 1)[1]
+    unit = key.rsplit("_", 1)[1]
+    unit = "x" if unit == "ratio" else " " + unit
     return f"{'>=' if key in AT_LEAST else '<='} {TARGETS[key]:g}{unit}"
+
+
+#: A newcomer's first simulation (issue 21's command), timed cold and warm by (k).
+FIRST_SIMULATE = ("simulate", "--task", "consensus", "--runs", "100", "--iters", "4000", "--seed", "1",
+                  "--threshold", "5")
 
 _MEMORY_PROBE = """
 import resource, sys
@@ -99,12 +113,31 @@ def _median_time(fn, repeats):
     return statistics.median(_times(fn, repeats))
 
 
-def _run(command):
-    subprocess.run(command, check=True, capture_output=True)
+def _run(command, env=None):
+    return subprocess.run(command, check=True, capture_output=True, text=True, env=env)
 
 
-#: The measurements of :func:`run_all`, (a) to (j): it announces each as it starts.
-STEPS = 10
+def _cold_times(command, repeats) -> tuple:
+    """``command``'s seconds with a cold numba cache (a new empty ``NUMBA_CACHE_DIR`` each time), and
+    the stderr of the last (its compile notices)."""
+    times, err = [], ""
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory(prefix="bcast-cold-numba-") as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            t0 = time.perf_counter()
+            err = _run(command, env).stderr
+            times.append(time.perf_counter() - t0)
+    return times, err
+
+
+def _backend_of(command, env=None) -> str:
+    """The backend a ``bcast simulate`` command ran on (its --json config), and auto's note."""
+    config = json.loads(_run([*command, "--json"], env).stdout)["config"]
+    return config["backend"] + (f" ({config['backend_note']})" if config.get("backend_note") else "")
+
+
+#: The measurements of :func:`run_all`, (a) to (k): it announces each as it starts.
+STEPS = 11
 
 
 def run_all(*, quick=False, repeats=3, progress=None) -> dict:
@@ -137,8 +170,10 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     R, K = sizes["batch_runs"], sizes["batch_iters"]
     common = dict(controller="modified", gains=cg, e=CONSENSUS_E, threshold=5.0, record_cost=False,
                   record_ahat=False)
-    out = {"quick": quick, "repeats": repeats, "sizes": sizes, "targets": TARGETS,
-           "backend": engine.simulate(consensus, iters=0).config["backend"]}
+    fast = dict(backend=backend)
+    # (b), (e) and (f) time the compiled engine (numpy where numba cannot run: out["backend"] says)
+    backend = "numba" if engine.compiled_backend_missing() is None else "numpy"
+    out = {"quick": quick, "repeats": repeats, "sizes": sizes, "targets": TARGETS, "backend": backend}
 
     say("(a) the plain Python loop ...")
     L = sizes["loop_runs"]
@@ -147,8 +182,9 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         lambda: plain_loop.consensus_runs(x0, targets, CONSENSUS_GAINS, CONSENSUS_E, K, 5.0, L), repeats) / L
 
     say("(b) the engine alone ...")
-    engine.simulate(consensus, runs=2, iters=10, **common)  # load the JIT outside the timing
-    t_engine = _median_time(lambda: engine.simulate(consensus, runs=R, iters=K, seed=0, **common), repeats) / R
+    engine.simulate(consensus, runs=2, iters=10, **common, **fast)  # load the kernel outside the timing
+    t_engine = _median_time(lambda: engine.simulate(consensus, runs=R, iters=K, seed=0, **common, **fast),
+                            repeats) / R
     NR = sizes["numpy_runs"]
     t_numpy = _median_time(lambda: engine.simulate(consensus, runs=NR, iters=K, seed=0, backend="numpy", **common),
                            1 if not quick else repeats) / NR
@@ -169,26 +205,29 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     process_times = _times(lambda: _run(command), repeats + 1)  # the first may compile (cold cache)
     t_process = statistics.median(process_times[1:])
     out["process"] = {"seconds": t_process, "first_seconds": process_times[0],
-                      "s_per_run": t_process / R, "ratio": t_loop * R / t_process}
+                      "s_per_run": t_process / R, "ratio": t_loop * R / t_process,
+                      "backend": _backend_of(command[:-2])}
 
     say("(d) start-up ...")
     out["startup"] = {
         backend: {"seconds": _median_time(lambda: _run(_simulate_command(1, 0, backend)), repeats)}
-        for backend in ("auto", "numpy")
+        for backend in ("numba", "numpy")
     }
+    out["startup"]["version"] = {"seconds": _median_time(lambda: _run(_cli("--version")), repeats)}
 
     say("(e) role assignment ...")
     role = make_task("role-assignment")
     tg = paper_gains(**TABLE1_GAINS)
     role_kw = dict(controller="modified", gains=tg, e=TABLE1_E, runs=sizes["role_runs"], iters=sizes["role_iters"],
-                   seed=0, record_cost=False, record_ahat=False)
+                   seed=0, record_cost=False, record_ahat=False, **fast)
     engine.simulate(role, **{**role_kw, "runs": 1, "iters": 2})
     out["role_assignment"] = {"seconds": _median_time(lambda: engine.simulate(role, **role_kw), repeats)}
 
     say("(f) swarm ...")
     swarm = make_task("consensus", N=sizes["swarm_N"], n=2)
+    engine.simulate(swarm, runs=1, iters=2, seed=0, **common, **fast)
     out["swarm"] = {"seconds": _median_time(
-        lambda: engine.simulate(swarm, runs=1, iters=sizes["swarm_iters"], seed=0, **common), repeats)}
+        lambda: engine.simulate(swarm, runs=1, iters=sizes["swarm_iters"], seed=0, **common, **fast), repeats)}
 
     say("(g) peak memory ...")
     done = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(sizes["memory_runs"]), str(sizes["memory_iters"])],
@@ -212,6 +251,27 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     from bcast.theory.conditions.sums import swarm_check_bench  # bcast check at N = 1000, n = 2
     out["check_swarm"] = swarm_check_bench(1 if quick else repeats)
 
+    say("(k) the first run, with a cold numba cache ...")
+    first = _cli(*FIRST_SIMULATE)
+    _run(first)  # the warm figure's cache holds the kernel (if auto wants it)
+    warm = _median_time(lambda: _run(first), repeats)
+    cold_times, cold_err = _cold_times(first, repeats)
+    with tempfile.TemporaryDirectory(prefix="bcast-cold-numba-") as cache:
+        cold_backend = _backend_of(first, {**os.environ, "NUMBA_CACHE_DIR": cache})
+    out["first_run"] = {"simulate": {
+        "command": "bcast " + " ".join(FIRST_SIMULATE), "warm_seconds": warm,
+        "cold_seconds": statistics.median(cold_times), "ratio": statistics.median(cold_times) / warm,
+        "warm_backend": _backend_of(first), "cold_backend": cold_backend, "cold_notices": cold_err.splitlines()}}
+    with tempfile.TemporaryDirectory() as tmp:
+        target = os.path.join(tmp, "repro")
+        repro = _cli("repro", "--out", target, *(["--quick"] if quick else []))
+        cold_times, cold_err = _cold_times(repro, 1 if quick else repeats)
+    warm = out["repro"]["seconds"]
+    out["first_run"]["repro"] = {"preset": out["repro"]["preset"], "warm_seconds": warm,
+                                 "cold_seconds": statistics.median(cold_times),
+                                 "ratio": statistics.median(cold_times) / warm,
+                                 "cold_notices": [line for line in cold_err.splitlines() if "compiling" in line]}
+
     measured = {
         "engine_ratio": out["throughput"]["engine_ratio"],
         "process_ratio": out["process"]["ratio"],
@@ -221,6 +281,8 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         "repro_full_s": out["repro"]["seconds"],
         "check_role_assignment_s": out["check"]["role-assignment"]["seconds"],
         "check_consensus_s": out["check"]["consensus"]["seconds"],
+        "cold_simulate_ratio": out["first_run"]["simulate"]["ratio"],
+        "cold_repro_ratio": out["first_run"]["repro"]["ratio"],
     }
     out["verdicts"] = {key: meets(key, value) for key, value in measured.items()}
     # The targets are set for the full sizes: a quick run's verdicts are kept for the record, not judged.
@@ -251,8 +313,9 @@ def format_table(results: dict) -> str:
          f"({1e3 * tp['reference_s_per_run']:.0f} ms per run; not the baseline)", "", ""),
         ("(c) whole bcast simulate process", f"{pr['ratio']:.0f}x the plain loop ({pr['seconds']:.2f} s for {runs}, "
          f"start-up and JIT included; first run {pr['first_seconds']:.2f} s)", target_text("process_ratio"), mark(v["process_ratio"])),
-        ("(d) bcast simulate start-up", f"{results['startup']['auto']['seconds']:.2f} s (numba), "
-         f"{results['startup']['numpy']['seconds']:.2f} s (--backend numpy)", "", ""),
+        ("(d) start-up", f"bcast simulate {results['startup']['numba']['seconds']:.2f} s (--backend numba), "
+         f"{results['startup']['numpy']['seconds']:.2f} s (--backend numpy); bcast --version "
+         f"{results['startup']['version']['seconds']:.2f} s", "", ""),
         ("(e) role assignment", f"{results['role_assignment']['seconds']:.2f} s "
          f"({s['role_runs']} runs x {s['role_iters']} steps)", target_text("role_assignment_s"), mark(v["role_assignment_s"])),
         ("(f) swarm", f"{results['swarm']['seconds']:.2f} s (N={s['swarm_N']}, {s['swarm_iters']} steps)",
@@ -269,6 +332,17 @@ def format_table(results: dict) -> str:
     ]
     from bcast.theory.conditions.sums import swarm_check_rows
     rows += swarm_check_rows(results)
+    first = results["first_run"]
+    sim, repro = first["simulate"], first["repro"]
+    rows += [
+        ("(k) first bcast simulate, cold cache", f"{sim['ratio']:.1f}x its warm time ({sim['cold_seconds']:.2f} s cold, "
+         f"{sim['warm_seconds']:.2f} s warm; {sim['command'].split(' ', 1)[1]})", target_text("cold_simulate_ratio"),
+         mark(v["cold_simulate_ratio"])),
+        ("    backend it ran on", f"cold: {sim['cold_backend']}; warm: {sim['warm_backend']}", "", ""),
+        ("(k) first bcast repro, cold cache", f"{repro['ratio']:.1f}x its warm time ({repro['cold_seconds']:.2f} s cold, "
+         f"{repro['warm_seconds']:.2f} s warm, {repro['preset']})", target_text("cold_repro_ratio"),
+         mark(v["cold_repro_ratio"])),
+    ]
     width = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = [f"bcast bench ({'quick' if results['quick'] else 'full'}, median of {results['repeats']})"]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, width)).rstrip() for r in rows]

@@ -146,6 +146,11 @@ def compiled_backend():
     return compiled, None
 
 
+def compiled_backend_missing() -> str | None:
+    """Why numba cannot run here (one line), or None; without importing numba when it is not installed."""
+    return _numba_missing()
+
+
 def _numba_missing() -> str | None:
     """Why numba cannot run (one line), found without importing it when it is not installed."""
     import importlib.util
@@ -190,6 +195,9 @@ class Pending:
 
     def done(self) -> None:
         self._event.set()
+
+    def finished(self) -> bool:
+        return self._event.is_set()
 
     def remaining(self) -> float:
         return 0.0 if self._event.is_set() else max(0.0, self._until - time.perf_counter())
@@ -266,21 +274,24 @@ def choose_backend(cfg) -> Choice:
         return Choice("numba", None, spec, estimate)
     loaded = "bcast.sim.compiled" in sys.modules
     pending = _PENDING.get(spec)
-    wait = pending.remaining() if pending is not None and not cached else 0.0
+    if pending is not None and (cached or pending.finished()):
+        del _PENDING[spec]  # done there: cached now, or (that process failed) to be compiled here
+        pending = None
+    wait = 0.0 if pending is None else pending.remaining()
     price = (0.0 if loaded else NUMBA_LOAD_SECONDS) + (wait if pending is not None else
                                                         (0.0 if cached else estimate.seconds))
     cost = numpy_seconds(cfg)
     spent = _SPENT.get(spec, 0.0)
     if spent + cost < price:
         _SPENT[spec] = spent + cost
-        if pending is not None and not cached:
+        if pending is not None:
             why = f"another process is compiling the kernel ({spec.label}), about {wait:.1f} s to go"
         elif not cached:
             why = f"the kernel ({spec.label}) is not in numba's cache; compiling it takes {estimate.text()}"
         else:
             why = f"loading numba and its kernel takes about {NUMBA_LOAD_SECONDS:g} s"
         return Choice("numpy", f"auto: numpy, by cost: {why}, the numpy backend about {cost:.2g} s")
-    if pending is not None and not cached:
+    if pending is not None:
         pending.wait()  # then the kernel loads from the cache (or, should that process have failed, compiles)
         cached = _cached(spec)
         estimate = None if cached else kernels.compile_estimate(spec)
@@ -293,10 +304,11 @@ def resolve_backend(cfg) -> tuple[str, str | None]:
     return choice.backend, choice.note
 
 
-def compiling_notice(spec, estimate) -> str:
-    """The line stderr gets before a kernel compiles (on a terminal or not)."""
-    return (f"bcast: compiling the numba kernel for {spec.label}, {estimate.text()} (once: numba caches it; "
-            "bcast warmup compiles every kernel ahead)")
+def compiling_notice(spec, estimate, where: str = "") -> str:
+    """The line stderr gets before a kernel compiles (on a terminal or not); ``where``: if not here."""
+    where = f" {where}" if where else ""
+    return (f"bcast: compiling the numba kernel for {spec.label}{where}, {estimate.text()} (once: numba caches "
+            "it; bcast warmup compiles every kernel ahead)")
 
 
 def run_config(cfg) -> SimulationResult:

@@ -184,9 +184,17 @@ def cache_dir(source: str = _SOURCE) -> str | None:
     return None
 
 
+_HASHES: dict = {}
+
+
 def _source_hash(source: str) -> bytes:
-    with open(source, "rb") as handle:
-        return hashlib.sha256(handle.read()).digest()
+    """SHA-256 of ``source`` (numba's stamp), once per version of the file (its mtime and size)."""
+    status = os.stat(source)
+    key = (source, status.st_mtime_ns, status.st_size)
+    if key not in _HASHES:
+        with open(source, "rb") as handle:
+            _HASHES[key] = hashlib.sha256(handle.read()).digest()
+    return _HASHES[key]
 
 
 def _numba_version() -> str | None:

@@ -24,21 +24,24 @@ class ProgressBar:
     """A tqdm bar on ``stream`` (stderr), disabled off a terminal; ``update(done)`` takes the total so far."""
 
     def __init__(self, total: int, label: str = "simulate", stream=None, delay: float = 0.5):
-        from tqdm import tqdm
-
         stream = sys.stderr if stream is None else stream
-        self._done = 0
-        self._bar = tqdm(total=max(1, int(total)), desc=label, file=stream, delay=delay, leave=False,
-                         disable=not on_terminal(stream), dynamic_ncols=True, unit_scale=True)
+        self._done, self._total, self._bar = 0, max(1, int(total)), None
+        if on_terminal(stream):  # off a terminal tqdm is not even imported
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self._total, desc=label, file=stream, delay=delay, leave=False,
+                             dynamic_ncols=True, unit_scale=True)
 
     def update(self, done: int) -> None:
-        done = min(int(done), self._bar.total)
+        done = min(int(done), self._total)
         if done > self._done:
-            self._bar.update(done - self._done)
+            if self._bar is not None:
+                self._bar.update(done - self._done)
             self._done = done
 
     def close(self) -> None:
-        self._bar.close()
+        if self._bar is not None:
+            self._bar.close()
 
 
 class StepProgress:

@@ -629,20 +629,17 @@ def _run_local(jobs):
 
 def _one_thread_each():
     """Worker initializer: each process simulates on one thread (the processes share the cores)."""
-    try:
-        import numba
+    from bcast.sim import kernels
 
-        numba.set_num_threads(1)
-    except ImportError:  # the numpy backend needs nothing
-        pass
+    kernels.set_threads(1)
 
 
 def _run_processes(jobs, workers: int):
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    # spawn, not fork: forking a process whose compiled kernels already started OpenMP threads
-    # is unsafe (GNU OpenMP terminates the child).
+    # spawn, not fork: a fork copies this process's locks (numba's compiler lock, a kernel launch's
+    # threads) in whatever state they are.
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_one_thread_each)
     try:
@@ -700,6 +697,7 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
         bar = ProgressBar(C * R, "sweep", delay=0.0)
         done = C * R - sum(_chunk_runs(spec.chunks[i]) for i, _ in todo)  # the stored chunks
         bar.update(done)
+    ahead = _compile_ahead(spec, todo) if client is None else None
     if client is not None:
         results, how = _run_dask(todo, client, [key for key, _ in keys]), "dask"
     elif workers > 1:
@@ -719,10 +717,41 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
         results.close()  # stops a pool or cancels Dask futures when interrupted
         if bar is not None:
             bar.close()
+        if ahead is not None:
+            ahead.close()
     execution = {"chunks": len(keys), "from_store": loaded, "computed": len(todo), "executor": how,
                  "seconds": round(time.perf_counter() - started, 3),
                  "store": None if store is None else store.root}
     return SweepResult(spec, arrays, execution)
+
+
+def kernel_specs(spec: SweepSpec) -> list:
+    """The compiled kernels the sweep's cells run on (none without one: numpy runs them)."""
+    from bcast.sim import kernels
+    from bcast.sim.config import make_config
+
+    found = []
+    for combo in dict.fromkeys((cell.controller, cell.options, cell.perturbation) for cell in spec.cells):
+        cfg = make_config(spec.task, controller=combo[0], feedback=spec.feedback, perturbation=combo[2], runs=1,
+                          iters=1, **dict(combo[1]), **dict(spec.feedback_options))
+        kernel = kernels.kernel_spec(cfg)[0]
+        if kernel is not None and kernel not in found:
+            found.append(kernel)
+    return found
+
+
+def _compile_ahead(spec: SweepSpec, todo: list):
+    """A long sweep's kernels compile in another process while its first chunks run (on numpy,
+    while that is cheaper: :func:`bcast.sim.engine.choose_backend`); None for a sweep whose
+    chunks cost less, by the cost model, than compiling its kernels would."""
+    from bcast.sim import kernels
+    from bcast.sim.warmup import CompileAhead
+
+    specs = [kernel for kernel in kernel_specs(spec) if kernels.is_cached(kernel) is False]
+    work = sum(spec.chunks[index].seconds for index, _ in todo)
+    if not specs or work < sum(kernels.compile_estimate(kernel).seconds for kernel in specs):
+        return None
+    return CompileAhead(specs)
 
 
 def _chunk_runs(chunk: Chunk) -> int:

@@ -201,7 +201,7 @@ def test_auto_decides_by_cost_and_says_so(monkeypatch):
     small = make_config(task, runs=2, iters=400, seed=4)
     choice = engine.choose_backend(small)
     assert choice.backend == "numpy" and "not in numba's cache" in choice.note and "about 2 s as planted" in choice.note
-    large = make_config(task, runs=20000, iters=4000, seed=4)
+    large = make_config(task, runs=20000, iters=4000, seed=4, record_cost=False, record_ahat=False)
     assert engine.numpy_seconds(large) > 2.0 and engine.choose_backend(large) == ("numba", None, spec,
                                                                                    kernels.CompileEstimate(2.0, "as planted"))
     # many small requests: numpy until what they cost adds up to the price, then the kernel
@@ -238,7 +238,7 @@ def test_a_kernel_compiled_elsewhere_is_waited_for_or_rented_around(monkeypatch)
 
     timer = threading.Timer(0.2, finish)
     timer.start()
-    big = make_config(task, runs=50000, iters=4000)
+    big = make_config(task, runs=50000, iters=4000, record_cost=False, record_ahat=False)
     assert engine.numpy_seconds(big) > 5.0
     choice = engine.choose_backend(big)  # waits, then loads
     assert choice.backend == "numba" and choice.compile is None and cached[0]

@@ -24,11 +24,26 @@ FIGURES = [f"fig{i}.png" for i in range(4, 10)]
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
+    from bcast.sim import engine, kernels
+
     out = tmp_path_factory.mktemp("repro") / "out"
-    log = []
-    results = run.reproduce(out, quick=True, seed=0, log=log.append)
+    log, asked = [], []
+    choose = engine.choose_backend
+
+    def recording(cfg):  # the kernel each simulation asks the engine for
+        asked.append(kernels.kernel_spec(cfg)[0])
+        return choose(cfg)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(engine, "choose_backend", recording)
+        results = run.reproduce(out, quick=True, seed=0, log=log.append)
     tables = json.loads((out / "tables.json").read_text())
-    return {"out": out, "results": results, "tables": tables, "report": (out / "report.md").read_text(), "log": log}
+    return {"out": out, "results": results, "tables": tables, "report": (out / "report.md").read_text(), "log": log,
+            "kernels": list(dict.fromkeys(asked))}
+
+
+def test_the_kernels_compiled_ahead_are_those_the_simulations_ask_for_in_that_order(quick):
+    assert quick["kernels"] == list(run.KERNELS)
 
 
 def test_every_step_is_logged_once_so_the_bar_ends_full(quick):
@@ -174,7 +189,7 @@ def test_same_seed_gives_identical_tables(quick, tmp_path, monkeypatch):
     class ReusedSymbolicWork:
         process = None
 
-        def __init__(self, config):
+        def __init__(self, config, kernels=()):
             pass
 
         def finish(self, tasks):

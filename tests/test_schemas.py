@@ -53,6 +53,7 @@ CASES = [
     ("simulate", ["simulate", "--task-expr", "x_1_1**2", "--controller", "cdrm", "--feedback", "noise", "--sigma",
                   "0.1", "--iters", "10", "--json"]),
     ("proofs", ["proofs", "--task", "consensus", "--runs", "1", "--iters", "40", "--json"]),
+    ("warmup", ["warmup", "--workers", "1", "--json"]),
     ("sweep", ["sweep", "--task", "consensus", "--grid", "ap=0.7:0.9:2,cp=0.1:0.2:2", "--fixed",
                "a0=2.2,av=450,c0=0.26", "--runs", "3", "--iters", "200", "--threshold", "5", "--json"]),
     ("design", ["design", "--task", "consensus", "--N", "2", "--n", "1", "--threshold", "1", "--iters", "300",

@@ -206,13 +206,16 @@ def test_bench_quick_json(capsys, monkeypatch):
     data = json.loads(out)
     assert set(data["verdicts"]) == set(bench.TARGETS) == {
         "engine_ratio", "process_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB", "repro_full_s",
-        "check_role_assignment_s", "check_consensus_s"}
+        "check_role_assignment_s", "check_consensus_s", "cold_simulate_ratio", "cold_repro_ratio"}
     assert all(entry["seconds"] > 0 for entry in data["check"].values())
     # every throughput figure is a ratio to the plain loop timed in the same run
     tp = data["throughput"]
     assert tp["engine_ratio"] == pytest.approx(tp["plain_loop_s_per_run"] / tp["engine_s_per_run"])
     assert data["process"]["ratio"] > 0 and data["memory"]["peak_MiB"] > 0 and data["repro"]["seconds"] > 0
-    assert data["startup"]["auto"]["seconds"] > 0 and data["startup"]["numpy"]["seconds"] > 0
+    assert all(data["startup"][key]["seconds"] > 0 for key in ("numba", "numpy", "version"))
+    # (k): cold over warm, each measured; the cold run's compile notices are kept
+    for entry in data["first_run"].values():
+        assert entry["ratio"] == pytest.approx(entry["cold_seconds"] / entry["warm_seconds"])
     # Quick sizes: the verdicts are kept for the record but not judged against the full-size targets.
     assert data["quick"] is True and data["judged"] is False
     assert all(isinstance(v, bool) for v in data["verdicts"].values())
@@ -234,7 +237,12 @@ def _bench_results(quick, ok):
                        "numpy_backend_s_per_run": 1.0, "numpy_backend_ratio": 1.0, "reference_s_per_run": 1.0,
                        "engine_over_reference": 1.0},
         "process": {"seconds": 1.0, "first_seconds": 1.0, "s_per_run": 1.0, "ratio": 1.0},
-        "startup": {"auto": {"seconds": 1.0}, "numpy": {"seconds": 1.0}},
+        "startup": {"numba": {"seconds": 1.0}, "numpy": {"seconds": 1.0}, "version": {"seconds": 1.0}},
+        "first_run": {"simulate": {"command": "bcast simulate --task consensus", "warm_seconds": 1.0,
+                                   "cold_seconds": 1.0, "ratio": 1.0, "warm_backend": "numba", "cold_backend": "numpy",
+                                   "cold_notices": []},
+                      "repro": {"preset": "full", "warm_seconds": 1.0, "cold_seconds": 1.0, "ratio": 1.0,
+                                "cold_notices": []}},
         "role_assignment": {"seconds": 1.0}, "swarm": {"seconds": 1.0}, "memory": {"peak_MiB": 1.0},
         "repro": {"seconds": 1.0, "preset": "full"},
         "check": {"role-assignment": {"seconds": 1.0}, "consensus": {"seconds": 1.0}},
@@ -248,10 +256,10 @@ def test_bench_table_judges_only_full_sizes(ok):
 
     quick = format_table(_bench_results(True, ok))
     assert "meets" not in quick and "MISSES" not in quick
-    assert quick.count("(quick: not judged)") == 8
+    assert quick.count("(quick: not judged)") == 10
     full = format_table(_bench_results(False, ok))
     assert "not judged" not in full
-    assert full.count("meets" if ok else "MISSES") == 8
+    assert full.count("meets" if ok else "MISSES") == 10
 
 
 def _summary(capsys, extra):

@@ -9,7 +9,7 @@ _PROBE = """
 import json, sys
 from bcast.cli import main
 code = main({argv!r})
-print(json.dumps({{"code": code, "modules": sorted(m for m in ("sympy", "scipy", "numba", "matplotlib")
+print(json.dumps({{"code": code, "modules": sorted(m for m in ("sympy", "scipy", "numba", "matplotlib", "numpy", "tqdm")
                                                   if m in sys.modules)}}), file=sys.stderr)
 """
 
@@ -23,14 +23,23 @@ def _loaded(argv):
 
 @pytest.mark.parametrize("task", ["consensus", "role-assignment"])
 def test_simulate_on_a_builtin_task_never_imports_sympy(task):
-    loaded = _loaded(["simulate", "--task", task, "--runs", "3", "--iters", "20", "--threshold", "5", "--json"])
+    loaded = _loaded(["simulate", "--task", task, "--runs", "3", "--iters", "20", "--threshold", "5", "--json",
+                      "--backend", "numba"])
     assert "sympy" not in loaded and "matplotlib" not in loaded
-    assert "numba" in loaded  # auto: the compiled backend ran (numba's own import loads scipy, to check its version)
+    assert "numba" in loaded  # the compiled backend ran (numba's own import loads scipy, to check its version)
 
 
-def test_numba_is_imported_only_when_its_backend_runs():
-    loaded = _loaded(["simulate", "--task", "consensus", "--iters", "20", "--backend", "numpy", "--json"])
-    assert not loaded & {"numba", "sympy", "scipy", "matplotlib"}
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_numba_is_imported_only_when_its_backend_runs(backend):
+    """auto on a small request: numpy costs less than loading numba and its kernel, cached or not."""
+    loaded = _loaded(["simulate", "--task", "consensus", "--iters", "20", "--backend", backend, "--json"])
+    assert not loaded & {"numba", "sympy", "scipy", "matplotlib", "tqdm"}
+
+
+def test_version_imports_nothing_and_check_neither_numba_nor_matplotlib():
+    assert not _loaded(["--version"])  # not even numpy
+    assert not _loaded(["check", "--task", "consensus", "--json"]) & {"numba", "matplotlib", "tqdm"}
+    assert not _loaded(["check", "--task-expr", "(x_1_1 - 2)**2", "--json"]) & {"numba", "matplotlib"}
 
 
 def test_a_user_expression_does_need_sympy():

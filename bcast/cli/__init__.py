@@ -43,6 +43,7 @@ SUBCOMMAND_MODULES = (
     "bcast.cli.repro",
     "bcast.cli.sweep",
     "bcast.cli.design",
+    "bcast.cli.warmup",
 )
 
 
@@ -103,6 +104,11 @@ def _interrupted(exc: BaseException) -> bool:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv == ["--version"]:  # what argparse would print, without importing any subcommand (numpy)
+        from bcast import __version__
+
+        print(f"bcast {__version__}")
+        return 0
     if _AS_COMMAND:
         signal.signal(signal.SIGINT, _interrupt)  # from here on: KeyboardInterrupt below
     try:
