@@ -170,9 +170,9 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     R, K = sizes["batch_runs"], sizes["batch_iters"]
     common = dict(controller="modified", gains=cg, e=CONSENSUS_E, threshold=5.0, record_cost=False,
                   record_ahat=False)
-    fast = dict(backend=backend)
     # (b), (e) and (f) time the compiled engine (numpy where numba cannot run: out["backend"] says)
     backend = "numba" if engine.compiled_backend_missing() is None else "numpy"
+    fast = dict(backend=backend)
     out = {"quick": quick, "repeats": repeats, "sizes": sizes, "targets": TARGETS, "backend": backend}
 
     say("(a) the plain Python loop ...")
@@ -338,7 +338,8 @@ def format_table(results: dict) -> str:
         ("(k) first bcast simulate, cold cache", f"{sim['ratio']:.1f}x its warm time ({sim['cold_seconds']:.2f} s cold, "
          f"{sim['warm_seconds']:.2f} s warm; {sim['command'].split(' ', 1)[1]})", target_text("cold_simulate_ratio"),
          mark(v["cold_simulate_ratio"])),
-        ("    backend it ran on", f"cold: {sim['cold_backend']}; warm: {sim['warm_backend']}", "", ""),
+        ("    backend it ran on", f"cold: {sim['cold_backend'].split(' ', 1)[0]}, warm: "
+         f"{sim['warm_backend'].split(' ', 1)[0]} (auto, by cost; the JSON has auto's notes)", "", ""),
         ("(k) first bcast repro, cold cache", f"{repro['ratio']:.1f}x its warm time ({repro['cold_seconds']:.2f} s cold, "
          f"{repro['warm_seconds']:.2f} s warm, {repro['preset']})", target_text("cold_repro_ratio"),
          mark(v["cold_repro_ratio"])),

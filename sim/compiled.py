@@ -43,16 +43,38 @@ inlines lives in this one module (a change elsewhere would leave a stale kernel)
 """
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 import threading
 import time
 from types import FunctionType
 from typing import Any, Callable, NamedTuple
 
-import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+#: numba probes for BLAS by importing scipy.linalg.cython_blas when it first loads its
+#: lowering registries (about 0.25 s of start-up, on the first kernel loaded); the kernels use
+#: no BLAS, so that probe is skipped while numba imports and loads them
+#: (:func:`_without_blas_probe`; numba checks again, and finds BLAS, wherever np.dot is compiled).
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
+@contextlib.contextmanager
+def _without_blas_probe():
+    skip = _BLAS_PROBE not in sys.modules
+    if skip:
+        sys.modules[_BLAS_PROBE] = None  # "import scipy.linalg.cython_blas" fails fast
+    try:
+        yield
+    finally:
+        if skip and sys.modules.get(_BLAS_PROBE, 0) is None:
+            del sys.modules[_BLAS_PROBE]
+
+
+with _without_blas_probe():
+    import numpy as np
+    from llvmlite import ir
+    from numba import njit, types
+    from numba.extending import intrinsic
 
 from bcast.sim import kernels
 from bcast.sim.kernels import KernelSpec
@@ -847,7 +869,8 @@ def kernel_cost(task):
     if family in KERNEL_COSTS:
         targets = np.array(task.targets, dtype=float).reshape(-1)  # a writable flat copy
         if not _unused_cost.overloads:
-            _unused_cost.compile(COST_SIGNATURE)  # from the cache after the first time
+            with _without_blas_probe():
+                _unused_cost.compile(COST_SIGNATURE)  # from the cache after the first time
             _unused_cost.disable_compile()
         return _unused_cost, targets, KERNEL_COSTS[family].params(task)
     return _expression_cost(task), np.zeros(0), np.zeros(0)
@@ -1200,7 +1223,8 @@ def kernel(spec: KernelSpec):
         if found is None:
             found = _specialised(spec)
             started = time.perf_counter()
-            found.compile(_KERNEL_SIGNATURE)
+            with _without_blas_probe():
+                found.compile(_KERNEL_SIGNATURE)
             found.disable_compile()  # calls convert to this signature (a cost dispatcher to its pointer)
             seconds = time.perf_counter() - started
             if sum(found.stats.cache_misses.values()):

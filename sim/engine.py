@@ -110,11 +110,6 @@ class _ColumnRecorder:
             self.out[self.rows, self.start:] = np.nan
 
 
-#: numba probes for BLAS by importing scipy.linalg.cython_blas when it first loads its
-#: lowering registries (about 0.3 s of start-up); the kernels use no BLAS, so that probe is
-#: skipped while they load (numba then checks again, and finds BLAS, wherever np.dot is compiled).
-_BLAS_PROBE = "scipy.linalg.cython_blas"
-
 #: The numpy backend's cost model (the 2-core reference machine; an order of magnitude, which is
 #: all ``auto`` needs): seconds per step and block of runs (its Python loop), and per element a
 #: step touches (runs x :func:`bcast.sim.config.state_work`).  Measured: consensus, 100 runs x
@@ -133,16 +128,10 @@ NOT_BIT_IDENTICAL = frozenset({"log"})
 
 def compiled_backend():
     """``(bcast.sim.compiled, None)``, or ``(None, why)`` when numba cannot be imported (one line)."""
-    skip_probe = _BLAS_PROBE not in sys.modules
-    if skip_probe:
-        sys.modules[_BLAS_PROBE] = None  # "import scipy.linalg.cython_blas" fails fast
     try:
         from bcast.sim import compiled
     except ImportError as exc:  # numba missing or broken on this platform
         return None, f"numba cannot be imported ({type(exc).__name__}: {exc})"
-    finally:
-        if skip_probe and sys.modules.get(_BLAS_PROBE, 0) is None:
-            del sys.modules[_BLAS_PROBE]
     return compiled, None
 
 
