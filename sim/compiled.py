@@ -10,26 +10,29 @@ there is no per-run Python work and no pre-drawn randomness: memory is the state
 (runs x N n, three arrays) and the records asked for.
 
 Compile only what a request uses.  The kernel is specialised by
-:class:`bcast.sim.kernels.KernelSpec` (the task's cost, the perturbation law, the
-feedback f and the deterministic step's limit): :func:`kernel` builds the kernel
-of a spec from one template, :func:`_advance`, whose pieces are module globals
-picked from the lowering tables below, so numba prunes every branch the spec does
-not take before typing (a consensus kernel never types role assignment's cost or
-the quantised feedback).  Each specialisation has its own name, hence its own
-numba cache entry (``cache=True``); the recording of the options that are cheap
-to keep (thresholds, records, c_bar) stays a run-time switch.
+:class:`bcast.sim.kernels.KernelSpec` (the task's kernel cost, the law kind and the
+feedback kind): :func:`kernel` builds the kernel of a spec from one template,
+:func:`_advance`, whose pieces (``LANE_COST``, ``SIGNS``, ``FEEDBACK``, ``NOISE``)
+are module globals of the spec's own copy, picked from the lowering tables below,
+so numba prunes every branch the spec does not take before typing (a default
+consensus kernel never types role assignment's cost, another law's draws or the
+quantised feedback).  Each specialisation has its own name, hence its own numba
+cache files (``cache=True``); what is cheap to keep (the controllers' limits,
+c_bar, thresholds, records) stays a run-time switch.  Kernels compile on first
+use, not at import.
 
 The lowering tables, keyed by the registered names (a test requires them to cover
-every registry; :mod:`bcast.sim.kernels` lists the names, without importing numba):
+every registry and to match :mod:`bcast.sim.kernels`' names, which need no numba):
 
-- :data:`KERNEL_COSTS`: family name -> :class:`KernelCost` (the cost over the lanes,
-  the one-run cost and ``params``).  A user expression task's cost is codegen's
-  numba backend (:func:`bcast.theory.codegen.compile_expression`) behind the kernel's
+- :data:`KERNEL_COSTS`: family name -> :class:`KernelCost` (the one-run cost and
+  ``params``) and :data:`LANE_COSTS`: kernel cost -> the piece over the lanes.  A
+  user expression task's cost is codegen's numba backend
+  (:func:`bcast.theory.codegen.compile_expression`) behind the kernel's
   function-pointer argument (signature :data:`COST_SIGNATURE`);
 - :data:`KERNEL_PERTURBATIONS`: law name -> :class:`KernelLaw`;
 - :data:`KERNEL_FEEDBACKS`: feedback name -> :class:`KernelFeedback`;
-- :data:`KERNEL_LIMITS` (the modified controller's limits) and
-  :data:`KERNEL_CONTROLLERS` (controller -> its step's limit, e and c_bar).
+- :data:`KERNEL_LIMITS` (the modified controller's limits), :data:`KERNEL_STEP_LIMITS`
+  and :data:`KERNEL_CONTROLLERS` (controller -> its step's limit, e and c_bar).
 
 Arithmetic follows the numpy backend operation for operation (d = ((1/xi1)
 (Delta J / c)) a, gamma = clip, the same eq. (13); the consensus cost sums in the
@@ -879,9 +882,18 @@ def kernel_cost(task):
 _EXPRESSION_COSTS: dict = {}
 
 
+def _expression_key(task) -> tuple:
+    return task.params["expression"], task.N, task.n
+
+
+def has_expression_cost(task) -> bool:
+    """Whether this process has compiled the expression task's cost for the kernel's pointer."""
+    return _expression_key(task) in _EXPRESSION_COSTS
+
+
 def _expression_cost(task):
     """The user expression compiled by codegen's numba backend, wrapped to :data:`COST_SIGNATURE`."""
-    key = (task.params["expression"], task.N, task.n)
+    key = _expression_key(task)
     if key not in _EXPRESSION_COSTS:
         from bcast.theory.codegen import compile_expression
 

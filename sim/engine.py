@@ -120,6 +120,9 @@ NUMPY_ELEMENT_SECONDS = 20e-9
 #: numba, building its typing and lowering registries, loading the kernel (about 0.4 s measured
 #: on the reference machine).
 NUMBA_LOAD_SECONDS = 0.4
+#: A user expression's own cost for the kernel compiles in each process (codegen's numba
+#: backend, not cached): about 0.3 s measured on the reference machine for the README's tasks.
+EXPRESSION_COMPILE_SECONDS = 0.3
 #: Where the backends do not agree bit for bit, ``auto`` never picks by cost (the log
 #: feedback: numpy's vectorised log and libm's differ by an ulp at times), so the same
 #: request always gives the same bits.
@@ -269,6 +272,8 @@ def choose_backend(cfg) -> Choice:
     wait = 0.0 if pending is None else pending.remaining()
     price = (0.0 if loaded else NUMBA_LOAD_SECONDS) + (wait if pending is not None else
                                                         (0.0 if cached else estimate.seconds))
+    if spec.cost == kernels.POINTER and not (loaded and sys.modules["bcast.sim.compiled"].has_expression_cost(cfg.task)):
+        price += EXPRESSION_COMPILE_SECONDS
     cost = numpy_seconds(cfg)
     spent = _SPENT.get(spec, 0.0)
     if spent + cost < price:
@@ -278,7 +283,7 @@ def choose_backend(cfg) -> Choice:
         elif not cached:
             why = f"the kernel ({spec.label}) is not in numba's cache; compiling it takes {estimate.text()}"
         else:
-            why = f"loading numba and its kernel takes about {NUMBA_LOAD_SECONDS:g} s"
+            why = f"the kernel's one-time price here (loading numba, compiling your cost) is about {price:.1g} s"
         return Choice("numpy", f"auto: numpy, by cost: {why}, the numpy backend about {cost:.2g} s")
     if pending is not None:
         pending.wait()  # then the kernel loads from the cache (or, should that process have failed, compiles)
