@@ -14,6 +14,11 @@ Only what did not exist before is taken from the new output (the new
 ``statement`` texts and the method strings of the new sub-verdicts); every
 value that existed must be equal.
 
+The backend a simulation ran on (``config.backend``, ``config.backend_note``) is not
+compared: ``auto`` picks it by cost, from the machine and numba's cache
+(:data:`RAN_ON`), and the two backends give the same outputs, which is what is
+compared.
+
 Each case is a ``bcast`` command line run in-process through ``bcast.cli.main``;
 ``repro`` cases store the written ``tables.json``.  ``compare`` prints every
 differing JSON path and exits 1 when any case differs.  ``tests/golden/`` holds
@@ -81,11 +86,17 @@ def run_case(argv) -> dict:
         return json.loads(out.getvalue())
 
 
+#: JSON paths that say how a simulation ran, not what it gave: never compared.
+RAN_ON = frozenset({"$.config.backend", "$.config.backend_note"})
+
+
 def differences(old, new, path="$"):
-    """Every JSON path where ``old`` and ``new`` differ, as text lines."""
+    """Every JSON path where ``old`` and ``new`` differ, as text lines (:data:`RAN_ON` aside)."""
     if isinstance(old, dict) and isinstance(new, dict):
         lines = []
         for key in sorted(set(old) | set(new), key=str):
+            if f"{path}.{key}" in RAN_ON:
+                continue
             if key not in new:
                 lines.append(f"{path}.{key}: removed")
             elif key not in old:

@@ -67,8 +67,9 @@ DEFAULTS = {
     "backend": "auto",
 }
 
-#: The batched engine's backends: ``auto`` picks ``numba`` when numba imports and the
-#: configuration has a compiled kernel, else ``numpy`` (:func:`bcast.sim.engine.resolve_backend`).
+#: The batched engine's backends: ``auto`` picks by cost, ``numpy`` while it is cheaper than the
+#: compiled kernel's one-time price (compiling or loading it), else ``numba``
+#: (:func:`bcast.sim.engine.choose_backend`).
 BACKENDS = ("auto", "numba", "numpy")
 
 EQ13_NOTE = (
@@ -416,12 +417,15 @@ def make_config(
     - ``record_positions``: False, ``"all"`` or a list of steps; ``record_cost`` /
       ``record_ahat``: keep the J and eq. (13) histories; ``progress``: a
       progress bar on stderr.
-    - ``backend``: the batched engine's backend, ``"auto"`` (default: the
-      compiled ``"numba"`` kernels when numba imports and the configuration has
-      a kernel, else ``"numpy"``), ``"numba"`` (an InputError saying why when it
+    - ``backend``: the batched engine's backend, ``"auto"`` (default: by cost,
+      :func:`bcast.sim.engine.choose_backend`: ``"numpy"`` while it is cheaper
+      than compiling or loading the ``"numba"`` kernel, then the kernel; numpy
+      for anything without one), ``"numba"`` (an InputError saying why when it
       cannot run) or ``"numpy"`` (the portable path).  Both follow the same
-      stream contract and agree to 1e-12; the result's config names the one that
-      ran.  The reference simulator has no backends (only ``"auto"``).
+      stream contract and agree bit for bit (with the log feedback to 1e-12, and
+      there auto never picks by cost); the result's config names the one that
+      ran and ``backend_note`` why auto chose numpy.  The reference simulator has
+      no backends (only ``"auto"``).
 
     Sizes are checked first, before any table, record or result is allocated: an
     InputError (one line naming the limit) when :func:`estimate_simulation` exceeds

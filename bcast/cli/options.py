@@ -372,7 +372,7 @@ def defaulted_notes(config, given: dict) -> dict:
 
 
 def add_backend_option(parser, *, unset_default: bool = False) -> None:
-    """``--backend`` (auto, numba, numpy): the batched engine's backend (:func:`bcast.sim.engine.resolve_backend`).
+    """``--backend`` (auto, numba, numpy): the batched engine's backend (:func:`bcast.sim.engine.choose_backend`).
 
     ``unset_default``: the option's value is None unless given (its help still names the default), for a
     command that must tell whether it was given.
@@ -381,5 +381,6 @@ def add_backend_option(parser, *, unset_default: bool = False) -> None:
 
     parser.add_argument("--backend", choices=BACKENDS, default=None if unset_default else DEFAULTS["backend"],
                         help=f"the engine's backend (default {DEFAULTS['backend']}): numba = compiled kernels, "
-                        "parallel over runs; numpy = the portable path; auto = numba when numba imports and the "
-                        "task has a compiled kernel, else numpy (the JSON config names the one that ran)")
+                        "parallel over runs; numpy = the portable path; auto = by cost: numpy while that is cheaper "
+                        "than compiling (first use) or loading the kernel, then numba; the same results either "
+                        "way (the JSON config names the one that ran, and why)")
