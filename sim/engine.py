@@ -113,7 +113,8 @@ class _ColumnRecorder:
 #: The numpy backend's cost model (the 2-core reference machine; an order of magnitude, which is
 #: all ``auto`` needs): seconds per step and block of runs (its Python loop), and per element a
 #: step touches (runs x :func:`bcast.sim.config.state_work`).  Measured: consensus, 100 runs x
-#: 4,000 steps 0.13 s (model 0.22 s); role assignment, 200 x 2,000 0.70 s (model 0.64 s).
+#: 4,000 steps 0.20 s (model 0.22 s), 10,000 x 4,000 5.4 s (model 10 s); role assignment, 200 x
+#: 2,000 0.72 s (model 0.64 s).
 NUMPY_STEP_SECONDS = 30e-6
 NUMPY_ELEMENT_SECONDS = 20e-9
 #: What numba costs a process before its first kernel runs, with the kernel cached: importing

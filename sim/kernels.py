@@ -58,10 +58,10 @@ CONTROLLERS = {
     "cdrm": lambda options: ("none", float("nan"), float(options["c_bar"])),
 }
 
-#: Seconds one kernel took to compile on the 2-core reference machine (the median over the
-#: consensus and role-assignment kernels, measured by ``bcast warmup`` with an empty cache); the
-#: estimate until this machine has measured its own.
-REFERENCE_COMPILE_SECONDS = 4.0
+#: Seconds the first kernel takes to compile into an empty numba cache on the 2-core reference
+#: machine (``bcast warmup --workers 1``: 7.3 s for the first, which also compiles the pieces the
+#: kernels share, then about 4.3 s each); the estimate until this machine has measured its own.
+REFERENCE_COMPILE_SECONDS = 7.0
 #: The file, beside numba's cache of the kernels, that keeps this machine's compile times.
 TIMINGS_FILE = "bcast-compile-seconds.json"
 _SOURCE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "compiled.py")
