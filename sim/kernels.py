@@ -198,6 +198,23 @@ def _source_hash(source: str) -> bytes:
 
 
 def _numba_version() -> str | None:
+    """numba's version (what its cache index records), without importing numba: its dist-info
+    directory's name (``importlib.metadata`` costs about 12 ms of start-up), else the metadata."""
+    loaded = sys.modules.get("numba")
+    if loaded is not None:
+        return loaded.__version__
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec("numba")
+    except (ImportError, ValueError):
+        return None
+    if found is None or not found.origin:
+        return None
+    site = os.path.dirname(os.path.dirname(found.origin))
+    infos = glob.glob(os.path.join(glob.escape(site), "numba-*.dist-info"))
+    if len(infos) == 1:
+        return os.path.basename(infos[0])[len("numba-"):-len(".dist-info")]
     from importlib import metadata
 
     try:
