@@ -860,22 +860,13 @@ def unsupported(cfg) -> str | None:
     return kernels.kernel_spec(cfg)[1]
 
 
-@njit(**_OPTS)
-def _unused_cost(x, targets, params):
-    """The function pointer of a kernel whose cost is built in (never called)."""
-    return math.nan
-
-
 def kernel_cost(task):
-    """(njit cost for the pointer, targets, params) of ``task`` for a kernel."""
+    """(the kernel's ``cost`` argument, targets, params) of ``task``: for a built-in cost a placeholder
+    0.0 (the kernel inlines the cost), for any other the njit cost behind the function pointer."""
     family = kernels.task_family(task)
     if family in KERNEL_COSTS:
         targets = np.array(task.targets, dtype=float).reshape(-1)  # a writable flat copy
-        if not _unused_cost.overloads:
-            with _without_blas_probe():
-                _unused_cost.compile(COST_SIGNATURE)  # from the cache after the first time
-            _unused_cost.disable_compile()
-        return _unused_cost, targets, KERNEL_COSTS[family].params(task)
+        return 0.0, targets, KERNEL_COSTS[family].params(task)
     return _expression_cost(task), np.zeros(0), np.zeros(0)
 
 
@@ -921,16 +912,20 @@ LANE_ELEMENTS = 2**14
 #: Largest finite double: |x| <= it is |x| < inf, the bound check when the bound is inf.
 _MAX_DOUBLE = np.finfo(np.float64).max
 
-_KERNEL_SIGNATURE = types.void(
-    types.int64, types.int64,  # the lane groups [g0, g1)
-    _COST_TYPE, types.float64[::1], types.float64[::1], types.float64[::1],  # cost, targets, params, x0
-    types.int64[::1], types.float64[::1], types.float64[::1], types.float64[::1],  # ints, floats, a, c
-    types.uint64[::1], types.uint64[::1],  # entropy prefix, run keys
-    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],  # x, xi1, xi2, xi3
-    types.uint64[:, ::1], types.uint64[:, ::1], types.int64[:, ::1], types.float64[::1],  # streams, status, J
-    types.float64[:, ::1], types.float64[:, ::1], types.int64[::1], types.float64[:, :, ::1],  # records
-    types.float64[::1], types.int64[::1], types.uint64[::1], types.float64[::1], types.uint64[::1],  # scratch
-)
+def _kernel_signature(cost_type):
+    """A kernel's signature; ``cost_type`` the type of its ``cost`` argument: the function pointer's
+    for the pointer kernel, a float placeholder for the built-in costs (no first-class function to
+    type or load)."""
+    return types.void(
+        types.int64, types.int64,  # the lane groups [g0, g1)
+        cost_type, types.float64[::1], types.float64[::1], types.float64[::1],  # cost, targets, params, x0
+        types.int64[::1], types.float64[::1], types.float64[::1], types.float64[::1],  # ints, floats, a, c
+        types.uint64[::1], types.uint64[::1],  # entropy prefix, run keys
+        types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],  # x, xi1, xi2, xi3
+        types.uint64[:, ::1], types.uint64[:, ::1], types.int64[:, ::1], types.float64[::1],  # streams, status, J
+        types.float64[:, ::1], types.float64[:, ::1], types.int64[::1], types.float64[:, :, ::1],  # records
+        types.float64[::1], types.int64[::1], types.uint64[::1], types.float64[::1], types.uint64[::1],  # scratch
+    )
 
 
 @njit(**_OPTS)
@@ -1236,7 +1231,7 @@ def kernel(spec: KernelSpec):
             found = _specialised(spec)
             started = time.perf_counter()
             with _without_blas_probe():
-                found.compile(_KERNEL_SIGNATURE)
+                found.compile(_kernel_signature(_COST_TYPE if spec.cost == kernels.POINTER else types.float64))
             found.disable_compile()  # calls convert to this signature (a cost dispatcher to its pointer)
             seconds = time.perf_counter() - started
             if sum(found.stats.cache_misses.values()):

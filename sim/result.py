@@ -136,18 +136,24 @@ class SimulationResult:
         """JSON-able summary: configuration, per-run lists, stats (no histories)."""
 
         def steps(values):
-            return [int(v) for v in values]  # NEVER (-1) stays -1: one convention in Python and JSON
+            return np.asarray(values, dtype=np.int64).tolist()  # NEVER (-1) stays -1, in Python and JSON
+
+        def finite_or_none(values):  # NaN and infinities are null (tolist: Python floats, fast)
+            values = np.asarray(values, dtype=float)
+            out = values.astype(object)
+            out[~np.isfinite(values)] = None
+            return out.tolist()
 
         sat = self.saturation_fraction
         finite_sat = sat[np.isfinite(sat)]
         return {
             "config": self.config,
             "convergence_times": None if self.convergence_time is None else steps(self.convergence_time),
-            "diverged": [bool(v) for v in self.diverged],
+            "diverged": np.asarray(self.diverged, dtype=bool).tolist(),
             "divergence_step": steps(self.divergence_step),
-            "success": None if self.success is None else [bool(v) for v in self.success],
-            "saturation_fraction": [None if not np.isfinite(v) else float(v) for v in sat],
-            "final_cost": [float(v) if np.isfinite(v) else None for v in self.final_cost],
+            "success": None if self.success is None else np.asarray(self.success, dtype=bool).tolist(),
+            "saturation_fraction": finite_or_none(sat),
+            "final_cost": finite_or_none(self.final_cost),
             "stats": self.stats(),
             "saturation_summary": {
                 "min": float(finite_sat.min()) if finite_sat.size else None,

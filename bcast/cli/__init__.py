@@ -102,7 +102,25 @@ def _interrupted(exc: BaseException) -> bool:
     return False
 
 
+def _done(code: int) -> int:
+    """The exit code.  The bcast command with numba loaded ends at once (``os._exit``) when its
+    output is flushed: the interpreter's teardown of numba's compiler state takes about 0.1 s of
+    every such command and writes nothing (every file is closed and every worker ended by then)."""
+    if _AS_COMMAND and "numba" in sys.modules:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # a closed pipe: the ordinary exit reports it
+            return code
+        os._exit(code)
+    return code
+
+
 def main(argv=None) -> int:
+    return _done(_main(argv))
+
+
+def _main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv == ["--version"]:  # what argparse would print, without importing any subcommand (numpy)
         from bcast import __version__
