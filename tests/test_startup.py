@@ -46,3 +46,17 @@ def test_a_user_expression_does_need_sympy():
     """The probe can fail: an expression task parses and compiles through sympy."""
     loaded = _loaded(["simulate", "--task-expr", "(x_1_1 - 1)**2", "--N", "1", "--n", "1", "--iters", "10", "--json"])
     assert "sympy" in loaded
+
+
+def test_the_command_with_numba_loaded_ends_at_once_with_all_its_output():
+    """bcast skips the interpreter's teardown once numba is loaded (os._exit after flushing): the
+    exit code and every byte of the output are still there."""
+    done = subprocess.run([sys.executable, "-m", "bcast.cli", "simulate", "--task", "consensus", "--runs", "300",
+                           "--iters", "50", "--backend", "numba", "--json"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["config"]["backend"] == "numba" and len(report["divergence_step"]) == 300
+    failed = subprocess.run([sys.executable, "-m", "bcast.cli", "simulate", "--task", "consensus", "--runs", "3",
+                             "--iters", "5", "--backend", "numba", "--out", "/proc/version/x"],
+                            capture_output=True, text=True)
+    assert failed.returncode == 2 and failed.stderr.startswith("bcast: error:")
