@@ -60,3 +60,20 @@ def test_the_command_with_numba_loaded_ends_at_once_with_all_its_output():
                              "--iters", "5", "--backend", "numba", "--out", "/proc/version/x"],
                             capture_output=True, text=True)
     assert failed.returncode == 2 and failed.stderr.startswith("bcast: error:")
+
+
+def test_only_the_bcast_command_ends_early(monkeypatch, capsys):
+    """A program that imports bcast.cli (this test run, even as python -m pytest) is not the command:
+    main() returns, numba loaded or not; the command is its script or python -m bcast(.cli)."""
+    import bcast.cli as cli
+
+    assert cli._AS_COMMAND is False
+    assert cli.main(["simulate", "--task", "consensus", "--runs", "2", "--iters", "5", "--backend", "numba",
+                     "--json"]) == 0
+    assert "numba" in sys.modules and '"backend": "numba"' in capsys.readouterr().out
+    for orig_argv, expected in [(["python", "-m", "bcast.cli", "simulate"], True), (["python", "-X", "importtime",
+                                "-m", "bcast"], True), (["python", "-m", "pytest", "-m", "bcast"], False),
+                                (["python", "-c", "import bcast.cli", "-m", "bcast"], False)]:
+        monkeypatch.setattr(sys, "orig_argv", orig_argv)
+        monkeypatch.setattr(sys, "argv", ["-m" if "-m" in orig_argv else "-c"])
+        assert cli._launched_as_command() is expected, orig_argv

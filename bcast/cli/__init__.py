@@ -17,11 +17,27 @@ def _interrupted_while_starting(signum, frame):  # pragma: no cover - exercised 
     os._exit(130)
 
 
+def _launched_as_command() -> bool:
+    """Whether this process is the bcast command: its script, or ``python -m bcast`` / ``-m bcast.cli``
+    (whose package imports run while sys.argv[0] is still "-m"), never another program that imports
+    bcast.cli (``python -m pytest``: its argv[0] is a __main__.py too)."""
+    if os.path.basename(sys.argv[0] if sys.argv else "") == "bcast":
+        return True
+    launched = iter(getattr(sys, "orig_argv", [])[1:])
+    for word in launched:  # the interpreter's own options come first
+        if word == "-m":
+            return next(launched, None) in ("bcast", "bcast.cli")
+        if word in ("-X", "-W"):
+            next(launched, None)  # the option's value
+        elif word == "-c" or not word.startswith("-"):
+            return False
+    return False
+
+
 # Ctrl-C while the command is still importing ends quietly, like Ctrl-C later on; only when
 # this process is the bcast command (importing bcast.cli from Python changes nothing).  Nothing
 # is imported before the handler is in place: the annotations below need no __future__ import.
-_AS_COMMAND = os.path.basename(sys.argv[0] if sys.argv else "") in ("bcast", "__main__.py") and (
-    _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler)
+_AS_COMMAND = _launched_as_command() and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler
 if _AS_COMMAND:
     _signal.signal(_signal.SIGINT, _interrupted_while_starting)
 
@@ -106,7 +122,7 @@ def _done(code: int) -> int:
     """The exit code.  The bcast command with numba loaded ends at once (``os._exit``) when its
     output is flushed: the interpreter's teardown of numba's compiler state takes about 0.1 s of
     every such command and writes nothing (every file is closed and every worker ended by then)."""
-    if _AS_COMMAND and "numba" in sys.modules:
+    if _AS_COMMAND and _ENTRY and "numba" in sys.modules:
         try:
             sys.stdout.flush()
             sys.stderr.flush()
@@ -116,7 +132,12 @@ def _done(code: int) -> int:
     return code
 
 
+_ENTRY = []  # set while main runs as the program's entry (no argv given: the command line's)
+
+
 def main(argv=None) -> int:
+    if argv is None:
+        _ENTRY.append(True)
     return _done(_main(argv))
 
 
