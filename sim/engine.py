@@ -284,7 +284,10 @@ def choose_backend(cfg) -> Choice:
         elif not cached:
             why = f"the kernel ({spec.label}) is not in numba's cache; compiling it takes {estimate.text()}"
         else:
-            why = f"the kernel's one-time price here (loading numba, compiling your cost) is about {price:.1g} s"
+            parts = [] if loaded else [f"loading numba (about {NUMBA_LOAD_SECONDS:g} s)"]
+            if price > (0.0 if loaded else NUMBA_LOAD_SECONDS):
+                parts.append(f"compiling your expression's cost (about {EXPRESSION_COMPILE_SECONDS:g} s)")
+            why = f"the kernel's one-time price here is {' and '.join(parts)}"
         return Choice("numpy", f"auto: numpy, by cost: {why}, the numpy backend about {cost:.2g} s")
     if pending is not None:
         pending.wait()  # then the kernel loads from the cache (or, should that process have failed, compiles)
