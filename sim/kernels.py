@@ -292,14 +292,21 @@ def record_compile(spec: KernelSpec, seconds: float) -> None:
     path = _timings_path()
     if path is None:
         return
-    timings = _read_timings()
-    timings[spec.name] = round(float(seconds), 3)
     try:
         os.makedirs(os.path.dirname(path), exist_ok=True)
-        staged = f"{path}.{os.getpid()}.tmp"
-        with open(staged, "w", encoding="utf-8") as handle:
-            json.dump({"seconds": timings}, handle, indent=1, sort_keys=True)
-        os.replace(staged, path)
+        with open(f"{path}.lock", "a") as lock:  # warmup's processes record at once: one at a time
+            try:
+                import fcntl
+
+                fcntl.flock(lock, fcntl.LOCK_EX)
+            except ImportError:  # no fcntl (Windows): a lost record only makes an estimate coarser
+                pass
+            timings = _read_timings()
+            timings[spec.name] = round(float(seconds), 3)
+            staged = f"{path}.{os.getpid()}.tmp"
+            with open(staged, "w", encoding="utf-8") as handle:
+                json.dump({"seconds": timings}, handle, indent=1, sort_keys=True)
+            os.replace(staged, path)
     except OSError:
         pass
 
