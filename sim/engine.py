@@ -314,11 +314,13 @@ def run_config(cfg) -> SimulationResult:
     on the backend :func:`choose_backend` picks."""
     choice = choose_backend(cfg)
     if choice.backend == "numba":
+        compiled, why = compiled_backend()
+        if compiled is None:  # installed, but it does not import here
+            if cfg.backend == "numba":
+                raise InputError(f"backend 'numba' is unavailable: {why}; use backend 'numpy' or 'auto'")
+            return _run_numpy(cfg, why)
         if choice.compile is not None and sys.stderr is not None:
             print(compiling_notice(choice.spec, choice.compile), file=sys.stderr, flush=True)
-        compiled, why = compiled_backend()
-        if compiled is None:
-            raise InputError(f"backend 'numba' is unavailable: {why}; use backend 'numpy' or 'auto'")
         bar = ProgressBar(cfg.runs * (cfg.iters + 1)) if cfg.progress else None
         result = compiled.run_config(cfg, bar)
         if bar is not None:
