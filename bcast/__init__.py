@@ -16,6 +16,7 @@ The Python API (the same as the ``bcast`` command, with the same defaults):
 - :func:`sweep`, :func:`design` -- gains at scale, and gains with a C4 proof;
 - :func:`repro` -- the paper's tables and figures, beside the printed numbers;
 - :func:`verify` -- re-check every certificate of a ``check`` report with the trusted kernel alone;
+- :func:`warmup` -- compile the numba kernels ahead (``bcast warmup``; CI images, containers);
 - the gains: :class:`Gains` of the schedules :class:`PairedPowerLaw`,
   :class:`Constant`, :class:`ExpressionSchedule` (or :func:`paper_gains`, Table 1's form).
 
@@ -45,6 +46,7 @@ _LAZY = {
     "Constant": ("bcast.theory.gains", "Constant"),
     "ExpressionSchedule": ("bcast.theory.gains", "ExpressionSchedule"),
     "paper_gains": ("bcast.theory.gains", "paper_gains"),
+    "warmup": ("bcast.sim.warmup", "warm_up"),
     "ConditionReport": ("bcast.api", "ConditionReport"),
     "ProofReport": ("bcast.api", "ProofReport"),
     "ConditionsNotMet": ("bcast.api", "ConditionsNotMet"),

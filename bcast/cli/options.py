@@ -343,9 +343,10 @@ def given(args, *names) -> dict:
 
 
 def add_backend_option(parser) -> None:
-    """``--backend`` (auto, numba, numpy): the batched engine's backend."""
+    """``--backend`` (auto, numba, numpy): the batched engine's backend (:func:`bcast.sim.engine.choose_backend`)."""
     defaults = parameters.simulation_defaults()
     parser.add_argument("--backend", choices=defaults["backends"], default=None,
                         help=f"the engine's backend (default {defaults['backend']}): numba = compiled kernels, "
-                        "parallel over runs; numpy = the portable path; auto = numba when numba imports and the "
-                        "task has a compiled kernel, else numpy (the JSON config names the one that ran)")
+                        "parallel over runs; numpy = the portable path; auto = by cost: numpy while that is cheaper "
+                        "than compiling (first use) or loading the kernel, then numba; the same results either "
+                        "way (the JSON config names the one that ran, and why)")
