@@ -29,6 +29,9 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 (h) ``bcast repro`` (full) as a subprocess.  Target <= 8 s;
 (i) ``bcast check`` wall time as a fresh process, for role assignment (target
     <= 10 s) and consensus (target <= 3 s).
+(l) ``bcast check`` of the smooth pairwise task of 10 and 20 robots in the plane
+    (``sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))``, grid targets 3 apart;
+    :mod:`bcast.theory.conditions.decide_bench`) as fresh processes.  Targets <= 30 s and <= 60 s.
 (j) ``bcast check`` of the sum-structured swarm tasks consensus and formation
     at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
     :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
@@ -58,6 +61,8 @@ TARGETS = {
     "check_consensus_s": 3.0,
     "cold_simulate_ratio": 4.0,
     "cold_repro_ratio": 3.0,
+    "check_pairwise_10_s": 30.0,
+    "check_pairwise_20_s": 60.0,
 }
 #: The targets that are floors (ratios); every other one is a ceiling.
 AT_LEAST = frozenset({"engine_ratio", "process_ratio"})
@@ -136,8 +141,8 @@ def _backend_of(command, env=None) -> str:
     return config["backend"] + (f" ({config['backend_note']})" if config.get("backend_note") else "")
 
 
-#: The measurements of :func:`run_all`, (a) to (k): it announces each as it starts.
-STEPS = 11
+#: The measurements of :func:`run_all`, (a) to (l): it announces each as it starts.
+STEPS = 12
 
 
 def run_all(*, quick=False, repeats=3, progress=None) -> dict:
@@ -251,6 +256,14 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
     from bcast.theory.conditions.sums import swarm_check_bench  # bcast check at N = 1000, n = 2
     out["check_swarm"] = swarm_check_bench(1 if quick else repeats)
 
+    say("(l) bcast check of smooth pairwise tasks ...")
+    from bcast.theory.conditions.decide_bench import PAIRWISE, grid_targets
+    out["check_pairwise"] = {}
+    for N in (10, 20):
+        targets = ";".join(",".join(f"{v:g}" for v in row) for row in grid_targets(N))
+        pairwise = _cli("check", "--task-expr", PAIRWISE, "--targets", targets, "--json")
+        out["check_pairwise"][str(N)] = {"seconds": _median_time(lambda: _run(pairwise), 1 if quick else repeats)}
+
     say("(k) the first run, with a cold numba cache ...")
     first = _cli(*FIRST_SIMULATE)
     _run(first)  # the warm figure's cache holds the kernel (if auto wants it)
@@ -283,6 +296,8 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         "check_consensus_s": out["check"]["consensus"]["seconds"],
         "cold_simulate_ratio": out["first_run"]["simulate"]["ratio"],
         "cold_repro_ratio": out["first_run"]["repro"]["ratio"],
+        "check_pairwise_10_s": out["check_pairwise"]["10"]["seconds"],
+        "check_pairwise_20_s": out["check_pairwise"]["20"]["seconds"],
     }
     out["verdicts"] = {key: meets(key, value) for key, value in measured.items()}
     # The targets are set for the full sizes: a quick run's verdicts are kept for the record, not judged.
@@ -332,6 +347,10 @@ def format_table(results: dict) -> str:
     ]
     from bcast.theory.conditions.sums import swarm_check_rows
     rows += swarm_check_rows(results)
+    for N in ("10", "20"):
+        rows.append((f"(l) bcast check pairwise N={N}, n=2", f"{results['check_pairwise'][N]['seconds']:.2f} s "
+                     "(attraction to grid targets plus pairwise Gaussian repulsion, C1-C5 decided or not)",
+                     target_text(f"check_pairwise_{N}_s"), mark(v[f"check_pairwise_{N}_s"])))
     first = results["first_run"]
     sim, repro = first["simulate"], first["repro"]
     rows += [
