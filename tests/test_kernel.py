@@ -307,3 +307,30 @@ def test_every_family_writes_exactly_its_J(name, N, n):
                                targets=exact_target_rows(task.targets))
     difference = written - task.expr
     assert (sympy.simplify(difference) if name.startswith("role") else sympy.expand(difference)) == 0
+
+
+def test_the_searchers_float_jets_agree_with_the_kernels_intervals():
+    """The proposers' float derivatives (a search) against the kernel's rigorous jets at the same point."""
+    import numpy as np
+
+    from bcast.kernel.evaluate import jets
+    from bcast.kernel.reals import Iv, precision
+    from bcast.kernel.syntax import parse
+    from bcast.theory.conditions.float_jets import derivatives
+    from flint import fmpq
+    from fractions import Fraction
+
+    text = ("x_1_1*tanh(x_1_1) + atan(x_1_2)**2 + softplus(x_1_1*x_1_2) + sqrt(1 + x_1_1**2)/(2 + cos(x_1_2)) "
+            "+ x_1_1**(3/2) + exp(-norm2(x_1 - x_2)) + log(1 + x_2_1**2) * max(x_2_2, 0.1)")
+    tree = parse(text, robots=(2, 2))
+    names = ["x_1_1", "x_1_2", "x_2_1", "x_2_2"]
+    x = [0.7, 1.3, -0.4, 2.1]
+    J, g, H = derivatives(tree, names, x)
+    with precision():
+        jet = jets(tree.root, {n: Iv.point(fmpq(*Fraction(v).as_integer_ratio())) for n, v in zip(names, x)}, 2)
+    assert J == pytest.approx(float(jet.value.ball().mid()), rel=1e-12)
+    for k, n in enumerate(names):
+        assert g[k] == pytest.approx(float(jet.grad[n].ball().mid()), rel=1e-12, abs=1e-14)
+    for (a, b), value in jet.hess.items():
+        assert H[names.index(a), names.index(b)] == pytest.approx(float(value.ball().mid()), rel=1e-11, abs=1e-13)
+    assert derivatives(tree, names, [-1.0, 0, 0, 0]) is None  # x**(3/2) of a negative number

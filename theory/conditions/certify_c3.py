@@ -121,23 +121,11 @@ def _quadratic(s, names):
 
 
 def point_hessian(tree, names, point):
-    """The Hessian of the written J at a float point, from the kernel's jets (a float matrix), or None."""
-    from bcast.kernel.evaluate import jets
-    from bcast.kernel.reals import Iv, NotCertain, precision
+    """The Hessian of the written J at a float point (float forward-mode jets; a search), or None."""
+    from bcast.theory.conditions.float_jets import derivatives
 
-    box = {n: Iv.point(fmpq(*Fraction(float(v)).as_integer_ratio())) for n, v in zip(names, point)}
-    try:
-        with precision():
-            jet = jets(tree.root, box, 2)
-    except NotCertain:
-        return None
-    index = {n: k for k, n in enumerate(names)}
-    H = np.zeros((len(names), len(names)))
-    for (a, b), value in jet.hess.items():
-        if not value.bounded:
-            return None
-        H[index[a], index[b]] = H[index[b], index[a]] = float(value.ball().mid())
-    return H
+    found = derivatives(tree, names, point)
+    return None if found is None else found[2]
 
 
 def _invariant(s, task, names):

@@ -55,25 +55,10 @@ def _point_box(names, x):
 
 
 def derivatives(tree, names, x):
-    """(J, gradient, Hessian) at the float point x from the kernel's jets (floats), or None."""
-    index = {n: k for k, n in enumerate(names)}
-    m = len(names)
-    try:
-        with precision():
-            jet = jets(tree.root, _point_box(names, x), 2)
-    except (NotCertain, ArithmeticError, ValueError):
-        return None
-    g, H = np.zeros(m), np.zeros((m, m))
-    for n, value in jet.grad.items():
-        if not value.bounded:
-            return None
-        g[index[n]] = float(value.ball().mid())
-    for (a, b), value in jet.hess.items():
-        if not value.bounded:
-            return None
-        H[index[a], index[b]] = H[index[b], index[a]] = float(value.ball().mid())
-    J = float(jet.value.ball().mid()) if jet.value.bounded else float("nan")
-    return J, g, H
+    """(J, gradient, Hessian) at the float point x, by float forward-mode jets of the written tree, or None."""
+    from bcast.theory.conditions.float_jets import derivatives as float_derivatives
+
+    return float_derivatives(tree, names, x)
 
 
 def polish(tree, names, x, steps: int = 40):
