@@ -192,3 +192,21 @@ def test_floor_division_gains_on_the_command_line(capsys):
     c4 = [{key: value for key, value in report["conditions"]["C4"].items() if key not in ("data", "certificate")}
           for report in (slashes, floor)]  # the certificates carry each text as written
     assert c4[0] == c4[1] and c4[0]["verdict"] == "fails"  # ap = 1.55 > 1: sum a(k) converges
+
+
+@pytest.mark.parametrize("task, gains", [
+    ("consensus", None),
+    ("(x_1_1 - 3)**2 + (x_1_2 + 1)**2", None),
+    ("consensus", "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86"),
+    ("Abs(x_1_1)", None),
+])
+def test_every_decided_verdict_names_the_kernel_rules_it_rests_on(task, gains):
+    """A holds/fails shows the kernel's rules as its method, never only the search's words."""
+    import bcast
+
+    report = bcast.check(task, gains=gains)
+    decided = [v for _, v in report.items() if v.verdict in ("holds", "fails")]
+    assert decided
+    for verdict in decided:
+        assert verdict.method.startswith("kernel: "), (verdict.name, verdict.method)
+        assert verdict.certificate is not None, verdict.name

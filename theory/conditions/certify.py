@@ -127,8 +127,22 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
         if joined.verdict != result.verdict:  # pragma: no cover - the kernel's table and combine agree
             raise AssertionError("the reconciled sub-checks disagree with the kernel's verdict")
         result = result.with_changes(detail=joined.detail)
+    if session is not None and result.verdict in ("holds", "fails") and not result.method.startswith("kernel:"):
+        result = result.with_changes(method=_rules_method(session, result.verdict))
     bundle = None if session is None else session.bundle()
     return result.with_changes(certificate=bundle)
+
+
+def _rules_method(session, verdict: str) -> str:
+    """The method a decided verdict shows: the kernel rules its conclusions rest on, not the search's words."""
+    parts = {c.part for c in session.conclusions if c.verdict == verdict}
+    rules = [proof["rule"] for proof in session.proofs if any(p in parts and v == verdict for p, v in proof["proves"])]
+    from bcast.kernel import RULES
+
+    rules = list(dict.fromkeys(rules))
+    if len(rules) == 1 and RULES[rules[0]].title:
+        return f"kernel: {rules[0]} ({RULES[rules[0]].title})"
+    return "kernel: " + ", ".join(rules)
 
 
 def _witness(session, conclusions) -> dict | None:
