@@ -17,6 +17,7 @@ The Python API (the same as the ``bcast`` command, with the same defaults):
 - :func:`repro` -- the paper's tables and figures, beside the printed numbers;
 - :func:`verify` -- re-check every certificate of a ``check`` report with the trusted kernel alone;
 - :func:`warmup` -- compile the numba kernels ahead (``bcast warmup``; CI images, containers);
+- :func:`bench` -- speed as ratios to a plain Python loop, within one run (``bcast bench``);
 - the gains: :class:`Gains` of the schedules :class:`PairedPowerLaw`,
   :class:`Constant`, :class:`ExpressionSchedule` (or :func:`paper_gains`, Table 1's form).
 
@@ -46,7 +47,8 @@ _LAZY = {
     "Constant": ("bcast.theory.gains", "Constant"),
     "ExpressionSchedule": ("bcast.theory.gains", "ExpressionSchedule"),
     "paper_gains": ("bcast.theory.gains", "paper_gains"),
-    "warmup": ("bcast.sim.warmup", "warm_up"),
+    "warmup": ("bcast.api", "warmup"),
+    "bench": ("bcast.api", "bench"),
     "ConditionReport": ("bcast.api", "ConditionReport"),
     "ProofReport": ("bcast.api", "ProofReport"),
     "ConditionsNotMet": ("bcast.api", "ConditionsNotMet"),

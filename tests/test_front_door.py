@@ -288,9 +288,12 @@ def test_sweep_and_design_from_python_are_the_cli_s(capsys, tmp_path):
     assert result.best.name and bcast.check_schedule(bcast.paper_gains(*result.best.gains)).holds
 
 
-def test_every_verb_but_bench_is_one_facade_call():
+def test_every_verb_is_one_facade_call():
     """The layering test checks the imports; this checks the wiring: each verb's run calls bcast.api."""
-    for name in ("check", "simulate", "proofs", "repro", "sweep", "design", "verify"):
+    from bcast.cli import SUBCOMMAND_MODULES
+
+    for module in SUBCOMMAND_MODULES:
+        name = module.rsplit(".", 1)[1]
         source = (ROOT / "bcast" / "cli" / f"{name}.py").read_text()
         tree = ast.parse(source)
         run = next(node for node in tree.body if isinstance(node, ast.FunctionDef) and node.name == "run")

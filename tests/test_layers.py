@@ -140,9 +140,6 @@ def test_the_scan_catches_violations(module, source, bad):
 #: renders an outcome as one line and an exit code) and ``bcast`` itself (its version).  "Rendering" is
 #: turning a result the facade returned into text, JSON or a figure file; it computes nothing.
 CLI_MAY_IMPORT = ("bcast.api", "bcast.errors", "bcast.cli")
-#: Subcommands not yet wired through the facade: owned by the first-run-speed work (issue 21), the
-#: lead wires them later.  Every other verb is parse, one bcast.api call, render.
-NOT_YET_THROUGH_THE_FACADE = ("bcast.cli.bench", "bcast.cli.warmup")
 
 
 def below_the_facade(names) -> list:
@@ -151,13 +148,13 @@ def below_the_facade(names) -> list:
                   and not _within(name, CLI_MAY_IMPORT))
 
 
-CLI_MODULES = sorted(m for m in MODULES if _within(m, ("bcast.cli", "bcast.__main__"))
-                     and not _within(m, NOT_YET_THROUGH_THE_FACADE))
+CLI_MODULES = sorted(m for m in MODULES if _within(m, ("bcast.cli", "bcast.__main__")))
 
 
 def test_the_cli_modules_are_scanned():
     assert {"bcast.cli", "bcast.cli.check", "bcast.cli.simulate", "bcast.cli.proofs", "bcast.cli.repro",
-            "bcast.cli.sweep", "bcast.cli.design", "bcast.cli.options"} <= set(CLI_MODULES)
+            "bcast.cli.sweep", "bcast.cli.design", "bcast.cli.options", "bcast.cli.bench", "bcast.cli.warmup",
+            "bcast.cli.verify"} <= set(CLI_MODULES)
 
 
 @pytest.mark.parametrize("module", CLI_MODULES)

@@ -32,11 +32,13 @@ import json
 import numpy as np
 
 from bcast.api.reports import ConditionReport, ConditionsNotMet, ProofReport, VerdictReport
+from bcast.api.tools import bench, warmup
 from bcast.api.tasks import as_task, infer_sizes, parse_positions, require_finite_start, symbols, task, unknown_task
 from bcast.errors import InputError, refuse_unknown_keywords
 
 __all__ = [
     "task", "symbols", "check", "check_schedule", "simulate", "proofs", "sweep", "design", "repro", "verify",
+    "bench", "warmup",
     "Gains", "PairedPowerLaw", "Constant", "ExpressionSchedule", "paper_gains", "resolve_gains",
     "VerdictReport", "ConditionReport", "ProofReport", "ConditionsNotMet",
     "infer_sizes", "parse_positions", "unknown_task",

@@ -7,7 +7,7 @@ nothing else below :mod:`bcast.api` (``tests/test_layers.py``).
 """
 from __future__ import annotations
 
-__all__ = ["controller", "decimal_text", "stats_methods", "table2_counts"]
+__all__ = ["bench_table", "controller", "decimal_text", "stats_methods", "table2_counts"]
 
 
 def decimal_text(value) -> str:
@@ -36,3 +36,10 @@ def table2_counts(table2) -> dict:
     from bcast.paper_repro.report import table2_counts as counts
 
     return counts(table2)
+
+
+def bench_table(results: dict) -> str:
+    """The text table ``bcast bench`` prints for :func:`bcast.api.bench`'s results."""
+    from bcast.sim.bench import format_table
+
+    return format_table(results)

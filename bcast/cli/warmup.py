@@ -1,9 +1,8 @@
-"""``bcast warmup [--all] [--workers N] [--json]``: compile the numba kernels ahead (:mod:`bcast.sim.warmup`)."""
+"""``bcast warmup [--all] [--workers N] [--json]``: compile the numba kernels ahead (:func:`bcast.api.warmup`)."""
 from __future__ import annotations
 
 import json
 import sys
-import time
 
 from bcast.cli.options import positive_int
 
@@ -29,19 +28,13 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from bcast.sim import kernels
-    from bcast.sim.warmup import warm_up
+    from bcast.api import warmup
 
-    workers = args.workers or kernels.default_threads()
-    started = time.perf_counter()
     say = None if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
-    done = warm_up(args.everything, workers=workers, progress=say)
-    seconds = time.perf_counter() - started
-    compiled = [entry for entry in done if not entry.cached]
+    done = warmup(everything=args.everything, workers=args.workers, log=say)
     if args.json:
-        print(json.dumps({"kernels": [entry.to_dict() for entry in done], "compiled": len(compiled),
-                          "seconds": round(seconds, 3)}))
+        print(json.dumps({key: done[key] for key in ("kernels", "compiled", "seconds")}))
     else:
-        print(f"{len(done)} kernels: {len(compiled)} compiled, {len(done) - len(compiled)} cached already, "
-              f"in {seconds:.1f} s")
+        print(f"{len(done['kernels'])} kernels: {done['compiled']} compiled, {done['cached']} cached already, "
+              f"in {done['seconds']:.1f} s")
     return 0
