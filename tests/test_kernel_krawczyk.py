@@ -127,3 +127,48 @@ def test_branch_and_bound_where_convexity_fails():
         check_bundle(_edit_all(bundle, "c3.global-branch-bound", lambda d: d.update(tree=None)))
     with pytest.raises(Rejected):
         check_bundle(_edit_all(bundle, "c3.global-branch-bound", lambda d: d.update(level="0.1")))
+
+
+# ---------------------------------------------------------------- minimisers in Q + Q pi (periodic tasks)
+
+
+@pytest.fixture(scope="module")
+def periodic():
+    verdict, bundle = _certified("sin(x_1_1) + x_1_2**2", n=2)
+    assert verdict.verdict == "holds"
+    return bundle
+
+
+def test_a_periodic_minimiser_is_certified_exactly_in_q_pi(periodic):
+    """sin(x) >= -1 = sin(3 pi / 2): J(z) is evaluated exactly in Q[pi], never as a ball."""
+    data = _proof(periodic, "c3.global-nonnegative")["data"]
+    assert data["z_pi"] == [["0", "3/2"], ["0", "0"]]
+    parts = {(c.part, c.verdict) for c in check_bundle(periodic)}
+    assert ("minimiser_global", "holds") in parts
+
+
+@pytest.mark.parametrize("z_pi", [
+    [["0", "1/2"], ["0", "0"]],      # sin(pi/2) = 1: the lower bound -1 does not reach it (and it is off the box)
+    [["0", "3/2"], ["1/1000", "0"]],  # off the box
+    [["1/10", "3/2"], ["0", "0"]],    # off the box, and sin(1/10 + 3 pi / 2) is not exact in Q[pi]
+    [["0", "3/2"]],                   # one coordinate missing
+    [["0", "3/2", "1"], ["0", "0"]],  # not a pair
+])
+def test_a_moved_or_malformed_q_pi_point_is_rejected(periodic, z_pi):
+    with pytest.raises(Rejected):
+        check_bundle(_edit_all(periodic, "c3.global-nonnegative", lambda d: d.update(z_pi=z_pi)))
+
+
+def test_q_pi_values_are_exact_and_their_signs_certain():
+    from flint import fmpq_poly
+
+    from bcast.kernel import pi_values, syntax
+    from bcast.kernel.reals import NotCertain
+
+    tree = syntax.parse("cos(x_1_1) + x_1_1**2 / 4 - 3", robots=(1, 1))
+    value = pi_values.value_at(tree.root, {"x_1_1": fmpq_poly([0, 2])})  # cos(2 pi) + pi^2 - 3
+    assert value == fmpq_poly([-2, 0, 1])
+    assert pi_values.sign(value) == 1 and pi_values.sign(value - value) == 0
+    assert pi_values.sign(fmpq_poly([-355, 113])) == -1  # 113 pi < 355 by 3e-5
+    with pytest.raises(NotCertain):
+        pi_values.value_at(syntax.parse("exp(x_1_1)", robots=(1, 1)).root, {"x_1_1": fmpq_poly([0, 1])})

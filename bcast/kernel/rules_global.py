@@ -10,7 +10,9 @@ an ``affine`` / ``quadratic`` profile of T (:mod:`.profiles`), whose sweep enclo
 of g over R (resp. [q0, oo)), which hold every value of T.
 
 - ``c3.global-nonnegative``: the sum L of the terms' lower bounds (with their signs) satisfies
-  L >= J(z) for a rational point z of X (J(z) exact, or a ball).  Then J >= L >= J(z) on R^{nN},
+  L >= J(z) for a rational point z of X (J(z) exact, or a ball), or for a point ``z_pi`` of X
+  with coordinates r + s pi (J(z) exactly in Q[pi], :mod:`.pi_values`: a periodic task's
+  minimiser such as 3 pi / 2).  Then J >= L >= J(z) on R^{nN},
   so z is a global minimiser; J is C^2 around X (Krawczyk's jets), so nabla J(z) = 0 and z is
   the only critical point x* of X.
 - ``c3.global-sublevel``: J(c) <= ``level`` at X's centre.  The terms that are polynomials of
@@ -47,8 +49,9 @@ of g over R (resp. [q0, oo)), which hold every value of T.
 """
 from __future__ import annotations
 
-from flint import arb, fmpq, fmpq_mat
+from flint import arb, fmpq, fmpq_mat, fmpq_poly
 
+from bcast.kernel import pi_values
 from bcast.kernel.algebra import NotPolynomial, context, ldl_pivots, polynomial, terms
 from bcast.kernel.core import Conclusion, Rejected, number, rule
 from bcast.kernel.evaluate import at_point, constant, jets
@@ -141,15 +144,40 @@ def _global(x_star: str, unique: bool):
 def c3_global_nonnegative(data, ctx):
     """J >= L >= J(z) with z in the box: the box's critical point is a global minimiser."""
     box, x_star = krawczyk(ctx, data)
-    z = ctx.point(data.get("z"), "z")
-    if not all(box[n].contains(Iv.point(z[n])) for n in ctx.names):
+    if "z_pi" in data:  # coordinates r + s pi: J(z) exactly in Q[pi] (:mod:`.pi_values`)
+        z = _pi_point(ctx, data["z_pi"])
+        inside = [box[n].contains(Iv.point(pi_values.ball(z[n], 256))) for n in ctx.names]
+    else:
+        z = ctx.point(data.get("z"), "z")
+        inside = [box[n].contains(Iv.point(z[n])) for n in ctx.names]
+    if not all(inside):
         raise Rejected("z is not in the box")
     written = terms(ctx.tree.root)
     low = _sum_lower(ctx, written, _covers(data, len(written)))
-    value = Iv.point(at_point(ctx.tree.root, z))
-    if not value.hi <= low:
+    if "z_pi" in data:
+        reaches = _pi_at_most(ctx, z, low)
+    else:
+        reaches = Iv.point(at_point(ctx.tree.root, z)).hi <= low
+    if not reaches:
         raise Rejected("the lower bound of J does not reach J(z)")
     return _global(x_star, False)
+
+
+def _pi_point(ctx, pairs) -> dict:
+    if not (isinstance(pairs, list) and len(pairs) == len(ctx.names)):
+        raise Rejected("z_pi must have one pair [r, s] per variable")
+    return dict(zip(ctx.names, (pi_values.coordinate(pair) for pair in pairs)))
+
+
+def _pi_at_most(ctx, z: dict, low) -> bool:
+    """J(z) <= low, with J(z) exact in Q[pi]; ``low`` exact (fmpq) or a ball."""
+    try:
+        value = pi_values.value_at(ctx.tree.root, z)
+    except NotCertain as doubt:
+        raise Rejected(f"J(z) is not exact in Q[pi]: {doubt}") from None
+    if isinstance(low, fmpq):
+        return pi_values.sign(value - fmpq_poly([low])) <= 0
+    return bool(pi_values.ball(value, 256) <= low)
 
 
 def _quadratic_part(ctx, quadratic):

@@ -35,7 +35,7 @@ import sympy
 
 from bcast.theory.conditions.c3_search import minimise, numeric_search
 from bcast.theory.conditions.coercive import coercivity
-from bcast.theory.conditions.common import fmt, is_polynomial, point_text, simplified_task
+from bcast.theory.conditions.common import SEVERAL_MINIMISERS, fmt, is_polynomial, point_text, simplified_task
 from bcast.theory.conditions.critical import real_zeros
 from bcast.theory.conditions.exact import compare, definiteness, is_zero, nonsingular
 from bcast.theory.conditions.forms import form_sum
@@ -333,7 +333,7 @@ def _c3_polynomial(task) -> Verdict | None:
                          "the second-order test is inconclusive and J is not proven coercive")
     checks = (found, zero, nonsingular_check, positive, stable, minimal)
     many = f" ({len(at_points)} global minimisers with the same J, exactly: x* is not unique; each is asymptotically " \
-           "stable)" if len(at_points) > 1 else ""
+           f"stable; {SEVERAL_MINIMISERS})" if len(at_points) > 1 else ""
     if zero.verdict == "fails":  # the solver returned a non-critical point: never a verdict on J
         return Verdict("C3", "unknown", method, "internal inconsistency: " + zero.detail, checks=checks, data=data)
     if stable.verdict == "fails":

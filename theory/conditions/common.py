@@ -8,6 +8,10 @@ __all__ = ["SEED", "fmt", "floats", "point_text", "is_polynomial", "with_express
 #: Fixed seed of every sampled search in C1 and C3, so each verdict is reproducible.
 SEED = 20240501
 
+#: What Theorem 1 promises when C3 holds for several global minimisers (each one a valid x*).
+SEVERAL_MINIMISERS = ("Theorem 1 then promises convergence w.p. 1 to one of them, which one depending on the run, "
+                      "not to a chosen one")
+
 
 def floats(values) -> list:
     """``values`` as a flat list of Python floats (JSON-friendly witness coordinates)."""

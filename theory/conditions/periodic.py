@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
-from bcast.theory.conditions.common import fmt
+from bcast.theory.conditions.common import SEVERAL_MINIMISERS, fmt
 from bcast.theory.conditions.exact import compare, exact_sign
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.verdicts import Verdict
@@ -169,7 +169,7 @@ def c3_periodic(task) -> Verdict | None:
     detail = (f"J is separable with a periodic part: its critical points are exactly {described}; "
               f"the global minimisers (J* = {value}) are infinitely many "
               "isolated strict minimisers, each asymptotically stable (Lyapunov's direct method with V = J - J*): "
-              "x* is not unique, C3 holds for each choice")
+              f"x* is not unique, C3 holds for each choice; {SEVERAL_MINIMISERS}")
     checks = (
         Verdict("critical_points_found", "holds", method, "complete: finitely many critical points per period"),
         Verdict("asymptotically_stable", "holds", "Lyapunov's direct method (exact)",

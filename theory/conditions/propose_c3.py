@@ -256,7 +256,28 @@ def _nonnegative(s, base, x, radius):
         covers = [next(trees) if low is None else None for low in plain]
         if s.prove("c3.global-nonnegative", {**base, "z": z, "covers": covers}, aim=("minimiser_global",)):
             return True
+    z_pi = _half_pi_point(x, radius)
+    if z_pi is not None and all(low is not None for low in plain):
+        if s.prove("c3.global-nonnegative", {**base, "z_pi": z_pi}, aim=("minimiser_global",)):
+            return True
     return False
+
+
+def _half_pi_point(x, radius):
+    """z in Q + Q pi near x: each coordinate a short rational or a multiple of pi/2 within the box (a
+    periodic task's minimiser, where no rational z reaches the lower bound), or None."""
+    out, any_pi = [], False
+    for v in x:
+        s = round(2 * float(v) / np.pi) / 2
+        if s != 0 and abs(float(v) - s * np.pi) <= radius / 2:
+            out.append(["0", str(Fraction(s))])
+            any_pi = True
+            continue
+        r = Fraction(float(v)).limit_denominator(1000)
+        if abs(float(r) - float(v)) > radius / 2:
+            return None
+        out.append([str(r), "0"])
+    return out if any_pi else None
 
 
 def _convex(s, base) -> bool:
