@@ -377,3 +377,14 @@ def test_every_output_names_the_task_as_written(capsys, tmp_path):
         bcast.testing.assert_conditions(text, "a0=2.1,av=150,ap=1.55,c0=6,cp=0.86")
     assert f"task={text!r}" in str(info.value)  # the repro snippet
     assert "expression" not in out.splitlines()[0]
+
+
+def test_bench_and_warmup_refuse_bad_keywords_before_any_work():
+    with pytest.raises(bcast.InputError, match="unknown keyword 'quik'; bench takes quick"):
+        bcast.bench(quik=True)
+    with pytest.raises(bcast.InputError, match="repeats must be a positive integer"):
+        bcast.bench(repeats=0)
+    with pytest.raises(bcast.InputError, match="unknown keyword 'all'; warmup takes everything"):
+        bcast.warmup(all=True)
+    with pytest.raises(bcast.InputError, match="workers must be a positive integer"):
+        bcast.warmup(workers=-1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from bcast.errors import InputError, refuse_unknown_keywords
+from bcast.errors import InputError
 
 __all__ = ["bench", "warmup", "BENCH_PEAK_BYTES"]
 
@@ -14,10 +14,9 @@ BENCH_PEAK_BYTES = {True: 256 * 2**20, False: 1024 * 2**20}
 
 
 def _refuse(function, unknown: dict) -> None:
-    import inspect
+    from bcast.api import _refuse_unknown  # the facade's one refusal (imported late: bcast.api imports us)
 
-    taken = [p.name for p in inspect.signature(function).parameters.values() if p.kind is p.KEYWORD_ONLY]
-    refuse_unknown_keywords(unknown, taken, function.__name__)
+    _refuse_unknown(function, unknown)
 
 
 def _positive_int(value, name: str) -> int:
