@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import time
 
-from bcast.errors import InputError
-
 __all__ = ["bench", "warmup", "BENCH_PEAK_BYTES"]
 
 #: Peak memory of ``bench(quick=True)`` and of the full bench, rounded up from the measured peak
@@ -17,12 +15,6 @@ def _refuse(function, unknown: dict) -> None:
     from bcast.api import _refuse_unknown  # the facade's one refusal (imported late: bcast.api imports us)
 
     _refuse_unknown(function, unknown)
-
-
-def _positive_int(value, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise InputError(f"{name} must be a positive integer, got {value!r}")
-    return value
 
 
 def bench(*, quick: bool = False, repeats: int = 3, progress: bool = False, lines: bool = True,
@@ -52,10 +44,11 @@ def bench(*, quick: bool = False, repeats: int = 3, progress: bool = False, line
     """
     from bcast.api import require_memory
     from bcast.sim.bench import STEPS, run_all
+    from bcast.theory.tasks.base import positive_size
     from bcast.sim.progress import StepProgress
 
     _refuse(bench, unknown)
-    repeats = _positive_int(repeats, "repeats")
+    repeats = positive_size("repeats", repeats, 3)
     require_memory(BENCH_PEAK_BYTES[bool(quick)], "bcast bench" + (" --quick" if quick else ""),
                    "free some memory" + ("" if quick else ", or run bench --quick"))
     if not progress:
@@ -85,9 +78,10 @@ def warmup(*, everything: bool = False, workers: int | None = None, log=None, **
     """
     from bcast.sim import kernels
     from bcast.sim.warmup import warm_up
+    from bcast.theory.tasks.base import positive_size
 
     _refuse(warmup, unknown)
-    workers = kernels.default_threads() if workers is None else _positive_int(workers, "workers")
+    workers = positive_size("workers", workers, kernels.default_threads())
     started = time.perf_counter()
     done = warm_up(bool(everything), workers=workers, progress=log)
     compiled = sum(not entry.cached for entry in done)

@@ -229,14 +229,20 @@ def at_point(root, point: dict):
 
     Raises :class:`Undefined` where the written tree is provably undefined, NotCertain on a doubt.
     """
-    value = dict(point)
+    return fold(root, point, _eval)
+
+
+def fold(root, point: dict, step):
+    """The tree bottom-up from the variables' values in ``point``: ``step(node, values)`` gives each
+    other node's value from its children's (``values``: name -> value and id(node) -> value)."""
+    values = dict(point)
     for node in root.walk():
         if node.op == "var":
-            if node.value not in value:
+            if node.value not in values:
                 raise NotCertain(f"no value for {node.value}")
             continue
-        value[id(node)] = _eval(node, value)
-    return value[node.value] if root.op == "var" else value[id(root)]
+        values[id(node)] = step(node, values)
+    return values[root.value] if root.op == "var" else values[id(root)]
 
 
 _CONSTANTS: dict = {}

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from flint import arb, fmpq, fmpq_poly
 
+from bcast.kernel.evaluate import fold
 from bcast.kernel.reals import NotCertain, precision
 
 __all__ = ["PI", "value_at", "sign", "coordinate", "ball"]
@@ -89,14 +90,7 @@ def _eval(node, values) -> fmpq_poly:
 
 def value_at(root, point: dict) -> fmpq_poly:
     """The tree at ``point`` (name -> fmpq_poly in pi), exactly; NotCertain where unsupported."""
-    values = dict(point)
-    for node in root.walk():
-        if node.op == "var":
-            if node.value not in values:
-                raise NotCertain(f"no value for {node.value}")
-            continue
-        values[id(node)] = _eval(node, values)
-    return values[root.value] if root.op == "var" else values[id(root)]
+    return fold(root, point, _eval)
 
 
 def ball(p: fmpq_poly, bits: int = 128) -> arb:

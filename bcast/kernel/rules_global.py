@@ -144,40 +144,37 @@ def _global(x_star: str, unique: bool):
 def c3_global_nonnegative(data, ctx):
     """J >= L >= J(z) with z in the box: the box's critical point is a global minimiser."""
     box, x_star = krawczyk(ctx, data)
-    if "z_pi" in data:  # coordinates r + s pi: J(z) exactly in Q[pi] (:mod:`.pi_values`)
-        z = _pi_point(ctx, data["z_pi"])
-        inside = [box[n].contains(Iv.point(pi_values.ball(z[n], 256))) for n in ctx.names]
-    else:
-        z = ctx.point(data.get("z"), "z")
-        inside = [box[n].contains(Iv.point(z[n])) for n in ctx.names]
-    if not all(inside):
+    coordinates, at_most = _pi_point(ctx, data["z_pi"]) if "z_pi" in data else _rational_point(ctx, data.get("z"))
+    if not all(box[n].contains(coordinates[n]) for n in ctx.names):
         raise Rejected("z is not in the box")
     written = terms(ctx.tree.root)
-    low = _sum_lower(ctx, written, _covers(data, len(written)))
-    if "z_pi" in data:
-        reaches = _pi_at_most(ctx, z, low)
-    else:
-        reaches = Iv.point(at_point(ctx.tree.root, z)).hi <= low
-    if not reaches:
+    if not at_most(_sum_lower(ctx, written, _covers(data, len(written)))):
         raise Rejected("the lower bound of J does not reach J(z)")
     return _global(x_star, False)
 
 
-def _pi_point(ctx, pairs) -> dict:
+def _rational_point(ctx, values):
+    """z's coordinates as intervals, and the test J(z) <= low (J(z) exact or a ball)."""
+    z = ctx.point(values, "z")
+    return {n: Iv.point(z[n]) for n in ctx.names}, lambda low: Iv.point(at_point(ctx.tree.root, z)).hi <= low
+
+
+def _pi_point(ctx, pairs):
+    """As :func:`_rational_point` for coordinates r + s pi, with J(z) exact in Q[pi]."""
     if not (isinstance(pairs, list) and len(pairs) == len(ctx.names)):
         raise Rejected("z_pi must have one pair [r, s] per variable")
-    return dict(zip(ctx.names, (pi_values.coordinate(pair) for pair in pairs)))
+    z = dict(zip(ctx.names, (pi_values.coordinate(pair) for pair in pairs)))
 
+    def at_most(low) -> bool:
+        try:
+            value = pi_values.value_at(ctx.tree.root, z)
+        except NotCertain as doubt:
+            raise Rejected(f"J(z) is not exact in Q[pi]: {doubt}") from None
+        if isinstance(low, fmpq):
+            return pi_values.sign(value - fmpq_poly([low])) <= 0
+        return bool(pi_values.ball(value, 256) <= low)
 
-def _pi_at_most(ctx, z: dict, low) -> bool:
-    """J(z) <= low, with J(z) exact in Q[pi]; ``low`` exact (fmpq) or a ball."""
-    try:
-        value = pi_values.value_at(ctx.tree.root, z)
-    except NotCertain as doubt:
-        raise Rejected(f"J(z) is not exact in Q[pi]: {doubt}") from None
-    if isinstance(low, fmpq):
-        return pi_values.sign(value - fmpq_poly([low])) <= 0
-    return bool(pi_values.ball(value, 256) <= low)
+    return {n: Iv.point(pi_values.ball(z[n], 256)) for n in ctx.names}, at_most
 
 
 def _quadratic_part(ctx, quadratic):

@@ -134,15 +134,12 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
 
 
 def _rules_method(session, verdict: str) -> str:
-    """The method a decided verdict shows: the kernel rules its conclusions rest on, not the search's words."""
+    """The method a decided verdict shows: the kernel rules its conclusions rest on, not the search's words
+    (one rule with its title; several by name)."""
     parts = {c.part for c in session.conclusions if c.verdict == verdict}
-    rules = [proof["rule"] for proof in session.proofs if any(p in parts and v == verdict for p, v in proof["proves"])]
-    from bcast.kernel import RULES
-
-    rules = list(dict.fromkeys(rules))
-    if len(rules) == 1 and RULES[rules[0]].title:
-        return f"kernel: {rules[0]} ({RULES[rules[0]].title})"
-    return "kernel: " + ", ".join(rules)
+    rules = list(dict.fromkeys(proof["rule"] for proof in session.proofs
+                               if any(p in parts and v == verdict for p, v in proof["proves"])))
+    return "kernel: " + (_titled(rules[0]) if len(rules) == 1 else ", ".join(rules))
 
 
 def _witness(session, conclusions) -> dict | None:
@@ -155,13 +152,18 @@ def _witness(session, conclusions) -> dict | None:
 
 def _rule_of(session, conclusion) -> str:
     """The rule that concluded ``conclusion``, with its title: ``c3.quadratic (quadratic J, ...)``."""
-    from bcast.kernel import RULES
-
     for proof in session.proofs:
         if [conclusion.part, conclusion.verdict] in proof["proves"]:
-            title = RULES[proof["rule"]].title
-            return f"{proof['rule']} ({title})" if title else proof["rule"]
+            return _titled(proof["rule"])
     return "?"  # pragma: no cover - every conclusion comes from a proof
+
+
+def _titled(rule: str) -> str:
+    """``rule (its title)``, or the bare name for a rule without one."""
+    from bcast.kernel import RULES
+
+    title = RULES[rule].title
+    return f"{rule} ({title})" if title else rule
 
 
 def _statement(session, conclusion) -> str:
