@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["bench", "warmup", "BENCH_PEAK_BYTES"]
+__all__ = ["bench", "warmup", "BENCH_PEAK_BYTES", "BENCH_REPEATS"]
 
 #: Peak memory of ``bench(quick=True)`` and of the full bench, rounded up from the measured peak
 #: resident sizes (165 MiB and 717 MiB on the 2-core reference machine): checked upfront.
 BENCH_PEAK_BYTES = {True: 256 * 2**20, False: 1024 * 2**20}
+#: Repeats per timing of :func:`bench` (each figure is their median), for Python and the CLI alike.
+BENCH_REPEATS = 3
 
 
 def _refuse(function, unknown: dict) -> None:
@@ -17,7 +19,7 @@ def _refuse(function, unknown: dict) -> None:
     _refuse_unknown(function, unknown)
 
 
-def bench(*, quick: bool = False, repeats: int = 3, progress: bool = False, lines: bool = True,
+def bench(*, quick: bool = False, repeats: int | None = None, progress: bool = False, lines: bool = True,
           **unknown) -> dict:
     """Measure bcast's speed and memory as ratios and medians within one run (``bcast bench``).
 
@@ -29,8 +31,8 @@ def bench(*, quick: bool = False, repeats: int = 3, progress: bool = False, line
     ----------
     quick : bool, default False
         Small sizes (seconds, not minutes); the full-size targets are then not judged.
-    repeats : int, default 3
-        Repeats per timing; each figure is their median.
+    repeats : int, optional
+        Repeats per timing; each figure is their median (default :data:`BENCH_REPEATS`, 3).
     progress : bool, default False
         A bar over the steps (drawn only on a terminal), with a line per step above it.
     lines : bool, default True
@@ -48,7 +50,7 @@ def bench(*, quick: bool = False, repeats: int = 3, progress: bool = False, line
     from bcast.sim.progress import StepProgress
 
     _refuse(bench, unknown)
-    repeats = positive_size("repeats", repeats, 3)
+    repeats = positive_size("repeats", repeats, BENCH_REPEATS)
     require_memory(BENCH_PEAK_BYTES[bool(quick)], "bcast bench" + (" --quick" if quick else ""),
                    "free some memory" + ("" if quick else ", or run bench --quick"))
     if not progress:

@@ -20,7 +20,10 @@ def register(subparsers) -> None:
     )
     b.add_argument("--quick", action="store_true",
                    help="small sizes (seconds, not minutes); the full-size targets are then not judged")
-    b.add_argument("--repeats", type=positive_int, default=3, help="repeats per timing (median)")
+    from bcast.api.tools import BENCH_REPEATS
+
+    b.add_argument("--repeats", type=positive_int, default=None,
+                   help=f"repeats per timing (median; default {BENCH_REPEATS})")
     b.add_argument("--json", action="store_true", help="print the results as JSON")
     b.set_defaults(func=run)
 
