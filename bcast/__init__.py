@@ -13,7 +13,8 @@ The Python API (the same as the ``bcast`` command, with the same defaults):
 - :func:`check_schedule` -- C4 alone for a pair of schedules a(k), c(k) -> a Verdict;
 - :func:`simulate` -- the broadcast control system -> :class:`SimulationResult` (``.plot()``);
 - :func:`proofs` -- each claim of the proof of Theorem 1 -> :class:`ProofReport`;
-- :func:`sweep`, :func:`design` -- gains at scale, and gains with a C4 proof;
+- :func:`sweep`, :func:`design` -- gains at scale, and gains with a C4 proof
+  (-> :class:`SweepResult`, :class:`DesignResult`);
 - :func:`repro` -- the paper's tables and figures, beside the printed numbers;
 - :func:`verify` -- re-check every certificate of a ``check`` report with the trusted kernel alone;
 - :func:`warmup` -- compile the numba kernels ahead (``bcast warmup``; CI images, containers);
@@ -53,6 +54,8 @@ _LAZY = {
     "ProofReport": ("bcast.api", "ProofReport"),
     "ConditionsNotMet": ("bcast.api", "ConditionsNotMet"),
     "SimulationResult": ("bcast.sim.result", "SimulationResult"),
+    "SweepResult": ("bcast.sim.sweep", "SweepResult"),
+    "DesignResult": ("bcast.sim.design", "DesignResult"),
     "Verdict": ("bcast.theory.verdicts", "Verdict"),
     "InputError": ("bcast.errors", "InputError"),
     "NEVER": ("bcast.jsonio", "NEVER"),

@@ -1,18 +1,27 @@
-"""Keep the README's example outputs real: run every ```console block and compare, or update.
+"""Keep every example in the README and the docs pages real: run each page top to bottom and compare, or update.
 
-    python scripts/readme_examples.py check     # exit 1 and show the first difference if any block is stale
-    python scripts/readme_examples.py update    # rewrite each block's output from a real run
+    python scripts/readme_examples.py check [PAGE ...]    # exit 1 and show the first difference if any is stale
+    python scripts/readme_examples.py update [PAGE ...]   # rewrite each console block's output from a real run
 
-A ``console`` block is a sequence of ``$ command`` lines, each followed by the
-output it prints (stdout, then stderr, as a terminal shows them).  The commands
-run in order, in one fresh temporary directory, with ``MPLBACKEND=Agg`` and
-``COLUMNS=100``, stdout and stderr interleaved as on a terminal; lines are compared with
-trailing white space removed.  Blocks
-whose output depends on the machine (timings) are written as ``text`` blocks
-and are not run.  ``tests/test_readme.py`` runs ``check``.
+The pages are README.md and every docs/**/*.md (not the build's output, nor the generated gallery),
+or the PAGEs given.  Each page runs top to bottom in one fresh temporary directory, its blocks in
+the order they appear:
+
+- a ``console`` block is a sequence of ``$ command`` lines, each followed by the output it prints
+  (stdout, then stderr, as a terminal shows them); the commands run in bash with ``MPLBACKEND=Agg``
+  and ``COLUMNS=100``, stdout and stderr interleaved as on a terminal; lines are compared with
+  trailing white space removed;
+- a ``pycon`` block is a doctest (ELLIPSIS, NORMALIZE_WHITESPACE), the page's blocks sharing one
+  namespace, in the same directory;
+- a ``python`` block whose first line is ``# NAME.py`` is a file the page asks you to create: it is
+  written there, for the commands after it.
+
+Blocks whose output depends on the machine (timings) are written as ``text`` blocks and are not run.
+``tests/test_readme.py`` runs ``check``.
 """
 from __future__ import annotations
 
+import doctest
 import os
 import re
 import subprocess
@@ -22,7 +31,19 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-BLOCK = re.compile(r"```console\n(.*?)```", re.S)
+DOCS = ROOT / "docs"
+#: docs/ folders that hold no hand-written pages: the build's output, sphinx-gallery's generated pages.
+NOT_PAGES = ("_build", "gallery")
+BLOCK = re.compile(r"```(console|pycon|python)\n(.*?)```", re.S)
+FILE_LINE = re.compile(r"# ([\w.-]+\.py)\n")
+ENVIRONMENT = {"MPLBACKEND": "Agg", "COLUMNS": "100", "PYTHONHASHSEED": "0"}
+
+
+def pages() -> list[Path]:
+    """README.md and the docs' hand-written Markdown pages, in a fixed order."""
+    found = [path for path in sorted(DOCS.rglob("*.md"))
+             if not set(path.relative_to(DOCS).parts[:-1]) & set(NOT_PAGES)]
+    return [README, *found]
 
 
 def commands(block: str) -> list[tuple[list[str], str, list[str]]]:
@@ -53,7 +74,7 @@ def commands(block: str) -> list[tuple[list[str], str, list[str]]]:
 
 
 def run(command: str, cwd: str) -> list[str]:
-    env = {**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "100", "PYTHONHASHSEED": "0"}
+    env = {**os.environ, **ENVIRONMENT}
     env.pop("HYPOTHESIS_PROFILE", None)
     # stdout and stderr through one pipe, in the order a terminal shows them
     done = subprocess.run(["/bin/bash", "-c", "{ " + command + "\n} 2>&1"], cwd=cwd, stdout=subprocess.PIPE,
@@ -65,39 +86,84 @@ def _shown(lines):
     return [line.rstrip() for line in lines]
 
 
-def process(update: bool) -> int:
-    text = README.read_text()
-    stale = 0
-    with tempfile.TemporaryDirectory() as cwd:
-        def replace(match):
-            nonlocal stale
-            new_block = []
-            for written, command, shown in commands(match.group(1)):
-                got = run(command, cwd)
-                if _shown(shown) != got and not update:
-                    stale += 1
-                    print(f"stale: $ {command}")
-                    for a, b in zip(_shown(shown) + [""] * len(got), got + [""] * len(shown)):
-                        if a != b:
-                            print(f"  README: {a!r}\n  real:   {b!r}")
-                            break
-                new_block += written
-                new_block += got
-            return "```console\n" + "\n".join(new_block) + "\n```"
+class Page:
+    """One page run top to bottom: its console blocks compared (or updated), its pycon blocks doctested."""
 
-        new = BLOCK.sub(replace, text)
-    if update and new != text:
-        README.write_text(new)
-        print("README.md updated")
-    return 1 if stale else 0
+    def __init__(self, path: Path, update: bool):
+        self.path, self.update = path, update
+        self.stale = self.failed = self.commands = self.examples = 0
+        self.globs = {"__name__": "__page__"}
+        self.runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+        self.name = str(path.relative_to(ROOT))
+
+    def console(self, block: str, cwd: str) -> str:
+        new_block = []
+        for written, command, shown in commands(block):
+            self.commands += 1
+            got = run(command, cwd)
+            if _shown(shown) != got and not self.update:
+                self.stale += 1
+                print(f"stale: {self.name}: $ {command}")
+                for a, b in zip(_shown(shown) + [""] * len(got), got + [""] * len(shown)):
+                    if a != b:
+                        print(f"  shown: {a!r}\n  real:  {b!r}")
+                        break
+            new_block += written
+            new_block += got
+        return "\n".join(new_block) + "\n"
+
+    def pycon(self, block: str, offset: int) -> None:
+        test = doctest.DocTestParser().get_doctest(block, self.globs, self.name, str(self.path), offset)
+        self.examples += len(test.examples)
+        result = self.runner.run(test, clear_globs=False)
+        self.failed += result.failed
+
+    def process(self) -> str:
+        text = self.path.read_text()
+        here = os.getcwd()
+        with tempfile.TemporaryDirectory() as cwd:
+            os.chdir(cwd)
+            try:
+                def replace(match):
+                    kind, body = match.group(1), match.group(2)
+                    if kind == "console":
+                        return "```console\n" + self.console(body, cwd) + "```"
+                    if kind == "pycon":
+                        self.pycon(body, text.count("\n", 0, match.start()) + 1)
+                    elif FILE_LINE.match(body):
+                        Path(cwd, FILE_LINE.match(body).group(1)).write_text(body)
+                    return match.group(0)
+
+                return BLOCK.sub(replace, text)
+            finally:
+                os.chdir(here)
+
+
+def process(update: bool, paths=None) -> int:
+    os.environ.update({key: value for key, value in ENVIRONMENT.items() if key != "PYTHONHASHSEED"})
+    bad = total_commands = total_examples = 0
+    for path in paths or pages():
+        page = Page(Path(path).resolve(), update)
+        new = page.process()
+        if update and new != page.path.read_text():
+            page.path.write_text(new)
+            print(f"{page.name} updated")
+        bad += page.stale + page.failed
+        total_commands += page.commands
+        total_examples += page.examples
+    print(f"{total_commands} commands and {total_examples} Python examples run; {bad} stale or failing")
+    return 1 if bad else 0
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv not in (["check"], ["update"]):
+    if not argv or argv[0] not in ("check", "update"):
         print(__doc__)
         return 2
-    return process(argv == ["update"])
+    if os.environ.get("PYTHONHASHSEED") != "0":  # the doctests run in this process: fix its hash seed too
+        env = {**os.environ, "PYTHONHASHSEED": "0"}
+        return subprocess.run([sys.executable, __file__, *argv], env=env).returncode
+    return process(argv[0] == "update", argv[1:])
 
 
 if __name__ == "__main__":

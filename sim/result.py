@@ -29,7 +29,7 @@ class SimulationResult:
       threshold was given.
     - ``diverged`` (R,) bool; ``divergence_step`` (R,) int, ``NEVER`` (-1) if
       not diverged.  A run diverges at the first k where x(k) or J(x(k)) is not
-      finite or max_ij |x_ij(k)| > ``bound``.
+      finite or ``max_ij |x_ij(k)| > bound``.
     - ``success`` (R,) bool or None: each target has exactly one robot within
       ``radius`` at the final step (False for a diverged run); None for tasks
       without targets.

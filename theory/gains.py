@@ -149,7 +149,7 @@ class PairedPowerLaw:
     Any finite scale and exponent are accepted (so C4 can say *why* a choice
     fails), but the base ``k//2 + 1 + shift`` must be positive for every k,
     i.e. ``shift > -1``; otherwise the schedule is undefined and InputError is
-    raised.  User input goes through :func:`parse_gains`, which is stricter.
+    raised.  User input goes through :func:`bcast.theory.gains.parse_gains`, which is stricter.
     """
 
     kind = "paired-power-law"

@@ -32,7 +32,7 @@ def bench(*, quick: bool = False, repeats: int | None = None, progress: bool = F
     quick : bool, default False
         Small sizes (seconds, not minutes); the full-size targets are then not judged.
     repeats : int, optional
-        Repeats per timing; each figure is their median (default :data:`BENCH_REPEATS`, 3).
+        Repeats per timing; each figure is their median (default ``bcast.api.tools.BENCH_REPEATS``, 3).
     progress : bool, default False
         A bar over the steps (drawn only on a terminal), with a line per step above it.
     lines : bool, default True

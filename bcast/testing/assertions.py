@@ -215,7 +215,7 @@ def assert_ahat_sum_tracks(task, gains=None, e=None, *, runs=4, iters=2000, seed
     """Assert what a finite horizon can show about the a-hat partial sums of eq. (13), and say what it cannot.
 
     Checks, on simulated trajectories of the modified controller: every ahat(2j) is positive and at most
-    a(2j) (eq. (13): ahat = min(a, e c / |Delta J|)), hence sum_j ahat(2j) <= sum_j a(2j) at every horizon.
+    a(2j) (eq. (13): ``ahat = min(a, e c / |Delta J|)``), hence sum_j ahat(2j) <= sum_j a(2j) at every horizon.
     What it cannot show: that sum ahat diverges (Theorem 1's C4'); a finite sum is finite.  If C4's
     sum a(k) converges, sum ahat converges too -- that is a proof, reported in the result.
 
