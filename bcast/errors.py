@@ -7,13 +7,21 @@ it into a single line ``bcast: error: <message>`` on stderr and exit code 2.
 
 
 class InputError(ValueError):
-    """Bad user input; the message must be one line and name the offending part."""
+    """Bad user input; the message must be one line and name the offending part.
+
+    The command line prints it as ``bcast: error: <message>`` and exits with code 2.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and with which input; white space is folded into one line.
+    """
 
     def __init__(self, message: str):
         super().__init__(" ".join(str(message).split()))
 
 
-#: Exit codes of the ``bcast`` command (README, ``bcast --help``).
+#: Exit codes of the ``bcast`` command (docs/guide/conventions.md, ``bcast --help``).
 EXIT_OK = 0
 EXIT_INTERNAL_ERROR = 1
 EXIT_BAD_INPUT = 2

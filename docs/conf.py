@@ -30,6 +30,10 @@ nitpicky = True
 nitpick_ignore_regex = [
     # numpydoc's type words in "Parameters" sections ("int, optional", "array of shape ...") are prose
     (r"py:class", r"(optional|default.*|array.*|callable|path|.*-like)"),
+    # bcast's internal layers and third-party classes have no pages here (no network for intersphinx):
+    # a reference to them is shown as code, and the public API's own references are all checked
+    (r"py:.*", r"bcast\.(sim|theory|kernel|proofs_checks|paper_repro)(\..*)?"),
+    (r"py:.*", r"(matplotlib|numpy|sympy)\..*"),
 ]
 
 myst_enable_extensions = ["colon_fence", "deflist"]

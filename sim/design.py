@@ -351,6 +351,31 @@ def _gain_axis(cands) -> Axis:
 
 
 class DesignResult(NamedTuple):
+    """The outcome of a gain design (``bcast.design``): the search, the recommendation and its comparison.
+
+    Parameters
+    ----------
+    task : bcast.theory.tasks.Task
+        The task designed for.
+    settings : dict
+        The search's settings (threshold, run budget, iters, seed, controller, grids).
+    calibration : Calibration
+        How a0, c0 and av were calibrated (Spall's section 7.5).
+    space : dict
+        The search space and the candidates C4 excluded (none can be: the space is C4's).
+    rungs : list
+        The rungs of successive halving, each with its candidates and runs.
+    best : Candidate
+        The recommended gains; its C4 verdict holds (``design.admissible`` is the one gate).
+    comparison : list
+        ``[(Candidate, figures)]``: the recommended, the task's own and Spall's 0.602/0.101 gains,
+        evaluated on the same fresh runs.
+    budget : dict
+        Runs spent in the search and the final evaluation.
+    execution : dict
+        Where and how the chunks ran.
+    """
+
     task: object
     settings: dict
     calibration: Calibration
@@ -362,13 +387,28 @@ class DesignResult(NamedTuple):
     execution: dict
 
     def plot(self):
-        """The search as a :class:`matplotlib.figure.Figure` (``bcast design --out``'s figure):
-        rung 0, the successive halving, and the final evaluation beside the task's and Spall's gains."""
+        """The search as a matplotlib Figure (``bcast design --out``'s figure).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Rung 0, the successive halving, and the final evaluation beside the task's and Spall's
+            gains; not attached to pyplot.
+        """
         from bcast.sim.sweep_figures import design_plot
 
         return design_plot(self)
 
     def to_dict(self) -> dict:
+        """The JSON-able design that ``bcast design --json`` prints.
+
+        Returns
+        -------
+        dict
+            ``task``, ``settings``, ``calibration``, ``search_space``, ``rungs``, ``best`` (the
+            gains, their text, C4's margin and verdict), ``comparison``, ``methods``, ``budget``,
+            ``execution``.
+        """
         def gains_json(cand):
             return {k: float(v) for k, v in zip(GAIN_KEYS, cand.gains)}
 

@@ -13,37 +13,49 @@ import numpy as np
 
 @dataclass
 class SimulationResult:
-    """Outcome of ``simulate`` for ``runs`` independent runs.
+    """Outcome of ``simulate`` for ``runs`` independent runs (``bcast.simulate``).
 
-    Axis order of every array: (runs, steps, robots, dims).  Fields (R = runs,
-    K = iters, S = recorded position steps, N robots, n dims):
+    Axis order of every array: (runs, steps, robots, dims); R = runs, K = iters, S = recorded
+    position steps, N robots, n dims. The fields, in the order they are stored:
 
-    - ``cost`` (R, K+1): J(x(k)) for k = 0..K, or None (``record_cost=False``).
-      After a run's divergence step the entries are NaN (the run is frozen).
-    - ``positions`` (R, S, N, n): x(k) at the steps ``position_steps`` (S,),
-      or None.  NaN after the divergence step.
-    - ``final_positions`` (R, N, n): x(K), or x(k_div) for a diverged run.
-    - ``final_cost`` (R,): J at the last step reached (K or k_div).
-    - ``convergence_time`` (R,) int: first k with J(x(k)) <= threshold,
-      ``bcast.NEVER`` (-1) if never, in Python and in JSON; None when no
-      threshold was given.
-    - ``diverged`` (R,) bool; ``divergence_step`` (R,) int, ``NEVER`` (-1) if
-      not diverged.  A run diverges at the first k where x(k) or J(x(k)) is not
-      finite or ``max_ij |x_ij(k)| > bound``.
-    - ``success`` (R,) bool or None: each target has exactly one robot within
-      ``radius`` at the final step (False for a diverged run); None for tasks
-      without targets.
-    - ``saturation_fraction`` (R,): fraction of the deterministic (odd) steps
-      executed where the limit was active (any element clipped); NaN if none.
-    - ``ahat`` (R, K//2): eq. (13)'s effective gain of pair j (steps 2j, 2j+1),
-      NaN after divergence; None if not recorded.
-    - ``config``: the full configuration (JSON-able).
+    Parameters
+    ----------
+    cost : ndarray (R, K+1) or None
+        J(x(k)) for k = 0..K (None with ``record_cost=False``); NaN after a run's divergence step
+        (the run is frozen).
+    positions : ndarray (R, S, N, n) or None
+        The states x(k) at the steps ``position_steps``; NaN after the divergence step.
+    position_steps : ndarray (S,) or None
+        The steps k at which ``positions`` were recorded.
+    final_positions : ndarray (R, N, n)
+        The last state: x(K), or x(k_div) for a diverged run.
+    final_cost : ndarray (R,)
+        J at the last step reached (K or k_div).
+    convergence_time : ndarray (R,) of int or None
+        The first k with J(x(k)) <= threshold, ``bcast.NEVER`` (-1) if never, in Python and in
+        JSON; None when no threshold was given.
+    diverged : ndarray (R,) of bool
+        Whether the run diverged: at the first k where x(k) or J(x(k)) is not finite or
+        ``max_ij |x_ij(k)| > bound``.
+    divergence_step : ndarray (R,) of int
+        That k, ``NEVER`` (-1) if the run did not diverge.
+    success : ndarray (R,) of bool or None
+        Each target has exactly one robot within ``radius`` at the final step (False for a
+        diverged run); None for tasks without targets.
+    saturation_fraction : ndarray (R,)
+        The fraction of the deterministic (odd) steps where the limit of eq. (7) was active (any
+        element clipped); NaN if none ran.
+    ahat : ndarray (R, K//2) or None
+        Eq. (13)'s effective gain of pair j (steps 2j, 2j+1), NaN after divergence; None if not
+        recorded.
+    config : dict
+        The full configuration (JSON-able), with the backend that ran and which values were defaults.
 
-    Methods: ``converged`` (R,) bool; ``stats()`` convergence-time min, max,
-    mean, sample std (ddof=1) and median over the converged runs, with the
-    counts; ``to_dict()`` / ``to_json()`` the JSON summary (no histories);
-    ``save(path)`` / ``SimulationResult.load(path)`` the npz that
-    ``bcast simulate --out`` writes as ``histories.npz`` (every field);
+    Notes
+    -----
+    ``converged`` (R,) bool; ``stats()`` the convergence-time statistics; ``to_dict()`` /
+    ``to_json()`` the JSON summary (no histories); ``save(path)`` / ``SimulationResult.load(path)``
+    the npz that ``bcast simulate --out`` writes as ``histories.npz`` (every field);
     ``plot(kind)`` a matplotlib Figure (``"cost"`` or ``"paths"``).
     """
 
@@ -66,10 +78,29 @@ class SimulationResult:
 
     @classmethod
     def from_runs(cls, cfg, config: dict, *, final_positions, divergence_step, convergence_time, **arrays):
-        """The result of a simulator's arrays for ``cfg`` (a SimulationConfig): ``diverged`` from
-        ``divergence_step``, ``success`` from the final positions (tasks with targets; False when
-        diverged), ``convergence_time`` kept only when ``cfg.threshold`` was given; ``arrays`` the
-        other fields (cost, positions, position_steps, final_cost, saturation_fraction, ahat)."""
+        """The result of a simulator's arrays (what the engines and the reference simulator return).
+
+        Parameters
+        ----------
+        cfg : bcast.sim.config.SimulationConfig
+            The configuration simulated (its task, threshold and radius).
+        config : dict
+            Its JSON-able description, stored as ``config``.
+        final_positions : ndarray (R, N, n)
+            The last state: x(K), or x(k_div) for a diverged run; ``success`` is computed from it (tasks with
+            targets; False when diverged).
+        divergence_step : ndarray (R,) of int
+            ``NEVER`` (-1) for runs that did not diverge; ``diverged`` is computed from it.
+        convergence_time : ndarray (R,) of int
+            Kept only when ``cfg.threshold`` was given.
+        **arrays
+            The other fields: cost, positions, position_steps, final_cost, saturation_fraction, ahat.
+
+        Returns
+        -------
+        SimulationResult
+            The result.
+        """
         from bcast.sim.metrics import assignment_success
 
         diverged = divergence_step >= 0
@@ -80,9 +111,14 @@ class SimulationResult:
                    config=config, **arrays)
 
     def save(self, path) -> None:
-        """Write every field to ``path`` (a file name or a binary file object) as a compressed npz.
+        """Write every field to ``path`` as a compressed npz.
 
         The fields that are None are left out; ``config`` is stored as JSON text in ``config_json``.
+
+        Parameters
+        ----------
+        path : str, path-like or binary file object
+            Where to write (``bcast simulate --out`` writes ``histories.npz``).
         """
         arrays = {name: getattr(self, name) for name in self.REQUIRED}
         arrays.update({name: getattr(self, name) for name in self.OPTIONAL if getattr(self, name) is not None})
@@ -91,7 +127,23 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path) -> "SimulationResult":
-        """The result :meth:`save` (or ``bcast simulate --out``'s ``histories.npz``) wrote."""
+        """The result :meth:`save` (or ``bcast simulate --out``'s ``histories.npz``) wrote.
+
+        Parameters
+        ----------
+        path : str, path-like or binary file object
+            The npz file.
+
+        Returns
+        -------
+        SimulationResult
+            Equal, field by field, to the one saved.
+
+        Raises
+        ------
+        InputError
+            When the file cannot be read or is not a bcast simulation result.
+        """
         from bcast.errors import InputError
 
         try:
@@ -115,11 +167,13 @@ class SimulationResult:
     def stats(self) -> dict:
         """Convergence-time statistics over the converged runs, and counts.
 
-        Keys: ``min, max, mean, median`` (None when no run converged or no
-        threshold) and ``std``, the *sample* standard deviation (``ddof=1``, the
-        same estimator as ``bcast repro``'s Table 3), None when fewer than 2 runs
-        converged; ``converged``, ``diverged``, ``runs``, and ``success`` (count
-        or None).
+        Returns
+        -------
+        dict
+            ``min, max, mean, median`` (None when no run converged or no threshold) and ``std``,
+            the *sample* standard deviation (``ddof=1``, the same estimator as ``bcast repro``'s
+            Table 3), None when fewer than 2 runs converged; ``converged``, ``diverged``,
+            ``runs``, and ``success`` (count or None).
         """
         out = {"runs": int(self.diverged.size), "diverged": int(self.diverged.sum())}
         times = None if self.convergence_time is None else self.convergence_time[self.convergence_time >= 0]
@@ -134,7 +188,14 @@ class SimulationResult:
         return out
 
     def to_dict(self) -> dict:
-        """JSON-able summary: configuration, per-run lists, stats (no histories)."""
+        """The JSON-able summary that ``bcast simulate --json`` prints (no histories).
+
+        Returns
+        -------
+        dict
+            The configuration, the per-run lists (``convergence_times``, ``divergence_step``,
+            ``diverged``, ``success``, ``final_cost``, ``saturation_fraction``) and ``stats``.
+        """
 
         def steps(values):
             return np.asarray(values, dtype=np.int64).tolist()  # NEVER (-1) stays -1, in Python and JSON
@@ -164,7 +225,18 @@ class SimulationResult:
         }
 
     def to_json(self, **kwargs) -> str:
-        """``to_dict()`` as a JSON string (NaN and inf never appear: they are null)."""
+        """:meth:`to_dict` as a JSON string (NaN and inf never appear: they are null).
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to ``json.dumps`` (``indent=2``, ...).
+
+        Returns
+        -------
+        str
+            Strict JSON.
+        """
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
 
     #: The figures :meth:`plot` draws (the two of ``bcast simulate --out``).

@@ -789,10 +789,26 @@ def failing_checks(verdict) -> list[str]:
 
 @dataclass
 class SweepResult:
-    """Per-run arrays (cells, runs) of :data:`FIELDS` and how they were computed (``execution``).
+    """A sweep's outcome (``bcast.sweep``): per-run arrays over (cells, runs) and how they were computed.
 
-    ``figure_options`` (x, y, metric) are the heatmap's, when ``bcast.sweep`` chose them for ``out``, and
-    ``written`` the files it wrote; :meth:`plot` draws the heatmap as a matplotlib Figure.
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep: task, axes, cells (in order), runs, iters, seed, threshold.
+    arrays : dict
+        ``{field: ndarray (cells, runs)}`` for each of ``bcast.sim.sweep.FIELDS`` (convergence_time,
+        divergence_step, final_cost, ...; ``NEVER`` = -1 for never).
+    execution : dict
+        Where and how the chunks ran (executor, workers, chunks computed and from the store, seconds).
+    figure_options : dict, optional
+        The heatmap's x, y and metric, when ``bcast.sweep`` chose them for ``out``.
+    written : tuple of str, default ()
+        The files ``bcast.sweep(out=...)`` wrote, in publishing order.
+
+    Notes
+    -----
+    :meth:`rows` is the table (one dict per cell), :meth:`to_dict` ``bcast sweep --json``,
+    :meth:`csv_text` ``sweep.csv``, and :meth:`plot` the heatmap as a matplotlib Figure.
     """
 
     spec: SweepSpec
@@ -805,9 +821,20 @@ class SweepResult:
     def plot(self, *, x=None, y=None, metric=None):
         """The heatmap of one metric over two swept axes as a :class:`matplotlib.figure.Figure`.
 
-        ``x``, ``y``: swept axes (default: the two with most values); ``metric``: a key of
-        :data:`bcast.sim.sweep_figures.METRICS` (default median_time with a threshold, else
-        diverged_fraction).  Cells where C4 fails are hatched.
+        Cells where C4 fails are hatched.
+
+        Parameters
+        ----------
+        x, y : str, optional
+            Swept axes (default: the two with most values).
+        metric : str, optional
+            A key of ``bcast.sim.sweep_figures.METRICS`` (default median_time with a threshold, else
+            diverged_fraction).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Not attached to pyplot; ``fig.savefig(path)`` writes it.
         """
         from bcast.sim.sweep_figures import check_heatmap, choose_axes, heatmap_figure
 
@@ -829,7 +856,20 @@ class SweepResult:
         return heatmap_figure(self, x=x, y=y, metric=metric)
 
     def cell_summary(self, c: int) -> dict:
-        """One cell's figures (see :data:`bcast.sim.stats.METHODS` for the intervals)."""
+        """One cell's figures: counts, fractions and convergence-time statistics with 95% intervals.
+
+        Parameters
+        ----------
+        c : int
+            The cell's index, in cell order.
+
+        Returns
+        -------
+        dict
+            ``runs``, ``diverged``, ``converged``, their fractions with Clopper-Pearson intervals,
+            the median and mean times with their intervals (``bcast.sim.stats.METHODS``), the median
+            final J.
+        """
         spec = self.spec
         times = self.arrays["convergence_time"][c]
         diverged = self.arrays["divergence_step"][c] >= 0
@@ -860,11 +900,23 @@ class SweepResult:
         return out
 
     def paired(self, first: int, second: int) -> dict:
-        """Cells ``first`` and ``second`` compared run by run (:func:`bcast.sim.paired.paired_comparison`).
+        """Compare cells ``first`` and ``second`` run by run (``bcast.sim.paired.paired_comparison``).
 
         Only on common streams (``streams="common"``): there run r of every cell draws the same
         beta(k), so the runs pair up; with per-cell streams they are independent samples and an
-        InputError says so."""
+        InputError says so.
+
+        Parameters
+        ----------
+        first, second : int
+            The cells' indices.
+
+        Returns
+        -------
+        dict
+            Who converged earlier (with Clopper-Pearson shares and the exact sign test), the paired
+            differences' t interval and Fieller's interval of the ratio of paired means.
+        """
         if self.spec.streams != "common":
             raise InputError("cells of a sweep with per-cell streams draw different random numbers, so their runs "
                              "are not paired; sweep with streams='common' to compare cells run by run")
@@ -874,13 +926,27 @@ class SweepResult:
         return paired_comparison(times[first], times[second], labels=(f"cell {first}", f"cell {second}"))
 
     def paired_with_first(self) -> list[dict] | None:
-        """On common streams with a threshold: every other cell against cell 0, run by run; else None."""
+        """Every other cell against cell 0, run by run, on common streams with a threshold.
+
+        Returns
+        -------
+        list of dict or None
+            ``{"first": 0, "second": c, ...}`` of :meth:`paired` per cell c >= 1; None on per-cell
+            streams, without a threshold, or with one cell.
+        """
         if self.spec.streams != "common" or self.spec.threshold is None or len(self.spec.cells) < 2:
             return None
         return [{"first": 0, "second": c, **self.paired(0, c)} for c in range(1, len(self.spec.cells))]
 
     def rows(self) -> list[dict]:
-        """The table: one dict per cell, in cell order (columns in :meth:`columns`)."""
+        """The table: one dict per cell, in cell order (columns in ``columns()``).
+
+        Returns
+        -------
+        list of dict
+            Per cell: its coordinates (the gains as exact fractions), C4's verdict and margin, and
+            :meth:`cell_summary`'s figures.
+        """
         spec = self.spec
         option_names = _option_names(spec)
         file_axis = next((a for a in spec.axes if a.name == "gains"), None)
@@ -902,7 +968,13 @@ class SweepResult:
         return out
 
     def to_dict(self) -> dict:
-        """JSON-able: the inputs, the interval methods, one entry per cell, and the execution."""
+        """The JSON-able sweep that ``bcast sweep --json`` prints.
+
+        Returns
+        -------
+        dict
+            The inputs, the interval methods, one entry per cell, and the execution.
+        """
         cells = []
         for row in self.rows():
             entry = {k: (float(v) if isinstance(v, Fraction) else v) for k, v in row.items()}
@@ -921,7 +993,13 @@ class SweepResult:
         return to_jsonable(out)
 
     def csv_text(self) -> str:
-        """The table as CSV: exact decimals for gains and margins, shortest repr for floats, empty for none."""
+        """The table as CSV, as ``sweep.csv`` holds it.
+
+        Returns
+        -------
+        str
+            Exact decimals for gains and margins, shortest repr for floats, empty for none.
+        """
         import csv
         import io
 

@@ -150,6 +150,15 @@ class PairedPowerLaw:
     fails), but the base ``k//2 + 1 + shift`` must be positive for every k,
     i.e. ``shift > -1``; otherwise the schedule is undefined and InputError is
     raised.  User input goes through :func:`bcast.theory.gains.parse_gains`, which is stricter.
+
+    Parameters
+    ----------
+    scale : number
+        The numerator (a0 or c0); read exactly (``0.95`` is 19/20).
+    shift : number
+        Added to ``k//2 + 1`` (av; 0 for c(k)); must be > -1.
+    exponent : number
+        The power (ap or cp).
     """
 
     kind = "paired-power-law"
@@ -180,6 +189,7 @@ class PairedPowerLaw:
 
     @property
     def expr(self) -> sympy.Expr:
+        """The schedule as an exact sympy expression in k (the searchers' form)."""
         import sympy
 
         scale, shift, exponent = (_rational(self.exact[key]) for key in ("scale", "shift", "exponent"))
@@ -209,7 +219,13 @@ def spall_gains(a, A, c, alpha=0.602, gamma=0.101) -> "Gains":
 
 
 class Constant:
-    """``value`` at every k (C4 needs a -> 0, so a constant never satisfies it)."""
+    """``value`` at every k (C4 needs a -> 0, so a constant never satisfies it).
+
+    Parameters
+    ----------
+    value : number
+        The constant; read exactly.
+    """
 
     kind = "constant"
 
@@ -228,6 +244,7 @@ class Constant:
 
     @property
     def expr(self) -> sympy.Expr:
+        """The constant as an exact sympy number."""
         return _rational(self.exact["value"])
 
     def __repr__(self):
@@ -249,6 +266,11 @@ class ExpressionSchedule:
     parsed expression with decimals read as exact rationals; the numeric
     callable is compiled by ``bcast.theory.codegen`` (the one place sympy becomes
     numpy).  Evaluation never warns; overflow gives inf/nan as data.
+
+    Parameters
+    ----------
+    text : str
+        The schedule in k, e.g. ``"2.1/(k//2 + 151)**1.55"`` (``//`` is floor division).
     """
 
     kind = "expression"
@@ -276,7 +298,14 @@ class ExpressionSchedule:
 
 
 class Gains(NamedTuple):
-    """The pair of schedules of eq. (4)/(8): step gain a(k) and perturbation gain c(k)."""
+    """The pair of schedules of eq. (4)/(8): step gain a(k) and perturbation gain c(k).
+
+    Parameters
+    ----------
+    a, c : schedule
+        The schedules, bcast's own (:class:`PairedPowerLaw`, :class:`Constant`, :class:`ExpressionSchedule`);
+        a plain callable is refused where C4 is checked, since C4 needs a schedule's exact form.
+    """
 
     a: object
     c: object
@@ -351,7 +380,22 @@ def default_note(gains: "Gains", defaults: dict, source: str) -> str | None:
 
 
 def paper_gains(a0, av, ap, c0, cp) -> Gains:
-    """Table 1's form: a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp (reading: k//2)."""
+    """Table 1's form: a(k) = a0/(k//2+1+av)^ap, c(k) = c0/(k//2+1)^cp (reading: k//2).
+
+    The reading of k/2 as integer division is docs/readings.md: integer-k-over-2.
+
+    Parameters
+    ----------
+    a0, av, ap : number
+        The scale, shift and exponent of a(k).
+    c0, cp : number
+        The scale and exponent of c(k).
+
+    Returns
+    -------
+    Gains
+        Two :class:`PairedPowerLaw` schedules.
+    """
     return Gains(PairedPowerLaw(a0, av, ap), PairedPowerLaw(c0, 0, cp))
 
 

@@ -39,7 +39,34 @@ __all__ = ["VERDICTS", "Verdict", "combine"]
 
 @dataclass(frozen=True)
 class Verdict:
-    """A verdict with its method and evidence; see the module docstring for the fields."""
+    """A verdict with its method and evidence: holds, fails or unknown.
+
+    Frozen; conditions (C1-C5) and the proof's claims both return it.
+
+    Parameters
+    ----------
+    name : str
+        ``"C1"``, ``"hessian_bounded"``, ``"eq18"``, ...
+    verdict : {"holds", "fails", "unknown"}
+        The answer.
+    method : str
+        How it was decided (``"kernel: c4.bertrand"``, ...).
+    detail : str
+        The evidence, in words; for "unknown", what was seen and why nothing was decided.
+    checks : tuple of Verdict, default ()
+        Sub-verdicts (a condition's sub-conditions).
+    witness : dict, optional
+        The counterexample of a "fails" (JSON-friendly).
+    corrected : Verdict, optional
+        Where a printed claim fails, the corrected statement's own verdict.
+    statement : str, optional
+        The statement checked (a condition's: the paper's words and bcast's reading).
+    data : dict, optional
+        Further numbers worth reporting (omega_0, exact values, partial sums, ...).
+    certificate : dict, optional
+        For a condition, the kernel's bundle on which every holds and fails in this verdict and
+        its sub-checks rests (``bcast verify`` re-checks it); None when nothing is decided.
+    """
 
     name: str
     verdict: str
@@ -62,22 +89,53 @@ class Verdict:
 
     @property
     def holds(self) -> bool:
+        """Whether the verdict is "holds"."""
         return self.verdict == "holds"
 
     @property
     def fails(self) -> bool:
+        """Whether the verdict is "fails"."""
         return self.verdict == "fails"
 
     def with_changes(self, **changes) -> "Verdict":
-        """A copy with some fields replaced (Verdicts are immutable)."""
+        """A copy with some fields replaced (Verdicts are immutable).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values.
+
+        Returns
+        -------
+        Verdict
+            The copy.
+        """
         return replace(self, **changes)
 
     def sub(self, name: str) -> "Verdict | None":
-        """The sub-verdict called ``name``, or None."""
+        """The sub-verdict called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A sub-check's name, e.g. ``"sum_a_diverges"``.
+
+        Returns
+        -------
+        Verdict or None
+            The sub-verdict, or None when there is none of that name.
+        """
         return next((c for c in self.checks if c.name == name), None)
 
     def to_dict(self) -> dict:
-        """Every field as plain JSON types (see the module docstring)."""
+        """Every field as plain JSON types.
+
+        Returns
+        -------
+        dict
+            ``{name, verdict, method, detail, statement, checks, witness, corrected, data,
+            certificate}``, ``checks`` a list and ``corrected`` a dict or None.
+        """
         return to_jsonable({
             "name": self.name,
             "verdict": self.verdict,
@@ -92,7 +150,18 @@ class Verdict:
         })
 
     def to_json(self, **kwargs) -> str:
-        """:meth:`to_dict` as a JSON string."""
+        """:meth:`to_dict` as a JSON string.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to ``json.dumps`` (``indent=2``, ...).
+
+        Returns
+        -------
+        str
+            Strict JSON (NaN and infinities as null).
+        """
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
 
 

@@ -229,12 +229,12 @@ def check_schedule(a, c=None):
     Parameters
     ----------
     a : schedule, str or number; or Gains, gains text or dict when ``c`` is None
-        a(k): a bcast schedule (``bcast.PairedPowerLaw``, ``bcast.Constant``,
+        The schedule a(k): a bcast schedule (``bcast.PairedPowerLaw``, ``bcast.Constant``,
         ``bcast.ExpressionSchedule``), an expression in k (``"2.1/(k//2+151)**1.55"``) or a constant.
         With ``c`` None, the pair as ``bcast.Gains(a, c)``, ``"a0=..,av=..,ap=..,c0=..,cp=.."`` (all five
         keys) or a dict of the five keys.
     c : schedule, str or number, optional
-        c(k), as ``a``.
+        The schedule c(k), as ``a``.
 
     Returns
     -------
@@ -518,6 +518,8 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
     ----------
     task : str, sympy expression or Task
         A task name or an expression (see :func:`task`); ``N, n, x0, targets`` as for :func:`task`.
+    N, n, x0, targets : optional
+        The task's sizes, start and targets, as for :func:`task`.
     grid : str or list of Axis, optional
         ``"ap=0.6:1.0:5,cp=0.1:0.4:4"``: axes KEY=START:STOP:COUNT or KEY=V1|V2 over a0, av, ap, c0, cp,
         e, limit, c_bar, controller, perturbation (``bcast sweep --grid``).
@@ -598,6 +600,8 @@ def design(task, *, N=None, n=None, x0=None, targets=None, threshold=None, run_b
     ----------
     task : str, sympy expression or Task
         A task name or an expression (see :func:`task`); ``N, n, x0, targets`` as for :func:`task`.
+    N, n, x0, targets : optional
+        The task's sizes, start and targets, as for :func:`task`.
     threshold : float
         Convergence level (>= 0): the search ranks gain sets by the first k with J(x(k)) <= threshold.
     run_budget, iters, seed : int, optional
@@ -606,12 +610,14 @@ def design(task, *, N=None, n=None, x0=None, targets=None, threshold=None, run_b
         Defaults: modified, Bernoulli, identity.
     first_step, ap, cp, a_scales, c_scales, min_margin : optional
         The search space (see ``bcast design --help``; defaults :mod:`bcast.sim.design`'s).
-    chunk_runs, workers, scheduler, cache, progress : optional
+    chunk_runs, workers, scheduler, cache : optional
         As for :func:`sweep`.
     out : str or path, optional
         Write ``design.json`` and ``design.<format>`` there, published together.
     format : {"png", "svg", "pdf"}, default "png"
         The figure's format.
+    progress : bool, default False
+        As for :func:`sweep`.
     **keywords
         The controller's and feedback's keywords (``e=0.5``).
 

@@ -20,7 +20,19 @@ __all__ = ["ConditionReport", "ConditionsNotMet", "ProofReport", "VerdictReport"
 class ConditionsNotMet(AssertionError):
     """A required verdict does not hold; the message names each one with its witness.
 
-    Attributes ``failed`` and ``unknown`` list the offending :class:`~bcast.theory.verdicts.Verdict` s.
+    An ``AssertionError``, so that a failed ``require`` fails a test.
+
+    Parameters
+    ----------
+    message : str
+        One line per unmet verdict (``VerdictReport.gate_lines``), after a count.
+    failed, unknown : sequence of Verdict
+        The required verdicts that fail, and those that are unknown (when not allowed).
+
+    Attributes
+    ----------
+    failed, unknown : list of Verdict
+        As given.
     """
 
     def __init__(self, message: str, failed=(), unknown=()):
@@ -77,6 +89,13 @@ class VerdictReport:
 
     @classmethod
     def registered(cls) -> tuple:  # pragma: no cover - every report kind overrides it
+        """The registered names, in their registry's order.
+
+        Returns
+        -------
+        tuple of str
+            Every name this kind of report holds.
+        """
         return ()
 
     def __getitem__(self, name):
@@ -92,6 +111,13 @@ class VerdictReport:
         return len(self.verdicts)
 
     def items(self):
+        """The (name, Verdict) pairs, in the registry's order.
+
+        Returns
+        -------
+        ItemsView
+            As ``dict.items()``.
+        """
         return self.verdicts.items()
 
     def _required(self, names) -> list:
@@ -109,7 +135,22 @@ class VerdictReport:
         return expanded
 
     def offending(self, names=(), *, allow_unknown: bool = False) -> tuple[list, list]:
-        """(failed, unknown) Verdicts among ``names`` (all when empty); unknown is empty when allowed."""
+        """The (failed, unknown) Verdicts among ``names``; unknown is empty when allowed.
+
+        Parameters
+        ----------
+        names : sequence of str, optional
+            The verdicts required (names or groups of :meth:`groups`); all of them when empty.
+        allow_unknown : bool, default False
+            Accept "unknown" as well as "holds".
+
+        Returns
+        -------
+        failed : list of Verdict
+            The required verdicts that fail.
+        unknown : list of Verdict
+            Those that are unknown (empty with ``allow_unknown``).
+        """
         names = self._required(names)
         failed = [self.verdicts[name] for name in names if self.verdicts[name].verdict == "fails"]
         unknown = [] if allow_unknown else [self.verdicts[name] for name in names
@@ -117,14 +158,40 @@ class VerdictReport:
         return failed, unknown
 
     def gate_lines(self, names=(), *, allow_unknown: bool = False) -> list[str]:
-        """One line per required verdict that is not met, naming it and its witness."""
+        """One line per required verdict that is not met, naming it and its witness.
+
+        Parameters
+        ----------
+        names : sequence of str, optional
+            The verdicts required (names or groups of :meth:`groups`); all of them when empty.
+        allow_unknown : bool, default False
+            Accept "unknown" as well as "holds".
+
+        Returns
+        -------
+        list of str
+            What ``bcast check --require`` prints first: ``"C4 fails: ...; witness: ..."``.
+        """
         failed, unknown = self.offending(names, allow_unknown=allow_unknown)
         lines = [f"{v.name} fails: {_short(_reason(v))}{_witness_text(v)}" for v in failed]
         lines += [f"{v.name} unknown: {_short(v.detail)}" for v in unknown]
         return lines
 
     def exit_code(self, names=(), *, allow_unknown: bool = False) -> int:
-        """0 when every required verdict holds, 3 when one fails, 4 when one is unknown (not allowed)."""
+        """The CI gate's exit code: 0 when every required verdict holds, 3 when one fails, 4 when one is unknown.
+
+        Parameters
+        ----------
+        names : sequence of str, optional
+            The verdicts required (names or groups of :meth:`groups`); all of them when empty.
+        allow_unknown : bool, default False
+            Accept "unknown" as well as "holds".
+
+        Returns
+        -------
+        int
+            0, 3 (``bcast.errors.EXIT_REQUIRED_FAILS``) or 4 (``EXIT_REQUIRED_UNKNOWN``).
+        """
         from bcast.errors import EXIT_OK, EXIT_REQUIRED_FAILS, EXIT_REQUIRED_UNKNOWN
 
         failed, unknown = self.offending(names, allow_unknown=allow_unknown)
@@ -140,6 +207,16 @@ class VerdictReport:
             (``"all-decidable"``: every condition but C2, which no check decides).
         allow_unknown : bool, default False
             Accept "unknown" as well as "holds".
+
+        Returns
+        -------
+        VerdictReport
+            This report, so that ``bcast.check(...).require(...)`` chains.
+
+        Raises
+        ------
+        ConditionsNotMet
+            When a required verdict fails, or is unknown and ``allow_unknown`` is False.
         """
         failed, unknown = self.offending(names, allow_unknown=allow_unknown)
         if failed or unknown:
@@ -149,7 +226,18 @@ class VerdictReport:
         return self
 
     def to_json(self, **kwargs) -> str:
-        """:meth:`to_dict` as a JSON string."""
+        """:meth:`to_dict` as a JSON string.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to ``json.dumps`` (``indent=2``, ...).
+
+        Returns
+        -------
+        str
+            Strict JSON (no NaN or infinities).
+        """
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
 
     def __repr__(self):
@@ -165,6 +253,28 @@ class ConditionReport(VerdictReport):
     condition as the paper states it and as bcast reads it.  ``to_dict()`` is exactly
     the object ``bcast check --json`` prints: ``{"task", "gains", "perturbation", "box",
     "conditions"}``; ``task.label`` is the task as the user wrote it.
+
+    Parameters
+    ----------
+    verdicts : dict
+        ``{"C1": Verdict, ...}``, as ``bcast.theory.conditions.check_all`` gives them.
+    task : bcast.theory.tasks.Task
+        The task checked.
+    gains : bcast.Gains
+        The gains checked (C4).
+    gains_summary : dict
+        The gains as the output shows them, with where they came from.
+    perturbation : object
+        The law of beta checked (C5), a ``bcast.theory.perturbations`` law.
+    box, box_text : object
+        C1's domain (None: R^{nN}) and its text.
+    domain : str
+        C1's domain in words.
+
+    Attributes
+    ----------
+    task, gains, gains_summary, perturbation, box, box_text, domain
+        As given.
     """
 
     kind = "condition"
@@ -181,20 +291,39 @@ class ConditionReport(VerdictReport):
 
     @classmethod
     def registered(cls) -> tuple:
+        """The conditions' names, C1 ... C5.
+
+        Returns
+        -------
+        tuple of str
+            ``bcast.theory.conditions.CONDITIONS.names``.
+        """
         from bcast.theory.conditions import CONDITIONS
 
         return CONDITIONS.names
 
     @classmethod
     def groups(cls) -> dict:
-        """``"all"`` and ``"all-decidable"`` (the conditions whose spec is ``decidable``: all but C2)."""
+        """The groups a requirement may name.
+
+        Returns
+        -------
+        dict
+            ``"all"`` and ``"all-decidable"`` (the conditions whose spec is ``decidable``: all but C2).
+        """
         from bcast.theory.conditions import CONDITIONS
 
         return {"all": CONDITIONS.names,
                 "all-decidable": tuple(name for name, spec in CONDITIONS.items() if spec.decidable)}
 
     def to_dict(self) -> dict:
-        """``{"task", "gains", "perturbation", "box", "conditions": {name: Verdict.to_dict()}}``."""
+        """The report as ``bcast check --json`` prints it.
+
+        Returns
+        -------
+        dict
+            ``{"task", "gains", "perturbation", "box", "conditions": {name: Verdict.to_dict()}}``.
+        """
         from bcast.jsonio import to_jsonable
         from bcast.theory.conditions.certify import written_box
 
@@ -211,7 +340,15 @@ class ConditionReport(VerdictReport):
 
 
 class ProofReport(VerdictReport):
-    """Every claim of the proof of Theorem 1 (:func:`bcast.proofs`); ``to_dict()`` is ``bcast proofs --json``."""
+    """Every claim of the proof of Theorem 1 (:func:`bcast.proofs`); ``to_dict()`` is ``bcast proofs --json``.
+
+    Parameters
+    ----------
+    verdicts : dict
+        ``{claim name: Verdict}``, as ``bcast.proofs_checks.run.check_proofs`` gives them.
+    task : bcast.theory.tasks.Task, optional
+        The task the claims were checked on.
+    """
 
     kind = "claim"
 
@@ -221,12 +358,25 @@ class ProofReport(VerdictReport):
 
     @classmethod
     def registered(cls) -> tuple:
+        """The claims' names, in the proof's order.
+
+        Returns
+        -------
+        tuple of str
+            ``bcast.proofs_checks.claims.CLAIMS.names``.
+        """
         from bcast.proofs_checks.claims import CLAIMS
 
         return CLAIMS.names
 
     def to_dict(self) -> dict:
-        """``{"claims": {name: Verdict.to_dict()}}``."""
+        """The report as ``bcast proofs --json`` prints it.
+
+        Returns
+        -------
+        dict
+            ``{"claims": {name: Verdict.to_dict()}}``.
+        """
         return {"claims": {name: verdict.to_dict() for name, verdict in self.verdicts.items()}}
 
 

@@ -37,6 +37,8 @@ def bench(*, quick: bool = False, repeats: int | None = None, progress: bool = F
         A bar over the steps (drawn only on a terminal), with a line per step above it.
     lines : bool, default True
         With ``progress``, also the step lines (False when stdout carries JSON).
+    **unknown
+        Refused with :class:`bcast.InputError`: any other keyword is a mistake, named in the message.
 
     Returns
     -------
@@ -71,6 +73,8 @@ def warmup(*, everything: bool = False, workers: int | None = None, log=None, **
         Compile in this many processes at once (default: the cores available).
     log : callable, optional
         Called with a line per kernel as it is done.
+    **unknown
+        Refused with :class:`bcast.InputError`: any other keyword is a mistake, named in the message.
 
     Returns
     -------

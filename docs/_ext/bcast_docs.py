@@ -132,7 +132,10 @@ class ApiReference(SphinxDirective):
             for name in members:
                 lines.append(f".. auto{kind}:: {name}")
                 if kind == "class":
-                    lines += ["   :members:", "   :special-members: __getitem__"]
+                    lines += ["   :members:", "   :inherited-members: BaseException, tuple, dict"]
+                    fields = getattr(dict(chosen)[name], "_fields", ())
+                    if fields:  # a NamedTuple's fields are its Parameters, not "Alias for field number i"
+                        lines.append(f"   :exclude-members: {', '.join(fields)}")
                 lines.append("")
         node = nodes.section()
         node.document = self.state.document
