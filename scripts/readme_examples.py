@@ -116,6 +116,7 @@ class Page:
         test = doctest.DocTestParser().get_doctest(block, self.globs, self.name, str(self.path), offset)
         self.examples += len(test.examples)
         result = self.runner.run(test, clear_globs=False)
+        self.globs = test.globs  # DocTest copied the namespace: the page's next block goes on from this one
         self.failed += result.failed
 
     def process(self) -> str:

@@ -193,8 +193,8 @@ def test_a_default_x0_where_j_is_not_finite_is_refused(capsys, text):
 
 
 def test_the_default_layout_is_documented_where_users_look(capsys):
-    readme = (ROOT / "README.md").read_text()
-    assert "default_layout" in readme and "upper half circle of radius 40" in readme
+    page = " ".join((ROOT / "docs" / "tutorials" / "write-a-task.md").read_text().split())
+    assert "default_layout" in page and "upper half circle of radius 40" in page
     with pytest.raises(SystemExit):
         main(["check", "--help"])
     help_text = " ".join(capsys.readouterr().out.split())

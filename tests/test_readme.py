@@ -1,5 +1,5 @@
-"""The README's two set-up commands stay true: CI runs the same test command."""
-import doctest
+"""The README's two set-up commands stay true (CI runs the same test command), and every example of the
+README and the docs pages is real (scripts/readme_examples.py runs each page top to bottom)."""
 import os
 import re
 import subprocess
@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The page holding the "Install bcast in your CI" recipe and the test file it runs.
+CI_PAGE = ROOT / "docs" / "tutorials" / "ci-gate.md"
 
 
 def readme_commands():
@@ -41,47 +43,54 @@ def test_every_reading_cited_is_in_docs_readings():
     assert not [p for p in ROOT.rglob("*.py") if ".venv" not in p.parts and old in p.read_text()]
 
 
-def test_console_examples_print_what_the_readme_shows():
-    """Every ```console block, run for real (scripts/readme_examples.py), prints what README.md shows."""
+def test_every_page_runs_top_to_bottom_and_prints_what_it_shows():
+    """Every console block and Python session of the README and the docs pages, run for real in page order
+    (scripts/readme_examples.py), prints what the page shows."""
     done = subprocess.run([sys.executable, str(ROOT / "scripts" / "readme_examples.py"), "check"],
-                          capture_output=True, text=True, timeout=1200)
+                          capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    commands, examples = map(int, re.search(r"(\d+) commands and (\d+) Python examples run", done.stdout).groups())
+    assert commands >= 40 and examples >= 40  # a checker that finds no blocks would pass vacuously
 
 
-def test_the_python_session_is_a_doctest(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # the session writes consensus.npz
-    failures, tried = doctest.testfile(str(ROOT / "README.md"), module_relative=False, verbose=False,
-                                       optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert tried >= 8 and failures == 0
+def test_the_checker_finds_a_stale_output_and_a_failing_session(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("```python\n# made.py\nprint('made')\n```\n\n```console\n$ python made.py\nnot what it prints\n```\n\n"
+                    "```pycon\n>>> 1 + 1\n3\n\n```\n")
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "readme_examples.py"), "check", str(page)],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert done.returncode == 1
+    assert "stale: " in done.stdout and "'made'" in done.stdout and "1 commands and 1 Python examples run; 2 stale" \
+        in done.stdout
 
 
-#: The README's "In your CI" recipe names bcast's checkout so; the test puts this one there.
+#: The CI tutorial's recipe names bcast's checkout so; the test puts this one there.
 CHECKOUT_PLACEHOLDER = "path/to/bcast"
 
 
 def ci_recipe() -> str:
-    """The shell block of the README's "In your CI" section (the one that installs from a wheel)."""
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## In your CI"):]
+    """The shell block of the CI tutorial's "Install bcast in your CI" section (it installs from a wheel)."""
+    text = CI_PAGE.read_text()
+    section = text[text.index("## Install bcast in your CI"):]
     (block,) = [b for b in re.findall(r"```sh\n(.*?)```", section, flags=re.S) if CHECKOUT_PLACEHOLDER in b][:1]
     return block
 
 
 @pytest.mark.install
 def test_the_ci_recipe_installs_from_a_built_wheel_in_a_fresh_venv(tmp_path):
-    """The README's CI recipe, run as written on a fresh venv: build bcast's wheel from this checkout,
-    install it with its test extras (pip's own index and cache, nothing else), run the README's test file.
+    """The CI tutorial's recipe, run as written on a fresh venv: build bcast's wheel from this checkout,
+    install it with its test extras (pip's own index and cache, nothing else), run the tutorial's test file.
 
     Only ``path/to/bcast`` is replaced (by this checkout); ``python3`` is the interpreter of this run, on
     an otherwise bare PATH, and nothing of this environment leaks in (no PYTHONPATH, no VIRTUAL_ENV).
     About a minute: installing the dependencies from pip's cache and the first compile of the kernels.
     """
-    text = (ROOT / "README.md").read_text()
-    (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if b.startswith("# test_")]
+    text = CI_PAGE.read_text()
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if b.startswith("# test_my_broadcast")]
     name = block.splitlines()[0].removeprefix("# ").strip()
     (tmp_path / name).write_text(block)
     recipe = ci_recipe()
-    assert name in recipe, "the recipe must run the README's test file"
+    assert name in recipe, "the recipe must run the tutorial's test file"
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     (bin_dir / "python3").symlink_to(getattr(sys, "_base_executable", sys.executable))

@@ -1,7 +1,7 @@
 """Issue 20: what is checked is said, from one place (the condition specs), and a gate that can pass.
 
 Every condition verdict carries its statement (the paper's words and bcast's reading); ``bcast
-check --help`` and the README show the same text; ``--require all-decidable`` gates on every
+check --help`` and the docs (generated from the specs) show the same text; ``--require all-decidable`` gates on every
 condition a check can prove, since C2 never holds.
 """
 import json
@@ -51,17 +51,26 @@ def test_every_verdict_carries_its_statement(capsys):
     assert all(v.statement == CONDITIONS[name].statement for name, v in python.items())
 
 
-def test_check_help_and_readme_state_the_conditions(capsys):
+def test_check_help_and_the_docs_state_the_conditions(capsys):
+    """``bcast check --help`` shows each spec's text; the docs page generates it from the specs (one source)."""
     with pytest.raises(SystemExit):
         main(["check", "--help"])
     shown = _words(capsys.readouterr().out)
-    readme = _words((ROOT / "README.md").read_text())
     for spec in CONDITIONS.values():
         assert _words(f"{spec.name}: {spec.paper}") in shown
-        assert _words(f"**{spec.name}** (paper): {spec.paper}") in readme
         if spec.reading is not None:
-            assert _words(spec.reading) in shown and _words(spec.reading) in readme
+            assert _words(spec.reading) in shown
             assert f"docs/readings.md: {spec.reading_name}" in shown
+    page = (ROOT / "docs" / "decides" / "conditions.md").read_text()
+    assert "```{bcast-conditions}" in page and "**C1** (paper)" not in page  # generated, never pasted
+    built = ROOT / "docs" / "_build" / "html" / "decides" / "conditions.html"
+    if built.exists():  # after a docs build (.ci/run): the text as the specs give it
+        import html
+        import re as _re
+
+        text = _words(html.unescape(_re.sub(r"<[^>]+>", "", built.read_text())))
+        for spec in CONDITIONS.values():
+            assert _words(spec.paper) in text and (spec.reading is None or _words(spec.reading) in text)
 
 
 def test_require_all_decidable_is_the_gate_that_can_pass(capsys):

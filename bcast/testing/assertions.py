@@ -1,6 +1,6 @@
 """Assertions for a user's task, gains and e: each raises AssertionError with a repro snippet.
 
-Use them in your own pytest suite (see the README's example), directly or under
+Use them in your own pytest suite (see the docs' tutorial "Gate CI on Theorem 1"), directly or under
 hypothesis with the strategies of :mod:`bcast.testing.strategies`.  Each hides its
 own frame from pytest's traceback (``__tracebackhide__``), as hypothesis does, so a
 failure shows your test's line and the message with its repro snippet.

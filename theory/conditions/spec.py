@@ -10,7 +10,8 @@ What a condition says is written once, in its spec: ``paper`` (the condition as
 the paper prints it) and, where bcast checks something other than the printed
 words, ``reading`` with the name of its section in docs/readings.md.  Every
 verdict of :meth:`Condition.run` carries both in its ``statement``
-(:attr:`Condition.statement`), and ``bcast check --help`` and the README show them.
+(:attr:`Condition.statement`), and ``bcast check --help`` and the docs page "C1-C5, as printed and as
+read" (generated from these specs) show them.
 """
 from __future__ import annotations
 
