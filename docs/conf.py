@@ -22,6 +22,7 @@ extensions = [
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
+smartquotes = False  # "--box" stays two hyphens, 'a' straight quotes: the text is bcast's, as the command prints it
 exclude_patterns = ["_build", "examples", "gallery/*.ipynb", "gallery/*.py", "gallery/*.zip", "gallery/*.json",
                     "gallery/*.codeobj.json", "**/sg_execution_times.rst"]
 

@@ -94,7 +94,7 @@ class Page:
         self.stale = self.failed = self.commands = self.examples = 0
         self.globs = {"__name__": "__page__"}
         self.runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-        self.name = str(path.relative_to(ROOT))
+        self.name = str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
     def console(self, block: str, cwd: str) -> str:
         new_block = []

@@ -33,6 +33,10 @@ DPI = 120
 LEGEND_ROBOTS = 10
 #: Characters of the task's text shown in a title.
 TITLE_TEXT = 70
+#: Characters per line of the task's text in the figures' titles (wider ones are cut off at the edges);
+#: the paths figure's axes share the figure with the legend.
+COST_TITLE_WIDTH = 100
+PATHS_TITLE_WIDTH = 48
 
 
 def figure_format(format) -> str:
@@ -50,6 +54,13 @@ def output_files(format: str = "png") -> tuple[str, ...]:
 
 #: The files of ``simulate --out`` with the default format.
 OUTPUT_FILES = output_files()
+
+
+def wrapped(text: str, width: int) -> str:
+    """``text`` on lines of at most ``width`` characters (a title that fits its figure)."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width)) or text
 
 
 def task_title(task: dict) -> str:
@@ -181,8 +192,9 @@ def cost_figure(result):
     ax.set_ylabel("J(x(k))")
     n_div = int(result.diverged.sum())
     cfg = result.config
-    ax.set_title(f"{task_title(cfg['task'])}, {cfg['controller']} controller\n{shown} of {R} runs shown (one colour "
-                 f"each), {n_div} of {R} diverged; line: J at even k (unperturbed), faint: every k", fontsize=9)
+    ax.set_title(wrapped(f"{task_title(cfg['task'])}, {cfg['controller']} controller", COST_TITLE_WIDTH)
+                 + f"\n{shown} of {R} runs shown (one colour each), {n_div} of {R} diverged; line: J at even k "
+                 "(unperturbed), faint: every k", fontsize=9)
     if cfg.get("threshold") is not None and cfg["threshold"] > 0:
         ax.axhline(cfg["threshold"], color="k", ls="--", lw=0.8)
         handles.append(Line2D([], [], color="k", ls="--", lw=0.8, label=f"threshold {cfg['threshold']:g}"))
@@ -288,8 +300,9 @@ def paths_figure(result, *, targets=None, x_star=None):
     if two_d:
         ax.set_aspect("equal", adjustable="datalim")
     k_div = int(result.divergence_step[0])
-    ax.set_title(f"{task_title(cfg['task'])}: robot paths, run 0" + (" (first 200 robots)" if N > 200 else "")
-                 + (f", diverged at k={k_div}" if k_div >= 0 else "")
+    # the task's text wrapped on lines of its own: beside the legend the axes are narrow
+    ax.set_title(wrapped(task_title(cfg['task']), PATHS_TITLE_WIDTH) + "\nrobot paths, run 0"
+                 + (" (first 200 robots)" if N > 200 else "") + (f", diverged at k={k_div}" if k_div >= 0 else "")
                  + (", coordinates 1-2" if n > 2 else ""), fontsize=10)
     fig.tight_layout()
     return fig

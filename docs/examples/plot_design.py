@@ -10,5 +10,13 @@ import bcast
 
 design = bcast.design("consensus", threshold=5, ap=[0.8, 0.9, 1], cp=[0.16, 0.25], a_scales=[1, 4, 16],
                       c_scales=[1], run_budget=120, iters=2000)
-print(design.to_dict()["best"]["gains_text"])
+
+# %%
+# The recommended gains, with C4's verdict (the kernel's) and margin:
+best = design.to_dict()["best"]
+print(best["gains_text"], "C4", best["c4"]["verdict"], "margin", round(best["c4_margin"], 3))
+
+# %%
+# The search (rung 0 and the successive halving) and the final evaluation beside the task's own
+# gains and Spall's, on the same fresh runs:
 figure = design.plot()
