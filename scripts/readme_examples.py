@@ -17,7 +17,8 @@ the order they appear:
   written there, for the commands after it.
 
 Blocks whose output depends on the machine (timings) are written as ``text`` blocks and are not run.
-``tests/test_readme.py`` runs ``check``.
+Pages run two at a time (one on a single core), each in its own process, so that the suite's one
+pytest process leaves the other core to them; ``tests/test_readme.py`` runs ``check``.
 """
 from __future__ import annotations
 
@@ -140,19 +141,35 @@ class Page:
                 os.chdir(here)
 
 
-def process(update: bool, paths=None) -> int:
+def run_page(path: str, update: bool) -> tuple:
+    """One page, run in this process: (what it printed, stale + failed, commands, examples)."""
+    import contextlib
+    import io
+
     os.environ.update({key: value for key, value in ENVIRONMENT.items() if key != "PYTHONHASHSEED"})
-    bad = total_commands = total_examples = 0
-    for path in paths or pages():
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
         page = Page(Path(path).resolve(), update)
         new = page.process()
         if update and new != page.path.read_text():
             page.path.write_text(new)
             print(f"{page.name} updated")
-        bad += page.stale + page.failed
-        total_commands += page.commands
-        total_examples += page.examples
-    print(f"{total_commands} commands and {total_examples} Python examples run; {bad} stale or failing")
+    return printed.getvalue(), page.stale + page.failed, page.commands, page.examples
+
+
+def process(update: bool, paths=None, jobs: int | None = None) -> int:
+    """Run the pages, ``jobs`` at a time (default: 2, or 1 on one core), each in its own process."""
+    import concurrent.futures
+    import multiprocessing
+
+    paths = [str(path) for path in (paths or pages())]
+    jobs = jobs or min(2, os.cpu_count() or 1)
+    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        done = list(pool.map(run_page, paths, [update] * len(paths)))
+    for printed, *_ in done:  # in page order, whichever finished first
+        print(printed, end="")
+    bad, commands, examples = (sum(column) for column in list(zip(*done))[1:])
+    print(f"{commands} commands and {examples} Python examples run; {bad} stale or failing")
     return 1 if bad else 0
 
 
