@@ -22,7 +22,7 @@ SITE = Path(os.environ.get("BCAST_DOCS_HTML", ROOT / "docs" / "_build" / "html")
 #: What a newcomer looks for, and the page that answers it.
 JOBS = {"check their own task": "tutorials/check-your-task.html", "gate CI": "tutorials/ci-gate.html",
         "reproduce the paper": "tutorials/reproduce.html"}
-HELP_COLUMNS = 100  # docs/_ext/bcast_docs.py renders the CLI reference at this width
+HELP_COLUMNS = 80  # docs/_ext/bcast_docs.py renders the CLI reference at this width
 
 
 class Page(HTMLParser):

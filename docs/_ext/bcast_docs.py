@@ -30,7 +30,7 @@ from sphinx.util.nodes import nested_parse_with_titles
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The terminal width the CLI reference is rendered at (argparse wraps to $COLUMNS).
-HELP_COLUMNS = 100
+HELP_COLUMNS = 80
 
 
 @contextlib.contextmanager
