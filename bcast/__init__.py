@@ -12,6 +12,8 @@ The Python API (the same as the ``bcast`` command, with the same defaults):
 - :func:`check` -- Theorem 1's C1-C5 -> :class:`ConditionReport` (``.require(...)`` for CI);
 - :func:`check_schedule` -- C4 alone for a pair of schedules a(k), c(k) -> a Verdict;
 - :func:`simulate` -- the broadcast control system -> :class:`SimulationResult` (``.plot()``);
+- :func:`compare` -- two configurations paired run by run until the sign of the mean difference is
+  decided, anytime-valid -> :class:`ComparisonResult`;
 - :func:`proofs` -- each claim of the proof of Theorem 1 -> :class:`ProofReport`;
 - :func:`sweep`, :func:`design` -- gains at scale, and gains with a C4 proof;
 - :func:`repro` -- the paper's tables and figures, beside the printed numbers;
@@ -35,6 +37,8 @@ _LAZY = {
     "task": ("bcast.api", "task"),
     "check": ("bcast.api", "check"),
     "simulate": ("bcast.api", "simulate"),
+    "compare": ("bcast.api", "compare"),
+    "ComparisonResult": ("bcast.sim.compare", "ComparisonResult"),
     "proofs": ("bcast.api", "proofs"),
     "repro": ("bcast.api", "repro"),
     "verify": ("bcast.api", "verify"),

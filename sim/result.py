@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass
+@dataclass(repr=False)
 class SimulationResult:
     """Outcome of ``simulate`` for ``runs`` independent runs.
 
@@ -41,10 +41,14 @@ class SimulationResult:
 
     Methods: ``converged`` (R,) bool; ``stats()`` convergence-time min, max,
     mean, sample std (ddof=1) and median over the converged runs, with the
-    counts; ``to_dict()`` / ``to_json()`` the JSON summary (no histories);
+    counts, and the anytime-valid interval of the mean convergence time
+    (never = K); ``to_dict()`` / ``to_json()`` the JSON summary (no histories);
     ``save(path)`` / ``SimulationResult.load(path)`` the npz that
     ``bcast simulate --out`` writes as ``histories.npz`` (every field);
-    ``plot(kind)`` a matplotlib Figure (``"cost"`` or ``"paths"``).
+    ``plot(kind)`` a matplotlib Figure (``"cost"`` or ``"paths"``);
+    ``SimulationResult.concatenate(parts)`` joins batches of consecutive runs
+    (``bcast simulate --halfwidth``); ``repr`` is one short line and
+    ``_repr_html_`` a table of the summary (Jupyter).
     """
 
     cost: np.ndarray | None
@@ -119,7 +123,12 @@ class SimulationResult:
         threshold) and ``std``, the *sample* standard deviation (``ddof=1``, the
         same estimator as ``bcast repro``'s Table 3), None when fewer than 2 runs
         converged; ``converged``, ``diverged``, ``runs``, and ``success`` (count
-        or None).
+        or None).  With a threshold also ``capped_mean``, the mean convergence
+        time over *all* runs with never (not within K = iters) as K, and
+        ``interval``, its anytime-valid interval (:mod:`bcast.sim.confseq`, at
+        the level of ``config["sequential"]``, default 95%: valid however the run
+        count was chosen); ``halfwidth_met`` says whether ``simulate(halfwidth=...)``
+        met its target (None when none was asked).
         """
         out = {"runs": int(self.diverged.size), "diverged": int(self.diverged.sum())}
         times = None if self.convergence_time is None else self.convergence_time[self.convergence_time >= 0]
@@ -131,7 +140,85 @@ class SimulationResult:
         out["std"] = float(np.std(times, ddof=1)) if some and times.size >= 2 else None  # sample std
         out["median"] = float(np.median(times)) if some else None
         out["success"] = None if self.success is None else int(self.success.sum())
+        out.update(self._anytime_interval())
         return out
+
+    def _anytime_interval(self) -> dict:
+        """``capped_mean``, ``interval`` and ``halfwidth_met`` of :meth:`stats` (computed once)."""
+        cached = self.__dict__.get("_anytime")
+        if cached is None:
+            cached = self.__dict__["_anytime"] = self._compute_anytime_interval()
+        return dict(cached)
+
+    def _compute_anytime_interval(self) -> dict:
+        sequential = self.config.get("sequential") or {}
+        if self.convergence_time is None:
+            return {"capped_mean": None, "interval": None, "halfwidth_met": None}
+        from bcast.sim import confseq
+        from bcast.sim.sequential import DEFAULTS, capped_times
+
+        iters = int(self.config.get("iters", 0))
+        times = capped_times(self.convergence_time, iters)
+        sequence = confseq.Sequence(alpha=sequential.get("alpha", DEFAULTS["alpha"]), lower=0.0,
+                                    upper=float(max(iters, 1)))
+        # the interval of the batches a sequential run looked at, or of one look at all runs
+        for start, count in _looks(times.size, sequential.get("batch")):
+            sequence.add(times[start:start + count])
+        return {"capped_mean": float(times.mean()), "interval": list(sequence.interval),
+                "halfwidth_met": sequential.get("halfwidth_met")}
+
+    @classmethod
+    def concatenate(cls, parts) -> "SimulationResult":
+        """The result of consecutive batches of runs of one configuration (runs ``first_run`` ... in order),
+        equal field by field to one simulation of all the runs; ``config`` is the first part's with
+        ``runs`` the total (and without its ``first_run``)."""
+        parts = list(parts)
+        if len(parts) == 1:
+            return parts[0]
+        joined = {}
+        for name in (*cls.REQUIRED, *cls.OPTIONAL):
+            values = [getattr(part, name) for part in parts]
+            if name == "position_steps" or values[0] is None:
+                joined[name] = values[0]
+            else:
+                joined[name] = np.concatenate(values, axis=0)
+        config = dict(parts[0].config)
+        config["runs"] = int(joined["diverged"].size)
+        config.pop("first_run", None)
+        if config.get("stream_key") == []:
+            config.pop("stream_key", None)
+        return cls(config=config, **joined)
+
+    def __repr__(self) -> str:
+        cfg = self.config
+        task = (cfg.get("task") or {}).get("label") or (cfg.get("task") or {}).get("name")
+        st = self.stats()
+        converged = "" if st["converged"] is None else f", converged={st['converged']}"
+        return (f"SimulationResult(task={task!r}, controller={cfg.get('controller')!r}, runs={st['runs']}, "
+                f"iters={cfg.get('iters')}{converged}, diverged={st['diverged']})")
+
+    def _repr_html_(self) -> str:
+        """The summary as a table in Jupyter: the configuration's main settings and :meth:`stats`."""
+        from bcast.display import html_table
+
+        cfg, st = self.config, self.stats()
+
+        def number(value):
+            return "n/a" if value is None else f"{value:.6g}" if isinstance(value, float) else str(value)
+
+        rows = [("task", (cfg.get("task") or {}).get("label")), ("controller", cfg.get("controller")),
+                ("runs x iters", f"{st['runs']} x {cfg.get('iters')}"), ("seed", cfg.get("seed")),
+                ("threshold", number(cfg.get("threshold"))), ("diverged", st["diverged"]),
+                ("converged", number(st["converged"]))]
+        for key in ("min", "median", "mean", "std", "max"):
+            rows.append((f"convergence time {key}", number(st[key])))
+        if st["interval"] is not None:
+            level = 100 * (1 - (cfg.get("sequential") or {}).get("alpha", 0.05))
+            rows.append((f"mean time, never = K (anytime-valid {level:g}%)",
+                         f"{st['capped_mean']:.6g} [{st['interval'][0]:.6g}, {st['interval'][1]:.6g}]"))
+        if st["success"] is not None:
+            rows.append(("success", st["success"]))
+        return html_table(("", "SimulationResult"), rows)
 
     def to_dict(self) -> dict:
         """JSON-able summary: configuration, per-run lists, stats (no histories)."""
@@ -199,3 +286,12 @@ class SimulationResult:
         if kind == "paths":
             return paths_figure(self, targets=targets, x_star=x_star)
         raise InputError(f"plot kind must be one of {', '.join(self.PLOTS)}, got {kind!r}")
+
+
+def _looks(runs: int, batch):
+    """The looks of :meth:`SimulationResult.stats`' interval: every batch of a sequential run, else all runs."""
+    if not batch:
+        return [(0, runs)] if runs else []
+    from bcast.sim.sequential import batches
+
+    return list(batches(runs, int(batch)))

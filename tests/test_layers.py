@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-FOUNDATION = ("bcast.errors", "bcast.jsonio", "bcast.files", "bcast.registry", "bcast.schemas")
+FOUNDATION = ("bcast.errors", "bcast.jsonio", "bcast.files", "bcast.registry", "bcast.schemas", "bcast.display")
 ABOVE_THEORY = ("bcast.sim", "bcast.evidence", "bcast.proofs_checks", "bcast.paper_repro", "bcast.api",
                 "bcast.testing", "bcast.cli")
 

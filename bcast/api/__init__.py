@@ -14,7 +14,7 @@ feedback specs for their keywords) and the same refusals
 >>> report.require("C1", "C3", "C4", "C5")      # raises bcast.ConditionsNotMet otherwise
 
 The facade: :func:`task` and :func:`symbols` (inputs), :func:`check`,
-:func:`check_schedule` (C4 alone), :func:`simulate`, :func:`proofs`,
+:func:`check_schedule` (C4 alone), :func:`simulate`, :func:`compare`, :func:`proofs`,
 :func:`sweep`, :func:`design`, :func:`repro`; the gains :class:`Gains` with the
 schedule constructors :class:`PairedPowerLaw`, :class:`Constant`,
 :class:`ExpressionSchedule`, :func:`paper_gains`.  Every function that takes a
@@ -33,12 +33,13 @@ import numpy as np
 
 from bcast.api.reports import ConditionReport, ConditionsNotMet, ProofReport, VerdictReport
 from bcast.api.tools import bench, warmup
+from bcast.api.compare import compare
 from bcast.api.tasks import as_task, infer_sizes, parse_positions, require_finite_start, symbols, task, unknown_task
 from bcast.errors import InputError, refuse_unknown_keywords
 
 __all__ = [
-    "task", "symbols", "check", "check_schedule", "simulate", "proofs", "sweep", "design", "repro", "verify",
-    "bench", "warmup",
+    "task", "symbols", "check", "check_schedule", "simulate", "compare", "proofs", "sweep", "design", "repro",
+    "verify", "bench", "warmup",
     "Gains", "PairedPowerLaw", "Constant", "ExpressionSchedule", "paper_gains", "resolve_gains",
     "VerdictReport", "ConditionReport", "ProofReport", "ConditionsNotMet",
     "infer_sizes", "parse_positions", "unknown_task",
@@ -351,7 +352,8 @@ def _recording_for_out(task, keywords: dict) -> dict:
     return {**recording, **keywords}
 
 
-def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="png", x_star=None, **keywords):
+def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="png", x_star=None, halfwidth=None,
+             max_runs=None, alpha=None, batch=None, **keywords):
     """Simulate the broadcast control system, eqs. (1)-(5), (7)-(8): many runs at once.
 
     Parameters
@@ -368,6 +370,17 @@ def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="p
     x_star : array_like (N, n), ConditionReport or Verdict, optional
         With ``out``: the minimiser to mark on the paths figure (a report's C3 ``x_star``, only when
         C3 holds).
+    halfwidth : float, optional
+        Instead of ``runs``: add runs in batches until the anytime-valid interval of the mean
+        convergence time (a run that never reaches the threshold within ``iters`` counts as iters) has
+        half-width <= ``halfwidth`` steps, or ``max_runs`` runs are done (``bcast simulate --halfwidth``;
+        needs ``threshold``).  ``stats()["interval"]`` is that interval, ``stats()["halfwidth_met"]``
+        whether the target was met.
+    max_runs, batch : int, optional
+        With ``halfwidth``: the most runs (default 1000) and the runs per batch (default 20;
+        :data:`bcast.sim.sequential.DEFAULTS`).
+    alpha : float, optional
+        The level of ``stats()["interval"]``: 1 - alpha (default 0.05), in (0, 1).
     **keywords
         Exactly the keywords of :func:`bcast.sim.engine.simulate` (see ``help(bcast.sim.engine.simulate)``):
         ``controller`` (default ``"modified"``), its own keywords (``e``, ``limit``; ``c_bar``),
@@ -394,11 +407,57 @@ def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="p
     task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
     require_finite_start(task)
     stars = star_positions(x_star, task.N, task.n)
+    if halfwidth is None:
+        if max_runs is not None or batch is not None:
+            raise InputError("max_runs and batch (--max-runs, --batch) go with halfwidth (--halfwidth)")
+        level = None if alpha is None else {"alpha": _sequential().check_alpha(alpha)}
+    else:
+        sequential = _sequential()
+        sequential.check_halfwidth(halfwidth)  # bad input refused before any work
+        sequential.check_sequential(alpha, max_runs, batch)
+        if "runs" in keywords:
+            raise InputError("give runs (--runs), or halfwidth (--halfwidth) with max_runs (--max-runs), not both")
+        if keywords.get("threshold") is None:
+            raise InputError("halfwidth (--halfwidth) is a half-width of the mean convergence time: it needs "
+                             "threshold (--threshold)")
     if out is not None:
-        keywords = _recording_for_out(task, keywords)
-    result = engine_simulate(task, **keywords)
+        keywords = _recording_for_out(task, keywords if halfwidth is None else
+                                      {**keywords, "runs": _sequential().check_sequential(alpha, max_runs, batch)["max_runs"]})
+        if halfwidth is not None:
+            keywords.pop("runs")
+    if halfwidth is None:
+        result = engine_simulate(task, **keywords)
+        if level is not None:
+            result.config["sequential"] = level
+    else:
+        result = _simulate_until(task, keywords, halfwidth=halfwidth, max_runs=max_runs, alpha=alpha, batch=batch)
     if out is not None:
         write_outputs(result, task, out, format=format, x_star=stars)
+    return result
+
+
+def _sequential():
+    from bcast.sim import sequential
+
+    return sequential
+
+
+def _simulate_until(task, keywords: dict, *, halfwidth, max_runs, alpha, batch):
+    """:func:`simulate` with ``halfwidth``: batches until the anytime-valid interval is narrow enough."""
+    from bcast.sim.config import DEFAULTS, _int_option, check_simulation_size
+    from bcast.sim.engine import simulate as engine_simulate
+    from bcast.sim.result import SimulationResult
+
+    sequential = _sequential()
+    chosen = sequential.check_sequential(alpha, max_runs, batch)
+    iters = _int_option("iters", keywords.get("iters", DEFAULTS["iters"]), 0)
+    check_simulation_size(task, runs=chosen["max_runs"], iters=iters)  # the most it may run, before any run
+    keywords = {**keywords, "progress": False}  # one bar per batch would be noise
+    parts, info = sequential.run_until_halfwidth(
+        lambda first_run, runs: engine_simulate(task, first_run=first_run, runs=runs, **keywords),
+        halfwidth=halfwidth, iters=iters, **chosen)
+    result = SimulationResult.concatenate(parts)
+    result.config["sequential"] = info
     return result
 
 

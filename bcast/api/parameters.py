@@ -16,7 +16,7 @@ import inspect
 __all__ = [
     "budget_defaults", "c2_defaults", "cdrm_reading", "claim_names", "component_keywords", "condition_groups",
     "conditions", "controllers", "default_perturbation", "design_defaults", "feedbacks", "figure_formats",
-    "gains_help", "heatmap_metrics", "layout_help", "perturbation_names", "proof_defaults", "simulation_defaults",
+    "gains_help", "heatmap_metrics", "layout_help", "perturbation_names", "proof_defaults", "sequential_defaults", "simulation_defaults",
     "sweep_defaults", "task_names",
 ]
 
@@ -68,6 +68,16 @@ def simulation_defaults() -> dict:
     from bcast.sim.config import BACKENDS, DEFAULTS
 
     return {**DEFAULTS, "backends": BACKENDS}
+
+
+def sequential_defaults() -> dict:
+    """The sequential procedures' ``alpha``, ``max_runs``, ``batch`` (:data:`bcast.sim.sequential.DEFAULTS`),
+    ``metrics`` (the registry of what a run contributes) and compare's own defaults and stream choices."""
+    from bcast.api.compare import COMPARE_DEFAULTS
+    from bcast.sim.compare import STREAMS
+    from bcast.sim.sequential import DEFAULTS, METRICS
+
+    return {**DEFAULTS, **COMPARE_DEFAULTS, "metrics": METRICS, "streams_choices": STREAMS}
 
 
 def controllers():

@@ -156,6 +156,17 @@ class VerdictReport:
         inner = ", ".join(f"{name}={v.verdict}" for name, v in self.verdicts.items())
         return f"{type(self).__name__}({inner})"
 
+    def _repr_html_(self) -> str:
+        """A table in Jupyter: one row per verdict (name, verdict, method, detail), as ``bcast check`` prints."""
+        from bcast.display import html_table
+
+        rows = [(name, v.verdict, v.method, _short(v.detail, 300)) for name, v in self.verdicts.items()]
+        return html_table((self.kind, "verdict", "method", "detail"), rows, caption=self._caption())
+
+    def _caption(self) -> str:
+        task = getattr(self, "task", None)
+        return f"{type(self).__name__}" + (f" of {task.label}" if task is not None else "")
+
 
 class ConditionReport(VerdictReport):
     """Theorem 1's conditions C1-C5 for one task, gains and perturbation (:func:`bcast.check`).

@@ -55,6 +55,7 @@ SUBCOMMAND_MODULES = (
     "bcast.cli.check",
     "bcast.cli.verify",
     "bcast.cli.simulate",
+    "bcast.cli.compare",
     "bcast.cli.bench",
     "bcast.cli.proofs",
     "bcast.cli.repro",
