@@ -51,7 +51,7 @@ def register(subparsers) -> None:
     add_controller_options(p, default=defaults["controller"])
     add_feedback_options(p)
     add_perturbation_option(p)
-    add_run_options(p, defaults, runs="independent runs", iters="steps K",
+    add_run_options(p, defaults, runs="independent runs (or --halfwidth)", iters="steps K",
                     seed="run r draws from SeedSequence(seed).spawn(runs)[r]")
     add_threshold_option(p, extra="; the summary gives min, median, mean, std (sample, ddof=1; n/a below 2 "
                          "converged runs) and max")
@@ -59,6 +59,14 @@ def register(subparsers) -> None:
                    help=f"role-assignment success radius (> 0; default {defaults['radius']}); only for tasks with "
                    "targets")
     add_bound_option(p)
+    p.add_argument("--halfwidth", type=number, default=None, metavar="H",
+                   help="instead of --runs: add runs in batches until the anytime-valid interval of the mean "
+                   "convergence time (never within --iters counts as iters) has half-width <= H steps, or --max-runs "
+                   "runs are done (needs --threshold; > 0); the JSON's stats.runs, stats.interval, "
+                   "stats.halfwidth_met say what happened")
+    from bcast.cli.compare import add_sequential_options
+
+    add_sequential_options(p, max_runs="with --halfwidth: the most runs")
     p.add_argument("--json", action="store_true",
                    help="print one JSON summary object (stats.std is the sample std, ddof=1; null below 2 "
                    "converged runs)")
@@ -69,7 +77,7 @@ def register(subparsers) -> None:
                    "a 'bcast check --json' whose C3 holds)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_backend_option(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, runs=None)  # None: not given (the facade's default, or --halfwidth's count)
 
 
 def run(args) -> int:
@@ -85,7 +93,7 @@ def run(args) -> int:
         task, gains=gains_from_args(args, task), out=args.out, format=args.format, x_star=x_star,
         progress=not (args.json or args.quiet), **histories, **options,
         **given(args, "controller", "feedback", "perturbation", "runs", "iters", "seed", "threshold", "radius",
-                "bound", "backend"),
+                "bound", "backend", "halfwidth", "max_runs", "alpha", "batch"),
     )
     if args.json:
         print(result.to_json())
@@ -157,6 +165,7 @@ def summary_text(result) -> str:
                 f"convergence time: min {st['min']:.0f}, median {st['median']:.0f}, mean {st['mean']:.1f}, "
                 f"std (sample, ddof=1) {std}, max {st['max']:.0f}"
             )
+        lines.append(_anytime_line(cfg, st))
     if result.success is not None:
         lines.append(f"success (each target has exactly one robot within {cfg['radius']}): "
                      f"{st['success']} of {st['runs']}")
@@ -170,6 +179,19 @@ def summary_text(result) -> str:
     if spec.note:
         lines.append("note: " + spec.note)
     return "\n".join(lines)
+
+
+def _anytime_line(cfg, st) -> str:
+    """The mean convergence time with never as K, its anytime-valid interval, and the half-width target."""
+    sequential = cfg.get("sequential") or {}
+    level = f"{100 * (1 - sequential.get('alpha', 0.05)):g}%"
+    lo, hi = st["interval"]
+    line = (f"mean convergence time, never = {cfg['iters']}: {st['capped_mean']:.1f}, anytime-valid {level} interval "
+            f"[{lo:.1f}, {hi:.1f}]")
+    if sequential.get("halfwidth") is not None:
+        met = "met" if sequential["halfwidth_met"] else f"not met by --max-runs {sequential['max_runs']}"
+        line += f"; half-width {(hi - lo) / 2:.1f} <= {sequential['halfwidth']:g}: {met} after {st['runs']} runs"
+    return line
 
 
 __all__ = ["register", "run", "summary_text"]

@@ -791,3 +791,41 @@ def smooth_sums(draw, max_robots: int = 3):
     c1 = "holds" if all(t.bounded for t in chosen) else "fails"
     c3 = "holds" if all(t.minimum for t in chosen) else "fails"
     return " + ".join(parts), N, c1, c3
+
+
+# ---------------------------------------------------------------- bounded laws (confidence sequences)
+
+
+class BoundedLaw(NamedTuple):
+    """A law on [0, 1] with its exact ``mean``: ``sample(rng, shape)`` draws from it (``name`` says which)."""
+
+    name: str
+    mean: float
+    sample: object
+
+
+def _beta_law(a: float, b: float) -> BoundedLaw:
+    return BoundedLaw(f"beta({a:g}, {b:g})", a / (a + b), lambda rng, shape: rng.beta(a, b, size=shape))
+
+
+def _bernoulli_law(p: float) -> BoundedLaw:
+    return BoundedLaw(f"bernoulli({p:g})", p, lambda rng, shape: (rng.random(shape) < p).astype(float))
+
+
+def _two_point_law(low: float, high: float, p: float) -> BoundedLaw:
+    return BoundedLaw(f"{{{low:g}: {1 - p:g}, {high:g}: {p:g}}}", (1 - p) * low + p * high,
+                      lambda rng, shape: np.where(rng.random(shape) < p, high, low))
+
+
+@st.composite
+def bounded_laws(draw):
+    """Laws on [0, 1] whose mean is known exactly: Beta(a, b), Bernoulli(p) and two-point laws (for the
+    coverage of :mod:`bcast.sim.confseq`; a confidence sequence must cover each at every time at once)."""
+    kind = draw(st.sampled_from(("beta", "bernoulli", "two-point")))
+    unit = st.floats(0.02, 0.98, allow_nan=False)
+    if kind == "beta":
+        return _beta_law(draw(st.floats(0.2, 10)), draw(st.floats(0.2, 10)))
+    if kind == "bernoulli":
+        return _bernoulli_law(draw(unit))
+    low = draw(st.floats(0.0, 0.9))
+    return _two_point_law(low, draw(st.floats(low + 0.05, 1.0)), draw(unit))
