@@ -294,6 +294,11 @@ class SweepSpec:
     chunk_runs: int | None = None
     notes: tuple = ()
     chunks: tuple = field(default=(), repr=False)
+    #: ``decide``: a cell stops when this :class:`~bcast.sim.sequential.Question` is decided (``runs`` is then
+    #: the most per cell), read after every ``batch`` runs at level 1 - ``alpha``; None: every cell runs ``runs``.
+    question: object = None
+    alpha: float | None = None
+    batch: int | None = None
 
     def stream_key(self, cell: int) -> tuple:
         """The stream key of cell ``cell`` (module docstring)."""
@@ -330,6 +335,9 @@ class SweepSpec:
             "radius": self.radius,
             "feedback": {"name": self.feedback, **dict(self.feedback_options)},
             "streams": self.streams_text(),
+            "decide": None if self.question is None else {
+                "question": self.question.text, "alpha": self.alpha, "batch": self.batch, "max_runs": self.runs,
+                "rule": DECIDE_RULE},
             "chunks": {"count": len(self.chunks), "estimated_core_seconds": round(self.estimated_seconds, 3),
                        "rule": CHUNK_RULE if self.chunk_runs is None else f"chunk_runs = {self.chunk_runs}"},
             "controllers": {name: CONTROLLERS[name].note for name in sorted({c.controller for c in self.cells})
@@ -344,6 +352,10 @@ class SweepSpec:
             return f"cell c, run r: SeedSequence(seed, spawn_key=({base}c, r))"
         return f"every cell, run r: SeedSequence(seed, spawn_key=({base}r)) (common random numbers)"
 
+
+DECIDE_RULE = ("rounds of `batch` runs per open cell (runs [0, batch), [batch, 2 batch), ...); after each round a "
+               "cell's anytime-valid interval of the proportion (bcast.sim.confseq) is read and the cell stops once it "
+               "lies on one side of the level; the rounds are fixed, so every scheduler stops at the same runs")
 
 CHUNK_RULE = (f"runs per chunk = most that fit in {CHUNK_TARGET_SECONDS} s by the model iters*({STEP_SECONDS:g} + "
               f"runs*W*{ELEMENT_SECONDS:g}) s (W = the elements one J evaluation touches: N*n, N*N*n for role "
@@ -403,7 +415,8 @@ def check_size(task, n_cells: int, runs: int, iters: int) -> float:
 
 def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, perturbation=None,
                runs=20, iters=2000, threshold=None, seed=0, bound=None, feedback="identity",
-               streams="cell", stream_base=(), first_run=0, chunk_runs=None, **options) -> SweepSpec:
+               streams="cell", stream_base=(), first_run=0, chunk_runs=None, decide=None, alpha=None, batch=None,
+               **options) -> SweepSpec:
     """Validate a sweep: cells, every cell's configuration, its size; see the module docstring.
 
     ``grid``: grid text or a list of :class:`~bcast.sim.sweep_grid.Axis`;
@@ -411,7 +424,10 @@ def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, 
     (``{"a0": .., "name": ..}``); ``fixed``: ``--fixed`` text or ``{key: value}``;
     ``controller``, ``perturbation``: the values when they are not axes (defaults:
     modified, bernoulli); ``options``: fixed controller and feedback keywords
-    (``e=0.5``, ``sigma=0.1``).  The rest as for ``bcast.sim.config.make_config``.
+    (``e=0.5``, ``sigma=0.1``); ``decide``: a question such as ``"converged>=0.9"``
+    (:func:`bcast.sim.sequential.parse_question`): each cell stops when its anytime-valid interval
+    answers it (``runs`` is then the most per cell; ``alpha`` and ``batch`` as in
+    :data:`bcast.sim.sequential.DEFAULTS`).  The rest as for ``bcast.sim.config.make_config``.
     """
     from bcast.sim.config import DEFAULT_BOUND, DEFAULTS, component_keywords, make_config
     from bcast.sim.controllers import CONTROLLERS
@@ -442,6 +458,7 @@ def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, 
     if chunk_runs is not None:
         chunk_runs = _whole("chunk_runs", chunk_runs, 1)
     check_size(task, n_cells, runs, iters)
+    question, sequential = _decide(decide, alpha, batch, runs, threshold, task)
     cells = build_cells(axes, fixed=fixed, defaults=defaults,
                         controller=DEFAULTS["controller"] if controller is None else controller,
                         perturbation=DEFAULTS["perturbation"] if perturbation is None else perturbation,
@@ -465,7 +482,24 @@ def make_sweep(task, *, grid=None, gain_sets=None, fixed=None, controller=None, 
                      resolved=tuple(resolved), runs=runs, iters=iters, threshold=threshold, seed=seed, bound=bound,
                      radius=radius, feedback=feedback, feedback_options=feedback_options, streams=streams,
                      stream_base=tuple(int(v) for v in stream_base), first_run=first_run, chunk_runs=chunk_runs,
-                     notes=notes, chunks=chunks)
+                     notes=notes, chunks=chunks, question=question, **sequential)
+
+
+def _decide(decide, alpha, batch, runs: int, threshold, task):
+    """The question of ``decide`` and its level and batch (each validated once), or (None, Nones)."""
+    from bcast.sim.sequential import check_sequential, parse_question
+
+    if decide is None:
+        if alpha is not None or batch is not None:
+            raise InputError("alpha and batch (--alpha, --batch) go with decide (--decide)")
+        return None, {"alpha": None, "batch": None}
+    question = parse_question(decide)
+    if question.outcome == "converged" and threshold is None:
+        raise InputError(f"decide {question.text}: convergence needs a threshold (--threshold)")
+    if question.outcome == "success" and getattr(task, "targets", None) is None:
+        raise InputError(f"decide {question.text}: success needs a task with targets")
+    chosen = check_sequential(alpha, runs, batch)
+    return question, {"alpha": chosen["alpha"], "batch": chosen["batch"]}
 
 
 def resolve_options(task, cell) -> tuple:
@@ -669,9 +703,22 @@ def _run_dask(jobs, client, keys):
         client.cancel(futures)
 
 
+def _execute(todo, workers: int, client, keys):
+    """The results of the chunk jobs ``todo`` [(index, job)] as they finish, and how they run."""
+    if client is not None:
+        return _run_dask(todo, client, keys), "dask"
+    if workers > 1:
+        return (_run_processes(todo, workers) if len(todo) > 1 else _run_local(todo)), f"{workers} local processes"
+    return _run_local(todo), "in-process"
+
+
 def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkStore | None = None,
               progress: bool = False) -> "SweepResult":
     """Compute every chunk not in ``store`` (in this process, a process pool, or on ``client``) and assemble them."""
+    if spec.question is not None:
+        from bcast.sim.sweep_decide import run_deciding
+
+        return run_deciding(spec, workers=workers, client=client, store=store)
     started = time.perf_counter()
     C, R = len(spec.cells), spec.runs
     arrays = {name: np.empty((C, R), dtype=dtype) for name, dtype in FIELDS.items()}
@@ -701,13 +748,7 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
         done = C * R - sum(_chunk_runs(spec.chunks[i]) for i, _ in todo)  # the stored chunks
         bar.update(done)
     ahead = _compile_ahead(spec, todo) if client is None else None
-    if client is not None:
-        results, how = _run_dask(todo, client, [key for key, _ in keys]), "dask"
-    elif workers > 1:
-        how = f"{workers} local processes"
-        results = _run_processes(todo, workers) if len(todo) > 1 else _run_local(todo)
-    else:
-        results, how = _run_local(todo), "in-process"
+    results, how = _execute(todo, workers, client, [key for key, _ in keys])
     try:
         for index, values in results:
             place(index, values)
@@ -801,6 +842,10 @@ class SweepResult:
     figure_options: dict = field(default_factory=dict)
     #: The files ``bcast.sweep(out=...)`` wrote, in publishing order (empty without out).
     written: tuple = ()
+    #: With ``decide`` (:mod:`bcast.sim.sweep_decide`): the runs each cell used (its first ``runs_used[c]``
+    #: columns of ``arrays`` hold them) and its decision ``{"decision", "runs", "interval"}``; else None.
+    runs_used: np.ndarray | None = None
+    decisions: list | None = None
 
     def plot(self, *, x=None, y=None, metric=None):
         """The heatmap of one metric over two swept axes as a :class:`matplotlib.figure.Figure`.
@@ -831,8 +876,9 @@ class SweepResult:
     def cell_summary(self, c: int) -> dict:
         """One cell's figures (see :data:`bcast.sim.stats.METHODS` for the intervals)."""
         spec = self.spec
-        times = self.arrays["convergence_time"][c]
-        diverged = self.arrays["divergence_step"][c] >= 0
+        used = slice(None) if self.runs_used is None else slice(0, int(self.runs_used[c]))
+        times = self.arrays["convergence_time"][c][used]
+        diverged = self.arrays["divergence_step"][c][used] >= 0
         runs = int(times.size)
         out = {"runs": runs, "diverged": int(diverged.sum())}
         out["diverged_fraction"] = out["diverged"] / runs
@@ -850,13 +896,17 @@ class SweepResult:
             out["median_lo"], out["median_hi"] = stats.median_interval(done) or (None, None)
             out["mean_time"] = float(done.mean()) if done.size else None
             out["mean_lo"], out["mean_hi"] = stats.mean_interval(done) or (None, None)
-        final = self.arrays["final_cost"][c][~diverged]
+        final = self.arrays["final_cost"][c][used][~diverged]
         final = final[np.isfinite(final)]
         out["final_J_median"] = stats.median(final)
-        success = self.arrays["success"][c]
+        success = self.arrays["success"][c][used]
         if (success >= 0).all():
             out["success"] = int(success.sum())
             out["success_fraction"] = out["success"] / runs
+        if self.decisions is not None:
+            decided = self.decisions[c]
+            out["decision"] = decided["decision"]
+            out["decision_lo"], out["decision_hi"] = decided["interval"]
         return out
 
     def paired(self, first: int, second: int) -> dict:
@@ -875,7 +925,8 @@ class SweepResult:
 
     def paired_with_first(self) -> list[dict] | None:
         """On common streams with a threshold: every other cell against cell 0, run by run; else None."""
-        if self.spec.streams != "common" or self.spec.threshold is None or len(self.spec.cells) < 2:
+        if (self.spec.streams != "common" or self.spec.threshold is None or len(self.spec.cells) < 2
+                or self.runs_used is not None):  # cells that stopped on their own are not paired run for run
             return None
         return [{"first": 0, "second": c, **self.paired(0, c)} for c in range(1, len(self.spec.cells))]
 

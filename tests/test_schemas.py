@@ -60,6 +60,8 @@ CASES = [
     ("warmup", ["warmup", "--workers", "1", "--json"]),
     ("sweep", ["sweep", "--task", "consensus", "--grid", "ap=0.7:0.9:2,cp=0.1:0.2:2", "--fixed",
                "a0=2.2,av=450,c0=0.26", "--runs", "3", "--iters", "200", "--threshold", "5", "--json"]),
+    ("sweep", ["sweep", "--task", "consensus", "--grid", "ap=0.6:1.0:2", "--fixed", "a0=2.2,av=450,c0=0.26",
+               "--runs", "40", "--iters", "600", "--threshold", "50", "--decide", "converged>=0.5", "--json"]),
     ("design", ["design", "--task", "consensus", "--N", "2", "--n", "1", "--threshold", "1", "--iters", "300",
                 "--run-budget", "120", "--ap", "0.7,1", "--cp", "0.1", "--a-scales", "1,4", "--c-scales", "1", "--json"]),
 ]

@@ -570,7 +570,7 @@ class _Client:
 def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=None, fixed=None, controller=None,
           perturbation=None, feedback=None, runs=None, iters=None, seed=None, threshold=None, bound=None,
           chunk_runs=None, workers=1, scheduler=None, cache=None, out=None, format="png", heatmap=None,
-          metric=None, progress=False, **keywords):
+          metric=None, progress=False, decide=None, alpha=None, batch=None, **keywords):
     """Many gain sets x many runs on one task: C4 from theory, divergence and convergence statistics (``bcast sweep``).
 
     Parameters
@@ -608,6 +608,13 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
         The heatmap's colour (default median_time with a threshold, else diverged_fraction).
     progress : bool, default False
         A progress bar on a terminal.
+    decide : str, optional
+        A question per cell, ``"converged>=0.9"`` (``converged``, ``diverged`` or ``success``, ``>=`` or
+        ``<=``, a level in (0, 1)): each cell runs in batches until its anytime-valid interval of the
+        proportion answers it (``holds`` / ``fails``), at most ``runs``; ``unknown`` otherwise.  Each
+        cell reports its ``decision`` and its ``runs`` (``bcast.sim.sweep_decide``).
+    alpha, batch : optional
+        With ``decide``: the level 1 - alpha (default 0.05) and the runs per batch (default 20).
     **keywords
         Fixed controller and feedback keywords (``e=0.5``, ``sigma=0.1``).
 
@@ -627,6 +634,7 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
     require_finite_start(task)
     spec = make_sweep(task, grid=grid, gain_sets=gain_sets, fixed=fixed, controller=controller,
                       perturbation=perturbation, threshold=threshold, bound=bound, chunk_runs=chunk_runs,
+                      decide=decide, alpha=alpha, batch=batch,
                       **({} if feedback is None else {"feedback": feedback}), **given, **keywords)
     draw = out is not None and heatmap is not False and bool(spec.axes)  # no swept axis: nothing to map
     metric_name = metric or ("median_time" if spec.threshold is not None else "diverged_fraction")

@@ -15,6 +15,7 @@ import sys
 
 from bcast.api import parameters
 from bcast.cli.options import (
+    number,
     add_bound_option,
     add_controller_options,
     add_feedback_options,
@@ -92,6 +93,15 @@ def register(subparsers) -> None:
     add_perturbation_option(p)
     add_run_options(p, parameters.sweep_defaults(), runs="runs per cell", iters="steps K per run", seed="base seed")
     add_threshold_option(p, extra="; without it no convergence columns")
+    p.add_argument("--decide", metavar="QUESTION", default=None,
+                   help="stop each cell when its question is decided, e.g. 'converged>=0.9' (converged, diverged or "
+                   "success; >= or <=; a level in (0, 1)): runs are added in batches until the anytime-valid interval "
+                   "of the proportion lies on one side of the level (holds / fails), at most --runs per cell "
+                   "(unknown then); each cell reports its decision and its runs")
+    p.add_argument("--alpha", type=number, default=None,
+                   help=f"with --decide: the level 1 - alpha (in (0, 1); default {parameters.sequential_defaults()['alpha']:g})")
+    p.add_argument("--batch", type=positive_int, default=None,
+                   help=f"with --decide: runs per cell per round (default {parameters.sequential_defaults()['batch']})")
     add_bound_option(p)
     add_execution_options(p)
     add_out_option(p, f"sweep.csv, sweep.json and heatmap.<format> (and keep finished chunks in DIR/{STORE_DIR})")
@@ -116,7 +126,8 @@ def run(args) -> int:
                    perturbation=args.perturbation, feedback=args.feedback, runs=args.runs, iters=args.iters,
                    seed=args.seed, threshold=args.threshold, bound=args.bound, out=args.out, format=args.format,
                    heatmap=False if args.no_heatmap else args.heatmap, metric=args.metric,
-                   progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
+                   progress=not args.quiet, decide=args.decide, alpha=args.alpha, batch=args.batch,
+                   **execution_from_args(args), **component_options_from_args(args))
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False))
     elif args.csv:
@@ -161,6 +172,9 @@ def summary_text(result, *, out=None, files=()) -> str:
                  f"{ex['computed']}, from the store {ex['from_store']}; {ex['seconds']:.1f} s ({ex['executor']})")
     header = ["cell", *axes, "C4", "margin", "diverged", "converged", "median time [95%]", "mean time [95%]",
               "final J"]
+    decided = result.decisions is not None
+    if decided:
+        header.append(f"{spec.question.text} [anytime {100 * (1 - spec.alpha):g}%]")
     table = [header]
     for row in result.rows():
         coords = dict(spec.cells[row["cell"]].coords)
@@ -168,7 +182,9 @@ def summary_text(result, *, out=None, files=()) -> str:
         table.append([str(row["cell"]), *(coords[a] for a in axes), row["c4"], decimal_text(row["c4_margin"]),
                       f"{row['diverged']}/{row['runs']}", conv,
                       _interval(row["median_time"], row["median_lo"], row["median_hi"]),
-                      _interval(row["mean_time"], row["mean_lo"], row["mean_hi"]), _num(row["final_J_median"], 3)])
+                      _interval(row["mean_time"], row["mean_lo"], row["mean_hi"]), _num(row["final_J_median"], 3)]
+                     + ([f"{row['decision']} [{_num(row['decision_lo'], 3)}, {_num(row['decision_hi'], 3)}]"]
+                        if decided else []))
     widths = [max(len(r[i]) for r in table) for i in range(len(header))]
     lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip() for r in table]
     first = spec.cells[0] if spec.cells else None
@@ -180,6 +196,10 @@ def summary_text(result, *, out=None, files=()) -> str:
                      + (f", {', '.join(opts)}" if opts else "")
                      + (f", perturbation {first.perturbation}" if "perturbation" not in axes else "")
                      + (f"; gains {', '.join(fixed)}" if fixed else ""))
+    if decided:
+        lines.append(f"decide {spec.question.text}: {ex['runs_total']} runs in all, against {ex['runs_fixed']} for "
+                     f"{spec.runs} per cell; a cell stops when its anytime-valid interval lies on one side of "
+                     f"{spec.question.level:g} (batches of {spec.batch})")
     methods = stats_methods()
     lines.append(f"median: {methods['median']}; mean: {methods['mean']}; both over the converged runs")
     lines.append("C4 from bcast.theory (closed-form p-series rules); margin = 2(ap - cp) - 1, exact: "
