@@ -529,10 +529,36 @@ def table3(config: ReproConfig, tasks: dict) -> dict:
             "paper_inside_ci95": stats.inside(paper_improvement, (headline or {}).get("ci95")),
         },
         "readings": table3_readings.readings(config, tasks, large, runs_many),
+        "anytime": anytime_table3(small, large, config.iters_table3),
         # What the rescaling claim implies for this task and these gains (a proof, or unknown).
         "shorter_step": consensus_step.check(tasks[CONSENSUS_TASK], gains_of(CONSENSUS["gains"]), CONSENSUS["e"],
                                              bernoulli()).to_dict(),
     }
+
+
+def anytime_table3(small: dict, large: dict, iters: int) -> dict:
+    """Table 3's anytime-valid side (bcast.sim.confseq): per controller the interval of the mean convergence
+    time with never as K, over the 10 runs and over all runs (one look at each, as ``bcast simulate`` reads
+    it), and the paired runs after which ``bcast compare``'s batch schedule decides modified vs standard
+    on these same runs (Table 3's seed: ``bcast compare --seed`` with that seed gives the same)."""
+    from bcast.sim import confseq
+    from bcast.sim.compare import runs_to_decide
+    from bcast.sim.sequential import DEFAULTS, capped_times
+
+    alpha = DEFAULTS["alpha"]
+
+    def interval(times):
+        values = capped_times(times, iters)
+        lo, hi = confseq.confidence_sequence(values, [values.size], alpha=alpha, lower=0.0, upper=float(iters))
+        return {"runs": int(values.size), "capped_mean": float(values.mean()), "interval": [float(lo[0]), float(hi[0])]}
+
+    decide = runs_to_decide(capped_times(large["modified"], iters), capped_times(large["standard"], iters),
+                            span=float(iters), alpha=alpha, batch=DEFAULTS["batch"])
+    return {"method": confseq.METHOD, "alpha": alpha, "never_counts_as": iters,
+            "runs10": {c: interval(small[c]) for c in CONTROLLERS},
+            "runs_large": {c: interval(large[c]) for c in CONTROLLERS},
+            "modified_vs_standard": {**decide, "first": "modified", "second": "standard",
+                                     "available_runs": int(np.asarray(large["modified"]).size)}}
 
 
 # ---------------------------------------------------------------- Conditions and proofs

@@ -51,16 +51,25 @@ def _many_runs(t3) -> list[str]:
         "central 95% of what a 10-run experiment like the paper's gives under our simulation (bootstrap of 10 "
         "runs from ours): could the paper's 10-run number come from our distribution?",
         "",
-        "| controller | not converged | mean [CI] | paper mean: in CI / in 10-run range | std [CI] "
+        "*Anytime* = the anytime-valid 95% interval of the mean convergence time with a run that never reached "
+        "J <= 5 counted as K (bcast.sim.confseq: a confidence sequence, valid however the run count was chosen, "
+        "also when runs are added until it looks decided); beside it, the fixed-n t interval is valid only for a run "
+        "count fixed in advance. Over the 10 runs of (a) and over all runs.",
+        "",
+        "| controller | not converged | mean [CI] | mean, never = K [anytime, 10 runs] [anytime, all runs] "
+        "| paper mean: in CI / in 10-run range | std [CI] "
         "| paper std: in CI / in 10-run range | 10-run min range (paper) | 10-run max range (paper) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
+    anytime = t3["anytime"]
     for c in CONTROLLERS:
         s = t3["runs1000"][c]
+        ten, many = anytime["runs10"][c], anytime["runs_large"][c]
         inside = s["paper_inside"]
         ranges = s["ten_run_ranges95"] or {}
         lines.append(
             f"| {NAMES[c]} | {s['not_converged']} of {s['runs']} | {fmt(s['mean'])} {fmt_interval(s['ci95'])} "
+            f"| {fmt(many['capped_mean'])} {fmt_interval(ten['interval'])} {fmt_interval(many['interval'])} "
             f"| {yes_no(inside['mean_ci95'])} / {yes_no(inside['ten_run_mean'])} "
             f"| {fmt(s['std'])} {fmt_interval(s['std_ci95'])} "
             f"| {yes_no(inside['std_ci95'])} / {yes_no(inside['ten_run_std'])} "
@@ -308,11 +317,29 @@ def _ranking_item(t3) -> str | None:
             f"{readings['rule']}): " + "; ".join(parts) + "." + note)
 
 
+def anytime_sentence(t3) -> str:
+    """How many paired runs decide modified vs standard by bcast compare's rule, against the paper's 10 runs."""
+    decide, ten = t3["anytime"]["modified_vs_standard"], t3["anytime"]["runs10"]
+    lo, hi = decide["interval"]
+    level = f"{100 * (1 - decide['alpha']):g}%"
+    if decide["verdict"] == "undecided":
+        found = (f"undecided after all {decide['runs']} paired runs (anytime-valid {level} interval of mean(modified "
+                 f"- standard) [{fmt(lo)}, {fmt(hi)}] steps)")
+    else:
+        words = "later" if decide["verdict"] == "first-larger" else "earlier"
+        found = (f"decided after {decide['runs']} paired runs: modified converges {words} than standard (anytime-valid "
+                 f"{level} interval of mean(modified - standard) [{fmt(lo)}, {fmt(hi)}] steps; batches of "
+                 f"{decide['batch']}, `bcast compare --seed {t3['seed']}` gives the same)")
+    spans = ", ".join(f"{NAMES[c]} {fmt_interval(ten[c]['interval'])}" for c in ("modified", "standard"))
+    return (f"- Modified vs standard on consensus, anytime-valid: {found}; the paper compared {TABLE3['runs']} runs, "
+            f"where the anytime-valid intervals of the two means, {spans}, decide nothing.")
+
+
 def summary_lines(results) -> list[str]:
     """The report's summary lines on Table 3's readings: the closest entry, and what is proven."""
     t3 = results["table3"]
     readings = t3.get("readings")
-    lines = []
+    lines = [anytime_sentence(t3)]
     if readings:
         by_name = {e["name"]: e for e in [readings["ours"], *readings["alternatives"]]}
         top = readings["ranking"][0]

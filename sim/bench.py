@@ -35,6 +35,9 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 (j) ``bcast check`` of the sum-structured swarm tasks consensus and formation
     at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
     :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
+(m), (n) anytime-valid comparisons (:mod:`bcast.sim.bench_validity`): the paired runs ``bcast compare``
+    needs to decide modified vs standard on consensus (median over 20 seeds), and the runs
+    ``simulate --halfwidth H`` needs against a fixed-n t interval of the same half-width.
 (k) a user's first run: :data:`FIRST_SIMULATE` and ``bcast repro`` as subprocesses with
     a cold numba cache (``NUMBA_CACHE_DIR``, a new empty directory each time) beside the
     same with the warm cache ((h) for repro): the cold time over the warm one.  Targets
@@ -141,8 +144,8 @@ def _backend_of(command, env=None) -> str:
     return config["backend"] + (f" ({config['backend_note']})" if config.get("backend_note") else "")
 
 
-#: The measurements of :func:`run_all`, (a) to (l): it announces each as it starts.
-STEPS = 12
+#: The measurements of :func:`run_all`, (a) to (n): it announces each as it starts.
+STEPS = 13
 
 
 def run_all(*, quick=False, repeats=3, progress=None) -> dict:
@@ -285,6 +288,13 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
                                  "ratio": statistics.median(cold_times) / warm,
                                  "cold_notices": [line for line in cold_err.splitlines() if "compiling" in line]}
 
+    say("(m), (n) anytime-valid comparisons ...")
+    from bcast.sim import bench_validity
+
+    validity_sizes = bench_validity.SIZES[bool(quick)]
+    out["validity"] = {"power": bench_validity.power(validity_sizes["power_seeds"], backend),
+                       "price": bench_validity.price_of_validity(validity_sizes["halfwidths"], backend)}
+
     measured = {
         "engine_ratio": out["throughput"]["engine_ratio"],
         "process_ratio": out["process"]["ratio"],
@@ -363,6 +373,9 @@ def format_table(results: dict) -> str:
          f"{repro['warm_seconds']:.2f} s warm, {repro['preset']})", target_text("cold_repro_ratio"),
          mark(v["cold_repro_ratio"])),
     ]
+    from bcast.sim.bench_validity import rows as validity_rows
+
+    rows += validity_rows(results)
     width = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = [f"bcast bench ({'quick' if results['quick'] else 'full'}, median of {results['repeats']})"]
     lines += ["  ".join(c.ljust(w) for c, w in zip(r, width)).rstrip() for r in rows]
