@@ -1,4 +1,4 @@
-"""Keep the README's example outputs real: run every ```console block and compare, or update.
+"""Keep the README's (and the docs pages') example outputs real: run every ```console block and compare, or update.
 
     python scripts/readme_examples.py check     # exit 1 and show the first difference if any block is stale
     python scripts/readme_examples.py update    # rewrite each block's output from a real run
@@ -9,7 +9,8 @@ run in order, in one fresh temporary directory, with ``MPLBACKEND=Agg`` and
 ``COLUMNS=100``, stdout and stderr interleaved as on a terminal; lines are compared with
 trailing white space removed.  Blocks
 whose output depends on the machine (timings) are written as ``text`` blocks
-and are not run.  ``tests/test_readme.py`` runs ``check``.
+and are not run.  ``tests/test_readme.py`` runs ``check``.  The pages are :data:`PAGES`, each
+run in its own temporary directory.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+#: The pages whose console blocks are run: the README and the standalone docs pages.
+PAGES = (README, ROOT / "docs" / "anytime-valid.md")
 BLOCK = re.compile(r"```console\n(.*?)```", re.S)
 
 
@@ -66,7 +69,11 @@ def _shown(lines):
 
 
 def process(update: bool) -> int:
-    text = README.read_text()
+    return sum(process_page(page, update) for page in PAGES)
+
+
+def process_page(page: Path, update: bool) -> int:
+    text = page.read_text()
     stale = 0
     with tempfile.TemporaryDirectory() as cwd:
         def replace(match):
@@ -79,7 +86,7 @@ def process(update: bool) -> int:
                     print(f"stale: $ {command}")
                     for a, b in zip(_shown(shown) + [""] * len(got), got + [""] * len(shown)):
                         if a != b:
-                            print(f"  README: {a!r}\n  real:   {b!r}")
+                            print(f"  {page.name}: {a!r}\n  real:   {b!r}")
                             break
                 new_block += written
                 new_block += got
@@ -87,8 +94,8 @@ def process(update: bool) -> int:
 
         new = BLOCK.sub(replace, text)
     if update and new != text:
-        README.write_text(new)
-        print("README.md updated")
+        page.write_text(new)
+        print(f"{page.relative_to(ROOT)} updated")
     return 1 if stale else 0
 
 

@@ -172,7 +172,8 @@ def task_key(task) -> dict:
 #: the chunks are assembled); every other module of bcast.sim and bcast.theory is in the digest,
 #: so a new module counts by default.
 NOT_IN_CODE_DIGEST = (
-    "bcast.sim/bench.py", "bcast.sim/design.py", "bcast.sim/outputs.py", "bcast.sim/paired.py",
+    "bcast.sim/bench.py", "bcast.sim/bench_validity.py", "bcast.sim/compare.py", "bcast.sim/confseq.py",
+    "bcast.sim/design.py", "bcast.sim/sequential.py", "bcast.sim/sweep_decide.py", "bcast.sim/outputs.py", "bcast.sim/paired.py",
     "bcast.sim/reference.py", "bcast.sim/stats.py", "bcast.sim/sweep_figures.py", "bcast.sim/sweep_outputs.py",
     "bcast.theory/conditions/",
     "bcast.theory/intervals.py", "bcast.theory/verdicts.py",
