@@ -133,3 +133,17 @@ def test_results_show_as_tables_in_a_notebook_and_their_repr_is_short():
         assert len(repr(value)) < 200 and "\n" not in repr(value)
     assert "<td style=\"text-align:left\">C1</td>" in report._repr_html_()
     assert comparison.rows()[-1]["runs"] == comparison.runs
+
+
+def test_repro_counts_the_runs_that_bcast_compare_needs_on_the_same_seed():
+    """Table 3's anytime-valid count is bcast compare's rule on Table 3's runs: one computation, the same number."""
+    from bcast.paper_repro.experiments import anytime_table3
+
+    runs, seed = 300, 3
+    times = {c: bcast.simulate("consensus", controller=c, runs=runs, seed=seed, **CONSENSUS).convergence_time
+             for c in ("modified", "standard", "cdrm")}
+    table = anytime_table3({c: t[:10] for c, t in times.items()}, times, CONSENSUS["iters"])
+    compared = bcast.compare("consensus", controllers="modified,standard", seed=seed, max_runs=runs, **CONSENSUS)
+    assert table["modified_vs_standard"]["runs"] == compared.runs
+    assert table["modified_vs_standard"]["verdict"] == compared.verdict
+    assert table["modified_vs_standard"]["interval"] == list(compared.interval)
