@@ -70,9 +70,7 @@ def configurations(controllers, keywords: dict) -> list[dict]:
     from bcast.sim.controllers import CONTROLLERS
     from bcast.sim.config import component_keywords
 
-    if isinstance(controllers, str):
-        controllers = [part for part in _split_top(controllers)]
-    controllers = list(controllers)
+    controllers = _split_top(controllers) if isinstance(controllers, str) else list(controllers)
     if len(controllers) != 2:
         raise InputError(f"controllers (--controllers) names exactly two configurations, A,B; got {len(controllers)}")
     parsed = [parse_configuration(entry) for entry in controllers]

@@ -29,8 +29,8 @@ factor can reach 0:
 l_t uses x_1 .. x_{t-1} only, so the bets of run t never depend on how
 many runs come after it.  K+_t(m) is nonincreasing and K-_t(m) nondecreasing
 in m (each factor is), so C_t is an interval (l*, u*) and each end is found by
-bisection on one monotone predicate (:data:`BISECTION_STEPS` halvings of
-[0, 1]).  **Conservative by construction**: the reported ends are points that
+a safeguarded regula falsi on one monotone function (a bracket narrower than
+2**-:data:`BISECTION_STEPS` of [0, 1]).  **Conservative by construction**: the reported ends are points that
 the bisection saw excluded (or 0 and 1), so the reported interval contains
 C_t; a candidate is excluded only when its log capital exceeds log(1/alpha)
 by :data:`EXCLUSION_SLACK` (covering the rounding of the sum of logs).  Across
@@ -55,14 +55,15 @@ import numpy as np
 #: The truncation c of the bets and the hedging weight theta (the paper's and confseq's defaults).
 TRUNCATION = 0.5
 THETA = 0.5
-#: Halvings of [0, 1] per end of the interval: the ends are within 2**-48 of the exact ones, outside them.
-BISECTION_STEPS = 48
+#: Halvings of [0, 1] per end of the interval: the ends are within 2**-32 (2.3e-10 of the range) of the exact ones,
+#: outside them.
+BISECTION_STEPS = 32
 #: A candidate is excluded only when log K(m) >= log(1/alpha) + this (rounding of the log sum, ~1e-13 relative).
 EXCLUSION_SLACK = 1e-9
 
 METHOD = ("hedged-capital betting confidence sequence (Waudby-Smith & Ramdas 2023, JRSS-B, Theorem 3) with "
-          "predictable plug-in bets, c = 1/2, theta = 1/2; ends by bisection, rounded outward; running intersection "
-          "over the looks; anytime-valid: it covers at every number of runs at once")
+          "predictable plug-in bets, c = 1/2, theta = 1/2; ends by a bracketing root search, rounded outward; running "
+          "intersection over the looks; anytime-valid: it covers at every number of runs at once")
 
 
 def check_alpha(alpha) -> float:
@@ -90,32 +91,52 @@ def plugin_bets(x, alpha: float) -> np.ndarray:
 
 def _log_capital(x, bets, m, side: int) -> np.ndarray:
     """log K+_t(m) (side +1) or log K-_t(m) (side -1) over the last axis; ``m`` has the leading shape."""
-    m = np.asarray(m, dtype=float)[..., None]
+    m = np.asarray(m, dtype=float)
     room = m if side > 0 else 1 - m  # the bet's cap c / m or c / (1 - m)
     with np.errstate(divide="ignore"):
-        cap = np.where(room > 0, TRUNCATION / np.where(room > 0, room, 1.0), np.inf)
-    factor = 1 + side * np.minimum(bets, cap) * (x - m)  # >= 1 - c > 0
-    return np.log(factor).sum(axis=-1)
+        cap = np.where(room > 0, TRUNCATION / np.where(room > 0, room, 1.0), np.inf)[..., None]
+    step = np.minimum(bets, cap)
+    step *= x - m[..., None]
+    if side < 0:
+        np.negative(step, out=step)
+    return np.log1p(step, out=step).sum(axis=-1)  # each factor >= 1 - c > 0
 
 
-def _excluded(x, bets, m, side: int, alpha: float) -> np.ndarray:
+def _margin(x, bets, m, side: int, alpha: float) -> np.ndarray:
+    """log(weight K(m)) - log(1/alpha) - slack: m is excluded by this side exactly where it is >= 0."""
     weight = THETA if side > 0 else 1 - THETA
-    return _log_capital(x, bets, m, side) + math.log(weight) >= math.log(1 / alpha) + EXCLUSION_SLACK
+    return _log_capital(x, bets, m, side) + math.log(weight) - math.log(1 / alpha) - EXCLUSION_SLACK
 
 
 def _end(x, bets, alpha: float, side: int) -> np.ndarray:
-    """The lower end (side +1: the largest m the + capital excludes) or the upper end (side -1), outward."""
+    """The lower end (side +1: the largest m the + capital excludes) or the upper end (side -1), outward.
+
+    The excluded set is [0, l*] (+ side, K+ nonincreasing) or [u*, 1] (- side, K- nondecreasing).  A
+    bracket (``outer`` excluded, ``inner`` kept) shrinks by safeguarded regula falsi on the monotone
+    margin (a bisection every third step, so the width at least halves every three steps) until it is
+    narrower than 2**-BISECTION_STEPS; ``outer`` is returned, so the interval reported contains C_t.
+    """
     shape = x.shape[:-1]
-    # + side: excluded set [0, l*] (K+ nonincreasing); - side: excluded set [u*, 1] (K- nondecreasing)
     outer = np.zeros(shape) if side > 0 else np.ones(shape)  # the end of [0, 1] the excluded set touches
     inner = np.ones(shape) if side > 0 else np.zeros(shape)  # never excluded: K+(1) <= 1, K-(0) <= 1
-    some = _excluded(x, bets, outer, side, alpha)
-    for _ in range(BISECTION_STEPS):
-        mid = (outer + inner) / 2
-        out = _excluded(x, bets, mid, side, alpha)
-        outer = np.where(out & some, mid, outer)
-        inner = np.where(out & some, inner, mid)
-    return outer  # excluded (or 0 / 1 when nothing is): the interval reported contains C_t
+    f_outer, f_inner = _margin(x, bets, outer, side, alpha), _margin(x, bets, inner, side, alpha)
+    some = f_outer >= 0  # elsewhere nothing is excluded and the end stays at 0 (or 1)
+    tolerance = 2.0 ** -BISECTION_STEPS
+    for step in range(3 * BISECTION_STEPS):
+        busy = some & (np.abs(inner - outer) > tolerance)
+        if not busy.any():
+            break
+        if step % 3 == 2:
+            share = np.full(shape, 0.5)
+        else:
+            with np.errstate(all="ignore"):
+                share = np.clip(f_outer / (f_outer - f_inner), 1 / 64, 63 / 64)  # f_outer >= 0 > f_inner
+        mid = outer + share * (inner - outer)
+        f_mid = _margin(x, bets, mid, side, alpha)
+        out, keep = busy & (f_mid >= 0), busy & (f_mid < 0)
+        outer, f_outer = np.where(out, mid, outer), np.where(out, f_mid, f_outer)
+        inner, f_inner = np.where(keep, mid, inner), np.where(keep, f_mid, f_inner)
+    return outer
 
 
 def unit_interval(x, alpha: float, bets=None) -> tuple[np.ndarray, np.ndarray]:

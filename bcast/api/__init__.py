@@ -414,15 +414,15 @@ def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="p
     else:
         sequential = _sequential()
         sequential.check_halfwidth(halfwidth)  # bad input refused before any work
-        sequential.check_sequential(alpha, max_runs, batch)
-        if "runs" in keywords:
+        most = sequential.check_sequential(alpha, max_runs, batch)["max_runs"]
+        if keywords.get("runs") is not None:
             raise InputError("give runs (--runs), or halfwidth (--halfwidth) with max_runs (--max-runs), not both")
         if keywords.get("threshold") is None:
             raise InputError("halfwidth (--halfwidth) is a half-width of the mean convergence time: it needs "
                              "threshold (--threshold)")
-    if out is not None:
-        keywords = _recording_for_out(task, keywords if halfwidth is None else
-                                      {**keywords, "runs": _sequential().check_sequential(alpha, max_runs, batch)["max_runs"]})
+        keywords.pop("runs", None)
+    if out is not None:  # the histories are sized for the most runs that may be simulated
+        keywords = _recording_for_out(task, keywords if halfwidth is None else {**keywords, "runs": most})
         if halfwidth is not None:
             keywords.pop("runs")
     if halfwidth is None:

@@ -53,15 +53,14 @@ def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=N
         ``alpha``, ``method``, ``claim`` (the sentence decided), ``looks``; ``to_dict()`` is
         ``bcast compare --json``.
     """
-    from bcast.api import _task_of, require_finite_start, resolve_gains
-    from bcast.errors import refuse_unknown_keywords
+    from bcast.api import _refuse_unknown, _task_of, require_finite_start, resolve_gains
     from bcast.sim.compare import configurations, labels_of, run_comparison
     from bcast.sim.config import DEFAULTS, _int_option, component_keywords
     from bcast.sim.sequential import check_sequential
 
     known = component_keywords()
-    refuse_unknown_keywords([key for key in keywords if key not in known],
-                            [*_taken(compare), *known], "compare")
+    _refuse_unknown(compare, {key: value for key, value in keywords.items() if key not in known},
+                    f"; and the controller and feedback keywords {', '.join(known)}")
     chosen = check_sequential(alpha, max_runs, batch)  # bad input refused before any work
     configs = configurations(controllers, keywords)
     labels = labels_of(controllers)
@@ -82,8 +81,3 @@ def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=N
                           iters=iters, threshold=threshold, seed=seed, streams=COMPARE_DEFAULTS["streams"]
                           if streams is None else streams, common=common, progress=progress, **chosen)
 
-
-def _taken(function) -> list:
-    import inspect
-
-    return [p.name for p in inspect.signature(function).parameters.values() if p.kind is p.KEYWORD_ONLY]
