@@ -198,6 +198,7 @@ class Sequence:
     def __init__(self, *, alpha: float, lower: float = 0.0, upper: float = 1.0):
         self.alpha, self.lower, self.upper = check_alpha(alpha), float(lower), float(upper)
         self.data = np.empty(0)
+        self.total = 0.0  # the sum of the values as given (the mean without a round trip through [0, 1])
         self.state = (np.zeros(()), np.ones(()))
 
     @property
@@ -207,6 +208,7 @@ class Sequence:
     def add(self, values) -> tuple[float, float]:
         values = np.asarray(values, dtype=float).ravel()
         self.data = np.concatenate([self.data, _unit(values, self.lower, self.upper)])
+        self.total += float(values.sum())
         if self.data.size:
             self.state = intersect(self.state, unit_interval(self.data, self.alpha))
         return self.interval
@@ -218,7 +220,7 @@ class Sequence:
 
     @property
     def mean(self) -> float | None:
-        return None if not self.data.size else float(self.lower + (self.upper - self.lower) * self.data.mean())
+        return None if not self.data.size else self.total / self.data.size
 
 
 __all__ = ["BISECTION_STEPS", "EXCLUSION_SLACK", "METHOD", "Sequence", "THETA", "TRUNCATION", "check_alpha",
