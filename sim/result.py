@@ -152,13 +152,16 @@ class SimulationResult:
 
     def _compute_anytime_interval(self) -> dict:
         sequential = self.config.get("sequential") or {}
-        if self.convergence_time is None:
+        iters = self.config.get("iters")
+        times = None if self.convergence_time is None else np.asarray(self.convergence_time)
+        if times is None or not times.size or iters is None or times.max() > iters:
+            # no threshold, no runs, or a result built by hand without its horizon: no bound, no interval
             return {"capped_mean": None, "interval": None, "halfwidth_met": None}
         from bcast.sim import confseq
         from bcast.sim.sequential import DEFAULTS, capped_times
 
-        iters = int(self.config.get("iters", 0))
-        times = capped_times(self.convergence_time, iters)
+        iters = int(iters)
+        times = capped_times(times, iters)
         sequence = confseq.Sequence(alpha=sequential.get("alpha", DEFAULTS["alpha"]), lower=0.0,
                                     upper=float(max(iters, 1)))
         # the interval of the batches a sequential run looked at, or of one look at all runs

@@ -165,7 +165,8 @@ def summary_text(result) -> str:
                 f"convergence time: min {st['min']:.0f}, median {st['median']:.0f}, mean {st['mean']:.1f}, "
                 f"std (sample, ddof=1) {std}, max {st['max']:.0f}"
             )
-        lines.append(_anytime_line(cfg, st))
+        if st["interval"] is not None:
+            lines.append(_anytime_line(cfg, st))
     if result.success is not None:
         lines.append(f"success (each target has exactly one robot within {cfg['radius']}): "
                      f"{st['success']} of {st['runs']}")
