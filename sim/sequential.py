@@ -30,6 +30,9 @@ from bcast.sim import confseq
 
 #: The sequential procedures' defaults: level, most runs (per configuration or cell), runs per batch.
 DEFAULTS = {"alpha": 0.05, "max_runs": 1000, "batch": 20}
+#: Values the looks of one sequence may read in all (each look reads every run so far: about
+#: max_runs**2 / (2 batch)); beyond it the request is refused before any run (about 30 s of interval work).
+MAX_LOOK_WORK = 2 * 10**8
 
 
 def check_alpha(alpha) -> float:
@@ -48,9 +51,24 @@ def _count(name: str, option: str, value, minimum: int = 1) -> int:
 
 def check_sequential(alpha=None, max_runs=None, batch=None) -> dict:
     """The level, most runs and batch size in force (None: :data:`DEFAULTS`), each validated once."""
-    return {"alpha": check_alpha(DEFAULTS["alpha"] if alpha is None else alpha),
-            "max_runs": _count("max_runs", "--max-runs", DEFAULTS["max_runs"] if max_runs is None else max_runs),
-            "batch": _count("batch", "--batch", DEFAULTS["batch"] if batch is None else batch)}
+    chosen = {"alpha": check_alpha(DEFAULTS["alpha"] if alpha is None else alpha),
+              "max_runs": _count("max_runs", "--max-runs", DEFAULTS["max_runs"] if max_runs is None else max_runs),
+              "batch": _count("batch", "--batch", DEFAULTS["batch"] if batch is None else batch)}
+    most, batch = chosen["max_runs"], chosen["batch"]
+    if _look_work(most, batch) > MAX_LOOK_WORK:
+        least = math.ceil(most ** 2 / (2 * MAX_LOOK_WORK))
+        while _look_work(most, least) > MAX_LOOK_WORK:
+            least += max(1, least // 100)
+        raise InputError(f"{most} runs in batches of {batch} would read the interval {-(-most // batch):,} times "
+                         f"(limit {MAX_LOOK_WORK:.0e} values read in all); use a larger batch (--batch {least} or "
+                         "more) or fewer runs")
+    return chosen
+
+
+def _look_work(max_runs: int, batch: int) -> int:
+    """Values the looks read in all: batch (1 + 2 + ... + looks), the last batch counted whole (an upper bound)."""
+    looks = -(-max_runs // batch)
+    return batch * looks * (looks + 1) // 2
 
 
 def batches(max_runs: int, batch: int):
@@ -185,5 +203,5 @@ def parse_question(text) -> Question:
     return Question(match.group(1), match.group(2), level)
 
 
-__all__ = ["DEFAULTS", "METRICS", "Metric", "OUTCOMES", "Question", "batches", "capped_times", "check_alpha",
+__all__ = ["DEFAULTS", "MAX_LOOK_WORK", "METRICS", "Metric", "OUTCOMES", "Question", "batches", "capped_times", "check_alpha",
            "check_halfwidth", "check_sequential", "level_text", "parse_question", "run_until_halfwidth"]

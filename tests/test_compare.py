@@ -147,3 +147,9 @@ def test_repro_counts_the_runs_that_bcast_compare_needs_on_the_same_seed():
     assert table["modified_vs_standard"]["runs"] == compared.runs
     assert table["modified_vs_standard"]["verdict"] == compared.verdict
     assert table["modified_vs_standard"]["interval"] == list(compared.interval)
+
+
+def test_a_sequence_too_long_to_read_is_refused_before_any_run(capsys):
+    code, out, err = run(capsys, "compare", "--task", "consensus", "--controllers", "modified,standard",
+                         "--threshold", "5", "--max-runs", "1000000", "--batch", "1")
+    assert code == 2 and out == "" and "use a larger batch (--batch" in err and err.count("\n") == 1
