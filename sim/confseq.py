@@ -16,8 +16,9 @@ For observations x_i in [0, 1] with mean mu and a candidate mean m,
     K+_t(m) = prod_{i<=t} (1 + l+_i(m) (x_i - m)),   K-_t(m) = prod_{i<=t} (1 - l-_i(m) (x_i - m)),
     K_t(m)  = max(theta K+_t(m), (1 - theta) K-_t(m)),                    theta = 1/2,
 
-are nonnegative martingales at m = mu (each factor has mean 1 there), so by
-Ville's inequality ``P(exists t: K_t(mu) >= 1/alpha) <= alpha``, and
+K+ and K- are nonnegative martingales at m = mu (each factor has mean 1 there), so by
+Ville's inequality applied to each, ``P(exists t: K_t(mu) >= 1/alpha) <= theta alpha + (1 - theta) alpha
+= alpha``, and
 ``C_t = {m : K_t(m) < 1/alpha}`` is a CS.  The bets are the paper's
 *predictable plug-in* ones (its eq. for lambda^PrPl), truncated so that no
 factor can reach 0:
