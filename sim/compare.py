@@ -119,16 +119,44 @@ def labels_of(controllers) -> tuple[str, str]:
 
 @dataclass
 class ComparisonResult:
-    """The outcome of :func:`run_comparison` (``bcast compare``), python-control style.
+    """The outcome of :func:`bcast.compare` (``bcast compare``), python-control style.
 
-    Fields: ``verdict`` (``first-larger``, ``first-smaller``, ``undecided``), ``runs`` (paired runs used),
-    ``interval`` ([lo, hi], the anytime-valid interval of mean(first - second) at the stopping time, in
-    the metric's unit), ``alpha``, ``method`` (the construction), ``metric``, ``labels`` (first, second),
-    ``means`` (the two configurations' means over the runs used), ``never`` (per configuration, runs
-    that never reached the threshold within K, for the convergence time), ``looks`` (one row per batch:
-    runs, interval, mean difference), ``configs`` (each configuration's simulation config), ``settings``
-    (max_runs, batch, streams, seed, iters, threshold).  ``claim`` is the sentence the verdict decides.
-    Methods: ``to_dict()``, ``to_json()``, ``rows()`` (the looks), ``_repr_html_()`` (a table in Jupyter).
+    Parameters
+    ----------
+    verdict : {"first-larger", "first-smaller", "undecided"}
+        The sign of the mean difference (first - second), decided when the anytime-valid interval at
+        the stopping time excludes 0; ``undecided`` when ``max_runs`` came first.
+    runs : int
+        The paired runs used (the stopping time).
+    interval : list of float
+        ``[lo, hi]``, the anytime-valid interval of mean(first - second) at the stopping time, in the
+        metric's unit.
+    alpha : float
+        The level: the intervals form a 1 - alpha confidence sequence.
+    method : str
+        The construction (:data:`bcast.sim.confseq.METHOD`).
+    metric : str
+        The compared quantity (``bcast.sim.sequential.METRICS``).
+    labels : tuple of str
+        The two configurations' names (first, second).
+    means : dict
+        Each configuration's mean of the metric over the runs used.
+    never : dict or None
+        Per configuration, the runs that never reached the threshold within K (counted as K in the
+        convergence time); None for the 0/1 metrics.
+    looks : list of dict
+        One row per batch: ``runs``, ``interval``, ``mean`` (of first - second).
+    configs : list of dict
+        Each configuration's simulation config.
+    settings : dict
+        ``max_runs``, ``batch``, ``streams``, ``seed``, ``iters``, ``threshold``.
+    first_values, second_values : ndarray, optional
+        The per-run values of the metric (runs,), not shown in ``repr`` nor in JSON.
+
+    Notes
+    -----
+    ``claim`` is the sentence the verdict decides; ``to_dict()`` / ``to_json()`` are exactly
+    ``bcast compare --json``; ``rows()`` the looks; ``_repr_html_()`` a table in Jupyter.
     """
 
     verdict: str
@@ -148,6 +176,13 @@ class ComparisonResult:
 
     @property
     def claim(self) -> str:
+        """The claim the verdict decides, in words (e.g. "modified converges later than standard ...").
+
+        Returns
+        -------
+        str
+            One sentence naming both configurations, the run count and the level.
+        """
         metric = METRICS[self.metric]
         first, second = self.labels
         level = level_text(self.alpha)
@@ -159,11 +194,25 @@ class ComparisonResult:
         return f"{first} {words} {second} (decided after {self.runs} paired runs, anytime-valid at {level})"
 
     def rows(self) -> list[dict]:
-        """One row per look: ``runs``, ``lo``, ``hi``, ``mean`` (of first - second)."""
+        """The looks, one row per batch.
+
+        Returns
+        -------
+        list of dict
+            ``runs``, ``lo``, ``hi`` (the interval after that batch) and ``mean`` (of first - second).
+        """
         return [{"runs": look["runs"], "lo": look["interval"][0], "hi": look["interval"][1], "mean": look["mean"]}
                 for look in self.looks]
 
     def to_dict(self) -> dict:
+        """The result as JSON-able data (``bcast compare --json``; schema ``compare.schema.json``).
+
+        Returns
+        -------
+        dict
+            ``verdict``, ``runs``, ``interval``, ``alpha``, ``method``, ``metric``, ``claim``, the two
+            labels, ``means``, ``never``, ``difference``, ``settings``, ``looks`` and ``configs``.
+        """
         return to_jsonable({
             "verdict": self.verdict, "runs": self.runs, "interval": list(self.interval), "alpha": self.alpha,
             "method": self.method, "metric": self.metric, "claim": self.claim,
@@ -174,6 +223,18 @@ class ComparisonResult:
         })
 
     def to_json(self, **kwargs) -> str:
+        """:meth:`to_dict` as JSON text.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to :func:`json.dumps` (e.g. ``indent``).
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
 
     def __repr__(self) -> str:

@@ -225,9 +225,19 @@ class SimulationResult:
 
     @classmethod
     def concatenate(cls, parts) -> "SimulationResult":
-        """The result of consecutive batches of runs of one configuration (runs ``first_run`` ... in order),
-        equal field by field to one simulation of all the runs; ``config`` is the first part's with
-        ``runs`` the total (and without its ``first_run``)."""
+        """Join consecutive batches of runs of one configuration into one result.
+
+        Parameters
+        ----------
+        parts : iterable of SimulationResult
+            Batches of the same configuration, runs ``first_run`` ... in order.
+
+        Returns
+        -------
+        SimulationResult
+            Equal field by field to one simulation of all the runs; ``config`` is the first part's
+            with ``runs`` the total (and without its ``first_run``).
+        """
         parts = list(parts)
         if len(parts) == 1:
             return parts[0]

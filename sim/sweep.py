@@ -846,6 +846,11 @@ class SweepResult:
         The heatmap's x, y and metric, when ``bcast.sweep`` chose them for ``out``.
     written : tuple of str, default ()
         The files ``bcast.sweep(out=...)`` wrote, in publishing order.
+    runs_used : ndarray (cells,) of int, optional
+        With ``decide`` (:mod:`bcast.sim.sweep_decide`): the runs each cell used (its first
+        ``runs_used[c]`` columns of ``arrays`` hold them); None otherwise.
+    decisions : list of dict, optional
+        With ``decide``: each cell's ``{"decision", "runs", "interval"}``; None otherwise.
 
     Notes
     -----

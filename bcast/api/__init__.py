@@ -353,7 +353,7 @@ def _recording_for_out(task, keywords: dict) -> dict:
 
 
 def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="png", x_star=None, halfwidth=None,
-             max_runs=None, alpha=None, batch=None, **keywords):
+             max_runs=None, batch=None, alpha=None, **keywords):
     """Simulate the broadcast control system, eqs. (1)-(5), (7)-(8): many runs at once.
 
     Parameters

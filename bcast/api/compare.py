@@ -8,8 +8,8 @@ COMPARE_DEFAULTS = {"metric": "convergence-time", "streams": "common"}
 
 
 def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=None, feedback=None,
-            perturbation=None, metric=None, threshold=None, iters=None, seed=None, alpha=None, max_runs=None,
-            batch=None, streams=None, bound=None, backend=None, progress=None, **keywords):
+            perturbation=None, bound=None, backend=None, metric=None, threshold=None, iters=None, seed=None,
+            alpha=None, max_runs=None, batch=None, streams=None, progress=None, **keywords):
     """Compare two configurations of one task run by run, until the sign of the mean difference is decided.
 
     Run r of both draws the same beta(k) (common random numbers), so the per-run values pair up; runs
@@ -21,10 +21,12 @@ def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=N
     Parameters
     ----------
     task : str, sympy expression or Task
-        A task name or an expression (see :func:`bcast.task`); ``N, n, x0, targets`` as there.
+        A task name or an expression (see :func:`bcast.task`).
     controllers : str or pair
         The two configurations, ``"A,B"`` or a pair: a controller name, ``"modified:e=0.5"`` (a
         configuration's own keywords), or a dict ``{"controller": "modified", "e": 0.5}``.
+    N, n, x0, targets : optional
+        The task's sizes, start and targets, as for :func:`bcast.task`.
     gains, feedback, perturbation, bound, backend : optional
         As for :func:`bcast.simulate`, the same for both.
     metric : str, default "convergence-time"
