@@ -114,3 +114,33 @@ def test_alpha_outside_the_open_unit_interval_is_refused(alpha):
 def test_values_outside_their_bounds_are_refused():
     with pytest.raises(ValueError, match="bounds"):
         confseq.confidence_sequence([0.5, 2.0], [2], alpha=ALPHA)
+
+
+#: The reference implementation's output on three seeded data sets (n = 300, alpha = 0.05): the ends of
+#: ``confseq.betting.hedged_cs`` (confseq 0.0.11, Waudby-Smith & Howard; grid of 1000 breaks, padded
+#: outward by one step, running intersection) at t = 10, 50, 100, 300, rounded to 3 decimals.  confseq
+#: does not build on Python 3.11 here (its pinned pybind11), so the numbers were computed once, by the
+#: lead, from its betting.py and predmix.py run as they are; they are data, not code.
+CONFSEQ_HEDGED = {
+    (11, "beta"): [(10, 0.069, 0.589), (50, 0.205, 0.376), (100, 0.23, 0.334), (300, 0.254, 0.317)],
+    (12, "bernoulli"): [(10, 0.0, 0.636), (50, 0.132, 0.487), (100, 0.176, 0.48), (300, 0.225, 0.421)],
+    (13, "uniform"): [(10, 0.276, 0.752), (50, 0.441, 0.578), (100, 0.472, 0.546), (300, 0.488, 0.516)],
+}
+
+
+@pytest.mark.parametrize("seed, law", sorted(CONFSEQ_HEDGED))
+def test_the_capital_agrees_with_the_reference_implementation(seed, law):
+    """With confseq's bets (its lambda_predmix_eb uses log(1/alpha) where we use log(2/alpha)), our
+    ends equal confseq's hedged_cs within its grid step (1/1000) and the rounding of the numbers above."""
+    rng = np.random.default_rng(seed)
+    n, alpha = 300, 0.05
+    x = {"beta": lambda: rng.beta(2, 5, n), "bernoulli": lambda: rng.binomial(1, 0.3, n).astype(float),
+         "uniform": lambda: rng.uniform(0.4, 0.6, n)}[law]()
+    bets = confseq.plugin_bets(x, alpha) * math.sqrt(math.log(1 / alpha) / math.log(2 / alpha))
+    state = (np.zeros(()), np.ones(()))
+    ends = {}
+    for t in range(1, n + 1):  # confseq intersects over every t
+        state = confseq.intersect(state, confseq.unit_interval(x[:t], alpha, bets[:t]))
+        ends[t] = (float(state[0]), float(state[1]))
+    for t, lo, hi in CONFSEQ_HEDGED[seed, law]:
+        assert abs(ends[t][0] - lo) <= 1.5e-3 and abs(ends[t][1] - hi) <= 1.5e-3, (t, ends[t], (lo, hi))
