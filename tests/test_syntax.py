@@ -81,8 +81,11 @@ def test_bad_notation_is_one_line_naming_the_place(text, fragment):
 
 
 def test_the_expanded_size_is_bounded_before_expansion():
+    """The sums stay templates (the parse never expands); expanding them is refused before it starts."""
+    tree = parse("sum(i<j, exp(-norm2(x_i - x_j)) + sum(l, x_l_1*x_i_1*x_j_1))", robots=(200, 2))
+    assert tree.structured and len(tree.template.walk()) < 40
     with pytest.raises(InputError, match="would expand to about"):
-        parse("sum(i<j, exp(-norm2(x_i - x_j)) + sum(l, x_l_1*x_i_1*x_j_1))", robots=(200, 2))
+        tree.root
     assert MAX_TREE_NODES >= 100_000
 
 
@@ -90,3 +93,35 @@ def test_pairs_of_one_robot_are_the_empty_sum():
     assert parse("x_1_1 + sum(i<j, x_i_1*x_j_1)", robots=(1, 1)).root.op == "add"
     with pytest.raises(InputError):
         parse("sum(i<j, y)", robots=(1, 1))  # the empty body is still checked
+
+
+def _written_out(text: str, N: int) -> str:
+    """The sum of ``text`` written out by hand (one top-level sum over robots or pairs), as a user would."""
+    head, _, body = text.partition(", ")
+    body = body[:-1]
+    if "<" in head:
+        terms = [body.replace("_i", f"_{i}").replace("_j", f"_{j}") for i in range(1, N + 1) for j in range(i + 1, N + 1)]
+    else:
+        terms = [body.replace("_i", f"_{i}") for i in range(1, N + 1)]
+    return " + ".join(f"({t})" for t in terms) or "0"
+
+
+@pytest.mark.parametrize("text", ["sum(i, norm2(x_i - p_i))", "sum(i<j, exp(-norm2(x_i - x_j)))",
+                                  "sum(i, sqrt(1 + norm2(x_i - p_i)))", "sum(i<j, (x_i_1 - x_j_2)*x_i_2)"])
+@pytest.mark.parametrize("N", [1, 2, 3, 5])
+def test_a_sum_means_what_it_says_written_out(text, N):
+    """The template's expansion and the same sum written out term by term have the same value, exactly."""
+    from fractions import Fraction
+    from bcast.kernel.evaluate import at_point
+    from flint import fmpq
+
+    targets = [[Fraction(3 * i + 1, 2), Fraction(-i, 3)] for i in range(N)]
+    sums = parse(text, robots=(N, 2), targets=targets)
+    by_hand = parse(_written_out(text, N), robots=(N, 2), targets=targets)
+    assert sums.structured and not by_hand.structured
+    point = {f"x_{i}_{d}": fmpq(7 * i - 3 * d, 5) for i in range(1, N + 1) for d in (1, 2)}
+    if "exp" in text or "sqrt" in text:
+        a, b = at_point(sums.root, point), at_point(by_hand.root, point)
+        assert a.overlaps(b) if hasattr(a, "overlaps") else a == b
+    else:
+        assert at_point(sums.root, point) == at_point(by_hand.root, point)

@@ -20,7 +20,14 @@ Grammar (Python precedence; ``**`` is right-associative and binds tighter than u
   coordinates), and with targets ``p_<i>_<d>``, ``p_<i>`` (numbers).  ``<i>`` is a literal
   1..N or an index bound by an enclosing ``sum``/``prod``.
 - ``sum(i, BODY)``: BODY summed over i = 1..N; ``sum(i<j, BODY)`` over the pairs i < j;
-  ``prod`` alike.  They are expanded here, so the tree is the written sum term by term.
+  ``prod`` alike.  They are kept as written: the body is parsed **once**, as a *template* in which
+  the bound robot's coordinates and target are the nodes ``xref`` / ``pref`` (``value`` =
+  ``(index, d)``), under one ``sum`` / ``prod`` node whose ``value`` is its :class:`IndexSet`.  The
+  parse is linear in the text and never expands N^2 terms.  :attr:`Tree.template` is that tree;
+  :attr:`Tree.root` is its expansion term by term (computed on first use, exactly the tree the
+  sum written out by hand gives, within :data:`MAX_TREE_NODES`), for the rules that read the whole
+  tree; :func:`template_terms` is the written top-level sum, binders kept, for the rules that work
+  per template.
 - Vectors (``x_i``, ``p_i``, their sums, differences and scalar multiples) appear only inside
   ``norm2(v)`` = sum_d v_d**2 and ``norm(v)`` = sqrt(norm2(v)).
 - Functions: :data:`FUNCTIONS` (``Abs``, ``Min``, ``Max`` are accepted for ``abs``, ``min``,
@@ -29,9 +36,10 @@ Grammar (Python precedence; ``**`` is right-associative and binds tighter than u
 Nodes (:class:`Node`) are interned per parse: equal subtrees are one object.  ``op`` is one of
 ``num`` (``value`` a Fraction), ``const`` (``"pi"``/``"E"``), ``var`` (``value`` the name),
 ``add``, ``mul`` (n-ary), ``neg``, ``div``, ``floordiv`` (``a // b`` = floor(a / b)), ``pow``,
-``call`` (``value`` the function).  Limits (text length, nesting, literal digits and exponent, and
-the size of the *expanded* tree, estimated before a sum is expanded) give one-line InputErrors
-naming the position.
+``call`` (``value`` the function); in templates also ``sum``/``prod`` (``args`` = the body),
+``xref`` and ``pref``.  Limits (text length, nesting, literal digits and exponent, and the size of
+the *expanded* tree, estimated before a sum is expanded) give one-line InputErrors naming the
+position.
 """
 from __future__ import annotations
 
@@ -42,7 +50,8 @@ from typing import NamedTuple
 
 from bcast.errors import InputError
 
-__all__ = ["Node", "Tree", "parse", "FUNCTIONS", "MAX_LENGTH", "MAX_DEPTH", "MAX_TREE_NODES"]
+__all__ = ["Node", "Tree", "IndexSet", "parse", "expand", "template_terms", "FUNCTIONS", "MAX_LENGTH", "MAX_DEPTH",
+           "MAX_TREE_NODES"]
 
 #: Characters of the text.
 MAX_LENGTH = 2000
@@ -173,13 +182,50 @@ class Node:
         return self._variables
 
 
-class Tree(NamedTuple):
-    """A parsed text: its ``root`` and what it was parsed against."""
+class IndexSet(NamedTuple):
+    """The index set of a binder: ``kind`` "robots" (i = 1..N) or "pairs" (i < j), its bound names."""
 
-    root: Node
-    text: str
-    robots: tuple | None
-    variables: tuple
+    kind: str
+    indices: tuple
+
+    def size(self, N: int) -> int:
+        """How many assignments (terms) the set has for N robots."""
+        return N if self.kind == "robots" else N * (N - 1) // 2
+
+    def assignments(self, N: int):
+        """The assignments in the written order: (i,) for i = 1..N, or (i, j) for i < j, i-major."""
+        if self.kind == "robots":
+            return ((i,) for i in range(1, N + 1))
+        return ((i, j) for i in range(1, N + 1) for j in range(i + 1, N + 1))
+
+
+class Tree:
+    """A parsed text: its ``template`` (sums kept), its expansion ``root``, and what it was parsed against.
+
+    ``root`` is computed on first use (:func:`expand`) and raises InputError when the expansion
+    would exceed :data:`MAX_TREE_NODES`; a text without ``sum``/``prod`` is its own expansion.
+    """
+
+    __slots__ = ("template", "text", "robots", "variables", "targets", "_root")
+
+    def __init__(self, root, text, robots, variables, template=None, targets=None):
+        self.template = root if template is None else template
+        self.text, self.robots, self.variables, self.targets = text, robots, variables, targets
+        self._root = root
+
+    @property
+    def root(self) -> Node:
+        if self._root is None:
+            self._root = expand(self.template, self.robots, self.targets)
+        return self._root
+
+    @property
+    def structured(self) -> bool:
+        """Whether the text keeps a sum or product over robots or pairs."""
+        return any(node.op in _BINDERS for node in self.template.walk())
+
+    def __repr__(self):
+        return f"Tree({self.text[:40]!r}, robots={self.robots})"
 
 
 class _Vector(tuple):
@@ -210,7 +256,7 @@ class _Parser:
         self.robots = robots
         self.targets = targets
         self.functions = functions
-        self.bound: dict = {}  # index name -> robot number (1-based)
+        self.bound: set = set()  # the index names bound by enclosing binders
         self.build = _Builder()
 
     # -- tokens
@@ -359,9 +405,10 @@ class _Parser:
         raise self.unexpected("a number, a name or '('")
 
     # -- names
-    def robot(self, part: str, token: Token) -> int | None:
+    def robot(self, part: str, token: Token):
+        """A robot number 1..N, a bound index name (a template's robot), or None."""
         if part in self.bound:
-            return self.bound[part]
+            return part
         if part.isdigit() and part[0] != "0":
             number = int(part)
             return number if number <= self.robots[0] else None
@@ -388,8 +435,12 @@ class _Parser:
                     raise InputError(f"'{text}' at position {token.pos} is a target coordinate, but no targets were "
                                      "given (--targets, or targets= in Python)")
                 coordinates = range(1, n + 1) if d is None else (d,)
-                nodes = [b.node("var", value=f"x_{i}_{c}", pos=token.pos) if parts[0] == "x" else
-                         b.node("num", value=self.targets[i - 1][c - 1], pos=token.pos) for c in coordinates]
+                if isinstance(i, str):  # a bound index: the template's robot
+                    nodes = [b.node("xref" if parts[0] == "x" else "pref", value=(i, c), pos=token.pos)
+                             for c in coordinates]
+                else:
+                    nodes = [b.node("var", value=f"x_{i}_{c}", pos=token.pos) if parts[0] == "x" else
+                             b.node("num", value=self.targets[i - 1][c - 1], pos=token.pos) for c in coordinates]
                 return _Vector(nodes) if d is None else nodes[0]
         raise InputError(f"unknown name '{text}' at position {token.pos} in expression{self.known_names()}")
 
@@ -450,7 +501,7 @@ class _Parser:
         return values
 
     def binder(self, name: Token):
-        """sum/prod over robots (i) or pairs (i<j): the body parsed once per assignment."""
+        """sum/prod over robots (i) or pairs (i<j): the body parsed once, as a template."""
         if self.robots is None:
             raise InputError(f"'{name.text}' at position {name.pos} sums over robots; it needs a task with robots")
         opened = self.expect("(")
@@ -462,32 +513,12 @@ class _Parser:
         if not self.at_op(","):
             raise self.unexpected(f"',' after the index of {name.text}(...)")
         self.advance()
-        N = self.robots[0]
-        assignments = [(i,) for i in range(1, N + 1)] if len(indices) == 1 else \
-            [(i, j) for i in range(1, N + 1) for j in range(i + 1, N + 1)]
-        start = self.index
-        terms = []
-        for count, values in enumerate(assignments):
-            self.index = start
-            before = len(self.build.table)
-            self.bound.update(zip(indices, values))
-            terms.append(self.scalar(self.expr(), name, f"the body of {name.text}(...)"))
-            if count == 0:
-                estimate = len(self.build.table) + (len(self.build.table) - before) * (len(assignments) - 1)
-                if estimate > MAX_TREE_NODES:
-                    raise InputError(f"{name.text}(...) at position {name.pos} would expand to about {estimate} "
-                                     f"nodes over {len(assignments)} terms (limit {MAX_TREE_NODES}); use fewer robots")
-        if not assignments:  # pairs of one robot: the empty sum is 0, the empty product 1; the body is checked
-            self.bound.update((index, 1) for index in indices)
-            self.scalar(self.expr(), name, f"the body of {name.text}(...)")
-        for index in indices:
-            self.bound.pop(index, None)
+        body = self.scalar(self.expr(), name, f"the body of {name.text}(...)")
+        self.bound.difference_update(indices)
         self.depth -= 1
         self.expect(")", opened)
-        op = "add" if name.text == "sum" else "mul"
-        if not terms:
-            return self.build.node("num", value=Fraction(0 if op == "add" else 1), pos=name.pos)
-        return terms[0] if len(terms) == 1 else self.build.node(op, tuple(terms), pos=name.pos)
+        index_set = IndexSet("robots" if len(indices) == 1 else "pairs", tuple(indices))
+        return self.build.node(name.text, (body,), index_set, pos=name.pos)
 
     def index_name(self) -> str:
         token = self.current
@@ -497,8 +528,98 @@ class _Parser:
         if token.text in self.bound:
             raise InputError(f"index '{token.text}' at position {token.pos} is already bound by an enclosing sum")
         self.advance()
-        self.bound[token.text] = 1  # bound while the body is checked
+        self.bound.add(token.text)
         return token.text
+
+
+def _free_indices(root: Node) -> dict:
+    """id(node) -> the bound index names the subtree refers to (free in it)."""
+    free: dict = {}
+    for node in root.walk():
+        if node.op in ("xref", "pref"):
+            free[id(node)] = frozenset((node.value[0],))
+        elif node.op in _BINDERS:
+            free[id(node)] = free[id(node.args[0])] - frozenset(node.value.indices)
+        else:
+            free[id(node)] = frozenset().union(*(free[id(child)] for child in node.args))
+    return free
+
+
+def expanded_size(root: Node, N: int) -> int:
+    """An upper estimate of the nodes of the expansion of ``root`` (before anything is expanded)."""
+    sizes: dict = {}
+    for node in root.walk():
+        own = 1 + sum(sizes[id(child)] for child in node.args)
+        if node.op in _BINDERS:
+            own = 1 + sizes[id(node.args[0])] * max(node.value.size(N), 1)
+        sizes[id(node)] = own
+    return sizes[id(root)]
+
+
+def expand(template: Node, robots, targets) -> Node:
+    """The template's sums and products written out term by term (the tree of the expanded text).
+
+    The expansion is the tree the parser gives for the same sum written out by hand: a binder
+    over m assignments becomes its body with the index replaced, one term per assignment in the
+    written order (the term itself when m = 1; 0 for an empty sum, 1 for an empty product).
+    Raises InputError (one line) when it would exceed :data:`MAX_TREE_NODES`.
+    """
+    if not any(node.op in _BINDERS for node in template.walk()):
+        return template
+    N = robots[0]
+    estimate = expanded_size(template, N)
+    if estimate > MAX_TREE_NODES * 8:  # interning shares subtrees, so only a large excess refuses early
+        raise InputError(f"the sums would expand to about {estimate} nodes (limit {MAX_TREE_NODES}); this needs the "
+                         "rules that work per template")
+    free = _free_indices(template)
+    build = _Builder()
+    done: dict = {}
+
+    def instance(node: Node, env: dict) -> Node:
+        key = (id(node), tuple(sorted((i, env[i]) for i in free[id(node)])))
+        found = done.get(key)
+        if found is not None:
+            return found
+        op = node.op
+        if op == "xref":
+            result = build.node("var", value=f"x_{env[node.value[0]]}_{node.value[1]}", pos=node.pos)
+        elif op == "pref":
+            result = build.node("num", value=targets[env[node.value[0]] - 1][node.value[1] - 1], pos=node.pos)
+        elif op in _BINDERS:
+            index_set = node.value
+            terms = [instance(node.args[0], {**env, **dict(zip(index_set.indices, values))})
+                     for values in index_set.assignments(N)]
+            kind = "add" if op == "sum" else "mul"
+            if not terms:
+                result = build.node("num", value=Fraction(0 if kind == "add" else 1), pos=node.pos)
+            else:
+                result = terms[0] if len(terms) == 1 else build.node(kind, tuple(terms), pos=node.pos)
+        else:
+            result = build.node(op, tuple(instance(child, env) for child in node.args), node.value, pos=node.pos)
+        done[key] = result
+        return result
+
+    try:
+        return instance(template, {})
+    except RecursionError:
+        raise InputError("the expression is nested too deeply to expand") from None
+
+
+def template_terms(root: Node) -> list:
+    """``[(sign, node), ...]``: the written top-level sum, nested + and - of a sum flattened, binders kept.
+
+    A term is a ``sum`` node (a template summed over its :class:`IndexSet`) or any other node.
+    """
+    out, stack = [], [(1, root)]
+    while stack:
+        sign, node = stack.pop()
+        if node.op == "add":
+            stack.extend((sign, child) for child in reversed(node.args))
+        elif node.op == "neg" and node.args[0].op in ("add", "sum", "neg"):
+            stack.append((-sign, node.args[0]))
+        else:
+            out.append((sign, node))
+    return out
 
 
 def parse(text: str, *, variables=(), robots=None, targets=None, functions=None) -> Tree:
@@ -544,4 +665,4 @@ def _parse(text: str, *, variables=(), robots=None, targets=None, functions=None
         root = parser.parse()
     except RecursionError:
         raise InputError("the expression is nested too deeply to parse") from None
-    return Tree(root, text, robots, tuple(sorted(frozenset(variables))))
+    return Tree(None, text, robots, tuple(sorted(frozenset(variables))), template=root, targets=targets)
