@@ -867,6 +867,10 @@ def kernel_cost(task):
     if family in KERNEL_COSTS:
         targets = np.array(task.targets, dtype=float).reshape(-1)  # a writable flat copy
         return 0.0, targets, KERNEL_COSTS[family].params(task)
+    structure = getattr(task, "structure", None)
+    if structure is not None:  # the templates' fused loop (codegen), not an expression of the expansion
+        targets = np.zeros(0) if structure.targets is None else np.array(structure.targets, dtype=float).reshape(-1)
+        return structure.numba_cost(), targets, np.zeros(0)
     return _expression_cost(task), np.zeros(0), np.zeros(0)
 
 
@@ -879,6 +883,9 @@ def _expression_key(task) -> tuple:
 
 def has_expression_cost(task) -> bool:
     """Whether this process has compiled the expression task's cost for the kernel's pointer."""
+    structure = getattr(task, "structure", None)
+    if structure is not None:
+        return structure.has_numba_cost()
     return _expression_key(task) in _EXPRESSION_COSTS
 
 

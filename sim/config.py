@@ -236,9 +236,23 @@ MAX_DRAW_CHUNK = 512
 
 
 def state_work(task) -> int:
-    """Elements one evaluation of J at one state touches: the family's ``state_work(N, n)``, else N*n."""
+    """Elements one evaluation of J at one state touches: a structured task's templates over their index
+    sets (:meth:`bcast.theory.tasks.structure.Structure.work`), the family's ``state_work(N, n)``, else N*n."""
+    structure = getattr(task, "structure", None)
+    if structure is not None:
+        return max(int(task.N * task.n), structure.work())
     rule = getattr(getattr(task, "family", None), "state_work", None)
     return int(rule(task.N, task.n)) if rule is not None else int(task.N * task.n)
+
+
+def cost_working_bytes(task, block: int) -> int:
+    """Bytes of the cost's temporaries for a block of ``block`` states: a structured task's blocks of
+    assignments (:meth:`~bcast.theory.tasks.structure.Structure.working_bytes`), else four arrays of
+    :func:`state_work` elements per state."""
+    structure = getattr(task, "structure", None)
+    if structure is not None:
+        return structure.working_bytes(block)
+    return 8 * block * 4 * state_work(task)
 
 
 def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0, record_cost: bool = True,
@@ -253,7 +267,8 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
       (40 bytes per step each);
     - ``working``: one block of runs (state, memory, update and two perturbation
       buffers, each at most 64 MiB, and the runs' random streams) and the cost's
-      temporaries (four arrays of ``state_work`` elements per run of the block);
+      temporaries (:func:`cost_working_bytes`: four arrays of ``state_work`` elements per run of
+      the block; a structured task's blocks of assignments);
     - ``success``: the role-success distances (blocks of 2**20 robot/target pairs), or
       the k-d tree and its two-neighbour query for large N (measured 59 bytes per robot
       traced, plus the tree's own nodes);
@@ -276,7 +291,7 @@ def estimate_simulation(task, *, runs: int, iters: int, position_steps: int = 0,
         "results": R * (8 * m + 42),
         "records": 8 * R * (position_steps * m + ((K + 1) if record_cost else 0) + ((K // 2) if record_ahat else 0)),
         "gains": 2 * 48 * K,
-        "working": 8 * block * (12 * m + 4 * work_per_state) + 2 * 8 * draw_chunk * block * m + 2048 * block,
+        "working": 8 * block * 12 * m + cost_working_bytes(task, block) + 2 * 8 * draw_chunk * block * m + 2048 * block,
         "success": (4 * 8 * 2**20 + 128 * task.N + 16 * m) if targets else 0,
         "summary": 300 * R,
     }

@@ -263,7 +263,7 @@ def choose_backend(cfg) -> Choice:
         return Choice("numpy", why)
     cached = _cached(spec)
     estimate = None if cached else kernels.compile_estimate(spec)
-    if cfg.backend == "numba" or cfg.feedback.name in NOT_BIT_IDENTICAL:
+    if cfg.backend == "numba" or cfg.feedback.name in NOT_BIT_IDENTICAL or not _bit_identical_cost(cfg.task):
         return Choice("numba", None, spec, estimate)
     loaded = "bcast.sim.compiled" in sys.modules
     pending = _PENDING.get(spec)
@@ -294,6 +294,14 @@ def choose_backend(cfg) -> Choice:
         cached = _cached(spec)
         estimate = None if cached else kernels.compile_estimate(spec)
     return Choice("numba", None, spec, estimate)
+
+
+def _bit_identical_cost(task) -> bool:
+    """Whether the two backends evaluate ``task``'s J to the same bits: a structured task's templates
+    are correctly rounded (:attr:`bcast.theory.tasks.structure.Structure.exact`; numpy's SIMD exp and
+    libm's differ by an ulp at times); every other task as before."""
+    structure = getattr(task, "structure", None)
+    return structure is None or structure.exact
 
 
 def resolve_backend(cfg) -> tuple[str, str | None]:

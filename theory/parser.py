@@ -51,8 +51,8 @@ from bcast.kernel.syntax import MAX_DEPTH, MAX_LENGTH, MAX_TREE_NODES
 from bcast.theory import constants
 from bcast.theory.budget import Timeout, time_limit
 
-__all__ = ["parse_expression", "parse_tree", "to_sympy", "FUNCTIONS", "MAX_LENGTH", "MAX_DEPTH", "MAX_EXPONENT",
-           "MAX_DEGREE", "MAX_NODES", "MAX_TREE_NODES"]
+__all__ = ["parse_expression", "parse_tree", "written_tree", "to_sympy", "template_to_sympy", "FUNCTIONS",
+           "MAX_LENGTH", "MAX_DEPTH", "MAX_EXPONENT", "MAX_DEGREE", "MAX_NODES", "MAX_TREE_NODES"]
 
 #: |numeric exponent| of any power, after folding (``(x**64)**64 = x**4096`` is refused).
 MAX_EXPONENT = 64
@@ -301,6 +301,8 @@ class _Converter:
             return CONSTANTS[node.value]
         if op == "var":
             return self.symbols[node.value]
+        if op in ("xref", "pref"):  # a template's bound robot: its local symbol x_<index>_<d> / p_<index>_<d>
+            return self.symbols[f"{'x' if op == 'xref' else 'p'}_{node.value[0]}_{node.value[1]}"]
         if op == "neg":
             return self.checked(-value(node.args[0]), at, "unary '-'")
         if op == "add":
@@ -369,6 +371,23 @@ def parse_tree(text: str, symbols: Mapping[str, sympy.Symbol], *, functions: Map
     return tree, value
 
 
+def written_tree(text: str, *, robots=None, targets=None, variables=(),
+                 functions: Mapping[str, object] = FUNCTIONS) -> syntax.Tree:
+    """The written tree of ``text`` alone (:func:`bcast.kernel.syntax.parse`, no sympy), within the ambient
+    budget's ``parse`` step; for a structured task, whose templates are then converted one by one
+    (:func:`template_to_sympy`)."""
+    try:
+        with time_limit(step="parse") as limit:
+            return syntax.parse(text, variables=variables, robots=robots, targets=targets, functions=tuple(functions))
+    except Timeout as timeout:
+        if timeout.token is not limit:
+            raise
+        raise InputError(f"the expression could not be parsed within its budget ({timeout.reason}); simplify it, "
+                         "or raise the budget (--budget SECONDS)") from None
+    except RecursionError:
+        raise InputError("the expression is nested too deeply to parse") from None
+
+
 def parse_expression(text: str, symbols: Mapping[str, sympy.Symbol], *, functions: Mapping[str, object] = FUNCTIONS,
                      robots=None, targets=None) -> sympy.Expr:
     """Parse ``text`` into a sympy expression over ``symbols`` (see :func:`parse_tree`)."""
@@ -378,3 +397,26 @@ def parse_expression(text: str, symbols: Mapping[str, sympy.Symbol], *, function
 def to_sympy(tree, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
     """The sympy expression of an already parsed written tree (within the same limits)."""
     return _Converter(symbols).convert(tree.root)
+
+
+def template_to_sympy(body, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
+    """The sympy expression of one template's body (a node of :attr:`bcast.kernel.syntax.Tree.template`
+    without binders), within the same limits and exact constant decisions as :func:`parse_tree`.
+
+    ``symbols`` maps the body's names to Symbols: literal coordinates ``x_<i>_<d>``, and the bound
+    robot's coordinates and target as ``x_<index>_<d>`` / ``p_<index>_<d>`` (``x_i_1``, ``p_j_2``), the
+    local symbols of :mod:`bcast.theory.tasks.structure`.  Runs within the ambient ``parse`` budget.
+    """
+    try:
+        with time_limit(step="parse") as limit:
+            value = _Converter(symbols).convert(body)
+    except Timeout as timeout:
+        if timeout.token is not limit:
+            raise
+        raise InputError(f"a term of the expression could not be parsed within its budget ({timeout.reason}); "
+                         "simplify it, or raise the budget (--budget SECONDS)") from None
+    except RecursionError:
+        raise InputError("the expression is nested too deeply to parse") from None
+    if value.has(*_UNDEFINED):
+        raise InputError("expression is undefined (it contains a division by zero or an infinity)")
+    return value

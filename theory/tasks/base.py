@@ -149,6 +149,10 @@ class TaskFamily(NamedTuple):
     state_work : callable or None
         ``state_work(N, n)``: the elements one evaluation of ``cost`` at one state touches,
         for the simulator's upfront size estimate (None: N*n).
+    structure : callable or None
+        ``structure(task) -> Structure | None``: J as written, a sum of templates over index sets
+        (:mod:`bcast.theory.tasks.structure`), whose numerics then serve ``cost``, ``gradient``
+        and ``hessian`` without the sympy expression of the whole J.  None: no such structure.
     """
 
     name: str
@@ -170,6 +174,7 @@ class TaskFamily(NamedTuple):
     state_work: Callable[[int, int], int] | None = None
     terms: Callable[["Task"], tuple[QuadraticTerm, ...]] | None = None
     text: Callable[["Task"], str] | None = None
+    structure: Callable[["Task"], Any] | None = None
 
     def resolve_params(self, given: Mapping[str, Any]) -> dict:
         """``given`` keywords (None = not given) validated, with the defaults filled in.
@@ -373,6 +378,16 @@ class Task:
 
         return codegen.compile_task(self.expr, self.symbols, self.N, self.n)
 
+    @cached_property
+    def structure(self):
+        """J as templates over index sets (:class:`bcast.theory.tasks.structure.Structure`), or None.
+
+        A structured task's ``cost``, ``gradient`` and ``hessian`` come from it (vectorised over the
+        index arrays); its ``expr`` (the whole J in sympy) is built only when asked for, within the
+        symbolic limits (:meth:`require_symbolic`) and the ambient parse budget.
+        """
+        return None if self.family.structure is None else self.family.structure(self)
+
     # -- numeric -------------------------------------------------------------------
     def _check_shape(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -384,7 +399,7 @@ class Task:
         """J at each state of ``x`` (shape (..., N, n)) -> shape (...).  Never warns."""
         x = self._check_shape(x)
         if self.family.cost is None:
-            return self.compiled.cost(x)
+            return self.compiled.cost(x) if self.structure is None else self.structure.cost(x)
         with np.errstate(all="ignore"):
             return self.family.cost(self, x)
 
@@ -392,7 +407,7 @@ class Task:
         """dJ/dx at each state, shape (..., N, n)."""
         x = self._check_shape(x)
         if self.family.gradient is None:
-            return self.compiled.gradient(x)
+            return self.compiled.gradient(x) if self.structure is None else self.structure.gradient(x)
         with np.errstate(all="ignore"):
             return self.family.gradient(self, x)
 
@@ -405,7 +420,7 @@ class Task:
         """
         x = self._check_shape(x)
         if self.family.hessian is None:
-            return self.compiled.hessian(x)
+            return self.compiled.hessian(x) if self.structure is None else self.structure.hessian(x)
         with np.errstate(all="ignore"):
             return self.family.hessian(self, x)
 
@@ -453,7 +468,7 @@ class Task:
         if all(getattr(self, key) == value for key, value in notes.items()):
             return self
         copy = replace(self, **notes)
-        for cached in ("symbols", "expr"):
+        for cached in ("symbols", "expr", "structure", "written_tree"):
             if cached in self.__dict__:
                 copy.__dict__[cached] = self.__dict__[cached]
         return copy

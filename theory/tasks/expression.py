@@ -21,6 +21,7 @@ from fractions import Fraction
 from bcast.errors import InputError
 from bcast.theory.tasks.base import (
     MAX_EXPRESSION_SYMBOLS,
+    MAX_TASK_COORDINATES,
     Task,
     TaskFamily,
     checked_array,
@@ -53,10 +54,44 @@ def expr(task):
     return written(task)[1]
 
 
+def written_template(task):
+    """The written tree of the text alone (sums kept as templates; no sympy)."""
+    from bcast.theory.parser import written_tree
+
+    return written_tree(task.params["expression"], robots=(task.N, task.n), targets=exact_target_rows(task.targets))
+
+
+def structure(task):
+    """J's :class:`~bcast.theory.tasks.structure.Structure` (its templates converted to sympy one by one,
+    so bad text fails here), or None when the written J is not a sum of templates."""
+    from bcast.theory.tasks.structure import structure_of
+
+    found = structure_of(written_template(task), task.targets)
+    if found is not None:
+        found.expressions  # noqa: B018 - each template through the parser's limits and constant decisions, now
+    return found
+
+
+def _structured_constant_hessian(task):
+    """The Hessian at x0 when every term is a polynomial of total degree <= 2 in its local variables (so the
+    Hessian is constant), else None; dense, so only within the symbolic limits."""
+    import sympy
+
+    if task.N * task.n > MAX_EXPRESSION_SYMBOLS:
+        return None
+    for expression, (variables, _) in zip(task.structure.expressions, task.structure.symbols):
+        if variables and (not expression.is_polynomial(*variables)
+                          or sympy.Poly(expression, *variables).total_degree() > 2):
+            return None
+    return np.asarray(task.hessian(np.asarray(task.x0, dtype=float)), dtype=float)
+
+
 def constant_hessian(task):
     """The exact Hessian when J is a polynomial of total degree <= 2 in its symbols, else None."""
     import sympy
 
+    if task.structure is not None:
+        return _structured_constant_hessian(task)
     expr, symbols = task.expr, task.symbols
     if not expr.is_polynomial(*symbols):
         return None
@@ -79,6 +114,7 @@ FAMILY = TaskFamily(
     has_targets=False,
     constant_hessian=constant_hessian,
     text=lambda task: task.params["expression"],
+    structure=structure,
 )
 
 
@@ -90,14 +126,13 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None, targets=None) ->
     the numbers ``p_<i>_<d>`` / ``p_<i>``.  ``x0`` defaults to zeros (N, n) (the origin; pass
     your own start point otherwise).  Names other than those, pi and E raise InputError.
     """
+    from bcast.theory.tasks.structure import MAX_STRUCTURED_COORDINATES
+
     N = positive_size("N", N, 1)
     n = positive_size("n", n, 1)
-    if N * n > MAX_EXPRESSION_SYMBOLS:
-        # a symbolic gradient and Hessian over more symbols than this is resource exhaustion
-        raise InputError(
-            f"an expression task may have at most {MAX_EXPRESSION_SYMBOLS} symbols x_<i>_<d>, "
-            f"got N*n = {N}*{n} = {N * n}"
-        )
+    if N * n > min(MAX_STRUCTURED_COORDINATES, MAX_TASK_COORDINATES):  # before any (N, n) array exists
+        raise InputError(f"an expression task may have at most {MAX_STRUCTURED_COORDINATES} coordinates "
+                         f"(written with sums), got N*n = {N}*{n} = {N * n}")
     x0 = np.zeros((N, n)) if x0 is None else checked_array("x0", x0, N, n)
     targets = None if targets is None else checked_array("targets", targets, N, n)
     task = Task(
@@ -110,7 +145,17 @@ def task_from_expression(text: str, *, N: int, n: int, x0=None, targets=None) ->
         reading=None,
         description=f"user cost J = {text}",
     )
+    # cached_property slots: parse once, now, so bad text fails here
+    task.__dict__["structure"] = structure(task)
+    if task.structure is not None:
+        return task  # J's sympy, over all N n symbols, only when asked for (task.expr, within the limits)
+    if N * n > MAX_EXPRESSION_SYMBOLS:
+        # a symbolic gradient and Hessian over more symbols than this is resource exhaustion
+        raise InputError(
+            f"an expression task without sums may have at most {MAX_EXPRESSION_SYMBOLS} symbols x_<i>_<d>, "
+            f"got N*n = {N}*{n} = {N * n}; write J with sums (sum(i, ...), sum(i<j, ...)) for more"
+        )
     symbols = symbols_for(N, n)
-    task.__dict__["symbols"] = symbols  # cached_property slots: parse once, now, so bad text fails here
+    task.__dict__["symbols"] = symbols
     task.__dict__["written_tree"], task.__dict__["expr"] = written(task)
     return task
