@@ -60,7 +60,7 @@ from bcast.kernel.rules_c3 import maximal_polynomials
 from bcast.kernel.rules_global import term_lower_bound
 from bcast.kernel.templates import local_name, written
 
-__all__ = ["region", "POINT_WORDS"]
+__all__ = ["region", "sublevel_box", "lower_total", "assemble", "kronecker", "POINT_WORDS"]
 
 #: Points with more coordinates than this are named by their count and a digest in statements.
 POINT_WORDS = 24
@@ -265,21 +265,15 @@ def _one_robot(form, instance, n):
     return robots.pop(), [c % n for c in instance.coordinates], A, l, k
 
 
-@rule("c3.templates-sublevel", "C3",
-       "the sublevel set, per robot from the quadratic templates and lower bounds of the others, inside the box")
-def c3_templates_sublevel(data, ctx):
-    """{J <= level} lies in the strongly convex box: its critical point is J's unique global minimiser."""
-    box, x_star, centre, _ = region(ctx, data)
+def sublevel_box(ctx, level, covers) -> list:
+    """The box B (an Iv per coordinate) that holds {J <= level} (see the module docstring)."""
     w = written(ctx)
     n = w.n
-    level = number(data.get("level"))
-    if not Iv.point(w.value(centre)).hi <= level:
-        raise Rejected("J(centre) > level")
     A = [{} for _ in range(w.N)]
     l = [[fmpq(0)] * n for _ in range(w.N)]
     k = [fmpq(0)] * w.N
     low = arb(0)
-    for term, cover in zip(w.terms, _covers(data, len(w.terms))):
+    for term, cover in zip(w.terms, _covers({"covers": covers}, len(w.terms))):
         ctx.tick()
         forms = None
         if cover is None and term.slots <= 1:
@@ -320,13 +314,36 @@ def c3_templates_sublevel(data, ctx):
     if spread < 0:
         raise Rejected("the sublevel set is empty (inconsistent level)")
     top = spread.upper() if spread.upper() > 0 else arb(0)
+    out = []
     for robot in range(w.N):
         for d in range(n):
             half = to_fmpq((top * arb(inverses[robot][d])).sqrt().upper())
-            inside = box[robot * n + d].contains(Iv.of(centres[robot][d] - half, centres[robot][d] + half))
-            if not inside:
-                raise Rejected(f"the sublevel box of robot {robot + 1} is not inside the box")
+            out.append(Iv.of(centres[robot][d] - half, centres[robot][d] + half))
+    return out
+
+
+@rule("c3.templates-sublevel", "C3",
+       "the sublevel set, per robot from the quadratic templates and lower bounds of the others, inside the box")
+def c3_templates_sublevel(data, ctx):
+    """{J <= level} lies in the strongly convex box: its critical point is J's unique global minimiser."""
+    box, x_star, centre, _ = region(ctx, data)
+    level = number(data.get("level"))
+    if not Iv.point(written(ctx).value(centre)).hi <= level:
+        raise Rejected("J(centre) > level")
+    for k, (b, inner) in enumerate(zip(box, sublevel_box(ctx, level, data.get("covers")))):
+        if not b.contains(inner):
+            raise Rejected(f"the sublevel box is not inside the box (coordinate {written(ctx).names[k]})")
     return _global(x_star, True)
+
+
+def lower_total(ctx, covers) -> arb:
+    """A lower bound of J over R^{nN}: the sum of every term's (see the module docstring)."""
+    w = written(ctx)
+    low = arb(0)
+    for term, cover in zip(w.terms, _covers({"covers": covers}, len(w.terms))):
+        ctx.tick()
+        low += _lower(ctx, term, cover)
+    return low
 
 
 @rule("c3.templates-nonnegative", "C3",
@@ -338,24 +355,18 @@ def c3_templates_nonnegative(data, ctx):
     z = _point(ctx, data.get("z"), "z")
     if not all(b.contains(Iv.point(v)) for b, v in zip(box, z)):
         raise Rejected("z is not in the box")
-    low = arb(0)
-    for term, cover in zip(w.terms, _covers(data, len(w.terms))):
-        ctx.tick()
-        low += _lower(ctx, term, cover)
+    low = lower_total(ctx, data.get("covers"))
     if not Iv.point(w.value(z)).hi <= low.lower():
         raise Rejected("the lower bound of J does not reach J(z)")
     return _global(x_star, False)
 
 
-@rule("c3.templates-quadratic", "C3",
-       "quadratic templates: exact LDL^T of the N x N matrix of H = A (x) I_n (or of H), exact x*")
-def c3_templates_quadratic(data, ctx):
-    """A strictly convex quadratic J assembled per template, with its exact critical point."""
+def assemble(ctx, x: list) -> tuple:
+    """``(H, gradient)``: the constant Hessian of a J whose terms are all polynomials of degree <= 2
+    (upper triangle, by coordinate) and nabla J at x, exactly; Rejected for any other J."""
     w = written(ctx)
-    n, m = w.n, len(w.names)
-    x = _point(ctx, data.get("x_star"), "x_star")
     H: dict = {}
-    gradient = [fmpq(0)] * m
+    gradient = [fmpq(0)] * len(w.names)
     for term in w.terms:
         ctx.tick()
         for instance, form in _forms(term, w):
@@ -370,9 +381,19 @@ def c3_templates_quadratic(data, ctx):
                 gradient[c[i]] += 2 * term.weight * v * y[j]
                 if c[i] <= c[j]:
                     H[(c[i], c[j])] = H.get((c[i], c[j]), fmpq(0)) + 2 * term.weight * v
+    return H, gradient
+
+
+@rule("c3.templates-quadratic", "C3",
+       "quadratic templates: exact LDL^T of the N x N matrix of H = A (x) I_n (or of H), exact x*")
+def c3_templates_quadratic(data, ctx):
+    """A strictly convex quadratic J assembled per template, with its exact critical point."""
+    w = written(ctx)
+    x = _point(ctx, data.get("x_star"), "x_star")
+    H, gradient = assemble(ctx, x)
     if any(g != 0 for g in gradient):
         raise Rejected("nabla J(x*) != 0")
-    matrix, size = _kronecker(H, w.N, n)
+    matrix, size = kronecker(H, w.N, w.n)
     order = data.get("order")
     if order is None:
         order = list(range(size))
@@ -386,7 +407,7 @@ def c3_templates_quadratic(data, ctx):
         raise Rejected("the Hessian is not positive definite (a pivot <= 0)")
     where = "at " + _named(ctx, x, data["x_star"])
     if w.targets is not None and x == [fmpq(t.numerator, t.denominator) for row in w.targets for t in row]:
-        where = "at x* = the targets p"
+        where = "at the targets p"
     facts = {"x_star": where, "where": where}
     return [Conclusion("critical_points_found", "holds", facts), Conclusion("gradient_zero", "holds", facts),
             Conclusion("asymptotically_stable", "holds", facts),
@@ -394,7 +415,7 @@ def c3_templates_quadratic(data, ctx):
             Conclusion("minimiser_positive_definite", "holds", facts), Conclusion("hessian_nonsingular", "holds", facts)]
 
 
-def _kronecker(H: dict, N: int, n: int) -> tuple:
+def kronecker(H: dict, N: int, n: int) -> tuple:
     """``(A, N)`` when H = A (x) I_n exactly (A's entries by robot, upper triangle), else ``(H, N n)``."""
     blocks: dict = {}
     for (a, b), v in H.items():

@@ -362,7 +362,11 @@ def check_c1(task, box=None) -> Verdict:
     when a limit certifies it.
     """
     from bcast.theory.conditions.sums import c1_from_terms
+    from bcast.theory.conditions.templates_c1 import check_c1_templates
 
+    templated = check_c1_templates(task, box)
+    if templated is not None:
+        return templated
     m = task.N * task.n
     box = normalise_box(box, m)
     structured = c1_from_terms(task, box)

@@ -429,7 +429,11 @@ def check_c3(task) -> Verdict:
     polynomial J with a complete exact critical set, reports) gives the verdict.
     """
     from bcast.theory.conditions.sums import c3_from_terms
+    from bcast.theory.conditions.templates_c3 import check_c3_templates
 
+    templated = check_c3_templates(task)
+    if templated is not None:
+        return templated
     structured = c3_from_terms(task)
     if structured is not None:
         return structured

@@ -25,7 +25,7 @@ from bcast.kernel.evaluate import jets
 from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c1", "prepass_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
+__all__ = ["certify_c1", "certify_c1_expanded", "prepass_c1", "finish_c1", "written_singular_parts", "cover_tree", "MAX_COVER_LEAVES", "TERM_PROPOSERS",
            "FAILURE_PROPOSERS", "C1_EXPLAINERS"]
 
 #: How C1 is read (as printed).
@@ -328,10 +328,22 @@ def prepass_c1(task, box):
 
 
 def certify_c1(verdict, task, box, search=True):
-    """Kernel proofs for C1 on the written task (see the module docstring).
+    """Kernel proofs for C1 on the written task (see the module docstring); per template for a
+    structured task (:mod:`.templates_c1`).
 
     ``search=False``: only the kernel's own proposals (no search witness, no sympy growth search).
     """
+    from bcast.theory.conditions.structured import is_structured
+
+    if is_structured(task):
+        from bcast.theory.conditions.templates_c1 import certify_c1_templates
+
+        return certify_c1_templates(verdict, task, box, search=search)
+    return certify_c1_expanded(verdict, task, box, search=search)
+
+
+def certify_c1_expanded(verdict, task, box, search=True):
+    """:func:`certify_c1` on the written tree's expansion (every term written out)."""
     s = session("C1", task=task, box=box)
     if s is None:
         return reconcile(verdict, None)
@@ -379,9 +391,14 @@ def certify_c1(verdict, task, box, search=True):
         methods = _term_methods(s, tree, s.base["task"]["box"], TERM_PROPOSERS)
         if methods is not None:
             s.prove("c1.terms", {"methods": methods}, aim=("twice_differentiable", "hessian_bounded"))
-    result = reconcile(verdict, s)
+    return finish_c1(verdict, s, box)
+
+
+def finish_c1(verdict, s, box):
+    """The verdict as the kernel concluded it in session ``s``: domain, reading, omega_0, explainers."""
     from bcast.theory.conditions.boxes import domain_text
 
+    result = reconcile(verdict, s)
     result = result.with_changes(data={"domain": domain_text(box), "reading": READING, **result.data})
     fact = next((c.facts.get("omega_0") for c in s.conclusions if c.part == "hessian_bounded"), None)
     if fact is not None and result.verdict == "holds":

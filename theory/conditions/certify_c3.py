@@ -23,7 +23,7 @@ from bcast.kernel import Rejected
 from bcast.kernel.rules_c3 import quadratic_parts
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS", "C3_EXPLAINERS"]
+__all__ = ["certify_c3", "certify_c3_expanded", "finish_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS", "C3_EXPLAINERS"]
 
 #: Further proposers: ``f(session, task, verdict) -> None`` (they call ``session.prove``).
 C3_PROPOSERS: list = []
@@ -192,10 +192,22 @@ def _level(s, point):
 
 
 def certify_c3(verdict, task, search=True):
-    """Kernel proofs for C3 on the written task (see the module docstring).
+    """Kernel proofs for C3 on the written task (see the module docstring); per template for a
+    structured task (:mod:`.templates_c3`).
 
     ``search=False``: only the proposals that need no search (invariant directions, quadratics).
     """
+    from bcast.theory.conditions.structured import is_structured
+
+    if is_structured(task):
+        from bcast.theory.conditions.templates_c3 import certify_c3_templates
+
+        return certify_c3_templates(verdict, task, search=search)
+    return certify_c3_expanded(verdict, task, search=search)
+
+
+def certify_c3_expanded(verdict, task, search=True):
+    """:func:`certify_c3` on the written tree's expansion (every term written out)."""
     s = session("C3", task=task)
     if s is None:
         return reconcile(verdict, None)
@@ -210,6 +222,11 @@ def certify_c3(verdict, task, search=True):
             if s.verdict is not None:
                 break
             propose(s, task, verdict)
+    return finish_c3(verdict, s)
+
+
+def finish_c3(verdict, s):
+    """The verdict as the kernel concluded it in session ``s``: x* and J(x*) when proven, the explainers."""
     result = reconcile(verdict, s)
     star = next((p["data"]["x_star"] for p in s.proofs if isinstance(p["data"].get("x_star"), list)), None)
     if result.verdict == "holds" and star is not None:

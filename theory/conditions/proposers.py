@@ -6,8 +6,8 @@
   sequence along which a Hessian entry grows);
 - :data:`.certify_c3.C3_PROPOSERS`: :func:`.propose_c3.propose_c3` (Krawczyk boxes and the
   global sub-checks); :data:`.certify_c3.C3_EXPLAINERS`: :func:`.explain_c3.explain` (an undecided
-  C3 says which part was proven); :data:`.certify_c1.C1_EXPLAINERS`: :func:`.why.explain_c1` (the rule
-  tree of a certified C1).
+  C3 says which part was proven); :data:`.certify_c1.C1_EXPLAINERS`: :func:`.why.explain_c1` and
+  :func:`.templates_c1.explain_templates` (the rule tree of a certified C1, per term or per template).
 
 Imported once by :mod:`bcast.theory.conditions`; registering twice is a no-op.
 """
@@ -19,6 +19,7 @@ from bcast.theory.conditions.propose_c1 import propose_profile
 from bcast.theory.conditions.explain_c3 import explain
 from bcast.theory.conditions.propose_c3 import propose_c3
 from bcast.theory.conditions.propose_growth import propose_growth
+from bcast.theory.conditions.templates_c1 import explain_templates
 from bcast.theory.conditions.why import explain_c1
 
 __all__ = ["register"]
@@ -27,7 +28,7 @@ __all__ = ["register"]
 def register() -> None:
     """Add the proposers to the registries (idempotent)."""
     for registry, proposer in ((TERM_PROPOSERS, propose_profile), (FAILURE_PROPOSERS, propose_growth), (C3_PROPOSERS, propose_c3), (C3_EXPLAINERS, explain),
-                                (C1_EXPLAINERS, explain_c1)):
+                                (C1_EXPLAINERS, explain_c1), (C1_EXPLAINERS, explain_templates)):
         if proposer not in registry:
             registry.append(proposer)
 

@@ -1,0 +1,71 @@
+"""Which path a task's C1 and C3 take: per template (a structured task) or on the expanded tree.
+
+A task whose written J keeps its sums (``task.structure``, :mod:`bcast.theory.tasks.structure`)
+is checked by the per-template proposers (:mod:`.templates_c1`, :mod:`.templates_c3`), whose
+kernel rules read J per template (:mod:`bcast.kernel.templates`) and never build the expanded
+tree or the sympy J.  When they leave a condition undecided and the expansion is small
+(:func:`expansion_affordable`), the expanded path runs as before (the sum form and its expansion
+are one task), so no earlier verdict is lost.
+"""
+from __future__ import annotations
+
+from bcast.kernel import Rejected, syntax
+from bcast.theory.verdicts import Verdict
+
+__all__ = ["is_structured", "expansion_affordable", "reading", "session_for", "EXPANSION_NODES", "placeholder"]
+
+#: Nodes of the expanded tree up to which the expanded path may follow an undecided structured one
+#: (about 20 robots with all their pairs; the expanded path's cost grows with the square of this).
+EXPANSION_NODES = 6_000
+
+
+def is_structured(task) -> bool:
+    """Whether the task's written J is a sum of templates over index sets and plain terms."""
+    return getattr(task, "structure", None) is not None
+
+
+def expansion_affordable(task) -> bool:
+    """Whether the expanded path can follow: few symbols, and an expansion of at most :data:`EXPANSION_NODES`."""
+    from bcast.theory.tasks.base import MAX_EXPRESSION_SYMBOLS
+
+    if task.N * task.n > MAX_EXPRESSION_SYMBOLS:
+        return False
+    written = task.written()
+    try:
+        tree = syntax.parse(written["J"], robots=(task.N, task.n), targets=_targets(written))
+    except Exception:  # noqa: BLE001 - a text the kernel cannot parse has no expanded path either
+        return False
+    return syntax.expanded_size(tree.template, task.N) <= EXPANSION_NODES
+
+
+def _targets(written):
+    from fractions import Fraction
+
+    targets = written.get("targets")
+    return None if targets is None else [[Fraction(v) for v in row] for row in targets]
+
+
+def session_for(condition: str, task, box=None):
+    """A kernel session on the written task, its seconds the ambient budget's for one condition."""
+    from bcast.theory.budget import current_budget
+    from bcast.theory.conditions.certify import session
+
+    return session(condition, task=task, box=box, seconds=current_budget().condition)
+
+
+def reading(s):
+    """The kernel's per-template reading of the session's task, or None (the reason kept in ``s.rejections``)."""
+    from bcast.kernel.templates import written
+    from bcast.kernel.reals import precision
+
+    try:
+        with precision():
+            return written(s.ctx)
+    except (Rejected, ArithmeticError, ValueError) as why:
+        s.rejections.append(((), f"not read per template: {why}"))
+        return None
+
+
+def placeholder(name: str) -> Verdict:
+    """The verdict a certifier starts from when no search ran."""
+    return Verdict(name, "unknown", "kernel", "no certificate from the kernel's own proposals")

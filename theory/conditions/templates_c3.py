@@ -1,0 +1,337 @@
+"""C3 of a structured task, per template: the search and the proposals (the kernel decides).
+
+A searcher (floats search here; nothing is decided): J is read per template by the kernel
+(:mod:`bcast.kernel.templates`) and evaluated by the task's vectorised numerics
+(``task.structure``: cost, gradient, Hessian blocks and the sparse Hessian), never as the
+expanded tree or the sympy J.
+
+- Prepass (no search): a joint translation of every robot along a coordinate that leaves every
+  template unchanged (``c3.templates-translation``: C3 fails), and a J whose terms are all
+  quadratic, solved exactly (a sparse LDL^T of the N x N matrix A of H = A (x) I_n, minimum-degree
+  order, :func:`.sums.sparse_ldl_solve`) for ``c3.templates-quadratic``.
+- Search (:func:`check_c3_templates`): from the targets and x0, L-BFGS with the gradient, then
+  Newton steps with the sparse Hessian; the local minimisers found are evidence ("unknown").
+- Certificate: around a found minimiser c (its floats written exactly), the float block
+  Gershgorin bound mu~ and gradient g~ at c and the kernel's own sublevel box B (exact, cheap:
+  per robot) choose the radius r of the box X so that 2 |g| / mu < r and B lies in X; then
+  ``c3.templates-region`` (J strongly convex on X, one critical point x* there) and, for the
+  global part, ``c3.templates-nonnegative`` (J(z) reaches the sum of the templates' lower bounds,
+  z the targets or a short rational near c) or ``c3.templates-sublevel`` ({J <= J(c)} lies in X).
+
+An undecided C3 says which step the kernel rejected and what would settle it.  A structured task
+that this leaves undecided takes the expanded path when that is small
+(:func:`.structured.expansion_affordable`).
+"""
+from __future__ import annotations
+
+import time
+from fractions import Fraction
+
+import numpy as np
+from flint import fmpq
+
+from bcast.kernel import Rejected
+from bcast.kernel.reals import NotCertain, precision
+from bcast.theory.conditions.structured import expansion_affordable, is_structured, placeholder, reading, session_for
+from bcast.theory.verdicts import Verdict
+
+__all__ = ["prepass_c3_templates", "certify_c3_templates", "check_c3_templates", "float_convexity", "SEARCH_SECONDS"]
+
+#: Seconds the search may spend (within the ambient budget's limit for a condition).
+SEARCH_SECONDS = 20.0
+#: Newton steps of the polish.
+_NEWTON_STEPS = 8
+
+
+def _text(q) -> str:
+    q = Fraction(int(q.p), int(q.q)) if hasattr(q, "p") else Fraction(q)
+    return str(q.numerator) if q.denominator == 1 else f"{q.numerator}/{q.denominator}"
+
+
+# ------------------------------------------------------------------ prepass: translations, quadratics
+
+
+def _translation(s, w) -> bool:
+    for d in range(w.n):
+        u = ["1" if e == d else "0" for e in range(w.n)]
+        if s.prove("c3.templates-translation", {"translation": u}, aim=("asymptotically_stable",)):
+            return True
+    return False
+
+
+#: Rows up to which the exact solve is dense (flint's fmpq_mat); beyond, the sparse LDL^T of :mod:`.sums`.
+DENSE_SOLVE = 500
+
+
+def _solve(matrix: dict, size: int, rhs: list):
+    """x with matrix x = rhs exactly (``matrix`` the upper triangle), and an elimination order; None if singular."""
+    from flint import fmpq_mat
+
+    from bcast.theory.conditions.certify_c3 import minimum_degree_order
+    from bcast.theory.conditions.sums import sparse_ldl_solve
+
+    columns = len(rhs[0])
+    if size <= DENSE_SOLVE:
+        A = fmpq_mat(size, size)
+        for (a, b), v in matrix.items():
+            A[a, b] = v
+            A[b, a] = v
+        B = fmpq_mat(size, columns)
+        for i, row in enumerate(rhs):
+            for d, v in enumerate(row):
+                B[i, d] = v
+        try:
+            X = A.solve(B)
+        except ZeroDivisionError:
+            return None
+        dense = len(matrix) > size * size // 8
+        order = list(range(size)) if dense else minimum_degree_order(list(range(size)), matrix)
+        return [[X[i, d] for d in range(columns)] for i in range(size)], order
+    rows = {i: {} for i in range(size)}
+    for (a, b), v in matrix.items():
+        value = Fraction(int(v.p), int(v.q))
+        rows[a][b] = value
+        if a != b:
+            rows[b][a] = value
+    solved = sparse_ldl_solve(rows, [[Fraction(int(v.p), int(v.q)) for v in row] for row in rhs])
+    if not solved.positive_definite:
+        return None
+    return solved.solution, list(solved.order)
+
+
+def _quadratic(s, w) -> bool:
+    """An exact solve of a quadratic J (every term of degree <= 2), proposed to ``c3.templates-quadratic``."""
+    from bcast.kernel.rules_templates_c3 import assemble, kronecker
+
+    m = len(w.names)
+    try:
+        with precision():
+            H, g0 = assemble(s.ctx, [fmpq(0)] * m)
+    except Rejected:
+        return False
+    matrix, size = kronecker(H, w.N, w.n)
+    columns = w.n if size == w.N else 1
+    found = _solve(matrix, size, [[-g0[i * columns + d] for d in range(columns)] for i in range(size)])
+    if found is None:
+        return False
+    solution, order = found
+    x = [v for row in solution for v in row]
+    return bool(s.prove("c3.templates-quadratic", {"x_star": [_text(v) for v in x], "order": order},
+                        aim=("asymptotically_stable", "minimiser_global")))
+
+
+# ------------------------------------------------------------------ the search
+
+
+class _Stop(Exception):
+    """The search's time ran out."""
+
+
+def _minimise(structure, start, deadline):
+    """L-BFGS from ``start`` (floats, (N, n)), then Newton steps with the sparse Hessian; (x, J, |g|) or None."""
+    from scipy.optimize import minimize
+    from scipy.sparse.linalg import spsolve
+
+    shape = start.shape
+
+    def value_and_gradient(flat):
+        if time.monotonic() > deadline:
+            raise _Stop
+        x = flat.reshape(1, *shape)
+        with np.errstate(all="ignore"):
+            J, g = float(structure.cost(x)[0]), structure.gradient(x)[0].ravel()
+        if not (np.isfinite(J) and np.all(np.isfinite(g))):
+            return np.inf, np.zeros_like(flat)
+        return J, g
+
+    try:
+        found = minimize(value_and_gradient, start.ravel(), jac=True, method="L-BFGS-B",
+                         options={"maxiter": 2000, "gtol": 1e-12, "ftol": 1e-15})
+        x = found.x
+        J, g = value_and_gradient(x)
+        for _ in range(_NEWTON_STEPS):
+            if not np.isfinite(J) or np.max(np.abs(g)) < 1e-15 * max(1.0, float(np.max(np.abs(x)))):
+                break
+            with np.errstate(all="ignore"):
+                step = spsolve(structure.hessian_sparse(x.reshape(shape)).tocsc(), g)
+            if not np.all(np.isfinite(step)):
+                break
+            trial = x - step
+            J2, g2 = value_and_gradient(trial)
+            if not (np.isfinite(J2) and np.linalg.norm(g2) < np.linalg.norm(g)):
+                break
+            x, J, g = trial, J2, g2
+    except _Stop:
+        return None
+    except (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError):
+        return None
+    return x, J, float(np.linalg.norm(g))
+
+
+def float_convexity(structure, x) -> float:
+    """The float block Gershgorin bound mu~ of nabla^2 J at x (evidence only; the kernel's is over a box)."""
+    N, n = structure.N, structure.n
+    x = np.asarray(x, float).reshape(N, n)
+    diagonal = np.zeros((N, n, n))
+    off = np.zeros(N)
+    for (robots, blocks), term in zip(structure.hessian_blocks(x), structure.terms):
+        k = robots.shape[1]
+        for a in range(k):
+            np.add.at(diagonal, robots[:, a], blocks[:, a * n:(a + 1) * n, a * n:(a + 1) * n])
+            for b in range(a + 1, k):
+                norms = np.sqrt(np.sum(blocks[:, a * n:(a + 1) * n, b * n:(b + 1) * n] ** 2, axis=(1, 2)))
+                same = robots[:, a] == robots[:, b]
+                np.add.at(off, robots[~same, a], norms[~same])
+                np.add.at(off, robots[~same, b], norms[~same])
+    inner = np.abs(diagonal).sum(axis=2) - 2 * np.abs(np.einsum("rdd->rd", diagonal))
+    lows = np.einsum("rdd->rd", diagonal) - inner - off[:, None]
+    return float(lows.min()) if lows.size else 0.0
+
+
+def _starts(task) -> list:
+    out = []
+    for start in (task.targets, task.x0):
+        if start is not None and not any(np.array_equal(start, s) for s in out):
+            out.append(np.asarray(start, float))
+    return out
+
+
+def check_c3_templates(task) -> Verdict | None:
+    """C3's search for a structured task whose expansion is too large to search (else None): "unknown" with
+    the local minimisers found (``data["minimisers"]``), for the certifier."""
+    if not is_structured(task) or expansion_affordable(task):
+        return None
+    structure = task.structure
+    deadline = time.monotonic() + SEARCH_SECONDS
+    found = []
+    for start in _starts(task):
+        if time.monotonic() > deadline:
+            break
+        result = _minimise(structure, start, deadline)
+        if result is not None:
+            found.append(result)
+    if not found:
+        return Verdict("C3", "unknown", "numerical search (L-BFGS, Newton) on the per-template numerics",
+                       "the search found no local minimiser within its time", data={"minimisers": []})
+    found.sort(key=lambda item: item[1])
+    x, J, norm = found[0]
+    mu = float_convexity(structure, x)
+    detail = (f"the search found a local minimiser with J = {J:.6g}, |nabla J| = {norm:.3g} and a float block "
+              f"Gershgorin bound {mu:.3g} of the Hessian there (floats: evidence only)")
+    data = {"minimisers": [{"J": J, "point": [float(v) for v in point], "gradient_norm": norm}
+                           for point, J, norm in found],
+            "float_block_gershgorin": mu}
+    return Verdict("C3", "unknown", "numerical search (L-BFGS, Newton) on the per-template numerics", detail,
+                   data=data)
+
+
+# ------------------------------------------------------------------ certificates around a minimiser
+
+
+def _candidates(task, verdict) -> list:
+    data = verdict.data or {}
+    m = task.N * task.n
+    points = [r.get("point") for r in data.get("minimisers") or []]
+    points += [p for _, p in data.get("best_points") or []]
+    points += [data.get(key) for key in ("x_star", "x_star_approx")]
+    out = []
+    for point in points:
+        if point is None or len(point) != m or not np.all(np.isfinite(point)):
+            continue
+        if not any(np.allclose(point, q, rtol=0, atol=1e-12) for q in out):
+            out.append(np.asarray(point, float))
+    if task.targets is not None and not out:
+        out.append(np.asarray(task.targets, float).ravel())
+    return out[:2]
+
+
+def _global_data(s, w, base, c, structure):
+    """A global proof for the box around c: nonnegative (J(z) at the lower bound) or sublevel; the data or None."""
+    from bcast.kernel.rules_templates_c3 import lower_total, sublevel_box
+
+    ctx = s.ctx
+    with precision():
+        try:
+            low = lower_total(ctx, None)
+        except (Rejected, NotCertain, ArithmeticError, ValueError):
+            low = None
+        zs = []
+        if w.targets is not None:
+            zs.append([str(v) for row in w.targets for v in row])
+        zs.append(base["centre"])
+        for z in zs if low is not None else ():
+            try:
+                value = w.value([fmpq(*Fraction(v).as_integer_ratio()) for v in z])
+            except (ArithmeticError, ValueError, Rejected):
+                continue
+            upper = float(value.upper().mid()) if not isinstance(value, fmpq) else float(Fraction(int(value.p),
+                                                                                                   int(value.q)))
+            if upper <= float(low.lower().mid()):
+                far = max(abs(float(Fraction(a)) - b) for a, b in zip(z, c))
+                return "c3.templates-nonnegative", {"z": z}, far
+        J = float(np.asarray(structure.cost(c.reshape(1, w.N, w.n)))[0])
+        level = repr(J + 1e-9 * max(abs(J), 1e-300) + 1e-300)
+        try:
+            B = sublevel_box(ctx, fmpq(*Fraction(level).as_integer_ratio()), None)
+        except (Rejected, NotCertain, ArithmeticError, ValueError) as why:
+            s.rejections.append((("minimiser_global",), f"c3.templates-sublevel: {why}"))
+            return None
+    far = max(max(abs(float(b.hi.mid()) - v), abs(v - float(b.lo.mid()))) for b, v in zip(B, c))
+    return "c3.templates-sublevel", {"level": level}, far
+
+
+def _around(s, w, task, c) -> bool:
+    """Propose the region and a global proof around the float point c (see the module docstring)."""
+    structure = task.structure
+    with np.errstate(all="ignore"):
+        g = float(np.linalg.norm(structure.gradient(c.reshape(1, w.N, w.n))[0]))
+        mu = float_convexity(structure, c)
+    if not (np.isfinite(g) and np.isfinite(mu) and mu > 0):
+        s.rejections.append((("asymptotically_stable",), f"the Hessian at the point found is not shown convex in "
+                             f"floats (block Gershgorin {mu:.3g})"))
+        return False
+    scale = max(1.0, float(np.max(np.abs(c))))
+    base = {"centre": [repr(float(v)) for v in c]}
+    plan = _global_data(s, w, base, c, structure)
+    far = 0.0 if plan is None else plan[2]
+    radius = max(8 * g / mu, 1.01 * far + 1e-12 * scale, 1e-12 * scale)
+    base["radius"] = repr(float(radius))
+    if not s.prove("c3.templates-region", base, aim=("asymptotically_stable",)):
+        return False
+    if plan is None:
+        return False
+    rule, extra, _ = plan
+    return bool(s.prove(rule, {**base, **extra}, aim=("minimiser_global",)))
+
+
+def _templates(verdict, task, search: bool):
+    s = session_for("C3", task)
+    if s is None:
+        return None
+    w = reading(s)
+    if w is None:
+        return s
+    if _translation(s, w) or _quadratic(s, w) or not search:
+        return s
+    for c in _candidates(task, verdict):
+        if s.verdict is not None or _around(s, w, task, c):
+            break
+    return s
+
+
+def certify_c3_templates(verdict, task, search=True):
+    """C3 of a structured task per template; the expanded path when that is undecided and small."""
+    from bcast.theory.conditions.certify import reconcile
+    from bcast.theory.conditions.certify_c3 import certify_c3_expanded, finish_c3
+
+    s = _templates(verdict, task, search)
+    if (s is None or s.verdict is None) and expansion_affordable(task):
+        return certify_c3_expanded(verdict, task, search=search)
+    if s is None:
+        return reconcile(verdict, None)
+    return finish_c3(verdict, s)
+
+
+def prepass_c3_templates(task):
+    """The kernel's own per-template proposals for C3 (translations, quadratics), before any search."""
+    return certify_c3_templates(placeholder("C3"), task, search=False)
