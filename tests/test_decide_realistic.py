@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from bcast.kernel import check_bundle, verify
 from bcast.testing import strategies as S
 from bcast.theory.conditions import CONDITIONS
-from bcast.theory.conditions.decide_bench import KINDS, kind_task, pairwise_task, time_pairwise
+from bcast.theory.conditions.decide_bench import KINDS, kind_task, pairwise_task, time_pairwise, written_out
 from bcast.theory.tasks import make_task, task_from_expression
 
 #: Where bcast is known to stay undecided (the truth is given in KINDS): sin(x^2)'s global minima
@@ -54,11 +54,16 @@ def test_the_report_verifies_with_the_kernel_alone():
 
 
 def test_the_rule_tree_of_c1():
-    verdict = _decide(pairwise_task(4))["C1"]
-    why = verdict.data["why"]
+    """Per written term on the written-out text; per template (its index set counted) on the sum form."""
+    task = pairwise_task(4)
+    expanded = task_from_expression(written_out(task.targets), N=4, n=2)
+    why = _decide(expanded)["C1"].data["why"]
     assert why[0].startswith("omega_0 = ")
     assert any("6 terms like exp(-" in line and "quadratic profile" in line for line in why)
     assert any("polynomial of degree <= 2" in line for line in why)
+    per_template = _decide(task)["C1"].data["why"]
+    assert per_template[0].startswith(why[0].split(" ")[2].join(("omega_0 = ", " ")))  # the same bound
+    assert any("sum over the 6 pairs i<j" in line and "quadratic profile" in line for line in per_template)
 
 
 @pytest.mark.parametrize("shift", ["", " - 5", " + 2"])

@@ -72,9 +72,11 @@ def test_the_global_proof_must_name_the_stable_box(rosenbrock):
 
 
 def test_sublevel_certificate_and_a_lowered_level():
+    """The expanded path's sublevel rule (the sum form takes the per-template rules, tests/test_templates.py)."""
     targets = [[0.0, 0.0], [3.0, 0.0], [0.0, 3.0]]
-    verdict, bundle = _certified("sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))", N=3, n=2,
-                                 targets=targets)
+    written_out = ("norm2(x_1 - p_1) + norm2(x_2 - p_2) + norm2(x_3 - p_3) + exp(-norm2(x_1 - x_2)) "
+                   "+ exp(-norm2(x_1 - x_3)) + exp(-norm2(x_2 - x_3))")
+    verdict, bundle = _certified(written_out, N=3, n=2, targets=targets)
     assert verdict.verdict == "holds"
     assert "c3.global-sublevel" in {p["rule"] for p in bundle["proofs"]}
     check_bundle(bundle)

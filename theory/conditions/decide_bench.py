@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Kind", "KINDS", "pairwise_task", "time_pairwise", "kinds_table", "kind_task", "PAIRWISE"]
+__all__ = ["Kind", "KINDS", "pairwise_task", "time_pairwise", "kinds_table", "kind_task", "PAIRWISE", "written_out"]
 
 #: The pairwise task's text (targets p_i from :func:`grid_targets`).
 PAIRWISE = "sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))"
@@ -34,6 +34,22 @@ def pairwise_task(N: int, spacing: float = 3.0):
     from bcast.theory.tasks import task_from_expression
 
     return task_from_expression(PAIRWISE, N=N, n=2, targets=grid_targets(N, spacing))
+
+
+def written_out(targets) -> str:
+    """:data:`PAIRWISE` written out term by term, as a script would print it: a square per robot and
+    coordinate, an exponential per pair (the targets as decimals)."""
+    targets = np.asarray(targets, float)
+    N, n = targets.shape
+
+    def square(i, d):
+        p = float(targets[i - 1, d - 1])
+        return f"(x_{i}_{d} - {p!r})**2" if p >= 0 else f"(x_{i}_{d} + {-p!r})**2"
+
+    parts = [square(i, d) for i in range(1, N + 1) for d in range(1, n + 1)]
+    parts += ["exp(-(" + " + ".join(f"(x_{i}_{d} - x_{j}_{d})**2" for d in range(1, n + 1)) + "))"
+              for i in range(1, N + 1) for j in range(i + 1, N + 1)]
+    return " + ".join(parts)
 
 
 def _run(task, names=("C1", "C3")) -> dict:

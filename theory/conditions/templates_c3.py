@@ -256,8 +256,8 @@ def _global_data(s, w, base, c, structure):
         except (Rejected, NotCertain, ArithmeticError, ValueError):
             low = None
         zs = []
-        if w.targets is not None:
-            zs.append([str(v) for row in w.targets for v in row])
+        if ctx.task.get("targets") is not None:
+            zs.append([v for row in ctx.task["targets"] for v in row])
         zs.append(base["centre"])
         for z in zs if low is not None else ():
             try:
