@@ -225,8 +225,9 @@ def certify_c3_expanded(verdict, task, search=True):
     return finish_c3(verdict, s)
 
 
-def finish_c3(verdict, s):
-    """The verdict as the kernel concluded it in session ``s``: x* and J(x*) when proven, the explainers."""
+def finish_c3(verdict, s, explainers=None):
+    """The verdict as the kernel concluded it in session ``s``: x* and J(x*) when proven, the explainers
+    (:data:`C3_EXPLAINERS` unless ``explainers`` are given)."""
     result = reconcile(verdict, s)
     star = next((p["data"]["x_star"] for p in s.proofs if isinstance(p["data"].get("x_star"), list)), None)
     if result.verdict == "holds" and star is not None:
@@ -235,6 +236,6 @@ def finish_c3(verdict, s):
         result = result.with_changes(data={**result.data, "x_star": [float(v) for v in exact],
                                            "x_star_exact": [_text(v) for v in exact],
                                            **({"J_at_x_star": level} if level is not None else {})})
-    for explain in C3_EXPLAINERS:
+    for explain in C3_EXPLAINERS if explainers is None else explainers:
         result = explain(result, s)
     return result

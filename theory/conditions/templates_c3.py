@@ -54,7 +54,7 @@ def _text(q) -> str:
 def _translation(s, w) -> bool:
     for d in range(w.n):
         u = ["1" if e == d else "0" for e in range(w.n)]
-        if s.prove("c3.templates-translation", {"translation": u}, aim=("asymptotically_stable",)):
+        if s.prove("c3.templates-translation", {"translation": u}, aim=("asymptotically_stable", "translation")):
             return True
     return False
 
@@ -117,7 +117,7 @@ def _quadratic(s, w) -> bool:
     solution, order = found
     x = [v for row in solution for v in row]
     return bool(s.prove("c3.templates-quadratic", {"x_star": [_text(v) for v in x], "order": order},
-                        aim=("asymptotically_stable", "minimiser_global")))
+                        aim=("asymptotically_stable", "minimiser_global", "quadratic")))
 
 
 # ------------------------------------------------------------------ the search
@@ -183,8 +183,8 @@ def float_convexity(structure, x) -> float:
                 same = robots[:, a] == robots[:, b]
                 np.add.at(off, robots[~same, a], norms[~same])
                 np.add.at(off, robots[~same, b], norms[~same])
-    inner = np.abs(diagonal).sum(axis=2) - 2 * np.abs(np.einsum("rdd->rd", diagonal))
-    lows = np.einsum("rdd->rd", diagonal) - inner - off[:, None]
+    own = np.einsum("rdd->rd", diagonal)
+    lows = own - (np.abs(diagonal).sum(axis=2) - np.abs(own)) - off[:, None]
     return float(lows.min()) if lows.size else 0.0
 
 
@@ -293,10 +293,15 @@ def _around(s, w, task, c) -> bool:
     scale = max(1.0, float(np.max(np.abs(c))))
     base = {"centre": [repr(float(v)) for v in c]}
     plan = _global_data(s, w, base, c, structure)
-    far = 0.0 if plan is None else plan[2]
-    radius = max(8 * g / mu, 1.01 * far + 1e-12 * scale, 1e-12 * scale)
+    local = max(8 * g / mu, 1e-12 * scale)
+    radius = local if plan is None else max(local, 1.01 * plan[2] + 1e-12 * scale)
     base["radius"] = repr(float(radius))
     if not s.prove("c3.templates-region", base, aim=("asymptotically_stable",)):
+        if radius > local:  # the box the global part needs is too wide: the local part alone, on a small box
+            s.rejections.append((("minimiser_global",), f"{plan[0]} needs the box of radius {radius:.3g} around the "
+                                 "minimiser found (to hold the sublevel set or the point z), and J is not shown "
+                                 "strongly convex on it"))
+            s.prove("c3.templates-region", {**base, "radius": repr(float(local))}, aim=("asymptotically_stable",))
         return False
     if plan is None:
         return False
@@ -329,7 +334,36 @@ def certify_c3_templates(verdict, task, search=True):
         return certify_c3_expanded(verdict, task, search=search)
     if s is None:
         return reconcile(verdict, None)
-    return finish_c3(verdict, s)
+    return finish_c3(verdict, s, explainers=(explain_templates,))
+
+
+def explain_templates(result: Verdict, session) -> Verdict:
+    """An undecided C3 of a structured task: which part the kernel proved, which step it rejected, what would
+    settle it (presentation of the session's conclusions and rejections only)."""
+    from bcast.kernel import statement
+
+    if session is None or result.verdict != "unknown":
+        return result
+    stable = next((c for c in session.conclusions if (c.part, c.verdict) == ("asymptotically_stable", "holds")), None)
+    reasons = [reason for aim, reason in session.rejections if not ({"translation", "quadratic"} & set(aim))
+               and (not aim or "minimiser_global" in aim or stable is None)]
+    said = "; the kernel rejected: " + "; ".join(dict.fromkeys(reasons))[:400] if reasons else ""
+    if stable is not None:
+        box = next(c.facts["x_star"] for c in session.conclusions if c.part == "critical_point_in_box")
+        detail = (f"local part proven (kernel, c3.templates-region): x* {box} is the only critical point there, a "
+                  "strict local minimiser and an asymptotically stable equilibrium of z' = -nabla J(z); global part "
+                  f"not proven: that x* is J's global minimiser{said}. What would settle it: the sublevel set "
+                  "{J <= J(c)} inside a box on which J is strongly convex (each robot's quadratic part positive "
+                  "definite, the other templates bounded below), or J reaching the sum of its templates' lower "
+                  "bounds at a point of the box")
+        shown = {c.name for c in result.checks}
+        extra = tuple(Verdict(c.part, c.verdict, "kernel: c3.templates-region", statement([c], "R^{nN}"))
+                      for c in session.conclusions if c.part not in shown)
+        return result.with_changes(detail=f"{detail}; the search: {result.detail[:300]}", checks=result.checks + extra)
+    detail = ("blocked at the local step: no box on which J is strongly convex around a minimiser was certified"
+              f"{said}. What would settle it: a minimiser whose per-template Hessians, summed by robot, are "
+              "diagonally dominant by blocks (block Gershgorin > 0) on a box around it")
+    return result.with_changes(detail=f"{detail}; the search: {result.detail[:300]}")
 
 
 def prepass_c3_templates(task):
