@@ -35,6 +35,11 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 (j) ``bcast check`` of the sum-structured swarm tasks consensus and formation
     at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
     :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
+(m) ``bcast check`` of structured tasks at swarm size (issue 26): the pairwise task at N = 50 and 100,
+    the pseudo-Huber task at N = 1000, the relative-offset formation at N = 200 with and without its
+    anchor, and a ``--budget 30`` run, each a fresh process with its own peak memory (targets 20, 60,
+    30, 60, 60 and 35 s, <= 2 GiB, C1 and C3 decided; :data:`bcast.theory.conditions.decide_bench.STRUCTURED_CHECKS`;
+    quick: a tenth of the robots).
 (k) a user's first run: :data:`FIRST_SIMULATE` and ``bcast repro`` as subprocesses with
     a cold numba cache (``NUMBA_CACHE_DIR``, a new empty directory each time) beside the
     same with the warm cache ((h) for repro): the cold time over the warm one.  Targets
@@ -141,8 +146,8 @@ def _backend_of(command, env=None) -> str:
     return config["backend"] + (f" ({config['backend_note']})" if config.get("backend_note") else "")
 
 
-#: The measurements of :func:`run_all`, (a) to (l): it announces each as it starts.
-STEPS = 12
+#: The measurements of :func:`run_all`, (a) to (m): it announces each as it starts.
+STEPS = 13
 
 
 def run_all(*, quick=False, repeats=3, progress=None) -> dict:
@@ -264,6 +269,10 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         pairwise = _cli("check", "--task-expr", PAIRWISE, "--targets", targets, "--json")
         out["check_pairwise"][str(N)] = {"seconds": _median_time(lambda: _run(pairwise), 1 if quick else repeats)}
 
+    say("(m) bcast check of structured tasks at swarm size ...")
+    from bcast.theory.conditions.decide_bench import structured_check_bench
+    out["check_structured"] = structured_check_bench(1 if quick else repeats, quick=quick)
+
     say("(k) the first run, with a cold numba cache ...")
     first = _cli(*FIRST_SIMULATE)
     _run(first)  # the warm figure's cache holds the kernel (if auto wants it)
@@ -351,6 +360,8 @@ def format_table(results: dict) -> str:
         rows.append((f"(l) bcast check pairwise N={N}, n=2", f"{results['check_pairwise'][N]['seconds']:.2f} s "
                      "(attraction to grid targets plus pairwise Gaussian repulsion, C1-C5 decided or not)",
                      target_text(f"check_pairwise_{N}_s"), mark(v[f"check_pairwise_{N}_s"])))
+    from bcast.theory.conditions.decide_bench import structured_check_rows
+    rows += structured_check_rows(results)
     first = results["first_run"]
     sim, repro = first["simulate"], first["repro"]
     rows += [

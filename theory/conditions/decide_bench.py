@@ -5,7 +5,13 @@
 - :func:`time_pairwise`: the seconds C1 and C3 take on it (search, certificate and the kernel's
   re-check), with their verdicts; ``bcast bench`` can call it for N = 10 and 20;
 - :data:`KINDS` and :func:`kinds_table`: one task per kind of the issue at any N, with the verdicts
-  a careful analyst would give (``truth``), and C1/C3 as bcast decides them.
+  a careful analyst would give (``truth``), and C1/C3 as bcast decides them;
+- issue 26, swarm size: :data:`STRUCTURED_CHECKS` (the pairwise task at N = 50 and 100, the
+  pseudo-Huber task at N = 1000, the relative-offset formation at N = 200 with and without its
+  anchor, targets :func:`circle_targets` 6 apart, and a ``--budget 30`` run), each timed as a fresh
+  ``bcast check --json`` process with its own peak memory (:func:`time_check`, ``os.wait4``), for
+  ``bcast bench``'s rows (m) (:func:`structured_check_bench`, :func:`structured_check_rows`);
+  :func:`written_out` is the pairwise task written out term by term, as a script would.
 
 Nothing here decides anything: it runs :func:`bcast.theory.conditions.check_all`'s C1 and C3.
 """
@@ -17,7 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Kind", "KINDS", "pairwise_task", "time_pairwise", "kinds_table", "kind_task", "PAIRWISE", "written_out"]
+__all__ = ["Kind", "KINDS", "pairwise_task", "time_pairwise", "kinds_table", "kind_task", "PAIRWISE", "written_out",
+           "CheckRow", "STRUCTURED_CHECKS", "circle_targets", "check_command", "time_check", "structured_check_bench",
+           "structured_check_rows"]
 
 #: The pairwise task's text (targets p_i from :func:`grid_targets`).
 PAIRWISE = "sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))"
@@ -115,4 +123,126 @@ def kinds_table(Ns=(1, 4, 10), kinds=KINDS) -> list:
             ran = _run(kind_task(kind, N))
             rows.append({"kind": kind.name, "N": N, "C1": ran["C1"][0].verdict, "C3": ran["C3"][0].verdict,
                          "truth": kind.truth, "seconds": time.perf_counter() - start})
+    return rows
+
+
+# ------------------------------------------------------------------ issue 26: bcast check at swarm size
+
+#: The pairwise task's targets in the issue's timings: on a circle, 6 apart.
+CIRCLE_SPACING = 6.0
+HUBER = "sum(i, sqrt(1 + norm2(x_i - p_i)))"
+FORMATION = "sum(i<j, norm2(x_i - x_j - (p_i - p_j))) + norm2(x_1 - p_1)"
+UNANCHORED = "sum(i<j, norm2(x_i - x_j - (p_i - p_j)))"
+
+
+class CheckRow(NamedTuple):
+    """One timed ``bcast check`` of a structured task: what it must decide (None: must not hold) within ``seconds``."""
+
+    name: str
+    text: str
+    N: int
+    seconds: float
+    expect: dict
+    budget: float | None = None
+
+
+#: ``bcast bench``'s rows (m): the targets of issue 26, each a fresh ``bcast check --json`` process.
+STRUCTURED_CHECKS = (
+    CheckRow("pairwise", PAIRWISE, 50, 20.0, {"C1": "holds", "C3": "holds"}),
+    CheckRow("pairwise", PAIRWISE, 100, 60.0, {"C1": "holds", "C3": "holds"}),
+    CheckRow("pseudo-Huber", HUBER, 1000, 30.0, {"C1": "holds", "C3": "holds"}),
+    CheckRow("formation", FORMATION, 200, 60.0, {"C1": "holds", "C3": "holds"}),
+    CheckRow("formation without its anchor", UNANCHORED, 200, 60.0, {"C1": "holds", "C3": None}),
+    CheckRow("pairwise", PAIRWISE, 100, 35.0, {}, budget=30.0),
+)
+#: Peak resident memory of each process (MiB).
+CHECK_MEMORY_MIB = 2048
+
+
+def circle_targets(N: int, spacing: float = CIRCLE_SPACING) -> np.ndarray:
+    """N targets on a circle, ``spacing`` apart (neighbours), rounded to 6 decimals as a user would type them."""
+    if N == 1:
+        return np.zeros((1, 2))
+    radius = spacing / (2 * math.sin(math.pi / N))
+    angle = 2 * np.pi * np.arange(N) / N
+    return np.round(np.stack([radius * np.cos(angle), radius * np.sin(angle)], 1), 6)
+
+
+def check_command(row: CheckRow) -> list:
+    """The ``bcast check`` command line of a row (``python -m bcast.cli``)."""
+    import sys
+
+    targets = ";".join(",".join(repr(float(v)) for v in point) for point in circle_targets(row.N))
+    command = [sys.executable, "-m", "bcast.cli", "check", "--task-expr", row.text, "--N", str(row.N), "--n", "2",
+               "--targets", targets, "--json"]
+    return command + (["--budget", repr(row.budget)] if row.budget is not None else [])
+
+
+def time_check(row: CheckRow) -> dict:
+    """One fresh process of the row: wall seconds, its own peak memory (MiB) and the verdicts of C1 and C3."""
+    import json
+    import os
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryFile() as out:
+        start = time.perf_counter()
+        process = subprocess.Popen(check_command(row), stdout=out, stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(process.pid, 0)
+        seconds = time.perf_counter() - start
+        process.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        text = out.read().decode()
+    try:
+        conditions = json.loads(text)["conditions"]
+        verdicts = {name: conditions[name]["verdict"] for name in ("C1", "C3")}
+    except (ValueError, KeyError, TypeError):
+        verdicts = {"C1": "error", "C3": "error"}
+    return {"seconds": seconds, "peak_MiB": usage.ru_maxrss / 1024, "verdicts": verdicts,
+            "exit": process.returncode}
+
+
+def _meets(row: CheckRow, measured: dict) -> bool:
+    verdicts = measured["verdicts"]
+    decided = all(verdicts.get(name) == want if want is not None else verdicts.get(name) not in ("holds", "error")
+                  for name, want in row.expect.items())
+    return measured["seconds"] <= row.seconds and measured["peak_MiB"] <= CHECK_MEMORY_MIB and decided \
+        and measured["exit"] == 0
+
+
+def structured_check_bench(repeats: int = 1, quick: bool = False, rows=STRUCTURED_CHECKS) -> list:
+    """The measurements behind ``bcast bench``'s rows (m): each row's median time of ``repeats`` processes
+    (``quick``: a tenth of the robots, not judged)."""
+    import statistics
+
+    if quick:
+        rows = tuple(row._replace(N=max(2, row.N // 10)) for row in rows)
+    out = []
+    for row in rows:
+        runs = [time_check(row) for _ in range(repeats)]
+        runs.sort(key=lambda r: r["seconds"])
+        median = runs[len(runs) // 2]
+        entry = {"name": row.name, "text": row.text, "N": row.N, "budget": row.budget, "expect": row.expect,
+                 "target_s": row.seconds, **median, "seconds": statistics.median(r["seconds"] for r in runs),
+                 "peak_MiB": max(r["peak_MiB"] for r in runs)}
+        entry["meets"] = _meets(row, entry)
+        out.append(entry)
+    return out
+
+
+def structured_check_rows(results: dict) -> list:
+    """The bench table's rows for ``results["check_structured"]`` (none if absent)."""
+    entries = results.get("check_structured")
+    if not entries:
+        return []
+    judged = results.get("judged", not results.get("quick"))
+    rows = []
+    for entry in entries:
+        mark = ("meets" if entry["meets"] else "MISSES") if judged else "(quick: not judged)"
+        budget = f" --budget {entry['budget']:g}" if entry.get("budget") is not None else ""
+        verdicts = ", ".join(f"{name} {v}" for name, v in entry["verdicts"].items())
+        want = ", ".join(f"{name} {v or 'not holds'}" for name, v in entry["expect"].items()) or "ends in time"
+        rows.append((f"(m) bcast check {entry['name']} N={entry['N']}{budget}",
+                     f"{entry['seconds']:.2f} s, {entry['peak_MiB']:.0f} MiB; {verdicts}",
+                     f"<= {entry['target_s']:g} s, <= {CHECK_MEMORY_MIB} MiB; {want}", mark))
     return rows
