@@ -18,7 +18,7 @@ methods for a function of one affine or one PSD quadratic form), :mod:`.sequence
 """
 from bcast.kernel import rules_c1, rules_c3, rules_c4, rules_c5, rules_claims  # noqa: F401  (they register)
 from bcast.kernel import profiles, rules_global, rules_growth, rules_krawczyk  # noqa: F401  (profiles, growth, C3 boxes)
-from bcast.kernel import rules_templates_c1, rules_templates_c3  # noqa: F401  (per-template rules, issue 26)
+from bcast.kernel import rules_templates_c1, rules_templates_c3, rules_templates_fails  # noqa: F401  (issue 26)
 from bcast.kernel.core import (CONDITIONS, KERNEL_VERSION, RULES, Conclusion, Rejected, Session, check_bundle, decided,
                                rational_text, statement)
 from bcast.kernel.verify import Finding, verify

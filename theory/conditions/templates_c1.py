@@ -57,12 +57,17 @@ def _templates(verdict, task, box):
     w = reading(s)
     if w is None:
         return s
+    from bcast.theory.conditions.templates_fails import propose_template_growth, propose_template_kink
+
     methods = _methods(w, s.ctx)
+    if methods is not None and s.prove("c1.templates", {"methods": methods},
+                                       aim=("twice_differentiable", "hessian_bounded")):
+        return s
+    if propose_template_kink(s, w) or propose_template_growth(s, w):
+        return s
     if methods is None:
         s.rejections.append((("hessian_bounded",), "no term method (polynomial, affine or quadratic profile) fits "
                              "every template"))
-        return s
-    s.prove("c1.templates", {"methods": methods}, aim=("twice_differentiable", "hessian_bounded"))
     return s
 
 

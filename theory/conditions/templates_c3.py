@@ -18,13 +18,15 @@ expanded tree or the sympy J.
   global part, ``c3.templates-nonnegative`` (J(z) reaches the sum of the templates' lower bounds,
   z the targets or a short rational near c) or ``c3.templates-sublevel`` ({J <= J(c)} lies in X).
 
-An undecided C3 says which step the kernel rejected and what would settle it.  A structured task
+Else, robot 1 turned about its target leaving J unchanged (``c3.template-rotation``, :mod:`.templates_fails`:
+C3 fails).  An undecided C3 says which step the kernel rejected and what would settle it.  A structured task
 that this leaves undecided takes the expanded path when that is small
 (:func:`.structured.expansion_affordable`).
 """
 from __future__ import annotations
 
 import time
+import warnings
 from fractions import Fraction
 
 import numpy as np
@@ -152,7 +154,8 @@ def _minimise(structure, start, deadline):
         for _ in range(_NEWTON_STEPS):
             if not np.isfinite(J) or np.max(np.abs(g)) < 1e-15 * max(1.0, float(np.max(np.abs(x)))):
                 break
-            with np.errstate(all="ignore"):
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # a singular Hessian is data here (a continuum of minimisers)
                 step = spsolve(structure.hessian_sparse(x.reshape(shape)).tocsc(), g)
             if not np.all(np.isfinite(step)):
                 break
@@ -318,9 +321,14 @@ def _templates(verdict, task, search: bool):
         return s
     if _translation(s, w) or _quadratic(s, w) or not search:
         return s
-    for c in _candidates(task, verdict):
+    from bcast.theory.conditions.templates_fails import propose_template_rotation
+
+    candidates = _candidates(task, verdict)
+    for c in candidates:
         if s.verdict is not None or _around(s, w, task, c):
             break
+    if s.verdict is None and candidates:
+        propose_template_rotation(s, w, candidates[0])
     return s
 
 
@@ -345,7 +353,7 @@ def explain_templates(result: Verdict, session) -> Verdict:
     if session is None or result.verdict != "unknown":
         return result
     stable = next((c for c in session.conclusions if (c.part, c.verdict) == ("asymptotically_stable", "holds")), None)
-    reasons = [reason for aim, reason in session.rejections if not ({"translation", "quadratic"} & set(aim))
+    reasons = [reason for aim, reason in session.rejections if not ({"translation", "quadratic", "rotation"} & set(aim))
                and (not aim or "minimiser_global" in aim or stable is None)]
     said = "; the kernel rejected: " + "; ".join(dict.fromkeys(reasons))[:400] if reasons else ""
     if stable is not None:
