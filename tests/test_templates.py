@@ -290,3 +290,96 @@ def test_a_structured_report_verifies_with_the_kernel_alone():
     findings = verify(report)
     assert findings and all(f.ok for f in findings), [f for f in findings if not f.ok]
     assert {"C1", "C3"} <= {f.where for f in findings}
+
+
+# ------------------------------------------------------------------ failures located in one robot's templates
+
+KINKS = ["sum(i, abs(x_i_2 - p_i_2))", "sum(i, max(p_i_1 - x_i_1, 0)**2)", "sum(i, norm(x_i - p_i)) + sum(i<j, "
+         "exp(-norm2(x_i - x_j)))"]
+CIRCLES = "sum(i, (norm2(x_i - p_i) - 4)**2)"
+
+
+@pytest.mark.parametrize("text", KINKS)
+@pytest.mark.parametrize("N", [4, 40])
+def test_a_kink_inside_a_sum_fails_c1_with_the_robot_named(text, N):
+    verdict = _run(_task(text, N), "C1")
+    assert verdict.verdict == "fails", verdict.detail[:300]
+    assert _rules(verdict) == {"c1.template-kink"}
+    assert ("twice_differentiable", "fails") in _parts(verdict)
+    if N == 40:
+        assert "the other robots at the certificate's point" in verdict.detail
+
+
+@pytest.fixture(scope="module")
+def kink():
+    return _run(_task(KINKS[1], 6), "C1").certificate
+
+
+@pytest.mark.parametrize("edit", [
+    lambda d: d["point"].__setitem__(0, repr(float(d["point"][0]) + 0.5)),   # robot 1 moved off its kink
+    lambda d: d.update(direction=["0", "1"]),                               # along the coordinate without a kink
+    lambda d: d.update(direction=["0", "0"]),
+    lambda d: d.update(robot=7),                                            # no such robot
+])
+def test_tampered_kinks_are_rejected(kink, edit):
+    with pytest.raises(Rejected):
+        check_bundle(_edit(kink, "c1.template-kink", edit))
+
+
+def test_a_kink_that_another_term_cancels_is_rejected():
+    """abs(u) - abs(u) is C^2 (it is 0): the instances touching the robot are summed, not judged alone."""
+    text = "sum(i, abs(x_i_1 - p_i_1)) - sum(i, abs(x_i_1 - p_i_1))"
+    session = Session({"condition": "C1", "task": {"J": text, "N": 3, "n": 2, "box": None,
+                                                   "targets": [[str(v) for v in row] for row in circle(3)]}})
+    point = [str(v) for row in circle(3) for v in row]
+    assert session.prove("c1.template-kink", {"robot": 1, "point": point, "direction": ["1", "0"]}) is None
+
+
+@pytest.mark.parametrize("N", [4, 60])
+def test_circles_per_robot_fail_c1_by_growth_and_c3_by_a_rotation(N):
+    task = _task(CIRCLES, N)
+    c1, c3 = _run(task, "C1"), _run(task, "C3")
+    assert (c1.verdict, c3.verdict) == ("fails", "fails")
+    assert _rules(c1) == {"c1.template-growth"} and ("hessian_bounded", "fails") in _parts(c1)
+    assert "c3.template-rotation" in _rules(c3) and ("asymptotically_stable", "fails") in _parts(c3)
+    assert "circle of global minimisers" in c3.certificate["proofs"][-1]["statement"]
+
+
+@pytest.fixture(scope="module")
+def rotation():
+    verdict = _run(_task(CIRCLES, 5), "C3")
+    return next(p for p in verdict.certificate["proofs"] if p["rule"] == "c3.template-rotation"), verdict.certificate
+
+
+@pytest.mark.parametrize("edit", [
+    lambda d: d.update(centre=[str(Fraction(d["centre"][0]) + 1), d["centre"][1]]),  # not the robot's centre
+    lambda d: d.update(z=[repr(float(v) + 3) for v in d["z"]]),                    # J(z) above J at the centre
+    lambda d: d.update(plane=[1, 1]),
+    lambda d: d.update(plane=[1, 3]),
+])
+def test_tampered_rotations_are_rejected(rotation, edit):
+    proof, bundle = rotation
+    session = _session(bundle)
+    data = copy.deepcopy(proof["data"])
+    edit(data)
+    assert session.prove("c3.template-rotation", data) is None
+
+
+def test_a_rotation_is_refused_where_a_pair_term_breaks_it():
+    """Robot 1 turning about its target changes its distance to the others: the pairwise task is not invariant."""
+    text = CIRCLES + " + sum(i<j, exp(-norm2(x_i - x_j)))"
+    session = Session({"condition": "C3", "task": {"J": text, "N": 3, "n": 2, "box": None,
+                                                   "targets": [[str(v) for v in row] for row in circle(3)]}})
+    z = [repr(float(v) + (2 if k % 2 == 0 else 0)) for k, v in enumerate(v for row in circle(3) for v in row)]
+    data = {"robot": 1, "plane": [1, 2], "centre": [str(circle(3)[0][0]), str(circle(3)[0][1])], "z": z}
+    assert session.prove("c3.template-rotation", data) is None
+    assert "changes when robot 1 turns" in session.rejections[-1][1]
+
+
+def test_growth_needs_a_polynomial_j_and_a_growing_entry():
+    targets = [[str(v) for v in row] for row in circle(3)]
+    point = [v for row in targets for v in row]
+    data = {"robot": 1, "point": point, "direction": ["1", "0"], "entry": [1, 1]}
+    for text in ("sum(i, norm2(x_i - p_i))", "sum(i, exp(x_i_1))", CIRCLES):
+        session = Session({"condition": "C1", "task": {"J": text, "N": 3, "n": 2, "box": None, "targets": targets}})
+        assert (session.prove("c1.template-growth", data) is not None) == (text == CIRCLES)

@@ -109,7 +109,7 @@ WORDING = {
     "minimiser_positive_definite": ("nabla^2 J(x*) is positive definite", "nabla^2 J(x*) is not PSD"),
     "hessian_nonsingular": ("nabla^2 J(x*) is nonsingular", "nabla^2 J(x*) is singular"),
     "asymptotically_stable": ("x* {where} is an asymptotically stable equilibrium of z' = -nabla J(z)",
-                              "no equilibrium of z' = -nabla J(z) is asymptotically stable"),
+                              "no equilibrium of z' = -nabla J(z) is asymptotically stable {where}"),
     "minimiser_global": ("x* is a global minimiser of J{unique}", "J has no global minimiser {where}"),
     "minimiser_differentiable": ("J is differentiable at its minimiser", "J is not differentiable at its global "
                                  "minimiser x* {where}, which is therefore not an equilibrium"),

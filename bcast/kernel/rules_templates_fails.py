@@ -253,7 +253,7 @@ def c3_template_rotation(data, ctx):
     if not Iv.point(value).hi < low.lower():
         raise Rejected("J(z) is not below J's lower bound where the robot sits at the centre")
     shown = f"({decimal(centre[0])}, {decimal(centre[1])})"
-    why = (f"(among J's global minimisers: J is unchanged when robot {robot + 1} turns about {shown} in the plane of "
+    why = (f"among J's global minimisers (J is unchanged when robot {robot + 1} turns about {shown} in the plane of "
            f"its coordinates {plane[0]} and {plane[1]}, and J is lower at the certificate's point z than anywhere with "
            f"x_{robot + 1} at {shown}, so every global minimiser lies on a circle of global minimisers)")
     return [Conclusion("asymptotically_stable", "fails", {"where": why})]

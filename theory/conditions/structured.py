@@ -12,11 +12,14 @@ from __future__ import annotations
 from bcast.kernel import Rejected, syntax
 from bcast.theory.verdicts import Verdict
 
-__all__ = ["is_structured", "expansion_affordable", "reading", "session_for", "EXPANSION_NODES", "placeholder"]
+__all__ = ["is_structured", "expansion_affordable", "reading", "session_for", "EXPANSION_NODES", "EXPANSION_COORDINATES",
+           "placeholder"]
 
-#: Nodes of the expanded tree up to which the expanded path may follow an undecided structured one
-#: (about 20 robots with all their pairs; the expanded path's cost grows with the square of this).
+#: Nodes of the expanded tree, and coordinates, up to which the expanded path may follow an undecided
+#: structured one (about 20 robots in the plane with all their pairs: the expanded path's sympy search
+#: takes seconds there and grows quickly beyond).
 EXPANSION_NODES = 6_000
+EXPANSION_COORDINATES = 40
 
 
 def is_structured(task) -> bool:
@@ -25,10 +28,11 @@ def is_structured(task) -> bool:
 
 
 def expansion_affordable(task) -> bool:
-    """Whether the expanded path can follow: few symbols, and an expansion of at most :data:`EXPANSION_NODES`."""
+    """Whether the expanded path can follow: at most :data:`EXPANSION_COORDINATES` coordinates and an expansion
+    of at most :data:`EXPANSION_NODES` nodes."""
     from bcast.theory.tasks.base import MAX_EXPRESSION_SYMBOLS
 
-    if task.N * task.n > MAX_EXPRESSION_SYMBOLS:
+    if task.N * task.n > min(MAX_EXPRESSION_SYMBOLS, EXPANSION_COORDINATES):
         return False
     written = task.written()
     try:
