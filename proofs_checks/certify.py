@@ -323,10 +323,16 @@ class ExactModel:
     # -- the symbolic forms (refusals become Undecided: a claim then stays unverified)
     @cached_property
     def _symbolic(self):
+        if self._structure is not None:  # term by term: never the sympy of the whole J
+            return InputError("J is written with sums: evaluated term by term")
         try:
             return self.task.expr, tuple(self.task.symbols)
         except InputError as exc:
             return exc
+
+    @property
+    def _structure(self):
+        return getattr(self.task, "structure", None)
 
     def _form(self):
         form = self._symbolic
@@ -367,9 +373,12 @@ class ExactModel:
         return Real(q=total)
 
     @cached_property
-    def _cost_program(self):
+    def cost_program(self):
+        """J's interval program: ``evaluate(intervals) -> [J]`` (a structured task's term by term)."""
         from bcast.theory.intervals import IntervalProgram
 
+        if self._structure is not None:
+            return self._structure.interval_program()
         expr, symbols = self._form()
         return IntervalProgram([expr], symbols)
 
@@ -377,6 +386,8 @@ class ExactModel:
     def _gradient_program(self):
         from bcast.theory.intervals import IntervalProgram
 
+        if self._structure is not None:
+            return self._structure.interval_program(gradient=True)
         _, symbols = self._form()
         return IntervalProgram(list(self.task.symbolic_gradient), symbols)
 
@@ -394,7 +405,7 @@ class ExactModel:
         xs = [Real.of(x) for x in xs]
         if all(x.exact for x in xs) and self._polynomial is not None:
             return self._evaluate_poly(self._polynomial, [x.q for x in xs])
-        return self._run(self._cost_program, xs)[0]
+        return self._run(self.cost_program, xs)[0]
 
     def gradient(self, xs) -> list:
         """grad J at ``xs`` (nN Reals)."""
@@ -406,6 +417,9 @@ class ExactModel:
     @cached_property
     def constant_hessian_frobenius_sq(self):
         """sum_rs H_rs^2 (a Fraction) when J is a polynomial of degree <= 2 with rational coefficients, else None."""
+        if self._structure is not None:
+            entries = self._structure.exact_hessian()
+            return None if entries is None else sum((v * v for v in entries.values()), Fraction(0))
         poly = self._polynomial
         if poly is None or poly.total_degree() > 2:
             return None

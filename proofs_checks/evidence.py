@@ -76,7 +76,12 @@ def estimate_proof_bytes(task, runs: int, iters: int) -> int:
     m = task.N * task.n
     pairs = runs * (iters // 2) + DRAWN_STATES
     closed_form = getattr(task.family, "constant_hessian", None) is not None and task.family.name != "expression"
-    hessians = 0 if closed_form else 4 * 8 * m * m * min(pairs, MAX_HESSIAN_ROWS)
+    structure = getattr(task, "structure", None)
+    if structure is not None:  # one sparse Hessian at a time (its COO and CSR copies), a dense one below 400
+        entries = sum(term.size(task.N) * len(term.variables) ** 2 for term in structure.terms)
+        hessians = 8 * 6 * entries + (8 * m * m * 3 if m <= 400 else 0)
+    else:
+        hessians = 0 if closed_form else 4 * 8 * m * m * min(pairs, MAX_HESSIAN_ROWS)
     return 8 * m * (2 * 7 + 6) * pairs + 16 * runs * (iters + 1) * 2 + 2 * 48 * iters + hessians
 
 

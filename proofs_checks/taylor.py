@@ -98,6 +98,47 @@ def _fd_hessian(task, x):
     return H
 
 
+#: Hessian entries a structured task's segment norms may touch in all (rows x points x nonzeros):
+#: the rows are strided beyond this.
+STRUCTURED_HESSIAN_WORK = 2 * 10**7
+
+
+def _structured_norms(task, points):
+    """(spec, frob, maxabs) of the structure's own Hessian (its templates' derivatives, in floats) at
+    each point (M, N, n): dense below 400 coordinates, else sparse (eigsh for the spectral norm)."""
+    from scipy.sparse.linalg import ArpackError, eigsh
+
+    structure = task.structure
+    m = task.N * task.n
+    out = np.full((3, points.shape[0]), np.nan)
+    with np.errstate(all="ignore"):
+        for row, point in enumerate(points):
+            H = structure.hessian_sparse(point)
+            data = H.data
+            if not np.isfinite(data).all():
+                continue
+            out[1, row] = np.sqrt((data * data).sum())
+            out[2, row] = np.abs(data).max() if data.size else 0.0
+            if m <= 400 or data.size == 0:
+                out[0, row] = np.abs(np.linalg.eigvalsh(H.toarray())).max() if data.size else 0.0
+                continue
+            try:
+                out[0, row] = float(np.abs(eigsh(H, k=1, which="LM", return_eigenvectors=False)).max())
+            except (ArpackError, ValueError):
+                pass
+    return out
+
+
+def _hessian_rows(task, M: int) -> int:
+    """Rows whose segment Hessians are estimated: :data:`MAX_HESSIAN_ROWS`, fewer for a structured task
+    whose Hessian has many entries (:data:`STRUCTURED_HESSIAN_WORK`)."""
+    structure = getattr(task, "structure", None)
+    if structure is None:
+        return MAX_HESSIAN_ROWS
+    entries = sum(term.size(task.N) * len(term.variables) ** 2 for term in structure.terms)
+    return int(max(8, min(MAX_HESSIAN_ROWS, STRUCTURED_HESSIAN_WORK // max(1, entries * len(SEGMENT_POINTS)))))
+
+
 def taylor_data(task, sample) -> TaylorData:
     """delta_0, grad . beta and the segment Hessian norms of every row of ``sample``."""
     x, beta = sample.x, sample.beta
@@ -116,17 +157,21 @@ def taylor_data(task, sample) -> TaylorData:
     frob = np.full(M, np.nan)
     maxabs = np.full(M, np.nan)
     rows = np.arange(M)
-    if M > MAX_HESSIAN_ROWS:
-        rows = np.linspace(0, M - 1, MAX_HESSIAN_ROWS).astype(int)
+    limit = _hessian_rows(task, M)
+    if M > limit:
+        rows = np.linspace(0, M - 1, limit).astype(int)
+    structured = getattr(task, "structure", None) is not None
     if rows.size:
         for t in SEGMENT_POINTS:
             point = x[rows] + t * sample.c_even[rows, None, None] * beta[rows]
-            s, f, mx = _norms(_fd_hessian(task, point))
+            s, f, mx = _structured_norms(task, point) if structured else _norms(_fd_hessian(task, point))
             spec[rows] = np.fmax(spec[rows], s)
             frob[rows] = np.fmax(frob[rows], f)
             maxabs[rows] = np.fmax(maxabs[rows], mx)
+    how = ("the templates' Hessians (sympy derivatives of each template, in floats)" if structured else
+           "central differences of the exact gradient")
     method = (
-        f"estimate: central differences of the exact gradient at t = {SEGMENT_POINTS} on each segment"
+        f"estimate: {how} at t = {SEGMENT_POINTS} on each segment"
         + (f" ({rows.size} of {M} rows)" if rows.size < M else "")
         + "; a lower estimate of the supremum, not a rigorous bound"
     )
@@ -165,10 +210,15 @@ def box_omega(task, samples):
     bound on the Hessian's spectral norm over the box when C1 holds there.
     """
     from bcast.theory.conditions import check_c1
+    from bcast.theory.verdicts import Verdict
 
     box = segment_box(samples)
     if box is None:
         return None, None
+    if getattr(task, "structure", None) is not None:
+        # check_c1 reads the sympy of the whole J; a task written with sums is not expanded on this path
+        return None, Verdict("C1", "unknown", "not run", "C1 on the segment box is not checked for a task written "
+                             "with sums (its whole J is not built here); omega_0 stays an estimate")
     result = check_c1(task, box=box)
     omega = (result.data or {}).get("omega_0") if result.verdict == "holds" else None
     return (float(omega) if omega is not None else None), result

@@ -47,8 +47,10 @@ EINSUM_EMULATED = _einsum_order_is_emulated()
 
 def _bit_identical_expected(task, kwargs):
     # Every cost is evaluated in the same order by both backends (consensus: see above). The log
-    # feedback is not: numpy's vectorised log and libm's (the kernel's) differ by an ulp at times.
-    return (task.name != "consensus" or EINSUM_EMULATED) and kwargs.get("feedback") != "log"
+    # feedback is not: numpy's vectorised log and libm's (the kernel's) differ by an ulp at times;
+    # nor is a structured task's template that calls exp, log, ... (Structure.exact).
+    exact_cost = task.structure is None or task.structure.exact
+    return (task.name != "consensus" or EINSUM_EMULATED) and kwargs.get("feedback") != "log" and exact_cost
 
 
 @pytest.mark.parametrize("which", sorted(CASES))

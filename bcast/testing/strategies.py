@@ -519,13 +519,38 @@ def family_tasks(draw, family, *, max_N=3, max_n=2, runs=2):
 # ---------------------------------------------------------------- simulation
 
 
+#: Structured J (issue 26): templates over robots and pairs, a literal robot, a sign; their code is
+#: correctly rounded (+, -, *, /, sqrt), so the numpy and numba backends agree bit for bit on them.
+STRUCTURED_TEXTS = (
+    "sum(i, norm2(x_i - p_i)) + sum(i<j, 1/(1 + norm2(x_i - x_j)))",
+    "sum(i, sqrt(1 + norm2(x_i - p_i))) - x_1_1",
+    "sum(i<j, norm2(x_i - x_j - (p_i - p_j))) + norm2(x_1 - p_1)",
+)
+
+
+@st.composite
+def structured_tasks(draw, texts=STRUCTURED_TEXTS, max_N=4, max_n=2):
+    """A small structured expression task (:data:`STRUCTURED_TEXTS`): integer targets and x0."""
+    from bcast.theory.tasks import task_from_expression
+
+    text = draw(st.sampled_from(texts))
+    N, n = draw(st.integers(1, max_N)), draw(st.integers(1, max_n))
+    targets = draw(st.lists(st.integers(-20, 20), min_size=N * n, max_size=N * n))
+    x0 = draw(st.lists(st.integers(-30, 30), min_size=N * n, max_size=N * n))
+    return task_from_expression(text, N=N, n=n, targets=np.array(targets, dtype=float).reshape(N, n),
+                                x0=np.array(x0, dtype=float).reshape(N, n))
+
+
 @st.composite
 def sim_tasks(draw):
     """A small task: consensus, role-assignment with a small lam (default layout,
-    robots and targets apart), or a user diagonal quadratic with its own x0."""
+    robots and targets apart), a user diagonal quadratic with its own x0, or a
+    structured user task (:func:`structured_tasks`)."""
     from bcast.theory.tasks import make_task, task_from_expression
 
-    kind = draw(st.sampled_from(("consensus", "role-assignment", "expression")))
+    kind = draw(st.sampled_from(("consensus", "role-assignment", "expression", "structured")))
+    if kind == "structured":
+        return draw(structured_tasks())
     n = draw(st.integers(1, 3))
     if kind == "consensus":
         return make_task("consensus", N=draw(st.integers(1, 4)), n=n)

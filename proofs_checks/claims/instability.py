@@ -191,7 +191,7 @@ def verify_divergence(task, gains, x0, betas, divergence_step, bound, e=None):
     run (not just its floating-point image) leaves the bound there.
     """
     from bcast.proofs_checks.certify import ExactModel, Real, Undecided, clip, precision
-    from bcast.theory.intervals import IntervalProgram, Unresolved
+    from bcast.theory.intervals import Unresolved
 
     K = int(divergence_step)
     betas = np.asarray(betas, dtype=float)
@@ -199,7 +199,7 @@ def verify_divergence(task, gains, x0, betas, divergence_step, bound, e=None):
         return {"verified": False, "reason": "interval re-check implemented for beta_ij = +-1 only"}
     model = ExactModel(task, gains, 1.0 if e is None else e)
     try:
-        program = IntervalProgram([task.expr], task.symbols)
+        program = model.cost_program
         with precision(INTERVAL_PRECISION):
             def cost(x):
                 return program.evaluate(x)[0]

@@ -89,6 +89,11 @@ class Term(NamedTuple):
         """The literal robots (1-based) among the slots."""
         return self.slots[len(self.bound):]
 
+    def target_of(self, parameter: str, robots) -> tuple[int, int]:
+        """(robot, d), both 0-based, of the parameter ``p_<index>_<d>`` at an assignment's ``robots`` (k,)."""
+        _, index, d = parameter.split("_")
+        return int(robots[self.slots.index(index)]), int(d) - 1
+
     def size(self, N: int) -> int:
         """Assignments (values summed) for N robots: N, N(N-1)/2, or 1."""
         return 1 if self.index_set is None else self.index_set.size(N)
@@ -261,12 +266,17 @@ class Structure:
             stop = min(size, start + step)
             yield start, stop, term.robots(self.N, start, stop)
 
-    def _columns(self, term: Term, x: np.ndarray, robots: np.ndarray) -> list:
-        """The term's arguments at a block: each variable (batch, P), then each parameter (P,)."""
+    @staticmethod
+    def _coordinate_major(x: np.ndarray) -> np.ndarray:
+        """(n, batch, N), contiguous: each coordinate's values, so a gather is one contiguous take."""
+        return np.ascontiguousarray(np.moveaxis(x, -1, 0))
+
+    def _columns(self, term: Term, coords: np.ndarray, robots: np.ndarray) -> list:
+        """The term's arguments at a block: each variable (batch, P), then each parameter (P,);
+        ``coords`` from :meth:`_coordinate_major`."""
         columns = []
         for s in range(len(term.slots)):
-            gathered = x[:, robots[:, s], :]
-            columns.extend(gathered[..., d] for d in range(self.n))
+            columns.extend(np.take(coords[d], robots[:, s], axis=1) for d in range(self.n))
         for s, slot in enumerate(term.bound):
             if f"p_{slot}_1" in term.parameters:
                 columns.extend(self.targets[robots[:, s], d] for d in range(self.n))
@@ -276,12 +286,13 @@ class Structure:
         """Each term's sum over its index set (sign not applied): (len(terms), batch)."""
         x, _ = self._batch(x)
         batch = x.shape[0]
+        coords = self._coordinate_major(x)
         out = np.zeros((len(self.terms), batch))
         with np.errstate(all="ignore"):
             for t, (term, code) in enumerate(zip(self.terms, self.codes)):
                 carry = None
                 for start, stop, robots in self._blocks(term, batch):
-                    values = np.broadcast_to(code.value(*self._columns(term, x, robots)), (batch, stop - start))
+                    values = np.broadcast_to(code.value(*self._columns(term, coords, robots)), (batch, stop - start))
                     if carry is not None:
                         values = np.concatenate([carry[:, None], values], axis=1)
                     carry = np.cumsum(values, axis=1)[:, -1]  # sequential: the kernel's order
@@ -303,12 +314,13 @@ class Structure:
         flat, shape = self._batch(x)
         batch = flat.shape[0]
         G = np.zeros((batch, self.N, self.n))
+        coords = self._coordinate_major(flat)
         with np.errstate(all="ignore"):
             for term, code in zip(self.terms, self.codes):
                 if not term.variables:
                     continue
                 for start, stop, robots in self._blocks(term, batch):
-                    entries = code.gradient(*self._columns(term, flat, robots))
+                    entries = code.gradient(*self._columns(term, coords, robots))
                     values = np.empty((batch, stop - start, len(term.variables)))
                     for k, entry in enumerate(entries):
                         values[..., k] = entry
@@ -323,6 +335,7 @@ class Structure:
         Hessian in its local variables (sign applied) at each assignment; k n = len(term.variables)."""
         flat, shape = self._batch(x)
         batch = flat.shape[0]
+        coords = self._coordinate_major(flat)
         out = []
         with np.errstate(all="ignore"):
             for term, code in zip(self.terms, self.codes):
@@ -331,7 +344,7 @@ class Structure:
                 blocks = np.zeros((batch, robots.shape[0], m, m))
                 if m:
                     for start, stop, part in self._blocks(term, batch):
-                        entries = code.hessian(*self._columns(term, flat, part))
+                        entries = code.hessian(*self._columns(term, coords, part))
                         k = 0
                         for r in range(m):
                             for c in range(r, m):
@@ -386,6 +399,59 @@ class Structure:
             np.add.at(H, (slice(None), r, c), blocks.reshape(batch, -1))
         return H.reshape(shape + (size, size))
 
+    # -- enclosures and exact values, per term -----------------------------------------
+    def exact_targets(self) -> list:
+        """The targets as the exact decimals they print as (Fractions, (N, n)), as the kernel reads them."""
+        from fractions import Fraction
+
+        return [[Fraction(repr(float(v))) for v in row] for row in self.targets] if self.targets is not None else []
+
+    def interval_program(self, gradient: bool = False) -> "TemplateIntervals":
+        """Rigorous enclosures of J (or of grad J, robot-major) at interval points, term by term
+        (:class:`TemplateIntervals`): for re-verifying witnesses without the sympy of the whole J."""
+        return TemplateIntervals(self, gradient)
+
+    def exact_hessian(self) -> dict | None:
+        """The Hessian as ``{(r, c): Fraction}`` (every entry, both triangles, nonzero ones) when every term
+        is a polynomial of degree <= 2 in its variables with rational coefficients (the targets exact), so
+        the Hessian is constant; else None.  Work: the terms' assignments times their entries."""
+        import sympy
+
+        targets = self.exact_targets()
+        total: dict = {}
+        for term, expression, (variables, parameters) in zip(self.terms, self.expressions, self.symbols):
+            if not variables:
+                continue
+            if not expression.is_polynomial(*variables) or sympy.Poly(expression, *variables).total_degree() > 2:
+                return None
+            m = len(variables)
+            entries = {}
+            for r in range(m):
+                for c in range(m):
+                    entry = sympy.diff(expression, variables[r], variables[c])
+                    if entry != 0:
+                        if entry.free_symbols - set(parameters) or entry.atoms(sympy.Float):
+                            return None
+                        entries[(r, c)] = entry
+            robots = term.robots(self.N)
+            index = self._coordinates(term, robots)
+            for (r, c), entry in entries.items():
+                constant = entry.is_Rational
+                for a in range(robots.shape[0]):
+                    if constant:
+                        value = entry
+                    else:
+                        value = entry.xreplace({p: sympy.Rational(targets[robot][d]) for p in entry.free_symbols
+                                                for robot, d in [term.target_of(p.name, robots[a])]})
+                        if not value.is_Rational:
+                            return None
+                    key = (int(index[a, r]), int(index[a, c]))
+                    total[key] = total.get(key, 0) + term.sign * value
+        from fractions import Fraction
+
+        return {key: Fraction(int(v.p), int(v.q)) for key, v in ((k, sympy.Rational(v)) for k, v in total.items())
+                if v != 0}
+
     # -- the simulation kernel's cost ----------------------------------------------------
     @cached_property
     def numba_source(self) -> str:
@@ -415,3 +481,51 @@ class Structure:
                                    len(term.bound), term.slots, tuple(r - 1 for r in term.literal), term.variables,
                                    term.parameters, code.lines)
                 for term, code in zip(self.terms, self.codes)]
+
+
+class TemplateIntervals:
+    """Enclosures of J (or grad J) of a :class:`Structure` at a point given as intervals (mpmath.iv,
+    robot-major, the caller's precision): each term's :class:`bcast.theory.intervals.IntervalProgram`
+    at each assignment (its slots' coordinates, the exact targets), summed.  ``evaluate(intervals)``
+    returns ``[J]`` or the N n gradient entries; raises ``Unresolved`` as an IntervalProgram does."""
+
+    def __init__(self, structure: Structure, gradient: bool):
+        import sympy
+
+        from bcast.theory.intervals import IntervalProgram
+
+        self.structure, self.gradient = structure, gradient
+        self.programs = []
+        for expression, (variables, parameters) in zip(structure.expressions, structure.symbols):
+            outputs = [sympy.diff(expression, v) for v in variables] if gradient else [expression]
+            self.programs.append(IntervalProgram(outputs, variables + parameters))
+        self.targets = structure.exact_targets()
+
+    def evaluate(self, intervals) -> list:
+        from mpmath import iv
+
+        s, n = self.structure, self.structure.n
+        intervals = list(intervals)
+        if len(intervals) != s.N * n:
+            raise ValueError(f"expected {s.N * n} intervals, got {len(intervals)}")
+        out = [iv.mpf(0)] * (s.N * n if self.gradient else 1)
+        targets = {}
+        for term, program in zip(s.terms, self.programs):
+            robots = term.robots(s.N)
+            for a in range(robots.shape[0]):
+                args = [intervals[int(robots[a, k]) * n + d] for k in range(len(term.slots)) for d in range(n)]
+                for p in term.parameters:
+                    key = term.target_of(p, robots[a])
+                    if key not in targets:
+                        q = self.targets[key[0]][key[1]]
+                        targets[key] = iv.mpf(q.numerator) / iv.mpf(q.denominator)
+                    args.append(targets[key])
+                values = program.evaluate(args)
+                if not self.gradient:
+                    out[0] = out[0] + values[0] if term.sign > 0 else out[0] - values[0]
+                    continue
+                for k, value in enumerate(values):
+                    slot, d = divmod(k, n)
+                    where = int(robots[a, slot]) * n + d
+                    out[where] = out[where] + value if term.sign > 0 else out[where] - value
+        return out
