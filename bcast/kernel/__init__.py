@@ -10,7 +10,9 @@ own whitelist parser (:mod:`.syntax`), with exact rationals and outward-rounded 
 function of one variable over a line or half-line, tails by envelopes), :mod:`.profiles` (C1 term
 methods for a function of one affine or one PSD quadratic form), :mod:`.sequences` and
 :mod:`.rules_growth` (growth along x_m = q + m v), :mod:`.rules_krawczyk` and :mod:`.rules_global`
-(C3 by Krawczyk boxes, then the global sub-checks).  Nothing here imports sympy, numpy or any other part of bcast but
+(C3 by Krawczyk boxes, then the global sub-checks); for swarm-sized tasks (issue 26), J read per template
+over its index sets (:mod:`.templates`) and the rules that work that way (:mod:`.rules_templates_c1`,
+:mod:`.rules_templates_c3`, :mod:`.rules_templates_fails`).  Nothing here imports sympy, numpy or any other part of bcast but
 :mod:`bcast.errors` (``tests/test_layers.py`` and ``tests/test_kernel.py`` check it).
 
 - :func:`check_bundle` checks one condition's certificate and returns its conclusions;

@@ -79,10 +79,11 @@ def structure(task) -> SumStructure | None:
 def require_checkable(task) -> None:
     """Raise InputError (one line) if ``bcast check`` cannot check ``task`` at its size.
 
-    Sum-structured tasks (a family with ``terms``) are checked at any N; others need
-    their symbolic J (:meth:`~bcast.theory.tasks.base.Task.require_symbolic`).
+    Sum-structured tasks (a family with ``terms``) and structured expression tasks (``task.structure``:
+    sums kept as templates, checked per template, :mod:`.structured`) are checked at any N; others
+    need their symbolic J (:meth:`~bcast.theory.tasks.base.Task.require_symbolic`).
     """
-    if getattr(task.family, "terms", None) is None:
+    if getattr(task.family, "terms", None) is None and getattr(task, "structure", None) is None:
         task.require_symbolic()
 
 
