@@ -26,7 +26,7 @@ from bcast.theory.conditions.spec import Condition
 from bcast.theory.intervals import IntervalProgram, Unresolved, interval_bounds, interval_number, upper_float
 from bcast.theory.verdicts import Verdict, combine
 
-__all__ = ["check_c1", "CONDITION"]
+__all__ = ["check_c1", "check_c1_expanded", "CONDITION"]
 
 # Functions whose kinks/jumps make C^2 doubtful (checked away from the kinks on a box only).
 _NONSMOOTH = (
@@ -361,12 +361,18 @@ def check_c1(task, box=None) -> Verdict:
     per-term bounds (:mod:`.hessian_terms`); growth at infinity is reported only
     when a limit certifies it.
     """
-    from bcast.theory.conditions.sums import c1_from_terms
     from bcast.theory.conditions.templates_c1 import check_c1_templates
 
     templated = check_c1_templates(task, box)
     if templated is not None:
         return templated
+    return check_c1_expanded(task, box)
+
+
+def check_c1_expanded(task, box=None) -> Verdict:
+    """:func:`check_c1` on the sympy J (the expanded path)."""
+    from bcast.theory.conditions.sums import c1_from_terms
+
     m = task.N * task.n
     box = normalise_box(box, m)
     structured = c1_from_terms(task, box)

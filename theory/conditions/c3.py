@@ -46,7 +46,7 @@ from bcast.theory.conditions.spec import Condition
 from bcast.theory.conditions.sympy_guard import guarded
 from bcast.theory.verdicts import Verdict
 
-__all__ = ["check_c3", "CONDITION"]
+__all__ = ["check_c3", "check_c3_expanded", "CONDITION"]
 
 #: Largest N*n for which C3 reports the float eigenvalues of the exact Hessian (information only).
 EIGENVALUE_REPORT_LIMIT = 400
@@ -428,12 +428,18 @@ def check_c3(task) -> Verdict:
     Methods in the order of the module docstring; the first that decides (or, for
     polynomial J with a complete exact critical set, reports) gives the verdict.
     """
-    from bcast.theory.conditions.sums import c3_from_terms
     from bcast.theory.conditions.templates_c3 import check_c3_templates
 
     templated = check_c3_templates(task)
     if templated is not None:
         return templated
+    return check_c3_expanded(task)
+
+
+def check_c3_expanded(task) -> Verdict:
+    """:func:`check_c3` on the sympy J (the expanded path)."""
+    from bcast.theory.conditions.sums import c3_from_terms
+
     structured = c3_from_terms(task)
     if structured is not None:
         return structured

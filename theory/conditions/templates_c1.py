@@ -72,11 +72,16 @@ def _templates(verdict, task, box):
 
 
 def certify_c1_templates(verdict, task, box, search=True):
-    """C1 of a structured task per template; the expanded path when that is undecided and small (else None)."""
+    """C1 of a structured task per template; when that is undecided and the expansion small, the expanded
+    path: its search (``search``) and its certificate."""
     from bcast.theory.conditions.certify_c1 import certify_c1_expanded, finish_c1
 
     s = _templates(verdict, task, box)
     if (s is None or s.verdict is None) and expansion_affordable(task):
+        if search:
+            from bcast.theory.conditions.c1 import check_c1_expanded
+
+            verdict = check_c1_expanded(task, box)
         return certify_c1_expanded(verdict, task, box, search=search)
     if s is None:
         from bcast.theory.conditions.certify import reconcile
@@ -91,15 +96,16 @@ def prepass_c1_templates(task, box):
 
 
 def check_c1_templates(task, box) -> Verdict | None:
-    """The search's C1 verdict for a structured task whose expansion is too large to search (else None).
+    """The search's C1 verdict for a structured task (None for any other task).
 
-    It finds nothing the per-template proposals missed: its verdict is "unknown", saying so.
+    The per-template proposals are the search, so it is "unknown", saying so; the expanded search runs
+    only after them, in the certifier, when they leave C1 undecided and the expansion is small.
     """
-    if not is_structured(task) or expansion_affordable(task):
+    if not is_structured(task):
         return None
     detail = ("J keeps its sums (templates over robots and pairs); the per-template proposals are the search "
-              "(no term method fits every template, or the kernel rejected it: see the kernel's reasons); "
-              "the expanded J is not searched at this size")
+              "(no term method fits every template, or the kernel rejected it: see the kernel's reasons)"
+              + ("" if expansion_affordable(task) else "; the expanded J is not searched at this size"))
     return Verdict("C1", "unknown", "per-template search", detail)
 
 

@@ -39,7 +39,7 @@ from bcast.theory.verdicts import Verdict
 
 __all__ = ["prepass_c3_templates", "certify_c3_templates", "check_c3_templates", "float_convexity", "SEARCH_SECONDS"]
 
-#: Seconds the search may spend (within the ambient budget's limit for a condition).
+#: Seconds the search may spend (and at most a third of the ambient budget's limit for a condition).
 SEARCH_SECONDS = 20.0
 #: Newton steps of the polish.
 _NEWTON_STEPS = 8
@@ -200,12 +200,16 @@ def _starts(task) -> list:
 
 
 def check_c3_templates(task) -> Verdict | None:
-    """C3's search for a structured task whose expansion is too large to search (else None): "unknown" with
-    the local minimisers found (``data["minimisers"]``), for the certifier."""
-    if not is_structured(task) or expansion_affordable(task):
+    """C3's search for a structured task (None for any other task): "unknown" with the local minimisers found
+    (``data["minimisers"]``), for the certifier (which runs the expanded search too, when its proposals leave
+    C3 undecided and the expansion is small)."""
+    if not is_structured(task):
         return None
+    from bcast.theory.budget import current_budget
+
     structure = task.structure
-    deadline = time.monotonic() + SEARCH_SECONDS
+    # a third of the condition's budget at most: the certificate and the kernel's check come after it
+    deadline = time.monotonic() + min(SEARCH_SECONDS, current_budget().condition / 3)
     found = []
     for start in _starts(task):
         if time.monotonic() > deadline:
@@ -261,6 +265,10 @@ def _global_data(s, w, base, c, structure):
         zs = []
         if ctx.task.get("targets") is not None:
             zs.append([v for row in ctx.task["targets"] for v in row])
+        for limit in (1, 12, 1000, 10**6):  # short rationals near c: where such J attain their lower bound
+            z = [str(Fraction(float(v)).limit_denominator(limit)) for v in c]
+            if z not in zs:
+                zs.append(z)
         zs.append(base["centre"])
         for z in zs if low is not None else ():
             try:
@@ -339,10 +347,20 @@ def certify_c3_templates(verdict, task, search=True):
 
     s = _templates(verdict, task, search)
     if (s is None or s.verdict is None) and expansion_affordable(task):
+        if search:
+            from bcast.theory.conditions.c3 import check_c3_expanded
+
+            verdict = check_c3_expanded(task)
         return certify_c3_expanded(verdict, task, search=search)
     if s is None:
         return reconcile(verdict, None)
-    return finish_c3(verdict, s, explainers=(explain_templates,))
+    result = finish_c3(verdict, s, explainers=(explain_templates,))
+    box = next((p["data"] for p in s.proofs if p["rule"] == "c3.templates-region"), None)
+    if result.verdict == "holds" and box is not None and "x_star" not in result.data:
+        # the certified box: x* lies within its radius of the centre (|x* - c|_2 <= |nabla J(c)| / mu, smaller)
+        result = result.with_changes(data={**result.data, "x_star": [float(Fraction(v)) for v in box["centre"]],
+                                           "x_star_within": float(Fraction(box["radius"]))})
+    return result
 
 
 def explain_templates(result: Verdict, session) -> Verdict:
