@@ -35,6 +35,10 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
 (j) ``bcast check`` of the sum-structured swarm tasks consensus and formation
     at N = 1000, n = 2 as fresh processes (target <= 10 s each; measured by
     :func:`bcast.theory.conditions.sums.swarm_check_bench`, the same sizes when quick).
+(m) ``simulate`` of the N = 100 pairwise task written with sums (4,950 pairs), 20 runs x 1,000
+    steps of the modified controller, against the plain numpy baseline of :mod:`bcast.sim.plain_numpy`
+    (:mod:`bcast.sim.swarm_bench`): the baseline's time over the engine's.  Target > 1; the whole
+    process warm and with a cold numba cache beside it.
 (k) a user's first run: :data:`FIRST_SIMULATE` and ``bcast repro`` as subprocesses with
     a cold numba cache (``NUMBA_CACHE_DIR``, a new empty directory each time) beside the
     same with the warm cache ((h) for repro): the cold time over the warm one.  Targets
@@ -63,9 +67,10 @@ TARGETS = {
     "cold_repro_ratio": 3.0,
     "check_pairwise_10_s": 30.0,
     "check_pairwise_20_s": 60.0,
+    "structured_simulate_ratio": 1.0,
 }
 #: The targets that are floors (ratios); every other one is a ceiling.
-AT_LEAST = frozenset({"engine_ratio", "process_ratio"})
+AT_LEAST = frozenset({"engine_ratio", "process_ratio", "structured_simulate_ratio"})
 
 
 def meets(key: str, measured: float) -> bool:
@@ -141,8 +146,8 @@ def _backend_of(command, env=None) -> str:
     return config["backend"] + (f" ({config['backend_note']})" if config.get("backend_note") else "")
 
 
-#: The measurements of :func:`run_all`, (a) to (l): it announces each as it starts.
-STEPS = 12
+#: The measurements of :func:`run_all`, (a) to (m): it announces each as it starts.
+STEPS = 13
 
 
 def run_all(*, quick=False, repeats=3, progress=None) -> dict:
@@ -264,6 +269,10 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         pairwise = _cli("check", "--task-expr", PAIRWISE, "--targets", targets, "--json")
         out["check_pairwise"][str(N)] = {"seconds": _median_time(lambda: _run(pairwise), 1 if quick else repeats)}
 
+    say("(m) simulate a structured swarm task ...")
+    from bcast.sim.swarm_bench import structured_simulate_bench
+    out["structured_simulate"] = structured_simulate_bench(quick=quick, repeats=repeats)
+
     say("(k) the first run, with a cold numba cache ...")
     first = _cli(*FIRST_SIMULATE)
     _run(first)  # the warm figure's cache holds the kernel (if auto wants it)
@@ -298,6 +307,7 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         "cold_repro_ratio": out["first_run"]["repro"]["ratio"],
         "check_pairwise_10_s": out["check_pairwise"]["10"]["seconds"],
         "check_pairwise_20_s": out["check_pairwise"]["20"]["seconds"],
+        "structured_simulate_ratio": out["structured_simulate"]["ratio"],
     }
     out["verdicts"] = {key: meets(key, value) for key, value in measured.items()}
     # The targets are set for the full sizes: a quick run's verdicts are kept for the record, not judged.
@@ -351,6 +361,8 @@ def format_table(results: dict) -> str:
         rows.append((f"(l) bcast check pairwise N={N}, n=2", f"{results['check_pairwise'][N]['seconds']:.2f} s "
                      "(attraction to grid targets plus pairwise Gaussian repulsion, C1-C5 decided or not)",
                      target_text(f"check_pairwise_{N}_s"), mark(v[f"check_pairwise_{N}_s"])))
+    from bcast.sim.swarm_bench import structured_simulate_rows
+    rows += structured_simulate_rows(results, mark, target_text)
     first = results["first_run"]
     sim, repro = first["simulate"], first["repro"]
     rows += [

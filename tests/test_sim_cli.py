@@ -207,7 +207,7 @@ def test_bench_quick_json(capsys, monkeypatch):
     assert set(data["verdicts"]) == set(bench.TARGETS) == {
         "engine_ratio", "process_ratio", "role_assignment_s", "swarm_s", "peak_memory_MiB", "repro_full_s",
         "check_role_assignment_s", "check_consensus_s", "cold_simulate_ratio", "cold_repro_ratio",
-        "check_pairwise_10_s", "check_pairwise_20_s"}
+        "check_pairwise_10_s", "check_pairwise_20_s", "structured_simulate_ratio"}
     assert all(entry["seconds"] > 0 for entry in data["check"].values())
     # every throughput figure is a ratio to the plain loop timed in the same run
     tp = data["throughput"]
@@ -248,6 +248,9 @@ def _bench_results(quick, ok):
         "repro": {"seconds": 1.0, "preset": "full"},
         "check": {"role-assignment": {"seconds": 1.0}, "consensus": {"seconds": 1.0}},
         "check_pairwise": {"10": {"seconds": 1.0}, "20": {"seconds": 1.0}},
+        "structured_simulate": {"N": 100, "pairs": 4950, "runs": 20, "iters": 1000, "backend": "numba",
+                                "engine_seconds": 1.0, "baseline_seconds": 1.0, "ratio": 1.0,
+                                "process_warm_seconds": 1.0, "process_cold_seconds": 1.0, "cold_over_warm": 1.0},
         "verdicts": {key: ok for key in TARGETS},
     }
 
@@ -258,10 +261,10 @@ def test_bench_table_judges_only_full_sizes(ok):
 
     quick = format_table(_bench_results(True, ok))
     assert "meets" not in quick and "MISSES" not in quick
-    assert quick.count("(quick: not judged)") == 12
+    assert quick.count("(quick: not judged)") == 13
     full = format_table(_bench_results(False, ok))
     assert "not judged" not in full
-    assert full.count("meets" if ok else "MISSES") == 12
+    assert full.count("meets" if ok else "MISSES") == 13
 
 
 def _summary(capsys, extra):

@@ -241,6 +241,11 @@ def require_finite_start(task) -> None:
     """
     if not task.default_x0 or task.name != "expression":
         return
+    if task.structure is not None:  # a task written with sums: its own numerics, never the whole J in sympy
+        value = float(task.cost(np.asarray(task.x0, dtype=float)[None])[0])
+        if not math.isfinite(value):
+            raise _infinite_start(task, str(value))
+        return
     import sympy
 
     value = task.expr.xreplace({symbol: sympy.Rational(repr(float(v)))
@@ -252,9 +257,12 @@ def require_finite_start(task) -> None:
     if math.isfinite(number.real) and number.imag == 0:
         return
     shown = " ".join(str(value).split())
-    shown = shown if len(shown) <= 40 else shown[:37] + "..."
-    raise InputError(f"J is not finite at the default start x0 = 0 (J = {shown} there); give a start point: "
-                     f"x0 (--x0 'x11,x12;x21,x22;...': {_count(task.N, 'robot')} of {_count(task.n, 'coordinate')})")
+    raise _infinite_start(task, shown if len(shown) <= 40 else shown[:37] + "...")
+
+
+def _infinite_start(task, shown: str) -> InputError:
+    return InputError(f"J is not finite at the default start x0 = 0 (J = {shown} there); give a start point: "
+                      f"x0 (--x0 'x11,x12;x21,x22;...': {_count(task.N, 'robot')} of {_count(task.n, 'coordinate')})")
 
 
 def _count(number: int, noun: str) -> str:

@@ -248,6 +248,16 @@ def default_layout(N: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     return x0, targets
 
 
+def circle_targets(N: int, spacing: float = 6.0) -> np.ndarray:
+    """N points ``spacing`` apart (neighbours' distance) on a circle around the origin, in the plane: (N, 2).
+
+    Issue 26's swarm layout ("targets 6 apart on a circle"), for the benches and the docs; not the paper's.
+    """
+    radius = spacing / (2 * math.sin(math.pi / N)) if N > 1 else 0.0
+    angle = 2 * math.pi * np.arange(N) / N
+    return np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+
+
 def exact(value: float) -> sympy.Rational:
     """A float as the exact decimal it was written as (1e30 -> 10**30, 0.1 -> 1/10)."""
     import sympy
