@@ -6,7 +6,6 @@ the sum form and the same task written out term by term get the same verdicts, t
 and the same omega_0; at swarm size the expanded tree and the sympy J are never built.
 """
 import copy
-import math
 from fractions import Fraction
 
 import numpy as np
@@ -18,6 +17,7 @@ from bcast.kernel.templates import written
 from bcast.theory.conditions import CONDITIONS
 from bcast.theory.conditions.decide_bench import written_out
 from bcast.theory.tasks import task_from_expression
+from bcast.theory.tasks.base import circle_targets
 
 PAIRWISE = "sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))"
 FORMATION = "sum(i<j, norm2(x_i - x_j - (p_i - p_j))) + norm2(x_1 - p_1)"
@@ -26,12 +26,8 @@ HUBER = "sum(i, sqrt(1 + norm2(x_i - p_i)))"
 
 
 def circle(N, spacing=6.0):
-    """N targets in the plane, ``spacing`` apart on a circle (the issue's layout)."""
-    if N == 1:
-        return np.zeros((1, 2))
-    radius = spacing / (2 * math.sin(math.pi / N))
-    angle = 2 * np.pi * np.arange(N) / N
-    return np.round(np.stack([radius * np.cos(angle), radius * np.sin(angle)], 1), 6)
+    """N targets in the plane, ``spacing`` apart on a circle (the issue's layout), to 6 decimals."""
+    return np.round(circle_targets(N, spacing), 6)
 
 
 def _task(text, N, targets=None):

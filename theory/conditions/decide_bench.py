@@ -8,9 +8,10 @@
   a careful analyst would give (``truth``), and C1/C3 as bcast decides them;
 - issue 26, swarm size: :data:`STRUCTURED_CHECKS` (the pairwise task at N = 50 and 100, the
   pseudo-Huber task at N = 1000, the relative-offset formation at N = 200 with and without its
-  anchor, targets :func:`circle_targets` 6 apart, and a ``--budget 30`` run), each timed as a fresh
+  anchor, targets 6 apart on a circle (:func:`bcast.theory.tasks.base.circle_targets`), and a
+  ``--budget 30`` run), each timed as a fresh
   ``bcast check --json`` process with its own peak memory (:func:`time_check`, ``os.wait4``), for
-  ``bcast bench``'s rows (m) (:func:`structured_check_bench`, :func:`structured_check_rows`);
+  ``bcast bench``'s rows (n) (:func:`structured_check_bench`, :func:`structured_check_rows`);
   :func:`written_out` is the pairwise task written out term by term, as a script would.
 
 Nothing here decides anything: it runs :func:`bcast.theory.conditions.check_all`'s C1 and C3.
@@ -24,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["Kind", "KINDS", "pairwise_task", "time_pairwise", "kinds_table", "kind_task", "PAIRWISE", "written_out",
-           "CheckRow", "STRUCTURED_CHECKS", "circle_targets", "check_command", "time_check", "structured_check_bench",
+           "CheckRow", "STRUCTURED_CHECKS", "check_command", "time_check", "structured_check_bench",
            "structured_check_rows"]
 
 #: The pairwise task's text (targets p_i from :func:`grid_targets`).
@@ -146,7 +147,7 @@ class CheckRow(NamedTuple):
     budget: float | None = None
 
 
-#: ``bcast bench``'s rows (m): the targets of issue 26, each a fresh ``bcast check --json`` process.
+#: ``bcast bench``'s rows (n): the targets of issue 26, each a fresh ``bcast check --json`` process.
 STRUCTURED_CHECKS = (
     CheckRow("pairwise", PAIRWISE, 50, 20.0, {"C1": "holds", "C3": "holds"}),
     CheckRow("pairwise", PAIRWISE, 100, 60.0, {"C1": "holds", "C3": "holds"}),
@@ -159,20 +160,14 @@ STRUCTURED_CHECKS = (
 CHECK_MEMORY_MIB = 2048
 
 
-def circle_targets(N: int, spacing: float = CIRCLE_SPACING) -> np.ndarray:
-    """N targets on a circle, ``spacing`` apart (neighbours), rounded to 6 decimals as a user would type them."""
-    if N == 1:
-        return np.zeros((1, 2))
-    radius = spacing / (2 * math.sin(math.pi / N))
-    angle = 2 * np.pi * np.arange(N) / N
-    return np.round(np.stack([radius * np.cos(angle), radius * np.sin(angle)], 1), 6)
-
-
 def check_command(row: CheckRow) -> list:
     """The ``bcast check`` command line of a row (``python -m bcast.cli``)."""
     import sys
 
-    targets = ";".join(",".join(repr(float(v)) for v in point) for point in circle_targets(row.N))
+    from bcast.theory.tasks.base import circle_targets
+
+    # six decimals, as a user types them
+    targets = ";".join(",".join(f"{v:.6f}" for v in point) for point in circle_targets(row.N, CIRCLE_SPACING))
     command = [sys.executable, "-m", "bcast.cli", "check", "--task-expr", row.text, "--N", str(row.N), "--n", "2",
                "--targets", targets, "--json"]
     return command + (["--budget", repr(row.budget)] if row.budget is not None else [])
@@ -211,7 +206,7 @@ def _meets(row: CheckRow, measured: dict) -> bool:
 
 
 def structured_check_bench(repeats: int = 1, quick: bool = False, rows=STRUCTURED_CHECKS) -> list:
-    """The measurements behind ``bcast bench``'s rows (m): each row's median time of ``repeats`` processes
+    """The measurements behind ``bcast bench``'s rows (n): each row's median time of ``repeats`` processes
     (``quick``: a tenth of the robots, not judged)."""
     import statistics
 
@@ -242,7 +237,7 @@ def structured_check_rows(results: dict) -> list:
         budget = f" --budget {entry['budget']:g}" if entry.get("budget") is not None else ""
         verdicts = ", ".join(f"{name} {v}" for name, v in entry["verdicts"].items())
         want = ", ".join(f"{name} {v or 'not holds'}" for name, v in entry["expect"].items()) or "ends in time"
-        rows.append((f"(m) bcast check {entry['name']} N={entry['N']}{budget}",
+        rows.append((f"(n) bcast check {entry['name']} N={entry['N']}{budget}",
                      f"{entry['seconds']:.2f} s, {entry['peak_MiB']:.0f} MiB; {verdicts}",
                      f"<= {entry['target_s']:g} s, <= {CHECK_MEMORY_MIB} MiB; {want}", mark))
     return rows
