@@ -281,6 +281,15 @@ def test_a_swarm_sized_check_builds_neither_the_expansion_nor_the_sympy_j():
     assert tree._root is None  # the kernel read the sums per template
 
 
+def test_c1_at_ten_thousand_coordinates_counts_the_pairs_without_visiting_them():
+    """12.5 million pairs: one bound per template, each robot in N - 1 of them (omega_0 grows with N)."""
+    N = 5000
+    verdict = _run(_task(PAIRWISE, N), "C1")
+    assert verdict.verdict == "holds" and _rules(verdict) == {"c1.templates"}
+    small = _run(_task(PAIRWISE, 50), "C1").data["omega_0"]
+    assert verdict.data["omega_0"] == pytest.approx(2 + (small - 2) * (N - 1) / 49, rel=1e-12)
+
+
 def test_a_structured_report_verifies_with_the_kernel_alone():
     report = bcast.check(PAIRWISE, N=8, n=2, targets=circle(8)).to_dict()
     findings = verify(report)

@@ -466,9 +466,9 @@ def c3_templates_translation(data, ctx):
 
 def _with_target_variables(term, n: int) -> tuple:
     """A template's body over local variables, its targets as the variables p_<slot>_<d>, and those names."""
-    from bcast.kernel.templates import _local_tree
+    from bcast.kernel.templates import local_tree
 
     slots = {name: k + 1 for k, name in enumerate(term.index.indices)}
-    tree = _local_tree(term.body, slots, lambda k, d: syntax.Node("var", (), f"p_{k}_{d}", 0))
+    tree = local_tree(term.body, slots, lambda k, d: syntax.Node("var", (), f"p_{k}_{d}", 0))
     names = [local_name(k, d) for k in range(1, term.slots + 1) for d in range(1, n + 1)]
     return tree, names + [f"p_{k}_{d}" for k in range(1, term.slots + 1) for d in range(1, n + 1)]

@@ -18,19 +18,20 @@ where every term is).  Each T_t is
 i's coordinates x_i_d (and robot j's) and targets p_i_d filled in.  The *representative* is BODY
 written in **local variables**: x_1_d for the robot bound by the first index, x_2_d for the second.
 
-**Translation by the targets.**  When every maximal polynomial subtree P of BODY, read with its
+**Translation by the targets.**  A BODY that names no target is, at every assignment, its
+representative renamed (y = x).  When every maximal polynomial subtree P of BODY, read with its
 targets p_k_d as variables, satisfies P(x, p) = P(x - p, 0) identically (exact, in Q[x, p]), the
 template is *translation-invariant*: the instance at a equals h(y), h the representative with every
 target 0 and y_{k,d} = x_{a_k,d} - p_{a_k,d}, since both trees apply the same non-polynomial nodes
-to equal polynomials (so they are also defined at the same points).  The map x -> y is a renaming
-followed by a translation, an affine bijection of R^{nN} onto R^{local}: every property of h on all
-of R^{local} (a Hessian bound, a lower bound, being defined and C^2) holds for every instance, and
-its derivatives at x are h's at y.  Without that identity each instance is its own tree, with the
+to equal polynomials (so they are also defined at the same points).  The map x -> y picks the
+instance's coordinates (distinct ones: i < j) and translates them, an affine map of R^{nN} onto
+R^{local}: every property of h on all of R^{local} (a Hessian bound, a lower bound, being defined and
+C^2) holds for every instance on R^{nN}, and its derivatives at x are h's at y, placed at the
+instance's coordinates.  Without that identity each instance is its own tree, with the
 targets as numbers (:meth:`Written.instances`).
 """
 from __future__ import annotations
 
-import hashlib
 from fractions import Fraction
 from typing import NamedTuple
 
@@ -42,9 +43,11 @@ from bcast.kernel.core import Rejected
 from bcast.kernel.evaluate import at_point, constant, jets
 from bcast.kernel.reals import Iv, NotCertain
 
-__all__ = ["Term", "Instance", "Written", "written", "point_name", "local_name", "MAX_INSTANCES"]
+__all__ = ["Term", "Instance", "Written", "written", "local_name", "local_tree", "substitute", "translation_invariant",
+           "MAX_INSTANCES"]
 
-#: Instances the kernel visits for one bundle (pairs of 4,000 robots: about 8 million).
+#: Instances of one template a rule may visit (pairs of 4,000 robots: about 8 million); rules that work once
+#: per template never visit them.
 MAX_INSTANCES = 10_000_000
 _BINDERS = ("sum", "prod")
 
@@ -135,7 +138,7 @@ def _split(node, weight: fmpq, out: list) -> None:
             out.append((w, current))
 
 
-def _substitute(body, leaf):
+def substitute(body, leaf):
     """BODY with each ``xref``/``pref`` leaf replaced by ``leaf(node)`` (a new tree; other nodes kept)."""
     memo: dict = {}
     for node in body.walk():
@@ -154,21 +157,21 @@ def _num(value) -> syntax.Node:
     return syntax.Node("num", (), Fraction(value), 0)
 
 
-def _local_tree(body, slots: dict, targets=None):
+def local_tree(body, slots: dict, targets=None):
     """BODY over local variables: x_<slot>_d; a target p_<slot>_d as ``targets(slot, d)`` (a node)."""
     def leaf(node):
         index, d = node.value
         if node.op == "xref":
             return syntax.Node("var", (), local_name(slots[index], d), node.pos)
         return targets(slots[index], d)
-    return _substitute(body, leaf)
+    return substitute(body, leaf)
 
 
 def translation_invariant(body, slots: dict, n: int) -> bool:
     """Whether P(x, p) = P(x - p, 0) for every maximal polynomial subtree P of BODY (exact, in Q[x, p])."""
     from bcast.kernel.rules_c3 import maximal_polynomials
 
-    tree = _local_tree(body, slots, lambda k, d: syntax.Node("var", (), f"p_{k}_{d}", 0))
+    tree = local_tree(body, slots, lambda k, d: syntax.Node("var", (), f"p_{k}_{d}", 0))
     count = len(set(slots.values()))
     xs = [local_name(k, d) for k in range(1, count + 1) for d in range(1, n + 1)]
     ps = [f"p_{k}_{d}" for k in range(1, count + 1) for d in range(1, n + 1)]
@@ -203,7 +206,7 @@ def _template(weight, node, n: int) -> list:
                                "read per template")
         shifted = any(child.op == "pref" for child in body.walk())
         invariant = not shifted or translation_invariant(body, slots, n)
-        rep = _local_tree(body, slots, lambda k, d: _num(0)) if invariant else None
+        rep = local_tree(body, slots, lambda k, d: _num(0)) if invariant else None
         out.append(Term(w, index, body, rep, invariant, shifted and invariant))
     return out
 
@@ -226,9 +229,6 @@ class Written:
                 raise Rejected("a sum inside a term (not at the top level of J) is not read per template")
             else:
                 self.terms.append(Term(w, None, node, node, True))
-        total = sum(self.count(t) for t in self.terms)
-        if total > MAX_INSTANCES:
-            raise Rejected(f"the templates have {total} instances, more than {MAX_INSTANCES}")
 
     # -- counting
     def count(self, term) -> int:
@@ -254,6 +254,8 @@ class Written:
     def instances(self, term):
         """Every instance of ``term``, in the written order (ticking the bundle's clock)."""
         local = self.local(term)
+        if self.count(term) > MAX_INSTANCES:
+            raise Rejected(f"a template has {self.count(term)} instances, more than the {MAX_INSTANCES} a rule visits")
         if term.index is None:
             order = self.ctx.order
             robots = tuple(sorted({order[v] // self.n + 1 for v in local}))
@@ -270,7 +272,7 @@ class Written:
                     if term.shifted else (zero,) * len(local)
                 yield Instance(robots, term.node, local, coordinates, shift)
             else:
-                node = _local_tree(term.body, slots, lambda k, d, r=robots: _num(self.targets[r[k - 1] - 1][d - 1]))
+                node = local_tree(term.body, slots, lambda k, d, r=robots: _num(self.targets[r[k - 1] - 1][d - 1]))
                 yield Instance(robots, node, local, coordinates, (zero,) * len(local))
 
     def _target(self, robot: int, d: int) -> fmpq:
@@ -318,13 +320,3 @@ def written(ctx) -> Written:
     if "_written" not in cache:
         cache["_written"] = Written(ctx)
     return cache["_written"]
-
-
-def point_name(values: list, texts: list, names: list, limit: int = 24) -> str:
-    """How a statement names a point: its coordinates up to ``limit`` of them, else their count and a digest."""
-    if len(names) <= limit:
-        from bcast.kernel.rules_c1 import point_text
-
-        return point_text(dict(zip(names, values)), names)
-    digest = hashlib.sha256(",".join(texts).encode()).hexdigest()[:12]
-    return f"the certificate's point ({len(names)} coordinates, SHA-256 {digest})"

@@ -112,11 +112,11 @@ def check_c1_templates(task, box) -> Verdict | None:
 def _display(term):
     """The term as written: a template's body with its robots' coordinates and targets named by the indices."""
     from bcast.kernel import syntax
-    from bcast.kernel.templates import _substitute
+    from bcast.kernel.templates import substitute
 
     if term.index is None:
         return term.node
-    return _substitute(term.body, lambda leaf: syntax.Node(
+    return substitute(term.body, lambda leaf: syntax.Node(
         "var", (), f"{'x' if leaf.op == 'xref' else 'p'}_{leaf.value[0]}_{leaf.value[1]}", 0))
 
 
