@@ -10,10 +10,12 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
 
 import bcast
 from bcast.kernel import Rejected, Session, check_bundle, syntax, verify
 from bcast.kernel.templates import written
+from bcast.testing import strategies as S
 from bcast.theory.conditions import CONDITIONS
 from bcast.theory.conditions.decide_bench import written_out
 from bcast.theory.tasks import task_from_expression
@@ -388,3 +390,17 @@ def test_growth_needs_a_polynomial_j_and_a_growing_entry():
     for text in ("sum(i, norm2(x_i - p_i))", "sum(i, exp(x_i_1))", CIRCLES):
         session = Session({"condition": "C1", "task": {"J": text, "N": 3, "n": 2, "box": None, "targets": targets}})
         assert (session.prove("c1.template-growth", data) is not None) == (text == CIRCLES)
+
+
+@settings(max_examples=8, deadline=None)
+@given(S.template_sums())
+def test_random_template_sums_agree_with_their_written_out_text_and_the_truth(case):
+    text, written, N, targets, c1, c3 = case
+    summed = {name: _run(task_from_expression(text, N=N, n=1, targets=targets), name) for name in ("C1", "C3")}
+    expanded = {name: _run(task_from_expression(written, N=N, n=1), name) for name in ("C1", "C3")}
+    for got in (summed, expanded):
+        assert got["C1"].verdict == c1, (text, got["C1"].detail[:300])  # bounded or growing: always decided
+        assert got["C3"].verdict in (c3, "unknown"), (text, got["C3"].detail[:300])
+        for verdict in got.values():
+            if verdict.verdict != "unknown":
+                assert check_bundle(copy.deepcopy(verdict.certificate))

@@ -816,3 +816,23 @@ def smooth_sums(draw, max_robots: int = 3):
     c1 = "holds" if all(t.bounded for t in chosen) else "fails"
     c3 = "holds" if all(t.minimum for t in chosen) else "fails"
     return " + ".join(parts), N, c1, c3
+
+
+@st.composite
+def template_sums(draw, max_robots: int = 4):
+    """``(text, written_out, N, targets, C1 truth, C3 truth)``: one :data:`SMOOTH_TERMS` term summed over the
+    robots, ``sum(i, T(x_i_1 - p_i_1))`` with n = 1, and the same sum written out term by term.
+
+    Valid by construction, as :func:`smooth_sums`: robot i's term sits on x_i_1 alone, shifted by its
+    target, so the truths are the term's (its Hessian is diagonal; the minimiser is x = p).
+    """
+    N = draw(st.integers(1, max_robots))
+    term = draw(st.sampled_from(SMOOTH_TERMS))
+    a = draw(st.sampled_from(("1", "2", "1/2", "3")))
+    targets = [draw(st.sampled_from((0.0, 0.5, -1.0, 2.0, 0.25))) for _ in range(N)]
+    text = "sum(i, " + term.text.format(x="x_i_1", c="p_i_1", a=f"({a})") + ")"
+    written_out = " + ".join(term.text.format(x=f"x_{i}_1", c=f"({p!r})", a=f"({a})")
+                             for i, p in enumerate(targets, start=1))
+    c1 = "holds" if term.bounded else "fails"
+    c3 = "holds" if term.minimum else "fails"
+    return text, written_out, N, [[p] for p in targets], c1, c3

@@ -252,14 +252,39 @@ def _candidates(task, verdict) -> list:
     return out[:2]
 
 
+def _covers(ctx, w):
+    """Per written term: None where its plain order-0 jets bound it below over R^local, else a bisection tree or
+    a profile showing it >= 0 (:func:`.propose_c3._covers`, on the representative); False where neither does."""
+    from bcast.kernel.rules_global import term_lower_bound
+    from bcast.theory.conditions.propose_c3 import _covers as lower_covers
+
+    out = []
+    for term in w.terms:
+        sign = 1 if term.weight > 0 else -1
+        nodes = [term.node] if term.invariant else [instance.node for instance in w.instances(term)]
+        try:
+            for node in nodes:
+                term_lower_bound(ctx, sign, node, None)
+            out.append(None)
+            continue
+        except (Rejected, NotCertain, ArithmeticError, ValueError):
+            pass
+        found = lower_covers(ctx, [(sign, term.node)], [fmpq(0)]) if term.invariant else None
+        if not found:
+            return False  # a cover is checked once, on the representative: only for an invariant template
+        out.append(found[0])
+    return out
+
+
 def _global_data(s, w, base, c, structure):
     """A global proof for the box around c: nonnegative (J(z) at the lower bound) or sublevel; the data or None."""
     from bcast.kernel.rules_templates_c3 import lower_total, sublevel_box
 
     ctx = s.ctx
     with precision():
+        covers = _covers(ctx, w)
         try:
-            low = lower_total(ctx, None)
+            low = None if covers is False else lower_total(ctx, covers)
         except (Rejected, NotCertain, ArithmeticError, ValueError):
             low = None
         zs = []
@@ -279,7 +304,7 @@ def _global_data(s, w, base, c, structure):
                                                                                                    int(value.q)))
             if upper <= float(low.lower().mid()):
                 far = max(abs(float(Fraction(a)) - b) for a, b in zip(z, c))
-                return "c3.templates-nonnegative", {"z": z}, far
+                return "c3.templates-nonnegative", {"z": z, "covers": covers}, far
         J = float(np.asarray(structure.cost(c.reshape(1, w.N, w.n)))[0])
         level = repr(J + 1e-9 * max(abs(J), 1e-300) + 1e-300)
         try:
