@@ -255,9 +255,9 @@ def test_the_pairwise_sum_and_its_written_out_text_agree(N):
     assert {k: _shown(v[2]) for k, v in summed.items()} == {k: _shown(v[2]) for k, v in expanded.items()}
 
 
-@pytest.mark.parametrize("text, truth", [(FORMATION, ("holds", "holds")), (UNANCHORED, ("holds", "fails")),
-                                         (HUBER, ("holds", "holds"))])
-@pytest.mark.parametrize("N", [2, 4])
+@pytest.mark.parametrize("text, truth, N", [(text, truth, N) for text, truth in (
+    (FORMATION, ("holds", "holds")), (UNANCHORED, ("holds", "fails")), (HUBER, ("holds", "holds"))) for N in (2, 4)]
+    + [(HUBER, ("holds", "holds"), 10)])
 def test_sum_forms_and_their_expansions_agree(text, truth, N):
     from bcast.theory.conditions.why import node_text
 
@@ -404,3 +404,21 @@ def test_random_template_sums_agree_with_their_written_out_text_and_the_truth(ca
         for verdict in got.values():
             if verdict.verdict != "unknown":
                 assert check_bundle(copy.deepcopy(verdict.certificate))
+
+
+def test_a_quadratic_that_is_not_a_kronecker_product_takes_the_full_elimination():
+    """(x_i_1 - x_j_2)^2 couples different coordinates: H is not A (x) I_n, so its own LDL^T decides."""
+    from bcast.kernel.rules_templates_c3 import assemble, kronecker
+
+    text = "sum(i, norm2(x_i - p_i)) + sum(i<j, (x_i_1 - x_j_2)**2)"
+    verdict = _run(_task(text, 4), "C3")
+    assert verdict.verdict == "holds" and _rules(verdict) == {"c3.templates-quadratic"}
+    session = _session(verdict.certificate)
+    H, _ = assemble(session.ctx, [0] * 8)
+    assert kronecker(H, 4, 2)[1] == 8  # the 8 x 8 H, not a 4 x 4 A
+    formation = _session(_run(_task(FORMATION, 4), "C3").certificate)
+    H, _ = assemble(formation.ctx, [0] * 8)
+    assert kronecker(H, 4, 2)[1] == 4
+    with pytest.raises(Rejected):
+        check_bundle(_edit(verdict.certificate, "c3.templates-quadratic",
+                           lambda d: d["x_star"].__setitem__(3, str(Fraction(d["x_star"][3]) + Fraction(1, 10**9)))))
