@@ -7,8 +7,9 @@ expanded tree or the sympy J.
 
 - Prepass (no search): a joint translation of every robot along a coordinate that leaves every
   template unchanged (``c3.templates-translation``: C3 fails), and a J whose terms are all
-  quadratic, solved exactly (a sparse LDL^T of the N x N matrix A of H = A (x) I_n, minimum-degree
-  order, :func:`.sums.sparse_ldl_solve`) for ``c3.templates-quadratic``.
+  quadratic, solved exactly for ``c3.templates-quadratic`` (the N x N matrix A of H = A (x) I_n, or
+  H: flint's dense exact solve up to :data:`DENSE_SOLVE` rows, else a sparse LDL^T in minimum-degree
+  order, :func:`.sums.sparse_ldl_solve`).
 - Search (:func:`check_c3_templates`): from the targets and x0, L-BFGS with the gradient, then
   Newton steps with the sparse Hessian; the local minimisers found are evidence ("unknown").
 - Certificate: around a found minimiser c (its floats written exactly), the float block
