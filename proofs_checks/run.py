@@ -22,7 +22,25 @@ def check_proofs(task, gains, e, perturbation=None, *, runs=PROOF_DEFAULTS["runs
     ``perturbation`` None is eq. (9)'s Bernoulli.  Bad sizes (iters < 2) or a bad perturbation raise
     :class:`bcast.errors.InputError`.
     """
-    from bcast.proofs_checks.claim_certificates import certify
-
     evidence = ProofEvidence(task, gains, e, perturbation, runs=runs, iters=iters, seed=seed)
-    return {claim.name: certify(claim.check(evidence), evidence) for claim in CLAIMS.values()}
+    return {claim.name: _checked(claim, evidence) for claim in CLAIMS.values()}
+
+
+def _checked(claim, evidence):
+    """The claim's certified verdict; under a command budget (``--budget``) within what is left of it, else
+    ``unknown (budget: ...)`` (the evidence a claim left half-computed is computed again by the next)."""
+    from bcast.proofs_checks.claim_certificates import certify
+    from bcast.theory.budget import Timeout, remaining, time_limit
+    from bcast.theory.verdicts import Verdict
+
+    if remaining() is None:
+        return certify(claim.check(evidence), evidence)
+    limit = time_limit(float("inf"), label=claim.name)
+    try:
+        with limit:
+            return certify(claim.check(evidence), evidence)
+    except Timeout as timeout:
+        if timeout.token is not limit:
+            raise
+        return Verdict(claim.name, "unknown", "budget", f"unknown ({timeout.reason}); raise the budget "
+                       "(--budget SECONDS) for a longer attempt", statement=claim.statement)

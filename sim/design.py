@@ -58,7 +58,7 @@ from bcast.sim.config import DEFAULTS
 from bcast.sim import stats
 from bcast.sim.paired import METHODS as PAIRED_METHODS
 from bcast.sim.paired import paired_comparison
-from bcast.sim.sweep import MAX_TOTAL_RUNS, c4_margin, c4_of, failing_checks, make_sweep, run_sweep
+from bcast.sim.sweep import MAX_TOTAL_RUNS, c4_margin, c4_of, cell_seconds, failing_checks, make_sweep, run_sweep
 from bcast.sim.sweep_grid import GAIN_KEYS, Axis, decimal_text
 
 #: Spall's usual exponents alpha, gamma (section 7.5.2), as typed.
@@ -402,6 +402,56 @@ STREAMS_TEXT = ("search: every candidate's run r from SeedSequence(seed, spawn_k
                 "calibration: SeedSequence(seed, spawn_key=(2,))")
 
 
+class _TimeBudget:
+    """The command's time budget (``--budget``) in a design: the search's rungs stop while the estimated
+    time of the final evaluation (``reserve`` seconds, the sweep's cost model) is still left; a rung the
+    budget ends is dropped whole, and a final evaluation it ends keeps its whole rounds of runs."""
+
+    def __init__(self, reserve: float):
+        from bcast.theory.budget import current_budget, remaining
+
+        self.active, self.reserve, self.note = remaining() is not None, float(reserve), None
+        if self.active and self.reserve >= remaining():  # before any run: the estimate says it cannot fit
+            raise InputError(f"bcast design's final evaluation alone is estimated at {self.reserve:.3g} s (the sweep's "
+                             f"cost model), more than the budget's {current_budget().command:g} s; give a larger "
+                             "--budget or a smaller --run-budget or --iters")
+
+    def search_ended(self) -> bool:
+        from bcast.theory.budget import remaining
+
+        if self.active and remaining() <= self.reserve:
+            self.note = self.note or "the budget ended the search before all rungs (kept: the rungs completed)"
+            return True
+        return False
+
+    def for_search(self):
+        import contextlib
+
+        from bcast.theory.budget import command_budget, remaining, use_budget
+
+        if not self.active:
+            return contextlib.nullcontext()
+        return use_budget(command_budget(max(remaining() - self.reserve, 1e-3)))
+
+    def cut(self, number: int) -> None:
+        self.note = f"the budget ended rung {number} of the search; it was dropped (kept: the rungs before it)"
+
+    def final(self, cut: dict, planned: int) -> None:
+        if cut["runs_done"] < 1:
+            raise InputError(f"the budget of {cut['seconds']:g} s ended bcast design before its final evaluation "
+                             "finished one round of runs; give a larger --budget or a smaller --run-budget")
+        self.note = ((self.note + "; ") if self.note else "") + (
+            f"the budget ended the final evaluation after {cut['runs_done']} of {planned} runs per set")
+
+    def info(self, planned: int, done: int) -> dict:
+        if not self.active:
+            return {}
+        from bcast.theory.budget import current_budget
+
+        return {"time_budget": {"seconds": current_budget().command, "rungs_planned": planned, "rungs_done": done,
+                                "ended_by_budget": self.note is not None, "note": self.note}}
+
+
 def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0, controller=DEFAULTS["controller"],
            perturbation=DEFAULTS["perturbation"], feedback=DEFAULTS["feedback"], first_step=None, ap=DEFAULT_AP, cp=DEFAULT_CP,
            a_scales=DEFAULT_A_SCALES, c_scales=DEFAULT_C_SCALES, min_margin="0", workers=1, client=None, store=None,
@@ -453,12 +503,19 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
                   feedback=feedback, streams="common", chunk_runs=chunk_runs, **options)
     arrays = {cand.name: {"convergence_time": [], "divergence_step": [], "final_cost": []} for cand in kept}
     alive, rungs, previous, used, chunk_stats = list(kept), [], 0, 0, {"chunks": 0, "computed": 0, "from_store": 0}
+    deadline = _TimeBudget(3 * cell_seconds(task, iters, final_runs))
     for number, (size, runs) in enumerate(plan):
-        alive = alive[:size]
-        spec = make_sweep(task, gain_sets=_gain_axis(alive), runs=runs - previous, first_run=previous,
+        if deadline.search_ended():
+            break
+        spec = make_sweep(task, gain_sets=_gain_axis(alive[:size]), runs=runs - previous, first_run=previous,
                           stream_base=(SEARCH_STREAM,), **common)
-        result = run_sweep(spec, workers=workers, client=client, store=store, progress=progress)
+        with deadline.for_search():
+            result = run_sweep(spec, workers=workers, client=client, store=store, progress=progress)
         _count(chunk_stats, result.execution)
+        if "budget" in result.execution:  # the budget ended this rung: the search stops at the one before
+            deadline.cut(number)
+            break
+        alive = alive[:size]
         used += len(alive) * (runs - previous)
         for c, cand in enumerate(alive):
             for name in arrays[cand.name]:
@@ -472,6 +529,9 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
                                    "gains": {k: float(v) for k, v in zip(GAIN_KEYS, cand.gains)},
                                    **{k: float(v) for k, v in cand.origin.items()}} for cand in alive]})
         previous = runs
+    if not rungs:
+        raise InputError("the budget ended bcast design before its first rung of the search finished, so no set is "
+                         "ranked; give a larger --budget or a smaller --run-budget")
     best = alive[0]
     if c4_of(best.gains).verdict != "holds":  # cannot happen past admissible(); never recommend it anyway
         raise RuntimeError(f"internal: the best candidate {best.name} does not meet C4")
@@ -479,6 +539,9 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
     spec = make_sweep(task, gain_sets=_gain_axis(compared), runs=final_runs, stream_base=(FINAL_STREAM,), **common)
     result = run_sweep(spec, workers=workers, client=client, store=store, progress=progress)
     _count(chunk_stats, result.execution)
+    if "budget" in result.execution:
+        deadline.final(result.execution["budget"], final_runs)
+        final_runs = result.spec.runs
     used += 3 * final_runs
     comparison = [(cand, figures(result.arrays["convergence_time"][c], result.arrays["divergence_step"][c],
                                  result.arrays["final_cost"][c], iters)) for c, cand in enumerate(compared)]
@@ -497,7 +560,7 @@ def design(task, *, threshold, run_budget=DEFAULT_RUN_BUDGET, iters=2000, seed=0
              "candidates": len(kept) + len(excluded),
              "excluded_by_c4": [{"name": c.name, "c4": c4_of(c.gains).verdict} for c in excluded]}
     budget_info = {"run_budget": run_budget, "used": used, "search": used - 3 * final_runs, "final_runs_per_set": final_runs,
-                   "paired": _paired(pairs)}
+                   "paired": _paired(pairs), **deadline.info(len(plan), len(rungs))}
     execution = {**chunk_stats, "seconds": round(time.perf_counter() - started, 2),
                  "executor": result.execution["executor"]}
     return DesignResult(task, settings, calibration, space, rungs, best, comparison, budget_info, execution)

@@ -317,9 +317,119 @@ def compiling_notice(spec, estimate, where: str = "") -> str:
             "it; bcast warmup compiles every kernel ahead)")
 
 
+class _BudgetEnded(Exception):
+    """The command's budget ran out inside a batch of runs (whose runs are then not returned)."""
+
+
+class _Deadline:
+    """A progress-bar stand-in the kernels' driver calls between chunks of steps: raises
+    :class:`_BudgetEnded` once the command's budget has run out (and forwards to a real bar)."""
+
+    def __init__(self, bar=None, offset: int = 0):
+        self.bar, self.offset = bar, offset
+
+    def update(self, done):
+        from bcast.theory.budget import budget_ended
+
+        if self.bar is not None:
+            self.bar.update(self.offset + done)
+        if budget_ended():
+            raise _BudgetEnded
+
+
+#: Within a command budget, a batch of runs is sized to take about this share of the time left (by the
+#: numpy cost model), so the budget ends at most about one batch late (the batch is then dropped).
+BUDGET_BATCH_SHARE = 0.1
+
+
 def run_config(cfg) -> SimulationResult:
     """Run a validated :class:`bcast.sim.config.SimulationConfig` with the batched engine
-    on the backend :func:`choose_backend` picks."""
+    on the backend :func:`choose_backend` picks.
+
+    Under a command budget (:func:`bcast.theory.budget.command_budget`, ``--budget``) the runs go in
+    whole batches, in order, and stop at the first batch the budget ends in: the result holds the runs
+    finished before it (each exactly as without a budget: run r never depends on the batching), and
+    ``config["budget"]`` says how many of the requested runs were done.
+    """
+    from bcast.theory.budget import remaining
+
+    if remaining() is None:
+        return _run_config(cfg)
+    return _run_within_budget(cfg)
+
+
+def _run_within_budget(cfg) -> SimulationResult:
+    import dataclasses
+
+    from bcast.theory.budget import current_budget, remaining
+
+    parts, done = [], 0
+    while done < cfg.runs:
+        left = remaining()
+        if left <= 0:
+            break
+        per_run = numpy_seconds(dataclasses.replace(cfg, runs=1))
+        batch = int(max(1, min(cfg.runs - done, (BUDGET_BATCH_SHARE * left) // max(per_run, 1e-9))))
+        part = dataclasses.replace(cfg, runs=batch, first_run=cfg.first_run + done)
+        try:
+            parts.append(_run_config(part, deadline=True))
+        except _BudgetEnded:
+            break
+        done += batch
+    seconds = current_budget().command
+    note = (f"the budget of {seconds:g} s ended the simulation after {done} of {cfg.runs} runs (whole runs only: "
+            "each is the run it would be without a budget; another machine or load may finish more)"
+            if done < cfg.runs else None)
+    return _joined(cfg, parts, done, {"seconds": seconds, "runs_requested": cfg.runs, "runs_done": done,
+                                      "ended_by_budget": done < cfg.runs, "note": note})
+
+
+def _joined(cfg, parts, done, budget) -> SimulationResult:
+    """One result of the batches ``parts`` (their runs in order), its config saying what the budget did."""
+    import dataclasses
+
+    whole = dataclasses.replace(cfg, runs=done)
+    if parts:
+        config = dict(parts[0].config)
+    else:
+        config = whole.to_dict("batched", backend=None)
+    config["runs"] = done
+    config["budget"] = budget
+
+    def joined(name):
+        values = [getattr(part, name) for part in parts]
+        if not parts or values[0] is None:
+            return None if parts else _empty(cfg, name)
+        return np.concatenate(values, axis=0)
+
+    return SimulationResult.from_runs(
+        whole, config, cost=joined("cost"), positions=joined("positions"), position_steps=cfg.position_steps,
+        final_positions=joined("final_positions"), final_cost=joined("final_cost"),
+        convergence_time=_times(cfg, parts), divergence_step=joined("divergence_step"),
+        saturation_fraction=joined("saturation_fraction"), ahat=joined("ahat"))
+
+
+def _times(cfg, parts):
+    if not parts:
+        return np.zeros(0, dtype=np.int64)
+    values = [part.convergence_time for part in parts]
+    return np.concatenate(values) if values[0] is not None else np.full(sum(p.final_cost.size for p in parts), -1)
+
+
+def _empty(cfg, name):
+    """The field ``name`` of zero runs."""
+    N, n, K = cfg.task.N, cfg.task.n, cfg.iters
+    shapes = {"final_positions": (0, N, n), "final_cost": (0,), "saturation_fraction": (0,),
+              "divergence_step": (0,), "cost": (0, K + 1) if cfg.record_cost else None,
+              "ahat": (0, K // 2) if cfg.record_ahat else None,
+              "positions": None if cfg.position_steps is None else (0, cfg.position_steps.size, N, n)}
+    shape = shapes[name]
+    if shape is None:
+        return None
+    return np.zeros(shape, dtype=np.int64 if name == "divergence_step" else float)
+
+
+def _run_config(cfg, deadline: bool = False) -> SimulationResult:
     choice = choose_backend(cfg)
     if choice.backend == "numba":
         compiled, why = compiled_backend()
@@ -330,15 +440,17 @@ def run_config(cfg) -> SimulationResult:
         if choice.compile is not None and sys.stderr is not None:
             print(compiling_notice(choice.spec, choice.compile), file=sys.stderr, flush=True)
         bar = ProgressBar(cfg.runs * (cfg.iters + 1)) if cfg.progress else None
-        result = compiled.run_config(cfg, bar)
-        if bar is not None:
-            bar.close()
+        try:
+            result = compiled.run_config(cfg, _Deadline(bar) if deadline else bar)
+        finally:
+            if bar is not None:
+                bar.close()
         _KNOWN_CACHED.add(choice.spec)
         return result
-    return _run_numpy(cfg, choice.note)
+    return _run_numpy(cfg, choice.note, deadline)
 
 
-def _run_numpy(cfg, note=None) -> SimulationResult:
+def _run_numpy(cfg, note=None, deadline=False) -> SimulationResult:
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     gains = _Gains(_Table(cfg.gains.a, cfg.a_table), _Table(cfg.gains.c, cfg.c_table))
@@ -355,12 +467,15 @@ def _run_numpy(cfg, note=None) -> SimulationResult:
         "saturation_fraction": np.empty(R),
     }
     block = max(1, min(R, BLOCK_ELEMENTS // (N * n)))
-    bar = ProgressBar(R * (K + 1)) if cfg.progress else None
-    with np.errstate(all="ignore"):
-        for r0 in range(0, R, block):
-            _run_block(cfg, ctrl, slice(r0, min(R, r0 + block)), out, bar)
-    if bar is not None:
-        bar.close()
+    shown = ProgressBar(R * (K + 1)) if cfg.progress else None
+    bar = _Deadline(shown) if deadline else shown
+    try:
+        with np.errstate(all="ignore"):
+            for r0 in range(0, R, block):
+                _run_block(cfg, ctrl, slice(r0, min(R, r0 + block)), out, bar)
+    finally:
+        if shown is not None:
+            shown.close()
     return SimulationResult.from_runs(
         cfg, cfg.to_dict("batched", backend="numpy", backend_note=note),
         cost=out["cost"], positions=out["positions"], position_steps=steps, final_positions=out["final_positions"],

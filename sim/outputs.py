@@ -74,9 +74,13 @@ def write_outputs(result, task, out_dir, *, format: str = "png", x_star=None) ->
     ``x_star`` (N, n), optional: the minimiser to mark on the paths (:func:`star_positions`).
     """
     names = output_files(format)
+    if result.final_cost.size == 0:  # a budget ended the simulation before its first run: no figure to draw
+        names = names[:1]
     with StagedOutput(out_dir, names) as staging:
         with open(os.path.join(staging, names[0]), "wb") as handle:
             result.save(handle)
+        if result.final_cost.size == 0:
+            return
         if result.cost is not None:
             with open(os.path.join(staging, names[1]), "wb") as handle:
                 save(cost_figure(result), handle, format)

@@ -65,7 +65,7 @@ import math
 import os
 import time
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from functools import lru_cache
 from typing import NamedTuple
@@ -626,8 +626,13 @@ def connect(address: str, timeout: float = 10.0):
 
 
 def _run_local(jobs):
+    from bcast.theory.budget import current_budget, use_budget
+
+    whole = current_budget()._replace(deadline=None, command=None)  # a chunk runs whole: the budget stops between
     for index, job in jobs:
-        yield index, run_chunk(job)
+        with use_budget(whole):
+            values = run_chunk(job)
+        yield index, values
 
 
 def _one_thread_each():
@@ -686,13 +691,20 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
         for name in FIELDS:
             arrays[name][rows, runs] = values[name]
 
+    from bcast.theory.budget import budget_ended, remaining
+
+    budgeted = remaining() is not None
+    finished = set()
     for index, (key, text) in enumerate(keys):
         values = None if store is None else store.get(key, text)
         if values is None:
             todo.append((index, spec.job(spec.chunks[index])))
         else:
             place(index, values)
+            finished.add(index)
             loaded += 1
+    if budgeted:  # whole rounds of runs first, so that a budget's end leaves every cell with the same runs
+        todo.sort(key=lambda job: (spec.chunks[job[0]].run_start, spec.chunks[job[0]].cell_start))
     bar = None
     from bcast.sim.progress import ProgressBar, on_terminal
 
@@ -711,21 +723,53 @@ def run_sweep(spec: SweepSpec, *, workers: int = 1, client=None, store: ChunkSto
     try:
         for index, values in results:
             place(index, values)
+            finished.add(index)
             if store is not None:
                 store.put(*keys[index], values)
             if bar is not None:
                 done += _chunk_runs(spec.chunks[index])
                 bar.update(done)
+            if budgeted and budget_ended() and len(finished) < len(keys):
+                break  # the rest is not run (a pool's or Dask's pending chunks are cancelled below)
     finally:
         results.close()  # stops a pool or cancels Dask futures when interrupted
         if bar is not None:
             bar.close()
         if ahead is not None:
             ahead.close()
-    execution = {"chunks": len(keys), "from_store": loaded, "computed": len(todo), "executor": how,
+    execution = {"chunks": len(keys), "from_store": loaded, "computed": len(finished) - loaded, "executor": how,
                  "seconds": round(time.perf_counter() - started, 3),
                  "store": None if store is None else store.root}
+    if len(finished) < len(keys):
+        return _budget_prefix(spec, arrays, execution, finished)
     return SweepResult(spec, arrays, execution)
+
+
+def _budget_prefix(spec: SweepSpec, arrays: dict, execution: dict, finished: set) -> "SweepResult":
+    """The sweep the finished chunks make whole when the command's budget ended it: every cell's first
+    runs (whole rounds) or, if that holds fewer runs, the first cells with all their runs; each run is the
+    one it would be without a budget.  ``execution["budget"]`` says what was left out."""
+    from bcast.theory.budget import current_budget
+
+    C, R = len(spec.cells), spec.runs
+    done = np.zeros((C, R), dtype=bool)
+    for index in finished:
+        chunk = spec.chunks[index]
+        done[chunk.cell_start:chunk.cell_stop, chunk.run_start - spec.first_run:chunk.run_stop - spec.first_run] = True
+    whole_runs = int(np.argmin(np.append(done.all(axis=0), False)))  # runs done in every cell
+    whole_cells = int(np.argmin(np.append(done.all(axis=1), False)))  # cells done with every run
+    if whole_runs * C >= whole_cells * R:
+        cells, runs = C, whole_runs
+    else:
+        cells, runs = whole_cells, R
+    kept = tuple(chunk for chunk in spec.chunks if chunk.cell_stop <= cells and chunk.run_stop - spec.first_run <= runs)
+    reduced = replace(spec, cells=spec.cells[:cells], resolved=spec.resolved[:cells], runs=runs, chunks=kept)
+    seconds = current_budget().command
+    execution = {**execution, "budget": {
+        "seconds": seconds, "cells_requested": C, "runs_requested": R, "cells_done": cells, "runs_done": runs,
+        "note": f"the budget of {seconds:g} s ended the sweep: {cells} of {C} cells x {runs} of {R} runs are "
+                "reported (each run as without a budget; finished chunks stay in the cache, --cache resumes)"}}
+    return SweepResult(reduced, {name: values[:cells, :runs].copy() for name, values in arrays.items()}, execution)
 
 
 def kernel_specs(spec: SweepSpec) -> list:

@@ -160,8 +160,10 @@ def test_exact_c3_solve_that_does_not_end_is_unknown_within_the_budget(capsys):
     assert code == 0, err
     c3 = json.loads(out)["conditions"]["C3"]
     assert c3["verdict"] == "unknown" and c3["method"] == "budget"
-    assert "budget: C3 exhausted 1.5 s" in c3["detail"]
-    assert elapsed < 5 * 1.5 + 10
+    assert "budget: the command's 0.5 s ran out (in C3" in c3["detail"]  # --budget bounds the whole command
+    from bcast.theory.budget import COMMAND_OVERHEAD_SECONDS
+
+    assert elapsed < 0.5 + COMMAND_OVERHEAD_SECONDS
 
 
 def test_budget_option_is_validated(capsys):

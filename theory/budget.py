@@ -8,8 +8,11 @@ as a whole), plus ``precision_bits``, the largest working precision any sympy
 for a block (a :class:`contextvars.ContextVar`, so threads and asyncio tasks
 each see their own), :func:`current_budget` reads it, and every
 :func:`time_limit` called without an explicit number of seconds takes its
-step's limit from it.  ``bcast check --budget SECONDS`` (and ``bcast proofs``)
-run under :func:`budget_for` ``(SECONDS)``.
+step's limit from it.  ``--budget SECONDS`` of a command (check, proofs, simulate,
+sweep, design) runs it under :func:`command_budget` ``(SECONDS)``: every step's limit
+as :func:`budget_for` ``(SECONDS)``, and one deadline SECONDS from the start that no
+step extends; the numerical loops (the engines, the sweeps' chunks) read it through
+:func:`remaining` and stop at their next whole batch.
 
 :func:`time_limit` raises :class:`Timeout` when its block runs past its
 seconds.  It nests: an inner limit never extends an outer one, and a Timeout
@@ -52,7 +55,11 @@ from typing import NamedTuple
 
 __all__ = [
     "Budget",
+    "COMMAND_OVERHEAD_SECONDS",
     "DEFAULT_BUDGET",
+    "budget_ended",
+    "command_budget",
+    "remaining",
     "DEFAULT_STEP_SECONDS",
     "STEPS",
     "Timeout",
@@ -66,6 +73,10 @@ __all__ = [
 
 #: Seconds of one symbolic step by default; ``--budget SECONDS`` scales every limit by SECONDS / this.
 DEFAULT_STEP_SECONDS = 10.0
+#: What a command with ``--budget SECONDS`` may take beyond SECONDS: the process's start-up and imports
+#: before the budget starts, the last step or batch in flight when it ends, and writing the output
+#: (measured on the 2-core reference machine, docs/swarm.md; stated in every --budget help).
+COMMAND_OVERHEAD_SECONDS = 5.0
 
 
 class Budget(NamedTuple):
@@ -84,6 +95,9 @@ class Budget(NamedTuple):
         One condition of Theorem 1 as a whole (all its steps together).
     precision_bits : int
         The largest working precision of any sympy ``evalf`` (:func:`cap_precision`).
+    deadline, command : float or None
+        The whole command's end (``time.monotonic()``) and its seconds (:func:`command_budget`): every
+        :func:`time_limit` ends by then, and the engines and sweeps stop at their next whole batch.
     """
 
     parse: float = DEFAULT_STEP_SECONDS / 2
@@ -95,6 +109,10 @@ class Budget(NamedTuple):
     sympy: float = DEFAULT_STEP_SECONDS
     condition: float = 3 * DEFAULT_STEP_SECONDS
     precision_bits: int = 4096
+    #: ``time.monotonic()`` at which the whole command's budget ends (:func:`command_budget`), or None.
+    deadline: float | None = None
+    #: The command's budget in seconds, for messages (None without a deadline).
+    command: float | None = None
 
     def seconds(self, step: str) -> float:
         """The limit of ``step`` (a name of :data:`STEPS`; anything else counts as ``sympy``)."""
@@ -140,6 +158,30 @@ def budget_for(seconds: float) -> Budget:
     if not (math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"a budget must be a finite number of seconds > 0, got {seconds!r}")
     return DEFAULT_BUDGET.scaled(seconds / DEFAULT_STEP_SECONDS)
+
+
+def command_budget(seconds: float) -> Budget:
+    """The budget of a whole command given ``--budget SECONDS``: every step's limit as :func:`budget_for`, and a
+    deadline SECONDS from now that no step extends (nor the deadline of a command budget already in force,
+    which stays the outer bound).  Raises ValueError as :func:`budget_for` does."""
+    budget = budget_for(seconds)
+    deadline, command = time.monotonic() + float(seconds), float(seconds)
+    outer = current_budget()
+    if outer.deadline is not None and outer.deadline <= deadline:
+        deadline, command = outer.deadline, outer.command
+    return budget._replace(deadline=deadline, command=command)
+
+
+def remaining() -> float | None:
+    """Seconds left of the command's budget in force (may be <= 0), or None without one."""
+    deadline = current_budget().deadline
+    return None if deadline is None else deadline - time.monotonic()
+
+
+def budget_ended() -> bool:
+    """Whether the command's budget in force has run out (False without one)."""
+    left = remaining()
+    return left is not None and left <= 0
 
 
 # ---------------------------------------------------------------- which step ran out
@@ -196,10 +238,14 @@ class Timeout(BaseException):
     def __init__(self, limit: "_Limit", where: str):
         super().__init__(limit.step, limit.seconds)
         self.step, self.seconds, self.label, self.token, self.where = (
-            limit.step, limit.seconds, limit.label, limit, where)
+            limit.step, limit.seconds, limit.label, limit.owner if limit.owner is not None else limit, where)
+        self.command = limit.command
 
     @property
     def reason(self) -> str:
+        if self.command is not None:  # the command's deadline, not the step's own limit, ended it
+            within = f"{self.label}, in {self.where}" if self.label else self.where
+            return f"budget: the command's {self.command:g} s ran out (in {within})"
         if self.label:
             return f"budget: {self.label} exhausted {self.seconds:g} s (in {self.where})"
         return f"budget: {self.where} exhausted {self.seconds:g} s"
@@ -211,10 +257,13 @@ class Timeout(BaseException):
 class _Limit:
     """One active limit: its deadline (time.monotonic), step kind, seconds, label and thread."""
 
-    __slots__ = ("deadline", "step", "seconds", "label", "thread", "expired", "active")
+    __slots__ = ("deadline", "step", "seconds", "label", "thread", "expired", "active", "command", "owner")
 
-    def __init__(self, deadline: float, step: str, seconds: float, label: str | None):
+    def __init__(self, deadline: float, step: str, seconds: float, label: str | None, command: float | None = None,
+                 owner=None):
         self.deadline, self.step, self.seconds, self.label = deadline, step, seconds, label
+        self.command = command  # the command budget's seconds when its deadline, not ``seconds``, sets this one's
+        self.owner = owner  # the time_limit whose limit this is (a Timeout's token)
         self.thread = threading.get_ident()
         self.expired = False
         self.active = True
@@ -321,7 +370,8 @@ def _watch_start(limit: _Limit) -> None:
 def _watch_stop(limit: _Limit) -> None:
     with _WATCH_LOCK:
         limit.active = False
-        _WATCHED.remove(limit)
+        if limit in _WATCHED:
+            _WATCHED.remove(limit)
         if _PENDING.get(limit.thread) is limit:  # raised but not yet delivered: cancel it
             _PENDING.pop(limit.thread)
             _async_raise(-limit.thread)
@@ -331,43 +381,60 @@ def _signals_usable() -> bool:
     return hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
 
 
-@contextlib.contextmanager
-def time_limit(seconds: float | None = None, *, step: str = "sympy", label: str | None = None):
+class time_limit:  # noqa: N801 - used as a function: ``with time_limit(...)``
     """Raise :class:`Timeout` if the block runs past ``seconds`` (default: the ambient budget's ``step``).
 
-    Yields the limit: ``except Timeout as t: if t.token is limit: ...`` tells this
-    limit's Timeout from an outer one's.  ``label`` names what the limit is set
-    around (e.g. ``"C3"``) in the Timeout's reason.  Works on any thread (see the
-    module docstring); nested limits never extend outer ones.
+    The limit is the object itself: ``limit = time_limit(...)``, ``with limit: ...``, then
+    ``except Timeout as t: if t.token is limit: ...`` tells this limit's Timeout from an outer one's, also
+    when it ran out while the block was being entered (a limit the command's deadline has already
+    reached).  ``with time_limit(...) as limit`` binds the same object.  ``label`` names what the limit
+    is set around (e.g. ``"C3"``) in the Timeout's reason.  Works on any thread (see the module
+    docstring); nested limits never extend outer ones, nor the command budget's deadline.
     """
-    if seconds is None:
-        seconds = current_budget().seconds(step)
-    seconds = float(seconds)
-    cap_precision()
-    limits = _limits()
-    limit = _Limit(time.monotonic() + max(seconds, 0.0), step, seconds, label)
-    use_signals = _signals_usable()
-    outermost = not limits
-    previous_handler = None
-    if use_signals and outermost:
-        previous_handler = signal.signal(signal.SIGALRM, _on_alarm)
-    limits.append(limit)
-    try:
-        if use_signals:
-            _arm(limits)
-        else:
-            _watch_start(limit)
-        yield limit
-    finally:
-        limits.remove(limit)
-        if use_signals:
-            if outermost:
+
+    def __init__(self, seconds: float | None = None, *, step: str = "sympy", label: str | None = None):
+        self._seconds, self.step, self.label = seconds, step, label
+        self._limit = self._previous = None
+        self._signals = self._outermost = False
+
+    def __enter__(self) -> "time_limit":
+        budget = current_budget()
+        seconds = float(budget.seconds(self.step) if self._seconds is None else self._seconds)
+        cap_precision()
+        limits = _limits()
+        now, command = time.monotonic(), None
+        if budget.deadline is not None and budget.deadline - now < seconds:  # the command's end comes first
+            seconds, command = max(budget.deadline - now, 0.0), budget.command
+        limit = self._limit = _Limit(now + max(seconds, 0.0), self.step, seconds, self.label, command, owner=self)
+        self._signals = _signals_usable()
+        self._outermost = not limits
+        if self._signals and self._outermost:
+            self._previous = signal.signal(signal.SIGALRM, _on_alarm)
+        limits.append(limit)
+        try:
+            if self._signals:
+                _arm(limits)
+            else:
+                _watch_start(limit)
+        except BaseException:  # this limit ran out while being entered: undone as on leaving
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        limits = _limits()
+        limit = self._limit
+        if limit in limits:
+            limits.remove(limit)
+        if self._signals:
+            if self._outermost:
                 signal.setitimer(signal.ITIMER_REAL, 0)
-                signal.signal(signal.SIGALRM, previous_handler)
+                signal.signal(signal.SIGALRM, self._previous)
             else:
                 _arm(limits)
         else:
             _watch_stop(limit)
+        return False
 
 
 # ---------------------------------------------------------------- bounded precision

@@ -63,8 +63,12 @@ MAX_RESULT_BITS = 1200
 #: |constant| <= 2**MAX_MAGNITUDE_BITS (about 1.3e154) for every constant of the folded result, so
 #: Hessian entries and their sums stay far inside float range (2**1024).
 MAX_MAGNITUDE_BITS = 512
-#: Nodes of the folded sympy tree (a 20-robot pairwise cost has about 4,000).
-MAX_NODES = 50000
+#: Nodes of the folded sympy tree (a 20-robot pairwise cost has about 4,000, a 63-robot one about 45,000;
+#: written with sums, each template is converted alone and the whole J never is).
+MAX_NODES = 200_000
+#: Characters of text the ambient ``parse`` step's limit is for; a longer text gets proportionally more
+#: (the parse is linear in the text, so its budget is too).
+PARSE_BUDGET_CHARACTERS = 10_000
 #: Monomials the polynomial expansion of any part could have (``(x_1_1+...+x_400_1)**2`` has 80,200).
 MAX_EXPANDED_TERMS = 100_000
 
@@ -127,6 +131,18 @@ class _Shape(NamedTuple):
     terms: int
 
 
+
+
+def _interior_links(order, root) -> set:
+    """ids of the binary ``add`` / ``mul`` nodes that only ever appear as a link of a longer chain of the
+    same operator (``a + b + c`` parses as ``(a + b) + c``): the chain is converted once, at its top, from
+    its operands, so a chain of m terms costs O(m), not O(m^2) sums of its prefixes."""
+    parents: dict = {}
+    for node in order:
+        for child in node.args:
+            parents.setdefault(id(child), set()).add(node.op)
+    return {id(node) for node in order if node is not root and node.op in ("add", "mul") and len(node.args) == 2
+            and parents.get(id(node)) == {node.op}}
 
 
 class _Converter:
@@ -271,8 +287,11 @@ class _Converter:
 
     # -- the tree
     def convert(self, root) -> sympy.Expr:
-        for node in root.walk():
-            self.done[id(node)] = self.node(node)
+        order = root.walk()
+        interior = _interior_links(order, root)
+        for node in order:
+            if id(node) not in interior:
+                self.done[id(node)] = self.node(node)
         return self.done[id(root)]
 
     def chain(self, node, op):
@@ -338,6 +357,15 @@ class _Converter:
         return self.checked(sympy.Pow(base, exponent), at, "'**'")
 
 
+def parse_seconds(text) -> float:
+    """The parse step's limit for ``text``: the ambient budget's ``parse`` seconds per
+    :data:`PARSE_BUDGET_CHARACTERS` characters, at least one step's (never past the command's deadline)."""
+    from bcast.theory.budget import current_budget
+
+    length = len(text) if isinstance(text, str) else 0
+    return current_budget().parse * max(1.0, length / PARSE_BUDGET_CHARACTERS)
+
+
 def _variables(symbols: Mapping[str, sympy.Symbol], robots) -> tuple:
     if robots is None:
         return tuple(symbols)
@@ -354,8 +382,9 @@ def parse_tree(text: str, symbols: Mapping[str, sympy.Symbol], *, functions: Map
     naming the offending token and its position; also when the parse runs out of the ambient
     budget's ``parse`` step (:func:`bcast.theory.budget.use_budget`).
     """
+    limit = time_limit(parse_seconds(text), step="parse")
     try:
-        with time_limit(step="parse") as limit:
+        with limit:
             tree = syntax.parse(text, variables=_variables(symbols, robots), robots=robots, targets=targets,
                                 functions=tuple(functions))
             value = _Converter(symbols).convert(tree.root)
@@ -376,8 +405,9 @@ def written_tree(text: str, *, robots=None, targets=None, variables=(),
     """The written tree of ``text`` alone (:func:`bcast.kernel.syntax.parse`, no sympy), within the ambient
     budget's ``parse`` step; for a structured task, whose templates are then converted one by one
     (:func:`template_to_sympy`)."""
+    limit = time_limit(parse_seconds(text), step="parse")
     try:
-        with time_limit(step="parse") as limit:
+        with limit:
             return syntax.parse(text, variables=variables, robots=robots, targets=targets, functions=tuple(functions))
     except Timeout as timeout:
         if timeout.token is not limit:
@@ -407,8 +437,9 @@ def template_to_sympy(body, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
     robot's coordinates and target as ``x_<index>_<d>`` / ``p_<index>_<d>`` (``x_i_1``, ``p_j_2``), the
     local symbols of :mod:`bcast.theory.tasks.structure`.  Runs within the ambient ``parse`` budget.
     """
+    limit = time_limit(step="parse")
     try:
-        with time_limit(step="parse") as limit:
+        with limit:
             value = _Converter(symbols).convert(body)
     except Timeout as timeout:
         if timeout.token is not limit:

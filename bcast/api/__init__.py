@@ -114,23 +114,28 @@ def _refuse_unknown(function, unknown: dict, hint: str = "") -> None:
 
 
 def _budget(seconds):
-    """The symbolic budget of ``budget`` seconds per step (None: the default budget)."""
-    from bcast.theory.budget import DEFAULT_BUDGET, budget_for
+    """The budget of ``budget`` seconds for a whole call (:func:`bcast.theory.budget.command_budget`: a
+    deadline that seconds from now, and every symbolic step within it); None: the budget in force."""
+    from bcast.theory.budget import command_budget, current_budget
 
     if seconds is None:
-        return DEFAULT_BUDGET
+        return current_budget()
     from bcast.errors import require_finite
 
     if require_finite("budget (--budget)", seconds) <= 0:
         raise InputError(f"budget (--budget) must be > 0 seconds, got {seconds!r}")
-    return budget_for(float(seconds))
+    return command_budget(float(seconds))
 
 
 def budget(seconds=None):
-    """A context in which every symbolic step (parsing an expression too) has ``seconds`` (None: the default).
+    """A context whose whole work ends within ``seconds`` (None: the budget in force, no deadline by default).
 
-    :func:`check` and :func:`proofs` take ``budget=`` for their own work; this context also covers
-    building their inputs first (``with bcast.api.budget(2): t = bcast.task(text)``).
+    Inside it every symbolic step (parsing an expression too) is limited as ``--budget`` limits it, no
+    step runs past the deadline, and the simulations, sweeps and designs stop at their next whole batch
+    of runs once it has passed.  :func:`check`, :func:`proofs`, :func:`simulate`, :func:`sweep` and
+    :func:`design` take ``budget=`` for their own call; this context also covers building their inputs
+    (``with bcast.api.budget(30): r = bcast.check(bcast.task(text))``).  A budget inside another never
+    extends it.
     """
     from bcast.theory.budget import use_budget
 
@@ -188,7 +193,9 @@ def check(task, *, N=None, n=None, x0=None, targets=None, gains=None, perturbati
         C2 is a property of the closed loop, not of J.  Defaults: 10 runs of 2000 steps, seed 0
         (``runs`` and ``iters`` integers >= 1, ``seed`` >= 0, as ``bcast check --runs/--iters/--seed``).
     budget : float, optional
-        Seconds for each symbolic step (``bcast check --budget``); default 10.
+        Seconds for the whole call (``bcast check --budget``): it ends within them plus a small overhead,
+        each condition that runs out being ``unknown (budget: ...)``; each symbolic step also gets at most
+        that many seconds.  Default: no deadline, 10 s per step.
     **unknown
         Refused: any other keyword is an InputError (simulation keywords such as ``e`` go in ``c2``).
 
@@ -351,7 +358,8 @@ def _recording_for_out(task, keywords: dict) -> dict:
     return {**recording, **keywords}
 
 
-def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="png", x_star=None, **keywords):
+def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="png", x_star=None, budget=None,
+             **keywords):
     """Simulate the broadcast control system, eqs. (1)-(5), (7)-(8): many runs at once.
 
     Parameters
@@ -368,6 +376,10 @@ def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="p
     x_star : array_like (N, n), ConditionReport or Verdict, optional
         With ``out``: the minimiser to mark on the paths figure (a report's C3 ``x_star``, only when
         C3 holds).
+    budget : float, optional
+        Seconds for the whole call (``bcast simulate --budget``): the runs go in whole batches and stop at
+        the first batch the budget ends in; the result then holds the runs finished (each the run it
+        would be without a budget) and ``config["budget"]`` says how many of the requested were done.
     **keywords
         Exactly the keywords of :func:`bcast.sim.engine.simulate` (see ``help(bcast.sim.engine.simulate)``):
         ``controller`` (default ``"modified"``), its own keywords (``e``, ``limit``; ``c_bar``),
@@ -391,12 +403,15 @@ def simulate(task, *, N=None, n=None, x0=None, targets=None, out=None, format="p
         raise InputError("x_star marks x* on the figures of out; without out, pass it to result.plot('paths', "
                          "x_star=...)")
     _out_files(out, files)
-    task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
-    require_finite_start(task)
-    stars = star_positions(x_star, task.N, task.n)
-    if out is not None:
-        keywords = _recording_for_out(task, keywords)
-    result = engine_simulate(task, **keywords)
+    from bcast.theory.budget import use_budget
+
+    with use_budget(_budget(budget)):
+        task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+        require_finite_start(task)
+        stars = star_positions(x_star, task.N, task.n)
+        if out is not None:
+            keywords = _recording_for_out(task, keywords)
+        result = engine_simulate(task, **keywords)
     if out is not None:
         write_outputs(result, task, out, format=format, x_star=stars)
     return result
@@ -428,7 +443,8 @@ def proofs(task, *, N=None, n=None, x0=None, targets=None, gains=None, e=None, p
         instability claim) on which the claims are checked; default
         ``bcast.proofs_checks.evidence.PROOF_DEFAULTS``: 4 runs of 2000 steps, seed 0.
     budget : float, optional
-        Seconds for each symbolic step (``bcast proofs --budget``).
+        Seconds for the whole call (``bcast proofs --budget``): a claim the budget ends is ``unknown (budget:
+        ...)``; each symbolic step also gets at most that many seconds.  Default: no deadline.
     **unknown
         Refused: any other keyword is an InputError (the controller is always the modified one).
 
@@ -511,7 +527,7 @@ class _Client:
 def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=None, fixed=None, controller=None,
           perturbation=None, feedback=None, runs=None, iters=None, seed=None, threshold=None, bound=None,
           chunk_runs=None, workers=1, scheduler=None, cache=None, out=None, format="png", heatmap=None,
-          metric=None, progress=False, **keywords):
+          metric=None, progress=False, budget=None, **keywords):
     """Many gain sets x many runs on one task: C4 from theory, divergence and convergence statistics (``bcast sweep``).
 
     Parameters
@@ -549,6 +565,10 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
         The heatmap's colour (default median_time with a threshold, else diverged_fraction).
     progress : bool, default False
         A progress bar on a terminal.
+    budget : float, optional
+        Seconds for the whole call (``bcast sweep --budget``): chunks go in whole rounds of runs and stop once
+        it has ended; the result then holds every cell's first runs (or the first cells' runs) that finished,
+        and ``execution["budget"]`` says what was left out (finished chunks stay in the cache).
     **keywords
         Fixed controller and feedback keywords (``e=0.5``, ``sigma=0.1``).
 
@@ -561,27 +581,31 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
     from bcast.sim.sweep import make_sweep, run_sweep
     from bcast.sim.sweep_figures import check_heatmap, choose_axes
     from bcast.sim.sweep_outputs import sweep_files, write_sweep
+    from bcast.theory.budget import use_budget
 
     format = _format(format)
     given = {key: value for key, value in {"runs": runs, "iters": iters, "seed": seed}.items() if value is not None}
-    task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
-    require_finite_start(task)
-    spec = make_sweep(task, grid=grid, gain_sets=gain_sets, fixed=fixed, controller=controller,
-                      perturbation=perturbation, threshold=threshold, bound=bound, chunk_runs=chunk_runs,
-                      **({} if feedback is None else {"feedback": feedback}), **given, **keywords)
-    draw = out is not None and heatmap is not False and bool(spec.axes)  # no swept axis: nothing to map
-    metric_name = metric or ("median_time" if spec.threshold is not None else "diverged_fraction")
-    x = y = None
-    if draw:
-        x, y = choose_axes(spec, heatmap if isinstance(heatmap, str) or heatmap is None else ",".join(heatmap))
-        check_heatmap(spec, x, y, metric_name)
-    elif (heatmap not in (None, False)) or metric is not None:
-        raise InputError("heatmap and metric (--heatmap, --metric) need out (--out) and a swept axis")
-    files = sweep_files(format, draw)
-    workers, store = _execution(workers, scheduler, cache, out, files)
-    with _Client(scheduler) as client:
-        result = run_sweep(spec, workers=workers, client=client, store=store, progress=progress)
+    with use_budget(_budget(budget)):
+        task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+        require_finite_start(task)
+        spec = make_sweep(task, grid=grid, gain_sets=gain_sets, fixed=fixed, controller=controller,
+                          perturbation=perturbation, threshold=threshold, bound=bound, chunk_runs=chunk_runs,
+                          **({} if feedback is None else {"feedback": feedback}), **given, **keywords)
+        draw = out is not None and heatmap is not False and bool(spec.axes)  # no swept axis: nothing to map
+        metric_name = metric or ("median_time" if spec.threshold is not None else "diverged_fraction")
+        x = y = None
+        if draw:
+            x, y = choose_axes(spec, heatmap if isinstance(heatmap, str) or heatmap is None else ",".join(heatmap))
+            check_heatmap(spec, x, y, metric_name)
+        elif (heatmap not in (None, False)) or metric is not None:
+            raise InputError("heatmap and metric (--heatmap, --metric) need out (--out) and a swept axis")
+        files = sweep_files(format, draw)
+        workers, store = _execution(workers, scheduler, cache, out, files)
+        with _Client(scheduler) as client:
+            result = run_sweep(spec, workers=workers, client=client, store=store, progress=progress)
     result.figure_options = {"x": x, "y": y, "metric": metric_name}
+    if "budget" in result.execution and draw:  # a part of the grid only: no heatmap of it
+        files = sweep_files(format, False)
     if out is not None:
         write_sweep(result, out, files, format=format)
         result.written = files
@@ -591,7 +615,7 @@ def sweep(task, *, N=None, n=None, x0=None, targets=None, grid=None, gain_sets=N
 def design(task, *, N=None, n=None, x0=None, targets=None, threshold=None, run_budget=None, iters=None, seed=None,
            controller=None, perturbation=None, feedback=None, first_step=None, ap=None, cp=None, a_scales=None,
            c_scales=None, min_margin=None, chunk_runs=None, workers=1, scheduler=None, cache=None, out=None,
-           format="png", progress=False, **keywords):
+           format="png", progress=False, budget=None, **keywords):
     """Power-law gains that provably meet C4 and converge fastest (``bcast design``); never a set failing C4.
 
     Parameters
@@ -612,6 +636,10 @@ def design(task, *, N=None, n=None, x0=None, targets=None, threshold=None, run_b
         Write ``design.json`` and ``design.<format>`` there, published together.
     format : {"png", "svg", "pdf"}, default "png"
         The figure's format.
+    budget : float, optional
+        Seconds for the whole call (``bcast design --budget``): the search's rungs stop while the final
+        evaluation's estimated time is still left, a rung it ends is dropped, and a final evaluation it ends
+        keeps its whole rounds of runs; ``budget["time_budget"]`` says what it did.
     **keywords
         The controller's and feedback's keywords (``e=0.5``).
 
@@ -624,20 +652,22 @@ def design(task, *, N=None, n=None, x0=None, targets=None, threshold=None, run_b
 
     from bcast.sim import design as search
     from bcast.sim.sweep_outputs import design_files, write_design
+    from bcast.theory.budget import use_budget
 
     format = _format(format)
-    task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
-    require_finite_start(task)
-    chosen = {"run_budget": run_budget, "iters": iters, "seed": seed, "controller": controller,
-              "perturbation": perturbation, "feedback": feedback, "first_step": first_step, "ap": ap, "cp": cp,
-              "a_scales": a_scales, "c_scales": c_scales, "min_margin": min_margin, "chunk_runs": chunk_runs}
-    defaults = {name: parameter.default for name, parameter in inspect.signature(search.design).parameters.items()}
-    chosen = {name: defaults[name] if value is None else value for name, value in chosen.items()}
-    files = design_files(format)
-    workers, store = _execution(workers, scheduler, cache, out, files)
-    with _Client(scheduler) as client:
-        result = search.design(task, threshold=threshold, workers=workers, client=client, store=store,
-                               progress=progress, **chosen, **keywords)
+    with use_budget(_budget(budget)):
+        task = _task_of(task, {"N": N, "n": n, "x0": x0, "targets": targets})
+        require_finite_start(task)
+        chosen = {"run_budget": run_budget, "iters": iters, "seed": seed, "controller": controller,
+                  "perturbation": perturbation, "feedback": feedback, "first_step": first_step, "ap": ap, "cp": cp,
+                  "a_scales": a_scales, "c_scales": c_scales, "min_margin": min_margin, "chunk_runs": chunk_runs}
+        defaults = {name: parameter.default for name, parameter in inspect.signature(search.design).parameters.items()}
+        chosen = {name: defaults[name] if value is None else value for name, value in chosen.items()}
+        files = design_files(format)
+        workers, store = _execution(workers, scheduler, cache, out, files)
+        with _Client(scheduler) as client:
+            result = search.design(task, threshold=threshold, workers=workers, client=client, store=store,
+                                   progress=progress, **chosen, **keywords)
     if out is not None:
         write_design(result, out, files, format=format)
     return result

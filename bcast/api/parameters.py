@@ -104,6 +104,13 @@ def budget_defaults() -> tuple[float, float]:
     return DEFAULT_STEP_SECONDS, DEFAULT_BUDGET.condition / DEFAULT_STEP_SECONDS
 
 
+def budget_overhead() -> float:
+    """Seconds a command may run past ``--budget SECONDS`` (start-up, output; measured, stated in --help)."""
+    from bcast.theory.budget import COMMAND_OVERHEAD_SECONDS
+
+    return COMMAND_OVERHEAD_SECONDS
+
+
 def conditions():
     """The registry of Theorem 1's conditions (names, statements, readings)."""
     from bcast.theory.conditions import CONDITIONS

@@ -80,7 +80,7 @@ def register(subparsers) -> None:
     parser.add_argument("--iters", type=positive_int, help=f"C2 simulation steps K (default {c2['iters']})")
     parser.add_argument("--seed", type=nonnegative_int, help=f"C2 simulation seed (default {c2['seed']})")
     add_require_options(parser, conditions.names, "condition", parameters.condition_groups())
-    add_budget_option(parser)
+    add_budget_option(parser, "a condition it ends is 'unknown (budget: ...)'")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     add_backend_option(parser)
     parser.set_defaults(func=run)

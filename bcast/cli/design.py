@@ -13,6 +13,7 @@ import json
 
 from bcast.api import parameters
 from bcast.cli.options import (
+    add_budget_option,
     add_controller_options,
     add_feedback_options,
     add_format_option,
@@ -77,18 +78,22 @@ def register(subparsers) -> None:
     add_format_option(p, "the figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_budget_option(p, "the search's rungs stop while the final evaluation's time is left; the report says "
+                      "what the budget cut")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.api import design
+    from bcast.api import budget, design
 
-    task = task_from_args(args)
-    result = design(task, threshold=args.threshold, run_budget=args.run_budget, iters=args.iters, seed=args.seed,
-                    controller=args.controller, perturbation=args.perturbation, feedback=args.feedback,
-                    first_step=args.first_step, ap=args.ap, cp=args.cp, a_scales=args.a_scales,
-                    c_scales=args.c_scales, min_margin=args.min_margin, out=args.out, format=args.format,
-                    progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
+    with budget(args.budget):  # parsing the expression is within the budget too
+        task = task_from_args(args)
+        result = design(task, threshold=args.threshold, run_budget=args.run_budget, iters=args.iters, seed=args.seed,
+                        budget=args.budget, controller=args.controller, perturbation=args.perturbation,
+                        feedback=args.feedback,
+                        first_step=args.first_step, ap=args.ap, cp=args.cp, a_scales=args.a_scales,
+                        c_scales=args.c_scales, min_margin=args.min_margin, out=args.out, format=args.format,
+                        progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False))
     else:
@@ -163,6 +168,8 @@ def report_text(result, *, out=None, files=("design.png", "design.json")) -> str
                  + ", ".join(f"{entry['paired_with_design']['sign_test']['p_value']:.2g}"
                              for entry in data["comparison"] if "paired_with_design" in entry))
     ex = data["execution"]
+    if budget.get("time_budget", {}).get("note"):
+        lines.append(f"time budget ({budget['time_budget']['seconds']:g} s): {budget['time_budget']['note']}")
     lines.append(f"budget: {budget['used']} of {budget['run_budget']} runs ({budget['search']} search, "
                  f"{3 * budget['final_runs_per_set']} final); {ex['chunks']} chunks ({ex['computed']} computed, "
                  f"{ex['from_store']} from the store); {ex['seconds']:.1f} s ({ex['executor']})")

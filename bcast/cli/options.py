@@ -147,14 +147,15 @@ def add_threshold_option(parser: argparse.ArgumentParser, *, required: bool = Fa
                         help="convergence time = first k with J(x(k)) <= threshold (>= 0; Table 3 uses 5)" + extra)
 
 
-def add_budget_option(parser: argparse.ArgumentParser) -> None:
-    """``--budget SECONDS``: the time budget of every symbolic step (bcast.theory.budget)."""
+def add_budget_option(parser: argparse.ArgumentParser, ended: str) -> None:
+    """``--budget SECONDS``: the whole command's wall time, and each symbolic step's (bcast.theory.budget)."""
     step, multiple = parameters.budget_defaults()
+    overhead = parameters.budget_overhead()
     parser.add_argument(
         "--budget", metavar="SECONDS", type=number, default=None,
-        help=f"time budget of each symbolic step (simplify, solve, derivative, interval bisection, series test; "
-        f"> 0, default {step:g} s); parsing an expression gets half of it and each condition as a whole "
-        f"{multiple:g} times it.  A step that runs out gives 'unknown (budget: ...)', never a hang",
+        help=f"wall time of the whole command (> 0): it ends within SECONDS plus about {overhead:g} s (start-up and "
+        f"output); {ended}.  Each symbolic step also gets at most SECONDS (parsing half of it; without --budget "
+        f"{step:g} s each, a condition {multiple:g} times that, and no deadline)",
     )
 
 
@@ -172,7 +173,8 @@ def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) 
         "--task-expr",
         metavar="EXPR",
         help="user cost J over symbols x_<i>_<d> (robot i=1..N, coordinate d=1..n), "
-        "e.g. '(x_1_1-3)**2 + (x_1_2+1)**2'",
+        "e.g. '(x_1_1-3)**2 + (x_1_2+1)**2', or with sums: 'sum(i, norm2(x_i - p_i))'; @FILE reads it from "
+        "FILE (for texts longer than a command line takes)",
     )
     parser.add_argument("--N", type=positive_int, default=None,
                         help="number of robots (default: --x0's or --targets' shape, else the task's own; "
@@ -183,7 +185,7 @@ def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) 
         "--x0",
         metavar="X",
         default=None,
-        help="initial positions x(0), robot by robot: 'x11,x12;x21,x22;...' (N groups of n numbers). "
+        help="initial positions x(0), robot by robot: 'x11,x12;x21,x22;...' (N groups of n numbers; @FILE: from FILE). "
         f"Default for the built-in tasks: {parameters.layout_help()}; for --task-expr the origin "
         "(refused where J is not finite: give --x0 then)",
     )
@@ -191,9 +193,28 @@ def add_task_options(parser: argparse.ArgumentParser, *, required: bool = True) 
         "--targets",
         metavar="P",
         default=None,
-        help="target positions p_i, like --x0 ('p11,p12;p21,p22;...'); an expression names them p_i "
+        help="target positions p_i, like --x0 ('p11,p12;p21,p22;...' or @FILE); an expression names them p_i "
         "(its targets are none unless given); default for the built-in tasks: the layout of --x0",
     )
+
+
+#: Characters of an option's @FILE (positions of 10^6 coordinates take about 20 MB): read no further.
+MAX_OPTION_FILE_CHARACTERS = 64 * 2**20
+
+
+def text_or_file(value: str, option: str) -> str:
+    """``value``, or the text of the file it names as ``@FILE`` (an unreadable or too long file is an InputError)."""
+    if not value.startswith("@"):
+        return value
+    path = value[1:]
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read(MAX_OPTION_FILE_CHARACTERS + 1)
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"{option}: cannot read {path!r}: {getattr(error, 'strerror', None) or error}") from None
+    if len(text) > MAX_OPTION_FILE_CHARACTERS:
+        raise InputError(f"{option}: {path!r} is longer than {MAX_OPTION_FILE_CHARACTERS} characters")
+    return text.strip()
 
 
 def task_from_args(args):
@@ -201,13 +222,14 @@ def task_from_args(args):
     from bcast.api import parse_positions, task, unknown_task
 
     with option_context("--x0"):
-        x0 = None if getattr(args, "x0", None) is None else parse_positions(args.x0, "--x0")
+        x0 = None if getattr(args, "x0", None) is None else parse_positions(text_or_file(args.x0, "--x0"), "--x0")
     with option_context("--targets"):
-        targets = None if getattr(args, "targets", None) is None else parse_positions(args.targets, "--targets")
+        targets = None if getattr(args, "targets", None) is None else \
+            parse_positions(text_or_file(args.targets, "--targets"), "--targets")
     sizes = {"N": args.N, "n": args.n, "x0": x0, "targets": targets}
     if getattr(args, "task_expr", None) is not None:
         with option_context("--task-expr"):
-            return task(args.task_expr, **sizes)
+            return task(text_or_file(args.task_expr, "--task-expr"), **sizes)
     if args.task not in parameters.task_names():
         raise unknown_task(args.task, "; for your own J use --task-expr")
     with option_context("--x0" if x0 is not None else "--targets" if targets is not None else "--task"):

@@ -56,7 +56,7 @@ def register(subparsers) -> None:
     add_run_options(p, parameters.proof_defaults(), runs="simulated runs", iters="steps K per run",
                     seed="seed of the random streams", min_iters=1)
     add_require_options(p, parameters.claim_names(), "claim")
-    add_budget_option(p)
+    add_budget_option(p, "a claim it ends is 'unknown (budget: ...)'")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
 

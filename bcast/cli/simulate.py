@@ -17,6 +17,7 @@ from bcast.api import parameters
 from bcast.cli.options import (
     add_backend_option,
     add_bound_option,
+    add_budget_option,
     add_controller_options,
     add_feedback_options,
     add_format_option,
@@ -69,24 +70,27 @@ def register(subparsers) -> None:
                    "a 'bcast check --json' whose C3 holds)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_backend_option(p)
+    add_budget_option(p, "the runs go in whole batches and stop at the first batch it ends in: the summary says how "
+                      "many were done (each as without a budget)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.api import parse_positions, simulate
+    from bcast.api import budget, parse_positions, simulate
 
-    task = task_from_args(args)
-    with option_context("--x-star"):
-        x_star = None if args.x_star is None else parse_positions(args.x_star, "--x-star")
-    options = component_options_from_args(args)
-    # the summaries need no histories: they are kept only for --out (whose figures draw them)
-    histories = {} if args.out else {"record_cost": False, "record_ahat": False}
-    result = simulate(
-        task, gains=gains_from_args(args, task), out=args.out, format=args.format, x_star=x_star,
-        progress=not (args.json or args.quiet), **histories, **options,
-        **given(args, "controller", "feedback", "perturbation", "runs", "iters", "seed", "threshold", "radius",
-                "bound", "backend"),
-    )
+    with budget(args.budget):  # parsing the expression is within the budget too
+        task = task_from_args(args)
+        with option_context("--x-star"):
+            x_star = None if args.x_star is None else parse_positions(args.x_star, "--x-star")
+        options = component_options_from_args(args)
+        # the summaries need no histories: they are kept only for --out (whose figures draw them)
+        histories = {} if args.out else {"record_cost": False, "record_ahat": False}
+        result = simulate(
+            task, gains=gains_from_args(args, task), out=args.out, format=args.format, x_star=x_star,
+            progress=not (args.json or args.quiet), budget=args.budget, **histories, **options,
+            **given(args, "controller", "feedback", "perturbation", "runs", "iters", "seed", "threshold", "radius",
+                    "bound", "backend"),
+        )
     if args.json:
         print(result.to_json())
     else:
@@ -169,6 +173,8 @@ def summary_text(result) -> str:
                      f"run{'s' if finite.size != 1 else ''} with finite J)")
     if spec.note:
         lines.append("note: " + spec.note)
+    if cfg.get("budget", {}).get("note"):
+        lines.append("budget: " + cfg["budget"]["note"])
     return "\n".join(lines)
 
 

@@ -16,6 +16,7 @@ import sys
 from bcast.api import parameters
 from bcast.cli.options import (
     add_bound_option,
+    add_budget_option,
     add_controller_options,
     add_feedback_options,
     add_format_option,
@@ -105,18 +106,22 @@ def register(subparsers) -> None:
     shown.add_argument("--json", action="store_true", help="print one JSON object (inputs, methods, cells)")
     shown.add_argument("--csv", action="store_true", help="print the CSV table")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_budget_option(p, "chunks go in whole rounds of runs and stop once it has ended: the table then holds the "
+                      "runs that finished, and says what was left out")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from bcast.api import sweep
+    from bcast.api import budget, sweep
 
-    task = task_from_args(args)
-    result = sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
-                   perturbation=args.perturbation, feedback=args.feedback, runs=args.runs, iters=args.iters,
-                   seed=args.seed, threshold=args.threshold, bound=args.bound, out=args.out, format=args.format,
-                   heatmap=False if args.no_heatmap else args.heatmap, metric=args.metric,
-                   progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
+    with budget(args.budget):  # parsing the expression is within the budget too
+        task = task_from_args(args)
+        result = sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
+                       budget=args.budget, perturbation=args.perturbation, feedback=args.feedback, runs=args.runs,
+                       iters=args.iters,
+                       seed=args.seed, threshold=args.threshold, bound=args.bound, out=args.out, format=args.format,
+                       heatmap=False if args.no_heatmap else args.heatmap, metric=args.metric,
+                       progress=not args.quiet, **execution_from_args(args), **component_options_from_args(args))
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False))
     elif args.csv:
@@ -157,6 +162,8 @@ def summary_text(result, *, out=None, files=()) -> str:
         + f", {spec.runs} runs per cell, {spec.iters} steps{thr}, seed {spec.seed}",
     ]
     lines += [f"note: {note}" for note in spec.notes]
+    if ex.get("budget"):
+        lines.append("budget: " + ex["budget"]["note"])
     lines.append(f"chunks: {ex['chunks']} (model estimate {spec.estimated_seconds:.1f} core-s); computed "
                  f"{ex['computed']}, from the store {ex['from_store']}; {ex['seconds']:.1f} s ({ex['executor']})")
     header = ["cell", *axes, "C4", "margin", "diverged", "converged", "median time [95%]", "mean time [95%]",

@@ -53,8 +53,10 @@ from bcast.errors import InputError
 __all__ = ["Node", "Tree", "IndexSet", "parse", "expand", "template_terms", "FUNCTIONS", "MAX_LENGTH", "MAX_DEPTH",
            "MAX_TREE_NODES"]
 
-#: Characters of the text.
-MAX_LENGTH = 2000
+#: Characters of the text: a resource bound (the parse is linear in the text; a longer text also gets a
+#: proportionally longer parse budget, bcast.theory.parser), far above a swarm's task written out term by
+#: term (a 20-robot pairwise task is about 10,000 characters, a 63-robot one about 100,000).
+MAX_LENGTH = 1_000_000
 #: Nesting of parentheses, unary signs and powers.
 MAX_DEPTH = 50
 #: Mantissa digits of a literal, and |decimal exponent| of a literal.

@@ -72,4 +72,24 @@ def check_all(task, gains, perturbation, *, box=None, c2_evidence=None) -> dict[
     unknown).
     """
     inputs = {"task": task, "box": box, "gains": gains, "perturbation": perturbation, "c2_evidence": c2_evidence}
-    return {name: condition.run(inputs) for name, condition in CONDITIONS.items()}
+    from bcast.theory.budget import command_budget, remaining, use_budget
+
+    if remaining() is None:
+        return {name: condition.run(inputs) for name, condition in CONDITIONS.items()}
+    # Under a command budget (--budget): the conditions that do not read J first (they are quick), then each
+    # of the others gets a fair share of what is left (the first one's unused time goes to the next).
+    order = sorted(CONDITIONS.items(), key=lambda item: "task" in item[1].needs)
+    heavy = sum("task" in condition.needs for _, condition in order)
+    results = {}
+    for name, condition in order:
+        share = max(remaining(), 0.0) / max(heavy, 1) if "task" in condition.needs else None
+        heavy -= "task" in condition.needs
+        with use_budget(command_budget(max(share, 1e-3))) if share is not None else _nothing():
+            results[name] = condition.run(inputs)
+    return {name: results[name] for name in CONDITIONS}
+
+
+def _nothing():
+    import contextlib
+
+    return contextlib.nullcontext()

@@ -31,8 +31,9 @@ def guarded(function, *args, step: str = "sympy"):
     its limit is read from the ambient budget.  A Timeout of an *outer* limit (the
     whole condition's) is not caught here: it ends the condition, not just this step.
     """
+    limit = time_limit(step=step)
     try:
-        with time_limit(step=step) as limit:
+        with limit:
             return function(*args), None
     except Timeout as timeout:
         if timeout.token is not limit:
@@ -49,8 +50,9 @@ def within_budget(name: str, check):
     from bcast.theory.verdicts import Verdict
 
     seconds = current_budget().condition
+    limit = time_limit(seconds, step="condition", label=name)
     try:
-        with time_limit(seconds, step="condition", label=name) as limit:
+        with limit:
             return check()
     except Timeout as timeout:
         if timeout.token is not limit:
