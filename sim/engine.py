@@ -122,8 +122,20 @@ NUMPY_ELEMENT_SECONDS = 20e-9
 #: on the reference machine).
 NUMBA_LOAD_SECONDS = 0.4
 #: A user expression's own cost for the kernel compiles in each process (codegen's numba
-#: backend, not cached): about 0.3 s measured on the reference machine for the README's tasks.
+#: backend, not cached): about 0.3 s measured on the reference machine for the README's tasks,
 EXPRESSION_COMPILE_SECONDS = 0.3
+#: and for a long text written out term by term about this per character more (LLVM on one long
+#: function: the 20-robot pairwise task, 11,000 characters, 16 s; 56,000 characters, 89 s; measured on
+#: the 2-core machine under load).  A task written with sums compiles its templates' fused loop instead.
+EXPRESSION_COMPILE_SECONDS_PER_CHARACTER = 1.5e-3
+
+
+def expression_compile_seconds(task) -> float:
+    """The estimated seconds of compiling ``task``'s cost for the kernel's pointer in this process."""
+    if getattr(task, "structure", None) is not None:
+        return EXPRESSION_COMPILE_SECONDS
+    text = getattr(task, "params", {}).get("expression", "")
+    return EXPRESSION_COMPILE_SECONDS + EXPRESSION_COMPILE_SECONDS_PER_CHARACTER * len(text)
 #: Where the backends do not agree bit for bit, ``auto`` never picks by cost (the log
 #: feedback: numpy's vectorised log and libm's differ by an ulp at times), so the same
 #: request always gives the same bits.
@@ -263,9 +275,19 @@ def choose_backend(cfg) -> Choice:
         return Choice("numpy", why)
     cached = _cached(spec)
     estimate = None if cached else kernels.compile_estimate(spec)
-    if cfg.backend == "numba" or cfg.feedback.name in NOT_BIT_IDENTICAL or not _bit_identical_cost(cfg.task):
-        return Choice("numba", None, spec, estimate)
     loaded = "bcast.sim.compiled" in sys.modules
+    compile_cost = 0.0 if spec.cost != kernels.POINTER or (
+        loaded and sys.modules["bcast.sim.compiled"].has_expression_cost(cfg.task)) else expression_compile_seconds(cfg.task)
+    if cfg.backend == "numba":
+        return Choice("numba", None, spec, estimate)
+    from bcast.theory.budget import remaining
+
+    left = remaining()
+    if left is not None and compile_cost + (0.0 if cached else estimate.seconds) > left:
+        # a compile cannot be interrupted: under a command budget it must fit what is left
+        return Choice("numpy", f"auto: numpy: compiling the kernel would not fit the {left:.3g} s left of the budget")
+    if cfg.feedback.name in NOT_BIT_IDENTICAL or not _bit_identical_cost(cfg.task):
+        return Choice("numba", None, spec, estimate)
     pending = _PENDING.get(spec)
     if pending is not None and (cached or pending.finished()):
         del _PENDING[spec]  # done there: cached now, or (that process failed) to be compiled here
@@ -273,8 +295,7 @@ def choose_backend(cfg) -> Choice:
     wait = 0.0 if pending is None else pending.remaining()
     price = (0.0 if loaded else NUMBA_LOAD_SECONDS) + (wait if pending is not None else
                                                         (0.0 if cached else estimate.seconds))
-    if spec.cost == kernels.POINTER and not (loaded and sys.modules["bcast.sim.compiled"].has_expression_cost(cfg.task)):
-        price += EXPRESSION_COMPILE_SECONDS
+    price += compile_cost
     cost = numpy_seconds(cfg)
     spent = _SPENT.get(spec, 0.0)
     if spent + cost < price:
@@ -286,7 +307,7 @@ def choose_backend(cfg) -> Choice:
         else:
             parts = [] if loaded else [f"loading numba (about {NUMBA_LOAD_SECONDS:g} s)"]
             if price > (0.0 if loaded else NUMBA_LOAD_SECONDS):
-                parts.append(f"compiling your expression's cost (about {EXPRESSION_COMPILE_SECONDS:g} s)")
+                parts.append(f"compiling your expression's cost (about {compile_cost:.2g} s)")
             why = f"the kernel's one-time price here is {' and '.join(parts)}"
         return Choice("numpy", f"auto: numpy, by cost: {why}, the numpy backend about {cost:.2g} s")
     if pending is not None:

@@ -64,13 +64,13 @@ def test_proofs_with_a_budget_are_unknown_where_it_ran_out(capsys):
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_simulate_within_a_budget_keeps_whole_runs_bit_for_bit(backend):
-    kwargs = dict(runs=400, iters=3000, seed=5, backend=backend)
+    kwargs = dict(runs=4000, iters=5000, seed=5, backend=backend)  # well over the budget unbudgeted
     start = time.perf_counter()
     cut = bcast.simulate("role-assignment", budget=0.6, **kwargs)
     assert time.perf_counter() - start < 0.6 + COMMAND_OVERHEAD_SECONDS
     done = cut.config["budget"]["runs_done"]
-    assert cut.config["budget"]["ended_by_budget"] and done < 400 and cut.final_cost.shape == (done,)
-    assert cut.config["runs"] == done and f"after {done} of 400 runs" in cut.config["budget"]["note"]
+    assert cut.config["budget"]["ended_by_budget"] and done < 4000 and cut.final_cost.shape == (done,)
+    assert cut.config["runs"] == done and f"after {done} of 4000 runs" in cut.config["budget"]["note"]
     whole = bcast.simulate("role-assignment", **{**kwargs, "runs": max(done, 1)})
     assert np.array_equal(cut.final_cost, whole.final_cost[:done])
     assert np.array_equal(cut.divergence_step, whole.divergence_step[:done])
@@ -91,11 +91,11 @@ def test_a_budget_that_is_not_ended_changes_nothing():
 
 
 def test_sweep_within_a_budget_reports_whole_rounds_as_the_unbudgeted_sweep():
-    kwargs = dict(grid="ap=0.7|0.8|0.9", runs=400, iters=3000, chunk_runs=20)
+    kwargs = dict(grid="ap=0.7|0.8|0.9", runs=2000, iters=5000, chunk_runs=20)  # about 15 s unbudgeted
     cut = bcast.sweep("role-assignment", budget=1.0, **kwargs)
     ended = cut.execution["budget"]
     cells, runs = ended["cells_done"], ended["runs_done"]
-    assert cells * runs < 3 * 400 and len(cut.spec.cells) == cells and cut.spec.runs == runs
+    assert cells * runs < 3 * 2000 and len(cut.spec.cells) == cells and cut.spec.runs == runs
     if cells * runs:
         whole = bcast.sweep("role-assignment", **{**kwargs, "runs": runs})
         assert np.array_equal(cut.arrays["final_cost"], whole.arrays["final_cost"][:cells])
