@@ -244,8 +244,9 @@ def _shown(parts):
                                                                           "twice_differentiable", "hessian_bounded")}
 
 
-@pytest.mark.parametrize("N", [2, 3, 4])
+@pytest.mark.parametrize("N", [2, 3, 4, 10, 20])
 def test_the_pairwise_sum_and_its_written_out_text_agree(N):
+    """N = 20: the issue's text written out term by term (about 11,000 characters here), as a script would."""
     targets = circle(N)
     summed = _decided(_task(PAIRWISE, N, targets))
     expanded = _decided(task_from_expression(written_out(targets), N=N, n=2))

@@ -197,6 +197,8 @@ _STEP_OF_FUNCTION = {
     "differentiate_program": "derivative", "doit": "derivative",
     "limit": "series", "is_convergent": "series", "summation": "series", "series": "series",
     "interval_bounds": "interval",
+    "c3_templates_region": "interval", "c3_templates_sublevel": "interval", "c3_templates_nonnegative": "interval",
+    "check_c3_templates": "solve",  # issue 26: the per-template kernel rules and the structured search
     "parse_expression": "parse",
 }
 

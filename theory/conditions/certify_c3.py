@@ -197,12 +197,18 @@ def certify_c3(verdict, task, search=True):
 
     ``search=False``: only the proposals that need no search (invariant directions, quadratics).
     """
-    from bcast.theory.conditions.structured import is_structured
+    from bcast.theory.conditions.structured import is_structured, many_terms
 
     if is_structured(task):
         from bcast.theory.conditions.templates_c3 import certify_c3_templates
 
         return certify_c3_templates(verdict, task, search=search)
+    if search and many_terms(task):  # a long written-out sum: its terms are templates of one instance each
+        from bcast.theory.conditions.templates_c3 import certify_c3_terms
+
+        found = certify_c3_terms(verdict, task)
+        if found is not None:
+            return found
     return certify_c3_expanded(verdict, task, search=search)
 
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 from bcast.kernel import Rejected, syntax
 from bcast.theory.verdicts import Verdict
 
-__all__ = ["is_structured", "expansion_affordable", "reading", "session_for", "EXPANSION_NODES", "EXPANSION_COORDINATES",
-           "placeholder"]
+__all__ = ["is_structured", "expansion_affordable", "reading", "session_for", "seconds_left", "EXPANSION_NODES", "EXPANSION_COORDINATES",
+           "MANY_TERMS_COORDINATES", "many_terms", "kernel_tree", "placeholder"]
 
 #: Nodes of the expanded tree, and coordinates, up to which the expanded path may follow an undecided
 #: structured one (about 20 robots in the plane with all their pairs: the expanded path's sympy search
@@ -34,12 +34,28 @@ def expansion_affordable(task) -> bool:
 
     if task.N * task.n > min(MAX_EXPRESSION_SYMBOLS, EXPANSION_COORDINATES):
         return False
-    written = task.written()
     try:
-        tree = syntax.parse(written["J"], robots=(task.N, task.n), targets=_targets(written))
+        tree = kernel_tree(task)
     except Exception:  # noqa: BLE001 - a text the kernel cannot parse has no expanded path either
         return False
     return syntax.expanded_size(tree.template, task.N) <= EXPANSION_NODES
+
+
+#: Coordinates beyond which a written-out J (no sums) also tries the per-template rules, each of its terms a
+#: template of one instance (their statements name a point of this many coordinates by a digest).
+MANY_TERMS_COORDINATES = 24
+
+
+def many_terms(task) -> bool:
+    """Whether a task without sums is large enough to try the per-template rules first (a written-out swarm)."""
+    return not is_structured(task) and task.written() is not None and \
+        task.N * task.n > MANY_TERMS_COORDINATES
+
+
+def kernel_tree(task):
+    """The kernel's written tree of the task's text (the parse is cached), for float evaluations by the search."""
+    written = task.written()
+    return syntax.parse(written["J"], robots=(task.N, task.n), targets=_targets(written))
 
 
 def _targets(written):
@@ -49,12 +65,21 @@ def _targets(written):
     return None if targets is None else [[Fraction(v) for v in row] for row in targets]
 
 
+def seconds_left(limit: float) -> float:
+    """``limit`` seconds, or fewer when the command's budget (``--budget``) ends sooner."""
+    from bcast.theory.budget import remaining
+
+    left = remaining()
+    return limit if left is None else max(0.0, min(limit, left))
+
+
 def session_for(condition: str, task, box=None):
-    """A kernel session on the written task, its seconds the ambient budget's for one condition."""
+    """A kernel session on the written task: the kernel's clock (``Context.tick``) stops it when the ambient
+    budget's time for one condition, or the command's, is spent."""
     from bcast.theory.budget import current_budget
     from bcast.theory.conditions.certify import session
 
-    return session(condition, task=task, box=box, seconds=current_budget().condition)
+    return session(condition, task=task, box=box, seconds=seconds_left(current_budget().condition))
 
 
 def reading(s):

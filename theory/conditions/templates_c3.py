@@ -29,16 +29,19 @@ from __future__ import annotations
 import time
 import warnings
 from fractions import Fraction
+from typing import NamedTuple
 
 import numpy as np
 from flint import fmpq
 
 from bcast.kernel import Rejected
 from bcast.kernel.reals import NotCertain, precision
-from bcast.theory.conditions.structured import expansion_affordable, is_structured, placeholder, reading, session_for
+from bcast.theory.conditions.structured import (expansion_affordable, is_structured, placeholder, reading,
+                                                 seconds_left, session_for)
 from bcast.theory.verdicts import Verdict
 
-__all__ = ["prepass_c3_templates", "certify_c3_templates", "check_c3_templates", "float_convexity", "SEARCH_SECONDS"]
+__all__ = ["prepass_c3_templates", "certify_c3_templates", "certify_c3_terms", "check_c3_templates", "float_convexity",
+           "dense_convexity", "numerics", "Numerics", "SEARCH_SECONDS"]
 
 #: Seconds the search may spend (and at most a third of the ambient budget's limit for a condition).
 SEARCH_SECONDS = 20.0
@@ -130,7 +133,50 @@ class _Stop(Exception):
     """The search's time ran out."""
 
 
-def _minimise(structure, start, deadline):
+class Numerics(NamedTuple):
+    """J's float numerics at one point x (N, n), for the search: ``cost(x) -> float``, ``gradient(x) -> (N n,)``,
+    ``hessian(x)`` (scipy.sparse) and ``convexity(x)`` (the float block Gershgorin bound)."""
+
+    cost: object
+    gradient: object
+    hessian: object
+    convexity: object
+
+
+def numerics(task) -> Numerics:
+    """The task's structure (vectorised per template), else float forward-mode jets of its written tree
+    (:mod:`.float_jets`: a written-out J, without its sympy)."""
+    from scipy.sparse import csr_matrix
+
+    N, n = task.N, task.n
+    structure = task.structure
+    if structure is not None:
+        return Numerics(lambda x: float(structure.cost(x.reshape(1, N, n))[0]),
+                        lambda x: np.asarray(structure.gradient(x.reshape(1, N, n)), float).ravel(),
+                        lambda x: structure.hessian_sparse(x.reshape(N, n)),
+                        lambda x: float_convexity(structure, x))
+    from bcast.theory.conditions.float_jets import derivatives
+    from bcast.theory.conditions.structured import kernel_tree
+
+    tree = kernel_tree(task)
+    names = [f"x_{i}_{d}" for i in range(1, N + 1) for d in range(1, n + 1)]
+    nan = (np.nan, np.full(N * n, np.nan), np.full((N * n, N * n), np.nan))
+    last: dict = {}
+
+    def at(x):
+        x = np.asarray(x, float).ravel()
+        key = x.tobytes()
+        if key not in last:  # J, its gradient and Hessian come together: one walk per point
+            found = derivatives(tree, names, x)
+            last.clear()
+            last[key] = nan if found is None else found
+        return last[key]
+
+    return Numerics(lambda x: float(at(x)[0]), lambda x: np.asarray(at(x)[1], float),
+                    lambda x: csr_matrix(at(x)[2]), lambda x: dense_convexity(at(x)[2], N, n))
+
+
+def _minimise(numeric, start, deadline):
     """L-BFGS from ``start`` (floats, (N, n)), then Newton steps with the sparse Hessian; (x, J, |g|) or None."""
     from scipy.optimize import minimize
     from scipy.sparse.linalg import spsolve
@@ -142,7 +188,7 @@ def _minimise(structure, start, deadline):
             raise _Stop
         x = flat.reshape(1, *shape)
         with np.errstate(all="ignore"):
-            J, g = float(structure.cost(x)[0]), structure.gradient(x)[0].ravel()
+            J, g = numeric.cost(x), numeric.gradient(x)
         if not (np.isfinite(J) and np.all(np.isfinite(g))):
             return np.inf, np.zeros_like(flat)
         return J, g
@@ -157,7 +203,7 @@ def _minimise(structure, start, deadline):
                 break
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # a singular Hessian is data here (a continuum of minimisers)
-                step = spsolve(structure.hessian_sparse(x.reshape(shape)).tocsc(), g)
+                step = spsolve(numeric.hessian(x).tocsc(), g)
             if not np.all(np.isfinite(step)):
                 break
             trial = x - step
@@ -192,6 +238,16 @@ def float_convexity(structure, x) -> float:
     return float(lows.min()) if lows.size else 0.0
 
 
+def dense_convexity(H, N: int, n: int) -> float:
+    """The float block Gershgorin bound of a dense (N n) x (N n) Hessian, robot by robot (evidence only)."""
+    blocks = np.asarray(H, float).reshape(N, n, N, n).transpose(0, 2, 1, 3)
+    own = np.einsum("rrdd->rd", blocks)
+    inner = np.abs(np.einsum("rrde->rde", blocks)).sum(axis=2) - np.abs(own)
+    norms = np.sqrt((blocks ** 2).sum(axis=(2, 3)))
+    off = norms.sum(axis=1) - np.diagonal(norms)
+    return float((own - inner - off[:, None]).min()) if own.size else 0.0
+
+
 def _starts(task) -> list:
     out = []
     for start in (task.targets, task.x0):
@@ -201,21 +257,23 @@ def _starts(task) -> list:
 
 
 def check_c3_templates(task) -> Verdict | None:
-    """C3's search for a structured task (None for any other task): "unknown" with the local minimisers found
-    (``data["minimisers"]``), for the certifier (which runs the expanded search too, when its proposals leave
-    C3 undecided and the expansion is small)."""
-    if not is_structured(task):
+    """C3's search for a structured task, or a long written-out one (:func:`.structured.many_terms`); None for
+    any other task: "unknown" with the local minimisers found (``data["minimisers"]``), for the certifier
+    (which runs the expanded search too, when its proposals leave C3 undecided and the expansion is small)."""
+    from bcast.theory.conditions.structured import many_terms
+
+    if not (is_structured(task) or many_terms(task)):
         return None
     from bcast.theory.budget import current_budget
 
-    structure = task.structure
-    # a third of the condition's budget at most: the certificate and the kernel's check come after it
-    deadline = time.monotonic() + min(SEARCH_SECONDS, current_budget().condition / 3)
+    numeric = numerics(task)
+    # a third of the condition's budget at most (and within the command's): the certificate comes after it
+    deadline = time.monotonic() + seconds_left(min(SEARCH_SECONDS, current_budget().condition / 3))
     found = []
     for start in _starts(task):
         if time.monotonic() > deadline:
             break
-        result = _minimise(structure, start, deadline)
+        result = _minimise(numeric, start, deadline)
         if result is not None:
             found.append(result)
     if not found:
@@ -223,7 +281,7 @@ def check_c3_templates(task) -> Verdict | None:
                        "the search found no local minimiser within its time", data={"minimisers": []})
     found.sort(key=lambda item: item[1])
     x, J, norm = found[0]
-    mu = float_convexity(structure, x)
+    mu = numeric.convexity(x)
     detail = (f"the search found a local minimiser with J = {J:.6g}, |nabla J| = {norm:.3g} and a float block "
               f"Gershgorin bound {mu:.3g} of the Hessian there (floats: evidence only)")
     data = {"minimisers": [{"J": J, "point": [float(v) for v in point], "gradient_norm": norm}
@@ -277,7 +335,7 @@ def _covers(ctx, w):
     return out
 
 
-def _global_data(s, w, base, c, structure):
+def _global_data(s, w, base, c, numeric):
     """A global proof for the box around c: nonnegative (J(z) at the lower bound) or sublevel; the data or None."""
     from bcast.kernel.rules_templates_c3 import lower_total, sublevel_box
 
@@ -306,7 +364,7 @@ def _global_data(s, w, base, c, structure):
             if upper <= float(low.lower().mid()):
                 far = max(abs(float(Fraction(a)) - b) for a, b in zip(z, c))
                 return "c3.templates-nonnegative", {"z": z, "covers": covers}, far
-        J = float(np.asarray(structure.cost(c.reshape(1, w.N, w.n)))[0])
+        J = numeric.cost(c)
         level = repr(J + 1e-9 * max(abs(J), 1e-300) + 1e-300)
         try:
             B = sublevel_box(ctx, fmpq(*Fraction(level).as_integer_ratio()), None)
@@ -319,17 +377,16 @@ def _global_data(s, w, base, c, structure):
 
 def _around(s, w, task, c) -> bool:
     """Propose the region and a global proof around the float point c (see the module docstring)."""
-    structure = task.structure
     with np.errstate(all="ignore"):
-        g = float(np.linalg.norm(structure.gradient(c.reshape(1, w.N, w.n))[0]))
-        mu = float_convexity(structure, c)
+        numeric = numerics(task)
+        g, mu = float(np.linalg.norm(numeric.gradient(c))), numeric.convexity(c)
     if not (np.isfinite(g) and np.isfinite(mu) and mu > 0):
         s.rejections.append((("asymptotically_stable",), f"the Hessian at the point found is not shown convex in "
                              f"floats (block Gershgorin {mu:.3g})"))
         return False
     scale = max(1.0, float(np.max(np.abs(c))))
     base = {"centre": [repr(float(v)) for v in c]}
-    plan = _global_data(s, w, base, c, structure)
+    plan = _global_data(s, w, base, c, numeric)
     local = max(8 * g / mu, 1e-12 * scale)
     radius = local if plan is None else max(local, 1.01 * plan[2] + 1e-12 * scale)
     base["radius"] = repr(float(radius))
@@ -416,6 +473,23 @@ def explain_templates(result: Verdict, session) -> Verdict:
               f"{said}. What would settle it: a minimiser whose per-template Hessians, summed by robot, are "
               "diagonally dominant by blocks (block Gershgorin > 0) on a box around it")
     return result.with_changes(detail=f"{detail}; the search: {result.detail[:300]}")
+
+
+def certify_c3_terms(verdict, task):
+    """C3 of a long written-out J by the per-template rules (each term a template of one instance) around the
+    search's minimisers; the verdict when the kernel decides it, else None (the expanded path follows)."""
+    s = session_for("C3", task)
+    w = None if s is None else reading(s)
+    if w is None:
+        return None
+    for c in _candidates(task, verdict):
+        if s.verdict is not None or _around(s, w, task, c):
+            break
+    if s.verdict is None:
+        return None
+    from bcast.theory.conditions.certify_c3 import finish_c3
+
+    return finish_c3(verdict, s, explainers=(explain_templates,))
 
 
 def prepass_c3_templates(task):
