@@ -41,9 +41,9 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
     process warm and with a cold numba cache beside it.
 (n) ``bcast check`` of structured tasks at swarm size (issue 26): the pairwise task at N = 50 and 100,
     the pseudo-Huber task at N = 1000, the relative-offset formation at N = 200 with and without its
-    anchor, and a ``--budget 30`` run, each a fresh process with its own peak memory (targets 20, 60,
-    30, 60, 60 and 35 s, <= 2 GiB, C1 and C3 decided; :data:`bcast.theory.conditions.decide_bench.STRUCTURED_CHECKS`;
-    quick: a tenth of the robots).
+    anchor, a ``--budget 30`` run and the 20-robot pairwise task written out term by term, each a fresh
+    process with its own peak memory (targets 20, 60, 30, 60, 60, 35 and 60 s, <= 2 GiB, C1 and C3
+    decided; :data:`bcast.theory.conditions.decide_bench.STRUCTURED_CHECKS`; quick: a tenth of the robots).
 (k) a user's first run: :data:`FIRST_SIMULATE` and ``bcast repro`` as subprocesses with
     a cold numba cache (``NUMBA_CACHE_DIR``, a new empty directory each time) beside the
     same with the warm cache ((h) for repro): the cold time over the warm one.  Targets

@@ -8,8 +8,8 @@
   a careful analyst would give (``truth``), and C1/C3 as bcast decides them;
 - issue 26, swarm size: :data:`STRUCTURED_CHECKS` (the pairwise task at N = 50 and 100, the
   pseudo-Huber task at N = 1000, the relative-offset formation at N = 200 with and without its
-  anchor, targets 6 apart on a circle (:func:`bcast.theory.tasks.base.circle_targets`), and a
-  ``--budget 30`` run), each timed as a fresh
+  anchor, targets 6 apart on a circle (:func:`bcast.theory.tasks.base.circle_targets`), a
+  ``--budget 30`` run, and the 20-robot pairwise task written out term by term), each timed as a fresh
   ``bcast check --json`` process with its own peak memory (:func:`time_check`, ``os.wait4``), for
   ``bcast bench``'s rows (n) (:func:`structured_check_bench`, :func:`structured_check_rows`);
   :func:`written_out` is the pairwise task written out term by term, as a script would.
@@ -145,6 +145,7 @@ class CheckRow(NamedTuple):
     seconds: float
     expect: dict
     budget: float | None = None
+    written_out: bool = False  # the text is :func:`written_out` of the targets (no --targets, no sums)
 
 
 #: ``bcast bench``'s rows (n): the targets of issue 26, each a fresh ``bcast check --json`` process.
@@ -155,6 +156,7 @@ STRUCTURED_CHECKS = (
     CheckRow("formation", FORMATION, 200, 60.0, {"C1": "holds", "C3": "holds"}),
     CheckRow("formation without its anchor", UNANCHORED, 200, 60.0, {"C1": "holds", "C3": None}),
     CheckRow("pairwise", PAIRWISE, 100, 35.0, {}, budget=30.0),
+    CheckRow("pairwise written out", PAIRWISE, 20, 60.0, {"C1": "holds", "C3": "holds"}, written_out=True),
 )
 #: Peak resident memory of each process (MiB).
 CHECK_MEMORY_MIB = 2048
@@ -166,10 +168,14 @@ def check_command(row: CheckRow) -> list:
 
     from bcast.theory.tasks.base import circle_targets
 
-    # six decimals, as a user types them
-    targets = ";".join(",".join(f"{v:.6f}" for v in point) for point in circle_targets(row.N, CIRCLE_SPACING))
-    command = [sys.executable, "-m", "bcast.cli", "check", "--task-expr", row.text, "--N", str(row.N), "--n", "2",
-               "--targets", targets, "--json"]
+    points = np.round(circle_targets(row.N, CIRCLE_SPACING), 6)  # six decimals, as a user types them
+    if row.written_out:
+        command = [sys.executable, "-m", "bcast.cli", "check", "--task-expr", written_out(points), "--N",
+                   str(row.N), "--n", "2", "--json"]
+    else:
+        targets = ";".join(",".join(f"{v:.6f}" for v in point) for point in points)
+        command = [sys.executable, "-m", "bcast.cli", "check", "--task-expr", row.text, "--N", str(row.N), "--n",
+                   "2", "--targets", targets, "--json"]
     return command + (["--budget", repr(row.budget)] if row.budget is not None else [])
 
 
