@@ -209,6 +209,10 @@ def certify_c3(verdict, task, search=True):
         found = certify_c3_terms(verdict, task)
         if found is not None:
             return found
+        if verdict.data.get("per_template_search"):  # the expanded search's exact methods, as before
+            from bcast.theory.conditions.c3 import check_c3_expanded
+
+            verdict = check_c3_expanded(task)
     return certify_c3_expanded(verdict, task, search=search)
 
 

@@ -278,7 +278,8 @@ def check_c3_templates(task) -> Verdict | None:
             found.append(result)
     if not found:
         return Verdict("C3", "unknown", "numerical search (L-BFGS, Newton) on the per-template numerics",
-                       "the search found no local minimiser within its time", data={"minimisers": []})
+                       "the search found no local minimiser within its time",
+                       data={"minimisers": [], "per_template_search": True})
     found.sort(key=lambda item: item[1])
     x, J, norm = found[0]
     mu = numeric.convexity(x)
@@ -286,7 +287,7 @@ def check_c3_templates(task) -> Verdict | None:
               f"Gershgorin bound {mu:.3g} of the Hessian there (floats: evidence only)")
     data = {"minimisers": [{"J": J, "point": [float(v) for v in point], "gradient_norm": norm}
                            for point, J, norm in found],
-            "float_block_gershgorin": mu}
+            "float_block_gershgorin": mu, "per_template_search": True}
     return Verdict("C3", "unknown", "numerical search (L-BFGS, Newton) on the per-template numerics", detail,
                    data=data)
 
