@@ -329,9 +329,14 @@ def check_simulation_size(task, *, runs: int, iters: int, position_steps: int = 
             f"over the limit {format_bytes(MAX_SIMULATION_BYTES)}; use fewer runs (--runs) or steps (--iters), "
             "or a smaller N (--N)")
     if estimate.work > MAX_SIMULATION_WORK:
-        pairs = " x N (eq. (6)'s pairs)" if state_work(task) > task.N * task.n else ""
+        structure = getattr(task, "structure", None)
+        if structure is not None:
+            formula = (f"runs x (iters+1) x one J's work: its templates over their index sets, "
+                       f"{structure.assignments:.3g} terms")
+        else:
+            formula = "runs x (iters+1) x N x n" + (" x N (eq. (6)'s pairs)" if state_work(task) > task.N * task.n else "")
         raise InputError(
-            f"{what} would touch {estimate.work:.3g} state elements (runs x (iters+1) x N x n{pairs}; {sizes}), "
+            f"{what} would touch {estimate.work:.3g} state elements ({formula}; {sizes}), "
             f"about {_duration(estimate.seconds)}, over the limit {MAX_SIMULATION_WORK:.3g}; use fewer runs (--runs) "
             "or steps (--iters), or a smaller N (--N)")
     return estimate

@@ -358,8 +358,9 @@ class _Deadline:
             raise _BudgetEnded
 
 
-#: Within a command budget, a batch of runs is sized to take about this share of the time left (by the
-#: numpy cost model), so the budget ends at most about one batch late (the batch is then dropped).
+#: Within a command budget, a batch of runs is sized to take about this share of the time left (at the
+#: speed of the batch before it; the first, one run per thread, measures it), so a budget's end drops at
+#: most that batch, and a chunk of steps inside it is the most it runs late.
 BUDGET_BATCH_SHARE = 0.1
 
 
@@ -385,17 +386,21 @@ def _run_within_budget(cfg) -> SimulationResult:
     from bcast.theory.budget import current_budget, remaining
 
     parts, done = [], 0
+    per_run = numpy_seconds(dataclasses.replace(cfg, runs=1))  # the cost model, until a batch is measured
     while done < cfg.runs:
         left = remaining()
         if left <= 0:
             break
-        per_run = numpy_seconds(dataclasses.replace(cfg, runs=1))
         batch = int(max(1, min(cfg.runs - done, (BUDGET_BATCH_SHARE * left) // max(per_run, 1e-9))))
+        if not parts:
+            batch = min(batch, kernels.threads())  # a first small batch measures the speed here
         part = dataclasses.replace(cfg, runs=batch, first_run=cfg.first_run + done)
+        started = time.perf_counter()
         try:
             parts.append(_run_config(part, deadline=True))
         except _BudgetEnded:
             break
+        per_run = (time.perf_counter() - started) / batch
         done += batch
     seconds = current_budget().command
     note = (f"the budget of {seconds:g} s ended the simulation after {done} of {cfg.runs} runs (whole runs only: "

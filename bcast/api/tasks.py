@@ -230,6 +230,10 @@ def _expression_task(text, N, n, x0, targets):
     return built.noted(sizes_from=origin, default_x0=x0 is None)
 
 
+#: Elements one evaluation of a structured J may touch for the default-start check (about a second).
+FINITE_START_WORK = 10**8
+
+
 def require_finite_start(task) -> None:
     """InputError asking for x0 when the task starts at its default x0 and J is not finite there.
 
@@ -242,6 +246,8 @@ def require_finite_start(task) -> None:
     if not task.default_x0 or task.name != "expression":
         return
     if task.structure is not None:  # a task written with sums: its own numerics, never the whole J in sympy
+        if task.structure.work() > FINITE_START_WORK:
+            return  # too large to evaluate here; what would start from x0 is refused by its own size limit first
         value = float(task.cost(np.asarray(task.x0, dtype=float)[None])[0])
         if not math.isfinite(value):
             raise _infinite_start(task, str(value))
