@@ -45,21 +45,26 @@ def test_a_step_never_runs_past_the_commands_deadline_and_an_inner_budget_never_
 
 
 def test_check_with_a_budget_ends_in_time_with_unknown_where_it_ran_out(capsys):
-    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", SLOW_C3, "--budget", "1", "--json")
+    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", SLOW_C3, "--budget", "3", "--json")
     assert code == 0, err
     conditions = json.loads(out)["conditions"]
-    assert conditions["C3"]["verdict"] == "unknown" and "the command's 1 s ran out" in conditions["C3"]["detail"]
+    assert conditions["C3"]["verdict"] == "unknown" and "the command's 3 s ran out" in conditions["C3"]["detail"]
     assert conditions["C4"]["verdict"] == "holds"  # the conditions that do not read J run first
-    assert elapsed < 1 + COMMAND_OVERHEAD_SECONDS
+    assert elapsed < 3 + COMMAND_OVERHEAD_SECONDS
+
+
+def test_a_budget_that_ends_while_the_text_is_parsed_is_one_line(capsys):
+    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", SLOW_C3, "--budget", "0.001")
+    assert code == 2 and err.count("\n") == 1 and "within its budget" in err and not out
 
 
 def test_proofs_with_a_budget_are_unknown_where_it_ran_out(capsys):
-    code, out, err, elapsed = _cli(capsys, "proofs", "--task", "role-assignment", "--budget", "1", "--json")
+    code, out, err, elapsed = _cli(capsys, "proofs", "--task", "role-assignment", "--budget", "3", "--json")
     assert code == 0, err
     claims = json.loads(out)["claims"]
-    ended = [name for name, claim in claims.items() if "the command's 1 s ran out" in claim.get("detail", "")]
+    ended = [name for name, claim in claims.items() if "the command's 3 s ran out" in claim.get("detail", "")]
     assert ended and all(claims[name]["verdict"] == "unknown" for name in ended)
-    assert elapsed < 1 + COMMAND_OVERHEAD_SECONDS
+    assert elapsed < 3 + COMMAND_OVERHEAD_SECONDS
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])

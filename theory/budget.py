@@ -160,12 +160,13 @@ def budget_for(seconds: float) -> Budget:
     return DEFAULT_BUDGET.scaled(seconds / DEFAULT_STEP_SECONDS)
 
 
-def command_budget(seconds: float) -> Budget:
+def command_budget(seconds: float, started: float | None = None) -> Budget:
     """The budget of a whole command given ``--budget SECONDS``: every step's limit as :func:`budget_for`, and a
-    deadline SECONDS from now that no step extends (nor the deadline of a command budget already in force,
-    which stays the outer bound).  Raises ValueError as :func:`budget_for` does."""
+    deadline SECONDS after ``started`` (``time.monotonic()``; default now: the command line passes its own
+    start) that no step extends (nor the deadline of a command budget already in force, which stays the
+    outer bound).  Raises ValueError as :func:`budget_for` does."""
     budget = budget_for(seconds)
-    deadline, command = time.monotonic() + float(seconds), float(seconds)
+    deadline, command = (time.monotonic() if started is None else float(started)) + float(seconds), float(seconds)
     outer = current_budget()
     if outer.deadline is not None and outer.deadline <= deadline:
         deadline, command = outer.deadline, outer.command

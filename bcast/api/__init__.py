@@ -113,9 +113,10 @@ def _refuse_unknown(function, unknown: dict, hint: str = "") -> None:
     refuse_unknown_keywords(unknown, taken, function.__name__, hint)
 
 
-def _budget(seconds):
+def _budget(seconds, started=None):
     """The budget of ``budget`` seconds for a whole call (:func:`bcast.theory.budget.command_budget`: a
-    deadline that seconds from now, and every symbolic step within it); None: the budget in force."""
+    deadline that many seconds after ``started``, default now, and every symbolic step within it); None:
+    the budget in force."""
     from bcast.theory.budget import command_budget, current_budget
 
     if seconds is None:
@@ -124,10 +125,10 @@ def _budget(seconds):
 
     if require_finite("budget (--budget)", seconds) <= 0:
         raise InputError(f"budget (--budget) must be > 0 seconds, got {seconds!r}")
-    return command_budget(float(seconds))
+    return command_budget(float(seconds), started)
 
 
-def budget(seconds=None):
+def budget(seconds=None, *, started=None):
     """A context whose whole work ends within ``seconds`` (None: the budget in force, no deadline by default).
 
     Inside it every symbolic step (parsing an expression too) is limited as ``--budget`` limits it, no
@@ -135,11 +136,12 @@ def budget(seconds=None):
     of runs once it has passed.  :func:`check`, :func:`proofs`, :func:`simulate`, :func:`sweep` and
     :func:`design` take ``budget=`` for their own call; this context also covers building their inputs
     (``with bcast.api.budget(30): r = bcast.check(bcast.task(text))``).  A budget inside another never
-    extends it.
+    extends it.  ``started`` (``time.monotonic()``): when the budget began, if before now (the command
+    line passes the start of the process's work, so its imports count too).
     """
     from bcast.theory.budget import use_budget
 
-    return use_budget(_budget(seconds))
+    return use_budget(_budget(seconds, started))
 
 
 def _out_files(out, files):

@@ -10,6 +10,7 @@ line), never a quietly missing subcommand.
 import _signal  # the C module: ``signal`` builds its enums first, milliseconds of an unguarded window
 import os  # already loaded by the interpreter's site
 import sys
+import time
 
 
 def _interrupted_while_starting(signum, frame):  # pragma: no cover - exercised by a subprocess test
@@ -142,7 +143,17 @@ def main(argv=None) -> int:
     return _done(_main(argv))
 
 
+#: ``time.monotonic()`` when the command's work began (``--budget`` counts from here: its imports too).
+_STARTED: list = []
+
+
+def started() -> float | None:
+    """When this command's work began (``time.monotonic()``), or None outside :func:`main`."""
+    return _STARTED[-1] if _STARTED else None
+
+
 def _main(argv=None) -> int:
+    _STARTED.append(time.monotonic())
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv == ["--version"]:  # what argparse would print, without importing any subcommand (numpy)
         from bcast import __version__

@@ -129,11 +129,12 @@ def _c2(args) -> dict | None:
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, check
 
     names = parameters.conditions().names
     required = required_names(args, names, "condition", parameters.condition_groups())
-    with budget(args.budget):  # parsing the expression is a symbolic step too
+    with budget(args.budget, started=started()):  # parsing the expression is a symbolic step too
         task = task_from_args(args)
         report = check(task, gains=gains_from_args(args, task), perturbation=args.perturbation, box=args.box,
                        c2=_c2(args), budget=args.budget)

@@ -84,9 +84,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, design
 
-    with budget(args.budget):  # parsing the expression is within the budget too
+    with budget(args.budget, started=started()):  # parsing the expression is within the budget too
         task = task_from_args(args)
         result = design(task, threshold=args.threshold, run_budget=args.run_budget, iters=args.iters, seed=args.seed,
                         budget=args.budget, controller=args.controller, perturbation=args.perturbation,

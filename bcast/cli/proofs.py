@@ -62,11 +62,12 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, proofs
 
     names = parameters.claim_names()
     required = required_names(args, names, "claim")
-    with budget(args.budget):  # parsing the expression is a symbolic step too
+    with budget(args.budget, started=started()):  # parsing the expression is a symbolic step too
         task = task_from_args(args)
         report = proofs(task, gains=gains_from_args(args, task), e=args.e, perturbation=args.perturbation,
                         runs=args.runs, iters=args.iters, seed=args.seed, budget=args.budget)

@@ -76,9 +76,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, parse_positions, simulate
 
-    with budget(args.budget):  # parsing the expression is within the budget too
+    with budget(args.budget, started=started()):  # parsing the expression is within the budget too
         task = task_from_args(args)
         with option_context("--x-star"):
             x_star = None if args.x_star is None else parse_positions(args.x_star, "--x-star")

@@ -112,9 +112,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, sweep
 
-    with budget(args.budget):  # parsing the expression is within the budget too
+    with budget(args.budget, started=started()):  # parsing the expression is within the budget too
         task = task_from_args(args)
         result = sweep(task, grid=args.grid, gain_sets=args.gain_sets, fixed=args.fixed, controller=args.controller,
                        budget=args.budget, perturbation=args.perturbation, feedback=args.feedback, runs=args.runs,
