@@ -278,14 +278,18 @@ def choose_backend(cfg) -> Choice:
     loaded = "bcast.sim.compiled" in sys.modules
     compile_cost = 0.0 if spec.cost != kernels.POINTER or (
         loaded and sys.modules["bcast.sim.compiled"].has_expression_cost(cfg.task)) else expression_compile_seconds(cfg.task)
-    if cfg.backend == "numba":
-        return Choice("numba", None, spec, estimate)
     from bcast.theory.budget import remaining
 
     left = remaining()
-    if left is not None and compile_cost + (0.0 if cached else estimate.seconds) > left:
-        # a compile cannot be interrupted: under a command budget it must fit what is left
+    compiling = compile_cost + (0.0 if cached else estimate.seconds)
+    if left is not None and compiling > left:  # a compile cannot be interrupted: under a budget it must fit
+        if cfg.backend == "numba":
+            raise InputError(f"backend 'numba' must first compile its kernel (about {compiling:.2g} s here), more than "
+                             f"the {max(left, 0):.3g} s left of the budget; use backend 'auto' or 'numpy', a larger "
+                             "budget, or bcast warmup first")
         return Choice("numpy", f"auto: numpy: compiling the kernel would not fit the {left:.3g} s left of the budget")
+    if cfg.backend == "numba":
+        return Choice("numba", None, spec, estimate)
     if cfg.feedback.name in NOT_BIT_IDENTICAL or not _bit_identical_cost(cfg.task):
         return Choice("numba", None, spec, estimate)
     pending = _PENDING.get(spec)

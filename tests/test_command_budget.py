@@ -45,12 +45,13 @@ def test_a_step_never_runs_past_the_commands_deadline_and_an_inner_budget_never_
 
 
 def test_check_with_a_budget_ends_in_time_with_unknown_where_it_ran_out(capsys):
-    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", SLOW_C3, "--budget", "3", "--json")
+    # the budget counts from the command's start: its imports (a first subcommand in a process) too
+    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", SLOW_C3, "--budget", "8", "--json")
     assert code == 0, err
     conditions = json.loads(out)["conditions"]
-    assert conditions["C3"]["verdict"] == "unknown" and "the command's 3 s ran out" in conditions["C3"]["detail"]
+    assert conditions["C3"]["verdict"] == "unknown" and "the command's 8 s ran out" in conditions["C3"]["detail"]
     assert conditions["C4"]["verdict"] == "holds"  # the conditions that do not read J run first
-    assert elapsed < 3 + COMMAND_OVERHEAD_SECONDS
+    assert elapsed < 8 + COMMAND_OVERHEAD_SECONDS
 
 
 def test_a_budget_that_ends_while_the_text_is_parsed_is_one_line(capsys):
@@ -59,17 +60,18 @@ def test_a_budget_that_ends_while_the_text_is_parsed_is_one_line(capsys):
 
 
 def test_proofs_with_a_budget_are_unknown_where_it_ran_out(capsys):
-    code, out, err, elapsed = _cli(capsys, "proofs", "--task", "role-assignment", "--budget", "3", "--json")
+    code, out, err, elapsed = _cli(capsys, "proofs", "--task", "role-assignment", "--budget", "5", "--json")
     assert code == 0, err
     claims = json.loads(out)["claims"]
-    ended = [name for name, claim in claims.items() if "the command's 3 s ran out" in claim.get("detail", "")]
+    ended = [name for name, claim in claims.items() if "the command's 5 s ran out" in claim.get("detail", "")]
     assert ended and all(claims[name]["verdict"] == "unknown" for name in ended)
-    assert elapsed < 3 + COMMAND_OVERHEAD_SECONDS
+    assert elapsed < 5 + COMMAND_OVERHEAD_SECONDS
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_simulate_within_a_budget_keeps_whole_runs_bit_for_bit(backend):
     kwargs = dict(runs=4000, iters=5000, seed=5, backend=backend)  # well over the budget unbudgeted
+    bcast.simulate("role-assignment", **{**kwargs, "runs": 1, "iters": 2})  # a compile is not the budget's to stop
     start = time.perf_counter()
     cut = bcast.simulate("role-assignment", budget=0.6, **kwargs)
     assert time.perf_counter() - start < 0.6 + COMMAND_OVERHEAD_SECONDS
@@ -86,6 +88,14 @@ def test_simulate_that_the_budget_ends_before_any_run_says_so(capsys, tmp_path):
                              "--budget", "0.01", "--quiet", "--out", str(tmp_path / "out"))
     assert code == 0, err
     assert "after 0 of 1000 runs" in out and (tmp_path / "out" / "histories.npz").exists()
+
+
+def test_numba_refuses_a_budget_its_compile_cannot_fit(monkeypatch):
+    from bcast.sim import engine
+
+    monkeypatch.setattr(engine, "_cached", lambda spec: False)  # as with an empty numba cache
+    with pytest.raises(InputError, match="must first compile its kernel"):
+        bcast.simulate("consensus", runs=2, iters=10, backend="numba", budget=0.01)
 
 
 def test_a_budget_that_is_not_ended_changes_nothing():

@@ -771,8 +771,8 @@ def generated_loaded(source: str, stem: str = "bcast_cost") -> bool:
 
 def load_generated(source: str, stem: str = "bcast_cost"):
     """The module of ``source``, written once (content-addressed: ``<stem>_<sha256>.py`` in
-    :func:`generated_dir`, atomically) and imported from that file, so numba caches its functions
-    (``cache=True``); one import per process."""
+    :func:`generated_dir`, else the temporary directory when that is not writable; atomically) and
+    imported from that file, so numba caches its functions (``cache=True``); one import per process."""
     import importlib.util
     import os
     import sys
@@ -781,18 +781,25 @@ def load_generated(source: str, stem: str = "bcast_cost"):
     name = _generated_name(source, stem)
     if name in _GENERATED:
         return _GENERATED[name]
-    directory = generated_dir()
-    path = os.path.join(directory, name + ".py")
-    try:
-        current = open(path, encoding="utf-8").read() if os.path.exists(path) else None
-    except OSError:
-        current = None
-    if current != source:
-        os.makedirs(directory, exist_ok=True)
-        handle, staging = tempfile.mkstemp(dir=directory, suffix=".tmp")
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(source)
-        os.replace(staging, path)
+    for directory in (generated_dir(), os.path.join(tempfile.gettempdir(), f"bcast-generated-{os.getuid()}")):
+        path = os.path.join(directory, name + ".py")
+        try:
+            with open(path, encoding="utf-8") as handle:
+                if handle.read() == source:
+                    break
+        except OSError:
+            pass
+        try:  # written whole or not at all: another process may be importing it
+            os.makedirs(directory, exist_ok=True)
+            handle, staging = tempfile.mkstemp(dir=directory, suffix=".tmp")
+            with os.fdopen(handle, "w", encoding="utf-8") as stream:
+                stream.write(source)
+            os.replace(staging, path)
+            break
+        except OSError:  # not writable here (a read-only home): the next place
+            continue
+    else:
+        raise OSError(f"no writable directory for the generated module {name}")
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # numba's cache rebuilds a function's environment by importing its module
