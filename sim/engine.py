@@ -122,8 +122,20 @@ NUMPY_ELEMENT_SECONDS = 20e-9
 #: on the reference machine).
 NUMBA_LOAD_SECONDS = 0.4
 #: A user expression's own cost for the kernel compiles in each process (codegen's numba
-#: backend, not cached): about 0.3 s measured on the reference machine for the README's tasks.
+#: backend, not cached): about 0.3 s measured on the reference machine for the README's tasks,
 EXPRESSION_COMPILE_SECONDS = 0.3
+#: and for a long text written out term by term about this per character more (LLVM on one long
+#: function: the 20-robot pairwise task, 11,000 characters, 16 s; 56,000 characters, 89 s; measured on
+#: the 2-core machine under load).  A task written with sums compiles its templates' fused loop instead.
+EXPRESSION_COMPILE_SECONDS_PER_CHARACTER = 1.5e-3
+
+
+def expression_compile_seconds(task) -> float:
+    """The estimated seconds of compiling ``task``'s cost for the kernel's pointer in this process."""
+    if getattr(task, "structure", None) is not None:
+        return EXPRESSION_COMPILE_SECONDS
+    text = getattr(task, "params", {}).get("expression", "")
+    return EXPRESSION_COMPILE_SECONDS + EXPRESSION_COMPILE_SECONDS_PER_CHARACTER * len(text)
 #: Where the backends do not agree bit for bit, ``auto`` never picks by cost (the log
 #: feedback: numpy's vectorised log and libm's differ by an ulp at times), so the same
 #: request always gives the same bits.
@@ -263,9 +275,23 @@ def choose_backend(cfg) -> Choice:
         return Choice("numpy", why)
     cached = _cached(spec)
     estimate = None if cached else kernels.compile_estimate(spec)
-    if cfg.backend == "numba" or cfg.feedback.name in NOT_BIT_IDENTICAL:
-        return Choice("numba", None, spec, estimate)
     loaded = "bcast.sim.compiled" in sys.modules
+    compile_cost = 0.0 if spec.cost != kernels.POINTER or (
+        loaded and sys.modules["bcast.sim.compiled"].has_expression_cost(cfg.task)) else expression_compile_seconds(cfg.task)
+    from bcast.theory.budget import remaining
+
+    left = remaining()
+    compiling = compile_cost + (0.0 if cached else estimate.seconds)
+    if left is not None and compiling > left:  # a compile cannot be interrupted: under a budget it must fit
+        if cfg.backend == "numba":
+            raise InputError(f"backend 'numba' must first compile its kernel (about {compiling:.2g} s here), more than "
+                             f"the {max(left, 0):.3g} s left of the budget; use backend 'auto' or 'numpy', a larger "
+                             "budget, or bcast warmup first")
+        return Choice("numpy", f"auto: numpy: compiling the kernel would not fit the {left:.3g} s left of the budget")
+    if cfg.backend == "numba":
+        return Choice("numba", None, spec, estimate)
+    if cfg.feedback.name in NOT_BIT_IDENTICAL or not _bit_identical_cost(cfg.task):
+        return Choice("numba", None, spec, estimate)
     pending = _PENDING.get(spec)
     if pending is not None and (cached or pending.finished()):
         del _PENDING[spec]  # done there: cached now, or (that process failed) to be compiled here
@@ -273,8 +299,7 @@ def choose_backend(cfg) -> Choice:
     wait = 0.0 if pending is None else pending.remaining()
     price = (0.0 if loaded else NUMBA_LOAD_SECONDS) + (wait if pending is not None else
                                                         (0.0 if cached else estimate.seconds))
-    if spec.cost == kernels.POINTER and not (loaded and sys.modules["bcast.sim.compiled"].has_expression_cost(cfg.task)):
-        price += EXPRESSION_COMPILE_SECONDS
+    price += compile_cost
     cost = numpy_seconds(cfg)
     spent = _SPENT.get(spec, 0.0)
     if spent + cost < price:
@@ -286,7 +311,7 @@ def choose_backend(cfg) -> Choice:
         else:
             parts = [] if loaded else [f"loading numba (about {NUMBA_LOAD_SECONDS:g} s)"]
             if price > (0.0 if loaded else NUMBA_LOAD_SECONDS):
-                parts.append(f"compiling your expression's cost (about {EXPRESSION_COMPILE_SECONDS:g} s)")
+                parts.append(f"compiling your expression's cost (about {compile_cost:.2g} s)")
             why = f"the kernel's one-time price here is {' and '.join(parts)}"
         return Choice("numpy", f"auto: numpy, by cost: {why}, the numpy backend about {cost:.2g} s")
     if pending is not None:
@@ -294,6 +319,14 @@ def choose_backend(cfg) -> Choice:
         cached = _cached(spec)
         estimate = None if cached else kernels.compile_estimate(spec)
     return Choice("numba", None, spec, estimate)
+
+
+def _bit_identical_cost(task) -> bool:
+    """Whether the two backends evaluate ``task``'s J to the same bits: a structured task's templates
+    are correctly rounded (:attr:`bcast.theory.tasks.structure.Structure.exact`; numpy's SIMD exp and
+    libm's differ by an ulp at times); every other task as before."""
+    structure = getattr(task, "structure", None)
+    return structure is None or structure.exact
 
 
 def resolve_backend(cfg) -> tuple[str, str | None]:
@@ -309,9 +342,124 @@ def compiling_notice(spec, estimate, where: str = "") -> str:
             "it; bcast warmup compiles every kernel ahead)")
 
 
+class _BudgetEnded(Exception):
+    """The command's budget ran out inside a batch of runs (whose runs are then not returned)."""
+
+
+class _Deadline:
+    """A progress-bar stand-in the kernels' driver calls between chunks of steps: raises
+    :class:`_BudgetEnded` once the command's budget has run out (and forwards to a real bar)."""
+
+    def __init__(self, bar=None, offset: int = 0):
+        self.bar, self.offset = bar, offset
+
+    def update(self, done):
+        from bcast.theory.budget import budget_ended
+
+        if self.bar is not None:
+            self.bar.update(self.offset + done)
+        if budget_ended():
+            raise _BudgetEnded
+
+
+#: Within a command budget, a batch of runs is sized to take about this share of the time left (at the
+#: speed of the batch before it; the first, one run per thread, measures it), so a budget's end drops at
+#: most that batch, and a chunk of steps inside it is the most it runs late.
+BUDGET_BATCH_SHARE = 0.1
+
+
 def run_config(cfg) -> SimulationResult:
     """Run a validated :class:`bcast.sim.config.SimulationConfig` with the batched engine
-    on the backend :func:`choose_backend` picks."""
+    on the backend :func:`choose_backend` picks.
+
+    Under a command budget (:func:`bcast.theory.budget.command_budget`, ``--budget``) the runs go in
+    whole batches, in order, and stop at the first batch the budget ends in: the result holds the runs
+    finished before it (each exactly as without a budget: run r never depends on the batching), and
+    ``config["budget"]`` says how many of the requested runs were done.
+    """
+    from bcast.theory.budget import remaining
+
+    if remaining() is None:
+        return _run_config(cfg)
+    return _run_within_budget(cfg)
+
+
+def _run_within_budget(cfg) -> SimulationResult:
+    import dataclasses
+
+    from bcast.theory.budget import current_budget, remaining
+
+    parts, done = [], 0
+    per_run = numpy_seconds(dataclasses.replace(cfg, runs=1))  # the cost model, until a batch is measured
+    while done < cfg.runs:
+        left = remaining()
+        if left <= 0:
+            break
+        batch = int(max(1, min(cfg.runs - done, (BUDGET_BATCH_SHARE * left) // max(per_run, 1e-9))))
+        if not parts:
+            batch = min(batch, kernels.threads())  # a first small batch measures the speed here
+        part = dataclasses.replace(cfg, runs=batch, first_run=cfg.first_run + done)
+        started = time.perf_counter()
+        try:
+            parts.append(_run_config(part, deadline=True))
+        except _BudgetEnded:
+            break
+        per_run = (time.perf_counter() - started) / batch
+        done += batch
+    seconds = current_budget().command
+    note = (f"the budget of {seconds:g} s ended the simulation after {done} of {cfg.runs} runs (whole runs only: "
+            "each is the run it would be without a budget; another machine or load may finish more)"
+            if done < cfg.runs else None)
+    return _joined(cfg, parts, done, {"seconds": seconds, "runs_requested": cfg.runs, "runs_done": done,
+                                      "ended_by_budget": done < cfg.runs, "note": note})
+
+
+def _joined(cfg, parts, done, budget) -> SimulationResult:
+    """One result of the batches ``parts`` (their runs in order), its config saying what the budget did."""
+    import dataclasses
+
+    whole = dataclasses.replace(cfg, runs=done)
+    if parts:
+        config = dict(parts[0].config)
+    else:
+        config = whole.to_dict("batched", backend=None)
+    config["runs"] = done
+    config["budget"] = budget
+
+    def joined(name):
+        values = [getattr(part, name) for part in parts]
+        if not parts or values[0] is None:
+            return None if parts else _empty(cfg, name)
+        return np.concatenate(values, axis=0)
+
+    return SimulationResult.from_runs(
+        whole, config, cost=joined("cost"), positions=joined("positions"), position_steps=cfg.position_steps,
+        final_positions=joined("final_positions"), final_cost=joined("final_cost"),
+        convergence_time=_times(cfg, parts), divergence_step=joined("divergence_step"),
+        saturation_fraction=joined("saturation_fraction"), ahat=joined("ahat"))
+
+
+def _times(cfg, parts):
+    if not parts:
+        return np.zeros(0, dtype=np.int64)
+    values = [part.convergence_time for part in parts]
+    return np.concatenate(values) if values[0] is not None else np.full(sum(p.final_cost.size for p in parts), -1)
+
+
+def _empty(cfg, name):
+    """The field ``name`` of zero runs."""
+    N, n, K = cfg.task.N, cfg.task.n, cfg.iters
+    shapes = {"final_positions": (0, N, n), "final_cost": (0,), "saturation_fraction": (0,),
+              "divergence_step": (0,), "cost": (0, K + 1) if cfg.record_cost else None,
+              "ahat": (0, K // 2) if cfg.record_ahat else None,
+              "positions": None if cfg.position_steps is None else (0, cfg.position_steps.size, N, n)}
+    shape = shapes[name]
+    if shape is None:
+        return None
+    return np.zeros(shape, dtype=np.int64 if name == "divergence_step" else float)
+
+
+def _run_config(cfg, deadline: bool = False) -> SimulationResult:
     choice = choose_backend(cfg)
     if choice.backend == "numba":
         compiled, why = compiled_backend()
@@ -322,15 +470,17 @@ def run_config(cfg) -> SimulationResult:
         if choice.compile is not None and sys.stderr is not None:
             print(compiling_notice(choice.spec, choice.compile), file=sys.stderr, flush=True)
         bar = ProgressBar(cfg.runs * (cfg.iters + 1)) if cfg.progress else None
-        result = compiled.run_config(cfg, bar)
-        if bar is not None:
-            bar.close()
+        try:
+            result = compiled.run_config(cfg, _Deadline(bar) if deadline else bar)
+        finally:
+            if bar is not None:
+                bar.close()
         _KNOWN_CACHED.add(choice.spec)
         return result
-    return _run_numpy(cfg, choice.note)
+    return _run_numpy(cfg, choice.note, deadline)
 
 
-def _run_numpy(cfg, note=None) -> SimulationResult:
+def _run_numpy(cfg, note=None, deadline=False) -> SimulationResult:
     task = cfg.task
     N, n, R, K = task.N, task.n, cfg.runs, cfg.iters
     gains = _Gains(_Table(cfg.gains.a, cfg.a_table), _Table(cfg.gains.c, cfg.c_table))
@@ -347,12 +497,15 @@ def _run_numpy(cfg, note=None) -> SimulationResult:
         "saturation_fraction": np.empty(R),
     }
     block = max(1, min(R, BLOCK_ELEMENTS // (N * n)))
-    bar = ProgressBar(R * (K + 1)) if cfg.progress else None
-    with np.errstate(all="ignore"):
-        for r0 in range(0, R, block):
-            _run_block(cfg, ctrl, slice(r0, min(R, r0 + block)), out, bar)
-    if bar is not None:
-        bar.close()
+    shown = ProgressBar(R * (K + 1)) if cfg.progress else None
+    bar = _Deadline(shown) if deadline else shown
+    try:
+        with np.errstate(all="ignore"):
+            for r0 in range(0, R, block):
+                _run_block(cfg, ctrl, slice(r0, min(R, r0 + block)), out, bar)
+    finally:
+        if shown is not None:
+            shown.close()
     return SimulationResult.from_runs(
         cfg, cfg.to_dict("batched", backend="numpy", backend_note=note),
         cost=out["cost"], positions=out["positions"], position_steps=steps, final_positions=out["final_positions"],

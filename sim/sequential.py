@@ -130,20 +130,28 @@ def run_until_halfwidth(simulate, *, halfwidth, max_runs=None, alpha=None, batch
     convergence time (never = K) has half-width <= ``halfwidth`` or ``max_runs`` runs are done.
 
     Returns ``(results, info)``: the batches' SimulationResults in run order and
-    ``{"halfwidth", "max_runs", "alpha", "batch", "method", "halfwidth_met"}``.
+    ``{"halfwidth", "max_runs", "alpha", "batch", "method", "halfwidth_met", "ended_by_budget"}``; under a
+    command budget (``--budget``) a batch that returns fewer runs than asked ends the loop there.
     """
     halfwidth = check_halfwidth(halfwidth)
     chosen = check_sequential(alpha, max_runs, batch)
     sequence = confseq.Sequence(alpha=chosen["alpha"], lower=0.0, upper=float(max(iters, 1)))
-    results, met = [], False
+    results, met, ended = [], False, False
     for start, count in batches(chosen["max_runs"], chosen["batch"]):
         result = simulate(first_run=start, runs=count)
-        results.append(result)
-        lo, hi = sequence.add(capped_times(result.convergence_time, iters))
-        if (hi - lo) / 2 <= halfwidth:
-            met = True
+        done = len(result.convergence_time)
+        if done or not results:  # an empty first batch is kept: the result says no run finished
+            results.append(result)
+        if done:
+            lo, hi = sequence.add(capped_times(result.convergence_time, iters))
+            met = (hi - lo) / 2 <= halfwidth
+        if done < count:  # the command's budget (--budget) ended inside this batch: stop with the runs done
+            ended = True
             break
-    return results, {"halfwidth": halfwidth, **chosen, "method": confseq.METHOD, "halfwidth_met": met}
+        if met:
+            break
+    return results, {"halfwidth": halfwidth, **chosen, "method": confseq.METHOD, "halfwidth_met": met,
+                     "ended_by_budget": ended}
 
 
 def check_halfwidth(value) -> float:

@@ -230,6 +230,10 @@ def _expression_task(text, N, n, x0, targets):
     return built.noted(sizes_from=origin, default_x0=x0 is None)
 
 
+#: Elements one evaluation of a structured J may touch for the default-start check (about a second).
+FINITE_START_WORK = 10**8
+
+
 def require_finite_start(task) -> None:
     """InputError asking for x0 when the task starts at its default x0 and J is not finite there.
 
@@ -240,6 +244,13 @@ def require_finite_start(task) -> None:
     it decides no verdict.
     """
     if not task.default_x0 or task.name != "expression":
+        return
+    if task.structure is not None:  # a task written with sums: its own numerics, never the whole J in sympy
+        if task.structure.work() > FINITE_START_WORK:
+            return  # too large to evaluate here; what would start from x0 is refused by its own size limit first
+        value = float(task.cost(np.asarray(task.x0, dtype=float)[None])[0])
+        if not math.isfinite(value):
+            raise _infinite_start(task, str(value))
         return
     import sympy
 
@@ -252,9 +263,12 @@ def require_finite_start(task) -> None:
     if math.isfinite(number.real) and number.imag == 0:
         return
     shown = " ".join(str(value).split())
-    shown = shown if len(shown) <= 40 else shown[:37] + "..."
-    raise InputError(f"J is not finite at the default start x0 = 0 (J = {shown} there); give a start point: "
-                     f"x0 (--x0 'x11,x12;x21,x22;...': {_count(task.N, 'robot')} of {_count(task.n, 'coordinate')})")
+    raise _infinite_start(task, shown if len(shown) <= 40 else shown[:37] + "...")
+
+
+def _infinite_start(task, shown: str) -> InputError:
+    return InputError(f"J is not finite at the default start x0 = 0 (J = {shown} there); give a start point: "
+                      f"x0 (--x0 'x11,x12;x21,x22;...': {_count(task.N, 'robot')} of {_count(task.n, 'coordinate')})")
 
 
 def _count(number: int, noun: str) -> str:

@@ -80,7 +80,7 @@ def register(subparsers) -> None:
     parser.add_argument("--iters", type=positive_int, help=f"C2 simulation steps K (default {c2['iters']})")
     parser.add_argument("--seed", type=nonnegative_int, help=f"C2 simulation seed (default {c2['seed']})")
     add_require_options(parser, conditions.names, "condition", parameters.condition_groups())
-    add_budget_option(parser)
+    add_budget_option(parser, "a condition it ends is 'unknown (budget: ...)'")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     add_backend_option(parser)
     parser.set_defaults(func=run)
@@ -129,11 +129,12 @@ def _c2(args) -> dict | None:
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, check
 
     names = parameters.conditions().names
     required = required_names(args, names, "condition", parameters.condition_groups())
-    with budget(args.budget):  # parsing the expression is a symbolic step too
+    with budget(args.budget, started=started()):  # parsing the expression is a symbolic step too
         task = task_from_args(args)
         report = check(task, gains=gains_from_args(args, task), perturbation=args.perturbation, box=args.box,
                        c2=_c2(args), budget=args.budget)

@@ -56,17 +56,18 @@ def register(subparsers) -> None:
     add_run_options(p, parameters.proof_defaults(), runs="simulated runs", iters="steps K per run",
                     seed="seed of the random streams", min_iters=1)
     add_require_options(p, parameters.claim_names(), "claim")
-    add_budget_option(p)
+    add_budget_option(p, "a claim it ends is 'unknown (budget: ...)'")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    from bcast.cli import started
     from bcast.api import budget, proofs
 
     names = parameters.claim_names()
     required = required_names(args, names, "claim")
-    with budget(args.budget):  # parsing the expression is a symbolic step too
+    with budget(args.budget, started=started()):  # parsing the expression is a symbolic step too
         task = task_from_args(args)
         report = proofs(task, gains=gains_from_args(args, task), e=args.e, perturbation=args.perturbation,
                         runs=args.runs, iters=args.iters, seed=args.seed, budget=args.budget)
