@@ -60,12 +60,14 @@ def test_a_budget_that_ends_while_the_text_is_parsed_is_one_line(capsys):
 
 
 def test_proofs_with_a_budget_are_unknown_where_it_ran_out(capsys):
-    code, out, err, elapsed = _cli(capsys, "proofs", "--task", "role-assignment", "--budget", "5", "--json")
+    # 20 runs of 40,000 steps of evidence take far longer than 2 s on any machine (not a speed measurement)
+    code, out, err, elapsed = _cli(capsys, "proofs", "--task", "role-assignment", "--budget", "2", "--runs", "20",
+                                   "--iters", "40000", "--json")
     assert code == 0, err
     claims = json.loads(out)["claims"]
-    ended = [name for name, claim in claims.items() if "the command's 5 s ran out" in claim.get("detail", "")]
+    ended = [name for name, claim in claims.items() if "the command's 2 s ran out" in claim.get("detail", "")]
     assert ended and all(claims[name]["verdict"] == "unknown" for name in ended)
-    assert elapsed < 5 + COMMAND_OVERHEAD_SECONDS
+    assert elapsed < 2 + COMMAND_OVERHEAD_SECONDS
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
