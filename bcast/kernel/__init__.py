@@ -16,7 +16,7 @@ methods for a function of one affine or one PSD quadratic form), :mod:`.sequence
 - :func:`check_bundle` checks one condition's certificate and returns its conclusions;
 - :func:`verify` checks every certificate of a ``bcast check --json`` report (``bcast verify``).
 """
-from bcast.kernel import rules_c1, rules_c3, rules_c4, rules_c5, rules_claims  # noqa: F401  (they register)
+from bcast.kernel import rules_c1, rules_c3, rules_c4, rules_c5, rules_claims, rules_claims_laws  # noqa: F401  (they register)
 from bcast.kernel import profiles, rules_global, rules_growth, rules_krawczyk  # noqa: F401  (profiles, growth, C3 boxes)
 from bcast.kernel.core import (CONDITIONS, KERNEL_VERSION, RULES, Conclusion, Rejected, Session, check_bundle, decided,
                                rational_text, statement)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from flint import arb, fmpq, fmpz
 
-from bcast.kernel.reals import ATOMS, Iv, NotCertain, exact_arb, power_range
+from bcast.kernel.reals import ATOMS, Iv, NotCertain, exact_arb, ipow, power_range
 
 __all__ = ["Undefined", "at_point", "constant", "jets", "Jet", "exact_exponent"]
 
@@ -166,7 +166,7 @@ def _pow(node, base, exponent):
             return base ** k
         if k < 0:
             _sign(base, node)
-        return _ball(base) ** k
+        return ipow(_ball(base), k)
     s = _sign(base, node)
     if s < 0:
         raise Undefined(node, "a non-integer power of a negative number")

@@ -21,7 +21,7 @@ from typing import Callable, NamedTuple
 import flint
 from flint import arb, fmpq, fmpz
 
-__all__ = ["NEG", "POS", "Iv", "NotCertain", "exact_arb", "to_fmpq", "precision", "ATOMS", "Atom", "power_range"]
+__all__ = ["NEG", "POS", "Iv", "NotCertain", "exact_arb", "to_fmpq", "precision", "ATOMS", "Atom", "power_range", "ipow"]
 
 NEG, POS = float("-inf"), float("inf")
 #: Working precision (bits) of every ball and interval end.
@@ -50,6 +50,18 @@ def exact_arb(value) -> arb:
     if isinstance(value, fmpq):
         return arb(value)
     return arb(fmpq(int(value.numerator), int(value.denominator))) if hasattr(value, "numerator") else arb(value)
+
+
+def ipow(x: arb, k: int) -> arb:
+    """x**k for an integer k by repeated squaring (arb's own ``**`` gives nan for a ball that contains 0)."""
+    if k < 0:
+        return 1 / ipow(x, -k)
+    result, base = arb(1), abs(x) if k % 2 == 0 else x
+    while k:
+        if k & 1:
+            result = result * base
+        base, k = base * base, k >> 1
+    return result
 
 
 def to_fmpq(end: arb) -> fmpq:

@@ -15,7 +15,8 @@ The rules, each refuting one printed claim at such a pair (or for every realisat
 - ``claim.termwise-pair`` (``eq20``'s first inequality read termwise, ahat >= c e / |Delta J|): at an
   unsaturated pair ahat = a < c e / |Delta J|.
 - ``claim.eq18-pair`` / ``claim.eq19-pair``: J quadratic (its Hessian H exact and constant), so
-  omega_0 can be taken as ||H||_2 <= U, U the exact largest absolute row sum; delta_0 as
+  omega_0 can be taken as any U >= ||H||_2: the smaller of the exact largest absolute row sum and
+  the Frobenius norm (U^2 = sum_ab H_ab^2, exact; both bound the spectral norm); delta_0 as
   ||grad J(x)||_inf <= D, D an outward-rounded bound.  With n the dimension per robot (as printed),
   eq. (18) says |Delta J| <= c n delta_0 + (c^2/2) n^2 omega_0^2 and eq. (19) says
   c e / |Delta J| >= e (n delta_0 + c n^2 omega_0^2 / 2)^-1.  The first right-hand side grows and the
@@ -192,29 +193,31 @@ def unsaturated_pair(data, ctx):
 
 
 def _quadratic_constants(ctx, p: Pair):
-    """(D, U): D >= ||grad J(x)||_inf (outward rounded), U >= ||H||_2 (the exact largest absolute row sum)."""
+    """(D, U^2): D >= ||grad J(x)||_inf (outward rounded), U >= ||H||_2 (row sum or Frobenius norm, exact)."""
     from bcast.kernel.rules_c3 import quadratic_parts
 
     H, g, _ = quadratic_parts(ctx)
     rows = {n: fmpq(0) for n in p.names}
+    frobenius = fmpq(0)
     for (a, b), v in H.items():
         rows[a] += abs(v)
+        frobenius += v * v if a == b else 2 * v * v
         if a != b:
             rows[b] += abs(v)
-    U = max(rows.values(), default=fmpq(0))
+    row_sum = max(rows.values(), default=fmpq(0))
     grad = jets(ctx.tree.root, {n: Iv.point(p.x[n]) for n in p.names}, 1).grad
     D = max((v.magnitude() for v in grad.values()), default=arb(0))
-    return D, U
+    return D, min(row_sum * row_sum, frobenius)
 
 
 @rule("claim.eq18-pair", "eq18",
        "a pair at exact inputs, the least admissible constants")
 def eq18_pair(data, ctx):
     p = pair(ctx, data)
-    D, U = _quadratic_constants(ctx, p)
+    D, U2 = _quadratic_constants(ctx, p)
     n = ctx.size[1]
     c = _b(p.c)
-    rhs = c * n * D + c * c / 2 * n * n * _b(U) * _b(U)
+    rhs = c * n * D + c * c / 2 * n * n * _b(U2)
     if not (_b(p.abs_delta_J) - rhs) > 0:
         raise Rejected("|Delta J| > c n delta_0 + c^2/2 n^2 omega_0^2 is not shown")
     return [Conclusion("eq18", "fails", {"where": _where(p, "|Delta J| > c n delta_0 + (c^2/2) n^2 omega_0^2 with "
@@ -225,11 +228,11 @@ def eq18_pair(data, ctx):
        "a pair at exact inputs, the least admissible constants")
 def eq19_pair(data, ctx):
     p = pair(ctx, data)
-    D, U = _quadratic_constants(ctx, p)
+    D, U2 = _quadratic_constants(ctx, p)
     n = ctx.size[1]
     c, e = _b(p.c), _b(p.e)
     lhs = c * e / _b(p.abs_delta_J)
-    rhs = e / (n * D + c * n * n * _b(U) * _b(U) / 2)
+    rhs = e / (n * D + c * n * n * _b(U2) / 2)
     if not (rhs - lhs) > 0:
         raise Rejected("c e / |Delta J| < e (n delta_0 + c n^2 omega_0^2 / 2)^-1 is not shown")
     return [Conclusion("eq19", "fails", {"where": _where(p, "c e / |Delta J| < e (n delta_0 + c n^2 omega_0^2 / 2)^-1 "
