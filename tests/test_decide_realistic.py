@@ -10,9 +10,9 @@ from bcast.theory.conditions import CONDITIONS
 from bcast.theory.conditions.decide_bench import KINDS, kind_task, pairwise_task, time_pairwise
 from bcast.theory.tasks import make_task, task_from_expression
 
-#: Where bcast is known to stay undecided (the truth is given in KINDS): sin(x^2)'s global minima
-#: -1 lie at irrational points, and no global sub-check reaches them.
-UNDECIDED = {("sin-x2", "C3")}
+#: Where bcast is known to stay undecided (the truth is given in KINDS): none since issue 27
+#: (sin(x^2)'s global minima, at irrational points, by c3.periodic-composition).
+UNDECIDED = set()
 
 
 def _decide(task):

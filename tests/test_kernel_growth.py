@@ -63,7 +63,7 @@ def test_unbounded_below_and_its_tampering():
 
 @pytest.mark.parametrize("text, c1, c3", [
     ("x_1_1**2*sin(x_1_1)", "fails", "fails"),
-    ("sin(x_1_1**2)", "fails", "unknown"),
+    ("sin(x_1_1**2)", "fails", "holds"),  # each global minimiser nondegenerate (c3.periodic-composition)
     ("exp(-x_1_1) + x_1_1", "fails", "holds"),
 ])
 def test_the_pipeline_certifies_growth(text, c1, c3):

@@ -46,7 +46,7 @@ def _edit_all(bundle, rule, edit):
     lambda d: d.update(centre=["1.001", "1"]),                            # the box moved off the critical point
     lambda d: d.update(radius="1e-30"),                                   # a box narrowed below the centre's error
     lambda d: d.update(Y=[["0", "0"], ["0", "0"]]),                       # the preconditioner changed
-    lambda d: d.update(Y=[[str(3 * float(v)) for v in row] for row in d["Y"]]),
+    lambda d: d.update(Y=[[str(3 * float(v)) for v in row] for row in d.get("Y", [])]),
 ])
 def test_tampered_krawczyk_boxes_are_rejected(rosenbrock, edit):
     with pytest.raises(Rejected):
@@ -83,13 +83,14 @@ def test_sublevel_certificate_and_a_lowered_level():
 
 
 def test_convexity_certificate_and_a_nonconvex_profile():
-    verdict, bundle = _certified("exp(-x_1_1) + x_1_1")
+    verdict, bundle = _certified("exp(-x_1_1) + x_1_1 + x_1_2**2", n=2)  # two variables: no line rule first
     assert verdict.verdict == "holds" and "c3.global-convex" in {p["rule"] for p in bundle["proofs"]}
     check_bundle(bundle)
     # x^2/(1+x^2) is not convex: g = s/(1+s) has g'' < 0, the rule must refuse it
-    verdict, other = _certified("x_1_1**2/(1+x_1_1**2)")
-    session = Session({k: v for k, v in other.items() if k not in ("proofs", "verdict")})
-    box = _proof(other, "c3.krawczyk")["data"]
+    session = Session({"condition": "C3", "task": {"J": "x_1_1**2/(1+x_1_1**2)", "N": 1, "n": 1, "targets": None,
+                                                   "box": None}})
+    box = {"centre": ["0"], "radius": "1e-9", "Y": [["1/2"]]}
+    assert session.prove("c3.krawczyk", box) is not None
     concave = {"method": "quadratic", "q0": "0", "forms": [[["1"], "0", "1"]]}
     assert session.prove("c3.global-convex", {**box, "methods": [concave]}) is None
 

@@ -93,7 +93,8 @@ CONDITIONS = {
     "C1": {"holds": _all_hold(("twice_differentiable", "hessian_bounded")),
            "fails": _any_fails(("twice_differentiable", "hessian_bounded"))},
     "C3": {"holds": lambda c: ("asymptotically_stable", "holds") in c and ("minimiser_global", "holds") in c,
-           "fails": _any_fails(("asymptotically_stable", "minimiser_global", "minimiser_differentiable"))},
+           "fails": _any_fails(("asymptotically_stable", "minimiser_global", "minimiser_differentiable",
+                                "each_minimiser_stable"))},
     "C4": {"holds": _all_hold(C4_PARTS), "fails": _any_fails(C4_PARTS)},
     "C5": {"holds": _all_hold(C5_PARTS), "fails": _any_fails(C5_PARTS)},
 }
@@ -113,6 +114,9 @@ WORDING = {
     "minimiser_global": ("x* is a global minimiser of J{unique}", "J has no global minimiser {where}"),
     "minimiser_differentiable": ("J is differentiable at its minimiser", "J is not differentiable at its global "
                                  "minimiser x* {where}, which is therefore not an equilibrium"),
+    "each_minimiser_stable": ("every global minimiser of J is an asymptotically stable equilibrium of z' = -nabla J(z) "
+                              "{where}", "J has no global minimiser, or one that is not an asymptotically stable "
+                              "equilibrium of z' = -nabla J(z) {where}"),
     "a_paired": ("a(2j) = a(2j+1) for every j (a depends on k only through k//2)", "a is not paired {where}"),
     "c_paired": ("c(2j) = c(2j+1) for every j (c depends on k only through k//2)", "c is not paired {where}"),
     "a_positive": ("a(k) > 0 for every k >= 0", "a(k) > 0 fails {where}"),
@@ -347,10 +351,10 @@ class Session:
     but the data the rules re-check.
     """
 
-    def __init__(self, base: dict, seconds: float = BUNDLE_SECONDS):
+    def __init__(self, base: dict, seconds: float = BUNDLE_SECONDS, ctx=None):
         self.base = {"kernel": KERNEL_VERSION, **base}
         self.condition = self.base["condition"]
-        self.ctx = Context(self.base, seconds)
+        self.ctx = Context(self.base, seconds) if ctx is None else ctx  # ctx: a part of J (rules_separable.Part)
         self.proofs, self.conclusions, self.rejections = [], [], []  # rejections: (aim, reason)
 
     def prove(self, name: str, data: dict, aim=()):
@@ -411,8 +415,16 @@ def check_bundle(bundle: dict, seconds: float = BUNDLE_SECONDS, partial: bool = 
 
 
 def _same_minimiser(conclusions) -> None:
-    """C3 holds only when the stable equilibrium and the global minimiser are the same certified point."""
+    """C3 holds only when the stable equilibrium and the global minimiser are the same certified point, and that
+    minimiser is J's only one or every global minimiser is shown asymptotically stable (docs/readings.md:
+    c3-minimiser: "when J has several global minimisers, each one must be")."""
     stable = {c.facts.get("x_star") for c in conclusions if (c.part, c.verdict) == ("asymptotically_stable", "holds")}
-    minimal = {c.facts.get("x_star") for c in conclusions if (c.part, c.verdict) == ("minimiser_global", "holds")}
-    if not (stable & minimal) or None in (stable & minimal):
+    minimal = {c.facts.get("x_star"): c.facts.get("unique") for c in conclusions
+               if (c.part, c.verdict) == ("minimiser_global", "holds")}
+    shared = stable & set(minimal)
+    if not shared or None in shared:
         raise Rejected("the asymptotically stable point and the global minimiser are not shown to be the same x*")
+    each = ("each_minimiser_stable", "holds") in {(c.part, c.verdict) for c in conclusions}
+    if not each and not any(minimal[x] == "yes" for x in shared):
+        raise Rejected("x* is a global minimiser, but not shown to be the only one, and the other global minimisers "
+                       "are not shown asymptotically stable")

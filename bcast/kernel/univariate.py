@@ -24,7 +24,8 @@ Part of the trusted kernel (flint and the stdlib only).  The tree is a *profile*
     |tanh''| <= 2 sech^2; softplus v = v + log1p(e^-v) in v + [0, log 2] for v >= 0, softplus'' =
     s(1-s) <= e^(-|v|), softplus v <= e^v for v <= 0; cosh, sinh of an exact a u + b as sums of
     exponentials; any other smooth atom by its range over the argument's range (a finite range);
-  - the chain rule (f(v))'' = f''(v) v'^2 + f'(v) v'' and the product rule, on envelopes.
+  - the chain rule (f(v))'' = f''(v) v'^2 + f'(v) v'' and the product rule, on envelopes; a quotient
+    P/Q of exact polynomials in u by its derivatives' exact numerators (P'Q - PQ' over Q^2, ...).
 
   Every atom is applied only where it is C^2 on an open set containing the argument's values
   (c > 0 for log, sqrt and non-integer powers: the values are then positive), so the tails
@@ -330,6 +331,16 @@ def _power_envs(tail: Tail, v: Env, r: fmpq):
     return (f0, f1, f2)
 
 
+def _rational(tail: Tail, P: fmpq_poly, Q: fmpq_poly):
+    """P/Q and its derivatives with exact numerators: (P'Q - PQ')/Q^2 and
+    (P''Q^2 - 2P'Q'Q - PQ''Q + 2PQ'^2)/Q^3 (no cancellation left to the envelopes)."""
+    P1, P2, Q1, Q2 = P.derivative(), P.derivative().derivative(), Q.derivative(), Q.derivative().derivative()
+    q = tail.from_poly(Q)
+    return (tail.mul(tail.from_poly(P), tail.power(q, fmpq(-1))),
+            tail.mul(tail.from_poly(P1 * Q - P * Q1), tail.power(q, fmpq(-2))),
+            tail.mul(tail.from_poly(P2 * Q * Q - 2 * P1 * Q1 * Q - P * Q2 * Q + 2 * P * Q1 * Q1), tail.power(q, fmpq(-3))))
+
+
 def tail_jets(root, T: fmpq, sign: int, ctx=None):
     """Envelopes of h, h', h'' for h(u) = g(sign * u) on u >= T (g the tree at ``root`` in ``s``)."""
     tail = Tail(T)
@@ -364,6 +375,8 @@ def _tail_node(tail: Tail, node, done, sign):
             total = _product(tail, total, a)
         return total
     if op == "div":
+        if args[0][0].poly is not None and args[1][0].poly is not None:
+            return _rational(tail, args[0][0].poly, args[1][0].poly)
         return _product(tail, args[0], _chain(tail, args[1], _power_envs(tail, args[1][0], fmpq(-1))))
     if op == "pow":
         r = exact_exponent(node.args[1])
