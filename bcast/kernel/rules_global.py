@@ -37,7 +37,8 @@ of g over R (resp. [q0, oo)), which hold every value of T.
 - ``c3.global-branch-bound`` (up to 8 coordinates): the sublevel box B of ``c3.global-sublevel``
   (so {J <= level} lies in B, J(c) <= level, X in B), and every leaf of a bisection ``tree`` of B
   either has J > level on it (interval value), or a gradient component whose enclosure excludes 0
-  (no critical point; the jets prove J C^1 there), or lies in X.  The leaves of the last two
+  (no critical point; the jets prove J C^1 there), or lies in X; the enclosures natural or by the
+  mean value forms of :mod:`.leaf_tests`.  The leaves of the last two
   kinds form a compact set K holding c, on which J is continuous; elsewhere J > level >= J(c).  So
   J's minimum over K is its global minimum, attained at a critical point, which lies in X: it is
   x*, the unique global minimiser.
@@ -55,6 +56,7 @@ from bcast.kernel import pi_values
 from bcast.kernel.algebra import NotPolynomial, context, ldl_pivots, polynomial, terms
 from bcast.kernel.core import Conclusion, Rejected, number, rule
 from bcast.kernel.evaluate import at_point, constant, jets
+from bcast.kernel.leaf_tests import excluded
 from bcast.kernel.reals import Iv, NotCertain, to_fmpq
 from bcast.kernel.rules_c1 import _leaves, canonical, decimal, point_text
 from bcast.kernel.rules_c4 import positive
@@ -396,11 +398,9 @@ def c3_global_branch_bound(data, ctx):
         if _inside(leaf, box):
             continue
         try:
-            if jets(root, leaf, 0).value.lo > level.hi:
+            if excluded(root, leaf, level):
                 continue
-            gradient = jets(root, leaf, 1).grad
         except NotCertain as doubt:
             raise Rejected(f"a leaf is not enclosed: {doubt}") from None
-        if not any(gradient.get(n, Iv.point(fmpq(0))).excludes_zero() for n in names):
-            raise Rejected("a leaf has neither J > level, nor a gradient component without 0, nor lies in X")
+        raise Rejected("a leaf has neither J > level, nor a gradient component without 0, nor lies in X")
     return _global(x_star, True)

@@ -31,7 +31,7 @@ from bcast.kernel.evaluate import jets
 from bcast.kernel.reals import Iv, NotCertain, to_fmpq
 from bcast.kernel.rules_c1 import decimal
 
-__all__ = ["krawczyk", "hessian_positive_definite", "box_text", "MAX_DIMENSION"]
+__all__ = ["krawczyk", "one_zero", "hessian_positive_definite", "hessian_matrix", "box_text", "MAX_DIMENSION"]
 
 #: Coordinates a Krawczyk box may have (the work is dense, m^3).
 MAX_DIMENSION = 200
@@ -125,6 +125,16 @@ def krawczyk(ctx, data) -> tuple:
     key = (tuple(data["centre"]), data["radius"], tuple(tuple(row) for row in Y))
     if key in cache:
         return cache[key]
+    box = one_zero(ctx, data)
+    hessian_positive_definite(ctx, box)
+    result = (box, box_text(ctx, data))
+    cache[key] = result
+    return result
+
+
+def one_zero(ctx, data) -> dict:
+    """The box X after Krawczyk's test alone: nabla J has exactly one zero in X (no definiteness asked)."""
+    names, centre, r, Y = _parse(ctx, data)
     m = len(names)
     box = {n: Iv.of(centre[n] - r, centre[n] + r) for n in names}
     try:
@@ -152,10 +162,7 @@ def krawczyk(ctx, data) -> tuple:
             rho += abs((1 if i == j else 0) - YG[i, j])
         if not abs(step[i, 0]) + ra * rho < ra:
             raise Rejected(f"Krawczyk's test fails in coordinate {names[i]}: K(X) is not inside the box")
-    hessian_positive_definite(ctx, box)
-    result = (box, box_text(ctx, data))
-    cache[key] = result
-    return result
+    return box
 
 
 @rule("c3.krawczyk", "C3",

@@ -19,14 +19,20 @@ group's minimum is attained when J's is: fix the other coordinates at a minimise
   minimiser of J_g that is not asymptotically stable, carries over to every global minimiser of
   J with that group's coordinates (restrict J to them).
 
+A group may instead be a ``translate_of`` an earlier group by a ``shift`` s (:func:`translate`:
+the trees alike node by node, each maximal polynomial part P_g(x) = P_h(x - s) exactly): then
+J_g(x) = J_h(x - s), and the earlier group's conclusions hold for it with x* moved by s (the flow
+and the minimisers are carried by the translation).
+
 A rule written for J works on a group unchanged: it reads only the tree, the variables and their
 order, which :class:`Part` provides (so a rule about one template's tree is a group rule).
 """
 from __future__ import annotations
 
 from bcast.kernel import syntax
-from bcast.kernel.algebra import terms
-from bcast.kernel.core import Conclusion, Rejected, check_proof, decided, rule
+from bcast.kernel.algebra import NotPolynomial, context, polynomial, terms
+from bcast.kernel.core import Conclusion, Rejected, check_proof, decided, number, rule
+from bcast.kernel.rules_c1 import decimal
 
 __all__ = ["Part", "part_of"]
 
@@ -76,6 +82,53 @@ def part_of(ctx, indices) -> Part:
     return Part(ctx, root, names)
 
 
+def translate(part, earlier, shift) -> bool:
+    """Whether part's J is earlier's J moved by ``shift``: J_g(x) = J_h(x - shift), the variables matched
+    in order.  The trees are walked side by side: equal nodes, except that at each maximal polynomial
+    subtree P_g of the part the earlier tree has a polynomial P_h with P_g(x) = P_h(x - shift) exactly."""
+    if len(part.names) != len(earlier.names):
+        return False
+    from bcast.kernel.rules_c3 import _is_polynomial
+
+    ring = context(part.names)
+    gens = ring.gens()
+    moved = [g - d for g, d in zip(gens, shift)]
+    rename = dict(zip(earlier.names, range(len(part.names))))
+    memo, seen = {}, {}
+    stack = [(part.tree.root, earlier.tree.root)]
+    while stack:
+        a, b = stack.pop()
+        key = (id(a), id(b))
+        if key in seen:
+            continue
+        seen[key] = True
+        if _is_polynomial(a, memo) and a.variables():
+            if not (_is_polynomial(b, memo) and b.variables() <= set(rename)):
+                return False
+            try:
+                pa = polynomial(a, ring)
+                pb = polynomial(b, context(earlier.names))
+            except NotPolynomial:
+                return False
+            if pb.compose(*moved, ctx=ring) != pa:
+                return False
+            continue
+        if a.op != b.op or len(a.args) != len(b.args) or (a.op != "var" and a.value != b.value):
+            return False
+        if a.op == "var":
+            return False  # a variable outside every polynomial subtree cannot happen
+        stack.extend(zip(a.args, b.args))
+    return True
+
+
+def _moved(conclusion, shift_text) -> Conclusion:
+    facts = dict(conclusion.facts)
+    for key in ("x_star", "where"):
+        if facts.get(key):
+            facts[key] = f"(the translate by ({shift_text}) of {facts[key]})"
+    return Conclusion(conclusion.part, conclusion.verdict, facts)
+
+
 def _lift(conclusion, names) -> Conclusion:
     where = conclusion.facts.get("where", "")
     inner = where.strip()[1:-1] if where.strip().startswith("(") else where.strip()
@@ -102,6 +155,19 @@ def c3_separable(data, ctx):
         if not part.names or covered & set(part.names):
             raise Rejected("the groups' variables must be nonempty and disjoint")
         covered |= set(part.names)
+        if "translate_of" in group:
+            h = group["translate_of"]
+            shift = group.get("shift")
+            if not (isinstance(h, int) and 0 <= h < len(decided_groups) and isinstance(shift, list)
+                    and len(shift) == len(part.names)):
+                raise Rejected("a translate names an earlier group and a shift per variable")
+            shift = [number(v) for v in shift]
+            verdict, conclusions, earlier = decided_groups[h]
+            if not translate(part, earlier, shift):
+                raise Rejected("the group is not the earlier one moved by the shift")
+            text = ", ".join(decimal(v) for v in shift)
+            decided_groups.append((verdict, [_moved(c, text) for c in conclusions], part))
+            continue
         proofs = group.get("proofs")
         if not (isinstance(proofs, list) and len(proofs) <= MAX_GROUP_PROOFS):
             raise Rejected("a group's proofs must be a list")

@@ -9,7 +9,9 @@ Proposals (each checked by the kernel as it is made):
    solved exactly, a minimum-degree elimination order; if H is not positive definite, a direction
    of negative curvature or a null direction with a slope (``c3.quadratic-direction``);
 3. J - J* a sum of powers of PSD forms (``c3.forms``) at the x* the search found (:mod:`.forms`);
-4. the proposers of :data:`C3_PROPOSERS` (interval Newton / Krawczyk and the global sub-checks).
+4. the proposers of :data:`C3_PROPOSERS` (interval Newton / Krawczyk and the global sub-checks);
+   those of :data:`PREPASS_PROPOSERS` (exact rules that need no search) also run in the prepass,
+   before the search.
 """
 from __future__ import annotations
 
@@ -23,10 +25,12 @@ from bcast.kernel import Rejected
 from bcast.kernel.rules_c3 import quadratic_parts
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS", "C3_EXPLAINERS"]
+__all__ = ["certify_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS", "PREPASS_PROPOSERS", "C3_EXPLAINERS"]
 
 #: Further proposers: ``f(session, task, verdict) -> None`` (they call ``session.prove``).
 C3_PROPOSERS: list = []
+#: Proposers that need no search (run in the prepass too): the same signature, the verdict has no data.
+PREPASS_PROPOSERS: list = []
 #: Rewriters of the reconciled verdict: ``f(verdict, session) -> Verdict`` (e.g. saying which part was proven).
 C3_EXPLAINERS: list = []
 
@@ -194,7 +198,8 @@ def _level(s, point):
 def certify_c3(verdict, task, search=True):
     """Kernel proofs for C3 on the written task (see the module docstring).
 
-    ``search=False``: only the proposals that need no search (invariant directions, quadratics).
+    ``search=False``: only the proposals that need no search (invariant directions, quadratics,
+    :data:`PREPASS_PROPOSERS`).
     """
     s = session("C3", task=task)
     if s is None:
@@ -205,8 +210,8 @@ def certify_c3(verdict, task, search=True):
     except Exception as error:  # noqa: BLE001 - a task the kernel cannot parse decides nothing
         s.rejections.append(((), str(error)))
         return reconcile(verdict, s)
-    if not _invariant(s, task, names) and not _quadratic(s, names) and search and not _forms(s, verdict, names):
-        for propose in C3_PROPOSERS:
+    if not _invariant(s, task, names) and not _quadratic(s, names) and not (search and _forms(s, verdict, names)):
+        for propose in C3_PROPOSERS if search else PREPASS_PROPOSERS:
             if s.verdict is not None:
                 break
             propose(s, task, verdict)

@@ -27,6 +27,7 @@ from flint import fmpq
 
 from bcast.kernel import Rejected, algebra
 from bcast.kernel.evaluate import at_point, jets
+from bcast.kernel.leaf_tests import excluded
 from bcast.kernel.reals import Iv, NotCertain, precision
 from bcast.kernel.rules_c1 import canonical
 from bcast.kernel.reals import to_fmpq
@@ -431,13 +432,9 @@ def _bb_excluded(ctx, box, X, level) -> bool:
         return True
     try:
         with precision():
-            root = ctx.tree.root
-            if jets(root, box, 0).value.lo > Iv.point(level).hi:
-                return True
-            gradient = jets(root, box, 1).grad
+            return excluded(ctx.tree.root, box, Iv.point(level))
     except (NotCertain, ArithmeticError, ValueError):
         return False
-    return any(g.excludes_zero() for g in gradient.values())
 
 
 def _bb_tree(ctx, box, X, level, deadline, depth, budget):

@@ -4,13 +4,15 @@
   profiles of one written term);
 - :data:`.certify_c1.FAILURE_PROPOSERS`: :func:`.propose_growth.propose_growth` (a certified
   sequence along which a Hessian entry grows);
-- :data:`.certify_c3.C3_PROPOSERS`, in this order: :func:`.propose_line.propose_line` (a J of one
+- :data:`.certify_c3.C3_PROPOSERS`, in this order: :func:`.propose_separable.propose_separable`
+  (parts of J in disjoint variables, each decided with all the others), :func:`.propose_line.propose_line` (a J of one
   variable), :func:`.propose_form.propose_form` (J = g(Q)), :func:`.propose_symmetry.propose_flow`
   (invariance along a linear flow),
   :func:`.propose_c3.propose_c3` (Krawczyk boxes and the global sub-checks),
   :func:`.propose_each.propose_each` (every global minimiser nondegenerate),
-  :func:`.propose_separable.propose_separable` (parts in disjoint variables, each decided with all
-  of the above); :data:`.certify_c3.C3_EXPLAINERS`: :func:`.explain_c3.explain` (an undecided
+  :func:`.propose_critical.propose_critical` (a polynomial's critical points, or a line where it
+  falls); :data:`.certify_c3.PREPASS_PROPOSERS`: those of them that need no search (all but the
+  Krawczyk and each-nondegenerate proposals), tried before the search; :data:`.certify_c3.C3_EXPLAINERS`: :func:`.explain_c3.explain` (an undecided
   C3 says which part was proven); :data:`.certify_c1.C1_EXPLAINERS`: :func:`.why.explain_c1` (the rule
   tree of a certified C1).
 
@@ -19,10 +21,11 @@ Imported once by :mod:`bcast.theory.conditions`; registering twice is a no-op.
 from __future__ import annotations
 
 from bcast.theory.conditions.certify_c1 import C1_EXPLAINERS, FAILURE_PROPOSERS, TERM_PROPOSERS
-from bcast.theory.conditions.certify_c3 import C3_EXPLAINERS, C3_PROPOSERS
+from bcast.theory.conditions.certify_c3 import C3_EXPLAINERS, C3_PROPOSERS, PREPASS_PROPOSERS
 from bcast.theory.conditions.propose_c1 import propose_profile
 from bcast.theory.conditions.explain_c3 import explain
 from bcast.theory.conditions.propose_c3 import propose_c3
+from bcast.theory.conditions.propose_critical import propose_critical
 from bcast.theory.conditions.propose_each import propose_each
 from bcast.theory.conditions.propose_form import propose_form
 from bcast.theory.conditions.propose_growth import propose_growth
@@ -36,9 +39,11 @@ __all__ = ["register"]
 
 def register() -> None:
     """Add the proposers to the registries (idempotent)."""
-    c3 = [propose_line, propose_form, propose_flow, propose_c3, propose_each, propose_separable]  # issue 27: the cheap, exact first
+    exact = [propose_separable, propose_line, propose_form, propose_flow, propose_critical]  # issue 27: need no search
+    c3 = exact[:4] + [propose_c3, propose_each, propose_critical]
     for registry, proposer in ((TERM_PROPOSERS, propose_profile), (FAILURE_PROPOSERS, propose_growth),
-                               *((C3_PROPOSERS, p) for p in c3), (C3_EXPLAINERS, explain), (C1_EXPLAINERS, explain_c1)):
+                               *((C3_PROPOSERS, p) for p in c3), *((PREPASS_PROPOSERS, p) for p in exact),
+                               (C3_EXPLAINERS, explain), (C1_EXPLAINERS, explain_c1)):
         if proposer not in registry:
             registry.append(proposer)
 
