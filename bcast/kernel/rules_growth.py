@@ -1,7 +1,8 @@
 """Certified growth along a sequence: C1's unbounded Hessian and C3's J unbounded below, for any written J.
 
 Part of the trusted kernel.  Data: ``point`` q and ``direction`` v, one element of Q[sqrt(pi)]
-per coordinate (lists of rationals, :mod:`.sequences`), defining x_m = q + m v, m = 1, 2, ...
+per coordinate (lists of rationals, :mod:`.sequences`), defining x_m = q + m^r v, m = 1, 2, ...
+(``power`` r, a rational in (0, 1], default 1: r = 1/2 follows exp(x^2) as e^m)
 
 - ``c1.growth`` (fails): ``entry`` [a, b].  Each written term is either followed along the
   sequence (:func:`.sequences.along_sequence`: its value and Hessian entry H_ab at x_m as
@@ -17,10 +18,10 @@ per coordinate (lists of rationals, :mod:`.sequences`), defining x_m = q + m v, 
 """
 from __future__ import annotations
 
-from flint import arb
+from flint import arb, fmpq
 
 from bcast.kernel.algebra import terms
-from bcast.kernel.core import Conclusion, Rejected, rule
+from bcast.kernel.core import Conclusion, Rejected, number, rule
 from bcast.kernel.evaluate import jets
 from bcast.kernel.reals import Iv, NotCertain
 from bcast.kernel.rules_c1 import TERM_METHODS, canonical, decimal
@@ -40,15 +41,19 @@ def _sequence(ctx, data):
     v = {n: qs(w) for n, w in zip(names, direction)}
     if all(v[n] == 0 for n in names):
         raise Rejected("the direction is 0")
-    return q, v
+    power = number(data.get("power", "1"))
+    if not fmpq(0) < power <= 1:
+        raise Rejected("the power r of x_m = q + m^r v must be in (0, 1]")
+    return q, v, power
 
 
-def sequence_text(ctx, q, v) -> str:
-    """x_m = q + m v in words (the coordinates that are not 0)."""
+def sequence_text(ctx, q, v, power=fmpq(1)) -> str:
+    """x_m = q + m^r v in words (the coordinates that are not 0)."""
     def show(values):
         shown = [f"{n}: {qs_text(values[n])}" for n in ctx.names if values[n] != 0]
         return "(" + (", ".join(shown[:6]) + (", ..." if len(shown) > 6 else "") if shown else "0") + ")"
-    return f"x_m = q + m v, m = 1, 2, ..., q = {show(q)}, v = {show(v)}"
+    step = "m" if power == 1 else f"m^({decimal(power)})"
+    return f"x_m = q + {step} v, m = 1, 2, ..., q = {show(q)}, v = {show(v)}"
 
 
 def _per_term(data, count):
@@ -71,7 +76,7 @@ def _term_text(beta, k, c) -> str:
        "a Hessian entry unbounded along an exact sequence of points")
 def c1_growth(data, ctx):
     """C1 fails: a Hessian entry grows without bound along a certified sequence."""
-    q, v = _sequence(ctx, data)
+    q, v, power = _sequence(ctx, data)
     entry = data.get("entry")
     order = ctx.order
     if not (isinstance(entry, list) and len(entry) == 2 and all(e in order for e in entry)):
@@ -91,7 +96,7 @@ def c1_growth(data, ctx):
             rest += bound
             continue
         try:
-            jet = along_sequence(node, q, v, tracked, ctx)
+            jet = along_sequence(node, q, v, tracked, ctx, power)
         except NotCertain as doubt:
             raise Rejected(f"a term is not followed along the sequence: {doubt}") from None
         h = jet.hess[(a, b)]
@@ -100,7 +105,7 @@ def c1_growth(data, ctx):
     if top is None or not grows(top[0], top[1]) or top[3] == 0:
         raise Rejected("the Hessian entry does not grow along the sequence")
     bounded = f", the other terms' |d^2/d{a} d{b}| <= {rest.upper().str(5)}" if rest != 0 else ""
-    where = (f"(d^2 J / d{a} d{b} at {sequence_text(ctx, q, v)} is {_term_text(*top[:3])} + lower order{bounded}: "
+    where = (f"(d^2 J / d{a} d{b} at {sequence_text(ctx, q, v, power)} is {_term_text(*top[:3])} + lower order{bounded}: "
              "unbounded)")
     return [Conclusion("hessian_bounded", "fails", {"where": where})]
 
@@ -109,7 +114,7 @@ def c1_growth(data, ctx):
        "J -> -oo along an exact sequence of points")
 def c3_unbounded_below(data, ctx):
     """C3 fails: J(x_m) -> -oo along a certified sequence, so J has no global minimiser."""
-    q, v = _sequence(ctx, data)
+    q, v, power = _sequence(ctx, data)
     written = terms(ctx.tree.root)
     total, rest = Seq(), Iv.point(arb(0))
     for (sign, node), bounded in zip(written, _per_term(data, len(written))):
@@ -126,12 +131,12 @@ def c3_unbounded_below(data, ctx):
             rest = rest + Iv(value.hi, value.hi)
             continue
         try:
-            jet = along_sequence(node, q, v, (), ctx)
+            jet = along_sequence(node, q, v, (), ctx, power)
         except NotCertain as doubt:
             raise Rejected(f"a term is not followed along the sequence: {doubt}") from None
         total = total + (jet.value if sign > 0 else -jet.value)
     top = dominant(total)
     if top is None or top[3] >= 0 or not grows(top[0], top[1]):
         raise Rejected("J does not tend to -oo along the sequence")
-    where = f"(J at {sequence_text(ctx, q, v)} is {_term_text(*top[:3])} + lower order -> -oo)"
+    where = f"(J at {sequence_text(ctx, q, v, power)} is {_term_text(*top[:3])} + lower order -> -oo)"
     return [Conclusion("minimiser_global", "fails", {"where": where})]

@@ -1,4 +1,4 @@
-"""Values of the written tree along an arithmetic sequence x_m = q + m v, m = 1, 2, ..., exactly in m.
+"""Values of the written tree along a sequence x_m = q + m^r v, m = 1, 2, ..., exactly in m (r = 1: arithmetic).
 
 Part of the trusted kernel.  The coordinates of q and v lie in Q[sigma], sigma = sqrt(pi) (an
 element is a list of rationals c_0, c_1, ...: sum_j c_j sigma^j; sigma is transcendental, so an
@@ -6,7 +6,8 @@ element is 0 iff all its c_j are).  Along the sequence every node of the support
 **exp-polynomial in m**: a finite sum of c * m^k * e^(beta m) (k rational, beta in Q[sigma],
 c in Q[sigma] exactly or a ball), equal to the node's value at x_m for *every* integer m >= 1:
 
-- a polynomial node is a polynomial in m with coefficients in Q[sigma] (exact);
+- a polynomial node is a polynomial in m^r with coefficients in Q[sigma] (exact; r is a rational
+  0 < r <= 1, so that exp(x^2) along x_m = m^(1/2) is e^m);
 - exp(w) for w = w0 + w1 m with w1 exact is e^(w0) e^(w1 m);
   cosh, sinh of such a w are sums of two exponentials;
 - sin(w), cos(w) for an exact polynomial w(m) = w0 + sum_k c_k m^k whose c_k (k >= 1) are all
@@ -112,9 +113,10 @@ class Seq:
         return Seq({_key(fmpq_poly([]), fmpq(0)): (fmpq_poly([]), c)})
 
     @staticmethod
-    def affine(q: fmpq_poly, v: fmpq_poly) -> "Seq":
+    def affine(q: fmpq_poly, v: fmpq_poly, power: fmpq = fmpq(1)) -> "Seq":
+        """q + v m^power."""
         zero = fmpq_poly([])
-        return Seq({_key(zero, fmpq(0)): (zero, q), _key(zero, fmpq(1)): (zero, v)})
+        return Seq({_key(zero, fmpq(0)): (zero, q), _key(zero, power): (zero, v)})
 
     def __add__(self, other: "Seq") -> "Seq":
         out = dict(self.terms)
@@ -245,8 +247,8 @@ class _Jet:
         self.value, self.grad, self.hess = value, grad, hess
 
 
-def along_sequence(root, point: dict, direction: dict, tracked: tuple, ctx=None) -> _Jet:
-    """Value, gradient and Hessian (for the ``tracked`` variables) of the tree along x_m = q + m v."""
+def along_sequence(root, point: dict, direction: dict, tracked: tuple, ctx=None, rate=fmpq(1)) -> _Jet:
+    """Value, gradient and Hessian (for the ``tracked`` variables) of the tree along x_m = q + m^rate v."""
     pairs = [(a, b) for i, a in enumerate(tracked) for b in tracked[i:]]
     zero = Seq()
     done: dict = {}
@@ -278,7 +280,7 @@ def along_sequence(root, point: dict, direction: dict, tracked: tuple, ctx=None)
                        {a: zero for a in tracked}, {p: zero for p in pairs})
         elif op == "var":
             name = node.value
-            jet = _Jet(Seq.affine(point[name], direction[name]),
+            jet = _Jet(Seq.affine(point[name], direction[name], rate),
                        {a: Seq.const(fmpq(1)) if a == name else zero for a in tracked}, {p: zero for p in pairs})
         else:
             args = [done[id(child)] for child in node.args]

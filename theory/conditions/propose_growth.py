@@ -4,13 +4,16 @@ A searcher for ``c1.growth`` and ``c3.unbounded-below`` (:mod:`bcast.kernel.rule
 written terms that can grow are tried (those with sin, cos, exp, sinh or cosh); for each term
 shape and each of its first variables, a small fixed set of sequences moving that one coordinate
 is followed on the term alone, with steps that keep sines periodic (1, 2 pi, 2 sqrt(pi)) and
-starting points 0, +-1, 1/2, sqrt(pi)/2.  When the term's own entry (or value) grows, the whole J
+starting points 0, +-1, 1/2, sqrt(pi)/2, and x_m = +-m^r (r = 1/2, 1/3, 1/4) for exp of a power.  When the term's own entry (or value) grows, the whole J
 is proposed: the terms that cannot be followed are bounded by a profile
 (:func:`.propose_c1.propose_profile`) for C1, or by their interval enclosure for C3.
 """
 from __future__ import annotations
 
 import time
+from fractions import Fraction
+
+from flint import fmpq
 
 from bcast.kernel import algebra
 from bcast.kernel.reals import NotCertain, precision
@@ -25,6 +28,7 @@ SECONDS = 10.0
 _STARTS = (["0"], ["1"], ["-1"], ["1/2"], ["0", "1/2"])
 _STEPS = (["1"], ["-1"], ["0", "0", "2"], ["0", "0", "-2"], ["0", "2"], ["0", "-2"])
 _GROWING = ("sin", "cos", "exp", "sinh", "cosh")
+_ROOTS = ("1/2", "1/3", "1/4")
 
 
 def _suspect(node) -> bool:
@@ -32,14 +36,17 @@ def _suspect(node) -> bool:
 
 
 def _sequences(ctx, node):
-    """(name, q, v) candidates moving one coordinate of the term (others at 0)."""
+    """(name, q, v, start, step, power) candidates moving one coordinate of the term (others at 0): x_m = q + m v,
+    and x_m = m^r v (r = 1/2, 1/3, 1/4: exp of a square, cube or fourth power grows like e^m along it)."""
     names = sorted(node.variables(), key=ctx.order.__getitem__)[:2]
     for name in names:
-        for start in _STARTS:
-            for step in _STEPS:
-                q = {n: qs(start if n == name else ["0"]) for n in ctx.names}
-                v = {n: qs(step if n == name else ["0"]) for n in ctx.names}
-                yield name, q, v, start, step
+        for power, starts, steps in (("1", _STARTS, _STEPS),) + tuple((r, (["0"],), (["1"], ["-1"]))
+                                                                       for r in _ROOTS):
+            for start in starts:
+                for step in steps:
+                    q = {n: qs(start if n == name else ["0"]) for n in ctx.names}
+                    v = {n: qs(step if n == name else ["0"]) for n in ctx.names}
+                    yield name, q, v, start, step, power
 
 
 def _grows(seq, negative: bool) -> bool:
@@ -50,10 +57,10 @@ def _grows(seq, negative: bool) -> bool:
         return False
 
 
-def _follow(node, q, v, tracked, ctx):
+def _follow(node, q, v, tracked, ctx, power="1"):
     try:
         with precision():
-            return along_sequence(node, q, v, tracked)
+            return along_sequence(node, q, v, tracked, rate=fmpq(*Fraction(power).as_integer_ratio()))
     except (NotCertain, ArithmeticError, ValueError):
         return None
 
@@ -77,15 +84,15 @@ def propose_growth(s, task, verdict) -> bool:
         if key in seen:
             continue
         seen.add(key)
-        for name, q, v, start, step in _sequences(ctx, node):
+        for name, q, v, start, step, power in _sequences(ctx, node):
             if time.monotonic() > deadline:
                 return False
-            jet = _follow(node, q, v, (name,), ctx)
+            jet = _follow(node, q, v, (name,), ctx, power)
             if jet is None or not _grows(jet.hess[(name, name)], False):
                 continue
             bounded = []
             for _, other in written:
-                if name not in other.variables() or _follow(other, q, v, (name,), ctx) is not None:
+                if name not in other.variables() or _follow(other, q, v, (name,), ctx, power) is not None:
                     bounded.append(None)
                     continue
                 method = propose_profile(other, None, ctx.box, ctx)
@@ -94,7 +101,8 @@ def propose_growth(s, task, verdict) -> bool:
                 bounded.append(method)
             else:
                 point, direction = _written(start, step, name, ctx.names)
-                data = {"entry": [name, name], "point": point, "direction": direction}
+                data = {"entry": [name, name], "point": point, "direction": direction,
+                        **({"power": power} if power != "1" else {})}
                 if any(b is not None for b in bounded):
                     data["bounded"] = bounded
                 if s.prove("c1.growth", data, aim=("hessian_bounded",)):
@@ -115,15 +123,16 @@ def propose_unbounded_below(s, task) -> bool:
         if key in seen:
             continue
         seen.add(key)
-        for name, q, v, start, step in _sequences(ctx, node):
+        for name, q, v, start, step, power in _sequences(ctx, node):
             if time.monotonic() > deadline:
                 return False
-            jet = _follow(node, q, v, (), ctx)
+            jet = _follow(node, q, v, (), ctx, power)
             if jet is None or not _grows(jet.value if sign > 0 else -jet.value, True):
                 continue
-            bounded = [name in other.variables() and _follow(other, q, v, (), ctx) is None for _, other in written]
+            bounded = [name in other.variables() and _follow(other, q, v, (), ctx, power) is None
+                       for _, other in written]
             point, direction = _written(start, step, name, ctx.names)
-            data = {"point": point, "direction": direction}
+            data = {"point": point, "direction": direction, **({"power": power} if power != "1" else {})}
             if any(bounded):
                 data["bounded"] = bounded
             if s.prove("c3.unbounded-below", data, aim=("minimiser_global",)):
