@@ -1,8 +1,9 @@
 """The certifiers of C4 and C5: kernel proofs for the gain schedules and the perturbation law.
 
-The kernel's rules (:mod:`bcast.kernel.rules_c4`, :mod:`bcast.kernel.rules_c5`) decide their
-classes outright, so every part is proposed whatever the search said; a pairing or positivity
-failure needs the k the search found (or a k from a short scan).
+The kernel's rules (:mod:`bcast.kernel.rules_c4`, :mod:`bcast.kernel.rules_c4_families`,
+:mod:`bcast.kernel.rules_c5`) decide their classes outright, so every part is proposed whatever the
+search said; a pairing or positivity failure needs the k the search found (or a k from a short
+scan); a limit or a sum that Bertrand's exact shapes miss goes to ``c4.comparison``.
 """
 from __future__ import annotations
 
@@ -36,9 +37,22 @@ def certify_c4(verdict, gains):
                 if s.prove("c4.value-at", {"schedule": which, "k": k}, aim=("-",)) is not None:
                     break
         for part in (f"{which}_to_zero", f"sum_{which}_diverges"):
-            s.prove("c4.bertrand", {"part": part}, aim=(part,))
-    s.prove("c4.bertrand", {"part": "sum_a_over_c_sq_converges"}, aim=("sum_a_over_c_sq_converges",))
+            _limit_or_sum(s, part)
+    _limit_or_sum(s, "sum_a_over_c_sq_converges")
     return reconcile(verdict, s, combined=True)
+
+
+#: Where ``c4.comparison``'s tail may start (its bounds tighten as k0 grows).
+TAIL_STARTS = (16, 100, 1000, 10**4, 10**6)
+
+
+def _limit_or_sum(s, part) -> None:
+    """``c4.bertrand`` (exact limits) for a limit or a sum, else ``c4.comparison`` from a few tail starts."""
+    if s.prove("c4.bertrand", {"part": part}, aim=(part,)):
+        return
+    for k0 in TAIL_STARTS:
+        if s.prove("c4.comparison", {"part": part, "k0": k0}, aim=(part,)):
+            return
 
 
 def certify_c5(verdict, perturbation):
