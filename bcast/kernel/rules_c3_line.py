@@ -25,9 +25,12 @@ global minimiser is asymptotically stable ("each one must be", docs/readings.md:
   enclose J' and J'' (and prove J C^2 there); a piece is monotone (J' excludes 0), or holds exactly
   one critical point (J'' excludes 0 and J' has opposite signs at its ends, exactly or by balls):
   a minimum when J'' > 0, a maximum when J'' < 0; otherwise it is rejected.  The tails s <= c_0 and
-  s >= c_K are read by the envelopes of :func:`.univariate.tail_jets` (J' of one sign there).
+  s >= c_K are read by the envelopes of :func:`.univariate.tail_jets` and by the interval jets
+  over the half-line itself (both valid; their intersection is taken).
   * no critical point at all (J' != 0 on every piece and tail, one sign): no equilibrium, no
-    global minimiser;
+    global minimiser; with J' of that sign on every piece but only >= 0 (<= 0) on a tail, J is
+    monotone, strictly on the core: a global minimiser x, if any, lies on a tail where J is
+    constant between x and the tail's end at infinity, so it is not isolated;
   * J -> -oo on a tail (a growing envelope with a negative coefficient): J is unbounded below;
   * else, with U the least upper end of J over the minimum pieces (min J <= U), each tail holds
     no global minimiser: J > U on it, or J' >= 0 on the right tail (<= 0 on the left one) with
@@ -145,7 +148,7 @@ def _rewritten(node, ring, divisors, memo):
         divisors.append(bottom)
         result = quotient
     elif node.op in ("add", "mul", "neg", "pow", "div") or not node.args:
-        if node.op == "pow" and node.args[0].variables():
+        if node.op == "pow" and node.variables():
             e = exact_exponent(node.args[1])
             if e is None or e.q != 1 or e < 0 or e > MAX_DEGREE:
                 raise Rejected("a power that is not a small nonnegative integer")
@@ -272,14 +275,25 @@ class Tail:
     0 when not shown; ``strict``: J' != 0 too) and whether J -> -oo (``down``)."""
 
     def __init__(self, root, name, T, sign):
+        half = {name: Iv.of(fmpq(T), None) if sign > 0 else Iv.of(None, fmpq(-T))}
+        try:  # the interval jets over the half-line itself (they also prove J C^2 there)
+            jet = jets(root, half, 2)
+            values, slope = jet.value, jet.grad.get(name, Iv.point(fmpq(0)))
+        except NotCertain:
+            values = slope = None
         try:
             tail, (h0, h1, _) = tail_jets(line_tree(root, name), T, sign)
+            enveloped, derivative = tail.range(h0), tail.range(h1 if sign > 0 else tail.neg(h1))
+            self.down = tail.growing(h0) and h0.c.hi < 0
+            values = enveloped if values is None else values.meet(enveloped)
+            slope = derivative if slope is None else slope.meet(derivative)
         except NotCertain as doubt:
-            raise Rejected(f"a tail is not read: {doubt}") from None
-        self.values = tail.range(h0)
-        self.slope = sign * (1 if h1.c.lo >= 0 else -1 if h1.c.hi <= 0 else 0)
-        self.strict = h1.c.excludes_zero()
-        self.down = tail.growing(h0) and h0.c.hi < 0
+            if values is None:
+                raise Rejected(f"a tail is not read: {doubt}") from None
+            self.down = False
+        self.values = values
+        self.slope = 1 if slope.lo >= 0 else -1 if slope.hi <= 0 else 0
+        self.strict = slope.excludes_zero()
 
     def excluded(self, upper, end_slope, outward: int) -> bool:
         """No global minimiser on the tail: J > upper there, or J monotone away from the core and not critical
@@ -338,11 +352,17 @@ def c3_line(data, ctx):
     if not (cuts[0] <= -1 and cuts[-1] >= 1):
         raise Rejected("the cuts must reach -1 and 1 (the tails start there)")
     left, right = Tail(root, name, -cuts[0], -1), Tail(root, name, cuts[-1], 1)
-    if all(kind in ("+", "-") for kind, _ in kinds) and left.strict and right.strict and \
+    if all(kind in ("+", "-") for kind, _ in kinds) and \
             len({1 if kind == "+" else -1 for kind, _ in kinds} | {left.slope, right.slope}) == 1:
-        why = f"J' {'> 0' if left.slope > 0 else '< 0'} on all of R: no critical point, so no equilibrium"
-        facts = {"where": f"({why})"}
-        return [Conclusion("asymptotically_stable", "fails", facts), Conclusion("minimiser_global", "fails", facts)]
+        if left.strict and right.strict:
+            why = f"J' {'> 0' if left.slope > 0 else '< 0'} on all of R: no critical point, so no equilibrium"
+            facts = {"where": f"({why})"}
+            return [Conclusion("asymptotically_stable", "fails", facts),
+                    Conclusion("minimiser_global", "fails", facts)]
+        sign = "> 0" if left.slope > 0 else "< 0"
+        why = (f"J' {sign} on every piece and J' {sign[0]}= 0 on the tails: J is monotone and strictly so on the "
+               "core, so a global minimiser, if any, lies on a tail with a half-line of global minimisers beside it")
+        return [Conclusion("each_minimiser_stable", "fails", {"where": f"({why})"})]
     if left.down or right.down:
         return _no_minimiser("J -> -oo on a tail (its envelope grows with a negative coefficient): unbounded below")
     if not minima:

@@ -32,8 +32,8 @@ log log k > 1), are:
 Then, by comparison with sum_k E(k) (Cauchy condensation and the integral test: sum e^(-L k) k^-P
 (log k)^-Q (log log k)^-R converges iff (L, P, Q, R) > (0, 1, 1, 1) lexicographically):
 
-- ``a_to_zero`` (``c_to_zero``): holds when (L, P, Q, R) > 0; fails when (L, P, Q, R) < 0, or = 0
-  with C excluding 0;
+- ``a_to_zero`` (``c_to_zero``): holds when (L, P, Q, R) > 0; fails when (L, P, Q, R) <= 0 with C
+  excluding 0;
 - ``sum_a_diverges`` (``sum_c_diverges``): with the schedule positive (``c4.positive``'s sign
   rules), holds when (L, P, Q, R) <= (0, 1, 1, 1) and C > 0, fails when > (0, 1, 1, 1) (every term
   finite, the tail summable);
@@ -387,7 +387,7 @@ def c4_comparison(data, ctx):
         order = _lex(s.e, _ZERO4)
         if order > 0:
             verdict = "holds"
-        elif order < 0 or s.C.excludes_zero():
+        elif s.C.excludes_zero():  # |s| >= min |C| E(k), and E(k) -> oo (order < 0) or E = 1
             verdict = "fails"
         else:
             raise Rejected("the limit is not decided")

@@ -148,3 +148,62 @@ def c3_flow_invariance(data, ctx):
              "and J > J(z) where every field is at rest: a global minimiser, if any, lies on a curve of global "
              "minimisers, so it is not an isolated equilibrium)")
     return [Conclusion("each_minimiser_stable", "fails", {"where": where})]
+
+
+def _poly_text(p) -> str:
+    parts = [f"{decimal(c)}{'' if k == 0 else ' t' if k == 1 else f' t^{k}'}" for k, c in enumerate(p.coeffs()) if c != 0]
+    return " + ".join(parts).replace("1 t", "t") if parts else "0"
+
+
+def _curve(ctx, data):
+    """The polynomial curve t -> x(t) of the certificate: one list of rational coefficients per coordinate."""
+    from flint import fmpq_poly
+
+    curve = data.get("curve")
+    if not (isinstance(curve, list) and len(curve) == len(ctx.names)):
+        raise Rejected("the curve needs one polynomial (a list of coefficients) per coordinate")
+    out = {}
+    for name, coefficients in zip(ctx.names, curve):
+        if not (isinstance(coefficients, list) and 1 <= len(coefficients) <= 9):
+            raise Rejected("a coordinate of the curve is a polynomial of degree <= 8")
+        out[name] = fmpq_poly([number(c) for c in coefficients])
+    if all(p.degree() < 1 for p in out.values()):
+        raise Rejected("the curve is a point")
+    return out
+
+
+@rule("c3.minimiser-curve", "C3", "a polynomial curve on which J stays at its lower bound: a continuum of minimisers")
+def c3_minimiser_curve(data, ctx):
+    """J >= L everywhere (its terms' lower bounds, :func:`.rules_global.term_lower_bound`), and every maximal
+    polynomial part of J is constant along the nonconstant polynomial curve t -> x(t) (an exact identity in t), so
+    J(x(t)) = J(x(0)) <= L: every point of the curve is a global minimiser, and x(0) is not isolated among them
+    (x(t) -> x(0), x(t) != x(0) for small t != 0): it is not asymptotically stable."""
+    from bcast.kernel.algebra import terms
+    from bcast.kernel.rules_global import _covers, _sum_lower
+
+    if ctx.task.get("box") is not None:
+        raise Rejected("C3 is decided on R^{nN}")
+    curve = _curve(ctx, data)
+    line = context(("t",))
+    (t,) = line.gens()
+    for node in maximal_polynomials(ctx.tree.root):
+        ctx.tick()
+        names = sorted(node.variables(), key=ctx.order.__getitem__)
+        ring = context(names)
+        try:
+            p = polynomial(node, ring)
+        except NotPolynomial:
+            raise Rejected("a polynomial part is too large") from None
+        along = p.compose(*[sum((line.constant(c) * t ** k for k, c in enumerate(curve[n].coeffs())),
+                               line.constant(0)) for n in names], ctx=line)
+        if along.total_degree() > 0:
+            raise Rejected("a polynomial part of J changes along the curve")
+    start = {n: curve[n](fmpq(0)) for n in ctx.names}
+    written = terms(ctx.tree.root)
+    low = _sum_lower(ctx, written, _covers(data, len(written)))
+    if not Iv.point(at_point(ctx.tree.root, start)).hi <= low:
+        raise Rejected("J on the curve is not shown to reach J's lower bound")
+    shown = ", ".join(f"{n} = {_poly_text(curve[n])}" for n in ctx.names[:4])
+    where = (f"(J is at its lower bound all along the curve {shown}{', ...' if len(ctx.names) > 4 else ''} (in t): "
+             "a continuum of global minimisers, none isolated)")
+    return [Conclusion("each_minimiser_stable", "fails", {"where": where})]

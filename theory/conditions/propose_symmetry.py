@@ -7,6 +7,8 @@ exactly from the invariance identity itself: for each maximal polynomial part P,
 linear in the centre, one equation per monomial (python-flint's exact linear algebra); the
 kernel's own test (:func:`bcast.kernel.rules_symmetry.invariant_under`) then keeps the fields under
 which J is invariant.  z is a point of low J from the search, written as short rationals.
+:func:`propose_curve` proposes ``c3.minimiser-curve`` (coordinate lines through a low point, and the
+curves on which a squared term linear in one coordinate vanishes).
 """
 from __future__ import annotations
 
@@ -15,11 +17,12 @@ from fractions import Fraction
 from flint import fmpq, fmpq_mat
 
 from bcast.kernel.algebra import NotPolynomial, context, polynomial
+from bcast.kernel.evaluate import exact_exponent
 from bcast.kernel.reals import precision
 from bcast.kernel.rules_c3 import maximal_polynomials
 from bcast.kernel.rules_symmetry import Field, invariant_under
 
-__all__ = ["propose_flow", "fields_of", "MAX_PAIRS"]
+__all__ = ["propose_flow", "propose_curve", "fields_of", "MAX_PAIRS"]
 
 #: Coordinate pairs tried.
 MAX_PAIRS = 400
@@ -137,3 +140,75 @@ def propose_flow(s, task, verdict) -> None:
         if s.prove("c3.flow-invariance", {"fields": [_written(f) for f in fields], "z": z},
                    aim=("each_minimiser_stable",)):
             return
+
+
+def _q(value) -> fmpq:
+    value = Fraction(value)
+    return fmpq(value.numerator, value.denominator)
+
+
+def _curves(ctx, z):
+    """Candidate polynomial curves through z: the coordinate lines, and for a squared term (a x_i + R)^2 with a
+    constant a, x_i = -R / a along one other coordinate of R (the rest kept at z)."""
+    from bcast.kernel.algebra import terms
+
+    names = list(ctx.names)
+    point = dict(zip(names, z))
+    for k, name in enumerate(names):
+        yield [[str(point[n])] if n != name else [str(point[n]), "1"] for n in names]
+    for _, node in terms(ctx.tree.root):
+        if node.op != "pow" or exact_exponent(node.args[1]) != 2:
+            continue
+        local = sorted(node.args[0].variables(), key=ctx.order.__getitem__)
+        try:
+            P = polynomial(node.args[0], context(local))
+        except NotPolynomial:
+            continue
+        for i, name in enumerate(local):
+            if P.degrees()[i] != 1 or len(local) < 2:
+                continue
+            slope = P.derivative(i)
+            if slope.total_degree() != 0:
+                continue
+            a = slope.to_dict()[tuple([0] * len(local))]
+            rest = P - a * P.context().gens()[i]
+            for j, other in enumerate(local):
+                if j == i or rest.degrees()[j] == 0:
+                    continue
+                line = context(("t",))
+                (t,) = line.gens()
+                values = [line.constant(_q(point[n])) if n != other else t for n in local]
+                along = (-rest / a).compose(*values, ctx=line)
+                coefficients = {m[0]: c for m, c in along.to_dict().items()}
+                top = max(coefficients, default=0)
+                curve = []
+                for n in names:
+                    if n == other:
+                        curve.append(["0", "1"])
+                    elif n == name:
+                        curve.append([str(coefficients.get(d, 0)) for d in range(top + 1)])
+                    else:
+                        curve.append([str(point[n])])
+                yield curve
+
+
+def propose_curve(s, task, verdict) -> None:
+    """``c3.minimiser-curve``: a polynomial curve through a low point on which J stays at its lower bound."""
+    from bcast.theory.conditions.propose_c3 import _candidates, _plain_lows
+
+    ctx = s.ctx
+    if s.verdict is not None or len(ctx.names) < 2 or s.base["task"].get("box") is not None:
+        return
+    if any(low is None for low in _plain_lows(ctx, _terms(ctx))):
+        return
+    for point in _candidates(task, verdict)[:2]:
+        z = [Fraction(float(v)).limit_denominator(1000) for v in point]
+        for curve in _curves(ctx, z):
+            if s.prove("c3.minimiser-curve", {"curve": curve}, aim=("each_minimiser_stable",)):
+                return
+
+
+def _terms(ctx):
+    from bcast.kernel.algebra import terms
+
+    return terms(ctx.tree.root)

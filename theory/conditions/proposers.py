@@ -11,7 +11,8 @@
   :func:`.propose_c3.propose_c3` (Krawczyk boxes and the global sub-checks),
   :func:`.propose_each.propose_each` (every global minimiser nondegenerate),
   :func:`.propose_critical.propose_critical` (a polynomial's critical points, or a line where it
-  falls); :data:`.certify_c3.PREPASS_PROPOSERS`: those of them that need no search (all but the
+  falls), :func:`.propose_symmetry.propose_curve` (a curve of global minimisers);
+  :data:`.certify_c3.PREPASS_PROPOSERS`: those of them that need no search (all but the
   Krawczyk and each-nondegenerate proposals), tried before the search; :data:`.certify_c3.C3_EXPLAINERS`: :func:`.explain_c3.explain` (an undecided
   C3 says which part was proven); :data:`.certify_c1.C1_EXPLAINERS`: :func:`.why.explain_c1` (the rule
   tree of a certified C1).
@@ -31,7 +32,7 @@ from bcast.theory.conditions.propose_form import propose_form
 from bcast.theory.conditions.propose_growth import propose_growth
 from bcast.theory.conditions.propose_line import propose_line
 from bcast.theory.conditions.propose_separable import propose_separable
-from bcast.theory.conditions.propose_symmetry import propose_flow
+from bcast.theory.conditions.propose_symmetry import propose_curve, propose_flow
 from bcast.theory.conditions.why import explain_c1
 
 __all__ = ["register"]
@@ -40,7 +41,7 @@ __all__ = ["register"]
 def register() -> None:
     """Add the proposers to the registries (idempotent)."""
     exact = [propose_separable, propose_line, propose_form, propose_flow, propose_critical]  # issue 27: need no search
-    c3 = exact[:4] + [propose_c3, propose_each, propose_critical]
+    c3 = exact[:4] + [propose_c3, propose_each, propose_critical, propose_curve]
     for registry, proposer in ((TERM_PROPOSERS, propose_profile), (FAILURE_PROPOSERS, propose_growth),
                                *((C3_PROPOSERS, p) for p in c3), *((PREPASS_PROPOSERS, p) for p in exact),
                                (C3_EXPLAINERS, explain), (C1_EXPLAINERS, explain_c1)):
