@@ -5,7 +5,8 @@
 - :func:`time_pairwise`: the seconds C1 and C3 take on it (search, certificate and the kernel's
   re-check), with their verdicts; ``bcast bench`` can call it for N = 10 and 20;
 - :data:`KINDS` and :func:`kinds_table`: one task per kind of the issue at any N, with the verdicts
-  a careful analyst would give (``truth``), and C1/C3 as bcast decides them.
+  a careful analyst would give (``truth``), and C1/C3 as bcast decides them; :data:`ADVERSARIAL`
+  and :data:`SCHEDULES`: issue 27's kinds and gain schedules, each truth argued in a comment.
 
 Nothing here decides anything: it runs :func:`bcast.theory.conditions.check_all`'s C1 and C3.
 """
@@ -17,7 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Kind", "KINDS", "pairwise_task", "time_pairwise", "kinds_table", "kind_task", "PAIRWISE"]
+__all__ = ["Kind", "KINDS", "ADVERSARIAL", "SCHEDULES", "pairwise_task", "time_pairwise", "kinds_table", "kind_task",
+           "PAIRWISE"]
 
 #: The pairwise task's text (targets p_i from :func:`grid_targets`).
 PAIRWISE = "sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))"
@@ -80,6 +82,73 @@ KINDS = (
     Kind("exp-plus-linear", "sum(i, exp(-x_i_1) + x_i_1)", 1, ("fails", "holds")),
     Kind("rosenbrock", "sum(i, (1-x_i_1)**2 + 100*(x_i_2-x_i_1**2)**2)", 2, ("fails", "holds")),
     Kind("flat-direction", "sum(i, log(1+(x_i_1-x_i_2)**2))", 2, ("holds", "fails")),
+)
+
+
+#: Issue 27's table: adversarial kinds a textbook argument settles, each truth argued beside it.
+#: Sums over the robots are sums of parts in disjoint variables: a part fails iff J fails.
+ADVERSARIAL = (
+    # log cosh(2x) written with exp: J'' = 4 sech^2(2x) in (0, 4]: C1 holds; J' = 2 tanh 2x, one zero: holds
+    Kind("exp-cosh", "sum(i, log((exp(2*x_i_1)+exp(-2*x_i_1))/2))", 1, ("holds", "holds")),
+    # x^4 - 8x^2: J'' = 12x^2 - 16 unbounded (C1 fails); minima x = +-2, J'' = 32 > 0, each global: holds
+    Kind("double-well", "sum(i, x_i_1**4 - 8*x_i_1**2)", 1, ("fails", "holds")),
+    # a tilted, shifted well: one global minimum among two local ones, J'' > 0 there; quartic: C1 fails
+    Kind("tilted-well", "sum(i, (x_i_1 - 1)**4 - 2*(x_i_1 - 1)**2 + x_i_1/4)", 1, ("fails", "holds")),
+    # J' = 2 - sin x >= 1: no critical point, no minimiser (C3 fails); |J''| = |cos x| <= 1 (C1 holds)
+    Kind("monotone", "sum(i, 2*x_i_1 + cos(x_i_1))", 1, ("holds", "fails")),
+    # ((x-1)^3 - (x-1))/(x-1) = (x-1)^2 - 1 where defined, undefined at 1 (C1 fails), inf -1 not attained (C3 fails)
+    Kind("removable-hole", "sum(i, ((x_i_1-1)**3-(x_i_1-1))/(x_i_1-1))", 1, ("fails", "fails")),
+    # (x^3 - 4x^2 + 4x)/x = (x-2)^2 for x != 0: undefined at 0 (C1 fails); minimum at 2, in the domain: holds
+    Kind("removable-away", "sum(i, (x_i_1**3 - 4*x_i_1**2 + 4*x_i_1)/x_i_1)", 1, ("fails", "holds")),
+    # x^4 + y^4 - 4xy: critical points 0 (saddle), +-(1, 1) (minima, Hessian [[12, -4], [-4, 12]] > 0): holds
+    Kind("quartic-saddle", "sum(i, x_i_1**4 + x_i_2**4 - 4*x_i_1*x_i_2)", 2, ("fails", "holds")),
+    # x^3 + y^3 - 3xy -> -oo as x -> -oo: no global minimiser (C3 fails); cubic: C1 fails
+    Kind("cubic-saddle", "sum(i, x_i_1**3 + x_i_2**3 - 3*x_i_1*x_i_2)", 2, ("fails", "fails")),
+    # (|x - p|^2 - 4)^2: minimisers on the circle of radius 2 around p, none isolated (C3 fails); quartic: C1 fails
+    Kind("ring", "sum(i, (norm2(x_i - p_i) - 4)**2)", 2, ("fails", "fails"), True),
+    # r^2 + 5 e^(-r^2): minimum at r^2 = log 5 > 0, a circle (C3 fails); g(s) = s + 5e^-s, bounded curvature (C1 holds)
+    Kind("ring-exp", "sum(i, norm2(x_i - p_i) + 5*exp(-norm2(x_i - p_i)))", 2, ("holds", "fails"), True),
+    # the ring tilted by y/5: one strict global minimum at the bottom of the ring (C3 holds); C1 as ring-exp
+    Kind("tilted-ring", "sum(i, norm2(x_i - p_i) + 5*exp(-norm2(x_i - p_i)) + (x_i_2 - p_i_2)/5)", 2,
+         ("holds", "holds"), True),
+    # (|x|^2 - 1)^2 in R^3: minimisers on the unit sphere (C3 fails); quartic (C1 fails)
+    Kind("sphere", "sum(i, (norm2(x_i) - 1)**2)", 3, ("fails", "fails")),
+    # 1 - cos x: minima 2 pi k, J'' = 1 at each (C3 holds, every one); |J''| <= 1 (C1 holds)
+    Kind("one-minus-cos", "sum(i, 1 - cos(x_i_1))", 1, ("holds", "holds")),
+    # sin(x^2): minima where x^2 = 3 pi / 2 + 2 pi k, J'' = 4x^2 > 0 (C3 holds); J'' = 2 cos x^2 - 4x^2 sin x^2 (C1 fails)
+    Kind("sin-of-square", "sum(i, sin(x_i_1**2))", 1, ("fails", "holds")),
+    # x^2 e^(x^2): unique minimum at 0 (C3 holds); J'' = (2 + 10x^2 + 4x^4) e^(x^2) unbounded (C1 fails)
+    Kind("x2-exp-x2", "sum(i, x_i_1**2*exp(x_i_1**2))", 1, ("fails", "holds")),
+    # (xy - 1)^2: minimisers on the hyperbola xy = 1 (C3 fails); quartic (C1 fails)
+    Kind("hyperbola", "sum(i, (x_i_1*x_i_2 - 1)**2)", 2, ("fails", "fails")),
+    # -e^(-|x - p|^2): unique minimum at p, Hessian 2I (C3 holds); bounded curvature (C1 holds)
+    Kind("gaussian-well", "sum(i, -exp(-norm2(x_i - p_i)))", 2, ("holds", "holds"), True),
+    # atan(x): J' = 1/(1+x^2) > 0, no minimiser (C3 fails); |J''| = 2|x|/(1+x^2)^2 <= 3 sqrt(3)/8 (C1 holds)
+    Kind("arctangent", "sum(i, atan(x_i_1))", 1, ("holds", "fails")),
+)
+
+#: Issue 27's schedules (a, c) with the truth of C4, each argued beside it (Bertrand / Cauchy condensation).
+SCHEDULES = (
+    # pi/5 ~ 0.628 <= 1: sum a = oo; 2 (0.628 - 0.16) = 0.937 <= 1: sum (a/c)^2 = oo
+    ("1/(k//2+1)**(pi/5)", "0.26/(k//2+1)**0.16", "fails"),
+    # pi/4 ~ 0.785: sum a = oo; 2 (0.785 - 0.16) = 1.25 > 1: converges
+    ("1/(k//2+1)**(pi/4)", "0.26/(k//2+1)**0.16", "holds"),
+    # floor(sqrt(j+1)) + 2 ~ j^(1/2): a ~ 1/j (sum = oo), (a/c)^2 ~ j^-1.68
+    ("1/(floor(sqrt(k//2+1))+2)**2", "0.26/(k//2+1)**0.16", "holds"),
+    # 3 + cos in [2, 4]: a between 2/j and 4/j
+    ("(3 + cos(k//2))/(k//2+1)", "0.26/(k//2+1)**0.16", "holds"),
+    # sum 1/(j log j (log log j)^2) < oo: sum a < oo
+    ("1/((k//2+4)*log(k//2+4)*log(log(k//2+4))**2)", "0.26/(k//2+1)**0.16", "fails"),
+    # sum 1/(j log j log log j) = oo; (a/c)^2 ~ 1/(j log log j)^2 converges
+    ("1/((k//2+4)*log(k//2+4)*log(log(k//2+4)))", "1/log(k//2+4)", "holds"),
+    # atan(j+1) in [pi/4, pi/2): a ~ 1/j
+    ("atan(k//2+1)/(k//2+1)", "0.26/(k//2+1)**0.16", "holds"),
+    # tanh(j+1) in [tanh 1, 1)
+    ("tanh(k//2+1)/(k//2+2)", "0.26/(k//2+1)**0.16", "holds"),
+    # atan(1/(j+1)) ~ 1/j
+    ("atan(1/(k//2+1))", "0.26/(k//2+1)**0.16", "holds"),
+    # geometric decay: sum a < oo
+    ("0.9**(k//2)", "0.26/(k//2+1)**0.16", "fails"),
 )
 
 
