@@ -189,7 +189,7 @@ def test_a_verdict_without_its_certificate_is_rejected_by_verify(consensus):
 def test_a_reported_omega_below_the_certified_one_is_rejected(consensus):
     report = copy.deepcopy(consensus)
     report["conditions"]["C1"]["data"]["omega_0"] = 1.5
-    assert any(not f.ok and f.where == "C1/omega_0" for f in verify(report))
+    assert any(not f.ok and f.where == "C1/data/omega_0" for f in verify(report))
 
 
 def test_a_cover_with_a_split_outside_its_interval_is_rejected():

@@ -751,6 +751,46 @@ def verify(report):
         except ValueError as error:
             raise InputError(f"not a JSON report: {error}") from None
     try:
-        return kernel_verify(report)
+        findings = kernel_verify(report)
     except MalformedReport as error:
         raise InputError(str(error)) from None
+    return findings + _printed_words(report)
+
+
+def _printed_words(report) -> list:
+    """What the kernel cannot fix but bcast prints from its own specs: each condition's ``statement`` (its spec's),
+    and a certified C1's rule tree (``why``, recomputed from the certificate); a finding for each that differs."""
+    from bcast.kernel import Finding
+
+    if not isinstance(report, dict) or not isinstance(report.get("conditions"), dict):
+        return []
+    from bcast.theory.conditions import CONDITIONS
+
+    out = []
+    for name, verdict in report["conditions"].items():
+        spec = CONDITIONS.get(name) if name in CONDITIONS.names else None
+        if spec is None or not isinstance(verdict, dict):
+            continue
+        if verdict.get("statement") != spec.statement:
+            out.append(Finding(f"{name}/statement", False, "the printed statement is not the condition's"))
+        why = (verdict.get("data") or {}).get("why")
+        if name == "C1" and why is not None and verdict.get("verdict") == "holds":
+            expected = _rule_tree(verdict.get("certificate"))
+            detail = verdict.get("detail") or ""
+            shown = detail.split("; why: ", 1)[1].split(" (the search had said ", 1)[0] if "; why: " in detail else None
+            if why != expected or shown not in (None, "; ".join(line.strip() for line in expected[1:])):
+                out.append(Finding("C1/data/why", False, "the printed rule tree is not the certificate's"))
+    return out
+
+
+def _rule_tree(bundle):
+    """C1's rule tree recomputed from its certificate (a fresh kernel session replaying its proofs)."""
+    from bcast.kernel import Session
+    from bcast.theory.conditions.why import c1_rule_tree
+
+    if not isinstance(bundle, dict):
+        return None
+    session = Session({k: v for k, v in bundle.items() if k not in ("proofs", "verdict", "kernel")})
+    for proof in bundle.get("proofs") or []:
+        session.prove(proof.get("rule"), proof.get("data") or {})
+    return c1_rule_tree(session)

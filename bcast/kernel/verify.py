@@ -6,8 +6,11 @@ rest on its condition's certificate (``verdict["certificate"]``, a bundle of :mo
 
 - the bundle checks (:func:`.core.check_bundle`), and names the same condition and verdict;
 - every decided sub-check is among the bundle's conclusions;
-- the numbers the verdict reports agree with the certified ones (omega_0 is at least the
-  certified bound);
+- what the verdict prints is what the certificate fixes (:mod:`.printed`): every decided
+  sub-check's method and detail, the condition's method, detail and witness, omega_0, x* and J(x*);
+  every other word or number is labelled as the search's (an undecided sub-check's method starts
+  with ``search:``; the condition's other data is under ``data["search"]``), and a finding names
+  the field that differs (``C1/data/omega_0``, ``C3/detail``, ``C4/a_positive/detail`` ...);
 - every bundle of the report is about the same written task (and gains), the report's own.
 
 An undecided condition may carry a ``partial`` bundle for its decided sub-checks.
@@ -17,6 +20,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from bcast.kernel.core import Rejected, check_bundle, number
+from bcast.kernel.printed import PRINTED, SEARCH_LABEL, expected
 
 __all__ = ["Finding", "verify", "MalformedReport"]
 
@@ -87,22 +91,95 @@ def _check_condition(name, verdict, expected_task, expected_gains) -> list:
         findings.append(Finding(where, ok, "" if ok else f"{sub.get('verdict')} is not among the certified "
                                                          "conclusions"))
     findings += _facts(name, verdict, conclusions)
+    if name in PRINTED:
+        findings += _printed(name, verdict, wanted, bundle, conclusions)
     return findings
 
 
+def _suffix_ok(rest: str, name: str) -> bool:
+    """What may follow the kernel's wording in a detail: C1's rule tree ('; why: ...', checked by bcast.api.verify)
+    and what the search had said, labelled."""
+    if name == "C1" and rest.startswith("; why: "):
+        cut = rest.find(" (the search had said ")
+        rest = "" if cut < 0 else rest[cut:]
+    return rest == "" or (rest.startswith(" (the search had said ") and rest.endswith(")"))
+
+
+def _printed(name, verdict, wanted, bundle, conclusions) -> list:
+    """Every printed field the certificate fixes against what it fixes (:mod:`.printed`), each finding named."""
+    from bcast.kernel.core import Context
+
+    ctx = Context(bundle)
+    domain = ctx.domain_text if name in ("C1", "C3") else ""
+    subs = [sub for sub in verdict.get("checks") or [] if isinstance(sub, dict)]
+    printed = expected(name, wanted, bundle["proofs"], conclusions, domain, parts=[sub.get("name") for sub in subs])
+    out = []
+
+    def check(where, ok, reason):  # only what differs is reported: an untouched report lists its verdicts alone
+        if not ok:
+            out.append(Finding(f"{name}/{where}", False, reason))
+
+    for sub in subs:
+        part = sub.get("name")
+        if part in printed.checks:
+            want_verdict, method, detail = printed.checks[part]
+            check(f"{part}/method", sub.get("method") == method, f"the printed method is not the certificate's {method!r}")
+            text = sub.get("detail") or ""
+            check(f"{part}/detail", text.startswith(detail) and _suffix_ok(text[len(detail):], ""),
+                  f"the printed detail is not the kernel's wording {detail!r}")
+        elif not (str(sub.get("method", "")).startswith(SEARCH_LABEL) or str(sub.get("detail", "")).startswith(
+                "not certified (")):
+            check(f"{part}/method", False, "an undecided sub-check's words are not labelled as the search's")
+    if wanted == "partial":
+        return out
+    check("method", verdict.get("method") == printed.method, f"the printed method is not the certificate's "
+                                                               f"{printed.method!r}")
+    text = verdict.get("detail") or ""
+    check("detail", text.startswith(printed.detail) and _suffix_ok(text[len(printed.detail):], name),
+          f"the printed detail is not the kernel's wording {printed.detail!r}")
+    if wanted == "fails":
+        check("witness", verdict.get("witness") == printed.witness, "the printed witness is not the certificate's")
+    data = verdict.get("data") or {}
+    allowed = set(_CERTIFIED.get(name, ())) | {"search"}
+    for key in data:
+        check(f"data/{key}", key in allowed, "a number outside the certificate that is not labelled as the search's")
+    if name == "C3" and wanted == "holds":
+        from bcast.kernel.evaluate import at_point
+        from bcast.kernel.printed import x_star_of
+        from bcast.kernel.reals import precision
+
+        with precision():
+            star = x_star_of(bundle["proofs"], ctx.names, lambda point: at_point(ctx.tree.root, point))
+        shown = {k: data.get(k) for k in ("x_star", "x_star_exact", "J_at_x_star") if k in data}
+        if star is None:
+            check("data/x_star", not shown, "an x* the certificate does not fix")
+        else:
+            floats, texts, level = star
+            for key, value in (("x_star", floats), ("x_star_exact", texts), ("J_at_x_star", level)):
+                if value is not None or key in shown:
+                    check(f"data/{key}", shown.get(key) == value, f"the printed {key} is not the certificate's")
+    return out
+
+
+#: The data keys a decided condition prints beside ``search``: certified numbers and its fixed labels.
+_CERTIFIED = {"C1": ("omega_0", "omega_0_norm", "why", "domain", "reading"),
+              "C3": ("x_star", "x_star_exact", "J_at_x_star")}
+
+
 def _facts(name, verdict, conclusions) -> list:
-    """The reported numbers against the certified ones."""
+    """The reported omega_0 against the certified one: the same number (the certificate's decimal as a float)."""
     out = []
     for c in conclusions:
         if (c.part, c.verdict) == ("hessian_bounded", "holds") and "omega_0" in c.facts:
             reported = (verdict.get("data") or {}).get("omega_0")
             try:
-                ok = reported is not None and float(reported) >= float(number(c.facts["omega_0"])) * (1 - 1e-15)
+                exact = number(c.facts["omega_0"])
+                ok = reported is not None and float(reported) == float(exact.p) / float(exact.q)
             except (TypeError, ValueError, Rejected):
                 ok = False
             if not ok:
-                out.append(Finding(f"{name}/omega_0", False, f"the reported omega_0 {reported!r} is below the "
-                                                              f"certified {c.facts['omega_0']}"))
+                out.append(Finding(f"{name}/data/omega_0", False, f"the reported omega_0 {reported!r} is not the "
+                                                                   f"certified {c.facts['omega_0']}"))
     return out
 
 

@@ -16,15 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from bcast.kernel import Session, statement
+from bcast.kernel import Session
+from bcast.kernel.printed import PRINTED, SEARCH_LABEL, expected, titled
 from bcast.theory.verdicts import Verdict, combine
 
 __all__ = ["session", "reconcile", "written_box", "uncertified"]
 
 
-#: The parts whose statements make a condition's own detail when the kernel decides it (the rest are sub-checks).
-HEADLINE = {"C1": ("hessian_bounded", "twice_differentiable"),
-            "C3": ("asymptotically_stable", "minimiser_global", "minimiser_differentiable")}
 
 
 def written_box(box) -> list | None:
@@ -70,27 +68,42 @@ def _demote(verdict: Verdict, reason: str) -> Verdict:
                                 detail=f"not certified ({reason}); the search found: {verdict.detail}")
 
 
-def _from_kernel(check: Verdict, session, conclusion) -> Verdict:
-    """A sub-check as the kernel concluded it (the search's words kept when they agree)."""
-    if check.verdict == conclusion.verdict:
+def _from_kernel(check: Verdict, printed) -> Verdict:
+    """A sub-check as the kernel concluded it, in the kernel's words (:mod:`bcast.kernel.printed`); what the search
+    had said is kept, labelled, in ``data["search"]`` (and after the detail when it said otherwise)."""
+    verdict, method, detail = printed
+    said = f" (the search had said {check.verdict}: {check.detail[:160]})" if check.verdict not in ("unknown",
+                                                                                                     verdict) else ""
+    search = {"method": check.method, "detail": check.detail, **({"witness": check.witness} if check.witness else {}),
+              **check.data}
+    return check.with_changes(verdict=verdict, method=method, detail=detail + said, witness=None,
+                              data={"search": search})
+
+
+def _labelled(check: Verdict) -> Verdict:
+    """An undecided sub-check of a certified verdict: its words are the search's, and its method says so."""
+    if check.method.startswith(SEARCH_LABEL):
         return check
-    said = f" (the search had said {check.verdict}: {check.detail[:160]})" if check.verdict != "unknown" else ""
-    return check.with_changes(verdict=conclusion.verdict, method="kernel: " + _rule_of(session, conclusion),
-                              detail=_statement(session, conclusion) + said, witness=None)
+    return check.with_changes(method=SEARCH_LABEL + check.method)
 
 
-def _reconcile_checks(checks, session, reason):
-    by_part = {} if session is None else {c.part: c for c in session.conclusions}
+def _reconcile_checks(checks, session, reason, printed):
     out = []
     for check in checks:
-        inner = tuple(_reconcile_checks(check.checks, session, reason))
+        inner = tuple(_reconcile_checks(check.checks, session, reason, printed))
         check = check.with_changes(checks=inner)
-        if check.name in by_part:
-            check = _from_kernel(check, session, by_part[check.name])
+        if check.name in printed:
+            check = _from_kernel(check, printed[check.name])
         elif check.verdict in ("holds", "fails"):
             check = _demote(check, _why(session, check.name) if session is not None else reason)
+        elif session is not None and session.proofs:
+            check = _labelled(check)
         out.append(check)
     return out
+
+
+def _domain_of(session) -> str:
+    return session.ctx.domain_text if session.condition in ("C1", "C3") else ""
 
 
 def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
@@ -103,72 +116,63 @@ def reconcile(verdict: Verdict, session, combined: bool = False) -> Verdict:
     if len({(c.part, c.verdict) for c in conclusions}) != len({c.part for c in conclusions}):
         raise AssertionError("the kernel concluded a part both ways")  # a kernel bug, never a verdict
     reason = _why(session)
-    checks = tuple(_reconcile_checks(verdict.checks, session, reason))
     kernel = None if session is None else session.verdict
+    printed = {} if session is None else expected(verdict.name, kernel or "partial", session.proofs, conclusions,
+                                                  _domain_of(session)).checks
+    checks = tuple(_reconcile_checks(verdict.checks, session, reason, printed))
+    shown = {c.name for c in checks}  # every conclusion is shown, as a sub-check in the kernel's words
+    checks += tuple(Verdict(part, *printed[part]) for part in dict.fromkeys(c.part for c in conclusions)
+                    if part not in shown)
     result = verdict.with_changes(checks=checks)
     if kernel is None:
         if verdict.verdict in ("holds", "fails"):
             result = _demote(result, reason)
-    elif kernel != verdict.verdict:
-        headline = [c for c in conclusions if c.part in HEADLINE.get(verdict.name, ()) and c.verdict == kernel] or \
-            [c for c in conclusions if c.verdict == kernel]
-        shown = {c.name for c in checks}
-        extra = tuple(Verdict(c.part, c.verdict, "kernel: " + _rule_of(session, c), _statement(session, c))
-                      for c in conclusions if c.part not in shown)
-        result = result.with_changes(
-            verdict=kernel, checks=checks + extra, witness=_witness(session, headline) if kernel == "fails" else None,
-            method="; ".join(dict.fromkeys("kernel: " + _rule_of(session, c) for c in headline)),
-            detail="; ".join(dict.fromkeys(statement([c], session.ctx.domain_text if verdict.name in ("C1", "C3")
-                                                     else "") for c in headline))
-            + (f" (the search had said {verdict.verdict}: {verdict.detail[:200]})" if verdict.verdict != "unknown"
-               else ""))
+    else:
+        whole = expected(verdict.name, kernel, session.proofs, conclusions, _domain_of(session),
+                         parts=[c.name for c in checks])
+        said = f" (the search had said {verdict.verdict}: {verdict.detail[:200]})" if verdict.verdict not in (
+            "unknown", kernel) else ""
+        if verdict.name in PRINTED:
+            result = result.with_changes(verdict=kernel, checks=checks, witness=whole.witness, method=whole.method,
+                                         detail=whole.detail + said, data=_search_data(verdict, result.data))
+        else:  # a claim of the proof: its prose stays (its certificate's statement is the kernel's)
+            result = result.with_changes(verdict=kernel, checks=checks, witness=whole.witness if kernel == "fails"
+                                         and verdict.verdict != kernel else result.witness,
+                                         method=result.method if verdict.verdict == kernel else whole.method,
+                                         detail=result.detail if verdict.verdict == kernel else whole.detail + said)
     if combined:
         joined = combine(verdict.name, result.checks, verdict.method)
         if joined.verdict != result.verdict:  # pragma: no cover - the kernel's table and combine agree
             raise AssertionError("the reconciled sub-checks disagree with the kernel's verdict")
-        result = result.with_changes(detail=joined.detail)
+        if kernel is None:
+            result = result.with_changes(detail=joined.detail)
     if session is not None and result.verdict in ("holds", "fails") and not result.method.startswith("kernel:"):
         result = result.with_changes(method=_rules_method(session, result.verdict))
     bundle = None if session is None else session.bundle()
     return result.with_changes(certificate=bundle)
 
 
+def _search_data(verdict: Verdict, data: dict) -> dict:
+    """A decided condition's data: what the search found, labelled, under ``search`` (the certified numbers are
+    added by the certifiers from the certificate: :func:`certified_data`)."""
+    search = {key: value for key, value in data.items() if key != "search"}
+    if verdict.witness is not None:
+        search["witness"] = verdict.witness
+    search["detail"] = verdict.detail
+    return {"search": search} if search else {}
+
+
+def certified_data(result: Verdict, **numbers) -> Verdict:
+    """``result`` with certified ``numbers`` in its data (each re-derived by ``bcast verify``)."""
+    return result.with_changes(data={**result.data, **numbers})
+
+
 def _rules_method(session, verdict: str) -> str:
-    """The method a decided verdict shows: the kernel rules its conclusions rest on, not the search's words
-    (one rule with its title; several by name)."""
+    """The method of a decided claim whose search said the same: the kernel rules its conclusions rest on."""
     parts = {c.part for c in session.conclusions if c.verdict == verdict}
     rules = list(dict.fromkeys(proof["rule"] for proof in session.proofs
                                if any(p in parts and v == verdict for p, v in proof["proves"])))
-    return "kernel: " + (_titled(rules[0]) if len(rules) == 1 else ", ".join(rules))
-
-
-def _witness(session, conclusions) -> dict | None:
-    """A failure's witness: the certified proof's rule and data (the point, the direction, the k ...)."""
-    for proof in session.proofs:
-        if any([c.part, c.verdict] in proof["proves"] for c in conclusions):
-            return {"rule": proof["rule"], "statement": proof["statement"], **proof["data"]}
-    return None
-
-
-def _rule_of(session, conclusion) -> str:
-    """The rule that concluded ``conclusion``, with its title: ``c3.quadratic (quadratic J, ...)``."""
-    for proof in session.proofs:
-        if [conclusion.part, conclusion.verdict] in proof["proves"]:
-            return _titled(proof["rule"])
-    return "?"  # pragma: no cover - every conclusion comes from a proof
-
-
-def _titled(rule: str) -> str:
-    """``rule (its title)``, or the bare name for a rule without one."""
-    from bcast.kernel import RULES
-
-    title = RULES[rule].title
-    return f"{rule} ({title})" if title else rule
-
-
-def _statement(session, conclusion) -> str:
-    """The kernel's wording of one conclusion."""
-    return statement([conclusion], session.ctx.domain_text if session.condition in ("C1", "C3") else "")
+    return "kernel: " + (titled(rules[0]) if len(rules) == 1 else ", ".join(rules))
 
 
 def uncertified(verdict: Verdict, **_) -> Verdict:

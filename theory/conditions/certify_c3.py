@@ -182,17 +182,14 @@ def prepass_c3(task):
     return certify_c3(placeholder, task, search=False)
 
 
-def _level(s, point):
-    """J(x*) as a float from the kernel's own evaluation (information only), or None."""
+def _certified_star(s):
+    """(floats, exact texts, J there) of the certificate's x* (:func:`bcast.kernel.printed.x_star_of`), or None."""
     from bcast.kernel.evaluate import at_point
+    from bcast.kernel.printed import x_star_of
     from bcast.kernel.reals import precision
 
-    try:
-        with precision():
-            value = at_point(s.ctx.tree.root, {n: fmpq(v.numerator, v.denominator) for n, v in zip(s.ctx.names, point)})
-        return float(Fraction(int(value.p), int(value.q))) if isinstance(value, fmpq) else float(value.mid())
-    except Exception:  # noqa: BLE001 - information only
-        return None
+    with precision():
+        return x_star_of(s.proofs, s.ctx.names, lambda point: at_point(s.ctx.tree.root, point))
 
 
 def certify_c3(verdict, task, search=True):
@@ -216,12 +213,10 @@ def certify_c3(verdict, task, search=True):
                 break
             propose(s, task, verdict)
     result = reconcile(verdict, s)
-    star = next((p["data"]["x_star"] for p in s.proofs if isinstance(p["data"].get("x_star"), list)), None)
-    if result.verdict == "holds" and star is not None:
-        exact = [Fraction(v) for v in star]
-        level = _level(s, exact)
-        result = result.with_changes(data={**result.data, "x_star": [float(v) for v in exact],
-                                           "x_star_exact": [_text(v) for v in exact],
+    star = _certified_star(s) if result.verdict == "holds" else None
+    if star is not None:
+        floats, texts, level = star
+        result = result.with_changes(data={**result.data, "x_star": floats, "x_star_exact": texts,
                                            **({"J_at_x_star": level} if level is not None else {})})
     for explain in C3_EXPLAINERS:
         result = explain(result, s)

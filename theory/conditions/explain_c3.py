@@ -11,7 +11,6 @@ Presentation of the kernel's conclusions and rejections (nothing is decided here
 """
 from __future__ import annotations
 
-from bcast.kernel import statement
 from bcast.theory.verdicts import Verdict
 
 __all__ = ["explain"]
@@ -34,10 +33,7 @@ def explain(result: Verdict, session) -> Verdict:
               "global part not proven: that x* is J's global minimiser" + why + ". What would settle it: a lower "
               "bound of J outside a bounded region and an interval branch and bound of J over that region (or a "
               "convex or sum-of-squares structure of J)")
-    shown = {c.name for c in result.checks}
-    extra = tuple(Verdict(c.part, c.verdict, "kernel: c3.krawczyk", statement([c], "R^{nN}"))
-                  for c in session.conclusions if c.part not in shown)
-    return result.with_changes(detail=detail + "; the search: " + result.detail[:300], checks=result.checks + extra)
+    return result.with_changes(detail=detail + "; the search: " + result.detail[:300])
 
 
 def _has_kink(result: Verdict) -> bool:
