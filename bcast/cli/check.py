@@ -47,6 +47,8 @@ def conditions_text() -> str:
         lines.append(f"- {spec.name}: {spec.paper}")
         if spec.reading is not None:
             lines.append(f"  bcast reads it as (docs/readings.md: {spec.reading_name}): {spec.reading}")
+        if spec.meaning is not None:
+            lines.append(f"  what '{spec.name} holds' promises (docs/deciding.md): {spec.meaning}")
     return "\n".join(lines)
 
 

@@ -480,6 +480,14 @@ def _c3_absent(task, absent) -> Verdict:
                    witness=witness)
 
 
+#: What "C3 holds" promises (``bcast check --help``, the README, docs/deciding.md).
+MEANING = ("J has a global minimiser, and every global minimiser is an asymptotically stable "
+           "equilibrium of z' = -nabla J(z). A strict local minimiser alone is not enough: where J is unbounded "
+           "below, or its infimum is not attained, J has no global minimiser and C3 fails, however stable that "
+           "local minimiser is. Where J has several global minimisers, C3 holds only when each of them is "
+           "asymptotically stable (a continuum of them, such as a circle of minimisers, makes it fail); Theorem 1 "
+           "then promises convergence w.p. 1 to one of them, which one depending on the run, not to a chosen one.")
+
 CONDITION = Condition(
     name="C3",
     title="x* is an asymptotically stable equilibrium of z' = -nabla J(z)",
@@ -493,4 +501,5 @@ CONDITION = Condition(
     "equilibrium of z' = -nabla J(z) that is asymptotically stable in the sense of Lyapunov; when J has several "
     "global minimisers, each one must be.",
     reading_name="c3-minimiser",
+    meaning=MEANING,
 )

@@ -85,6 +85,9 @@ class Condition:
         False when no check of J, the gains or the law of beta can make the
         condition hold (C2, a property of the closed loop): ``--require
         all-decidable`` leaves it out.
+    meaning : str or None
+        What a ``holds`` of the condition promises where that is not plain from the statement
+        (C3: several global minimisers, or only local ones); ``bcast check --help`` prints it.
     """
 
     name: str
@@ -97,6 +100,7 @@ class Condition:
     reading: str | None = None
     reading_name: str | None = None
     decidable: bool = True
+    meaning: str | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "needs", tuple(self.needs))
