@@ -159,8 +159,10 @@ def test_evalf_precision_is_capped_so_huge_floors_stay_unevaluated_quickly():
 
 def test_every_condition_of_the_registry_is_bounded():
     """Each condition runs within the budget's condition limit, whatever its own steps do."""
+    # coupled to a second variable: the kernel's one-variable rules (which decide the product alone at once)
+    # do not apply, and the exact solve of the search does not end
     task = task_from_expression("(x_1_1-1)*(x_1_1-2)*(x_1_1-3)*(x_1_1-4)*(x_1_1-5)*(x_1_1-6)*(x_1_1-7)"
-                                "*(x_1_1-8)*(x_1_1-9)*(x_1_1-10)", N=1, n=1)
+                                "*(x_1_1-8)*(x_1_1-9)*(x_1_1-10) + x_1_1*x_1_2**2", N=1, n=2)
     gains = paper_gains(0.5, 10, 0.9, 0.1, 0.2)
     with B.use_budget(B.budget_for(0.5)):
         start = time.monotonic()

@@ -155,8 +155,11 @@ def test_wide_polynomial_powers_and_degrees_are_refused():
 
 
 def test_exact_c3_solve_that_does_not_end_is_unknown_within_the_budget(capsys):
-    product = "*".join(f"(x_1_1-{i})" for i in range(1, 11))  # 34-41 s unbounded
+    product = "*".join(f"(x_1_1-{i})" for i in range(1, 11))  # 34-41 s unbounded for the search's exact solve
     code, out, err, elapsed = _cli(capsys, "check", "--task-expr", product, "--budget", "0.5", "--json")
+    assert code == 0 and json.loads(out)["conditions"]["C3"]["verdict"] == "holds"  # c3.polynomial-line, at once
+    coupled = product + " + x_1_1*x_1_2**2"  # no one-variable rule applies: the search's solve is cut
+    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", coupled, "--budget", "0.5", "--json")
     assert code == 0, err
     c3 = json.loads(out)["conditions"]["C3"]
     assert c3["verdict"] == "unknown" and c3["method"] == "budget"

@@ -83,7 +83,7 @@ def test_sublevel_certificate_and_a_lowered_level():
 
 
 def test_convexity_certificate_and_a_nonconvex_profile():
-    verdict, bundle = _certified("exp(-x_1_1) + x_1_1 + x_1_2**2", n=2)  # two variables: no line rule first
+    verdict, bundle = _certified("exp(-x_1_1) + x_1_1 + x_1_2**2 + (x_1_1 - x_1_2)**2", n=2)  # no part alone
     assert verdict.verdict == "holds" and "c3.global-convex" in {p["rule"] for p in bundle["proofs"]}
     check_bundle(bundle)
     # x^2/(1+x^2) is not convex: g = s/(1+s) has g'' < 0, the rule must refuse it
@@ -135,17 +135,23 @@ def test_branch_and_bound_where_convexity_fails():
 
 @pytest.fixture(scope="module")
 def periodic():
-    verdict, bundle = _certified("sin(x_1_1) + x_1_2**2", n=2)
-    assert verdict.verdict == "holds"
-    return bundle
+    """sin(x) + y^2 (the pipeline decides it part by part; here its proofs as the whole-J proposer makes them):
+    a Krawczyk box at (3 pi / 2, 0) and J >= -1 = J(z) there, z in Q + Q pi."""
+    from bcast.theory.conditions.propose_c3 import propose_c3
+    from bcast.theory.verdicts import Verdict
+
+    task = task_from_expression("sin(x_1_1) + x_1_2**2", N=1, n=2)
+    session = Session({"condition": "C3", "task": {**task.written(), "box": None}})
+    propose_c3(session, task, Verdict("C3", "unknown", "search", "", data={"best_points": [[-1.0, [4.71, 0.0]]]}))
+    return {**session.base, "verdict": "holds", "proofs": session.proofs}  # read with partial=True
 
 
 def test_a_periodic_minimiser_is_certified_exactly_in_q_pi(periodic):
     """sin(x) >= -1 = sin(3 pi / 2): J(z) is evaluated exactly in Q[pi], never as a ball."""
     data = _proof(periodic, "c3.global-nonnegative")["data"]
     assert data["z_pi"] == [["0", "3/2"], ["0", "0"]]
-    parts = {(c.part, c.verdict) for c in check_bundle(periodic)}
-    assert ("minimiser_global", "holds") in parts
+    parts = {(c.part, c.verdict) for c in check_bundle(periodic, partial=True)}
+    assert ("minimiser_global", "holds") in parts  # a global minimiser: one of infinitely many
 
 
 @pytest.mark.parametrize("z_pi", [
@@ -157,7 +163,7 @@ def test_a_periodic_minimiser_is_certified_exactly_in_q_pi(periodic):
 ])
 def test_a_moved_or_malformed_q_pi_point_is_rejected(periodic, z_pi):
     with pytest.raises(Rejected):
-        check_bundle(_edit_all(periodic, "c3.global-nonnegative", lambda d: d.update(z_pi=z_pi)))
+        check_bundle(_edit_all(periodic, "c3.global-nonnegative", lambda d: d.update(z_pi=z_pi)), partial=True)
 
 
 def test_q_pi_values_are_exact_and_their_signs_certain():
