@@ -177,3 +177,17 @@ def test_comparison_schedules_and_their_tampering():
     flipped = copy.deepcopy(bundle)
     flipped["gains"]["a"] = "(3 + cos(k//2))/(k//2+1)**2"  # sum a < oo
     _rejected(flipped)
+
+
+# ------------------------------------------------------------------ J not twice differentiable
+
+
+def test_a_kink_at_the_global_minimiser_and_a_convex_c1_j():
+    verdict, bundle = _c3("norm2(x_1 - p_1) + abs(x_1_2 - p_1_2 + (x_1_1 - p_1_1)/2)", n=2, targets=[[1.0, 2.0]])
+    assert verdict.verdict == "fails" and _proof(bundle, "c3.kink-minimiser")
+    _rejected(_edited(bundle, "c3.kink-minimiser", lambda d: d.update(direction=["1", "-1/2"])), "differ")
+    _rejected(_edited(bundle, "c3.kink-minimiser", lambda d: d.update(z=["1", "3"])), "lower bound")
+    verdict, bundle = _c3("norm2(x_1 - p_1) + max(p_1_1 - x_1_1 + x_1_2 - p_1_2, 0)**2", n=2, targets=[[1.0, 2.0]])
+    assert verdict.verdict == "holds" and _proof(bundle, "c3.convex-c1")
+    _rejected(_with_task(bundle, "x_1_1**2 - x_1_2**2 + max(1 - x_1_1 + x_1_2, 0)**2"), "positive definite")
+    _rejected(_with_task(bundle, "norm2(x_1 - p_1) + max(p_1_1 - x_1_1 + x_1_2 - p_1_2, 0)**1"), "k >= 2")

@@ -18,7 +18,8 @@ methods for a function of one affine or one PSD quadratic form), :mod:`.sequence
 """
 from bcast.kernel import rules_c1, rules_c3, rules_c4, rules_c5, rules_claims, rules_claims_laws  # noqa: F401  (they register)
 from bcast.kernel import profiles, rules_global, rules_growth, rules_krawczyk  # noqa: F401  (profiles, growth, C3 boxes)
-from bcast.kernel import rules_c3_critical, rules_c3_each, rules_c3_line, rules_c3_profile  # noqa: F401  (issue 27's C3)
+from bcast.kernel import rules_c3_critical, rules_c3_each, rules_c3_kink  # noqa: F401  (issue 27's C3)
+from bcast.kernel import rules_c3_line, rules_c3_profile  # noqa: F401  (issue 27's C3)
 from bcast.kernel import rules_c4_families, rules_separable, rules_symmetry  # noqa: F401  (C4 comparison, parts, continua)
 from bcast.kernel.core import (CONDITIONS, KERNEL_VERSION, RULES, Conclusion, Rejected, Session, check_bundle, decided,
                                rational_text, statement)

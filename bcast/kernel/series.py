@@ -86,6 +86,8 @@ def _atom(name: str, u: Series) -> Series:
     if not atom.domain(at):
         raise NotCertain(f"{name} may be undefined at the point")
     if name == "abs":
+        if all(v.is_exact() and v == 0 for v in u.c):  # u = o(t^K), so |u| = o(t^K) too
+            return u
         return u if u.leading_sign() > 0 else -u
     if name == "floor":
         c0 = u.c[0]
@@ -174,7 +176,11 @@ def _series(node, done, point, direction, order) -> Series:
         if node.value in ("min", "max"):
             best = args[0]
             for a in args[1:]:
-                s = (a + (-best)).leading_sign() if _decided_sign(a.c[0] - best.c[0]) == 0 else \
+                gap = a + (-best)
+                if all(v.is_exact() and v == 0 for v in gap.c):  # a = best + o(t^K): either one, to that order
+                    best = Series(best.c[:len(gap.c)])
+                    continue
+                s = gap.leading_sign() if _decided_sign(a.c[0] - best.c[0]) == 0 else \
                     _decided_sign(a.c[0] - best.c[0])
                 if (s > 0) == (node.value == "max"):
                     best = a

@@ -125,6 +125,13 @@ ADVERSARIAL = (
     Kind("gaussian-well", "sum(i, -exp(-norm2(x_i - p_i)))", 2, ("holds", "holds"), True),
     # atan(x): J' = 1/(1+x^2) > 0, no minimiser (C3 fails); |J''| = 2|x|/(1+x^2)^2 <= 3 sqrt(3)/8 (C1 holds)
     Kind("arctangent", "sum(i, atan(x_i_1))", 1, ("holds", "fails")),
+    # |x - p|^2 + max(p_1 - x_1, 0)^2: C^1, strictly convex, minimum at p (C3 holds); J'' jumps at x_1 = p_1 (C1 fails)
+    Kind("kink-max", "sum(i, norm2(x_i - p_i) + max(p_i_1 - x_i_1, 0)**2)", 2, ("fails", "holds"), True),
+    # |x - p|^2 + |x_2 - p_2|: the global minimiser p sits on the kink, where J is not differentiable, so it is no
+    # equilibrium (C3 fails); not C^1 there (C1 fails)
+    Kind("kink-abs", "sum(i, norm2(x_i - p_i) + abs(x_i_2 - p_i_2))", 2, ("fails", "fails"), True),
+    # pseudo-Huber sqrt(1 + |x - p|^2): g(s) = sqrt(1 + s) increasing (C3 holds); bounded curvature (C1 holds)
+    Kind("pseudo-huber", "sum(i, sqrt(1 + norm2(x_i - p_i)))", 2, ("holds", "holds"), True),
 )
 
 #: Issue 27's schedules (a, c) with the truth of C4, each argued beside it (Bertrand / Cauchy condensation).

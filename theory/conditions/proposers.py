@@ -11,7 +11,8 @@
   :func:`.propose_c3.propose_c3` (Krawczyk boxes and the global sub-checks),
   :func:`.propose_each.propose_each` (every global minimiser nondegenerate),
   :func:`.propose_critical.propose_critical` (a polynomial's critical points, or a line where it
-  falls), :func:`.propose_symmetry.propose_curve` (a curve of global minimisers);
+  falls), :func:`.propose_symmetry.propose_curve` (a curve of global minimisers),
+  :func:`.propose_kink.propose_convex_c1` and :func:`.propose_kink.propose_kink_minimiser` (J not C^2);
   :data:`.certify_c3.PREPASS_PROPOSERS`: those of them that need no search (all but the
   Krawczyk and each-nondegenerate proposals), tried before the search; :data:`.certify_c3.C3_EXPLAINERS`: :func:`.explain_c3.explain` (an undecided
   C3 says which part was proven); :data:`.certify_c1.C1_EXPLAINERS`: :func:`.why.explain_c1` (the rule
@@ -29,6 +30,7 @@ from bcast.theory.conditions.propose_c3 import propose_c3
 from bcast.theory.conditions.propose_critical import propose_critical
 from bcast.theory.conditions.propose_each import propose_each
 from bcast.theory.conditions.propose_form import propose_form
+from bcast.theory.conditions.propose_kink import propose_convex_c1, propose_kink_minimiser
 from bcast.theory.conditions.propose_growth import propose_growth
 from bcast.theory.conditions.propose_line import propose_line
 from bcast.theory.conditions.propose_separable import propose_separable
@@ -40,8 +42,10 @@ __all__ = ["register"]
 
 def register() -> None:
     """Add the proposers to the registries (idempotent)."""
-    exact = [propose_separable, propose_line, propose_form, propose_flow, propose_critical]  # issue 27: need no search
-    c3 = exact[:4] + [propose_c3, propose_each, propose_critical, propose_curve]
+    exact = [propose_separable, propose_line, propose_form, propose_flow, propose_critical,
+             propose_convex_c1]  # issue 27: these need no search
+    c3 = exact[:4] + [propose_c3, propose_each, propose_critical, propose_curve, propose_convex_c1,
+                      propose_kink_minimiser]
     for registry, proposer in ((TERM_PROPOSERS, propose_profile), (FAILURE_PROPOSERS, propose_growth),
                                *((C3_PROPOSERS, p) for p in c3), *((PREPASS_PROPOSERS, p) for p in exact),
                                (C3_EXPLAINERS, explain), (C1_EXPLAINERS, explain_c1)):
