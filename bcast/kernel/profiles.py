@@ -18,7 +18,11 @@ passes them).  Both read T through its maximal polynomial subtrees P
   line t L_1, on which Q has degree 2, then checked exactly), so T = g(Q) and
   nabla^2 T = g''(Q) nabla Q nabla Q^T + 2 g'(Q) S.  By Cauchy-Schwarz,
   (d_a Q)^2 = (2 sum_j w_j r_j L_ja)^2 <= 4 (sum_j w_j r_j^2)(sum_j w_j L_ja^2) = 4 (Q - q0) S_aa,
-  so |H_ab| <= 4 sqrt(S_aa S_bb) sup_{s >= q0} |(s - q0) g''(s)| + 2 |S_ab| sup_{s >= q0} |g'(s)|;
+  so |H_ab| <= sup_{s >= q0} (4 sqrt(S_aa S_bb) |(s - q0) g''(s)| + 2 |S_ab| |g'(s)|) (taken region by region
+  of the sweep, and never above the sum of the two sups); on the
+  diagonal, (d_a Q)^2 = theta 4 (Q - q0) S_aa with theta in [0, 1], so H_aa = 2 S_aa (g'(Q) + 2 theta (Q - q0)
+  g''(Q)), affine in theta: |H_aa| <= 2 S_aa sup_{s >= q0} max(|g'(s)|, |g'(s) + 2 (s - q0) g''(s)|) (the
+  smaller of the two bounds is taken);
   T is C^2 on R^{nN} because g is C^2 on [q0, oo), which holds every value of Q.
 
 A bound on R^{nN} holds on any box inside it.  Optional data for both: ``R`` (the core half-width, default 16) and ``pieces`` (default 64).
@@ -270,12 +274,44 @@ def _quadratic(node, names, box, data, ctx):
     swept = profile_sweep(ctx, g, q0, q0, data)
     curvature = _finite(swept.sup_abs(3), "sup |(s - q0) g''(s)| over s >= q0")
     slope = _finite(swept.sup_abs(1), "sup |g'(s)| over s >= q0")
+    same = _diagonal_sup(swept)
     out = {}
     for i, x in enumerate(names):
         for j in range(i, len(names)):
             y = names[j]
             diagonal = S.get((x, x), fmpq(0)) * S.get((y, y), fmpq(0))
             value = 4 * arb(diagonal).sqrt() * curvature + 2 * arb(abs(S.get((x, y), fmpq(0)))) * slope
+            pointwise = _pointwise_sup(swept, 4 * arb(diagonal).sqrt(), 2 * arb(abs(S.get((x, y), fmpq(0)))))
+            if pointwise is not None and pointwise < value:
+                value = pointwise
+            if x == y and same is not None:
+                tighter = 2 * arb(S.get((x, x), fmpq(0))) * same
+                value = tighter if tighter < value else value
             if diagonal != 0 or S.get((x, y), fmpq(0)) != 0:
                 out[(x, y)] = value
     return out
+
+
+def _pointwise_sup(swept, weight_curvature, weight_slope):
+    """sup over s >= q0 of weight_curvature |(s - q0) g''(s)| + weight_slope |g'(s)|, region by region (the sup of
+    the sum, never above the sum of the sups), or None."""
+    best = arb(0)
+    for region in swept.regions:
+        v, g1 = region.values[3].magnitude(), region.values[1].magnitude()
+        if isinstance(v, float) or isinstance(g1, float):
+            return None
+        total = weight_curvature * v + weight_slope * g1
+        best = total if total > best else best
+    return best
+
+
+def _diagonal_sup(swept):
+    """sup over s >= q0 of max(|g'(s)|, |g'(s) + 2 (s - q0) g''(s)|), region by region (an arb, or None)."""
+    best = arb(0)
+    for region in swept.regions:
+        g1, v = region.values[1], region.values[3]
+        for m in (g1.magnitude(), (g1 + v + v).magnitude()):
+            if isinstance(m, float):
+                return None
+            best = m if m > best else best
+    return best

@@ -58,8 +58,8 @@ def _method_text(method: dict) -> str:
     if name == "affine":
         return "affine profile g(a.x + b): |H_ab| <= sup_R |g''| |a_a a_b|"
     if name == "quadratic":
-        return ("quadratic profile g(Q), Q = q0 + sum w_j (L_j.x + b_j)^2: |H_ab| <= 4 sqrt(S_aa S_bb) "
-                "sup|(s - q0) g''| + 2 |S_ab| sup|g'|")
+        return ("quadratic profile g(Q), Q = q0 + sum w_j (L_j.x + b_j)^2: |H_ab| <= sup(4 sqrt(S_aa S_bb) "
+                "|(s - q0) g''| + 2 |S_ab| |g'|), |H_aa| <= 2 S_aa sup max(|g'|, |g' + 2 (s - q0) g''|)")
     if name == "polynomial":
         return "polynomial of degree <= 2: constant Hessian"
     if name == "cover":
