@@ -47,7 +47,7 @@ def _edit(report, path, value):
 
 CHANGES = [
     # (report, path under "conditions", the new value, the field verify must name)
-    ("pairwise", ("C1", "detail"), lambda d: d.replace("25.1", "1.1"), "C1/detail"),
+    ("pairwise", ("C1", "detail"), lambda d: d.replace("<= ", "<= 1", 1), "C1/detail"),
     ("pairwise", ("C1", "data", "omega_0"), 1.1, "C1/data/omega_0"),
     ("pairwise", ("C1", "data", "why"), lambda w: w[:1] + [w[1].replace("2", "3")] + w[2:], "C1/data/why"),
     ("pairwise", ("C1", "method"), "kernel: c1.cover", "C1/method"),
@@ -90,7 +90,7 @@ def test_where_the_kernel_agrees_a_sub_check_uses_the_kernels_words(reports):
 
 def test_verify_exits_3_naming_the_field(reports, tmp_path):
     path = tmp_path / "report.json"
-    path.write_text(json.dumps(_edit(reports["pairwise"], ("C1", "detail"), lambda d: d.replace("25.1", "1.1"))))
+    path.write_text(json.dumps(_edit(reports["pairwise"], ("C1", "detail"), lambda d: d.replace("<= ", "<= 1", 1))))
     done = subprocess.run([sys.executable, "-m", "bcast", "verify", str(path), "--quiet"], capture_output=True,
                           text=True)
     assert done.returncode == 3
