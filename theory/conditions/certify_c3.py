@@ -9,7 +9,9 @@ Proposals (each checked by the kernel as it is made):
    solved exactly, a minimum-degree elimination order; if H is not positive definite, a direction
    of negative curvature or a null direction with a slope (``c3.quadratic-direction``);
 3. J - J* a sum of powers of PSD forms (``c3.forms``) at the x* the search found (:mod:`.forms`);
-4. the proposers of :data:`C3_PROPOSERS` (interval Newton / Krawczyk and the global sub-checks).
+4. the proposers of :data:`C3_PROPOSERS` (interval Newton / Krawczyk and the global sub-checks);
+   those of :data:`PREPASS_PROPOSERS` (exact rules that need no search) also run in the prepass,
+   before the search.
 """
 from __future__ import annotations
 
@@ -23,10 +25,13 @@ from bcast.kernel import Rejected
 from bcast.kernel.rules_c3 import quadratic_parts
 from bcast.theory.conditions.certify import reconcile, session
 
-__all__ = ["certify_c3", "certify_c3_expanded", "finish_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS", "C3_EXPLAINERS"]
+__all__ = ["certify_c3", "certify_c3_expanded", "finish_c3", "prepass_c3", "minimum_degree_order", "C3_PROPOSERS",
+           "PREPASS_PROPOSERS", "C3_EXPLAINERS"]
 
 #: Further proposers: ``f(session, task, verdict) -> None`` (they call ``session.prove``).
 C3_PROPOSERS: list = []
+#: Proposers that need no search (run in the prepass too): the same signature, the verdict has no data.
+PREPASS_PROPOSERS: list = []
 #: Rewriters of the reconciled verdict: ``f(verdict, session) -> Verdict`` (e.g. saying which part was proven).
 C3_EXPLAINERS: list = []
 
@@ -178,24 +183,22 @@ def prepass_c3(task):
     return certify_c3(placeholder, task, search=False)
 
 
-def _level(s, point):
-    """J(x*) as a float from the kernel's own evaluation (information only), or None."""
+def _certified_star(s):
+    """(floats, exact texts, J there) of the certificate's x* (:func:`bcast.kernel.printed.x_star_of`), or None."""
     from bcast.kernel.evaluate import at_point
+    from bcast.kernel.printed import x_star_of
     from bcast.kernel.reals import precision
 
-    try:
-        with precision():
-            value = at_point(s.ctx.tree.root, {n: fmpq(v.numerator, v.denominator) for n, v in zip(s.ctx.names, point)})
-        return float(Fraction(int(value.p), int(value.q))) if isinstance(value, fmpq) else float(value.mid())
-    except Exception:  # noqa: BLE001 - information only
-        return None
+    with precision():
+        return x_star_of(s.proofs, s.ctx.names, lambda point: at_point(s.ctx.tree.root, point))
 
 
 def certify_c3(verdict, task, search=True):
     """Kernel proofs for C3 on the written task (see the module docstring); per template for a
     structured task (:mod:`.templates_c3`).
 
-    ``search=False``: only the proposals that need no search (invariant directions, quadratics).
+    ``search=False``: only the proposals that need no search (invariant directions, quadratics,
+    :data:`PREPASS_PROPOSERS`).
     """
     from bcast.theory.conditions.structured import is_structured, many_terms
 
@@ -227,8 +230,8 @@ def certify_c3_expanded(verdict, task, search=True):
     except Exception as error:  # noqa: BLE001 - a task the kernel cannot parse decides nothing
         s.rejections.append(((), str(error)))
         return reconcile(verdict, s)
-    if not _invariant(s, task, names) and not _quadratic(s, names) and search and not _forms(s, verdict, names):
-        for propose in C3_PROPOSERS:
+    if not _invariant(s, task, names) and not _quadratic(s, names) and not (search and _forms(s, verdict, names)):
+        for propose in C3_PROPOSERS if search else PREPASS_PROPOSERS:
             if s.verdict is not None:
                 break
             propose(s, task, verdict)
@@ -239,12 +242,10 @@ def finish_c3(verdict, s, explainers=None):
     """The verdict as the kernel concluded it in session ``s``: x* and J(x*) when proven, the explainers
     (:data:`C3_EXPLAINERS` unless ``explainers`` are given)."""
     result = reconcile(verdict, s)
-    star = next((p["data"]["x_star"] for p in s.proofs if isinstance(p["data"].get("x_star"), list)), None)
-    if result.verdict == "holds" and star is not None:
-        exact = [Fraction(v) for v in star]
-        level = _level(s, exact)
-        result = result.with_changes(data={**result.data, "x_star": [float(v) for v in exact],
-                                           "x_star_exact": [_text(v) for v in exact],
+    star = _certified_star(s) if result.verdict == "holds" else None
+    if star is not None:
+        floats, texts, level = star
+        result = result.with_changes(data={**result.data, "x_star": floats, "x_star_exact": texts,
                                            **({"J_at_x_star": level} if level is not None else {})})
     for explain in C3_EXPLAINERS if explainers is None else explainers:
         result = explain(result, s)
