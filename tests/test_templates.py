@@ -135,21 +135,41 @@ def test_the_global_proof_must_name_the_same_box(pairwise):
         check_bundle({**session.bundle(), "verdict": "holds"})
 
 
-def test_pseudo_huber_is_decided_by_its_lower_bound(huber):
+def test_pseudo_huber_is_decided_by_one_robots_part(huber):
+    """sum_i F(x_i - p_i): C3 of F = sqrt(1 + |y|^2) (one robot, n = 2) decides J's, whatever N."""
     assert huber.verdict == "holds"
-    assert _rules(huber) == {"c3.templates-region", "c3.templates-nonnegative"}
-    z = next(p for p in huber.certificate["proofs"] if p["rule"] == "c3.templates-nonnegative")["data"]["z"]
-    # the targets, J(p) = N = the sum of the lower bounds
-    assert z == [v for row in huber.certificate["task"]["targets"] for v in row]
+    assert _rules(huber) == {"c3.templates-separable"}
+    proof = next(p for p in huber.certificate["proofs"] if p["rule"] == "c3.templates-separable")
+    assert {q["rule"] for q in proof["data"]["proofs"]}  # proofs about F, of F's own rules
+    assert "the only one" in huber.detail
 
 
 @pytest.mark.parametrize("edit", [
-    lambda d: d["z"].__setitem__(0, repr(float(d["z"][0]) + 1e-4)),       # J(z) above the lower bound
-    lambda d: d["z"].__setitem__(0, repr(float(d["z"][0]) + 10)),          # z outside the box
+    lambda d: d.update(proofs=[]),                                                   # no proof about F
+    lambda d: d["proofs"][0].update(statement=d["proofs"][0]["statement"] + " "),    # F's statement changed
+    lambda d: d["proofs"][0].update(proves=[["asymptotically_stable", "fails"]]),    # F's claim changed
 ])
-def test_tampered_nonnegative_points_are_rejected(huber, edit):
+def test_tampered_separable_proofs_are_rejected(huber, edit):
     with pytest.raises(Rejected):
-        check_bundle(_edit(huber.certificate, "c3.templates-nonnegative", edit))
+        check_bundle(_edit(huber.certificate, "c3.templates-separable", edit))
+
+
+@pytest.mark.parametrize("text", [PAIRWISE, "sum(i, norm2(x_i - p_i)) + norm2(x_1 - p_1)",
+                                  "sum(i, norm2(x_i - p_i)) + sum(i, x_i_1**2)"])
+def test_a_separable_proof_is_refused_where_the_robots_parts_differ(huber, text):
+    """Pairs, a plain term with variables, and templates moved by the targets beside one that is not."""
+    bundle = copy.deepcopy(huber.certificate)
+    bundle["task"]["J"] = text
+    with pytest.raises(Rejected):
+        check_bundle(bundle)
+
+
+def test_a_ring_per_robot_fails_by_one_robots_part():
+    verdict = _run(_task("sum(i, (norm2(x_i - p_i) - 4)**2)", 50), "C3")
+    assert verdict.verdict == "fails" and _rules(verdict) == {"c3.templates-separable"}
+    inner = next(p for p in verdict.certificate["proofs"] if p["rule"] == "c3.templates-separable")["data"]["proofs"]
+    failing = {tuple(pair) for q in inner for pair in q["proves"] if pair[1] == "fails"}
+    assert _parts(verdict) == failing  # a circle of minimisers per robot: F's failing part, said of J
 
 
 def test_the_anchored_formation_is_an_exact_quadratic():
@@ -344,19 +364,38 @@ def test_a_kink_that_another_term_cancels_is_rejected():
 
 
 @pytest.mark.parametrize("N", [4, 60])
-def test_circles_per_robot_fail_c1_by_growth_and_c3_by_a_rotation(N):
+def test_circles_per_robot_fail_c1_by_growth_and_c3_by_one_robots_part(N):
     task = _task(CIRCLES, N)
     c1, c3 = _run(task, "C1"), _run(task, "C3")
     assert (c1.verdict, c3.verdict) == ("fails", "fails")
     assert _rules(c1) == {"c1.template-growth"} and ("hessian_bounded", "fails") in _parts(c1)
-    assert "c3.template-rotation" in _rules(c3) and ("asymptotically_stable", "fails") in _parts(c3)
-    assert "circle of global minimisers" in c3.certificate["proofs"][-1]["statement"]
+    assert _rules(c3) == {"c3.templates-separable"}  # F = (|y|^2 - 4)^2: a circle of global minimisers
+
+
+def _rotation_session(N):
+    """A session on the circles per robot with robot 1 turned about its target proposed (the search's point: every
+    robot on its circle)."""
+    from bcast.theory.conditions.structured import reading, session_for
+    from bcast.theory.conditions.templates_fails import propose_template_rotation
+
+    task = _task(CIRCLES, N)
+    s = session_for("C3", task)
+    z = (np.asarray(task.targets, float) + [2.0, 0.0]).ravel()
+    assert propose_template_rotation(s, reading(s), z)
+    return s
+
+
+@pytest.mark.parametrize("N", [4, 60])
+def test_circles_per_robot_fail_c3_by_a_rotation_too(N):
+    s = _rotation_session(N)
+    assert s.verdict == "fails" and "circle of global minimisers" in s.proofs[-1]["statement"]
+    assert ("asymptotically_stable", "fails") in {(c.part, c.verdict) for c in check_bundle(s.bundle())}
 
 
 @pytest.fixture(scope="module")
 def rotation():
-    verdict = _run(_task(CIRCLES, 5), "C3")
-    return next(p for p in verdict.certificate["proofs"] if p["rule"] == "c3.template-rotation"), verdict.certificate
+    s = _rotation_session(5)
+    return next(p for p in s.proofs if p["rule"] == "c3.template-rotation"), s.bundle()
 
 
 @pytest.mark.parametrize("edit", [

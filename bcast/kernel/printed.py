@@ -12,7 +12,9 @@ Part of the trusted kernel.  For a condition with a bundle whose proofs conclude
   C3) or the conjunction's summary of its sub-checks (C4, C5: "all 9 sub-checks hold", "fails:
   a_positive", ...); a failure's witness is the failing proof's rule, statement and data;
 - C1's omega_0 is the certified decimal; C3's x_star (robot-major floats, exact texts) is the
-  first proof's rational x_star, and J_at_x_star the value there (exact, else its ball's midpoint).
+  first proof's rational x_star, and J_at_x_star the value there (exact, else its ball's midpoint);
+  without one, a ``c3.templates-region`` proof's box: x_star its centre and x_star_within its radius
+  (x* lies within it, :func:`x_star_box_of`).
 
 Anything else a verdict shows is the search's, and is labelled so (``data["search"]``, a sub-check
 method starting with ``search:``, a detail's ``(the search had said ...)``).
@@ -26,7 +28,8 @@ from flint import fmpq
 
 from bcast.kernel.core import RULES, number, statement
 
-__all__ = ["HEADLINE", "PRINTED", "Printed", "expected", "titled", "rule_of", "x_star_of", "SEARCH_LABEL"]
+__all__ = ["HEADLINE", "PRINTED", "Printed", "expected", "titled", "rule_of", "x_star_of", "x_star_box_of",
+           "SEARCH_LABEL"]
 
 #: The parts whose statements make a condition's own detail when the kernel decides it (the rest are sub-checks).
 HEADLINE = {"C1": ("hessian_bounded", "twice_differentiable"),
@@ -116,4 +119,19 @@ def x_star_of(proofs, names, value_at):
                                                  else float(value.mid()))
             texts = [str(v.p) if v.q == 1 else f"{v.p}/{v.q}" for v in exact]
             return [float(Fraction(int(v.p), int(v.q))) for v in exact], texts, level
+    return None
+
+
+#: Rules whose data ``centre`` and ``radius`` are a box that holds the certified x* (|x* - centre|_oo <= radius).
+X_STAR_BOXES = ("c3.templates-region",)
+
+
+def x_star_box_of(proofs):
+    """``(centre floats, radius float)`` of the first proof of :data:`X_STAR_BOXES`, else None."""
+    for proof in proofs:
+        data = proof.get("data") or {}
+        if proof.get("rule") in X_STAR_BOXES and isinstance(data.get("centre"), list):
+            centre = [number(v) for v in data["centre"]]
+            radius = number(data.get("radius"))
+            return [float(Fraction(int(v.p), int(v.q))) for v in centre], float(Fraction(int(radius.p), int(radius.q)))
     return None

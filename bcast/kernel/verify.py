@@ -145,13 +145,20 @@ def _printed(name, verdict, wanted, bundle, conclusions) -> list:
         check(f"data/{key}", key in allowed, "a number outside the certificate that is not labelled as the search's")
     if name == "C3" and wanted == "holds":
         from bcast.kernel.evaluate import at_point
-        from bcast.kernel.printed import x_star_of
+        from bcast.kernel.printed import x_star_box_of, x_star_of
         from bcast.kernel.reals import precision
 
+        box = x_star_box_of(bundle["proofs"])
         with precision():
-            star = x_star_of(bundle["proofs"], ctx.names, lambda point: at_point(ctx.tree.root, point))
-        shown = {k: data.get(k) for k in ("x_star", "x_star_exact", "J_at_x_star") if k in data}
-        if star is None:
+            star = None if box is not None else x_star_of(bundle["proofs"], ctx.names,
+                                                          lambda point: at_point(ctx.tree.root, point))
+        shown = {k: data.get(k) for k in ("x_star", "x_star_exact", "J_at_x_star", "x_star_within") if k in data}
+        if box is not None:
+            check("data/x_star", shown.get("x_star") == box[0] and set(shown) <= {"x_star", "x_star_within"},
+                  "the printed x* is not the certified box's centre")
+            check("data/x_star_within", shown.get("x_star_within") == box[1],
+                  "the printed radius is not the certified box's")
+        elif star is None:
             check("data/x_star", not shown, "an x* the certificate does not fix")
         else:
             floats, texts, level = star
@@ -163,7 +170,7 @@ def _printed(name, verdict, wanted, bundle, conclusions) -> list:
 
 #: The data keys a decided condition prints beside ``search``: certified numbers and its fixed labels.
 _CERTIFIED = {"C1": ("omega_0", "omega_0_norm", "why", "domain", "reading"),
-              "C3": ("x_star", "x_star_exact", "J_at_x_star")}
+              "C3": ("x_star", "x_star_exact", "J_at_x_star", "x_star_within")}
 
 
 def _facts(name, verdict, conclusions) -> list:

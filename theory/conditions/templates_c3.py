@@ -404,6 +404,39 @@ def _around(s, w, task, c) -> bool:
     return bool(s.prove(rule, {**base, **extra}, aim=("minimiser_global",)))
 
 
+def _separable(s, task, candidates, search: bool) -> bool:
+    """``c3.templates-separable``: J = sum_i F(x_i - s_i); F (one robot's part, n variables) gets the C3
+    proposals of a whole J, on F's points: 0 and each candidate's robot 1 moved back by s_1."""
+    from types import SimpleNamespace
+
+    from bcast.kernel import Session
+    from bcast.kernel.rules_templates_separable import separable_part
+    from bcast.theory.conditions.certify_c3 import C3_PROPOSERS, PREPASS_PROPOSERS, _invariant
+    from bcast.theory.conditions.certify_c3 import _quadratic as exact_quadratic
+    from bcast.theory.conditions.propose_separable import _projected, propose_separable
+
+    try:
+        with precision():
+            part, shifted = separable_part(s.ctx)
+    except Rejected:
+        return False
+    n = task.n
+    shift = np.asarray(task.targets, float)[0] if shifted and task.targets is not None else np.zeros(n)
+    points = [np.zeros(n)] + [np.asarray(c, float)[:n] - shift for c in candidates]
+    g = Session(s.base, ctx=part)
+    sub_task = SimpleNamespace(x0=points[-1].reshape(1, -1), N=1, n=n)
+    if not _invariant(g, sub_task, part.names) and not exact_quadratic(g, part.names):
+        sub_verdict = _projected(points, list(range(n)), part.names, part.tree)
+        for propose in (C3_PROPOSERS if search else PREPASS_PROPOSERS):
+            if g.verdict is not None:
+                break
+            if propose is not propose_separable:
+                propose(g, sub_task, sub_verdict)
+    if g.verdict is None:
+        return False
+    return bool(s.prove("c3.templates-separable", {"proofs": g.proofs}, aim=("asymptotically_stable", "minimiser_global")))
+
+
 def _templates(verdict, task, search: bool):
     s = session_for("C3", task)
     if s is None:
@@ -411,11 +444,13 @@ def _templates(verdict, task, search: bool):
     w = reading(s)
     if w is None:
         return s
-    if _translation(s, w) or _quadratic(s, w) or not search:
+    if _translation(s, w) or _quadratic(s, w):
+        return s
+    candidates = _candidates(task, verdict) if search else []
+    if _separable(s, task, candidates, search) or not search:
         return s
     from bcast.theory.conditions.templates_fails import propose_template_rotation
 
-    candidates = _candidates(task, verdict)
     for c in candidates:
         if s.verdict is not None or _around(s, w, task, c):
             break
