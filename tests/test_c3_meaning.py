@@ -1,4 +1,4 @@
-"""What "C3 holds" promises (stated in bcast check --help, the README and docs/deciding.md), pinned case by case."""
+"""What "C3 holds" promises (stated in bcast check --help, the README and the docs' conditions page), pinned case by case."""
 import subprocess
 import sys
 
@@ -22,8 +22,10 @@ def test_the_meaning_is_in_the_help_and_the_readme():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    assert "docs/deciding.md" in (root / "README.md").read_text()
-    assert " ".join(MEANING.split()[:8]) in " ".join((root / "docs" / "deciding.md").read_text().split())
+    # one source (theory/conditions/c3.py's MEANING): the README states it word for word, the docs' conditions
+    # page takes it from the spec (docs/_ext/bcast_docs.py)
+    assert " ".join(MEANING.split()) in " ".join((root / "README.md").read_text().split())
+    assert "spec.meaning" in (root / "docs" / "_ext" / "bcast_docs.py").read_text()
 
 
 @pytest.mark.parametrize("text", ["x_1_1**3 - 3*x_1_1", "x_1_1**4 - 8*x_1_1**2 - x_1_1**5 / 100"])

@@ -18,7 +18,8 @@ from bcast.errors import InputError
 from bcast.theory.budget import (COMMAND_OVERHEAD_SECONDS, Timeout, command_budget, current_budget, remaining,
                                  time_limit, use_budget)
 
-SLOW_C3 = "*".join(f"(x_1_1-{i})" for i in range(1, 11))  # an exact C3 solve that runs for about 40 s
+SLOW_C3 = "*".join(f"(x_1_1-{i})" for i in range(1, 11))  # a long text to parse exactly
+PAIRWISE = "sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))"
 
 
 def _cli(capsys, *argv):
@@ -44,9 +45,15 @@ def test_a_step_never_runs_past_the_commands_deadline_and_an_inner_budget_never_
     assert remaining() is None
 
 
-def test_check_with_a_budget_ends_in_time_with_unknown_where_it_ran_out(capsys):
-    # the budget counts from the command's start: its imports (a first subcommand in a process) too
-    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", SLOW_C3, "--budget", "8", "--json")
+def test_check_with_a_budget_ends_in_time_with_unknown_where_it_ran_out(capsys, tmp_path):
+    # C3 of the pairwise task of 1,000 robots (499,500 pairs) takes far longer than 8 s on any machine; the budget
+    # counts from the command's start: its imports (a first subcommand in a process) too
+    from bcast.theory.tasks.base import circle_targets
+
+    targets = tmp_path / "targets.txt"
+    targets.write_text(";".join(f"{float(a)!r},{float(b)!r}" for a, b in circle_targets(1000, 6.0)))
+    code, out, err, elapsed = _cli(capsys, "check", "--task-expr", PAIRWISE, "--targets", f"@{targets}", "--budget", "8",
+                                   "--json")
     assert code == 0, err
     conditions = json.loads(out)["conditions"]
     assert conditions["C3"]["verdict"] == "unknown" and "the command's 8 s ran out" in conditions["C3"]["detail"]

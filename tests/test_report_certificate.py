@@ -13,12 +13,16 @@ import pytest
 import bcast
 
 PAIRWISE = "sum(i, norm2(x_i - p_i)) + sum(i<j, exp(-norm2(x_i - x_j)))"
+WRITTEN = ("norm2(x_1 - p_1) + norm2(x_2 - p_2) + norm2(x_3 - p_3) + exp(-norm2(x_1 - x_2)) + exp(-norm2(x_1 - x_3))"
+           " + exp(-norm2(x_2 - x_3))")
 
 
 @pytest.fixture(scope="module")
 def reports():
     return {
         "pairwise": bcast.check(PAIRWISE, targets=[[0, 0], [3, 0], [0, 3]]).to_dict(),
+        # the same J written out: the expanded path, whose search leaves sub-checks undecided
+        "written": bcast.check(WRITTEN, targets=[[0, 0], [3, 0], [0, 3]]).to_dict(),
         "consensus": bcast.check("consensus").to_dict(),
         "role": bcast.check("role-assignment").to_dict(),
         "table1": bcast.check("consensus", gains="a0=2.1,av=150,ap=1.55,c0=6,cp=0.86").to_dict(),
@@ -29,7 +33,7 @@ def _rejected_fields(report):
     return {f.where for f in bcast.verify(report) if not f.ok}
 
 
-@pytest.mark.parametrize("name", ["pairwise", "consensus", "role", "table1"])
+@pytest.mark.parametrize("name", ["pairwise", "written", "consensus", "role", "table1"])
 def test_untouched_reports_verify(reports, name):
     findings = bcast.verify(reports[name])
     assert findings and all(f.ok for f in findings), [f for f in findings if not f.ok]
@@ -72,11 +76,11 @@ def test_a_changed_printed_field_is_rejected_and_named(reports, name, path, valu
 
 
 def test_an_undecided_sub_checks_words_are_labelled_as_the_searchs(reports):
-    c3 = reports["pairwise"]["conditions"]["C3"]
+    c3 = reports["written"]["conditions"]["C3"]
     undecided = [sub for sub in c3["checks"] if sub["verdict"] == "unknown"]
     assert undecided and all(sub["method"].startswith("search: ") for sub in undecided)
     assert set(c3["data"]) <= {"search", "x_star", "x_star_exact", "J_at_x_star"}
-    tampered = _edit(reports["pairwise"], ("C3", "checks", c3["checks"].index(undecided[0]), "method"),
+    tampered = _edit(reports["written"], ("C3", "checks", c3["checks"].index(undecided[0]), "method"),
                      lambda m: m[len("search: "):])
     assert f"C3/{undecided[0]['name']}/method" in _rejected_fields(tampered)
 

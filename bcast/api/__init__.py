@@ -890,6 +890,7 @@ def _printed_words(report) -> list:
 def _rule_tree(bundle):
     """C1's rule tree recomputed from its certificate (a fresh kernel session replaying its proofs)."""
     from bcast.kernel import Session
+    from bcast.theory.conditions.templates_c1 import template_rule_tree
     from bcast.theory.conditions.why import c1_rule_tree
 
     if not isinstance(bundle, dict):
@@ -897,4 +898,4 @@ def _rule_tree(bundle):
     session = Session({k: v for k, v in bundle.items() if k not in ("proofs", "verdict", "kernel")})
     for proof in bundle.get("proofs") or []:
         session.prove(proof.get("rule"), proof.get("data") or {})
-    return c1_rule_tree(session)
+    return c1_rule_tree(session) or template_rule_tree(session)  # per term, or per template

@@ -21,6 +21,8 @@
 """
 from __future__ import annotations
 
+from fractions import Fraction
+
 from flint import arb, fmpq
 
 from bcast.kernel.algebra import NotPolynomial, context, polynomial
@@ -292,7 +294,16 @@ def _converges(s: Shape) -> bool:
 
 
 def _text(s: Shape) -> str:
-    return f"terms ~ C k^-{rational_text(s.P)} (log k)^-{rational_text(s.Q)}"
+    """``terms ~ C k^-1.55`` (a decimal where it terminates; the log factor only when Q != 0)."""
+    text = f"terms ~ C k^-{_decimal(s.P)}"
+    return text if s.Q == 0 else f"{text} (log k)^-{_decimal(s.Q)}"
+
+
+def _decimal(q) -> str:
+    """An exact rational as its shortest decimal when it terminates (1.55), else p/q."""
+    value = Fraction(int(q.p), int(q.q))
+    shown = repr(float(value))
+    return shown.removesuffix(".0") if Fraction(shown) == value else rational_text(q)
 
 
 @rule("c4.bertrand", "C4",

@@ -106,9 +106,14 @@ class Scale:
     def text(self) -> str:
         def show(x):
             return str(x) if isinstance(x, fmpq) else x.str(6)
+
+        def shown(x, factor):  # a factor with exponent exactly 0 is 1: left out
+            return "" if isinstance(x, fmpq) and x == 0 else factor.format(show(x))
+
         C = f"[{arb(self.C.lo).str(5, radius=False)}, {arb(self.C.hi).str(5, radius=False)}]"
-        L, P, Q, R = (show(x) for x in self.e)
-        return f"{C} e^(-{L} k) k^-{P} (log k)^-{Q} (log log k)^-{R}"
+        L, P, Q, R = self.e
+        factors = [shown(L, "e^(-{} k)"), f"k^-{show(P)}", shown(Q, "(log k)^-{}"), shown(R, "(log log k)^-{}")]
+        return f"{C} " + " ".join(f for f in factors if f)
 
 
 def _ratio_sup(d, k0) -> arb:

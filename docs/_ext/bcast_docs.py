@@ -158,6 +158,8 @@ class Conditions(SphinxDirective):
             else:
                 section += _paragraph(nodes.strong(text="As read "), "(", _ref(spec.reading_name, spec.reading_name),
                                       "): ", spec.reading)
+            if spec.meaning:
+                section += _paragraph(nodes.strong(text=f"What '{name} holds' promises: "), spec.meaning)
             if not spec.decidable:
                 section += _paragraph("No check decides it: ", nodes.literal(text="--require all-decidable"),
                                       " leaves it out.")
