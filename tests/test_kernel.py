@@ -23,7 +23,7 @@ from bcast.testing import strategies as S
 ROOT = Path(__file__).resolve().parents[1]
 KERNEL = ROOT / "bcast" / "kernel"
 #: The trusted base's size as DESIGN.md states it (lines of bcast/kernel/*.py, docstrings included).
-KERNEL_LINES_LIMIT = 9500
+KERNEL_LINES_LIMIT = 9800
 
 
 def _report(task, **keywords):

@@ -23,7 +23,7 @@ from bcast.kernel import profiles, rules_global, rules_growth, rules_krawczyk  #
 from bcast.kernel import rules_templates_c1, rules_templates_c3, rules_templates_fails  # noqa: F401  (issue 26)
 from bcast.kernel import rules_templates_separable  # noqa: F401  (C3 of sum_i F(x_i - p_i) from C3 of F)
 from bcast.kernel import rules_c3_critical, rules_c3_each, rules_c3_kink  # noqa: F401  (issue 27's C3)
-from bcast.kernel import rules_c3_line, rules_c3_profile  # noqa: F401  (issue 27's C3)
+from bcast.kernel import rules_c3_line, rules_c3_profile, rules_c3_unique  # noqa: F401  (issue 27's C3)
 from bcast.kernel import rules_c4_families, rules_separable, rules_symmetry  # noqa: F401  (C4 comparison, parts, continua)
 from bcast.kernel.core import (CONDITIONS, KERNEL_VERSION, RULES, Conclusion, Rejected, Session, check_bundle, decided,
                                rational_text, statement)

@@ -64,7 +64,7 @@ from bcast.kernel.univariate import tail_jets
 from bcast.kernel.profiles import affine_profile, profile_sweep, profile_tree, quadratic_profile
 from bcast.kernel.rules_krawczyk import hessian_positive_definite, krawczyk
 
-__all__ = ["term_lower_bound", "MAX_COVER"]
+__all__ = ["term_lower_bound", "term_pieces", "MAX_COVER"]
 
 #: Leaves of one lower-bound tree, and of the cover of B.
 MAX_COVER = 4096
@@ -86,29 +86,37 @@ def term_lower_bound(ctx, sign, node, tree):
     if not node.variables():
         value = Iv.point(constant(node))
         return (value if sign > 0 else -value).lo
+    return term_pieces(ctx, sign, node, tree)[0]
+
+
+def term_pieces(ctx, sign, node, tree) -> tuple:
+    """``(low, pieces)`` of a term with variables: its lower bound, and the lower end of sign * T on each piece the
+    bound rests on (``pieces``: ``[(piece, end)]``, a piece a leaf box as a list of Iv in the order of
+    :func:`.rules_c1.canonical`'s names, or a sweep's region of g); cached per bundle by the term's structure."""
     key, names = canonical(node, ctx.order)
     cache = ctx.__dict__.setdefault("_lower_bounds", {})
     cached = cache.get((key, sign, repr(tree)))
     if cached is not None:
         return cached
     if isinstance(tree, dict):
-        values = _profile_values(ctx, node, names, tree)
+        pieces = [(region, region.values[0]) for region in _profile_values(ctx, node, names, tree)]
     else:
-        values = []
+        pieces = []
         whole = {n: Iv.whole() for n in names}
         for leaf in _leaves(tree, whole, names, ctx, MAX_COVER):
             try:
-                values.append(jets(node, leaf, 0).value)
+                pieces.append(([leaf[n] for n in names], jets(node, leaf, 0).value))
             except NotCertain as doubt:
                 raise Rejected(f"a term is not enclosed on a leaf: {doubt}") from None
-    low = None
-    for value in values:
+    low, ends = None, []
+    for piece, value in pieces:
         end = value.lo if sign > 0 else (-value).lo
         if isinstance(end, float):
             raise Rejected("a term is not bounded below on a leaf")
+        ends.append((piece, end))
         low = end if low is None or end < low else low
-    cache[(key, sign, repr(tree))] = low
-    return low
+    cache[(key, sign, repr(tree))] = (low, ends)
+    return low, ends
 
 
 def _profile_values(ctx, node, names, method):
@@ -124,7 +132,7 @@ def _profile_values(ctx, node, names, method):
             raise Rejected(f"unknown lower-bound method {name!r}")
     except NotCertain as doubt:
         raise Rejected(f"the profile is not swept: {doubt}") from None
-    return [region.values[0] for region in swept.regions]
+    return swept.regions
 
 
 def _sum_lower(ctx, pairs, covers):

@@ -156,6 +156,11 @@ ADVERSARIAL = (
     Kind("kink-abs", "sum(i, norm2(x_i - p_i) + abs(x_i_2 - p_i_2))", 2, ("fails", "fails"), True),
     # pseudo-Huber sqrt(1 + |x - p|^2): g(s) = sqrt(1 + s) increasing (C3 holds); bounded curvature (C1 holds)
     Kind("pseudo-huber", "sum(i, sqrt(1 + norm2(x_i - p_i)))", 2, ("holds", "holds"), True),
+    # Cauchy loss log(1 + |x - p|^2) per robot (not convex, not coercive) plus squared offsets of pairs: J >= 0,
+    # = 0 only where every log term is 0, i.e. x = p (log(1 + s) strictly increasing): one global minimiser,
+    # Hessian 2I + the pairs' PSD part there: C3 holds; the Hessians of both are bounded: C1 holds
+    Kind("cauchy-pairs", "sum(i, log(1 + norm2(x_i - p_i))) + sum(i<j, (x_i_1 - x_j_1 - (p_i_1 - p_j_1))**2)", 2,
+         ("holds", "holds"), True),
 )
 
 #: Issue 27's schedules (a, c) with the truth of C4, each argued beside it (Bertrand / Cauchy condensation).

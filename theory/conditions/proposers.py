@@ -9,6 +9,7 @@
   variable), :func:`.propose_form.propose_form` (J = g(Q)), :func:`.propose_symmetry.propose_flow`
   (invariance along a linear flow),
   :func:`.propose_c3.propose_c3` (Krawczyk boxes and the global sub-checks),
+  :func:`.propose_unique.propose_unique` (the lower bound attained only in the box),
   :func:`.propose_each.propose_each` (every global minimiser nondegenerate),
   :func:`.propose_critical.propose_critical` (a polynomial's critical points, or a line where it
   falls), :func:`.propose_symmetry.propose_curve` (a curve of global minimisers),
@@ -36,6 +37,7 @@ from bcast.theory.conditions.templates_c1 import explain_templates
 from bcast.theory.conditions.propose_line import propose_line
 from bcast.theory.conditions.propose_separable import propose_separable
 from bcast.theory.conditions.propose_symmetry import propose_curve, propose_flow
+from bcast.theory.conditions.propose_unique import propose_unique
 from bcast.theory.conditions.why import explain_c1
 
 __all__ = ["register"]
@@ -45,7 +47,7 @@ def register() -> None:
     """Add the proposers to the registries (idempotent)."""
     exact = [propose_separable, propose_line, propose_form, propose_flow, propose_critical,
              propose_convex_c1]  # issue 27: these need no search
-    c3 = exact[:4] + [propose_c3, propose_each, propose_critical, propose_curve, propose_convex_c1,
+    c3 = exact[:4] + [propose_c3, propose_unique, propose_each, propose_critical, propose_curve, propose_convex_c1,
                       propose_kink_minimiser]
     for registry, proposer in ((TERM_PROPOSERS, propose_profile), (FAILURE_PROPOSERS, propose_growth),
                                *((C3_PROPOSERS, p) for p in c3), *((PREPASS_PROPOSERS, p) for p in exact),

@@ -401,7 +401,13 @@ def _around(s, w, task, c) -> bool:
     if plan is None:
         return False
     rule, extra, _ = plan
-    return bool(s.prove(rule, {**base, **extra}, aim=("minimiser_global",)))
+    if not s.prove(rule, {**base, **extra}, aim=("minimiser_global",)):
+        return False
+    if rule == "c3.templates-nonnegative":  # x* global; the only one where the bounds are attained only in the box
+        from bcast.theory.conditions.propose_unique import templates_unique
+
+        templates_unique(s, w, {**base, **extra})
+    return True
 
 
 def _separable(s, task, candidates, search: bool) -> bool:

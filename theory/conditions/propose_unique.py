@@ -1,0 +1,62 @@
+"""Proposals that make a lower-bound proof of C3 say its x* is the only global minimiser (the kernel decides).
+
+A searcher: after ``c3.global-nonnegative`` (:data:`.certify_c3.C3_PROPOSERS`) or
+``c3.templates-nonnegative`` (:mod:`.templates_c3`) proved x* global, ``c3.global-unique`` /
+``c3.templates-unique`` (:mod:`bcast.kernel.rules_c3_unique`) need each term's lower bound shown by a
+method that also bounds where the term attains it.  A plain bound (no cover) says nothing of that, so
+the same data is tried first, then with ``attaining``: each such term's attaining set read from an
+affine or quadratic profile (:func:`.propose_c1.affine_candidate`, :func:`.propose_c1.quadratic_candidate`;
+its lower bound still the plain one): g strictly monotone or convex near its lower end pins u
+(resp. Q) to its value at z.
+"""
+from __future__ import annotations
+
+from bcast.kernel import algebra
+from bcast.kernel.rules_c1 import canonical
+from bcast.theory.conditions.propose_c1 import _parts, affine_candidate, quadratic_candidate
+
+__all__ = ["propose_unique", "templates_unique", "attaining"]
+
+
+def _profile(ctx, node):
+    names = canonical(node, ctx.order)[1]
+    ring, parts = _parts(node, names)
+    for candidate in (quadratic_candidate, affine_candidate):
+        data = candidate(parts, names, ring) if parts else None
+        if data is not None:
+            return data
+    return None
+
+
+def attaining(ctx, nodes, covers) -> list | None:
+    """Per written term, a profile where its cover is plain (None) and one is found, else None; None when
+    there is none at all."""
+    out = [_profile(ctx, node) if cover is None and node.variables() else None for node, cover in zip(nodes, covers)]
+    return out if any(m is not None for m in out) else None
+
+
+def propose_unique(s, task, verdict) -> None:
+    """``c3.global-unique`` on the data of a ``c3.global-nonnegative`` proof (see the module docstring)."""
+    if s.verdict is not None:
+        return
+    proof = next((p for p in s.proofs if p["rule"] == "c3.global-nonnegative"), None)
+    if proof is None:
+        return
+    data = proof["data"]
+    if s.prove("c3.global-unique", data, aim=("minimiser_global",)):
+        return
+    nodes = [node for _, node in algebra.terms(s.ctx.tree.root)]
+    methods = attaining(s.ctx, nodes, data.get("covers") or [None] * len(nodes))
+    if methods is not None:
+        s.prove("c3.global-unique", {**data, "attaining": methods}, aim=("minimiser_global",))
+
+
+def templates_unique(s, w, data) -> bool:
+    """``c3.templates-unique`` on the data of a ``c3.templates-nonnegative`` proof, per template (``w``: J as
+    written, :func:`bcast.kernel.templates.written`)."""
+    if s.prove("c3.templates-unique", data, aim=("minimiser_global",)):
+        return True
+    nodes = [term.node for term in w.terms]
+    methods = attaining(s.ctx, nodes, data.get("covers") or [None] * len(nodes))
+    return methods is not None and bool(s.prove("c3.templates-unique", {**data, "attaining": methods},
+                                                aim=("minimiser_global",)))
