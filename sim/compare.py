@@ -187,9 +187,10 @@ class ComparisonResult:
         first, second = self.labels
         level = level_text(self.alpha)
         if self.verdict == "undecided":
+            stopped = ("the command's budget ended it" if self.settings.get("ended_by_budget")
+                       else f"max-runs {self.settings['max_runs']}")
             return (f"undecided whether {first} or {second} is larger in {self.metric} after {self.runs} paired runs "
-                    f"(max-runs {self.settings['max_runs']}): the anytime-valid {level} interval of the mean "
-                    f"difference contains 0")
+                    f"({stopped}): the anytime-valid {level} interval of the mean difference contains 0")
         words = metric.larger if self.verdict == "first-larger" else metric.smaller
         return f"{first} {words} {second} (decided after {self.runs} paired runs, anytime-valid at {level})"
 
@@ -276,22 +277,26 @@ def run_comparison(task, configs: list, labels, *, metric: str, iters: int, thre
     keys = [(), ()] if streams == "common" else [(), (1,)]
     common = dict(common or {})
     values, config_dicts = ([], []), [None, None]
-    never = [0, 0]
+    never, ended = [0, 0], False
     for start, count in batches(chosen["max_runs"], chosen["batch"]):
-        batch_values = []
+        results = []
         for i, config in enumerate(configs):
-            result = simulate(task, **common, **config, runs=count, first_run=start, iters=iters, seed=seed,
-                              threshold=threshold, stream_key=keys[i], record_cost=False, record_ahat=False)
+            results.append(simulate(task, **common, **config, runs=count, first_run=start, iters=iters, seed=seed,
+                                    threshold=threshold, stream_key=keys[i], record_cost=False, record_ahat=False))
             if config_dicts[i] is None:
-                config_dicts[i] = result.config
+                config_dicts[i] = results[i].config
+        # under a command budget (--budget) a batch may come back short: keep the pairs both finished, then stop
+        done = min(len(result.final_cost) for result in results)
+        ended = done < count
+        batch_values = [np.asarray(entry.values(result, iters))[:done] for result in results]
+        for i, result in enumerate(results):
             if result.convergence_time is not None:
-                never[i] += int((np.asarray(result.convergence_time) < 0).sum())
-            batch_values.append(entry.values(result, iters))
-            values[i].append(batch_values[-1])
-        decided = paired.add(*batch_values)
-        if progress is not None:
+                never[i] += int((np.asarray(result.convergence_time)[:done] < 0).sum())
+            values[i].append(batch_values[i])
+        decided = paired.add(*batch_values) if done else False
+        if progress is not None and done:
             progress(paired.looks[-1])
-        if decided:
+        if decided or ended:
             break
     lo, hi = paired.interval
     first, second = np.concatenate(values[0]), np.concatenate(values[1])
@@ -300,10 +305,13 @@ def run_comparison(task, configs: list, labels, *, metric: str, iters: int, thre
         config.pop("first_run", None)
     settings = {"max_runs": chosen["max_runs"], "batch": chosen["batch"], "streams": streams, "seed": seed,
                 "iters": iters, "threshold": threshold, "bounds": [-paired.span, paired.span],
-                "schedule": f"batches of {chosen['batch']} paired runs, a look after each, up to {chosen['max_runs']}"}
+                "schedule": f"batches of {chosen['batch']} paired runs, a look after each, up to {chosen['max_runs']}",
+                "ended_by_budget": ended}
     return ComparisonResult(
         verdict=paired.verdict, runs=paired.runs, interval=[lo, hi], alpha=chosen["alpha"], method=confseq.METHOD,
-        metric=metric, labels=tuple(labels), means={labels[0]: float(first.mean()), labels[1]: float(second.mean())},
+        metric=metric, labels=tuple(labels),
+        means={labels[0]: float(first.mean()) if first.size else None,
+               labels[1]: float(second.mean()) if second.size else None},
         never={labels[0]: never[0], labels[1]: never[1]} if entry.needs_threshold else None, looks=paired.looks,
         configs=config_dicts, settings=settings, first_values=first, second_values=second)
 

@@ -1,5 +1,6 @@
 """bcast compare and simulate --halfwidth: the contract of issue 28 (verdicts, JSON, refusals, batches, power, type I)."""
 import json
+import time
 
 import numpy as np
 import pytest
@@ -153,3 +154,22 @@ def test_a_sequence_too_long_to_read_is_refused_before_any_run(capsys):
     code, out, err = run(capsys, "compare", "--task", "consensus", "--controllers", "modified,standard",
                          "--threshold", "5", "--max-runs", "1000000", "--batch", "1")
     assert code == 2 and out == "" and "use a larger batch (--batch" in err and err.count("\n") == 1
+
+
+def test_a_budget_ends_the_comparison_at_a_batch_with_a_valid_result(capsys):
+    """20,000 paired runs of 4,000 steps take far longer than 1 s anywhere: the budget stops it, the sign stays
+    undecided (or decided: the interval is anytime-valid either way), and the JSON says the budget ended it."""
+    from bcast.schemas import validator
+    from bcast.theory.budget import COMMAND_OVERHEAD_SECONDS
+
+    start = time.perf_counter()
+    code = main(["compare", "--task", "consensus", "--controllers", "modified,standard", "--threshold", "5",
+                 "--iters", "4000", "--max-runs", "20000", "--batch", "200", "--budget", "1", "--json"])
+    elapsed = time.perf_counter() - start
+    out = capsys.readouterr().out
+    assert code == 0
+    result = json.loads(out)
+    validator("compare").validate(result)
+    assert result["settings"]["ended_by_budget"] and result["runs"] < 20000
+    assert "budget ended it" in result["claim"] or result["verdict"] != "undecided"
+    assert elapsed < 1 + COMMAND_OVERHEAD_SECONDS

@@ -9,7 +9,7 @@ COMPARE_DEFAULTS = {"metric": "convergence-time", "streams": "common"}
 
 def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=None, feedback=None,
             perturbation=None, bound=None, backend=None, metric=None, threshold=None, iters=None, seed=None,
-            alpha=None, max_runs=None, batch=None, streams=None, progress=None, **keywords):
+            alpha=None, max_runs=None, batch=None, streams=None, progress=None, budget=None, **keywords):
     """Compare two configurations of one task run by run, until the sign of the mean difference is decided.
 
     Run r of both draws the same beta(k) (common random numbers), so the per-run values pair up; runs
@@ -44,6 +44,10 @@ def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=N
         ``independent``: the second configuration draws its own streams (no pairing of the draws).
     progress : callable, optional
         Called with each look (``{"runs", "interval", "mean"}``).
+    budget : float, optional
+        Seconds for the whole call (``bcast compare --budget``): the comparison stops at the batch the budget
+        ends in, with the paired runs both configurations finished; the interval stays anytime-valid, so a
+        decided sign stands, and ``settings["ended_by_budget"]`` says so.
     **keywords
         Controller and feedback keywords: each goes to the configurations whose controller takes it
         (``e=1`` with ``modified,standard`` limits the modified one); one that neither takes is refused.
@@ -55,6 +59,18 @@ def compare(task, *, controllers, N=None, n=None, x0=None, targets=None, gains=N
         ``alpha``, ``method``, ``claim`` (the sentence decided), ``looks``; ``to_dict()`` is
         ``bcast compare --json``.
     """
+    from bcast.api import _budget
+    from bcast.theory.budget import use_budget
+
+    with use_budget(_budget(budget)):
+        return _compare(task, controllers=controllers, N=N, n=n, x0=x0, targets=targets, gains=gains,
+                        feedback=feedback, perturbation=perturbation, bound=bound, backend=backend, metric=metric,
+                        threshold=threshold, iters=iters, seed=seed, alpha=alpha, max_runs=max_runs, batch=batch,
+                        streams=streams, progress=progress, **keywords)
+
+
+def _compare(task, *, controllers, N, n, x0, targets, gains, feedback, perturbation, bound, backend, metric, threshold,
+             iters, seed, alpha, max_runs, batch, streams, progress, **keywords):
     from bcast.api import _refuse_unknown, _task_of, require_finite_start, resolve_gains
     from bcast.sim.compare import configurations, labels_of, run_comparison
     from bcast.sim.config import DEFAULTS, _int_option, component_keywords

@@ -9,6 +9,7 @@ from __future__ import annotations
 from bcast.api import parameters
 from bcast.cli.options import (
     add_backend_option,
+    add_budget_option,
     add_bound_option,
     add_controller_options,
     add_feedback_options,
@@ -83,6 +84,8 @@ def register(subparsers) -> None:
                    "draws its own streams")
     add_bound_option(p)
     add_backend_option(p)
+    add_budget_option(p, "the comparison stops at the batch it ends in, with the paired runs done: the interval "
+                      "stays anytime-valid, so a decided sign stands")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no line per batch on stderr")
     p.set_defaults(func=run, iters=None, seed=None)
@@ -91,18 +94,20 @@ def register(subparsers) -> None:
 def run(args) -> int:
     import sys
 
-    from bcast.api import compare
-
-    task = task_from_args(args)
+    from bcast.api import budget, compare
+    from bcast.cli import started
 
     def progress(look):
         lo, hi = look["interval"]
         print(f"bcast compare: {look['runs']} paired runs, interval [{lo:.6g}, {hi:.6g}]", file=sys.stderr)
 
-    result = compare(task, controllers=args.controllers, gains=gains_from_args(args, task),
-                     progress=None if (args.quiet or args.json) else progress, **component_options_from_args(args),
-                     **given(args, "feedback", "perturbation", "metric", "threshold", "iters", "seed", "alpha",
-                             "max_runs", "batch", "streams", "bound", "backend"))
+    with budget(args.budget, started=started()):  # parsing the expression is within the budget too
+        task = task_from_args(args)
+        result = compare(task, controllers=args.controllers, gains=gains_from_args(args, task),
+                         progress=None if (args.quiet or args.json) else progress, budget=args.budget,
+                         **component_options_from_args(args),
+                         **given(args, "feedback", "perturbation", "metric", "threshold", "iters", "seed", "alpha",
+                                 "max_runs", "batch", "streams", "bound", "backend"))
     print(result.to_json() if args.json else summary_text(result))
     return 0
 
@@ -112,16 +117,22 @@ def summary_text(result) -> str:
     d = result.to_dict()
     lo, hi = d["interval"]
     settings = d["settings"]
+    def shown(value):
+        return "n/a (no paired run finished)" if value is None else f"{value:.6g}"
+
     lines = [d["claim"],
-             f"{d['difference']['what']}: {d['difference']['mean']:.6g}, anytime-valid {100 * (1 - d['alpha']):g}% "
-             f"interval [{lo:.6g}, {hi:.6g}]",
-             "means: " + ", ".join(f"{name} {value:.6g}" for name, value in d["means"].items())]
+             f"{d['difference']['what']}: {shown(d['difference']['mean'])}, anytime-valid "
+             f"{100 * (1 - d['alpha']):g}% interval [{lo:.6g}, {hi:.6g}]",
+             "means: " + ", ".join(f"{name} {shown(value)}" for name, value in d["means"].items())]
     if d["never"] is not None:
         lines.append("never reached the threshold within K (counted as K): "
                      + ", ".join(f"{name} {count}" for name, count in d["never"].items()))
     lines.append(f"verdict: {d['verdict']} ({d['runs']} paired runs; {settings['schedule']}; streams "
                  f"{settings['streams']}; seed {settings['seed']}, iters {settings['iters']})")
     lines.append(f"method: {d['method']}")
+    if settings.get("ended_by_budget"):
+        lines.append("budget: the command's budget (--budget) ended the comparison after "
+                     f"{d['runs']} paired runs (whole batches; another machine or load may finish more)")
     return "\n".join(lines)
 
 
