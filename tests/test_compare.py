@@ -157,14 +157,14 @@ def test_a_sequence_too_long_to_read_is_refused_before_any_run(capsys):
 
 
 def test_a_budget_ends_the_comparison_at_a_batch_with_a_valid_result(capsys):
-    """20,000 paired runs of 4,000 steps take far longer than 1 s anywhere: the budget stops it, the sign stays
-    undecided (or decided: the interval is anytime-valid either way), and the JSON says the budget ended it."""
+    """20,000 paired runs of 4,000 steps of 200 robots take far longer than 1 s anywhere: the budget stops it, the
+    sign stays undecided (or decided: the interval is anytime-valid either way), and the JSON says the budget ended it."""
     from bcast.schemas import validator
     from bcast.theory.budget import COMMAND_OVERHEAD_SECONDS
 
     start = time.perf_counter()
-    code = main(["compare", "--task", "consensus", "--controllers", "modified,standard", "--threshold", "5",
-                 "--iters", "4000", "--max-runs", "20000", "--batch", "200", "--budget", "1", "--json"])
+    code = main(["compare", "--task", "formation", "--N", "200", "--controllers", "modified,standard", "--threshold",
+                 "5", "--iters", "4000", "--max-runs", "20000", "--batch", "200", "--budget", "1", "--json"])
     elapsed = time.perf_counter() - start
     out = capsys.readouterr().out
     assert code == 0
