@@ -172,3 +172,35 @@ def test_every_condition_of_the_registry_is_bounded():
     c3 = results["C3"]  # the exact solve takes 34-41 s unbounded
     assert c3.verdict == "unknown" and c3.method == "budget" and "C3 exhausted 1.5 s" in c3.detail
     assert elapsed < len(CONDITIONS) * 1.5 + 5 * SLACK
+
+
+@pytest.mark.parametrize("thread", [False, True], ids=["main-thread", "other-thread"])
+def test_a_timeout_python_drops_in_a_weakref_callback_is_raised_again(thread):
+    """A limit that runs out inside a weakref callback (sympy's caches run them) still ends the step."""
+    import weakref
+
+    outcome = {}
+
+    def step():
+        class Node:
+            pass
+
+        start = time.monotonic()
+        try:
+            with B.time_limit(0.2):
+                node = Node()
+                ref = weakref.ref(node, lambda _: time.sleep(0.5))  # the limit runs out in here
+                del node
+                while time.monotonic() - start < 3.0:  # without the re-raise: runs on to the end
+                    pass
+        except B.Timeout:
+            outcome["raised"] = time.monotonic() - start
+        del ref
+
+    if thread:
+        worker = threading.Thread(target=step)
+        worker.start()
+        worker.join()
+    else:
+        step()
+    assert "raised" in outcome and outcome["raised"] < 1.5, outcome

@@ -243,6 +243,7 @@ class Timeout(BaseException):
         self.step, self.seconds, self.label, self.token, self.where = (
             limit.step, limit.seconds, limit.label, limit.owner if limit.owner is not None else limit, where)
         self.command = limit.command
+        self.limit = limit  # so a Timeout swallowed where Python cannot raise (a weakref callback) is raised again
 
     @property
     def reason(self) -> str:
@@ -304,6 +305,41 @@ def _on_alarm(signum, frame):
         return
     limit.expired = True
     raise Timeout(limit, _where(limit, frame))
+
+
+def _redeliver(timeout: "Timeout") -> bool:
+    """Raise a swallowed Timeout again soon: its limit is made due once more (True if it still stands)."""
+    limit = getattr(timeout, "limit", None)
+    if limit is None:
+        return False
+    if _signals_usable() and limit in _limits():
+        limit.expired = False
+        signal.setitimer(signal.ITIMER_REAL, 1e-3)  # after the callback that dropped it has returned
+        return True
+    with _WATCH_LOCK:
+        if limit.active and limit in _WATCHED:
+            limit.expired = False
+            _WATCH_LOCK.notify()
+            return True
+    return False
+
+
+class _UnraisableHook:
+    """sys.unraisablehook while limits are used: a Timeout raised inside a weakref callback or ``__del__``
+    is printed and dropped by Python, and the step would run on past its limit; it is raised again instead."""
+
+    def __init__(self, previous):
+        self.previous = previous
+
+    def __call__(self, unraisable) -> None:
+        if isinstance(unraisable.exc_value, Timeout) and _redeliver(unraisable.exc_value):
+            return
+        self.previous(unraisable)
+
+
+def _hook_unraisable() -> None:
+    if not isinstance(sys.unraisablehook, _UnraisableHook):
+        sys.unraisablehook = _UnraisableHook(sys.unraisablehook)
 
 
 def _arm(limits) -> None:
@@ -409,6 +445,7 @@ class time_limit:  # noqa: N801 - used as a function: ``with time_limit(...)``
         if budget.deadline is not None and budget.deadline - now < seconds:  # the command's end comes first
             seconds, command = max(budget.deadline - now, 0.0), budget.command
         limit = self._limit = _Limit(now + max(seconds, 0.0), self.step, seconds, self.label, command, owner=self)
+        _hook_unraisable()
         self._signals = _signals_usable()
         self._outermost = not limits
         if self._signals and self._outermost:
