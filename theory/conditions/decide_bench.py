@@ -161,6 +161,16 @@ ADVERSARIAL = (
     # Hessian 2I + the pairs' PSD part there: C3 holds; the Hessians of both are bounded: C1 holds
     Kind("cauchy-pairs", "sum(i, log(1 + norm2(x_i - p_i))) + sum(i<j, (x_i_1 - x_j_1 - (p_i_1 - p_j_1))**2)", 2,
          ("holds", "holds"), True),
+    # pseudo-Huber plus a quartic in u = y_1 - y_2 (y = x_i - p_i): J >= N, = N only where every y = 0 (sqrt
+    # strictly increasing), so one global minimiser, Hessian I there (C3 holds); along x_1_1 = m the quartic's
+    # entry 12 m^2 grows while sqrt's Hessian stays <= 1 (C1 fails)
+    Kind("huber-own-quartic", "sum(i, sqrt(1 + norm2(x_i - p_i)) + (x_i_1 - p_i_1 - (x_i_2 - p_i_2))**4)", 2,
+         ("fails", "holds"), True),
+    # log cosh per coordinate plus the same quartic: log cosh u >= 0, = 0 only at u = 0 (strictly convex), so
+    # one global minimiser p, Hessian I there (C3 holds); the quartic's entry grows (C1 fails)
+    Kind("logcosh-quartic",
+         "sum(i, log(cosh(x_i_1 - p_i_1)) + log(cosh(x_i_2 - p_i_2)) + (x_i_1 - x_i_2 - p_i_1 + p_i_2)**4)", 2,
+         ("fails", "holds"), True),
 )
 
 #: Issue 27's schedules (a, c) with the truth of C4, each argued beside it (Bertrand / Cauchy condensation).

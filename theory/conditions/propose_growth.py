@@ -1,7 +1,8 @@
 """Growth proposals: sequences x_m = q + m v along which a Hessian entry, or -J, grows (the kernel decides).
 
 A searcher for ``c1.growth`` and ``c3.unbounded-below`` (:mod:`bcast.kernel.rules_growth`).  Only
-written terms that can grow are tried (those with sin, cos, exp, sinh or cosh); for each term
+written terms that can grow are tried (those with sin, cos, exp, sinh or cosh, and polynomials of degree
+>= 3 beside other terms, e.g. a quartic coupling added to a robust loss); for each term
 shape and each of its first variables, a small fixed set of sequences moving that one coordinate
 is followed on the term alone, with steps that keep sines periodic (1, 2 pi, 2 sqrt(pi)) and
 starting points 0, +-1, 1/2, sqrt(pi)/2, and x_m = +-m^r (r = 1/2, 1/3, 1/4) for exp of a power.  When the term's own entry (or value) grows, the whole J
@@ -32,7 +33,14 @@ _ROOTS = ("1/2", "1/3", "1/4")
 
 
 def _suspect(node) -> bool:
-    return any(child.op == "call" and child.value in _GROWING for child in node.walk())
+    """A term that may grow: one with sin, cos, exp, sinh or cosh, or a polynomial of degree >= 3 (its Hessian
+    grows along a line; a J of polynomials alone has its own rule, c1.polynomial-growth)."""
+    if any(child.op == "call" and child.value in _GROWING for child in node.walk()):
+        return True
+    try:
+        return algebra.polynomial(node, algebra.context(sorted(node.variables()) or ("z",))).total_degree() >= 3
+    except algebra.NotPolynomial:
+        return False
 
 
 def _sequences(ctx, node):
