@@ -509,7 +509,7 @@ def propose_c3(s, task, verdict) -> None:
     if len(names) > MAX_DIMENSION:
         return
     deadline = time.monotonic() + SECONDS
-    if propose_unbounded_below(s, task) or _no_minimiser(s, task, verdict):
+    if propose_unbounded_below(s, task, _falling(verdict)) or _no_minimiser(s, task, verdict):
         return
     for start in _candidates(task, verdict):
         if time.monotonic() > deadline:
@@ -532,6 +532,13 @@ def propose_c3(s, task, verdict) -> None:
         if _convex(s, base) or _sublevel(s, base, x, deadline):
             return
         return
+
+
+def _falling(verdict) -> bool:
+    """The search's least J is far below 0 and far out (a hint that J is unbounded below; floats only propose)."""
+    data = verdict.data or {}
+    found = [(r.get("J"), r.get("x")) for r in data.get("minimisers") or []] + list(data.get("best_points") or [])
+    return any(J is not None and np.isfinite(J) and J < -1e3 for J, _ in found)
 
 
 def _rays(task, m):

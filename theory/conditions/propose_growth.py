@@ -118,14 +118,22 @@ def propose_growth(s, task, verdict) -> bool:
     return False
 
 
-def propose_unbounded_below(s, task) -> bool:
-    """Propose ``c3.unbounded-below`` for a term whose value tends to -oo; True once accepted."""
+def _polynomial_term(node) -> bool:
+    try:
+        return algebra.polynomial(node, algebra.context(sorted(node.variables()) or ("z",))).total_degree() >= 1
+    except algebra.NotPolynomial:
+        return False
+
+
+def propose_unbounded_below(s, task, falling: bool = False) -> bool:
+    """Propose ``c3.unbounded-below`` for a term whose value tends to -oo; True once accepted.  ``falling``: the
+    search saw J fall far (then polynomial terms are followed too, e.g. the 2x of 2x + cos 2x)."""
     ctx = s.ctx
     deadline = time.monotonic() + SECONDS
     written = algebra.terms(ctx.tree.root)
     seen = set()
     for sign, node in written:
-        if not _suspect(node):
+        if not (_suspect(node) or (falling and _polynomial_term(node))):
             continue
         key = (canonical(node, ctx.order)[0], sign)
         if key in seen:
