@@ -171,6 +171,9 @@ ADVERSARIAL = (
     Kind("logcosh-quartic",
          "sum(i, log(cosh(x_i_1 - p_i_1)) + log(cosh(x_i_2 - p_i_2)) + (x_i_1 - x_i_2 - p_i_1 + p_i_2)**4)", 2,
          ("fails", "holds"), True),
+    # 3x + cos 3x: J' = 3 - 3 sin 3x >= 0 (zeros isolated), J -> -oo as x -> -oo: no minimiser (C3 fails);
+    # |J''| = 9 |cos 3x| <= 9 (C1 holds)
+    Kind("linear-cos", "sum(i, 3*x_i_1 + cos(3*x_i_1))", 1, ("holds", "fails")),
 )
 
 #: Issue 27's schedules (a, c) with the truth of C4, each argued beside it (Bertrand / Cauchy condensation).
