@@ -172,6 +172,12 @@ def test_comparison_schedules_and_their_tampering():
     _rejected(_edited(bundle, "c4.comparison", lambda d: d.update(k0=3)), "k0")
     bundle["gains"]["a"] = "1/(k//2+1)**(pi/4)"  # sum (a/c)^2 converges now: the failure is refused
     _rejected(bundle)
+    verdict, bundle = _c4("(1 + sin(k//2)**4)/(k//2+1)")  # an even power of a bounded factor is >= 0
+    assert verdict.verdict == "holds"
+    bundle["gains"]["a"] = "(1 + sin(k//2)**4)/(k//2+1)**2"  # sum a converges now: the divergence is refused
+    _rejected(bundle)
+    bundle["gains"]["a"] = "(sin(k//2)**3)/(k//2+1)"  # an odd power may be negative: no positive lower end
+    _rejected(bundle)
     verdict, bundle = _c4("(3 + cos(k//2))/(k//2+1)")
     assert verdict.verdict == "holds"
     flipped = copy.deepcopy(bundle)

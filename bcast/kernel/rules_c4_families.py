@@ -285,9 +285,10 @@ def _raise(base: Scale, e) -> Scale:
     if isinstance(e, fmpq) and e.q == 1:
         if int(e.p) < 0 and not base.C.excludes_zero():
             raise Rejected("a negative power of a factor that may vanish")
-        C = Iv.point(fmpq(1))
-        for _ in range(abs(int(e.p))):
-            C = C * base.C
+        C, m = Iv.point(fmpq(1)), abs(int(e.p))
+        for _ in range(m // 2):  # x^m = (x^2)^(m // 2) x^(m % 2): an even power's enclosure is >= 0
+            C = C * base.C.square()
+        C = C * base.C if m % 2 else C
         C = C if e >= 0 else C.reciprocal()
     else:
         if not base.C.lo > 0:

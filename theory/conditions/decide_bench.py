@@ -198,6 +198,9 @@ SCHEDULES = (
     ("atan(1/(k//2+1))", "0.26/(k//2+1)**0.16", "holds"),
     # geometric decay: sum a < oo
     ("0.9**(k//2)", "0.26/(k//2+1)**0.16", "fails"),
+    # 1 + sin^4 j in [1, 2] (an even power of a bounded factor is >= 0): a between 1/j and 2/j, sum a = oo;
+    # (a/c)^2 <= 4 j^-1.68 / 0.26^2 converges
+    ("(1 + sin(k//2)**4)/(k//2+1)", "0.26/(k//2+1)**0.16", "holds"),
 )
 
 
