@@ -11,27 +11,37 @@ its lower bound still the plain one): g strictly monotone or convex near its low
 """
 from __future__ import annotations
 
-from bcast.kernel import algebra
+from bcast.kernel import Rejected, algebra
+from bcast.kernel.reals import NotCertain, precision
 from bcast.kernel.rules_c1 import canonical
+from bcast.kernel.rules_global import term_pieces
 from bcast.theory.conditions.propose_c1 import _parts, affine_candidate, quadratic_candidate
 
 __all__ = ["propose_unique", "templates_unique", "attaining"]
 
 
-def _profile(ctx, node):
+def _profile(ctx, sign, node):
+    """A profile of the term whose sweep the kernel reads (tried here with its own reader), or None."""
     names = canonical(node, ctx.order)[1]
     ring, parts = _parts(node, names)
     for candidate in (quadratic_candidate, affine_candidate):
         data = candidate(parts, names, ring) if parts else None
-        if data is not None:
+        if data is None:
+            continue
+        try:
+            with precision():
+                term_pieces(ctx, sign, node, data)
             return data
+        except (Rejected, NotCertain, ArithmeticError, ValueError):
+            continue
     return None
 
 
-def attaining(ctx, nodes, covers) -> list | None:
-    """Per written term, a profile where its cover is plain (None) and one is found, else None; None when
-    there is none at all."""
-    out = [_profile(ctx, node) if cover is None and node.variables() else None for node, cover in zip(nodes, covers)]
+def attaining(ctx, pairs, covers) -> list | None:
+    """Per written term (``pairs``: (sign, node)), a profile where its cover is plain (None) and one is found, else
+    None; None when there is none at all."""
+    out = [_profile(ctx, sign, node) if cover is None and node.variables() else None
+           for (sign, node), cover in zip(pairs, covers)]
     return out if any(m is not None for m in out) else None
 
 
@@ -45,8 +55,8 @@ def propose_unique(s, task, verdict) -> None:
     data = proof["data"]
     if s.prove("c3.global-unique", data, aim=("minimiser_global",)):
         return
-    nodes = [node for _, node in algebra.terms(s.ctx.tree.root)]
-    methods = attaining(s.ctx, nodes, data.get("covers") or [None] * len(nodes))
+    pairs = algebra.terms(s.ctx.tree.root)
+    methods = attaining(s.ctx, pairs, data.get("covers") or [None] * len(pairs))
     if methods is not None:
         s.prove("c3.global-unique", {**data, "attaining": methods}, aim=("minimiser_global",))
 
@@ -56,7 +66,7 @@ def templates_unique(s, w, data) -> bool:
     written, :func:`bcast.kernel.templates.written`)."""
     if s.prove("c3.templates-unique", data, aim=("minimiser_global",)):
         return True
-    nodes = [term.node for term in w.terms]
-    methods = attaining(s.ctx, nodes, data.get("covers") or [None] * len(nodes))
+    pairs = [(1 if term.weight > 0 else -1, term.node) for term in w.terms]
+    methods = attaining(s.ctx, pairs, data.get("covers") or [None] * len(pairs))
     return methods is not None and bool(s.prove("c3.templates-unique", {**data, "attaining": methods},
                                                 aim=("minimiser_global",)))
