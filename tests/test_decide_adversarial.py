@@ -10,7 +10,8 @@ import pytest
 import bcast
 from bcast.kernel import check_bundle
 from bcast.theory.conditions import CONDITIONS
-from bcast.theory.conditions.decide_bench import ADVERSARIAL, SCHEDULES, kind_task
+from bcast.theory.conditions.decide_bench import (ADVERSARIAL, AT_SCALE, AT_SCALE_NS, AT_SCALE_UNDECIDED, SCHEDULES,
+                                                  kind_task)
 
 #: (kind, condition) pairs bcast is known to leave undecided (none today).
 UNDECIDED: set = set()
@@ -26,6 +27,17 @@ def test_each_adversarial_kind_is_decided_with_a_certificate(kind, N):
         assert verdict.verdict == expected, (kind.name, N, name, verdict.detail[:300])
         if verdict.verdict != "unknown":
             assert check_bundle(copy.deepcopy(verdict.certificate))
+
+
+@pytest.mark.parametrize("N", AT_SCALE_NS)
+@pytest.mark.parametrize("kind", AT_SCALE, ids=[k.name for k in AT_SCALE])
+def test_each_kind_at_scale_is_decided_by_one_robots_part(kind, N):
+    """C3 at N = 10 and 100 written with sums; an undecided pair must stay exactly that (so a fix shows)."""
+    verdict = CONDITIONS["C3"].run({"task": kind_task(kind, N), "box": None})
+    expected = "unknown" if (kind.name, N) in AT_SCALE_UNDECIDED else kind.truth[1]
+    assert verdict.verdict == expected, (kind.name, N, verdict.detail[:300])
+    if verdict.verdict != "unknown":
+        assert check_bundle(copy.deepcopy(verdict.certificate))
 
 
 @pytest.mark.parametrize("a, c, truth", SCHEDULES, ids=[a for a, _, _ in SCHEDULES])

@@ -63,7 +63,8 @@ def test_unique_certificates_check_and_refuse_tampering(which, rule, request):
     with pytest.raises(Rejected):  # z away from the box
         check_bundle(_edited(bundle, rule, lambda d: d.update(z=["5"] + d["z"][1:])))
     moved = copy.deepcopy(bundle)  # robot 1's well made a ring |y| = 1: its bound is reached outside the box too
-    moved["task"]["J"] = bundle["task"]["J"].replace("sqrt(1 + x_1_1**2 + x_1_2**2)", "sqrt(1 + (x_1_1**2 + x_1_2**2 - 1)**2)")
+    moved["task"]["J"] = bundle["task"]["J"].replace("sqrt(1 + x_1_1**2 + x_1_2**2)",
+                                                     "sqrt(1 + (x_1_1**2 + x_1_2**2 - 1)**2)")
     moved["task"]["J"] = moved["task"]["J"].replace("sqrt(1 + norm2(x_i - p_i))", "sqrt(1 + (norm2(x_i - p_i) - 1)**2)")
     assert moved["task"]["J"] != bundle["task"]["J"]
     with pytest.raises(Rejected):

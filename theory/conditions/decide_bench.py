@@ -25,7 +25,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Kind", "KINDS", "ADVERSARIAL", "SCHEDULES", "pairwise_task", "time_pairwise", "kinds_table", "kind_task",
+__all__ = ["Kind", "KINDS", "ADVERSARIAL", "AT_SCALE", "AT_SCALE_NS", "AT_SCALE_UNDECIDED", "SCHEDULES",
+           "pairwise_task", "time_pairwise", "kinds_table", "kind_task",
            "PAIRWISE", "written_out", "CheckRow", "STRUCTURED_CHECKS", "check_command", "time_check",
            "structured_check_bench", "structured_check_rows"]
 
@@ -175,6 +176,15 @@ ADVERSARIAL = (
     # |J''| = 9 |cos 3x| <= 9 (C1 holds)
     Kind("linear-cos", "sum(i, 3*x_i_1 + cos(3*x_i_1))", 1, ("holds", "fails")),
 )
+
+#: Issue 27's kinds at scale (N = 10 and 100, written with sums): those whose body is one function per robot,
+#: decided through ``c3.templates-separable`` (C3 of one robot's part F, any C3 rule about F, lifted to every N).
+AT_SCALE = tuple(k for k in ADVERSARIAL if "i<j" not in k.text)
+AT_SCALE_NS = (10, 100)
+#: (kind, N) whose C3 stays undecided at scale: a ring of exp and the hyperbola are decided at N = 10 by rules
+#: on the expanded tree (flow invariance), and F's own reading misses them at N = 100 (the template body's
+#: norm2 is read as separate squares, so no profile g(Q) of F is found).
+AT_SCALE_UNDECIDED = {("ring-exp", 100), ("hyperbola", 100)}
 
 #: Issue 27's schedules (a, c) with the truth of C4, each argued beside it (Bertrand / Cauchy condensation).
 SCHEDULES = (
