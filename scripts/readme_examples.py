@@ -16,6 +16,9 @@ the order they appear:
 - a ``python`` block whose first line is ``# NAME.py`` is a file the page asks you to create: it is
   written there, for the commands after it.
 
+A block may be indented as a whole (a fence inside a list item): its lines are read without that
+indent, and an update writes them back with it.
+
 Blocks whose output depends on the machine (timings) are written as ``text`` blocks and are not run.
 Pages run two at a time (one on a single core), each in its own process, so that the suite's one
 pytest process leaves the other core to them; ``tests/test_readme.py`` runs ``check``.
@@ -35,7 +38,8 @@ README = ROOT / "README.md"
 DOCS = ROOT / "docs"
 #: docs/ folders that hold no hand-written pages: the build's output, sphinx-gallery's generated pages.
 NOT_PAGES = ("_build", "gallery")
-BLOCK = re.compile(r"```(console|pycon|python)\n(.*?)```", re.S)
+#: A fenced block, its fence at any indent (inside a list item) and its closing fence at the same one.
+BLOCK = re.compile(r"^([ \t]*)```(console|pycon|python)\n(.*?)^\1```", re.S | re.M)
 FILE_LINE = re.compile(r"# ([\w.-]+\.py)\n")
 ENVIRONMENT = {"MPLBACKEND": "Agg", "COLUMNS": "100", "PYTHONHASHSEED": "0"}
 
@@ -83,6 +87,15 @@ def run(command: str, cwd: str) -> list[str]:
     return [line.rstrip() for line in done.stdout.rstrip("\n").splitlines()]
 
 
+def _dedent(body: str, indent: str) -> str:
+    """A block's lines without the indent of its fence (a line indented less is kept as it is)."""
+    return "".join(line[len(indent):] if line.startswith(indent) else line for line in body.splitlines(True))
+
+
+def _indent(block: str, indent: str) -> str:
+    return "\n".join(indent + line if line else line for line in block.split("\n"))
+
+
 def _shown(lines):
     return [line.rstrip() for line in lines]
 
@@ -127,9 +140,9 @@ class Page:
             os.chdir(cwd)
             try:
                 def replace(match):
-                    kind, body = match.group(1), match.group(2)
+                    indent, kind, body = match.group(1), match.group(2), _dedent(match.group(3), match.group(1))
                     if kind == "console":
-                        return "```console\n" + self.console(body, cwd) + "```"
+                        return _indent("```console\n" + self.console(body, cwd) + "```", indent)
                     if kind == "pycon":
                         self.pycon(body, text.count("\n", 0, match.start()) + 1)
                     elif FILE_LINE.match(body):

@@ -228,7 +228,7 @@ class ComparisonResult:
         Parameters
         ----------
         **kwargs
-            Passed to :func:`json.dumps` (e.g. ``indent``).
+            Passed to ``json.dumps`` (e.g. ``indent``).
 
         Returns
         -------

@@ -64,6 +64,18 @@ def test_the_checker_finds_a_stale_output_and_a_failing_session(tmp_path):
         in done.stdout
 
 
+def test_a_block_inside_a_list_item_is_checked_and_updated_with_its_indent(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("- an item:\n\n  ```console\n  $ echo one; echo two\n  one\n  three\n  ```\n\nafter\n")
+    script = str(ROOT / "scripts" / "readme_examples.py")
+    done = subprocess.run([sys.executable, script, "check", str(page)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "shown: 'three'" in done.stdout and "real:  'two'" in done.stdout
+    subprocess.run([sys.executable, script, "update", str(page)], capture_output=True, text=True, timeout=120)
+    assert page.read_text() == "- an item:\n\n  ```console\n  $ echo one; echo two\n  one\n  two\n  ```\n\nafter\n"
+    done = subprocess.run([sys.executable, script, "check", str(page)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout
+
+
 #: The CI tutorial's recipe names bcast's checkout so; the test puts this one there.
 CHECKOUT_PLACEHOLDER = "path/to/bcast"
 
