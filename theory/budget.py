@@ -75,7 +75,7 @@ __all__ = [
 DEFAULT_STEP_SECONDS = 10.0
 #: What a command with ``--budget SECONDS`` may take beyond SECONDS: the process's start-up and imports
 #: before the budget starts, the last step or batch in flight when it ends, and writing the output
-#: (measured on the 2-core reference machine, docs/swarm.md; stated in every --budget help).
+#: (measured on the 2-core reference machine, docs/tutorials/swarm.md; stated in every --budget help).
 COMMAND_OVERHEAD_SECONDS = 5.0
 
 

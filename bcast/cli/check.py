@@ -48,7 +48,7 @@ def conditions_text() -> str:
         if spec.reading is not None:
             lines.append(f"  bcast reads it as (docs/readings.md: {spec.reading_name}): {spec.reading}")
         if spec.meaning is not None:
-            lines.append(f"  what '{spec.name} holds' promises (docs/deciding.md): {spec.meaning}")
+            lines.append(f"  what '{spec.name} holds' promises (docs/decides/deciding.md): {spec.meaning}")
     return "\n".join(lines)
 
 

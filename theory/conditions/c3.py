@@ -490,7 +490,7 @@ def _c3_absent(task, absent) -> Verdict:
                    witness=witness)
 
 
-#: What "C3 holds" promises (``bcast check --help``, the README, docs/deciding.md).
+#: What "C3 holds" promises (``bcast check --help``, the README, docs/decides/deciding.md).
 MEANING = ("J has a global minimiser, and every global minimiser is an asymptotically stable "
            "equilibrium of z' = -nabla J(z). A strict local minimiser alone is not enough: where J is unbounded "
            "below, or its infimum is not attained, J has no global minimiser and C3 fails, however stable that "
