@@ -99,3 +99,24 @@ def test_verify_exits_3_naming_the_field(reports, tmp_path):
                           text=True)
     assert done.returncode == 3
     assert "REJECTED  C1/detail" in done.stdout
+
+
+def test_verify_counts_verdicts_apart_from_printed_fields(reports, tmp_path):
+    """A changed printed field is named and counted as a field: the certified verdicts counted are the same
+    as the untouched report's (not one more), and the exit code is still 3."""
+    untouched, tampered = tmp_path / "untouched.json", tmp_path / "tampered.json"
+    untouched.write_text(json.dumps(reports["pairwise"]))
+    tampered.write_text(json.dumps(_edit(reports["pairwise"], ("C1", "detail"), lambda d: d.replace("<= ", "<= 1", 1))))
+
+    def last_line(path):
+        done = subprocess.run([sys.executable, "-m", "bcast", "verify", str(path), "--quiet"], capture_output=True,
+                              text=True)
+        return done.returncode, done.stdout.strip().splitlines()[-1]
+
+    code, line = last_line(untouched)
+    assert code == 0 and line.startswith("all ") and line.endswith(" certified verdicts check"), line
+    count = line.split()[1]
+    code, line = last_line(tampered)
+    assert code == 3 and line == f"all {count} certified verdicts check; 1 printed field not what its certificate fixes"
+    fields = [f for f in bcast.verify(json.loads(tampered.read_text())) if not f.ok]
+    assert [(f.where, f.printed) for f in fields] == [("C1/detail", True)]

@@ -827,7 +827,8 @@ def verify(report):
     Returns
     -------
     list of bcast.kernel.Finding
-        One per decided verdict (``where``, ``ok``, ``reason``); all ``ok`` when every certificate checks.
+        One per decided verdict (``where``, ``ok``, ``reason``), and one per printed field that differs
+        from its certificate (``printed`` true, never ``ok``); all ``ok`` when every certificate checks.
 
     Raises
     ------
@@ -876,14 +877,16 @@ def _printed_words(report) -> list:
         if spec is None or not isinstance(verdict, dict):
             continue
         if verdict.get("statement") != spec.statement:
-            out.append(Finding(f"{name}/statement", False, "the printed statement is not the condition's"))
+            out.append(Finding(f"{name}/statement", False, "the printed statement is not the condition's",
+                                printed=True))
         why = (verdict.get("data") or {}).get("why")
         if name == "C1" and why is not None and verdict.get("verdict") == "holds":
             expected = _rule_tree(verdict.get("certificate"))
             detail = verdict.get("detail") or ""
             shown = detail.split("; why: ", 1)[1].split(" (the search had said ", 1)[0] if "; why: " in detail else None
             if why != expected or shown not in (None, "; ".join(line.strip() for line in expected[1:])):
-                out.append(Finding("C1/data/why", False, "the printed rule tree is not the certificate's"))
+                out.append(Finding("C1/data/why", False, "the printed rule tree is not the certificate's",
+                                   printed=True))
     return out
 
 

@@ -62,9 +62,13 @@ def run(args) -> int:
             print(f"ok        {finding.where}")
         elif not finding.ok:
             print(f"REJECTED  {finding.where}: {finding.reason}")
-    checked = len(findings)
-    if rejected:
-        print(f"{len(rejected)} of {checked} certified verdicts rejected")
-        return EXIT_REQUIRED_FAILS
-    print(f"all {checked} certified verdicts check" if checked else "no decided verdicts to check")
-    return EXIT_OK
+    verdicts = [f for f in findings if not f.printed]
+    fields = len(rejected) - sum(1 for f in verdicts if not f.ok)
+    if len(rejected) > fields:
+        summary = f"{len(rejected) - fields} of {len(verdicts)} certified verdicts rejected"
+    else:
+        summary = f"all {len(verdicts)} certified verdicts check" if verdicts else "no decided verdicts to check"
+    if fields:
+        summary += f"; {fields} printed field{'s' if fields > 1 else ''} not what {'their' if fields > 1 else 'its'} certificate fixes"
+    print(summary)
+    return EXIT_REQUIRED_FAILS if rejected else EXIT_OK

@@ -26,11 +26,13 @@ __all__ = ["Finding", "verify", "MalformedReport"]
 
 
 class Finding(NamedTuple):
-    """One verdict of the report: ``where`` (``"C1"``, ``"C4/a_positive"``), ``ok``, and why not."""
+    """One verdict of the report (``where``: ``"C1"``, ``"C4/a_positive"``), ``ok``, and why not; or, with
+    ``printed`` true, one printed field that differs from what its certificate fixes (``"C1/detail"``)."""
 
     where: str
     ok: bool
     reason: str
+    printed: bool = False
 
 
 class MalformedReport(ValueError):
@@ -117,7 +119,7 @@ def _printed(name, verdict, wanted, bundle, conclusions) -> list:
 
     def check(where, ok, reason):  # only what differs is reported: an untouched report lists its verdicts alone
         if not ok:
-            out.append(Finding(f"{name}/{where}", False, reason))
+            out.append(Finding(f"{name}/{where}", False, reason, printed=True))
 
     for sub in subs:
         part = sub.get("name")
@@ -186,7 +188,7 @@ def _facts(name, verdict, conclusions) -> list:
                 ok = False
             if not ok:
                 out.append(Finding(f"{name}/data/omega_0", False, f"the reported omega_0 {reported!r} is not the "
-                                                                   f"certified {c.facts['omega_0']}"))
+                                                                   f"certified {c.facts['omega_0']}", printed=True))
     return out
 
 
