@@ -124,9 +124,12 @@ class Enclosure:
             raise Rejected("a quadratic profile's attaining ellipsoid is not bounded")
         out = []
         for d, (box_d, c_d, inverse_d) in enumerate(zip(box, self.c, self.inverse)):
-            half = (arb(delta.hi) * arb(inverse_d)).sqrt()
-            met = _meet(box_d, Iv(Iv.point(c_d).lo - half.upper(), Iv.point(c_d).hi + half.upper())
-                        if half != 0 else Iv.point(c_d))
+            if delta.hi == 0:  # exactly 0: the ellipsoid is its centre
+                around = Iv.point(c_d)
+            else:  # outward: each end's ball rounded away from c_d
+                half = Iv.point((arb(delta.hi) * arb(inverse_d)).sqrt()).hi
+                around = Iv(Iv.point(Iv.point(c_d).lo - half).lo, Iv.point(Iv.point(c_d).hi + half).hi)
+            met = _meet(box_d, around)
             if met is None:
                 raise Rejected("a quadratic profile's attaining ellipsoid misses the box")
             out.append(met)
