@@ -20,6 +20,8 @@ A block may be indented as a whole (a fence inside a list item): its lines are r
 indent, and an update writes them back with it.
 
 Blocks whose output depends on the machine (timings) are written as ``text`` blocks and are not run.
+The one line that depends on the machine's state, numba's notice before it compiles a kernel the
+cache does not hold yet (a fresh clone's first run), is left out of what a command printed.
 Pages run two at a time (one on a single core), each in its own process, so that the suite's one
 pytest process leaves the other core to them; ``tests/test_readme.py`` runs ``check``.
 """
@@ -40,6 +42,8 @@ DOCS = ROOT / "docs"
 NOT_PAGES = ("_build", "gallery")
 #: A fenced block, its fence at any indent (inside a list item) and its closing fence at the same one.
 BLOCK = re.compile(r"^([ \t]*)```(console|pycon|python)\n(.*?)^\1```", re.S | re.M)
+#: bcast.sim.engine.compiling_notice's line: printed once per kernel and machine, before a cold cache compiles it.
+COMPILING = re.compile(r"bcast: compiling the numba kernel for .* \(once: numba caches it; ")
 FILE_LINE = re.compile(r"# ([\w.-]+\.py)\n")
 ENVIRONMENT = {"MPLBACKEND": "Agg", "COLUMNS": "100", "PYTHONHASHSEED": "0"}
 
@@ -84,7 +88,7 @@ def run(command: str, cwd: str) -> list[str]:
     # stdout and stderr through one pipe, in the order a terminal shows them
     done = subprocess.run(["/bin/bash", "-c", "{ " + command + "\n} 2>&1"], cwd=cwd, stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, text=True, env=env, timeout=900)
-    return [line.rstrip() for line in done.stdout.rstrip("\n").splitlines()]
+    return [line.rstrip() for line in done.stdout.rstrip("\n").splitlines() if not COMPILING.match(line)]
 
 
 def _dedent(body: str, indent: str) -> str:

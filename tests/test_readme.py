@@ -76,6 +76,30 @@ def test_a_block_inside_a_list_item_is_checked_and_updated_with_its_indent(tmp_p
     assert done.returncode == 0, done.stdout
 
 
+def test_the_compile_notice_of_a_cold_cache_is_left_out_and_nothing_else(tmp_path):
+    """A fresh clone's first run compiles kernels a warm machine loads: only that notice is not compared."""
+    from bcast.sim.engine import compiling_notice
+
+    class Spec:
+        label = "consensus, bernoulli, identity"
+
+    class Estimate:
+        def text(self):
+            return "about 7 s"
+
+    notice = compiling_notice(Spec(), Estimate())
+    page = tmp_path / "page.md"
+    page.write_text(f"```console\n$ echo '{notice}' >&2; echo done; echo 'bcast: compiling the numba kernel'\n"
+                    "done\nbcast: compiling the numba kernel\n```\n")
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "readme_examples.py"), "check", str(page)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout
+    page.write_text(page.read_text().replace("done\nbcast", "bcast"))
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "readme_examples.py"), "check", str(page)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1
+
+
 #: The CI tutorial's recipe names bcast's checkout so; the test puts this one there.
 CHECKOUT_PLACEHOLDER = "path/to/bcast"
 
