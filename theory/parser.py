@@ -67,8 +67,10 @@ MAX_MAGNITUDE_BITS = 512
 #: written with sums, each template is converted alone and the whole J never is).
 MAX_NODES = 200_000
 #: Characters of text the ambient ``parse`` step's limit is for; a longer text gets proportionally more
-#: (the parse is linear in the text, so its budget is too).
-PARSE_BUDGET_CHARACTERS = 10_000
+#: (the parse is linear in the text, so its budget is too).  sympy's construction of exp and the like
+#: costs about 0.25 ms a character on a quiet 2-core machine (the 20-robot pairwise task written out,
+#: 11,000 characters, 2.5 s); 1.25 ms a character leaves room for a loaded one.
+PARSE_BUDGET_CHARACTERS = 4_000
 #: Monomials the polynomial expansion of any part could have (``(x_1_1+...+x_400_1)**2`` has 80,200).
 MAX_EXPANDED_TERMS = 100_000
 
