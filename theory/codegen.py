@@ -683,13 +683,14 @@ def compile_template(expr: sympy.Expr, variables: Sequence[sympy.Symbol],
 
 
 class StructuredCostTerm(NamedTuple):
-    """What the numba cost of a structured task needs of one term: its ``sign`` (+1 or -1), its
+    """What the numba cost of a structured task needs of one term: its ``weight`` (the float factor of
+    the summand as written: 1.0, -1.0, 0.5, ...), its
     index set's ``kind`` ("robots", "pairs", or None for a plain term), the bound slots' count
     ``bound`` (1 or 2; 0 for a plain term), the ``literal`` robots (0-based) of its other slots, and
     its value's :class:`TemplateLines` over the local symbols ``variables`` then ``parameters``; ``slots``
     the term's slots (bound index names first), which the parameters ``p_<index>_<d>`` name."""
 
-    sign: int
+    weight: float
     kind: str | None
     bound: int
     slots: tuple
@@ -703,7 +704,7 @@ def structured_cost_source(terms: Sequence[StructuredCostTerm], n: int) -> str:
     """Source of a module defining ``cost(x, targets, params) -> J``, the kernel cost of a structured
     task: one njit function per term (its straight-line code, reading x and the targets at its
     robots), and ``cost``, a fused loop over each term's index set (i-major for pairs) summing the
-    values in order (the first, then each next added), then the terms in order, signs applied: the
+    values in order (the first, then each next added), then the terms in order, each times its weight: the
     order of :meth:`bcast.theory.tasks.structure.Structure.cost`.  N is read from ``x`` (N n values)."""
     head = ["import numpy as np", "from numba import njit, types", "",
             "_OPTS = dict(cache=True, nogil=True, error_model='numpy')",
@@ -735,9 +736,9 @@ def structured_cost_source(terms: Sequence[StructuredCostTerm], n: int) -> str:
                      f"            value = term_{t}(x, targets, a0, a1)",
                      "            acc = value if first else acc + value", "            first = False"]
         if t == 0:
-            fused.append("    total = acc" if term.sign > 0 else "    total = -acc")
+            fused.append(f"    total = {term.weight!r} * acc")
         else:
-            fused.append(f"    total = total {'+' if term.sign > 0 else '-'} acc")
+            fused.append(f"    total = total + {term.weight!r} * acc")
     fused.append("    return total")
     return "\n".join(head) + "\n\n" + "\n\n".join(parts) + "\n\n" + "\n".join(fused) + "\n"
 

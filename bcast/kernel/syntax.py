@@ -26,8 +26,8 @@ Grammar (Python precedence; ``**`` is right-associative and binds tighter than u
   parse is linear in the text and never expands N^2 terms.  :attr:`Tree.template` is that tree;
   :attr:`Tree.root` is its expansion term by term (computed on first use, exactly the tree the
   sum written out by hand gives, within :data:`MAX_TREE_NODES`), for the rules that read the whole
-  tree; :func:`template_terms` is the written top-level sum, binders kept, for the rules that work
-  per template.
+  tree; :func:`bcast.kernel.templates.written_sum` reads the written top-level sum, binders kept,
+  for the rules that work per template.
 - Vectors (``x_i``, ``p_i``, their sums, differences and scalar multiples) appear only inside
   ``norm2(v)`` = sum_d v_d**2 and ``norm(v)`` = sqrt(norm2(v)).
 - Functions: :data:`FUNCTIONS` (``Abs``, ``Min``, ``Max`` are accepted for ``abs``, ``min``,
@@ -50,7 +50,7 @@ from typing import NamedTuple
 
 from bcast.errors import InputError
 
-__all__ = ["Node", "Tree", "IndexSet", "parse", "expand", "template_terms", "FUNCTIONS", "MAX_LENGTH", "MAX_DEPTH",
+__all__ = ["Node", "Tree", "IndexSet", "parse", "expand", "FUNCTIONS", "MAX_LENGTH", "MAX_DEPTH",
            "MAX_TREE_NODES"]
 
 #: Characters of the text: a resource bound (the parse is linear in the text; a longer text also gets a
@@ -605,23 +605,6 @@ def expand(template: Node, robots, targets) -> Node:
         return instance(template, {})
     except RecursionError:
         raise InputError("the expression is nested too deeply to expand") from None
-
-
-def template_terms(root: Node) -> list:
-    """``[(sign, node), ...]``: the written top-level sum, nested + and - of a sum flattened, binders kept.
-
-    A term is a ``sum`` node (a template summed over its :class:`IndexSet`) or any other node.
-    """
-    out, stack = [], [(1, root)]
-    while stack:
-        sign, node = stack.pop()
-        if node.op == "add":
-            stack.extend((sign, child) for child in reversed(node.args))
-        elif node.op == "neg" and node.args[0].op in ("add", "sum", "neg"):
-            stack.append((-sign, node.args[0]))
-        else:
-            out.append((sign, node))
-    return out
 
 
 def parse(text: str, *, variables=(), robots=None, targets=None, functions=None) -> Tree:

@@ -43,7 +43,7 @@ from bcast.kernel.core import Rejected
 from bcast.kernel.evaluate import at_point, constant, jets
 from bcast.kernel.reals import Iv, NotCertain
 
-__all__ = ["Term", "Instance", "Written", "written", "local_name", "local_tree", "substitute", "translation_invariant",
+__all__ = ["Term", "Instance", "Summand", "Written", "written", "written_sum", "local_name", "local_tree", "substitute", "translation_invariant",
            "MAX_INSTANCES"]
 
 #: Instances of one template a rule may visit (pairs of 4,000 robots: about 8 million); rules that work once
@@ -188,19 +188,48 @@ def translation_invariant(body, slots: dict, n: int) -> bool:
     return True
 
 
-def _template(weight, node, n: int) -> list:
-    """The terms of one written ``sum`` node (its body split), or Rejected when it is not a template."""
-    index = node.value
-    if node.op != "sum":
-        raise Rejected("a product over robots is not read per template")
+class Summand(NamedTuple):
+    """One summand of the written sum (:func:`written_sum`): ``weight`` * (``sum(index, body)``, or ``body``
+    itself when ``index`` is None)."""
+
+    weight: fmpq
+    index: object
+    body: object
+
+
+def written_sum(root) -> list:
+    """J's written top-level sum as :class:`Summand` s, in the written order (the module docstring: nested
+    ``+``, ``-`` and constant rational factors around a ``sum`` read off; a template's body is not split here).
+
+    The one definition of "J as a sum of templates over index sets and plain terms", which the theory side's
+    numerics read too (:mod:`bcast.theory.tasks.structure`).  Raises Rejected, saying why, where J is not
+    one: a product over robots, a sum under a function or another non-constant factor, a nested sum.
+    """
     pieces: list = []
-    _split(node.args[0], weight, pieces)
+    _split(root, fmpq(1), pieces)
+    out = []
+    for w, node in pieces:
+        if node.op == "prod":
+            raise Rejected("a product over robots is not read per template")
+        if node.op == "sum":
+            if _has_binder(node.args[0]):
+                raise Rejected("a sum nested inside a sum is not read per template")
+            out.append(Summand(w, node.value, node.args[0]))
+        elif _has_binder(node):
+            raise Rejected("a sum inside a term (not at the top level of J) is not read per template")
+        else:
+            out.append(Summand(w, None, node))
+    return out
+
+
+def _template(weight, index, body, n: int) -> list:
+    """The terms of one template ``weight * sum(index, body)``, its body split at + and -."""
+    pieces: list = []
+    _split(body, weight, pieces)
     slots = {name: k + 1 for k, name in enumerate(index.indices)}
     out = []
     for w, body in pieces:
         for child in body.walk():
-            if child.op in _BINDERS:
-                raise Rejected("a sum nested inside a sum is not read per template")
             if child.op == "var":
                 raise Rejected(f"the body of a sum names the coordinate {child.value} of a fixed robot; it is not "
                                "read per template")
@@ -219,16 +248,12 @@ class Written:
         self.N, self.n = ctx.size
         self.names = list(ctx.names)
         self.targets = ctx.tree.targets
-        pieces: list = []
-        _split(ctx.tree.template, fmpq(1), pieces)
         self.terms = []
-        for w, node in pieces:
-            if node.op in _BINDERS:
-                self.terms += _template(w, node, self.n)
-            elif _has_binder(node):
-                raise Rejected("a sum inside a term (not at the top level of J) is not read per template")
+        for w, index, body in written_sum(ctx.tree.template):
+            if index is None:
+                self.terms.append(Term(w, None, body, body, True))
             else:
-                self.terms.append(Term(w, None, node, node, True))
+                self.terms += _template(w, index, body, self.n)
 
     # -- counting
     def count(self, term) -> int:

@@ -541,6 +541,40 @@ def structured_tasks(draw, texts=STRUCTURED_TEXTS, max_N=4, max_n=2):
                                 x0=np.array(x0, dtype=float).reshape(N, n))
 
 
+#: Summands of :func:`written_sums`: templates over robots and pairs (bodies with + and -, a fixed robot, targets
+#: that translate and do not) and plain terms.
+WRITTEN_SUMMANDS = (
+    "sum(i, norm2(x_i - p_i))",
+    "sum(i<j, exp(-norm2(x_i - x_j)))",
+    "sum(i, sqrt(1 + norm2(x_i - p_i)) - x_i_1)",
+    "sum(i<j, (x_i_1 - x_j_2)*x_i_2 + norm2(x_i - x_j - (p_i - p_j)))",
+    "sum(i, norm2(x_i - x_1))",
+    "sum(i, exp(-norm2(x_i - x_2)) + p_i_1*x_i_2**2)",
+    "x_1_1**2",
+    "norm2(x_2 - p_2)",
+)
+#: Constant factors written around a summand (the kernel reads them off the written sum).
+WRITTEN_WEIGHTS = ("{}", "2*{}", "0.5*{}", "{}/4", "-{}", "(3/2)*{}", "-2*({})", "{}*(1/3)")
+
+
+@st.composite
+def written_sums(draw, max_summands: int = 4):
+    """``(text, N, n)``: J written as a sum of templates over robots and pairs and plain terms
+    (:data:`WRITTEN_SUMMANDS`), each under a constant factor (:data:`WRITTEN_WEIGHTS`), joined by + and -.
+
+    Valid by construction: at least one template, N >= 2 (robot 2 is named), n = 2; the task's targets
+    are the caller's.
+    """
+    templates = [t for t in WRITTEN_SUMMANDS if t.startswith("sum")]
+    first = draw(st.sampled_from(templates))
+    rest = draw(st.lists(st.sampled_from(WRITTEN_SUMMANDS), max_size=max_summands - 1))
+    text = ""
+    for k, summand in enumerate([first] + rest):
+        weighted = draw(st.sampled_from(WRITTEN_WEIGHTS)).format(summand)
+        text = weighted if k == 0 else f"{text} {draw(st.sampled_from('+-'))} {weighted}"
+    return text, draw(st.integers(2, 4)), 2
+
+
 @st.composite
 def sim_tasks(draw):
     """A small task: consensus, role-assignment with a small lam (default layout,

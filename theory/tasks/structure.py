@@ -1,12 +1,12 @@
 """J as written: a sum of templates over index sets and plain terms (issue 26, the structured task).
 
 An expression task whose written J (:attr:`bcast.kernel.syntax.Tree.template`) is a top-level sum
-(:func:`bcast.kernel.syntax.template_terms`) of
+(:func:`bcast.kernel.templates.written_sum`, the kernel's reading) of
 
 - ``sum(i, BODY)`` over the robots i = 1..N, ``sum(i<j, BODY)`` over the pairs i < j (i-major), and
 - plain terms (no binder inside),
 
-has a :class:`Structure`: its :class:`Term` s, in the written order, each with its sign, its
+has a :class:`Structure`: its :class:`Term` s, in the written order, each with its weight, its
 :class:`~bcast.kernel.syntax.IndexSet` (None for a plain term), the kernel's body node and its local
 variables in a fixed order.  A term's *slots* are the robots it touches: its bound indices (in the
 index set's order), then the literal robots its body names (``x_3_1``: robot 3), increasing.  Its
@@ -21,7 +21,7 @@ once (:func:`bcast.theory.codegen.compile_template`); never from the sympy expre
 
 - :meth:`Structure.cost` (batch, N, n) -> (batch,): each term's values summed in order (the first,
   then each next added: a sequential sum, which the numba kernel repeats exactly), then the terms
-  in order with their signs;
+  in order, each times its weight (``J = w_1 t_1``, then ``J = J + w_k t_k``);
 - :meth:`Structure.gradient` -> (batch, N, n);
 - :meth:`Structure.hessian_blocks`: per term, its robots (P, k) and blocks (..., P, k n, k n);
   :meth:`Structure.hessian_sparse` at one point (scipy.sparse CSR, (N n, N n)); :meth:`Structure.hessian`
@@ -34,6 +34,7 @@ decides every verdict, reads the written tree).
 """
 from __future__ import annotations
 
+from fractions import Fraction
 from functools import cached_property
 from typing import NamedTuple
 
@@ -57,8 +58,9 @@ class Term(NamedTuple):
 
     Attributes
     ----------
-    sign : int
-        +1 or -1, as written (``a - sum(i, ...)``).
+    weight : Fraction
+        The exact factor of the summand as written (``a - sum(i, ...)``: -1; ``0.5*sum(...)``: 1/2;
+        ``sum(...)/4``: 1/4), read by the kernel (:func:`bcast.kernel.templates.written_sum`).
     index_set : IndexSet or None
         The template's index set (robots or pairs); None for a plain term (one assignment).
     body : bcast.kernel.syntax.Node
@@ -72,12 +74,18 @@ class Term(NamedTuple):
         The targets ``p_<slot>_<d>`` of the bound slots whose target the body reads, slot-major.
     """
 
-    sign: int
+    weight: Fraction
     index_set: syntax.IndexSet | None
     body: syntax.Node
     slots: tuple
     variables: tuple
     parameters: tuple
+
+    @property
+    def factor(self) -> float:
+        """The weight as the float the numerics multiply by (1.0 and -1.0 exactly: ``J + (-1.0) * t`` is
+        ``J - t`` to the bit)."""
+        return float(self.weight)
 
     @property
     def bound(self) -> tuple:
@@ -127,45 +135,40 @@ def pair_indices(N: int, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]
     return guess, a - first(guess) + guess + 1
 
 
-def _term(sign: int, node: syntax.Node, n: int) -> Term | None:
-    """The term of one written top-level summand, or None when it keeps a binder inside (a product,
-    a sum under a function, a nested sum: those are not a sum of templates)."""
-    index_set = None
-    body = node
-    if node.op == "sum":
-        index_set, body = node.value, node.args[0]
-    literal, targeted, nested = set(), set(), False
+def _term(weight, index_set, body: syntax.Node, n: int) -> Term:
+    """The term of one summand of the written sum (:func:`bcast.kernel.templates.written_sum`)."""
+    literal, targeted = set(), set()
     for child in body.walk():
-        if child.op in ("sum", "prod"):
-            nested = True
-        elif child.op == "var" and child.value.startswith("x_"):
+        if child.op == "var" and child.value.startswith("x_"):
             literal.add(int(child.value.split("_")[1]))
         elif child.op == "pref":
             targeted.add(child.value[0])
-    if nested:
-        return None
     bound = () if index_set is None else tuple(index_set.indices)
     slots = bound + tuple(sorted(literal))
     variables = tuple(f"x_{slot}_{d}" for slot in slots for d in range(1, n + 1))
     parameters = tuple(f"p_{slot}_{d}" for slot in bound if slot in targeted for d in range(1, n + 1))
-    return Term(sign, index_set, body, slots, variables, parameters)
+    return Term(Fraction(int(weight.p), int(weight.q)), index_set, body, slots, variables, parameters)
 
 
 def structure_of(tree: syntax.Tree, targets=None) -> "Structure | None":
     """The :class:`Structure` of a parsed text with robots, or None when its written J is not a sum of
     templates and plain terms or has no template at all (a text without ``sum`` is its own expansion).
 
-    ``targets`` are the task's float targets (N, n) (None: the text names none)."""
+    The written sum is the kernel's reading (:func:`bcast.kernel.templates.written_sum`: the same summands,
+    weights and refusals), so a text is structured here exactly where the kernel reads it per template;
+    a template's body is kept whole here (one code per template), where the kernel splits it at + for its
+    rules.  ``targets`` are the task's float targets (N, n) (None: the text names none)."""
+    from bcast.kernel import Rejected
+    from bcast.kernel.templates import written_sum
+
     if tree.robots is None or not tree.structured:
         return None
     N, n = tree.robots
-    terms = []
-    for sign, node in syntax.template_terms(tree.template):
-        term = _term(sign, node, n)
-        if term is None:
-            return None
-        terms.append(term)
-    return Structure(tuple(terms), N, n, targets, tree.text)
+    try:
+        summands = written_sum(tree.template)
+    except Rejected:
+        return None
+    return Structure(tuple(_term(s.weight, s.index, s.body, n) for s in summands), N, n, targets, tree.text)
 
 
 class Structure:
@@ -283,7 +286,7 @@ class Structure:
         return columns
 
     def term_totals(self, x) -> np.ndarray:
-        """Each term's sum over its index set (sign not applied): (len(terms), batch)."""
+        """Each term's sum over its index set (weight not applied): (len(terms), batch)."""
         x, _ = self._batch(x)
         batch = x.shape[0]
         coords = self._coordinate_major(x)
@@ -300,13 +303,13 @@ class Structure:
         return out
 
     def cost(self, x) -> np.ndarray:
-        """J at each state of ``x`` (..., N, n) -> (...): the terms' totals in order, signs applied."""
+        """J at each state of ``x`` (..., N, n) -> (...): the terms' totals in order, each times its weight."""
         flat, shape = self._batch(x)
         totals = self.term_totals(flat)
         with np.errstate(all="ignore"):
-            J = totals[0] if self.terms[0].sign > 0 else -totals[0]
+            J = self.terms[0].factor * totals[0]
             for term, total in zip(self.terms[1:], totals[1:]):
-                J = J + total if term.sign > 0 else J - total
+                J = J + term.factor * total
         return np.asarray(J, dtype=float).reshape(shape)
 
     def gradient(self, x) -> np.ndarray:
@@ -324,15 +327,15 @@ class Structure:
                     values = np.empty((batch, stop - start, len(term.variables)))
                     for k, entry in enumerate(entries):
                         values[..., k] = entry
-                    if term.sign < 0:
-                        values = -values
+                    if term.weight != 1:
+                        values = term.factor * values
                     for s in range(len(term.slots)):
                         np.add.at(G, (slice(None), robots[:, s]), values[..., s * self.n:(s + 1) * self.n])
         return G.reshape(shape + (self.N, self.n))
 
     def hessian_blocks(self, x) -> list:
         """Per term: ``(robots, blocks)``, robots (P, k) 0-based and blocks (..., P, k n, k n), the term's
-        Hessian in its local variables (sign applied) at each assignment; k n = len(term.variables)."""
+        Hessian in its local variables (weight applied) at each assignment; k n = len(term.variables)."""
         flat, shape = self._batch(x)
         batch = flat.shape[0]
         coords = self._coordinate_major(flat)
@@ -351,8 +354,8 @@ class Structure:
                                 blocks[:, start:stop, r, c] = entries[k]
                                 blocks[:, start:stop, c, r] = entries[k]
                                 k += 1
-                    if term.sign < 0:
-                        blocks = -blocks
+                    if term.weight != 1:
+                        blocks = term.factor * blocks
                 out.append((robots, blocks.reshape(shape + blocks.shape[1:])))
         return out
 
@@ -446,7 +449,7 @@ class Structure:
                         if not value.is_Rational:
                             return None
                     key = (int(index[a, r]), int(index[a, c]))
-                    total[key] = total.get(key, 0) + term.sign * value
+                    total[key] = total.get(key, 0) + sympy.Rational(term.weight.numerator, term.weight.denominator) * value
         from fractions import Fraction
 
         return {key: Fraction(int(v.p), int(v.q)) for key, v in ((k, sympy.Rational(v)) for k, v in total.items())
@@ -477,7 +480,7 @@ class Structure:
         """The terms as :class:`bcast.theory.codegen.StructuredCostTerm` (for the numba cost)."""
         from bcast.theory.codegen import StructuredCostTerm
 
-        return [StructuredCostTerm(term.sign, None if term.index_set is None else term.index_set.kind,
+        return [StructuredCostTerm(term.factor, None if term.index_set is None else term.index_set.kind,
                                    len(term.bound), term.slots, tuple(r - 1 for r in term.literal), term.variables,
                                    term.parameters, code.lines)
                 for term, code in zip(self.terms, self.codes)]
@@ -511,6 +514,7 @@ class TemplateIntervals:
         out = [iv.mpf(0)] * (s.N * n if self.gradient else 1)
         targets = {}
         for term, program in zip(s.terms, self.programs):
+            weight = iv.mpf(term.weight.numerator) / iv.mpf(term.weight.denominator)
             robots = term.robots(s.N)
             for a in range(robots.shape[0]):
                 args = [intervals[int(robots[a, k]) * n + d] for k in range(len(term.slots)) for d in range(n)]
@@ -520,12 +524,12 @@ class TemplateIntervals:
                         q = self.targets[key[0]][key[1]]
                         targets[key] = iv.mpf(q.numerator) / iv.mpf(q.denominator)
                     args.append(targets[key])
-                values = program.evaluate(args)
+                values = [weight * v for v in program.evaluate(args)]
                 if not self.gradient:
-                    out[0] = out[0] + values[0] if term.sign > 0 else out[0] - values[0]
+                    out[0] = out[0] + values[0]
                     continue
                 for k, value in enumerate(values):
                     slot, d = divmod(k, n)
                     where = int(robots[a, slot]) * n + d
-                    out[where] = out[where] + value if term.sign > 0 else out[where] - value
+                    out[where] = out[where] + value
         return out
