@@ -451,8 +451,9 @@ def make_config(
       than compiling or loading the ``"numba"`` kernel, then the kernel; numpy
       for anything without one), ``"numba"`` (an InputError saying why when it
       cannot run) or ``"numpy"`` (the portable path).  Both follow the same
-      stream contract and agree bit for bit (with the log feedback to 1e-12, and
-      there auto never picks by cost); the result's config names the one that
+      stream contract and agree bit for bit (with the log feedback, or a cost
+      calling exp, log, ... or an integer power other than 2 and -1, to 1e-12,
+      and there auto never picks by cost); the result's config names the one that
       ran and ``backend_note`` why auto chose numpy.  The reference simulator has
       no backends (only ``"auto"``).
 

@@ -28,8 +28,9 @@ Backends (``backend=`` of :func:`simulate`, ``--backend`` on the CLI):
   the kernel's one-time price here (compiling it when numba's cache does not hold it,
   loading numba), then the kernel; numpy for anything without a kernel or without
   numba.  The backends agree bit for bit, so the choice, which may depend on the sizes
-  and on the cache, never changes run r's result; where they do not (the log feedback,
-  to 1e-12) auto never picks by cost.
+  and on the cache, never changes run r's result; where they do not (the log feedback, a
+  cost calling exp, log, ... or an integer power other than 2 and -1: to 1e-12) auto never
+  picks by cost.
 
 The result's ``config["backend"]`` names the backend that ran (and
 ``config["backend_note"]`` why ``auto`` chose numpy).  Before a kernel compiles, stderr
@@ -259,9 +260,10 @@ def choose_backend(cfg) -> Choice:
     for it when another process is compiling it (:func:`compiling_elsewhere`), and loading numba
     when this process has not yet (:data:`NUMBA_LOAD_SECONDS`).  Then it buys: the kernel runs,
     compiled first if need be.  So a small first request never waits for a compile, and no
-    process spends more than about twice the best choice.  The backends agree bit for bit, so the
-    choice changes no result; where they do not (:data:`NOT_BIT_IDENTICAL`), auto never picks
-    numpy by cost.  The choice is in the result's ``config["backend"]`` and ``backend_note``.
+    process spends more than about twice the best choice.  Only where the backends agree bit for bit
+    does auto pick by cost, so the choice changes no result; where they do not (the feedbacks of
+    :data:`NOT_BIT_IDENTICAL`, a cost calling exp, log, ... or a power numpy leaves to pow:
+    :func:`_bit_identical_cost`) it picks numba whatever the cost.  The choice is in the result's ``config["backend"]`` and ``backend_note``.
     """
     if cfg.backend == "numpy":
         return Choice("numpy", None)
@@ -321,12 +323,26 @@ def choose_backend(cfg) -> Choice:
     return Choice("numba", None, spec, estimate)
 
 
+_BIT_IDENTICAL: dict = {}
+
+
 def _bit_identical_cost(task) -> bool:
-    """Whether the two backends evaluate ``task``'s J to the same bits: a structured task's templates
-    are correctly rounded (:attr:`bcast.theory.tasks.structure.Structure.exact`; numpy's SIMD exp and
-    libm's differ by an ulp at times); every other task as before."""
+    """Whether the two backends evaluate ``task``'s J to the same bits (numpy's SIMD exp and libm's
+    differ by an ulp at times, numpy's pow and numba's products too): a structured task's templates
+    by :attr:`bcast.theory.tasks.structure.Structure.exact`, a user expression by
+    :func:`bcast.theory.codegen.bit_identical` (once per expression), a built-in cost always (the
+    kernel runs numpy's operations in numpy's order)."""
     structure = getattr(task, "structure", None)
-    return structure is None or structure.exact
+    if structure is not None:
+        return structure.exact
+    if kernels.COSTS.get(kernels.task_family(task)) != kernels.POINTER:
+        return True
+    key = (task.params["expression"], task.N, task.n)
+    if key not in _BIT_IDENTICAL:
+        from bcast.theory.codegen import bit_identical
+
+        _BIT_IDENTICAL[key] = bit_identical(task.expr)
+    return _BIT_IDENTICAL[key]
 
 
 def resolve_backend(cfg) -> tuple[str, str | None]:

@@ -254,6 +254,40 @@ def test_numba_backend_equals_numpy_backend_to_rounding(pair, batch):
                                err_msg=text)
 
 
+def _same_bits(a, b) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return np.array_equal(a, b, equal_nan=True) and np.array_equal(np.signbit(a), np.signbit(b))
+
+
+@settings(max_examples=30)  # each example compiles a numba function
+@given(S.grammar_expressions(NAMES), batches)
+def test_where_bit_identical_says_so_the_backends_give_the_same_bits(pair, batch):
+    """``bit_identical`` is what lets ``auto`` choose a backend by cost (sim/engine.py): where it says
+    True, numba and numpy agree to the bit, on the points drawn and on a large random batch."""
+    text, expr = pair
+    if not codegen.bit_identical(expr):
+        return
+    wide = np.random.default_rng(0).normal(size=(4000, N * n)) * 7.0
+    for flat in (batch.reshape(batch.shape[0], -1), wide):
+        fast = codegen.compile_expression(expr, SYMBOLS, backend="numba")(flat)
+        assert _same_bits(fast, codegen.compile_expression(expr, SYMBOLS)(flat)), text
+
+
+def test_bit_identical_accepts_the_correctly_rounded_operations_only():
+    exact = ["3*(x_1_1 - 2)**2 + x_1_2/(1 + x_2_1**2) - 0.25*x_2_2", "sqrt(x_1_1**2 + x_1_2**2) + 1/sqrt(1 + x_2_1**2)",
+             "Abs(x_1_1 - x_2_1) + floor(x_1_2) + Max(x_2_2, 1) + Min(x_1_1, pi)"]
+    inexact = ["exp(-x_1_1**2)", "log(1 + x_1_1**2)", "sin(x_1_1)", "x_1_1**3", "(1 + x_1_1**2)**(-2)",
+               "(1 + x_1_1**2)**1.5", "x_1_2 + tanh(x_2_1)"]
+    wide = np.random.default_rng(1).normal(size=(20000, N * n)) * 7.0
+    for text in exact:
+        expr = parse_expression(text, TABLE)
+        assert codegen.bit_identical(expr), text
+        assert _same_bits(codegen.compile_expression(expr, SYMBOLS, backend="numba")(wide),
+                          codegen.compile_expression(expr, SYMBOLS)(wide)), text
+    for text in inexact:
+        assert not codegen.bit_identical(parse_expression(text, TABLE)), text
+
+
 def test_numba_source_is_the_cse_in_symbol_order():
     expr = parse_expression("sqrt(x_1_1**2 + x_1_2**2) + exp(sqrt(x_1_1**2 + x_1_2**2))", TABLE)
     source = codegen.numba_source([expr], SYMBOLS)

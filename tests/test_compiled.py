@@ -49,7 +49,7 @@ def _bit_identical_expected(task, kwargs):
     # Every cost is evaluated in the same order by both backends (consensus: see above). The log
     # feedback is not: numpy's vectorised log and libm's (the kernel's) differ by an ulp at times;
     # nor is a structured task's template that calls exp, log, ... (Structure.exact).
-    exact_cost = task.structure is None or task.structure.exact
+    exact_cost = engine._bit_identical_cost(task)
     return (task.name != "consensus" or EINSUM_EMULATED) and kwargs.get("feedback") != "log" and exact_cost
 
 
@@ -218,6 +218,31 @@ def test_auto_decides_by_cost_and_says_so(monkeypatch):
     assert by_cost.config["backend"] == "numpy" and "by cost" in by_cost.config["backend_note"]
     forced = engine.simulate(task, runs=3, iters=400, seed=4, threshold=1.0, backend="numba")
     _same_result(by_cost, forced, exact=True)
+
+
+def test_auto_never_picks_by_cost_where_a_user_cost_is_not_bit_identical(monkeypatch):
+    """A user expression calling exp, log, ... or a power numpy leaves to pow: numpy and numba differ
+    by an ulp at times, so auto runs numba whatever the cost, and the same seed gives the same bits
+    as backend='numba'; an expression of correctly rounded operations is still chosen by cost."""
+    from bcast.sim.config import make_config
+
+    monkeypatch.setattr(engine, "_SPENT", {})
+    monkeypatch.setattr(engine, "_cached", lambda s: False)
+    monkeypatch.setattr(kernels, "compile_estimate", lambda s: kernels.CompileEstimate(50.0, "as planted"))
+    x0 = np.array([[0.5, -1.0], [2.0, 1.5]])
+    for text in ("exp(-(x_1_1 - 1)**2) + (x_1_2 + 1)**2 + (x_2_1 - 2)**2 + log(1 + x_2_2**2)",
+                 "(x_1_1 - 1)**4 + (x_1_2 + 1)**2 + (x_2_1 - 2)**2 + x_2_2**2"):
+        task = task_from_expression(text, N=2, n=2, x0=x0)
+        choice = engine.choose_backend(make_config(task, runs=2, iters=50, seed=3))
+        assert choice.backend == "numba", (text, choice)
+        auto = engine.simulate(task, runs=3, iters=50, seed=3, record_positions="all")
+        forced = engine.simulate(task, runs=3, iters=50, seed=3, record_positions="all", backend="numba")
+        assert auto.config["backend"] == "numba"
+        _same_result(auto, forced, exact=True)
+    plain = task_from_expression("(x_1_1 - 1)**2 + (x_1_2 + 1)**2 + Abs(x_2_1 - 2) + x_2_2**2/(1 + x_1_1**2)",
+                                 N=2, n=2, x0=x0)
+    choice = engine.choose_backend(make_config(plain, runs=2, iters=50, seed=3))
+    assert choice.backend == "numpy" and "by cost" in choice.note
 
 
 def test_a_kernel_compiled_elsewhere_is_waited_for_or_rented_around(monkeypatch):

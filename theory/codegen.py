@@ -262,6 +262,37 @@ BACKENDS = Registry("codegen backend", [
 ])
 
 
+#: sympy functions that both backends evaluate correctly rounded (or exactly): the same bits.
+_EXACT_CALLS = (sympy.Abs, sympy.floor, sympy.Min, sympy.Max, sympy.sign)
+#: Exponents numpy's power computes exactly as numba does (numpy: square, reciprocal, sqrt; numba:
+#: x*x, 1/x, math.sqrt). Any other integer power is pow() in numpy and repeated products in numba.
+_EXACT_EXPONENTS = (sympy.Integer(2), sympy.Integer(-1), sympy.Rational(1, 2), sympy.Rational(-1, 2))
+
+
+def bit_identical(expr: sympy.Expr) -> bool:
+    """Whether the ``numpy`` and ``numba`` backends evaluate ``expr`` to the same bits on batches.
+
+    True only where every operation is correctly rounded in both: +, -, *, /, the exponents of
+    :data:`_EXACT_EXPONENTS`, abs, floor, min, max, sign. numpy's SIMD exp, log, sin, ... and libm's
+    differ by an ulp at times, and so does numpy's pow (``x**3``) from numba's products; anything
+    else is False (one walk over the distinct subexpressions)."""
+    seen, stack = set(), [sympy.sympify(expr)]
+    while stack:
+        node = stack.pop()
+        if node in seen:
+            continue
+        seen.add(node)
+        if node.is_Symbol or node.is_Number or node.is_NumberSymbol:
+            continue
+        if node.is_Pow:
+            if node.exp not in _EXACT_EXPONENTS:
+                return False
+        elif not (node.is_Add or node.is_Mul or isinstance(node, _EXACT_CALLS)):
+            return False
+        stack.extend(node.args)
+    return True
+
+
 def gradient_exprs(expr: sympy.Expr, symbols: Sequence[sympy.Symbol]) -> list[sympy.Expr]:
     """The partial derivatives of ``expr`` in symbol order, as plain sympy expressions."""
     return [sympy.diff(expr, s) for s in symbols]
