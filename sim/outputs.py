@@ -65,9 +65,9 @@ def wrapped(text: str, width: int) -> str:
 
 def task_title(task: dict) -> str:
     """The task of a configuration's ``task`` entry as written (the text, shortened), with its sizes."""
-    text = " ".join(str(task.get("label") or task.get("params", {}).get("expression") or task["name"]).split())
-    if len(text) > TITLE_TEXT:
-        text = text[: TITLE_TEXT - 3] + "..."
+    from bcast.display import short_label
+
+    text = short_label(task.get("label") or task.get("params", {}).get("expression") or task["name"], TITLE_TEXT)
     label = f"J = {text}" if task.get("name") == "expression" else text
     return f"{label} (N={task['N']}, n={task['n']})"
 

@@ -257,7 +257,9 @@ class SimulationResult:
 
     def __repr__(self) -> str:
         cfg = self.config
-        task = (cfg.get("task") or {}).get("label") or (cfg.get("task") or {}).get("name")
+        from bcast.display import short_label
+
+        task = short_label((cfg.get("task") or {}).get("label") or (cfg.get("task") or {}).get("name"))
         st = self.stats()
         converged = "" if st["converged"] is None else f", converged={st['converged']}"
         return (f"SimulationResult(task={task!r}, controller={cfg.get('controller')!r}, runs={st['runs']}, "
@@ -265,14 +267,14 @@ class SimulationResult:
 
     def _repr_html_(self) -> str:
         """The summary as a table in Jupyter: the configuration's main settings and :meth:`stats`."""
-        from bcast.display import html_table
+        from bcast.display import html_table, short_label
 
         cfg, st = self.config, self.stats()
 
         def number(value):
             return "n/a" if value is None else f"{value:.6g}" if isinstance(value, float) else str(value)
 
-        rows = [("task", (cfg.get("task") or {}).get("label")), ("controller", cfg.get("controller")),
+        rows = [("task", short_label((cfg.get("task") or {}).get("label"))), ("controller", cfg.get("controller")),
                 ("runs x iters", f"{st['runs']} x {cfg.get('iters')}"), ("seed", cfg.get("seed")),
                 ("threshold", number(cfg.get("threshold"))), ("diverged", st["diverged"]),
                 ("converged", number(st["converged"]))]

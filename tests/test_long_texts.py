@@ -92,3 +92,44 @@ def test_the_written_out_task_simulates_as_the_sum_form():
     summed = engine.simulate(task_from_expression(PAIRWISE, N=N, n=2, targets=targets), **kwargs)
     # the same system; the sums are added in another order, so the costs agree to rounding, step by step
     np.testing.assert_allclose(expanded.cost, summed.cost, rtol=1e-9)
+
+
+def test_a_long_text_is_shortened_in_every_summary_and_title_and_whole_in_the_json(tmp_path, capsys):
+    """An 11,000-character written-out J: the text outputs, reprs and figure titles show its start and
+    its length (bcast.display.short_label), the JSON keeps it whole."""
+    import json
+
+    import bcast
+    from bcast.cli import main
+    from bcast.display import LABEL_TEXT
+
+    N = 60
+    text = " + ".join(f"(x_{i}_1 - {i}.125)**2 + (x_{i}_2 + {i}.375)**2" for i in range(1, N + 1))
+    text = " + ".join([text] * 4)  # still a quadratic; the text about 11,000 characters
+    assert len(text) > 10_000
+    path = tmp_path / "J.txt"
+    path.write_text(text)
+    shown = f"{text[:40]}"
+    count = f"({len(text):,} characters)"
+
+    def short(line, prefix, end=" (N="):
+        label = line[len(prefix):].split(end)[0]
+        return line.startswith(prefix) and label.startswith(shown) and label.endswith(count) and \
+            len(label) <= LABEL_TEXT and text not in line
+
+    assert main(["check", "--task-expr", f"@{path}", "--budget", "120"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert short(first, "task: "), first[:300]
+    assert main(["check", "--task-expr", f"@{path}", "--budget", "120", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["task"]["label"] == text
+    assert main(["simulate", "--task-expr", f"@{path}", "--runs", "2", "--iters", "20", "--backend", "numpy"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert short(first, "task "), first[:300]
+    result = bcast.simulate(bcast.task(text, N=N, n=2), runs=2, iters=20, record_positions="all", backend="numpy")
+    assert result.config["task"]["label"] == text
+    assert short(repr(result), "SimulationResult(task='", "', controller=") and count in result._repr_html_() and text not in result._repr_html_()
+    for kind in ("cost", "paths"):
+        titles = [t.get_text() for ax in result.plot(kind).axes for t in (ax.title,)]
+        assert any(count in " ".join(t.split()) for t in titles) and not any(text in t for t in titles), titles
+    report = bcast.check(bcast.task(text, N=N, n=2), budget=120)
+    assert report.task.label == text and count in report._repr_html_() and text not in report._repr_html_()

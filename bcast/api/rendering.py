@@ -7,7 +7,9 @@ nothing else below :mod:`bcast.api` (``tests/test_layers.py``).
 """
 from __future__ import annotations
 
-__all__ = ["bench_table", "controller", "decimal_text", "stats_methods", "table2_counts"]
+from bcast.display import short_label
+
+__all__ = ["bench_table", "controller", "decimal_text", "short_label", "stats_methods", "table2_counts"]
 
 
 def decimal_text(value) -> str:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 
+from bcast.display import short_label, shortened
 from bcast.errors import InputError
 
 __all__ = ["ConditionReport", "ConditionsNotMet", "ProofReport", "VerdictReport"]
@@ -59,11 +60,6 @@ def _reason(verdict) -> str:
     if failing and verdict.detail.startswith("fails:"):
         return f"{failing[0].name}: {failing[0].detail}"
     return verdict.detail
-
-
-def _short(text: str, width: int = 200) -> str:
-    text = " ".join(text.split())
-    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 class VerdictReport:
@@ -173,8 +169,8 @@ class VerdictReport:
             What ``bcast check --require`` prints first: ``"C4 fails: ...; witness: ..."``.
         """
         failed, unknown = self.offending(names, allow_unknown=allow_unknown)
-        lines = [f"{v.name} fails: {_short(_reason(v))}{_witness_text(v)}" for v in failed]
-        lines += [f"{v.name} unknown: {_short(v.detail)}" for v in unknown]
+        lines = [f"{v.name} fails: {shortened(_reason(v), 200)}{_witness_text(v)}" for v in failed]
+        lines += [f"{v.name} unknown: {shortened(v.detail, 200)}" for v in unknown]
         return lines
 
     def exit_code(self, names=(), *, allow_unknown: bool = False) -> int:
@@ -248,12 +244,12 @@ class VerdictReport:
         """A table in Jupyter: one row per verdict (name, verdict, method, detail), as ``bcast check`` prints."""
         from bcast.display import html_table
 
-        rows = [(name, v.verdict, v.method, _short(v.detail, 300)) for name, v in self.verdicts.items()]
+        rows = [(name, v.verdict, v.method, shortened(v.detail, 300)) for name, v in self.verdicts.items()]
         return html_table((self.kind, "verdict", "method", "detail"), rows, caption=self._caption())
 
     def _caption(self) -> str:
         task = getattr(self, "task", None)
-        return f"{type(self).__name__}" + (f" of {task.label}" if task is not None else "")
+        return f"{type(self).__name__}" + (f" of {short_label(task.label)}" if task is not None else "")
 
 
 class ConditionReport(VerdictReport):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 
 from bcast.api import parameters
+from bcast.api.rendering import short_label
 from bcast.cli.options import (
     EXIT_CODES_HELP,
     ParagraphsHelpFormatter,
@@ -95,7 +96,7 @@ def _sizes_note(task: dict) -> str:
 def _table(report: dict) -> str:
     task = report["task"]
     lines = [
-        f"task: {task['label']} (N={task['N']}, n={task['n']}{_sizes_note(task)})"
+        f"task: {short_label(task['label'])} (N={task['N']}, n={task['n']}{_sizes_note(task)})"
         + (f"  reading: {task['reading']}" if task.get("reading") else ""),
         f"gains: {report['gains']['spec'] or 'expressions'}"
         + (f" ({report['gains']['default']})" if report["gains"]["default"] else "")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 
 from bcast.api import parameters
+from bcast.api.rendering import short_label
 from bcast.cli.options import (
     add_budget_option,
     add_controller_options,
@@ -120,7 +121,7 @@ def report_text(result, *, out=None, files=("design.png", "design.json")) -> str
     task, settings = data["task"], data["settings"]
     opts = ", ".join(f"{k}={v}" for k, v in settings["options"].items())
     lines = [
-        f"design: task {task.get('label', task['name'])} (N={task['N']}, n={task['n']}), controller {settings['controller']} ({opts}), "
+        f"design: task {short_label(task.get('label', task['name']))} (N={task['N']}, n={task['n']}), controller {settings['controller']} ({opts}), "
         f"{settings['iters']} steps, convergence J <= {settings['threshold']:g}, seed {settings['seed']}",
         "calibration (Spall, section 7.5):",
         f"  state scale s = {cal['state_scale']:.6g} (RMS distance of x0 from its centroid)",

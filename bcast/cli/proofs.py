@@ -18,6 +18,7 @@ import sys
 import textwrap
 
 from bcast.api import parameters
+from bcast.api.rendering import short_label
 from bcast.cli.options import (
     EXIT_CODES_HELP,
     add_budget_option,
@@ -79,7 +80,7 @@ def run(args) -> int:
     else:
         if gate:
             print()
-        print(f"task: {task.label} (N={task.N}, n={task.n}{f'; {task.sizes_from}' if task.sizes_from else ''}), "
+        print(f"task: {short_label(task.label)} (N={task.N}, n={task.n}{f'; {task.sizes_from}' if task.sizes_from else ''}), "
               f"the modified controller, {args.runs} runs of {args.iters} steps, seed {args.seed}")
         print(render_table(report.verdicts))
     return report.exit_code(required, allow_unknown=args.allow_unknown) if required else 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from bcast.api import parameters
+from bcast.api.rendering import short_label
 from bcast.cli.options import (
     add_backend_option,
     add_bound_option,
@@ -148,7 +149,7 @@ def summary_text(result) -> str:
                                                      else "") for kw in spec.keywords)
     task = cfg["task"]
     lines = [
-        f"task {task.get('label', task['name'])} (N={task['N']}, n={task['n']}"
+        f"task {short_label(task.get('label', task['name']))} (N={task['N']}, n={task['n']}"
         + (f"; {task['sizes_from']}" if task.get("sizes_from") else "") + f"), controller {cfg['controller']}" + shown,
         f"gains: {gains_text(cfg['gains'])}" + (f" ({notes['gains']})" if notes.get("gains") else ""),
         f"runs {cfg['runs']}, iters {cfg['iters']}, seed {cfg['seed']}, perturbation "

@@ -14,6 +14,7 @@ import json
 import sys
 
 from bcast.api import parameters
+from bcast.api.rendering import short_label
 from bcast.cli.options import (
     number,
     add_bound_option,
@@ -169,7 +170,7 @@ def summary_text(result, *, out=None, files=()) -> str:
     axes = [axis.name for axis in spec.axes]
     thr = f", convergence: J <= {spec.threshold:g}" if spec.threshold is not None else ", no --threshold"
     lines = [
-        f"sweep: task {task.label} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
+        f"sweep: task {short_label(task.label)} (N={task.N}, n={task.n}), {len(spec.cells)} cells"
         + (f" ({' x '.join(f'{len(a.values)} {a.name}' for a in spec.axes)})" if spec.axes else "")
         + f", {spec.runs} runs per cell, {spec.iters} steps{thr}, seed {spec.seed}",
     ]
