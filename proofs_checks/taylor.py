@@ -204,21 +204,17 @@ def segment_box(samples):
 
 
 def box_omega(task, samples):
-    """C1 on the box of all sampled segments (:func:`bcast.theory.conditions.check_c1`).
+    """C1 on the box of all sampled segments, as ``bcast check --box`` decides it (the condition's
+    search and the kernel's certificate; per template for a task written with sums).
 
-    Returns (omega_0 or None, Verdict): omega_0 is check_c1's rigorous upper
-    bound on the Hessian's spectral norm over the box when C1 holds there.
+    Returns (omega_0 or None, Verdict): omega_0 is the certified upper bound on the Hessian's
+    spectral norm over the box when C1 holds there.
     """
-    from bcast.theory.conditions import check_c1
-    from bcast.theory.verdicts import Verdict
+    from bcast.theory.conditions import CONDITIONS
 
     box = segment_box(samples)
     if box is None:
         return None, None
-    if getattr(task, "structure", None) is not None:
-        # check_c1 reads the sympy of the whole J; a task written with sums is not expanded on this path
-        return None, Verdict("C1", "unknown", "not run", "C1 on the segment box is not checked for a task written "
-                             "with sums (its whole J is not built here); omega_0 stays an estimate")
-    result = check_c1(task, box=box)
+    result = CONDITIONS["C1"].run({"task": task, "box": box})
     omega = (result.data or {}).get("omega_0") if result.verdict == "holds" else None
     return (float(omega) if omega is not None else None), result

@@ -532,3 +532,29 @@ def test_a_non_finite_witness_is_null_in_json():
     assert result.verdict == "holds"  # a NaN state is no input of the claim: no witness
     w = json.loads(result.to_json())["data"]["float_candidate"]
     assert w["x(2k)"] == [[1.0], [None]] and w["d_ij"] is None
+
+
+def test_c1_on_the_segment_box_is_decided_for_a_task_written_with_sums():
+    """The rigorous omega_0 that eq. (18)'s witness needs: per template at N = 50 (the whole J is never
+    built), and at small N the same verdict as the written-out task, each bound above every sampled
+    Hessian norm."""
+    from bcast.proofs_checks.taylor import box_omega
+    from bcast.theory.tasks import task_from_expression
+    from bcast.theory.tasks.base import circle_targets
+    from tests.test_long_texts import PAIRWISE, written_out
+
+    gains = paper_gains(1, 0, 1, "0.01", "0.1")
+    for N, texts in ((4, (PAIRWISE, None)), (50, (PAIRWISE,))):
+        targets = circle_targets(N)
+        omegas = []
+        for text in texts:
+            task = task_from_expression(text or written_out(N, targets), N=N, n=2, targets=targets)
+            assert (task.structure is not None) == (text is not None)
+            evidence = ProofEvidence(task, gains, 0.5, runs=1, iters=20, seed=0)
+            omega, verdict = box_omega(task, evidence.samples)
+            assert verdict.verdict == "holds" and omega is not None, (N, verdict)
+            assert verdict.method.startswith("kernel: c1.templates" if text else "kernel:"), verdict.method
+            sampled = max(t.omega_spec for t in evidence.taylors)
+            assert omega >= sampled * (1 - 1e-12), (N, omega, sampled)
+            omegas.append(omega)
+        assert all(math.isfinite(o) for o in omegas)
