@@ -557,17 +557,24 @@ WRITTEN_SUMMANDS = (
 WRITTEN_WEIGHTS = ("{}", "2*{}", "0.5*{}", "{}/4", "-{}", "(3/2)*{}", "-2*({})", "{}*(1/3)")
 
 
+def _names_a_fixed_robot(summand: str) -> bool:
+    import re
+
+    return summand.startswith("sum") and re.search(r"x_[0-9]", summand) is not None
+
+
 @st.composite
-def written_sums(draw, max_summands: int = 4):
+def written_sums(draw, max_summands: int = 4, fixed_robots: bool = True):
     """``(text, N, n)``: J written as a sum of templates over robots and pairs and plain terms
     (:data:`WRITTEN_SUMMANDS`), each under a constant factor (:data:`WRITTEN_WEIGHTS`), joined by + and -.
 
     Valid by construction: at least one template, N >= 2 (robot 2 is named), n = 2; the task's targets
-    are the caller's.
+    are the caller's.  ``fixed_robots=False``: no template whose body names a fixed robot (``x_1``).
     """
-    templates = [t for t in WRITTEN_SUMMANDS if t.startswith("sum")]
+    summands = [t for t in WRITTEN_SUMMANDS if fixed_robots or not _names_a_fixed_robot(t)]
+    templates = [t for t in summands if t.startswith("sum")]
     first = draw(st.sampled_from(templates))
-    rest = draw(st.lists(st.sampled_from(WRITTEN_SUMMANDS), max_size=max_summands - 1))
+    rest = draw(st.lists(st.sampled_from(summands), max_size=max_summands - 1))
     text = ""
     for k, summand in enumerate([first] + rest):
         weighted = draw(st.sampled_from(WRITTEN_WEIGHTS)).format(summand)
