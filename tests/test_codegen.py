@@ -1,4 +1,4 @@
-"""sympy -> numpy compilation (theory/codegen.py): against expr.subs/evalf and finite differences."""
+"""sympy -> numpy compilation (theory/codegen/): against expr.subs/evalf and finite differences."""
 import numpy as np
 import pytest
 import sympy
