@@ -82,6 +82,11 @@ class Term(NamedTuple):
     parameters: tuple
 
     @property
+    def sign(self) -> int:
+        """The sign of :attr:`weight` (+1 or -1; a weight is never 0)."""
+        return 1 if self.weight > 0 else -1
+
+    @property
     def factor(self) -> float:
         """The weight as the float the numerics multiply by (1.0 and -1.0 exactly: ``J + (-1.0) * t`` is
         ``J - t`` to the bit)."""
