@@ -24,7 +24,7 @@ Measurements (consensus = eq. (21), modified controller, e = 1, N = 6, n = 2,
     backend, and ``bcast --version``, as subprocesses;
 (e) role assignment (Table 1 gains, e = 0.5): 1,000 runs x 2,000 steps.  Target <= 1 s;
 (f) swarm: consensus with N = 10,000 robots, 10,000 steps, one run.  Target <= 3 s;
-(g) peak resident memory (ru_maxrss) of a subprocess simulating 10,000 runs x
+(g) peak resident memory (its own ru_maxrss, bcast.theory.peak_memory) of a subprocess simulating 10,000 runs x
     4,000 steps with the cost history recorded.  Target <= 1 GiB;
 (h) ``bcast repro`` (full) as a subprocess.  Target <= 8 s;
 (i) ``bcast check`` wall time as a fresh process, for role assignment (target
@@ -98,14 +98,13 @@ FIRST_SIMULATE = ("simulate", "--task", "consensus", "--runs", "100", "--iters",
                   "--threshold", "5")
 
 _MEMORY_PROBE = """
-import resource, sys
+import sys
 from bcast.sim.engine import simulate
 from bcast.theory.gains import CONSENSUS_E, CONSENSUS_GAINS
 from bcast.theory.tasks import make_task
 runs, iters = int(sys.argv[1]), int(sys.argv[2])
 simulate(make_task("consensus"), controller="modified", gains=CONSENSUS_GAINS, e=CONSENSUS_E, runs=runs,
          iters=iters, threshold=5.0, record_cost=True, record_ahat=False)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # KiB on Linux
 """
 
 
@@ -248,9 +247,13 @@ def run_all(*, quick=False, repeats=3, progress=None) -> dict:
         lambda: engine.simulate(swarm, runs=1, iters=sizes["swarm_iters"], seed=0, **common, **fast), repeats)}
 
     say("(g) peak memory ...")
-    done = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(sizes["memory_runs"]), str(sizes["memory_iters"])],
-                          check=True, capture_output=True, text=True)
-    out["memory"] = {"peak_MiB": int(done.stdout.split()[-1]) / 1024}
+    from bcast.theory.peak_memory import run_own_peak
+
+    code, peak = run_own_peak([sys.executable, "-c", _MEMORY_PROBE, str(sizes["memory_runs"]), str(sizes["memory_iters"])],
+                              capture_output=True)
+    if code != 0:
+        raise RuntimeError(f"the memory probe exited with {code}")
+    out["memory"] = {"peak_MiB": peak}
 
     say("(h) bcast repro ...")
     with tempfile.TemporaryDirectory() as tmp:

@@ -11,7 +11,7 @@
   pseudo-Huber task at N = 1000, the relative-offset formation at N = 200 with and without its
   anchor, targets 6 apart on a circle (:func:`bcast.theory.tasks.base.circle_targets`), a
   ``--budget 30`` run, and the 20-robot pairwise task written out term by term), each timed as a fresh
-  ``bcast check --json`` process with its own peak memory (:func:`time_check`, ``os.wait4``), for
+  ``bcast check --json`` process with its own peak memory (:func:`time_check`, :mod:`bcast.theory.peak_memory`), for
   ``bcast bench``'s rows (p) (:func:`structured_check_bench`, :func:`structured_check_rows`);
   :func:`written_out` is the pairwise task written out term by term, as a script would.
 
@@ -288,16 +288,15 @@ def check_command(row: CheckRow) -> list:
 def time_check(row: CheckRow) -> dict:
     """One fresh process of the row: wall seconds, its own peak memory (MiB) and the verdicts of C1 and C3."""
     import json
-    import os
     import subprocess
     import tempfile
 
+    from bcast.theory.peak_memory import run_own_peak
+
     with tempfile.TemporaryFile() as out:
         start = time.perf_counter()
-        process = subprocess.Popen(check_command(row), stdout=out, stderr=subprocess.DEVNULL)
-        _, status, usage = os.wait4(process.pid, 0)
+        returncode, peak = run_own_peak(check_command(row), stdout=out, stderr=subprocess.DEVNULL)
         seconds = time.perf_counter() - start
-        process.returncode = os.waitstatus_to_exitcode(status)
         out.seek(0)
         text = out.read().decode()
     try:
@@ -305,8 +304,7 @@ def time_check(row: CheckRow) -> dict:
         verdicts = {name: conditions[name]["verdict"] for name in ("C1", "C3")}
     except (ValueError, KeyError, TypeError):
         verdicts = {"C1": "error", "C3": "error"}
-    return {"seconds": seconds, "peak_MiB": usage.ru_maxrss / 1024, "verdicts": verdicts,
-            "exit": process.returncode}
+    return {"seconds": seconds, "peak_MiB": peak, "verdicts": verdicts, "exit": returncode}
 
 
 def _meets(row: CheckRow, measured: dict) -> bool:
