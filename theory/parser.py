@@ -39,6 +39,7 @@ or part and its 0-based character position.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping
 from typing import NamedTuple
@@ -374,6 +375,29 @@ def _variables(symbols: Mapping[str, sympy.Symbol], robots) -> tuple:
     return tuple(name for name in symbols if not name.startswith(("x_", "p_")))
 
 
+@contextlib.contextmanager
+def _parse_limit(seconds, what: str = "the expression"):
+    """The ``parse`` step's limit (``seconds``, or the ambient budget's); running out of it, or of the stack,
+    is an :class:`~bcast.errors.InputError` naming ``what``."""
+    limit = time_limit(seconds, step="parse")
+    try:
+        with limit:
+            yield
+    except Timeout as timeout:
+        if timeout.token is not limit:
+            raise
+        raise InputError(f"{what} could not be parsed within its budget ({timeout.reason}); simplify it, "
+                         "or raise the budget (--budget SECONDS)") from None
+    except RecursionError:
+        raise InputError("the expression is nested too deeply to parse") from None
+
+
+def _defined(value: sympy.Expr) -> sympy.Expr:
+    if value.has(*_UNDEFINED):
+        raise InputError("expression is undefined (it contains a division by zero or an infinity)")
+    return value
+
+
 def parse_tree(text: str, symbols: Mapping[str, sympy.Symbol], *, functions: Mapping[str, object] = FUNCTIONS,
                robots=None, targets=None):
     """``(tree, expr)``: the written tree (:class:`bcast.kernel.syntax.Tree`) and its sympy expression.
@@ -384,22 +408,11 @@ def parse_tree(text: str, symbols: Mapping[str, sympy.Symbol], *, functions: Map
     naming the offending token and its position; also when the parse runs out of the ambient
     budget's ``parse`` step (:func:`bcast.theory.budget.use_budget`).
     """
-    limit = time_limit(parse_seconds(text), step="parse")
-    try:
-        with limit:
-            tree = syntax.parse(text, variables=_variables(symbols, robots), robots=robots, targets=targets,
-                                functions=tuple(functions))
-            value = _Converter(symbols).convert(tree.root)
-    except Timeout as timeout:
-        if timeout.token is not limit:
-            raise
-        raise InputError(f"the expression could not be parsed within its budget ({timeout.reason}); simplify it, "
-                         "or raise the budget (--budget SECONDS)") from None
-    except RecursionError:
-        raise InputError("the expression is nested too deeply to parse") from None
-    if value.has(*_UNDEFINED):
-        raise InputError("expression is undefined (it contains a division by zero or an infinity)")
-    return tree, value
+    with _parse_limit(parse_seconds(text)):
+        tree = syntax.parse(text, variables=_variables(symbols, robots), robots=robots, targets=targets,
+                            functions=tuple(functions))
+        value = _Converter(symbols).convert(tree.root)
+    return tree, _defined(value)
 
 
 def written_tree(text: str, *, robots=None, targets=None, variables=(),
@@ -407,17 +420,8 @@ def written_tree(text: str, *, robots=None, targets=None, variables=(),
     """The written tree of ``text`` alone (:func:`bcast.kernel.syntax.parse`, no sympy), within the ambient
     budget's ``parse`` step; for a structured task, whose templates are then converted one by one
     (:func:`template_to_sympy`)."""
-    limit = time_limit(parse_seconds(text), step="parse")
-    try:
-        with limit:
-            return syntax.parse(text, variables=variables, robots=robots, targets=targets, functions=tuple(functions))
-    except Timeout as timeout:
-        if timeout.token is not limit:
-            raise
-        raise InputError(f"the expression could not be parsed within its budget ({timeout.reason}); simplify it, "
-                         "or raise the budget (--budget SECONDS)") from None
-    except RecursionError:
-        raise InputError("the expression is nested too deeply to parse") from None
+    with _parse_limit(parse_seconds(text)):
+        return syntax.parse(text, variables=variables, robots=robots, targets=targets, functions=tuple(functions))
 
 
 def parse_expression(text: str, symbols: Mapping[str, sympy.Symbol], *, functions: Mapping[str, object] = FUNCTIONS,
@@ -439,17 +443,6 @@ def template_to_sympy(body, symbols: Mapping[str, sympy.Symbol]) -> sympy.Expr:
     robot's coordinates and target as ``x_<index>_<d>`` / ``p_<index>_<d>`` (``x_i_1``, ``p_j_2``), the
     local symbols of :mod:`bcast.theory.tasks.structure`.  Runs within the ambient ``parse`` budget.
     """
-    limit = time_limit(step="parse")
-    try:
-        with limit:
-            value = _Converter(symbols).convert(body)
-    except Timeout as timeout:
-        if timeout.token is not limit:
-            raise
-        raise InputError(f"a term of the expression could not be parsed within its budget ({timeout.reason}); "
-                         "simplify it, or raise the budget (--budget SECONDS)") from None
-    except RecursionError:
-        raise InputError("the expression is nested too deeply to parse") from None
-    if value.has(*_UNDEFINED):
-        raise InputError("expression is undefined (it contains a division by zero or an infinity)")
-    return value
+    with _parse_limit(None, what="a term of the expression"):
+        value = _Converter(symbols).convert(body)
+    return _defined(value)

@@ -29,7 +29,7 @@ from bcast.kernel.evaluate import Undefined, at_point, jets
 from bcast.kernel.reals import Iv, NotCertain
 from bcast.kernel.series import along
 
-__all__ = ["TERM_METHODS", "term_method", "canonical", "point_text", "MAX_LEAVES"]
+__all__ = ["TERM_METHODS", "term_method", "canonical", "point_text", "term_bounds", "kink", "MAX_LEAVES"]
 
 #: Leaves of one bisection tree.
 MAX_LEAVES = 20_000
@@ -159,6 +159,25 @@ def _cover(node, names, box, data, ctx):
     return bounds
 
 
+def term_bounds(node, method, box, ctx, cache: dict) -> dict:
+    """``{(a, b): arb}``: the method's bounds on one term's Hessian entries, computed once per shape and method
+    where the term's variables are unbounded (``cache``), then renamed to the term's own variables."""
+    name = method.get("method") if isinstance(method, dict) else None
+    if name not in TERM_METHODS:
+        raise Rejected(f"unknown term method {name!r}")
+    key, names = canonical(node, ctx.order)
+    cache_key = (key, repr(method)) if all(not box[n].bounded for n in names) else None
+    if cache_key in cache:
+        found = cache[cache_key]
+    else:
+        position = {n: k for k, n in enumerate(names)}
+        found = {(position[a], position[b]): v for (a, b), v in TERM_METHODS[name](node, names, box, method,
+                                                                                     ctx).items()}
+        if cache_key is not None:
+            cache[cache_key] = found
+    return {(names[i], names[j]): value for (i, j), value in found.items()}
+
+
 @rule("c1.terms", "C1",
        "termwise Hessian bounds, exact or outward-rounded, and their largest row sum")
 def c1_terms(data, ctx):
@@ -176,22 +195,7 @@ def c1_terms(data, ctx):
         ctx.tick()
         if not node.variables():
             continue
-        name = method.get("method") if isinstance(method, dict) else None
-        if name not in TERM_METHODS:
-            raise Rejected(f"unknown term method {name!r}")
-        key, names = canonical(node, ctx.order)
-        unbounded = all(not box[n].bounded for n in names)
-        cache_key = (key, name, repr(method), unbounded) if unbounded else None
-        if cache_key in cache:
-            canonical_bounds = cache[cache_key]
-        else:
-            found = TERM_METHODS[name](node, names, box, method, ctx)
-            position = {n: k for k, n in enumerate(names)}
-            canonical_bounds = {(position[a], position[b]): v for (a, b), v in found.items()}
-            if cache_key is not None:
-                cache[cache_key] = canonical_bounds
-        for (i, j), value in canonical_bounds.items():
-            a, b = names[i], names[j]
+        for (a, b), value in term_bounds(node, method, box, ctx, cache).items():
             if ctx.order[a] > ctx.order[b]:
                 a, b = b, a
             entries[(a, b)] = entries[(a, b)] + value if (a, b) in entries else value
@@ -227,6 +231,21 @@ def c1_undefined_point(data, ctx):
     raise Rejected("J is defined at the point (or its value there is not decided)")
 
 
+def kink(plus, minus) -> str | None:
+    """What no C^2 function has in J's one-sided expansions along d and -d (J(q +- t d) = sum_k c_k t^k), or
+    None: c_0 differ (not continuous), c_1 do not cancel, or c_2 differ; each difference certainly nonzero."""
+    differences = [plus.c[0] - minus.c[0]]
+    if min(plus.order, minus.order) >= 1:
+        differences.append(plus.c[1] + minus.c[1])
+    if min(plus.order, minus.order) >= 2:
+        differences.append(plus.c[2] - minus.c[2])
+    for k, gap in enumerate(differences):
+        if gap > 0 or gap < 0:
+            return ("J is not continuous", "the one-sided derivatives do not cancel",
+                    "the one-sided second derivatives differ")[k]
+    return None
+
+
 @rule("c1.kink", "C1",
        "one-sided expansions along d and -d that no C^2 function has")
 def c1_kink(data, ctx):
@@ -239,17 +258,9 @@ def c1_kink(data, ctx):
         raise Rejected("a kink is certified on R^{nN} only")
     plus = along(ctx.tree.root, point, direction)
     minus = along(ctx.tree.root, point, {k: -v for k, v in direction.items()})
-    differences = [plus.c[0] - minus.c[0]]
-    if min(plus.order, minus.order) >= 1:
-        differences.append(plus.c[1] + minus.c[1])
-    if min(plus.order, minus.order) >= 2:
-        differences.append(plus.c[2] - minus.c[2])
-    for k, gap in enumerate(differences):
-        if gap > 0 or gap < 0:
-            what = ("J is not continuous", "the one-sided derivatives do not cancel", "the one-sided second "
-                    "derivatives differ")[k]
-            facts = {"where": f"(at {point_text(point, ctx.names)}: {what})"}
-            return [Conclusion("twice_differentiable", "fails", facts)]
+    what = kink(plus, minus)
+    if what is not None:
+        return [Conclusion("twice_differentiable", "fails", {"where": f"(at {point_text(point, ctx.names)}: {what})"})]
     raise Rejected("the one-sided expansions are consistent with twice differentiability")
 
 

@@ -340,7 +340,6 @@ def c3_global_unique(data, ctx):
        "J >= the sum of its templates' lower bounds, attained at a point of the box, and only in the box")
 def c3_templates_unique(data, ctx):
     """As ``c3.global-unique``, per template: every instance at its lower bound only inside the strongly convex box."""
-    from bcast.kernel.rules_templates_c3 import _covers as template_covers
     from bcast.kernel.rules_templates_c3 import _point, lower_total, region
     from bcast.kernel.templates import written
 
@@ -353,7 +352,7 @@ def c3_templates_unique(data, ctx):
     if not Iv.point(w.value(z)).hi <= lower_total(ctx, covers).lower():
         raise Rejected("the lower bound of J does not reach J(z)")
     items = []
-    plain = template_covers({"covers": covers}, len(w.terms))
+    plain = _covers({"covers": covers}, len(w.terms))
     for term, cover, method in zip(w.terms, plain, _attaining(data, plain)):
         sign = 1 if term.weight > 0 else -1
         shape = None

@@ -48,6 +48,7 @@ from bcast.kernel.core import Conclusion, Rejected, rule
 from bcast.kernel.evaluate import constant, exact_exponent, jets
 from bcast.kernel.reals import Iv, NotCertain, exact_arb
 from bcast.kernel.rules_c4 import _paired_atom, _positive_schedule
+from bcast.kernel.series import _decided_sign
 
 __all__ = ["Scale", "scale_of", "MAX_K0"]
 
@@ -59,15 +60,7 @@ _ONE = (fmpq(0), fmpq(1), fmpq(1), fmpq(1))
 
 def _sign(x) -> int:
     """The sign of an exponent (fmpq exact, arb decided), else NotCertain."""
-    if isinstance(x, fmpq):
-        return (x > 0) - (x < 0)
-    if x.is_exact() and x == 0:
-        return 0
-    if x > 0:
-        return 1
-    if x < 0:
-        return -1
-    raise NotCertain("an exponent's sign is not decided")
+    return _decided_sign(x, "an exponent")
 
 
 def _lex(a, b) -> int:

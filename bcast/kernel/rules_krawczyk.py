@@ -165,14 +165,20 @@ def one_zero(ctx, data) -> dict:
     return box
 
 
-@rule("c3.krawczyk", "C3",
-       "Krawczyk's test: exactly one critical point in a box, the interval Hessian positive definite there")
-def c3_krawczyk(data, ctx):
-    """x* in the box is the unique critical point there, a strict local minimiser, asymptotically stable."""
-    _, x_star = krawczyk(ctx, data)
+def box_minimiser(x_star: str) -> list:
+    """The local part of C3 for x* (its printed box): the box's only critical point, a nondegenerate strict
+    local minimiser, asymptotically stable."""
     first = {"x_star": x_star, "where": x_star}
     facts = {"x_star": x_star, "where": ""}
     return [Conclusion("critical_point_in_box", "holds", first), Conclusion("gradient_zero", "holds", facts),
             Conclusion("minimiser_positive_definite", "holds", facts),
             Conclusion("hessian_nonsingular", "holds", facts),
             Conclusion("asymptotically_stable", "holds", {**facts, "where": "(the critical point in that box)"})]
+
+
+@rule("c3.krawczyk", "C3",
+       "Krawczyk's test: exactly one critical point in a box, the interval Hessian positive definite there")
+def c3_krawczyk(data, ctx):
+    """x* in the box is the unique critical point there, a strict local minimiser, asymptotically stable."""
+    _, x_star = krawczyk(ctx, data)
+    return box_minimiser(x_star)

@@ -25,7 +25,7 @@ from flint import arb
 
 from bcast.kernel.core import Conclusion, Rejected, number, rational_text, rule
 from bcast.kernel.reals import Iv
-from bcast.kernel.rules_c1 import TERM_METHODS, canonical, decimal, round_up
+from bcast.kernel.rules_c1 import decimal, round_up, term_bounds
 from bcast.kernel.templates import local_name, written
 
 __all__ = ["term_rows"]
@@ -33,22 +33,7 @@ __all__ = ["term_rows"]
 
 def _bounds(node, method, box, ctx) -> dict:
     """``{(a, b): arb}``: the method's bounds on one tree's Hessian entries (cached per shape and method)."""
-    name = method.get("method") if isinstance(method, dict) else None
-    if name not in TERM_METHODS:
-        raise Rejected(f"unknown term method {name!r}")
-    key, names = canonical(node, ctx.order)
-    whole = all(not box[v].bounded for v in names)
-    cache = ctx.__dict__.setdefault("_template_bounds", {})
-    cache_key = (key, repr(method)) if whole else None
-    if cache_key in cache:
-        found = cache[cache_key]
-    else:
-        raw = TERM_METHODS[name](node, names, box, method, ctx)
-        position = {v: k for k, v in enumerate(names)}
-        found = {(position[a], position[b]): value for (a, b), value in raw.items()}
-        if cache_key is not None:
-            cache[cache_key] = found
-    return {(names[i], names[j]): value for (i, j), value in found.items()}
+    return term_bounds(node, method, box, ctx, ctx.__dict__.setdefault("_template_bounds", {}))
 
 
 def term_rows(bounds: dict) -> dict:

@@ -57,7 +57,8 @@ from bcast.kernel.core import Conclusion, Rejected, number, rule
 from bcast.kernel.reals import Iv, to_fmpq
 from bcast.kernel.rules_c1 import decimal, point_text
 from bcast.kernel.rules_c3 import maximal_polynomials
-from bcast.kernel.rules_global import term_lower_bound
+from bcast.kernel.rules_krawczyk import box_minimiser
+from bcast.kernel.rules_global import _covers, term_lower_bound
 from bcast.kernel.templates import local_name, written
 
 __all__ = ["region", "sublevel_box", "lower_total", "assemble", "kronecker", "POINT_WORDS"]
@@ -169,21 +170,7 @@ def region(ctx, data) -> tuple:
 def c3_templates_region(data, ctx):
     """x* in the box is the unique critical point there, a strict local minimiser, asymptotically stable."""
     _, x_star, _, _ = region(ctx, data)
-    first = {"x_star": x_star, "where": x_star}
-    facts = {"x_star": x_star, "where": ""}
-    return [Conclusion("critical_point_in_box", "holds", first), Conclusion("gradient_zero", "holds", facts),
-            Conclusion("minimiser_positive_definite", "holds", facts),
-            Conclusion("hessian_nonsingular", "holds", facts),
-            Conclusion("asymptotically_stable", "holds", {**facts, "where": "(the critical point in that box)"})]
-
-
-def _covers(data, count):
-    covers = data.get("covers")
-    if covers is None:
-        return [None] * count
-    if not (isinstance(covers, list) and len(covers) == count):
-        raise Rejected(f"covers must give one tree (or null) per written term ({count})")
-    return covers
+    return box_minimiser(x_star)
 
 
 def _lower(ctx, term, cover) -> arb:

@@ -37,7 +37,7 @@ from bcast.kernel.core import Conclusion, Rejected, number, rule
 from bcast.kernel.evaluate import Undefined, at_point, jets
 from bcast.kernel.reals import Iv, NotCertain
 from bcast.kernel.rules_c3 import maximal_polynomials
-from bcast.kernel.rules_c1 import decimal, point_text
+from bcast.kernel.rules_c1 import decimal, kink, point_text
 from bcast.kernel.series import Series, along
 from bcast.kernel.templates import written
 
@@ -113,17 +113,9 @@ def c1_template_kink(data, ctx):
         if total is None:
             raise Rejected("no term depends on the robot")
         sides.append(total)
-    plus, minus = sides
-    differences = [plus.c[0] - minus.c[0]]
-    if min(plus.order, minus.order) >= 1:
-        differences.append(plus.c[1] + minus.c[1])
-    if min(plus.order, minus.order) >= 2:
-        differences.append(plus.c[2] - minus.c[2])
-    for k, gap in enumerate(differences):
-        if gap > 0 or gap < 0:
-            what = ("J is not continuous", "the one-sided derivatives do not cancel", "the one-sided second "
-                    "derivatives differ")[k]
-            return [Conclusion("twice_differentiable", "fails", {"where": _where(w, point, robot, what)})]
+    what = kink(*sides)
+    if what is not None:
+        return [Conclusion("twice_differentiable", "fails", {"where": _where(w, point, robot, what)})]
     raise Rejected("the one-sided expansions are consistent with twice differentiability")
 
 

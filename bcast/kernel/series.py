@@ -23,14 +23,17 @@ def _b(value) -> arb:
     return exact_arb(value)
 
 
-def _decided_sign(x: arb) -> int:
+def _decided_sign(x, what: str = "a coefficient") -> int:
+    """The sign of ``x`` (fmpq exact, arb decided), else NotCertain naming ``what``."""
+    if isinstance(x, fmpq):
+        return (x > 0) - (x < 0)
     if x.is_exact() and x == 0:
         return 0
     if x > 0:
         return 1
     if x < 0:
         return -1
-    raise NotCertain("a coefficient's sign is not decided")
+    raise NotCertain(f"{what}'s sign is not decided")
 
 
 class Series:
